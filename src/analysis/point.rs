@@ -1,0 +1,71 @@
+//! One combination of factors across a frequency grid: the `point` command and
+//! each line of a sweep.
+
+use crate::model::bench::Bench;
+use crate::model::estimate::estimate_error;
+use crate::model::factors::Factors;
+use crate::model::gyro::Gyro;
+use crate::model::metrics::{complex_error, magnitude_error, phase_error_deg};
+use crate::model::transfer::ClosedLoop;
+use crate::model::C64;
+use crate::output::table::{Column, Table};
+
+/// rad/s → °/h.
+pub const DEG_PER_HOUR: f64 = 180.0 / std::f64::consts::PI * 3600.0;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointRow {
+    pub freq_hz: f64,
+    pub w_xx: C64,
+    pub w_y0: C64,
+    /// e, the estimate error per unit input rate.
+    pub e: C64,
+    pub err_complex: f64,
+    pub err_magnitude: f64,
+    pub err_phase_deg: f64,
+    /// |e_drift|·Ω0, °/h.
+    pub drift_deg_h: f64,
+}
+
+pub fn evaluate(gyro: &Gyro, bench: &Bench, factors: &Factors, grid: &[f64]) -> Vec<PointRow> {
+    grid.iter()
+        .map(|&f| {
+            let cl = ClosedLoop::at(gyro, f);
+            let err = estimate_error(bench, factors, &cl, f);
+            let w = cl.dynamic_error();
+            PointRow {
+                freq_hz: f,
+                w_xx: cl.w_xx,
+                w_y0: w,
+                e: err.total,
+                err_complex: complex_error(err.total, w),
+                err_magnitude: magnitude_error(err.total, w),
+                err_phase_deg: phase_error_deg(err.total, w),
+                drift_deg_h: err.drift.norm() * bench.amplitude * DEG_PER_HOUR,
+            }
+        })
+        .collect()
+}
+
+/// The point columns, in order, with units.
+pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
+    let col = |f: fn(&PointRow) -> f64| Column::F64(rows.iter().map(f).collect());
+    table
+        .push("freq_hz", "Hz", col(|r| r.freq_hz))
+        .push("w_xx_re", "1", col(|r| r.w_xx.re))
+        .push("w_xx_im", "1", col(|r| r.w_xx.im))
+        .push("w_y0_re", "1", col(|r| r.w_y0.re))
+        .push("w_y0_im", "1", col(|r| r.w_y0.im))
+        .push("e_re", "1", col(|r| r.e.re))
+        .push("e_im", "1", col(|r| r.e.im))
+        .push("err_complex", "1", col(|r| r.err_complex))
+        .push("err_magnitude", "1", col(|r| r.err_magnitude))
+        .push("err_phase_deg", "deg", col(|r| r.err_phase_deg))
+        .push("drift_deg_h", "deg/h", col(|r| r.drift_deg_h));
+}
+
+pub fn table(rows: &[PointRow]) -> Table {
+    let mut t = Table::new();
+    push_columns(&mut t, rows);
+    t
+}

@@ -1,0 +1,72 @@
+//! The library's error type: every message names the file, key and value at fault.
+
+use std::path::PathBuf;
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A value in a study file or on the command line.
+    #[error("{location}: `{key}` = {value}: {reason}")]
+    Invalid {
+        location: String,
+        key: String,
+        value: String,
+        reason: String,
+    },
+    /// TOML syntax, an unknown key, or a value of the wrong type.
+    #[error("{location}: {message}")]
+    Syntax { location: String, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(
+        "{location}: the {channel} rebalance loop is not closed-loop stable: \
+         poles with non-negative real part at {roots}"
+    )]
+    UnstableLoop {
+        location: String,
+        channel: String,
+        roots: String,
+    },
+    #[error("{dir} already holds results ({file}); pass --force to overwrite them")]
+    OutputExists { dir: PathBuf, file: String },
+    #[error("writing {path}: {message}")]
+    Output { path: PathBuf, message: String },
+    #[error("GPU: {0}")]
+    Gpu(String),
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+impl Error {
+    pub fn invalid(
+        location: impl Into<String>,
+        key: impl Into<String>,
+        value: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        Error::Invalid {
+            location: location.into(),
+            key: key.into(),
+            value: value.into(),
+            reason: reason.into(),
+        }
+    }
+
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub fn output(path: impl Into<PathBuf>, message: impl std::fmt::Display) -> Self {
+        Error::Output {
+            path: path.into(),
+            message: message.to_string(),
+        }
+    }
+}

@@ -1,0 +1,389 @@
+//! The gyrotol command line: parse, call the library, print for people.
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+use gyrotol::analysis::point::{self, PointRow};
+use gyrotol::model::factors::Factor;
+use gyrotol::output::report;
+use gyrotol::run::{RunOptions, RunReport};
+use gyrotol::sampling::distributions::Distribution;
+use gyrotol::units::{self, Kind};
+use gyrotol::{Error, Study};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "gyrotol",
+    version,
+    about = "Tolerances for the bench test of a DTG rate sensor's dynamic error"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a study file and print what it would compute.
+    Check { study: PathBuf },
+    /// Evaluate one combination of factors across a frequency grid.
+    Point(Box<PointArgs>),
+    /// Run a study and write its files.
+    Run(RunArgs),
+}
+
+#[derive(Args)]
+struct PointArgs {
+    /// Study file for the gyro, bench, grid and defects (default: MG-4 on the paper's bench).
+    study: Option<PathBuf>,
+    /// Rotation of the case about the spin axis, e.g. 5deg.
+    #[arg(long, allow_hyphen_values = true)]
+    phi: Option<String>,
+    /// Offset of the rotor centre of mass from the oscillation axis, e.g. 1cm.
+    #[arg(long, allow_hyphen_values = true)]
+    d: Option<String>,
+    /// Azimuth of that offset, e.g. 90deg.
+    #[arg(long, allow_hyphen_values = true)]
+    psi: Option<String>,
+    /// Tilt of the spin axis about x, e.g. 10arcmin.
+    #[arg(long, allow_hyphen_values = true)]
+    alpha1: Option<String>,
+    /// Tilt of the spin axis about y, e.g. 10arcmin.
+    #[arg(long, allow_hyphen_values = true)]
+    alpha2: Option<String>,
+    /// Gain error of the bench reference, e.g. 0.1%.
+    #[arg(long, allow_hyphen_values = true)]
+    kappa: Option<String>,
+    /// Delay of the bench reference, e.g. 1ms.
+    #[arg(long, allow_hyphen_values = true)]
+    tau: Option<String>,
+    /// Pendulosity Δz, e.g. 0.37um.
+    #[arg(long, allow_hyphen_values = true)]
+    dz: Option<String>,
+    /// Drift sensitivity from pendulosity, e.g. 15deg/h/g.
+    #[arg(long = "sigma-z", allow_hyphen_values = true)]
+    sigma_z: Option<String>,
+    /// Quadrature coefficient q, e.g. 0.37um.
+    #[arg(long, allow_hyphen_values = true)]
+    q: Option<String>,
+    /// Drift sensitivity from quadrature, e.g. 15deg/h/g.
+    #[arg(long = "sigma-q", allow_hyphen_values = true)]
+    sigma_q: Option<String>,
+    /// Anisoelasticity η, e.g. 0.01um/N.
+    #[arg(long, allow_hyphen_values = true)]
+    eta: Option<String>,
+    /// Drift sensitivity from anisoelasticity, e.g. 2deg/h/g^2.
+    #[arg(long = "sigma-eta", allow_hyphen_values = true)]
+    sigma_eta: Option<String>,
+    /// Bench amplitude Ω0, e.g. 50deg/s.
+    #[arg(long, allow_hyphen_values = true)]
+    amplitude: Option<String>,
+    /// Frequencies: START:STOP:POINTS (Hz, linear; add :log for log spacing) or a list 10,20,40.
+    #[arg(long, allow_hyphen_values = true)]
+    freq: Option<String>,
+    /// Write every row to FILE.parquet or FILE.csv.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overwrite --out if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    study: PathBuf,
+    /// Output directory (overrides outputs.dir).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overwrite results already in the output directory.
+    #[arg(long)]
+    force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Check { study } => check(&study),
+        Command::Point(args) => point_command(*args),
+        Command::Run(args) => run_command(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            // User input errors exit 2; failures while computing or writing exit 1.
+            let user_error = match e.downcast_ref::<Error>() {
+                Some(Error::Output { .. } | Error::Gpu(_)) => false,
+                Some(_) => true,
+                None => false,
+            };
+            ExitCode::from(if user_error { 2 } else { 1 })
+        }
+    }
+}
+
+fn check(path: &Path) -> anyhow::Result<()> {
+    let study = Study::load(path)?;
+    print!("{}", report::describe(&study));
+    println!("ok: {} is valid", path.display());
+    Ok(())
+}
+
+fn run_command(args: RunArgs) -> anyhow::Result<()> {
+    let study = Study::load(&args.study)?;
+    let options = RunOptions {
+        out_dir: args.out,
+        force: args.force,
+        quiet: args.quiet,
+    };
+    let report = gyrotol::run::run(&study, &options)?;
+    match report {
+        RunReport::Point { dir, files, rows } => {
+            println!("{}", point_table(&rows, 12));
+            println!("wrote {} in {}", files.join(", "), dir.display());
+        }
+        RunReport::Sweep { dir, files, lines } => {
+            let rows: Vec<Vec<String>> = lines
+                .iter()
+                .map(|l| {
+                    let worst = l
+                        .rows
+                        .iter()
+                        .max_by(|a, b| a.err_complex.total_cmp(&b.err_complex));
+                    let drift = l.rows.iter().map(|r| r.drift_deg_h).fold(0.0, f64::max);
+                    vec![
+                        l.case.clone(),
+                        format!("{} = {} {}", l.factor, l.value, l.value_unit),
+                        worst.map_or("-".into(), |r| format!("{:.4}", r.err_complex)),
+                        worst.map_or("-".into(), |r| format!("{}", r.freq_hz)),
+                        format!("{drift:.4}"),
+                    ]
+                })
+                .collect();
+            println!(
+                "{}",
+                report::table(
+                    &[
+                        "case",
+                        "value",
+                        "max err_complex",
+                        "at Hz",
+                        "max drift deg/h"
+                    ],
+                    &rows
+                )
+            );
+            println!("wrote {} in {}", files.join(", "), dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn point_command(args: PointArgs) -> anyhow::Result<()> {
+    let mut study = match &args.study {
+        Some(path) => Study::load(path)?,
+        None => Study::default_point(),
+    };
+    let flags: [(Factor, &str, &Option<String>); 13] = [
+        (Factor::Phi, "--phi", &args.phi),
+        (Factor::D, "--d", &args.d),
+        (Factor::Psi, "--psi", &args.psi),
+        (Factor::Alpha1, "--alpha1", &args.alpha1),
+        (Factor::Alpha2, "--alpha2", &args.alpha2),
+        (Factor::Kappa, "--kappa", &args.kappa),
+        (Factor::Tau, "--tau", &args.tau),
+        (Factor::Dz, "--dz", &args.dz),
+        (Factor::SigmaZ, "--sigma-z", &args.sigma_z),
+        (Factor::Q, "--q", &args.q),
+        (Factor::SigmaQ, "--sigma-q", &args.sigma_q),
+        (Factor::Eta, "--eta", &args.eta),
+        (Factor::SigmaEta, "--sigma-eta", &args.sigma_eta),
+    ];
+    for (factor, flag, value) in flags {
+        let Some(text) = value else { continue };
+        if let Some(other) = factor.alternative() {
+            if flags.iter().any(|(f, _, v)| *f == other && v.is_some()) {
+                return Err(Error::invalid(
+                    "command line",
+                    flag,
+                    text,
+                    format!(
+                        "give --{} or {flag}, not both",
+                        other.key().replace('_', "-")
+                    ),
+                )
+                .into());
+            }
+        }
+        let q = units::parse(text, factor.kind())
+            .map_err(|e| Error::invalid("command line", flag, text, e.to_string()))?;
+        if factor == Factor::D && q.si < 0.0 {
+            return Err(Error::invalid(
+                "command line",
+                flag,
+                text,
+                "d is a distance and must not be negative",
+            )
+            .into());
+        }
+        if factor == Factor::Kappa && q.si <= -1.0 {
+            return Err(Error::invalid(
+                "command line",
+                flag,
+                text,
+                "the reference gain 1 + kappa must stay positive",
+            )
+            .into());
+        }
+        study
+            .defects
+            .set(factor, Distribution::constant(q.si), text.clone());
+    }
+    if let Some(text) = &args.amplitude {
+        let q = units::parse(text, Kind::AngularRate)
+            .map_err(|e| Error::invalid("command line", "--amplitude", text, e.to_string()))?;
+        if q.si <= 0.0 {
+            return Err(
+                Error::invalid("command line", "--amplitude", text, "must be positive").into(),
+            );
+        }
+        study.bench.amplitude = q.si;
+    }
+    if let Some(text) = &args.freq {
+        study.grid = parse_freq(text)?;
+    }
+    let random: Vec<&str> = study
+        .defects
+        .random()
+        .iter()
+        .map(|d| d.factor.key())
+        .collect();
+    if !random.is_empty() {
+        eprintln!(
+            "note: {} vary in the study; point uses their nominal values",
+            random.join(", ")
+        );
+    }
+    let factors = study.defects.nominal(&study.gyro);
+    let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+    println!("{}", point_table(&rows, 12));
+    if let Some(out) = &args.out {
+        if out.exists() && !args.force {
+            return Err(Error::OutputExists {
+                dir: out.parent().map(PathBuf::from).unwrap_or_default(),
+                file: out.display().to_string(),
+            }
+            .into());
+        }
+        point::table(&rows)
+            .write(out)
+            .with_context(|| format!("writing {}", out.display()))?;
+        println!("wrote {} rows to {}", rows.len(), out.display());
+    }
+    Ok(())
+}
+
+fn parse_freq(text: &str) -> anyhow::Result<Vec<f64>> {
+    let bad = |reason: &str| Error::invalid("command line", "--freq", text, reason.to_string());
+    let hz = |s: &str| -> Result<f64, Error> {
+        let s = s.trim();
+        let v = match s.parse::<f64>() {
+            Ok(v) => v,
+            Err(_) => {
+                units::parse(s, Kind::Frequency)
+                    .map_err(|e| Error::invalid("command line", "--freq", text, e.to_string()))?
+                    .si
+            }
+        };
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(bad(
+                "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
+            ))
+        }
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    if parts.len() >= 3 {
+        let (start, stop) = (hz(parts[0])?, hz(parts[1])?);
+        let points: usize = parts[2]
+            .trim()
+            .parse()
+            .map_err(|_| bad("POINTS must be a whole number"))?;
+        if points == 0 || points > 1_000_000 || stop < start || (points == 1 && stop != start) {
+            return Err(bad(
+                "use START:STOP:POINTS with 0 < START ≤ STOP and 1 ≤ POINTS ≤ 1000000",
+            )
+            .into());
+        }
+        let log = match parts.get(3).map(|s| s.trim()) {
+            None | Some("lin") | Some("linear") => false,
+            Some("log") => true,
+            Some(_) => return Err(bad("the fourth field is the spacing: lin or log").into()),
+        };
+        let sq = |s: f64, e: f64, n| {
+            if log {
+                gyrotol::study::grid::logarithmic(s, e, n)
+            } else {
+                gyrotol::study::grid::linear(s, e, n)
+            }
+        };
+        return Ok(sq(start, stop, points));
+    }
+    if parts.len() == 2 {
+        return Err(bad("use START:STOP:POINTS or a comma-separated list").into());
+    }
+    let mut list = text
+        .split(',')
+        .map(hz)
+        .collect::<Result<Vec<f64>, Error>>()?;
+    list.sort_by(f64::total_cmp);
+    list.dedup();
+    Ok(list)
+}
+
+fn point_table(rows: &[PointRow], max_rows: usize) -> String {
+    let step = rows.len().div_ceil(max_rows).max(1);
+    let mut picked: Vec<&PointRow> = rows.iter().step_by(step).collect();
+    if let Some(last) = rows.last() {
+        if !std::ptr::eq(*picked.last().unwrap_or(&last), last) {
+            picked.push(last);
+        }
+    }
+    let cells: Vec<Vec<String>> = picked
+        .iter()
+        .map(|r| {
+            vec![
+                format!("{}", r.freq_hz),
+                format!("{:.4}", r.w_y0.norm()),
+                format!("{:.4e}", r.err_complex),
+                format!("{:.4e}", r.err_magnitude),
+                format!("{:.4}", r.err_phase_deg),
+                format!("{:.4}", r.drift_deg_h),
+            ]
+        })
+        .collect();
+    let mut out = report::table(
+        &[
+            "freq Hz",
+            "|W_y0|",
+            "err_complex",
+            "err_magnitude",
+            "err_phase deg",
+            "drift deg/h",
+        ],
+        &cells,
+    );
+    if picked.len() < rows.len() {
+        out.push_str(&format!(
+            "\n({} of {} frequencies shown; --out FILE writes all)",
+            picked.len(),
+            rows.len()
+        ));
+    }
+    out
+}

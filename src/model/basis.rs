@@ -1,0 +1,22 @@
+//! Per-frequency basis B_1..B_8 (MODEL.md §6, §7): e = Σ β_k B_k.
+
+use super::coefficients::TERMS;
+use super::transfer::ClosedLoop;
+use super::{angular_frequency, C64};
+
+pub fn error_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
+    let jnu = C64::new(0.0, angular_frequency(freq_hz));
+    [
+        cl.w_yx,
+        cl.w_yy,
+        jnu * cl.t_yx,
+        jnu * cl.t_yy,
+        cl.t_yx / jnu,
+        cl.t_yy / jnu,
+        cl.w_yx / jnu,
+        cl.w_yy / jnu,
+    ]
+}
+
+/// Indices of the drift terms (β_3..β_6): the part the seed's Fig. 7 plots.
+pub const DRIFT_TERMS: std::ops::Range<usize> = 2..6;

@@ -1,0 +1,22 @@
+//! The physics of MODEL.md in f64: the single source of truth for every backend.
+
+pub mod basis;
+pub mod bench;
+pub mod coefficients;
+pub mod estimate;
+pub mod factors;
+pub mod gyro;
+pub mod loops;
+pub mod metrics;
+pub mod orientation;
+pub mod polynomial;
+pub mod stability;
+pub mod transfer;
+
+/// Complex numbers in f64.
+pub type C64 = nalgebra::Complex<f64>;
+
+/// Angular frequency ν = 2πf of a frequency in Hz.
+pub fn angular_frequency(freq_hz: f64) -> f64 {
+    std::f64::consts::TAU * freq_hz
+}

@@ -1,0 +1,116 @@
+//! Closed-loop stability: the roots of den_x·den_y·Δ in s̄ = s/ω_n (MODEL.md §2).
+
+use super::gyro::Gyro;
+use super::loops::Loop;
+use super::polynomial::Polynomial;
+use super::C64;
+use std::f64::consts::TAU;
+
+/// The closed-loop poles of a gyro with its two loops, rad/s.
+#[derive(Debug, Clone)]
+pub struct ClosedLoopPoles {
+    pub roots: Vec<C64>,
+}
+
+impl ClosedLoopPoles {
+    pub fn of(gyro: &Gyro) -> Self {
+        let wn = gyro.nutation_rate();
+        let roots = characteristic_polynomial(gyro)
+            .roots()
+            .into_iter()
+            .map(|r| r * wn)
+            .collect();
+        ClosedLoopPoles { roots }
+    }
+
+    /// Roots with a non-negative real part: the loop is not asymptotically stable.
+    pub fn unstable(&self) -> Vec<C64> {
+        self.roots.iter().copied().filter(|r| r.re >= 0.0).collect()
+    }
+
+    /// The slowest decay rate, s⁻¹ (the largest real part).
+    pub fn slowest_decay(&self) -> f64 {
+        self.roots
+            .iter()
+            .map(|r| r.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The smallest damping ratio ζ = −Re s / |s| over the oscillatory poles.
+    pub fn least_damping(&self) -> f64 {
+        self.roots
+            .iter()
+            .filter(|r| r.im.abs() > 1e-9 * r.norm())
+            .map(|r| -r.re / r.norm())
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// den_x den_y Δ with l = k num/den, k = K/ω_n, all in s̄.
+fn characteristic_polynomial(gyro: &Gyro) -> Polynomial {
+    let wn = gyro.nutation_rate();
+    let scaled = |l: &Loop| {
+        (
+            l.numerator.in_scaled_variable(wn).scale(l.gain / wn),
+            l.denominator.in_scaled_variable(wn),
+        )
+    };
+    let (num_x, den_x) = scaled(&gyro.loop_x);
+    let (num_y, den_y) = scaled(&gyro.loop_y);
+    // s̄²(1 + s̄²) den_x den_y + s̄ (num_x den_y + num_y den_x) + num_x num_y
+    let rotor = Polynomial::new(vec![0.0, 0.0, 1.0, 0.0, 1.0]);
+    let s = Polynomial::new(vec![0.0, 1.0]);
+    let p = rotor
+        .mul(&den_x)
+        .mul(&den_y)
+        .add(&s.mul(&num_x.mul(&den_y).add(&num_y.mul(&den_x))))
+        .add(&num_x.mul(&num_y));
+    // Normalize so that coefficients near 1 keep the eigenvalue problem well scaled.
+    let lead = p.coefficients()[p.degree()];
+    p.scale(1.0 / lead)
+}
+
+/// A pole as complex Hz, s/2π, for messages: "+3.100 ± 170.200j Hz".
+pub fn format_pole_hz(root: C64) -> String {
+    let re = root.re / TAU;
+    let im = root.im / TAU;
+    if im.abs() < 1e-12 * root.norm().max(1e-300) {
+        format!("{re:+.4} Hz")
+    } else {
+        format!("{re:+.4} ± {:.4}j Hz", im.abs())
+    }
+}
+
+/// The distinct unstable poles as text, conjugate pairs listed once.
+pub fn describe(roots: &[C64]) -> String {
+    let mut seen: Vec<String> = Vec::new();
+    for r in roots.iter().filter(|r| r.im >= 0.0) {
+        let s = format_pole_hz(*r);
+        if !seen.contains(&s) {
+            seen.push(s);
+        }
+    }
+    seen.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mg4_default_loop_is_stable_with_the_quoted_margins() {
+        let poles = ClosedLoopPoles::of(&Gyro::mg4());
+        assert!(poles.unstable().is_empty(), "{:?}", poles.roots);
+        // MODEL.md §3: slowest decay −100 s⁻¹, least-damped pole ζ = 0.097.
+        assert!(
+            (poles.slowest_decay() + 100.0).abs() < 1.0,
+            "{}",
+            poles.slowest_decay()
+        );
+        assert!(
+            (poles.least_damping() - 0.097).abs() < 0.001,
+            "{}",
+            poles.least_damping()
+        );
+    }
+}

@@ -1,0 +1,47 @@
+//! The six closed-loop transfer functions (MODEL.md §2) at one frequency.
+
+use super::gyro::Gyro;
+use super::{angular_frequency, C64};
+
+/// Closed-loop responses at s = j2πf, dimensionless.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosedLoop {
+    /// ω_x^meas ← ω_x.
+    pub w_xx: C64,
+    /// ω_y^meas ← ω_x: the dynamic error W_y0.
+    pub w_yx: C64,
+    /// ω_y^meas ← ω_y.
+    pub w_yy: C64,
+    /// ω_x^meas ← ω_y.
+    pub w_xy: C64,
+    /// ω_y^meas ← Ω_x^dr.
+    pub t_yx: C64,
+    /// ω_y^meas ← Ω_y^dr.
+    pub t_yy: C64,
+}
+
+impl ClosedLoop {
+    pub fn at(gyro: &Gyro, freq_hz: f64) -> Self {
+        let wn = gyro.nutation_rate();
+        let s = C64::new(0.0, angular_frequency(freq_hz));
+        let sb = s / wn;
+        let lx = gyro.loop_x.normalized(s, wn);
+        let ly = gyro.loop_y.normalized(s, wn);
+        let rotor = sb * (sb * sb + 1.0);
+        let delta = sb * rotor + sb * (lx + ly) + lx * ly;
+        let cross = sb * lx * ly / delta;
+        ClosedLoop {
+            w_xx: lx * (rotor + ly) / delta,
+            w_yx: cross,
+            w_yy: ly * (rotor + lx) / delta,
+            w_xy: -cross,
+            t_yx: -ly * sb * sb / delta,
+            t_yy: ly * (sb + lx) / delta,
+        }
+    }
+
+    /// W_y0, the dynamic error: the y output per unit rate about x.
+    pub fn dynamic_error(&self) -> C64 {
+        self.w_yx
+    }
+}

@@ -1,0 +1,9 @@
+//! Files for programs: parquet tables, CSV, summary JSON, plots. Every file is
+//! written under a temporary name and renamed, so an interrupted run never leaves
+//! a half-written table that looks complete.
+
+pub mod files;
+pub mod plots;
+pub mod report;
+pub mod sweep_figures;
+pub mod table;

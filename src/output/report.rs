@@ -1,0 +1,191 @@
+//! Text for people: what a study will compute, and short result tables.
+
+use crate::model::loops::Loop;
+use crate::model::stability::{format_pole_hz, ClosedLoopPoles};
+use crate::study::{Samples, Study, StudyKind};
+use std::fmt::Write;
+
+/// Rows of strings as an aligned table with a header rule.
+pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in rows {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let line = |cells: Vec<String>| -> String {
+        cells
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:>w$}"))
+            .collect::<Vec<_>>()
+            .join("  ")
+    };
+    let mut out = line(header.iter().map(|s| s.to_string()).collect());
+    out.push('\n');
+    out.push_str(
+        &widths
+            .iter()
+            .map(|w| "-".repeat(*w))
+            .collect::<Vec<_>>()
+            .join("  "),
+    );
+    for row in rows {
+        out.push('\n');
+        out.push_str(&line(row.clone()));
+    }
+    out
+}
+
+fn describe_loop(l: &Loop) -> String {
+    format!(
+        "K = {} 1/s, w(s) numerator {:?}, denominator {:?} (ascending powers of s)",
+        l.gain,
+        l.numerator.coefficients(),
+        l.denominator.coefficients()
+    )
+}
+
+/// What `gyrotol check` prints.
+pub fn describe(study: &Study) -> String {
+    let mut s = String::new();
+    let g = &study.gyro;
+    let _ = writeln!(
+        s,
+        "study      {} ({}), from {}",
+        study.name,
+        study.kind.name(),
+        study.source
+    );
+    let _ = writeln!(
+        s,
+        "gyro       H = {:.4e} N*m*s, A = {:.4e} kg*m^2, m = {} kg, nutation {:.2} Hz",
+        g.angular_momentum,
+        g.inertia,
+        g.rotor_mass,
+        g.nutation_rate() / std::f64::consts::TAU
+    );
+    if g.loop_x == g.loop_y {
+        let _ = writeln!(s, "loop       {}", describe_loop(&g.loop_x));
+    } else {
+        let _ = writeln!(s, "loop x     {}", describe_loop(&g.loop_x));
+        let _ = writeln!(s, "loop y     {}", describe_loop(&g.loop_y));
+    }
+    let poles = ClosedLoopPoles::of(g);
+    let listed: Vec<String> = poles
+        .roots
+        .iter()
+        .filter(|r| r.im >= 0.0)
+        .map(|r| format_pole_hz(*r))
+        .collect();
+    let _ = writeln!(
+        s,
+        "stability  stable: slowest decay {:.1} 1/s, least damping ratio {:.3}; poles {}",
+        poles.slowest_decay(),
+        poles.least_damping(),
+        listed.join(", ")
+    );
+    let b = &study.bench;
+    let _ = writeln!(
+        s,
+        "bench      {:?} axis, amplitude {:.2} deg/s{}{}",
+        b.axis,
+        b.amplitude.to_degrees(),
+        if b.cross_axis.is_none() {
+            ""
+        } else {
+            ", cross-axis motion on"
+        },
+        if b.earth.is_some() {
+            ", Earth rate on"
+        } else {
+            ""
+        }
+    );
+    let grid = &study.grid;
+    let _ = writeln!(
+        s,
+        "grid       {} frequencies, {} to {} Hz",
+        grid.len(),
+        grid[0],
+        grid[grid.len() - 1]
+    );
+    if study.defects.list.is_empty() {
+        let _ = writeln!(s, "defects    none (a perfect installation)");
+    }
+    for d in &study.defects.list {
+        let random = if d.distribution.is_random() {
+            "random  "
+        } else {
+            "constant"
+        };
+        let _ = writeln!(
+            s,
+            "defect     {:<10} {random} {} [SI: {} {}]",
+            d.factor.key(),
+            d.written,
+            d.distribution.describe(),
+            d.factor.kind().si_unit()
+        );
+    }
+    match study.kind {
+        StudyKind::Point => {
+            let _ = writeln!(
+                s,
+                "computes   the estimate error at every grid frequency for the nominal values"
+            );
+        }
+        StudyKind::Sweep => {
+            for c in &study.sweeps {
+                let _ = writeln!(
+                    s,
+                    "sweep      {}: {} over {} values",
+                    c.name,
+                    c.factor.key(),
+                    c.values.len()
+                );
+            }
+            let _ = writeln!(
+                s,
+                "writes     {}/sweep.parquet and {} plots",
+                study.outputs.dir.display(),
+                study.plots.len()
+            );
+        }
+        StudyKind::MonteCarlo | StudyKind::Allocate => {
+            let spec = &study.spec;
+            let samples = match study.sampling.samples {
+                Samples::Fixed(n) => format!("{n} samples"),
+                Samples::Auto { half_width, max } => {
+                    format!("auto (until the yield's half-width ≤ {half_width}, at most {max})")
+                }
+            };
+            let _ = writeln!(
+                s,
+                "sampling   {samples}, design {:?}, seed {}, {} random factors",
+                study.sampling.design,
+                study.sampling.seed,
+                study.defects.random().len()
+            );
+            let _ = writeln!(
+                s,
+                "spec       {} error ≤ {} {} over {}–{} Hz with probability {}",
+                spec.metric.name(),
+                spec.max_error,
+                spec.metric.unit(),
+                spec.band_hz.0,
+                spec.band_hz.1,
+                spec.probability
+            );
+            if let Samples::Fixed(n) = study.sampling.samples {
+                let _ = writeln!(
+                    s,
+                    "evaluates  {:.3e} (sample, frequency) pairs",
+                    n as f64 * grid.len() as f64
+                );
+            }
+            let _ = writeln!(s, "writes     into {}", study.outputs.dir.display());
+        }
+    }
+    s
+}

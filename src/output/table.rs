@@ -1,0 +1,145 @@
+//! A small columnar table and its parquet (polars) and CSV writers.
+
+use super::files::write_atomically;
+use crate::error::{Error, Result};
+use polars::prelude::{Column as PlColumn, DataFrame, KeyValueMetadata, ParquetWriter};
+use std::io::Write;
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Column {
+    F64(Vec<f64>),
+    U64(Vec<u64>),
+    Bool(Vec<bool>),
+    Str(Vec<String>),
+}
+
+impl Column {
+    pub fn len(&self) -> usize {
+        match self {
+            Column::F64(v) => v.len(),
+            Column::U64(v) => v.len(),
+            Column::Bool(v) => v.len(),
+            Column::Str(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn cell(&self, i: usize) -> String {
+        match self {
+            Column::F64(v) => format!("{:e}", v[i]),
+            Column::U64(v) => v[i].to_string(),
+            Column::Bool(v) => v[i].to_string(),
+            Column::Str(v) => csv_quote(&v[i]),
+        }
+    }
+}
+
+fn csv_quote(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Named columns of equal length, each with its unit.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    pub columns: Vec<(String, String, Column)>,
+}
+
+impl Table {
+    pub fn new() -> Self {
+        Table::default()
+    }
+
+    /// Add a column; `unit` is recorded in the file's metadata ("" for none).
+    pub fn push(&mut self, name: &str, unit: &str, column: Column) -> &mut Self {
+        self.columns
+            .push((name.to_string(), unit.to_string(), column));
+        self
+    }
+
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, |c| c.2.len())
+    }
+
+    pub fn column(&self, name: &str) -> Option<&Column> {
+        self.columns.iter().find(|c| c.0 == name).map(|c| &c.2)
+    }
+
+    fn check(&self, path: &Path) -> Result<()> {
+        let n = self.rows();
+        if let Some(c) = self.columns.iter().find(|c| c.2.len() != n) {
+            return Err(Error::output(
+                path,
+                format!("column {} has {} rows, expected {n}", c.0, c.2.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Write as parquet; the units go into the key-value metadata as JSON.
+    pub fn write_parquet(&self, path: &Path) -> Result<()> {
+        self.check(path)?;
+        let columns: Vec<PlColumn> = self
+            .columns
+            .iter()
+            .map(|(name, _, c)| match c {
+                Column::F64(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
+                Column::U64(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
+                Column::Bool(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
+                Column::Str(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
+            })
+            .collect();
+        let mut frame = DataFrame::new(self.rows(), columns).map_err(|e| Error::output(path, e))?;
+        let units: serde_json::Map<String, serde_json::Value> = self
+            .columns
+            .iter()
+            .map(|(n, u, _)| (n.clone(), serde_json::Value::String(u.clone())))
+            .collect();
+        let metadata = KeyValueMetadata::from_static(vec![(
+            "gyrotol.units".to_string(),
+            serde_json::Value::Object(units).to_string(),
+        )]);
+        write_atomically(path, |file| {
+            ParquetWriter::new(file)
+                .with_key_value_metadata(Some(metadata))
+                .finish(&mut frame)
+                .map(|_| ())
+                .map_err(std::io::Error::other)
+        })
+    }
+
+    pub fn write_csv(&self, path: &Path) -> Result<()> {
+        self.check(path)?;
+        write_atomically(path, |file| {
+            let mut w = std::io::BufWriter::new(file);
+            let header: Vec<String> = self.columns.iter().map(|c| csv_quote(&c.0)).collect();
+            writeln!(w, "{}", header.join(","))?;
+            for i in 0..self.rows() {
+                let row: Vec<String> = self.columns.iter().map(|c| c.2.cell(i)).collect();
+                writeln!(w, "{}", row.join(","))?;
+            }
+            w.flush()
+        })
+    }
+
+    /// By extension: `.parquet` or `.csv`.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("parquet") => self.write_parquet(path),
+            Some("csv") => self.write_csv(path),
+            _ => Err(Error::invalid(
+                "command line",
+                "--out",
+                path.display().to_string(),
+                "the output file must end in .parquet or .csv",
+            )),
+        }
+    }
+}

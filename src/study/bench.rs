@@ -1,0 +1,154 @@
+//! `[bench]`: axis, amplitude, cross-axis motion, Earth rate.
+
+use super::raw::{AxisName, RawBench, RawCrossAxis, UpName};
+use super::source::Source;
+use crate::error::{Error, Result};
+use crate::model::bench::{Axis, Bench, CrossAxis, EarthRate, Up};
+use crate::model::C64;
+use crate::units::Kind;
+
+pub fn bench(raw: &RawBench, source: &Source) -> Result<Bench> {
+    let mut bench = Bench::paper();
+    bench.axis = match (raw.axis, raw.up) {
+        (None | Some(AxisName::Vertical), None) => Axis::Vertical,
+        (None | Some(AxisName::Vertical), Some(_)) => {
+            return Err(Error::invalid(
+                source.name(),
+                "bench.up",
+                "(given)",
+                "`up` applies to a horizontal axis only; set axis = \"horizontal\"",
+            ))
+        }
+        (Some(AxisName::Horizontal), None) => return Err(Error::invalid(
+            source.name(),
+            "bench.up",
+            "(missing)",
+            "a horizontal axis needs `up = \"spin\"` or `up = \"y\"`: which nominal axis points up",
+        )),
+        (Some(AxisName::Horizontal), Some(UpName::Spin)) => Axis::Horizontal { up: Up::SpinAxis },
+        (Some(AxisName::Horizontal), Some(UpName::Y)) => Axis::Horizontal { up: Up::Y },
+    };
+    if let Some(q) = &raw.amplitude {
+        let a = source.si("bench.amplitude", q, Kind::AngularRate)?;
+        if a <= 0.0 {
+            return Err(source.invalid(
+                Some(q.span()),
+                "bench.amplitude",
+                q.get_ref(),
+                "must be positive",
+            ));
+        }
+        bench.amplitude = a;
+    }
+    if let Some(c) = &raw.cross_axis {
+        bench.cross_axis = cross_axis(c, source)?;
+    }
+    bench.earth = match (&raw.latitude, &raw.azimuth) {
+        (None, None) => None,
+        (Some(lat), az) => {
+            let latitude = source.si("bench.latitude", lat, Kind::Angle)?;
+            if latitude.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
+                return Err(source.invalid(
+                    Some(lat.span()),
+                    "bench.latitude",
+                    lat.get_ref(),
+                    "must lie within ±90 deg",
+                ));
+            }
+            let azimuth = match az {
+                Some(q) => source.si("bench.azimuth", q, Kind::Angle)?,
+                None => 0.0,
+            };
+            Some(EarthRate { latitude, azimuth })
+        }
+        (None, Some(q)) => {
+            return Err(source.invalid(
+                Some(q.span()),
+                "bench.azimuth",
+                q.get_ref(),
+                "the Earth rate needs `latitude` too",
+            ))
+        }
+    };
+    Ok(bench)
+}
+
+fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
+    let key = "bench.cross_axis";
+    match (&raw.magnitude, &raw.table_hz) {
+        (Some(m), None) => {
+            if raw.table_magnitude.is_some() || raw.table_phase.is_some() {
+                return Err(Error::invalid(
+                    source.name(),
+                    key,
+                    "(both)",
+                    "give `magnitude`/`phase` or a table, not both",
+                ));
+            }
+            let mag = source.si(&format!("{key}.magnitude"), m, Kind::Dimensionless)?;
+            let phase = match &raw.phase {
+                Some(p) => source.si(&format!("{key}.phase"), p, Kind::Angle)?,
+                None => 0.0,
+            };
+            Ok(CrossAxis::Constant(C64::from_polar(mag, phase)))
+        }
+        (None, Some(hz)) => {
+            let freqs = hz.get_ref().clone();
+            let mags = raw.table_magnitude.as_deref().unwrap_or(&[]);
+            if freqs.is_empty() || mags.len() != freqs.len() {
+                return Err(source.invalid(
+                    Some(hz.span()),
+                    &format!("{key}.table_hz"),
+                    format!("{freqs:?}"),
+                    "needs table_magnitude (and optionally table_phase) with one entry per frequency",
+                ));
+            }
+            if freqs.windows(2).any(|w| w[1] <= w[0]) || freqs[0] <= 0.0 {
+                return Err(source.invalid(
+                    Some(hz.span()),
+                    &format!("{key}.table_hz"),
+                    format!("{freqs:?}"),
+                    "frequencies must be positive and strictly ascending",
+                ));
+            }
+            let phases = raw.table_phase.as_deref().unwrap_or(&[]);
+            if !phases.is_empty() && phases.len() != freqs.len() {
+                return Err(source.invalid(
+                    Some(hz.span()),
+                    &format!("{key}.table_phase"),
+                    phases.len(),
+                    "needs one entry per frequency",
+                ));
+            }
+            let mut value = Vec::with_capacity(freqs.len());
+            for (i, m) in mags.iter().enumerate() {
+                let mag = source.si(
+                    &format!("{key}.table_magnitude[{i}]"),
+                    m,
+                    Kind::Dimensionless,
+                )?;
+                let phase = match phases.get(i) {
+                    Some(p) => source.si(&format!("{key}.table_phase[{i}]"), p, Kind::Angle)?,
+                    None => 0.0,
+                };
+                value.push(C64::from_polar(mag, phase));
+            }
+            Ok(CrossAxis::Table {
+                freq_hz: freqs,
+                value,
+            })
+        }
+        (Some(_), Some(_)) => Err(Error::invalid(
+            source.name(),
+            key,
+            "(both)",
+            "give `magnitude`/`phase` or a table, not both",
+        )),
+        (None, None) => Err(Error::invalid(
+            source.name(),
+            key,
+            "(empty)",
+            "needs `magnitude` (and `phase`) or `table_hz` with `table_magnitude`",
+        )),
+    }
+}

@@ -1,0 +1,377 @@
+//! `[defects]`: each factor as a value or a distribution, in SI units.
+
+use super::raw::{DistName, RawBench, RawDistribution, RawFactor, RawQuantity, Q};
+use super::source::Source;
+use crate::error::{Error, Result};
+use crate::model::factors::{Factor, Factors};
+use crate::model::gyro::Gyro;
+use crate::sampling::distributions::{
+    Distribution, DistributionError, LogNormal, Normal, Triangular, TruncatedNormal, Uniform,
+};
+
+use std::collections::BTreeMap;
+use toml::Spanned;
+
+/// One factor of a study and how it varies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Defect {
+    pub factor: Factor,
+    /// In the factor's own SI unit (Δz in m, σ_z in rad/s per g, …).
+    pub distribution: Distribution,
+    /// As written in the study, for reports.
+    pub written: String,
+}
+
+/// The study's factors in canonical order; absent factors are 0.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Defects {
+    pub list: Vec<Defect>,
+}
+
+impl Defects {
+    pub fn get(&self, factor: Factor) -> Option<&Defect> {
+        self.list.iter().find(|d| d.factor == factor)
+    }
+
+    /// The factors that vary, each one design dimension, in canonical order.
+    pub fn random(&self) -> Vec<&Defect> {
+        self.list
+            .iter()
+            .filter(|d| d.distribution.is_random())
+            .collect()
+    }
+
+    /// Set (or replace) a factor, dropping its other form (Δz ↔ σ_z).
+    pub fn set(&mut self, factor: Factor, distribution: Distribution, written: String) {
+        self.list
+            .retain(|d| d.factor != factor && Some(d.factor) != factor.alternative());
+        self.list.push(Defect {
+            factor,
+            distribution,
+            written,
+        });
+        self.list.sort_by_key(|d| d.factor);
+    }
+
+    /// Every factor at its nominal value (constants, and distribution centres).
+    pub fn nominal(&self, gyro: &Gyro) -> Factors {
+        let mut f = Factors::default();
+        for d in &self.list {
+            d.factor.apply(&mut f, d.distribution.center(), gyro);
+        }
+        f
+    }
+}
+
+pub fn defects(
+    raw: Option<&BTreeMap<String, Spanned<RawFactor>>>,
+    bench: &RawBench,
+    source: &Source,
+) -> Result<Defects> {
+    let mut out = Defects::default();
+    for (key, value) in raw.into_iter().flatten() {
+        let Some(factor) = Factor::from_key(key) else {
+            let accepted: Vec<&str> = Factor::ALL.iter().map(|f| f.key()).collect();
+            return Err(source.invalid(
+                Some(value.span()),
+                &format!("defects.{key}"),
+                "…",
+                format!("unknown factor `{key}` (accepted: {})", accepted.join(", ")),
+            ));
+        };
+        if let Some(other) = factor.alternative() {
+            if raw.is_some_and(|r| r.contains_key(other.key())) && factor > other {
+                return Err(source.invalid(
+                    Some(value.span()),
+                    &format!("defects.{key}"),
+                    "…",
+                    format!(
+                        "give `{}` or `{key}`, not both: they are the same factor",
+                        other.key()
+                    ),
+                ));
+            }
+        }
+        let full_key = format!("defects.{key}");
+        let (distribution, written) = match value.get_ref() {
+            RawFactor::Value(q) => {
+                let spanned = Spanned::new(value.span(), q.clone());
+                let v = source.si(&full_key, &spanned, factor.kind())?;
+                (Distribution::constant(v), q.to_string())
+            }
+            RawFactor::Distribution(d) => (
+                distribution(d, factor, &full_key, value.span(), source)?,
+                describe_raw(d),
+            ),
+        };
+        check_support(factor, &distribution, &full_key, value, source)?;
+        out.set(factor, distribution, written);
+    }
+    for (factor, q) in [(Factor::Kappa, &bench.kappa), (Factor::Tau, &bench.tau)] {
+        let Some(q) = q else { continue };
+        let key = format!("bench.{}", factor.key());
+        if out.get(factor).is_some() {
+            return Err(source.invalid(
+                Some(q.span()),
+                &key,
+                q.get_ref(),
+                format!(
+                    "also given as defects.{}: give it in one place",
+                    factor.key()
+                ),
+            ));
+        }
+        let v = source.si(&key, q, factor.kind())?;
+        let d = Distribution::constant(v);
+        check_support(factor, &d, &key, q, source)?;
+        out.set(factor, d, q.get_ref().to_string());
+    }
+    Ok(out)
+}
+
+/// d is a distance (its direction is ψ); 1 + κ must stay positive.
+fn check_support<T>(
+    factor: Factor,
+    d: &Distribution,
+    key: &str,
+    at: &Spanned<T>,
+    source: &Source,
+) -> Result<()> {
+    let (low, _) = support(d);
+    let bad = match factor {
+        Factor::D if low < 0.0 => Some(
+            "d is a distance and must not be negative (its direction is the azimuth psi); \
+             use a distribution on [0, ∞) such as uniform with min = \"0 mm\", truncated_normal or lognormal",
+        ),
+        Factor::Kappa if low <= -1.0 => Some("the reference gain 1 + kappa must stay positive"),
+        _ => None,
+    };
+    match bad {
+        Some(reason) => Err(source.invalid(Some(at.span()), key, d.describe(), reason)),
+        None => Ok(()),
+    }
+}
+
+fn support(d: &Distribution) -> (f64, f64) {
+    match d {
+        Distribution::Normal(_) => (f64::NEG_INFINITY, f64::INFINITY),
+        Distribution::LogNormal(_) => (0.0, f64::INFINITY),
+        other => other.bounds(),
+    }
+}
+
+fn describe_raw(d: &RawDistribution) -> String {
+    let mut parts = Vec::new();
+    let name = d
+        .dist
+        .map(|n| format!("{n:?}").to_lowercase())
+        .unwrap_or_default();
+    if !name.is_empty() {
+        parts.push(format!("dist = {name}"));
+    }
+    let fields: [(&str, &Option<Q>); 9] = [
+        ("value", &d.value),
+        ("min", &d.min),
+        ("mode", &d.mode),
+        ("max", &d.max),
+        ("mean", &d.mean),
+        ("sd", &d.sd),
+        ("median", &d.median),
+        ("tol", &d.tol),
+        ("nominal", &d.nominal),
+    ];
+    for (k, v) in fields {
+        if let Some(v) = v {
+            parts.push(format!("{k} = {}", v.get_ref()));
+        }
+    }
+    if let Some(s) = &d.sigma {
+        parts.push(format!("sigma = {}", s.get_ref()));
+    }
+    format!("{{ {} }}", parts.join(", "))
+}
+
+fn distribution(
+    d: &RawDistribution,
+    factor: Factor,
+    key: &str,
+    span: std::ops::Range<usize>,
+    source: &Source,
+) -> Result<Distribution> {
+    let kind = factor.kind();
+    let get = |name: &str, q: &Option<Q>| -> Result<Option<f64>> {
+        q.as_ref()
+            .map(|q| source.si(&format!("{key}.{name}"), q, kind))
+            .transpose()
+    };
+    let present: Vec<&str> = [
+        ("value", d.value.is_some()),
+        ("min", d.min.is_some()),
+        ("max", d.max.is_some()),
+        ("mean", d.mean.is_some()),
+        ("sd", d.sd.is_some()),
+        ("mode", d.mode.is_some()),
+        ("median", d.median.is_some()),
+        ("sigma", d.sigma.is_some()),
+        ("tol", d.tol.is_some()),
+        ("nominal", d.nominal.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(k, p)| p.then_some(k))
+    .collect();
+    let name = match d.dist {
+        Some(n) => n,
+        None if present == ["value"] => DistName::Constant,
+        None => {
+            return Err(source.invalid(
+                Some(span),
+                &format!("{key}.dist"),
+                "(missing)",
+                "name the distribution: dist = \"constant\", \"uniform\", \"normal\", \
+                 \"truncated_normal\", \"triangular\" or \"lognormal\"",
+            ))
+        }
+    };
+    let tolerance_form = d.tol.is_some();
+    let allowed: &[&str] = match (name, tolerance_form) {
+        (DistName::Constant, _) => &["value"],
+        (DistName::Uniform, true) | (DistName::Normal, true) => &["tol", "nominal"],
+        (DistName::Uniform, false) => &["min", "max"],
+        (DistName::Normal, false) => &["mean", "sd"],
+        (DistName::TruncatedNormal, _) => &["mean", "sd", "min", "max"],
+        (DistName::Triangular, _) => &["min", "mode", "max"],
+        (DistName::Lognormal, _) => {
+            if d.median.is_some() || d.sigma.is_some() {
+                &["median", "sigma"]
+            } else {
+                &["mean", "sd"]
+            }
+        }
+    };
+    let dist_name = format!("{name:?}").to_lowercase();
+    if let Some(extra) = present.iter().find(|k| !allowed.contains(k)) {
+        return Err(source.invalid(
+            Some(span),
+            &format!("{key}.{extra}"),
+            "…",
+            format!(
+                "does not apply to dist = \"{dist_name}\", which takes {}",
+                allowed.join(", ")
+            ),
+        ));
+    }
+    if let Some(missing) = allowed
+        .iter()
+        .find(|k| !present.contains(k) && **k != "nominal")
+    {
+        return Err(source.invalid(
+            Some(span),
+            &format!("{key}.{missing}"),
+            "(missing)",
+            format!("dist = \"{dist_name}\" needs {}", allowed.join(", ")),
+        ));
+    }
+    let need = |name: &str, v: Option<f64>| {
+        v.ok_or_else(|| {
+            Error::invalid(
+                source.at(Some(span.clone())),
+                format!("{key}.{name}"),
+                "(missing)",
+                "required",
+            )
+        })
+    };
+    let result = match name {
+        DistName::Constant => Ok(Distribution::constant(need(
+            "value",
+            get("value", &d.value)?,
+        )?)),
+        DistName::Uniform if tolerance_form => {
+            let nominal = get("nominal", &d.nominal)?.unwrap_or(0.0);
+            Uniform::tolerance(nominal, need("tol", get("tol", &d.tol)?)?)
+                .map(Distribution::Uniform)
+        }
+        DistName::Normal if tolerance_form => {
+            let nominal = get("nominal", &d.nominal)?.unwrap_or(0.0);
+            Normal::tolerance(nominal, need("tol", get("tol", &d.tol)?)?).map(Distribution::Normal)
+        }
+        DistName::Uniform => Uniform::new(
+            need("min", get("min", &d.min)?)?,
+            need("max", get("max", &d.max)?)?,
+        )
+        .map(Distribution::Uniform),
+        DistName::Normal => Normal::new(
+            need("mean", get("mean", &d.mean)?)?,
+            need("sd", get("sd", &d.sd)?)?,
+        )
+        .map(Distribution::Normal),
+        DistName::TruncatedNormal => TruncatedNormal::new(
+            need("mean", get("mean", &d.mean)?)?,
+            need("sd", get("sd", &d.sd)?)?,
+            need("min", get("min", &d.min)?)?,
+            need("max", get("max", &d.max)?)?,
+        )
+        .map(Distribution::TruncatedNormal),
+        DistName::Triangular => Triangular::new(
+            need("min", get("min", &d.min)?)?,
+            need("mode", get("mode", &d.mode)?)?,
+            need("max", get("max", &d.max)?)?,
+        )
+        .map(Distribution::Triangular),
+        DistName::Lognormal => if let Some(sigma) = &d.sigma {
+            LogNormal::new(need("median", get("median", &d.median)?)?, *sigma.get_ref())
+        } else {
+            LogNormal::from_mean_sd(
+                need("mean", get("mean", &d.mean)?)?,
+                need("sd", get("sd", &d.sd)?)?,
+            )
+        }
+        .map(Distribution::LogNormal),
+    };
+    result.map_err(|e| {
+        let field = match &e {
+            DistributionError::NotFinite(n)
+            | DistributionError::Negative(n)
+            | DistributionError::NotPositive(n) => n.to_string(),
+            DistributionError::MinAboveMax | DistributionError::EmptyTruncation => "min".into(),
+            DistributionError::ModeOutside => "mode".into(),
+        };
+        let field_q = match field.as_str() {
+            "min" => &d.min,
+            "max" => &d.max,
+            "mean" => &d.mean,
+            "sd" => &d.sd,
+            "mode" => &d.mode,
+            "median" => &d.median,
+            "tol" => &d.tol,
+            _ => &None,
+        };
+        let (at, value) = match field_q {
+            Some(q) => (Some(q.span()), q.get_ref().to_string()),
+            None => (
+                Some(span.clone()),
+                match (&d.sigma, field.as_str()) {
+                    (Some(s), "sigma") => s.get_ref().to_string(),
+                    _ => "…".into(),
+                },
+            ),
+        };
+        let reason = match e {
+            DistributionError::MinAboveMax => format!(
+                "min must not exceed max ({} > {})",
+                show(&d.min),
+                show(&d.max)
+            ),
+            other => other.to_string(),
+        };
+        source.invalid(at, &format!("{key}.{field}"), value, reason)
+    })
+}
+
+fn show(q: &Option<Q>) -> String {
+    match q.as_ref().map(|q| q.get_ref()) {
+        Some(RawQuantity::Text(t)) => t.clone(),
+        Some(RawQuantity::Number(x)) => x.to_string(),
+        None => "?".into(),
+    }
+}

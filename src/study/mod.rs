@@ -1,0 +1,116 @@
+//! Study files: the TOML schema, its validation into a [`Study`] with SI units,
+//! and the MG-4 preset.
+
+mod bench;
+mod defects;
+pub mod grid;
+mod gyro;
+pub mod raw;
+mod settings;
+pub mod source;
+mod sweep;
+
+pub use defects::{Defect, Defects};
+pub use raw::{BackendName, DesignName, PlotQuantity, StudyKind};
+pub use settings::{AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec};
+pub use source::Source;
+pub use sweep::{PlotSpec, SweepCase, SweepValue};
+
+use crate::error::{Error, Result};
+use crate::model::bench::Bench;
+use crate::model::gyro::Gyro;
+use std::path::Path;
+
+/// A validated study: every quantity in SI, every cross-check done.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub source: String,
+    pub name: String,
+    pub description: Option<String>,
+    pub kind: StudyKind,
+    pub gyro: Gyro,
+    pub bench: Bench,
+    /// Frequencies, Hz, ascending and positive.
+    pub grid: Vec<f64>,
+    pub defects: Defects,
+    pub sampling: Sampling,
+    pub backend: BackendName,
+    pub spec: Spec,
+    pub sweeps: Vec<SweepCase>,
+    pub plots: Vec<PlotSpec>,
+    pub outputs: Outputs,
+    pub allocation: AllocationSettings,
+    pub sensitivity: SensitivitySettings,
+}
+
+impl Study {
+    /// Read and validate a study file.
+    pub fn load(path: &Path) -> Result<Study> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "study".into());
+        Study::parse(&text, &path.display().to_string(), &stem)
+    }
+
+    /// Validate study text; `name` is used in messages, `stem` for the default output dir.
+    pub fn parse(text: &str, name: &str, stem: &str) -> Result<Study> {
+        let source = Source::file(name, text);
+        let raw: raw::RawStudy = toml::from_str(text).map_err(|e| Error::Syntax {
+            location: source.at(e.span()),
+            message: e.message().to_string(),
+        })?;
+        Study::from_raw(raw, &source, stem)
+    }
+
+    /// The MG-4 on the paper's vertical bench, no defects: what `point` starts from.
+    pub fn default_point() -> Study {
+        let text = "[study]\nname = \"MG-4 point\"\nkind = \"point\"\n";
+        match Study::parse(text, "built-in MG-4 study", "point") {
+            Ok(study) => study,
+            Err(e) => unreachable!("the built-in study is valid: {e}"),
+        }
+    }
+
+    fn from_raw(raw: raw::RawStudy, source: &Source, stem: &str) -> Result<Study> {
+        let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
+        let raw_bench = raw.bench.unwrap_or_default();
+        let bench = bench::bench(&raw_bench, source)?;
+        let grid = grid::grid(raw.grid.as_ref(), source)?;
+        let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
+        let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
+        let sampling = settings::sampling(&raw.study, source)?;
+        let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
+        let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
+        let plots = sweep::plots(raw.plot.as_deref().unwrap_or(&[]), &sweeps, source)?;
+        let allocation = settings::allocation(raw.allocation.as_ref(), &defects, source)?;
+        let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
+        if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
+            return Err(Error::invalid(
+                source.name(),
+                "sweep",
+                "(none)",
+                "a study of kind \"sweep\" needs at least one [[sweep]] case",
+            ));
+        }
+        Ok(Study {
+            source: source.name().to_string(),
+            name: raw.study.name,
+            description: raw.study.description,
+            kind: raw.study.kind,
+            gyro,
+            bench,
+            grid,
+            defects,
+            sampling,
+            backend: raw.study.backend.unwrap_or_default(),
+            spec,
+            sweeps,
+            plots,
+            outputs,
+            allocation,
+            sensitivity,
+        })
+    }
+}

@@ -1,0 +1,485 @@
+//! The study file as written: serde structures that refuse unknown keys, with
+//! spans kept on every quantity so that messages can point at the line.
+
+use crate::model::metrics::Metric;
+use serde::de::{self, MapAccess, Visitor};
+use serde::{Deserialize, Deserializer};
+use std::collections::BTreeMap;
+use std::fmt;
+use toml::Spanned;
+
+pub type Q = Spanned<RawQuantity>;
+
+/// A quantity as written: `"5 deg"` or a bare number.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawQuantity {
+    Text(String),
+    Number(f64),
+}
+
+impl fmt::Display for RawQuantity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RawQuantity::Text(s) => write!(f, "\"{s}\""),
+            RawQuantity::Number(x) => write!(f, "{x}"),
+        }
+    }
+}
+
+struct QuantityVisitor;
+
+impl<'de> Visitor<'de> for QuantityVisitor {
+    type Value = RawQuantity;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "a quantity such as \"5 deg\" or a number")
+    }
+    fn visit_str<E: de::Error>(self, s: &str) -> Result<RawQuantity, E> {
+        Ok(RawQuantity::Text(s.to_string()))
+    }
+    fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawQuantity, E> {
+        Ok(RawQuantity::Number(x))
+    }
+    fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawQuantity, E> {
+        Ok(RawQuantity::Number(x as f64))
+    }
+    fn visit_u64<E: de::Error>(self, x: u64) -> Result<RawQuantity, E> {
+        Ok(RawQuantity::Number(x as f64))
+    }
+}
+
+impl<'de> Deserialize<'de> for RawQuantity {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(QuantityVisitor)
+    }
+}
+
+/// A count: an integer, or a float with an integral value such as 1e6.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RawCount(pub u64);
+
+impl<'de> Deserialize<'de> for RawCount {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawCount;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a whole number such as 1000000 or 1e6")
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawCount, E> {
+                u64::try_from(x)
+                    .map(RawCount)
+                    .map_err(|_| E::custom(format!("{x} is negative")))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<RawCount, E> {
+                Ok(RawCount(x))
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawCount, E> {
+                if x >= 0.0 && x.fract() == 0.0 && x < 1.8e19 {
+                    Ok(RawCount(x as u64))
+                } else {
+                    Err(E::custom(format!("{x} is not a whole number")))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `samples = 1000000` or `samples = "auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RawSamples {
+    Count(u64),
+    Auto,
+}
+
+impl<'de> Deserialize<'de> for RawSamples {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawSamples;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a whole number of samples or \"auto\"")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawSamples, E> {
+                if s == "auto" {
+                    Ok(RawSamples::Auto)
+                } else {
+                    Err(E::custom(format!(
+                        "\"{s}\" is neither a number nor \"auto\""
+                    )))
+                }
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawSamples, E> {
+                RawCount::deserialize(de::value::I64Deserializer::<E>::new(x))
+                    .map(|c| RawSamples::Count(c.0))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<RawSamples, E> {
+                Ok(RawSamples::Count(x))
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawSamples, E> {
+                RawCount::deserialize(de::value::F64Deserializer::<E>::new(x))
+                    .map(|c| RawSamples::Count(c.0))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyKind {
+    /// One combination of factor values (what `gyrotol point` evaluates).
+    Point,
+    /// The paper's method: one factor at a time over a list of values.
+    Sweep,
+    MonteCarlo,
+    Allocate,
+}
+
+impl StudyKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyKind::Point => "point",
+            StudyKind::Sweep => "sweep",
+            StudyKind::MonteCarlo => "monte_carlo",
+            StudyKind::Allocate => "allocate",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DesignName {
+    #[default]
+    Mc,
+    Lhs,
+    Sobol,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendName {
+    #[default]
+    Auto,
+    Gpu,
+    Cpu,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHeader {
+    pub name: String,
+    pub kind: StudyKind,
+    pub description: Option<String>,
+    pub samples: Option<Spanned<RawSamples>>,
+    pub seed: Option<u64>,
+    pub design: Option<DesignName>,
+    pub backend: Option<BackendName>,
+    /// With `samples = "auto"`: stop when the headline yield's 95 % half-width is this small.
+    pub half_width: Option<Spanned<f64>>,
+    /// With `samples = "auto"`: the most samples to draw.
+    pub max_samples: Option<Spanned<RawCount>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum PresetName {
+    #[serde(rename = "MG-4")]
+    Mg4,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGyro {
+    pub preset: Option<PresetName>,
+    pub angular_momentum: Option<Q>,
+    pub inertia: Option<Q>,
+    pub rotor_mass: Option<Q>,
+    pub range: Option<Q>,
+    #[serde(rename = "loop")]
+    pub loop_both: Option<RawLoop>,
+    pub loop_x: Option<RawLoop>,
+    pub loop_y: Option<RawLoop>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CoefficientOrder {
+    Ascending,
+    Descending,
+}
+
+/// A zero or pole: `56` or `"56 Hz"` (real), or `{ freq = "190 Hz", damping = 0.47 }`.
+#[derive(Debug, Clone)]
+pub enum RawCorner {
+    Real(RawQuantity),
+    Pair { freq: Q, damping: Spanned<f64> },
+}
+
+impl<'de> Deserialize<'de> for RawCorner {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawCorner;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(
+                    f,
+                    "a frequency such as \"56 Hz\" or {{ freq = \"190 Hz\", damping = 0.47 }}"
+                )
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawCorner, E> {
+                QuantityVisitor.visit_str(s).map(RawCorner::Real)
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawCorner, E> {
+                Ok(RawCorner::Real(RawQuantity::Number(x)))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawCorner, E> {
+                Ok(RawCorner::Real(RawQuantity::Number(x as f64)))
+            }
+            fn visit_map<M: MapAccess<'de>>(self, m: M) -> Result<RawCorner, M::Error> {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct Pair {
+                    freq: Q,
+                    damping: Spanned<f64>,
+                }
+                let p = Pair::deserialize(de::value::MapAccessDeserializer::new(m))?;
+                Ok(RawCorner::Pair {
+                    freq: p.freq,
+                    damping: p.damping,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawLoop {
+    /// K, s⁻¹.
+    pub gain: Option<Q>,
+    /// The MG-4 form: lag corner, filter corner and damping.
+    pub lag: Option<Q>,
+    pub filter: Option<Q>,
+    pub filter_damping: Option<Spanned<f64>>,
+    /// A rational w(s): coefficients in s, SI, in the stated order.
+    pub numerator: Option<Spanned<Vec<f64>>>,
+    pub denominator: Option<Spanned<Vec<f64>>>,
+    pub coefficients: Option<CoefficientOrder>,
+    /// Zeros and poles in Hz, unity DC gain.
+    pub zeros: Option<Spanned<Vec<RawCorner>>>,
+    pub poles: Option<Spanned<Vec<RawCorner>>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxisName {
+    Vertical,
+    Horizontal,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UpName {
+    Spin,
+    Y,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCrossAxis {
+    pub magnitude: Option<Q>,
+    pub phase: Option<Q>,
+    pub table_hz: Option<Spanned<Vec<f64>>>,
+    pub table_magnitude: Option<Vec<Q>>,
+    pub table_phase: Option<Vec<Q>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawBench {
+    pub axis: Option<AxisName>,
+    pub up: Option<UpName>,
+    pub amplitude: Option<Q>,
+    pub kappa: Option<Q>,
+    pub tau: Option<Q>,
+    pub cross_axis: Option<RawCrossAxis>,
+    pub latitude: Option<Q>,
+    pub azimuth: Option<Q>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Spacing {
+    Linear,
+    Log,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawGrid {
+    pub start: Option<Q>,
+    pub stop: Option<Q>,
+    pub points: Option<Spanned<RawCount>>,
+    pub spacing: Option<Spacing>,
+    pub hz: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DistName {
+    Constant,
+    Uniform,
+    Normal,
+    TruncatedNormal,
+    Triangular,
+    Lognormal,
+}
+
+/// A factor's distribution as written; which keys are needed depends on `dist`.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawDistribution {
+    pub dist: Option<DistName>,
+    pub value: Option<Q>,
+    pub min: Option<Q>,
+    pub max: Option<Q>,
+    pub mean: Option<Q>,
+    pub sd: Option<Q>,
+    pub mode: Option<Q>,
+    pub median: Option<Q>,
+    pub sigma: Option<Spanned<f64>>,
+    pub tol: Option<Q>,
+    pub nominal: Option<Q>,
+}
+
+/// A `[defects]` entry: a value, or a distribution table.
+#[derive(Debug)]
+pub enum RawFactor {
+    Value(RawQuantity),
+    Distribution(Box<RawDistribution>),
+}
+
+impl<'de> Deserialize<'de> for RawFactor {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawFactor;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(
+                    f,
+                    "a value such as \"5 deg\" or a distribution such as \
+                     {{ dist = \"uniform\", min = \"-5 deg\", max = \"5 deg\" }}"
+                )
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawFactor, E> {
+                QuantityVisitor.visit_str(s).map(RawFactor::Value)
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawFactor, E> {
+                Ok(RawFactor::Value(RawQuantity::Number(x)))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawFactor, E> {
+                Ok(RawFactor::Value(RawQuantity::Number(x as f64)))
+            }
+            fn visit_map<M: MapAccess<'de>>(self, m: M) -> Result<RawFactor, M::Error> {
+                RawDistribution::deserialize(de::value::MapAccessDeserializer::new(m))
+                    .map(|d| RawFactor::Distribution(Box::new(d)))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSpec {
+    pub metric: Option<Metric>,
+    pub max_error: Q,
+    pub band: Option<Spanned<Vec<Q>>>,
+    pub probability: Spanned<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSweep {
+    pub name: Option<String>,
+    pub factor: Spanned<String>,
+    pub values: Spanned<Vec<Q>>,
+    /// Values held for this case only, on top of `[defects]`.
+    pub set: Option<BTreeMap<String, Q>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlotQuantity {
+    /// |W_y0/W_xx| (the seed's Fig. 1).
+    TransferRatio,
+    /// |W_y0|, Re and Im (Fig. 3).
+    DynamicError,
+    ErrComplex,
+    ErrMagnitude,
+    ErrPhaseDeg,
+    /// |e_drift|·Ω0 in °/h (Fig. 7).
+    DriftDegH,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlot {
+    pub file: Spanned<String>,
+    pub title: Option<String>,
+    pub quantity: PlotQuantity,
+    pub cases: Option<Vec<Spanned<String>>>,
+    /// Frequencies at which each line's value is printed on the chart.
+    pub mark_hz: Option<Vec<f64>>,
+    /// Print each line's maximum and where it occurs.
+    pub mark_max: Option<bool>,
+    /// Logarithmic value axis.
+    pub log_y: Option<bool>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawOutputs {
+    pub dir: Option<String>,
+    /// How many samples `samples.parquet` keeps.
+    pub samples: Option<Spanned<RawCount>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawAllocation {
+    /// Cost weights w_i of holding each factor tighter (default 1).
+    pub weights: Option<BTreeMap<String, Spanned<f64>>>,
+    /// Samples per yield evaluation in the searches.
+    pub samples: Option<Spanned<RawCount>>,
+    /// Samples of the independent verification runs.
+    pub verify_samples: Option<Spanned<RawCount>>,
+    /// Relative bisection tolerance on each tolerance.
+    pub rel_tol: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawSensitivity {
+    /// Base samples N of the A and B matrices.
+    pub samples: Option<Spanned<RawCount>>,
+    /// Bootstrap resamples for the intervals.
+    pub bootstrap: Option<Spanned<RawCount>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStudy {
+    pub study: RawHeader,
+    pub gyro: Option<RawGyro>,
+    pub bench: Option<RawBench>,
+    pub grid: Option<RawGrid>,
+    pub defects: Option<BTreeMap<String, Spanned<RawFactor>>>,
+    pub spec: Option<RawSpec>,
+    pub sweep: Option<Vec<RawSweep>>,
+    pub plot: Option<Vec<RawPlot>>,
+    pub outputs: Option<RawOutputs>,
+    pub allocation: Option<RawAllocation>,
+    pub sensitivity: Option<RawSensitivity>,
+}

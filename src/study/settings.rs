@@ -1,0 +1,309 @@
+//! `[spec]`, sampling in `[study]`, `[outputs]`, `[allocation]`, `[sensitivity]`.
+
+use super::defects::Defects;
+use super::raw::{
+    DesignName, RawAllocation, RawHeader, RawOutputs, RawSamples, RawSensitivity, RawSpec,
+};
+use super::source::Source;
+use crate::error::Result;
+use crate::model::factors::Factor;
+use crate::model::metrics::Metric;
+use crate::units::Kind;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// What the measurement must achieve: metric ≤ max_error over the band, with probability.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spec {
+    pub metric: Metric,
+    /// In the metric's unit: a fraction (complex, magnitude) or degrees (phase).
+    pub max_error: f64,
+    pub band_hz: (f64, f64),
+    pub probability: f64,
+}
+
+pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec> {
+    let whole = (grid[0], grid[grid.len() - 1]);
+    let Some(raw) = raw else {
+        return Ok(Spec {
+            metric: Metric::Complex,
+            max_error: 0.05,
+            band_hz: whole,
+            probability: 0.9973,
+        });
+    };
+    let metric = raw.metric.unwrap_or_default();
+    let max_error = match metric {
+        Metric::Phase => source
+            .si("spec.max_error", &raw.max_error, Kind::Angle)?
+            .to_degrees(),
+        _ => source.si("spec.max_error", &raw.max_error, Kind::Dimensionless)?,
+    };
+    if !(max_error.is_finite() && max_error > 0.0) {
+        return Err(source.invalid(
+            Some(raw.max_error.span()),
+            "spec.max_error",
+            raw.max_error.get_ref(),
+            "must be positive",
+        ));
+    }
+    let p = *raw.probability.get_ref();
+    if !(p > 0.0 && p < 1.0) {
+        return Err(source.invalid(
+            Some(raw.probability.span()),
+            "spec.probability",
+            p,
+            "must lie strictly between 0 and 1",
+        ));
+    }
+    let band_hz = match &raw.band {
+        None => whole,
+        Some(band) => {
+            let list = band.get_ref();
+            if list.len() != 2 {
+                return Err(source.invalid(
+                    Some(band.span()),
+                    "spec.band",
+                    format!("{} values", list.len()),
+                    "give two frequencies: [low, high]",
+                ));
+            }
+            let lo = source.si("spec.band[0]", &list[0], Kind::Frequency)?;
+            let hi = source.si("spec.band[1]", &list[1], Kind::Frequency)?;
+            if lo.is_nan() || lo <= 0.0 || hi < lo {
+                return Err(source.invalid(
+                    Some(band.span()),
+                    "spec.band",
+                    format!("[{lo} Hz, {hi} Hz]"),
+                    "needs 0 < low ≤ high",
+                ));
+            }
+            if !grid.iter().any(|&f| f >= lo && f <= hi) {
+                return Err(source.invalid(
+                    Some(band.span()),
+                    "spec.band",
+                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!(
+                        "holds no grid frequency (the grid spans {} to {} Hz)",
+                        whole.0, whole.1
+                    ),
+                ));
+            }
+            (lo, hi)
+        }
+    };
+    Ok(Spec {
+        metric,
+        max_error,
+        band_hz,
+        probability: p,
+    })
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Samples {
+    Fixed(u64),
+    /// Draw until the headline yield's 95 % half-width ≤ `half_width`, at most `max`.
+    Auto {
+        half_width: f64,
+        max: u64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sampling {
+    pub samples: Samples,
+    pub seed: u64,
+    pub design: DesignName,
+}
+
+pub const DEFAULT_SEED: u64 = 2022;
+pub const DEFAULT_SAMPLES: u64 = 1_000_000;
+
+pub fn sampling(raw: &RawHeader, source: &Source) -> Result<Sampling> {
+    let half_width = match &raw.half_width {
+        Some(h) => {
+            let v = *h.get_ref();
+            if !(v > 0.0 && v < 0.5) {
+                return Err(source.invalid(
+                    Some(h.span()),
+                    "study.half_width",
+                    v,
+                    "must lie between 0 and 0.5",
+                ));
+            }
+            v
+        }
+        None => 1e-3,
+    };
+    let max = match &raw.max_samples {
+        Some(m) => {
+            if m.get_ref().0 == 0 {
+                return Err(source.invalid(
+                    Some(m.span()),
+                    "study.max_samples",
+                    0,
+                    "must be at least 1",
+                ));
+            }
+            m.get_ref().0
+        }
+        None => 100_000_000,
+    };
+    let samples = match raw.samples.as_ref().map(|s| (*s.get_ref(), s.span())) {
+        None => Samples::Fixed(DEFAULT_SAMPLES),
+        Some((RawSamples::Count(0), span)) => {
+            return Err(source.invalid(Some(span), "study.samples", 0, "must be at least 1"))
+        }
+        Some((RawSamples::Count(n), _)) => Samples::Fixed(n),
+        Some((RawSamples::Auto, _)) => Samples::Auto { half_width, max },
+    };
+    Ok(Sampling {
+        samples,
+        seed: raw.seed.unwrap_or(DEFAULT_SEED),
+        design: raw.design.unwrap_or_default(),
+    })
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outputs {
+    pub dir: PathBuf,
+    /// How many samples `samples.parquet` keeps.
+    pub samples: u64,
+}
+
+pub fn outputs(raw: Option<&RawOutputs>, stem: &str, source: &Source) -> Result<Outputs> {
+    let dir = raw
+        .and_then(|r| r.dir.clone())
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("results").join(stem));
+    let samples = match raw.and_then(|r| r.samples.as_ref()) {
+        Some(s) if s.get_ref().0 > 10_000_000 => {
+            return Err(source.invalid(
+                Some(s.span()),
+                "outputs.samples",
+                s.get_ref().0,
+                "keep at most 10000000 samples",
+            ))
+        }
+        Some(s) => s.get_ref().0,
+        None => 10_000,
+    };
+    Ok(Outputs { dir, samples })
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct AllocationSettings {
+    /// Cost weight per factor; factors not named weigh 1.
+    pub weights: BTreeMap<Factor, f64>,
+    pub samples: u64,
+    pub verify_samples: u64,
+    pub rel_tol: f64,
+}
+
+pub fn allocation(
+    raw: Option<&RawAllocation>,
+    defects: &Defects,
+    source: &Source,
+) -> Result<AllocationSettings> {
+    let raw_default = RawAllocation::default();
+    let raw = raw.unwrap_or(&raw_default);
+    let mut weights = BTreeMap::new();
+    for (key, w) in raw.weights.iter().flatten() {
+        let k = format!("allocation.weights.{key}");
+        let Some(factor) = Factor::from_key(key) else {
+            return Err(source.invalid(
+                Some(w.span()),
+                &k,
+                w.get_ref(),
+                format!("unknown factor `{key}`"),
+            ));
+        };
+        if !defects
+            .get(factor)
+            .is_some_and(|d| d.distribution.is_random())
+        {
+            return Err(source.invalid(
+                Some(w.span()),
+                &k,
+                w.get_ref(),
+                format!("`{key}` is not a random factor of this study"),
+            ));
+        }
+        let v = *w.get_ref();
+        if !(v.is_finite() && v > 0.0) {
+            return Err(source.invalid(Some(w.span()), &k, v, "weights must be positive"));
+        }
+        weights.insert(factor, v);
+    }
+    let count =
+        |key: &str, v: &Option<toml::Spanned<super::raw::RawCount>>, default: u64| -> Result<u64> {
+            match v {
+                Some(c) if c.get_ref().0 < 100 => Err(source.invalid(
+                    Some(c.span()),
+                    key,
+                    c.get_ref().0,
+                    "use at least 100 samples",
+                )),
+                Some(c) => Ok(c.get_ref().0),
+                None => Ok(default),
+            }
+        };
+    let rel_tol = match &raw.rel_tol {
+        Some(t) if !(*t.get_ref() > 0.0 && *t.get_ref() < 0.5) => {
+            return Err(source.invalid(
+                Some(t.span()),
+                "allocation.rel_tol",
+                t.get_ref(),
+                "must lie between 0 and 0.5",
+            ))
+        }
+        Some(t) => *t.get_ref(),
+        None => 0.01,
+    };
+    Ok(AllocationSettings {
+        weights,
+        samples: count("allocation.samples", &raw.samples, 20_000)?,
+        verify_samples: count("allocation.verify_samples", &raw.verify_samples, 200_000)?,
+        rel_tol,
+    })
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensitivitySettings {
+    /// Base samples N: the study evaluates N (k + 2) combinations.
+    pub samples: u64,
+    pub bootstrap: u64,
+}
+
+pub fn sensitivity(raw: Option<&RawSensitivity>, source: &Source) -> Result<SensitivitySettings> {
+    let mut s = SensitivitySettings {
+        samples: 8192,
+        bootstrap: 200,
+    };
+    if let Some(raw) = raw {
+        if let Some(n) = &raw.samples {
+            if n.get_ref().0 < 64 {
+                return Err(source.invalid(
+                    Some(n.span()),
+                    "sensitivity.samples",
+                    n.get_ref().0,
+                    "use at least 64 base samples",
+                ));
+            }
+            s.samples = n.get_ref().0;
+        }
+        if let Some(b) = &raw.bootstrap {
+            if !(10..=10_000).contains(&b.get_ref().0) {
+                return Err(source.invalid(
+                    Some(b.span()),
+                    "sensitivity.bootstrap",
+                    b.get_ref().0,
+                    "must be between 10 and 10000",
+                ));
+            }
+            s.bootstrap = b.get_ref().0;
+        }
+    }
+    Ok(s)
+}

@@ -1,0 +1,101 @@
+//! Where a value came from, for messages: `studies/x.toml:12:7` or `command line`.
+
+use super::raw::{RawQuantity, Q};
+use crate::error::Error;
+use crate::units::{self, Kind, Quantity};
+use std::ops::Range;
+
+#[derive(Debug, Clone)]
+pub struct Source {
+    name: String,
+    text: String,
+}
+
+impl Source {
+    pub fn file(name: impl Into<String>, text: impl Into<String>) -> Self {
+        Source {
+            name: name.into(),
+            text: text.into(),
+        }
+    }
+
+    pub fn command_line() -> Self {
+        Source {
+            name: "command line".into(),
+            text: String::new(),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// "file:line:column" for a byte span, or just the name without one.
+    pub fn at(&self, span: Option<Range<usize>>) -> String {
+        match span {
+            Some(span) if span.start <= self.text.len() && !self.text.is_empty() => {
+                let before = &self.text[..span.start];
+                let line = before.matches('\n').count() + 1;
+                let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!("{}:{line}:{column}", self.name)
+            }
+            _ => self.name.clone(),
+        }
+    }
+
+    pub fn invalid(
+        &self,
+        span: Option<Range<usize>>,
+        key: &str,
+        value: impl std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> Error {
+        Error::invalid(self.at(span), key, value.to_string(), reason)
+    }
+
+    /// A quantity of `kind` at `key`.
+    pub fn quantity(&self, key: &str, q: &Q, kind: Kind) -> Result<Quantity, Error> {
+        let span = Some(q.span());
+        match q.get_ref() {
+            RawQuantity::Text(text) => units::parse(text, kind)
+                .map_err(|e| self.invalid(span, key, q.get_ref(), e.to_string())),
+            RawQuantity::Number(x) => {
+                if *x == 0.0 || kind == Kind::Dimensionless {
+                    Ok(Quantity {
+                        si: *x,
+                        number: *x,
+                        unit: String::new(),
+                    })
+                } else {
+                    Err(self.invalid(
+                        span,
+                        key,
+                        x,
+                        format!(
+                            "needs a unit, written as a string such as \"{x} {}\" \
+                             (accepted units: {})",
+                            kind.accepted().split(',').next().unwrap_or(""),
+                            kind.accepted()
+                        ),
+                    ))
+                }
+            }
+        }
+    }
+
+    pub fn si(&self, key: &str, q: &Q, kind: Kind) -> Result<f64, Error> {
+        self.quantity(key, q, kind).map(|q| q.si)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column() {
+        let s = Source::file("a.toml", "x = 1\ny = 2\n");
+        assert_eq!(s.at(Some(10..11)), "a.toml:2:5");
+        assert_eq!(Source::command_line().at(Some(3..4)), "command line");
+    }
+}

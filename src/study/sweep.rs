@@ -1,0 +1,208 @@
+//! `[[sweep]]` cases (one factor at a time, the paper's method) and `[[plot]]`s.
+
+use super::raw::{PlotQuantity, RawPlot, RawSweep};
+use super::source::Source;
+use crate::error::Result;
+use crate::model::factors::Factor;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepValue {
+    pub si: f64,
+    /// The number and unit as written, for the `value`/`value_unit` columns.
+    pub number: f64,
+    pub unit: String,
+}
+
+/// One factor over a list of values, with other factors as in `[defects]` plus `set`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepCase {
+    pub name: String,
+    pub factor: Factor,
+    pub values: Vec<SweepValue>,
+    pub set: Vec<(Factor, f64)>,
+}
+
+pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
+    let mut cases: Vec<SweepCase> = Vec::new();
+    for (i, s) in raw.iter().enumerate() {
+        let key = format!("sweep[{i}]");
+        let factor = Factor::from_key(s.factor.get_ref()).ok_or_else(|| {
+            let accepted: Vec<&str> = Factor::ALL.iter().map(|f| f.key()).collect();
+            source.invalid(
+                Some(s.factor.span()),
+                &format!("{key}.factor"),
+                format!("\"{}\"", s.factor.get_ref()),
+                format!("unknown factor (accepted: {})", accepted.join(", ")),
+            )
+        })?;
+        if s.values.get_ref().is_empty() {
+            return Err(source.invalid(
+                Some(s.values.span()),
+                &format!("{key}.values"),
+                "[]",
+                "needs at least one value",
+            ));
+        }
+        let mut values = Vec::new();
+        for (j, q) in s.values.get_ref().iter().enumerate() {
+            let v = source.quantity(&format!("{key}.values[{j}]"), q, factor.kind())?;
+            if factor == Factor::D && v.si < 0.0 {
+                return Err(source.invalid(
+                    Some(q.span()),
+                    &format!("{key}.values[{j}]"),
+                    q.get_ref(),
+                    "d is a distance and must not be negative",
+                ));
+            }
+            values.push(SweepValue {
+                si: v.si,
+                number: v.number,
+                unit: v.unit,
+            });
+        }
+        let mut set = Vec::new();
+        for (k, q) in s.set.iter().flatten() {
+            let f = Factor::from_key(k).ok_or_else(|| {
+                source.invalid(
+                    Some(q.span()),
+                    &format!("{key}.set.{k}"),
+                    q.get_ref(),
+                    "unknown factor",
+                )
+            })?;
+            if f == factor || Some(f) == factor.alternative() {
+                return Err(source.invalid(
+                    Some(q.span()),
+                    &format!("{key}.set.{k}"),
+                    q.get_ref(),
+                    "is the factor this case sweeps",
+                ));
+            }
+            let v = source.si(&format!("{key}.set.{k}"), q, f.kind())?;
+            if f == Factor::D && v < 0.0 {
+                return Err(source.invalid(
+                    Some(q.span()),
+                    &format!("{key}.set.{k}"),
+                    q.get_ref(),
+                    "d is a distance and must not be negative",
+                ));
+            }
+            set.push((f, v));
+        }
+        let name = s.name.clone().unwrap_or_else(|| factor.key().to_string());
+        if cases.iter().any(|c| c.name == name) {
+            return Err(source.invalid(
+                Some(s.factor.span()),
+                &format!("{key}.name"),
+                &name,
+                "two sweep cases share this name; give each a distinct `name`",
+            ));
+        }
+        cases.push(SweepCase {
+            name,
+            factor,
+            values,
+            set,
+        });
+    }
+    Ok(cases)
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotSpec {
+    pub file: String,
+    pub title: String,
+    pub quantity: PlotQuantity,
+    pub cases: Vec<String>,
+    pub mark_hz: Vec<f64>,
+    pub mark_max: bool,
+    pub log_y: bool,
+}
+
+pub fn plots(raw: &[RawPlot], cases: &[SweepCase], source: &Source) -> Result<Vec<PlotSpec>> {
+    let mut out = Vec::new();
+    for (i, p) in raw.iter().enumerate() {
+        let key = format!("plot[{i}]");
+        let file = p.file.get_ref();
+        if !file.ends_with(".png") || file.contains(['/', '\\']) || file.len() < 5 {
+            return Err(source.invalid(
+                Some(p.file.span()),
+                &format!("{key}.file"),
+                format!("\"{file}\""),
+                "must be a file name ending in .png (it is written into the output directory)",
+            ));
+        }
+        let names: Vec<String> = p
+            .cases
+            .iter()
+            .flatten()
+            .map(|c| c.get_ref().clone())
+            .collect();
+        for c in p.cases.iter().flatten() {
+            if !cases.iter().any(|s| &s.name == c.get_ref()) {
+                let known: Vec<&str> = cases.iter().map(|s| s.name.as_str()).collect();
+                return Err(source.invalid(
+                    Some(c.span()),
+                    &format!("{key}.cases"),
+                    format!("\"{}\"", c.get_ref()),
+                    format!("no sweep case has this name (cases: {})", known.join(", ")),
+                ));
+            }
+        }
+        let per_case = !matches!(
+            p.quantity,
+            PlotQuantity::TransferRatio | PlotQuantity::DynamicError
+        );
+        if per_case && names.is_empty() {
+            return Err(source.invalid(
+                Some(p.file.span()),
+                &format!("{key}.cases"),
+                "(missing)",
+                "an error or drift plot needs the sweep cases it draws",
+            ));
+        }
+        if out.iter().any(|o: &PlotSpec| &o.file == file) {
+            return Err(source.invalid(
+                Some(p.file.span()),
+                &format!("{key}.file"),
+                format!("\"{file}\""),
+                "two plots write the same file",
+            ));
+        }
+        out.push(PlotSpec {
+            file: file.clone(),
+            title: p.title.clone().unwrap_or_else(|| default_title(p.quantity)),
+            quantity: p.quantity,
+            cases: names,
+            mark_hz: p.mark_hz.clone().unwrap_or_default(),
+            mark_max: p.mark_max.unwrap_or(false),
+            log_y: p.log_y.unwrap_or(false),
+        });
+    }
+    if raw.is_empty() {
+        for c in cases {
+            out.push(PlotSpec {
+                file: format!("{}.png", c.name),
+                title: format!("Error from {} ({})", c.factor.key(), c.name),
+                quantity: PlotQuantity::ErrComplex,
+                cases: vec![c.name.clone()],
+                mark_hz: Vec::new(),
+                mark_max: true,
+                log_y: false,
+            });
+        }
+    }
+    Ok(out)
+}
+
+fn default_title(q: PlotQuantity) -> String {
+    match q {
+        PlotQuantity::TransferRatio => "|W_y0 / W_xx|",
+        PlotQuantity::DynamicError => "Dynamic error W_y0",
+        PlotQuantity::ErrComplex => "Complex relative error |e| / |W_y0|",
+        PlotQuantity::ErrMagnitude => "Magnitude error",
+        PlotQuantity::ErrPhaseDeg => "Phase error",
+        PlotQuantity::DriftDegH => "Drift amplitude |e_drift| Ω0",
+    }
+    .to_string()
+}

@@ -1,0 +1,370 @@
+//! Quantities with units: `"5 deg"`, `"10 arcmin"`, `"1 cm"`, `"15 deg/h/g"` → SI.
+//!
+//! A unit expression is a product of atoms joined by `*` and `/` (left to right, so
+//! `deg/h/g` is deg ÷ (h · g)), each atom with an optional integer power (`s^2`).
+//! Dimensions are checked against the kind of quantity a key expects. The atom `g`
+//! is a gram in a numerator and standard gravity in a denominator (`deg/h/g`).
+
+use std::fmt;
+
+/// Standard gravity, m/s².
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+/// Exponents of (mass, length, time, angle, cycles).
+type Dims = [i8; 5];
+
+const MASS: Dims = [1, 0, 0, 0, 0];
+const LENGTH: Dims = [0, 1, 0, 0, 0];
+const TIME: Dims = [0, 0, 1, 0, 0];
+const ANGLE: Dims = [0, 0, 0, 1, 0];
+const NONE: Dims = [0, 0, 0, 0, 0];
+
+/// What a key holds; decides the dimension a value must have and its SI form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Angle,
+    Length,
+    AngularRate,
+    Frequency,
+    Time,
+    Dimensionless,
+    /// Drift per g: stored as rad/s of drift at 1 g.
+    DriftPerG,
+    /// Drift per g²: stored as rad/s of drift at 1 g².
+    DriftPerG2,
+    AngularMomentum,
+    MomentOfInertia,
+    Mass,
+    /// Anisoelastic compliance η = 1/K_r − 1/K_z, m/N.
+    Compliance,
+    /// Loop gain K, s⁻¹.
+    LoopGain,
+}
+
+impl Kind {
+    fn dims(self) -> Dims {
+        match self {
+            Kind::Angle => ANGLE,
+            Kind::Length => LENGTH,
+            Kind::AngularRate => [0, 0, -1, 1, 0],
+            Kind::Frequency => [0, 0, -1, 0, 1],
+            Kind::Time => TIME,
+            Kind::Dimensionless => NONE,
+            Kind::DriftPerG => [0, -1, 1, 1, 0],
+            Kind::DriftPerG2 => [0, -2, 3, 1, 0],
+            Kind::AngularMomentum => [1, 2, -1, 0, 0],
+            Kind::MomentOfInertia => [1, 2, 0, 0, 0],
+            Kind::Mass => MASS,
+            Kind::Compliance => [-1, 0, 2, 0, 0],
+            Kind::LoopGain => [0, 0, -1, 0, 0],
+        }
+    }
+
+    /// Factor from the parsed SI-base value to the stored SI value.
+    fn stored_factor(self) -> f64 {
+        match self {
+            Kind::DriftPerG => STANDARD_GRAVITY,
+            Kind::DriftPerG2 => STANDARD_GRAVITY * STANDARD_GRAVITY,
+            _ => 1.0,
+        }
+    }
+
+    /// Units a user can write for this kind, for error messages.
+    pub fn accepted(self) -> &'static str {
+        match self {
+            Kind::Angle => "rad, mrad, urad, deg, arcmin, arcsec",
+            Kind::Length => "m, cm, mm, um, nm",
+            Kind::AngularRate => "rad/s, deg/s, deg/h",
+            Kind::Frequency => "Hz, kHz, mHz",
+            Kind::Time => "s, ms, us, ns",
+            Kind::Dimensionless => "a plain number, %, ppm",
+            Kind::DriftPerG => "deg/h/g, deg/s/g, rad/s/g",
+            Kind::DriftPerG2 => "deg/h/g^2, rad/s/g^2",
+            Kind::AngularMomentum => "N*m*s, cN*cm*s, g*cm^2/s",
+            Kind::MomentOfInertia => "kg*m^2, g*cm^2, cN*cm*s^2",
+            Kind::Mass => "kg, g",
+            Kind::Compliance => "m/N, um/N",
+            Kind::LoopGain => "1/s",
+        }
+    }
+
+    /// The SI unit a stored value is in, for output columns and messages.
+    pub fn si_unit(self) -> &'static str {
+        match self {
+            Kind::Angle => "rad",
+            Kind::Length => "m",
+            Kind::AngularRate => "rad/s",
+            Kind::Frequency => "Hz",
+            Kind::Time => "s",
+            Kind::Dimensionless => "1",
+            Kind::DriftPerG => "rad/s/g",
+            Kind::DriftPerG2 => "rad/s/g^2",
+            Kind::AngularMomentum => "N*m*s",
+            Kind::MomentOfInertia => "kg*m^2",
+            Kind::Mass => "kg",
+            Kind::Compliance => "m/N",
+            Kind::LoopGain => "1/s",
+        }
+    }
+}
+
+/// A parsed quantity: its SI value and the number and unit as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quantity {
+    pub si: f64,
+    pub number: f64,
+    pub unit: String,
+}
+
+/// Why a quantity was refused; the caller adds the file and key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitError {
+    pub reason: String,
+    pub accepted: &'static str,
+}
+
+impl fmt::Display for UnitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} (accepted units: {})", self.reason, self.accepted)
+    }
+}
+
+/// Parse `text` as a quantity of `kind`.
+pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
+    let fail = |reason: String| UnitError {
+        reason,
+        accepted: kind.accepted(),
+    };
+    let trimmed = text.trim();
+    let split = number_prefix_len(trimmed);
+    if split == 0 {
+        return Err(fail(format!("`{text}` does not start with a number")));
+    }
+    let number: f64 = trimmed[..split]
+        .parse()
+        .map_err(|_| fail(format!("`{}` is not a number", &trimmed[..split])))?;
+    if !number.is_finite() {
+        return Err(fail(format!("`{text}` is not a finite number")));
+    }
+    let unit: String = trimmed[split..]
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .map(|c| if c == '·' || c == '⋅' { '*' } else { c })
+        .collect();
+    if unit.is_empty() {
+        if kind.dims() == NONE || number == 0.0 {
+            return Ok(Quantity {
+                si: number,
+                number,
+                unit,
+            });
+        }
+        return Err(fail(format!("`{text}` needs a unit")));
+    }
+    let (factor, dims) = parse_unit(&unit).map_err(|reason| fail(format!("`{text}`: {reason}")))?;
+    if dims != kind.dims() {
+        return Err(fail(format!(
+            "`{text}`: unit `{unit}` has the wrong dimension here"
+        )));
+    }
+    Ok(Quantity {
+        si: number * factor * kind.stored_factor(),
+        number,
+        unit,
+    })
+}
+
+/// Length of the leading decimal number (sign, digits, point, exponent).
+fn number_prefix_len(s: &str) -> usize {
+    let b = s.as_bytes();
+    let mut i = 0;
+    if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
+        i += 1;
+    }
+    let mantissa_start = i;
+    while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+        i += 1;
+    }
+    if i == mantissa_start {
+        return 0;
+    }
+    // An exponent only if digits follow, so that "5e" is not eaten from "5em".
+    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+        let mut j = i + 1;
+        if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+            j += 1;
+        }
+        let digits = j;
+        while j < b.len() && b[j].is_ascii_digit() {
+            j += 1;
+        }
+        if j > digits {
+            i = j;
+        }
+    }
+    i
+}
+
+fn parse_unit(unit: &str) -> Result<(f64, Dims), String> {
+    let mut factor = 1.0;
+    let mut dims = NONE;
+    let mut in_denominator = false;
+    let mut rest = unit;
+    // A leading "/" as in "/s" means "1/s".
+    if let Some(r) = rest.strip_prefix('/') {
+        in_denominator = true;
+        rest = r;
+    }
+    loop {
+        let end = rest.find(['*', '/']).unwrap_or(rest.len());
+        let token = &rest[..end];
+        if token.is_empty() {
+            return Err(format!("empty factor in unit `{unit}`"));
+        }
+        let (name, power) = split_power(token)?;
+        let (atom_factor, atom_dims) =
+            atom(name, in_denominator).ok_or_else(|| format!("unknown unit `{name}`"))?;
+        let signed = if in_denominator { -power } else { power };
+        factor *= atom_factor.powi(signed);
+        for (d, a) in dims.iter_mut().zip(atom_dims) {
+            *d += a * signed as i8;
+        }
+        if end == rest.len() {
+            break;
+        }
+        in_denominator = &rest[end..end + 1] == "/";
+        rest = &rest[end + 1..];
+    }
+    Ok((factor, dims))
+}
+
+fn split_power(token: &str) -> Result<(&str, i32), String> {
+    if let Some((name, p)) = token.split_once('^') {
+        let power: i32 = p
+            .parse()
+            .map_err(|_| format!("bad power `{p}` in `{token}`"))?;
+        if !(-4..=4).contains(&power) || power == 0 {
+            return Err(format!("power `{p}` out of range in `{token}`"));
+        }
+        return Ok((name, power));
+    }
+    // "s2", "g2": a trailing digit is a power, but "1" alone is the number one.
+    let bytes = token.as_bytes();
+    if bytes.len() > 1 && bytes[bytes.len() - 1].is_ascii_digit() && token != "1" {
+        let digit = (bytes[bytes.len() - 1] - b'0') as i32;
+        if (2..=4).contains(&digit) {
+            return Ok((&token[..token.len() - 1], digit));
+        }
+    }
+    Ok((token, 1))
+}
+
+fn atom(name: &str, in_denominator: bool) -> Option<(f64, Dims)> {
+    use std::f64::consts::PI;
+    let deg = PI / 180.0;
+    let newton = [1, 1, -2, 0, 0];
+    Some(match name {
+        "1" => (1.0, NONE),
+        "%" => (1e-2, NONE),
+        "ppm" => (1e-6, NONE),
+        "kg" => (1.0, MASS),
+        // Gravity in a denominator ("deg/h/g"), a gram in a numerator ("30 g").
+        "g" if in_denominator => (STANDARD_GRAVITY, [0, 1, -2, 0, 0]),
+        "g" => (1e-3, MASS),
+        "km" => (1e3, LENGTH),
+        "m" => (1.0, LENGTH),
+        "cm" => (1e-2, LENGTH),
+        "mm" => (1e-3, LENGTH),
+        "um" | "µm" | "μm" => (1e-6, LENGTH),
+        "nm" => (1e-9, LENGTH),
+        "s" => (1.0, TIME),
+        "ms" => (1e-3, TIME),
+        "us" | "µs" | "μs" => (1e-6, TIME),
+        "ns" => (1e-9, TIME),
+        "min" => (60.0, TIME),
+        "h" | "hr" => (3600.0, TIME),
+        "N" => (1.0, newton),
+        "cN" => (1e-2, newton),
+        "mN" => (1e-3, newton),
+        "rad" => (1.0, ANGLE),
+        "mrad" => (1e-3, ANGLE),
+        "urad" | "µrad" | "μrad" => (1e-6, ANGLE),
+        "deg" | "°" => (deg, ANGLE),
+        "arcmin" | "′" | "'" => (deg / 60.0, ANGLE),
+        "arcsec" | "″" | "\"" => (deg / 3600.0, ANGLE),
+        "Hz" => (1.0, [0, 0, -1, 0, 1]),
+        "kHz" => (1e3, [0, 0, -1, 0, 1]),
+        "mHz" => (1e-3, [0, 0, -1, 0, 1]),
+        _ => return None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn si(text: &str, kind: Kind) -> f64 {
+        parse(text, kind).unwrap().si
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * b.abs().max(1e-300)
+    }
+
+    #[test]
+    fn angles() {
+        let deg = std::f64::consts::PI / 180.0;
+        assert!(close(si("5 deg", Kind::Angle), 5.0 * deg));
+        assert!(close(si("5deg", Kind::Angle), 5.0 * deg));
+        assert!(close(si("10 arcmin", Kind::Angle), 10.0 * deg / 60.0));
+        assert!(close(si("10′", Kind::Angle), 10.0 * deg / 60.0));
+        assert!(close(si("30 arcsec", Kind::Angle), 30.0 * deg / 3600.0));
+        assert!(close(si("2 mrad", Kind::Angle), 2e-3));
+        assert!(close(si("-1.5e-3 rad", Kind::Angle), -1.5e-3));
+    }
+
+    #[test]
+    fn lengths_and_rates() {
+        assert!(close(si("1 cm", Kind::Length), 0.01));
+        assert!(close(si("10 mm", Kind::Length), 0.01));
+        assert!(close(si("0.37 um", Kind::Length), 0.37e-6));
+        assert!(close(
+            si("50 deg/s", Kind::AngularRate),
+            50.0f64.to_radians()
+        ));
+        assert!(close(si("55.2 Hz", Kind::Frequency), 55.2));
+        assert!(close(si("1 ms", Kind::Time), 1e-3));
+        assert!(close(si("219 1/s", Kind::LoopGain), 219.0));
+        assert!(close(si("219 /s", Kind::LoopGain), 219.0));
+    }
+
+    #[test]
+    fn drift_sensitivities_are_rad_per_s_at_one_g() {
+        let deg_h = std::f64::consts::PI / 180.0 / 3600.0;
+        assert!(close(si("15 deg/h/g", Kind::DriftPerG), 15.0 * deg_h));
+        assert!(close(si("2 deg/h/g^2", Kind::DriftPerG2), 2.0 * deg_h));
+        assert!(close(si("2 °/h/g2", Kind::DriftPerG2), 2.0 * deg_h));
+    }
+
+    #[test]
+    fn gyro_constants() {
+        assert!(close(si("15 cN*cm*s", Kind::AngularMomentum), 1.5e-3));
+        assert!(close(si("0.014 cN*cm*s^2", Kind::MomentOfInertia), 1.4e-6));
+        assert!(close(si("30 g", Kind::Mass), 0.03));
+        assert!(close(si("1 um/N", Kind::Compliance), 1e-6));
+    }
+
+    #[test]
+    fn refusals_name_accepted_units() {
+        let e = parse("5 m", Kind::Angle).unwrap_err();
+        assert!(e.to_string().contains("wrong dimension"), "{e}");
+        assert!(e.to_string().contains("arcmin"), "{e}");
+        let e = parse("5 furlong", Kind::Length).unwrap_err();
+        assert!(e.to_string().contains("unknown unit `furlong`"), "{e}");
+        assert!(parse("5", Kind::Angle).is_err());
+        assert!(parse("deg", Kind::Angle).is_err());
+        assert!(parse("0", Kind::Angle).is_ok());
+        assert!(close(si("0.1 %", Kind::Dimensionless), 1e-3));
+        assert!(parse("219 Hz", Kind::LoopGain).is_err());
+    }
+}

@@ -1,0 +1,144 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use gyrotol::model::bench::Bench;
+use gyrotol::model::factors::Factors;
+use gyrotol::model::gyro::Gyro;
+use gyrotol::model::transfer::ClosedLoop;
+use gyrotol::model::C64;
+
+/// Relative closeness; on failure says what, both values, the difference and the tolerance.
+pub fn assert_rel(what: &str, actual: f64, expected: f64, tol: f64) {
+    let diff = (actual - expected).abs();
+    let allowed = tol * expected.abs();
+    assert!(
+        diff <= allowed,
+        "{what}: actual {actual:.12e}, expected {expected:.12e}, |diff| {diff:.3e} > tolerance {allowed:.3e} ({tol:e} relative)"
+    );
+}
+
+/// Element-wise closeness of two sequences; reports the first mismatches by index.
+pub fn assert_all_close(what: &str, actual: &[f64], expected: &[f64], rel: f64, abs: f64) {
+    assert_eq!(actual.len(), expected.len(), "{what}: lengths differ");
+    let mut bad = Vec::new();
+    for (i, (a, e)) in actual.iter().zip(expected).enumerate() {
+        let tol = abs + rel * e.abs();
+        if (a - e).is_nan() || (a - e).abs() > tol {
+            bad.push(format!(
+                "[{i}] actual {a:.10e} expected {e:.10e} diff {:.3e} tol {tol:.3e}",
+                (a - e).abs()
+            ));
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "{what}: {} mismatches, first:\n{}",
+        bad.len(),
+        bad.iter().take(8).cloned().collect::<Vec<_>>().join("\n")
+    );
+}
+
+pub fn deg(x: f64) -> f64 {
+    x.to_radians()
+}
+
+pub fn arcmin(x: f64) -> f64 {
+    (x / 60.0).to_radians()
+}
+
+/// °/h → rad/s.
+pub fn deg_h(x: f64) -> f64 {
+    (x / 3600.0).to_radians()
+}
+
+pub fn mg4() -> Gyro {
+    Gyro::mg4()
+}
+
+pub fn paper_bench() -> Bench {
+    Bench::paper()
+}
+
+pub fn closed_loop(f: f64) -> ClosedLoop {
+    ClosedLoop::at(&Gyro::mg4(), f)
+}
+
+/// The MG-4 drift sensitivities the seed quotes, as positive numbers.
+pub fn mg4_drifts() -> Factors {
+    Factors {
+        sigma_z: deg_h(15.0),
+        sigma_q: deg_h(15.0),
+        sigma_eta: deg_h(2.0),
+        ..Factors::default()
+    }
+}
+
+pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+        .collect()
+}
+
+pub fn c(re: f64, im: f64) -> C64 {
+    C64::new(re, im)
+}
+
+/// A fresh, empty directory under the system temp dir for one test.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gyrotol-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub struct Output {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+/// Run the gyrotol binary from the crate root.
+pub fn gyrotol(args: &[&str]) -> Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gyrotol"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the gyrotol binary runs");
+    let o = Output {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    assert!(
+        !o.stderr.contains("panicked"),
+        "gyrotol {args:?} panicked:\n{}",
+        o.stderr
+    );
+    o
+}
+
+/// Read a parquet file into a polars DataFrame.
+pub fn read_parquet(path: &std::path::Path) -> polars::prelude::DataFrame {
+    use polars::prelude::*;
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    ParquetReader::new(file).finish().unwrap()
+}
+
+pub fn f64_column(df: &polars::prelude::DataFrame, name: &str) -> Vec<f64> {
+    df.column(name)
+        .unwrap_or_else(|_| panic!("column {name}"))
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect()
+}
+
+pub fn str_column(df: &polars::prelude::DataFrame, name: &str) -> Vec<String> {
+    df.column(name)
+        .unwrap_or_else(|_| panic!("column {name}"))
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap_or_default().to_string())
+        .collect()
+}
