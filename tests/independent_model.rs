@@ -1,0 +1,164 @@
+//! `point` agrees with MODEL.md on any combination of factors: the estimate error
+//! recomputed here from the physical description (rotations from axis-angle,
+//! specific force and drift as phasors at ν, the reference ratio applied to Ŵ_y),
+//! without the β_k/B_k decomposition the library uses.
+
+mod common;
+use common::*;
+use gyrotol::analysis::point::evaluate;
+use gyrotol::model::bench::{Axis, Bench, CrossAxis, EarthRate, Up, EARTH_RATE};
+use gyrotol::model::factors::Factors;
+use gyrotol::model::gyro::Gyro;
+use gyrotol::model::transfer::ClosedLoop;
+use gyrotol::model::C64;
+use gyrotol::units::STANDARD_GRAVITY as G;
+use nalgebra::{Rotation3, Vector3};
+
+type V = Vector3<f64>;
+
+fn phasor(v: V) -> Vector3<C64> {
+    v.map(|x| C64::new(x, 0.0))
+}
+
+/// Ŵ_y·ρ − W_y0 from first principles, per unit Ω phasor.
+fn independent_error(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> C64 {
+    let cl = ClosedLoop::at(gyro, freq);
+    let jnu = C64::new(0.0, std::f64::consts::TAU * freq);
+    let r = Rotation3::from_axis_angle(&V::z_axis(), f.spin_axis_rotation)
+        * Rotation3::from_axis_angle(&V::x_axis(), f.alpha1)
+        * Rotation3::from_axis_angle(&V::y_axis(), f.alpha2);
+    let to_case = |v: V| r.inverse() * v;
+    let e = V::x();
+    let up = match bench.axis {
+        Axis::Vertical => V::x(),
+        Axis::Horizontal { up: Up::SpinAxis } => V::z(),
+        Axis::Horizontal { up: Up::Y } => V::y(),
+    };
+    let offset = V::new(
+        0.0,
+        -f.offset * f.offset_azimuth.sin(),
+        f.offset * f.offset_azimuth.cos(),
+    );
+    // Rate seen by the case, per unit Ω: the platform rate plus the Earth rate
+    // turned by the platform angle θ ↔ Ω/(jν).
+    let rate = phasor(to_case(e)) - phasor(to_case(e.cross(&bench.earth_rate()))) / jnu;
+    // Specific force: static g·u; at ν, gravity turned by θ and the tangential term Ω̇ (e × r).
+    let f0 = to_case(up) * G;
+    let f_nu = -phasor(to_case(e.cross(&up))) * (C64::new(G, 0.0) / jnu)
+        + phasor(to_case(e.cross(&offset))) * jnu;
+    let (sz, sq, se) = (f.sigma_z, f.sigma_q, f.sigma_eta);
+    let xz = f_nu.x * f0.z + f_nu.z * f0.x;
+    let yz = f_nu.y * f0.z + f_nu.z * f0.y;
+    let drift_x = f_nu.y * (sq / G) - f_nu.x * (sz / G) - xz * (se / (G * G));
+    let drift_y = -f_nu.x * (sq / G) - f_nu.y * (sz / G) - yz * (se / (G * G));
+    let measured = cl.w_yx * rate.x
+        + cl.w_yy * rate.y
+        + cl.t_yx * drift_x
+        + cl.t_yy * drift_y
+        + bench.cross_axis.at(freq) * cl.w_yy;
+    let rho = (jnu * f.reference_delay).exp() / (1.0 + f.reference_gain_error);
+    measured * rho - cl.w_yx
+}
+
+fn combinations() -> Vec<(Bench, Factors)> {
+    let all = Factors {
+        spin_axis_rotation: deg(2.0),
+        offset: 0.004,
+        offset_azimuth: deg(35.0),
+        alpha1: arcmin(12.0),
+        alpha2: arcmin(-7.0),
+        reference_gain_error: 2e-3,
+        reference_delay: 3e-5,
+        sigma_z: deg_h(15.0),
+        sigma_q: deg_h(-11.0),
+        sigma_eta: deg_h(2.0),
+    };
+    let earth = Some(EarthRate {
+        latitude: deg(55.75),
+        azimuth: deg(20.0),
+    });
+    let mut out = Vec::new();
+    for axis in [
+        Axis::Vertical,
+        Axis::Horizontal { up: Up::SpinAxis },
+        Axis::Horizontal { up: Up::Y },
+    ] {
+        for cross_axis in [
+            CrossAxis::None,
+            CrossAxis::Constant(C64::from_polar(1e-3, deg(30.0))),
+        ] {
+            let bench = Bench {
+                axis,
+                amplitude: deg(50.0),
+                cross_axis: cross_axis.clone(),
+                earth,
+            };
+            out.push((bench.clone(), all));
+            out.push((
+                bench.clone(),
+                Factors {
+                    spin_axis_rotation: deg(-9.0),
+                    ..all
+                },
+            ));
+            out.push((
+                bench,
+                Factors {
+                    reference_delay: 0.0,
+                    reference_gain_error: 0.0,
+                    ..all
+                },
+            ));
+        }
+    }
+    out
+}
+
+#[test]
+fn point_matches_a_first_principles_computation() {
+    let gyro = Gyro::mg4();
+    let grid = [0.3, 1.0, 7.5, 30.0, 41.15, 64.0, 100.0, 180.0];
+    for (bench, factors) in combinations() {
+        let rows = evaluate(&gyro, &bench, &factors, &grid);
+        for row in rows {
+            let expected = independent_error(&gyro, &bench, &factors, row.freq_hz);
+            let tol = 1e-12 * row.w_y0.norm() + 1e-9 * expected.norm();
+            assert!(
+                (row.e - expected).norm() <= tol,
+                "{:?} at {} Hz: point {} vs first principles {} (|diff| {:e}, tol {:e})",
+                bench.axis,
+                row.freq_hz,
+                row.e,
+                expected,
+                (row.e - expected).norm(),
+                tol
+            );
+        }
+    }
+}
+
+#[test]
+fn earth_rate_is_about_1_2_deg_per_hour_at_1_hz_in_moscow() {
+    // MODEL.md §7: about 1.2 °/h at 1 Hz and 50 °/s in Moscow, vertical axis.
+    let bench = Bench {
+        earth: Some(EarthRate {
+            latitude: deg(55.75),
+            azimuth: 0.0,
+        }),
+        ..paper_bench()
+    };
+    let rows = evaluate(&mg4(), &bench, &Factors::default(), &[1.0]);
+    let cl = closed_loop(1.0);
+    // The rate error per unit Ω is Ω_E cos λ / ν (perpendicular to the axis) through W_yx, W_yy.
+    let expected_rate = EARTH_RATE * deg(55.75).cos() / std::f64::consts::TAU;
+    let drift_deg_h = rows[0].e.norm() / cl.w_yy.norm()
+        * bench.amplitude
+        * gyrotol::analysis::point::DEG_PER_HOUR;
+    assert_rel(
+        "Earth-rate error at 1 Hz",
+        drift_deg_h,
+        expected_rate * bench.amplitude * gyrotol::analysis::point::DEG_PER_HOUR,
+        1e-9,
+    );
+    assert!((drift_deg_h - 1.2).abs() < 0.1, "{drift_deg_h} deg/h");
+}
