@@ -3,11 +3,13 @@
 //! within spec. See `MODEL.md` for the physics and `README.md` for the tool.
 
 pub mod analysis;
+pub mod engine;
 pub mod error;
 pub mod model;
 pub mod output;
 pub mod run;
 pub mod sampling;
+pub mod stats;
 pub mod study;
 pub mod units;
 

@@ -2,15 +2,20 @@
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
+use gyrotol::analysis::monte_carlo::{McResult, SamplingOverrides};
 use gyrotol::analysis::point::{self, PointRow};
 use gyrotol::model::factors::Factor;
+use gyrotol::output::monte_carlo::Summary;
 use gyrotol::output::report;
 use gyrotol::run::{RunOptions, RunReport};
 use gyrotol::sampling::distributions::Distribution;
+use gyrotol::study::{DesignName, Samples};
 use gyrotol::units::{self, Kind};
 use gyrotol::{Error, Study};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+mod bench;
 
 #[derive(Parser)]
 #[command(
@@ -31,6 +36,8 @@ enum Command {
     Point(Box<PointArgs>),
     /// Run a study and write its files.
     Run(RunArgs),
+    /// Time the CPU backend on the main study's shape (1000 frequencies, seven random factors).
+    Bench(BenchArgs),
 }
 
 #[derive(Args)]
@@ -102,6 +109,34 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Samples: a number (1e6 allowed) or "auto"; overrides study.samples.
+    #[arg(long)]
+    samples: Option<String>,
+    /// Seed of the draws; overrides study.seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Design: mc, lhs or sobol; overrides study.design.
+    #[arg(long)]
+    design: Option<String>,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Study to time (default: the built-in copy of studies/mg4_bench.toml).
+    #[arg(long)]
+    study: Option<PathBuf>,
+    /// Samples per timed run.
+    #[arg(long, default_value = "262144")]
+    samples: String,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Timed repetitions; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    repeat: u32,
 }
 
 fn main() -> ExitCode {
@@ -110,6 +145,7 @@ fn main() -> ExitCode {
         Command::Check { study } => check(&study),
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
+        Command::Bench(args) => bench::bench_command(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -135,10 +171,17 @@ fn check(path: &Path) -> anyhow::Result<()> {
 
 fn run_command(args: RunArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
+    let sampling = SamplingOverrides {
+        samples: args.samples.as_deref().map(parse_samples).transpose()?,
+        seed: args.seed,
+        design: args.design.as_deref().map(parse_design).transpose()?,
+    };
     let options = RunOptions {
         out_dir: args.out,
         force: args.force,
         quiet: args.quiet,
+        sampling,
+        threads: args.threads,
     };
     let report = gyrotol::run::run(&study, &options)?;
     match report {
@@ -179,8 +222,125 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
             );
             println!("wrote {} in {}", files.join(", "), dir.display());
         }
+        RunReport::MonteCarlo {
+            dir,
+            files,
+            result,
+            summary,
+        } => {
+            println!("{}", monte_carlo_report(&study, &result, &summary));
+            println!("wrote {} in {}", files.join(", "), dir.display());
+        }
     }
     Ok(())
+}
+
+fn parse_samples(text: &str) -> anyhow::Result<Samples> {
+    if text == "auto" {
+        return Ok(Samples::Auto {
+            half_width: 1e-3,
+            max: 100_000_000,
+        });
+    }
+    let n: f64 = text.parse().map_err(|_| {
+        Error::invalid(
+            "command line",
+            "--samples",
+            text,
+            "give a whole number such as 1000000 or 1e6, or \"auto\"",
+        )
+    })?;
+    if !(n >= 1.0 && n.fract() == 0.0 && n < 1.8e19) {
+        return Err(Error::invalid(
+            "command line",
+            "--samples",
+            text,
+            "must be a whole number of at least 1",
+        )
+        .into());
+    }
+    Ok(Samples::Fixed(n as u64))
+}
+
+fn parse_design(text: &str) -> anyhow::Result<DesignName> {
+    match text {
+        "mc" => Ok(DesignName::Mc),
+        "lhs" => Ok(DesignName::Lhs),
+        "sobol" => Ok(DesignName::Sobol),
+        _ => {
+            Err(Error::invalid("command line", "--design", text, "must be mc, lhs or sobol").into())
+        }
+    }
+}
+
+fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
+    let b = &s.band_worst;
+    let unit = if s.metric_unit == "1" {
+        String::new()
+    } else {
+        format!(" {}", s.metric_unit)
+    };
+    let mut out = format!(
+        "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} ({:.3e} evaluations/s)\n\n",
+        study.name,
+        s.samples,
+        format!("{:?}", s.design).to_lowercase(),
+        s.seed,
+        s.frequencies,
+        s.elapsed_s,
+        s.backend,
+        s.evals_per_s
+    );
+    out += &format!(
+        "headline: worst {} error over {}–{} Hz\n  yield P(error ≤ {}{unit}) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
+        s.metric,
+        s.band_hz[0],
+        s.band_hz[1],
+        s.max_error,
+        b.yield_,
+        b.yield_lo,
+        b.yield_hi,
+        s.probability,
+        if s.pass { "PASS" } else { "FAIL" }
+    );
+    out += &format!(
+        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n\n",
+        b.p50, b.p95, b.p99, b.p99_73, b.max
+    );
+    let mut order: Vec<usize> = (0..r.plan.freqs.len())
+        .filter(|&i| r.plan.in_band[i])
+        .collect();
+    order.sort_by(|&a, &b| {
+        let ya = r.acc.frequencies[a].yield_interval().0;
+        let yb = r.acc.frequencies[b].yield_interval().0;
+        ya.total_cmp(&yb).then(
+            r.acc.frequencies[b]
+                .quantile(0.9973)
+                .total_cmp(&r.acc.frequencies[a].quantile(0.9973)),
+        )
+    });
+    let rows: Vec<Vec<String>> = order
+        .iter()
+        .take(5)
+        .map(|&i| {
+            let a = &r.acc.frequencies[i];
+            let (y, lo, hi) = a.yield_interval();
+            vec![
+                format!("{:.2}", r.plan.freqs[i]),
+                format!("{:.4}", a.quantile(0.5)),
+                format!("{:.4}", a.quantile(0.9973)),
+                format!("{:.4}", a.max()),
+                format!("{y:.5}"),
+                format!("[{lo:.5}, {hi:.5}]"),
+            ]
+        })
+        .collect();
+    out += "worst frequencies in the band\n";
+    out += &report::table(
+        &["freq Hz", "p50", "p99.73", "max", "yield", "95 % interval"],
+        &rows,
+    );
+    out
 }
 
 fn point_command(args: PointArgs) -> anyhow::Result<()> {

@@ -1,9 +1,12 @@
 //! Running a study: compute, then write its files into the output directory.
 
+use crate::analysis::monte_carlo::{self, McResult, SamplingOverrides};
 use crate::analysis::point::{self, PointRow};
 use crate::analysis::sweep::{self, SweepLine};
+use crate::engine::cpu::CpuBackend;
 use crate::error::Result;
 use crate::output::files::prepare_dir;
+use crate::output::monte_carlo::{self as mc_output, Summary};
 use crate::output::{plots, sweep_figures};
 use crate::study::{Study, StudyKind};
 use std::path::PathBuf;
@@ -16,6 +19,9 @@ pub struct RunOptions {
     pub force: bool,
     /// No progress bars.
     pub quiet: bool,
+    pub sampling: SamplingOverrides,
+    /// CPU threads (None: all cores).
+    pub threads: Option<usize>,
 }
 
 #[derive(Debug)]
@@ -29,6 +35,12 @@ pub enum RunReport {
         dir: PathBuf,
         files: Vec<String>,
         lines: Vec<SweepLine>,
+    },
+    MonteCarlo {
+        dir: PathBuf,
+        files: Vec<String>,
+        result: Box<McResult>,
+        summary: Box<Summary>,
     },
 }
 
@@ -57,7 +69,20 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             }
             Ok(RunReport::Sweep { dir, files, lines })
         }
-        StudyKind::MonteCarlo | StudyKind::Allocate => Err(crate::Error::Unsupported(format!(
+        StudyKind::MonteCarlo => {
+            let files: Vec<String> = mc_output::FILES.iter().map(|s| s.to_string()).collect();
+            prepare_dir(&dir, &names(&files), options.force)?;
+            let backend = CpuBackend::new(options.threads, None)?;
+            let result = monte_carlo::run(study, &backend, options.sampling, options.quiet)?;
+            let summary = mc_output::write(&dir, study, &result)?;
+            Ok(RunReport::MonteCarlo {
+                dir,
+                files,
+                result: Box::new(result),
+                summary: Box::new(summary),
+            })
+        }
+        StudyKind::Allocate => Err(crate::Error::Unsupported(format!(
             "{}: kind \"{}\" is not available in this build",
             study.source,
             study.kind.name()

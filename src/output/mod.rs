@@ -3,7 +3,9 @@
 //! a half-written table that looks complete.
 
 pub mod files;
+pub mod monte_carlo;
 pub mod plots;
+pub mod progress;
 pub mod report;
 pub mod sweep_figures;
 pub mod table;

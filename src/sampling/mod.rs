@@ -1,5 +1,9 @@
 //! Random and quasi-random draws: counter-based Philox, the designs, and the
 //! distributions they feed.
 
+pub mod design;
 pub mod distributions;
+pub mod lhs;
+pub mod philox;
+pub mod sobol;
 pub mod unit_draw;

@@ -1,0 +1,90 @@
+//! `gyrotol bench`: evaluations per second of the CPU backend on the main study.
+
+use crate::BenchArgs;
+use gyrotol::engine::cpu::CpuBackend;
+use gyrotol::engine::plan::Plan;
+use gyrotol::engine::Backend;
+use gyrotol::output::report;
+use gyrotol::stats::accumulator::Accumulators;
+use gyrotol::{Error, Study};
+use std::time::Instant;
+
+/// The main study, built in so that the bench runs from any directory.
+const MAIN_STUDY: &str = include_str!("../studies/mg4_bench.toml");
+
+pub fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
+    let study = match &args.study {
+        Some(p) => Study::load(p)?,
+        None => Study::parse(MAIN_STUDY, "studies/mg4_bench.toml (built in)", "mg4_bench")?,
+    };
+    let samples: f64 = args.samples.parse().map_err(|_| {
+        Error::invalid(
+            "command line",
+            "--samples",
+            &args.samples,
+            "give a whole number such as 262144 or 1e6",
+        )
+    })?;
+    if !(samples >= 1.0 && samples.fract() == 0.0) {
+        return Err(Error::invalid(
+            "command line",
+            "--samples",
+            &args.samples,
+            "must be a whole number of at least 1",
+        )
+        .into());
+    }
+    let samples = samples as u64;
+    let backend = CpuBackend::new(args.threads, None)?;
+    let plan = Plan::new(&study, samples, study.sampling.seed, study.sampling.design)?;
+    let info = backend.info();
+    println!(
+        "bench: {} — {} samples × {} frequencies, {} random factors, {} terms, design {:?}",
+        study.name,
+        samples,
+        plan.freqs.len(),
+        plan.random.len(),
+        plan.terms.len(),
+        study.sampling.design
+    );
+    println!(
+        "backend: {} ({}, {}, {})",
+        info.kind, info.name, info.device_type, info.driver
+    );
+    let mut rows = Vec::new();
+    let mut best = 0.0f64;
+    for rep in 0..args.repeat.max(1) {
+        let mut acc = Accumulators::new(plan.freqs.len());
+        let t = Instant::now();
+        backend.evaluate(&plan, 0..samples, &mut acc, &|_| {})?;
+        let s = t.elapsed().as_secs_f64();
+        let rate = plan.evaluations(samples) / s;
+        best = best.max(rate);
+        rows.push(vec![
+            format!("{}", rep + 1),
+            format!("{s:.3}"),
+            format!("{rate:.4e}"),
+            format!("{:.5}", acc.band_worst.yield_interval().0),
+        ]);
+    }
+    println!(
+        "{}",
+        report::table(
+            &["run", "seconds", "evaluations/s", "headline yield"],
+            &rows
+        )
+    );
+    println!("best: {best:.4e} evaluations/s (one evaluation = one sample at one frequency)");
+    if let Some(peak) = peak_memory_mb() {
+        println!("peak memory: {peak:.1} MB");
+    }
+    Ok(())
+}
+
+/// VmHWM of this process, MB (Linux).
+pub fn peak_memory_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}

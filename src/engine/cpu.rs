@@ -1,0 +1,496 @@
+//! The CPU backend: rayon over frequencies within blocks of samples, f64.
+//!
+//! For each block: the per-sample coefficients are computed in parallel; then each
+//! task takes a run of frequencies and streams the block through them, so a
+//! frequency's histogram (82 KB) and the block's coefficients stay in cache. The
+//! band-worst value of a sample is the maximum over tasks, which is exact. Sums are
+//! formed per tile in a fixed lane order and added to exact accumulators, so the
+//! result is bit-identical for any thread count and block size.
+
+use super::plan::{Plan, MAX_TERMS};
+use super::{Backend, BackendInfo, TILE};
+use crate::error::{Error, Result};
+use crate::model::metrics::Metric;
+use crate::model::C64;
+use crate::stats::accumulator::{Accumulators, MetricAccumulator};
+use crate::stats::histogram::{bin_of_square, BINS};
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Lanes of the inner loop; sums go to lane (index within tile) mod LANES.
+const LANES: usize = 8;
+
+pub struct CpuBackend {
+    pool: rayon::ThreadPool,
+    threads: usize,
+    block: usize,
+}
+
+impl CpuBackend {
+    /// `threads`: None for all cores. `block`: samples per block, rounded up to tiles.
+    pub fn new(threads: Option<usize>, block: Option<usize>) -> Result<Self> {
+        let mut builder = rayon::ThreadPoolBuilder::new();
+        if let Some(t) = threads {
+            if t == 0 {
+                return Err(Error::invalid(
+                    "command line",
+                    "--threads",
+                    "0",
+                    "needs at least one thread",
+                ));
+            }
+            builder = builder.num_threads(t);
+        }
+        let pool = builder
+            .build()
+            .map_err(|e| Error::Unsupported(format!("cannot start CPU threads: {e}")))?;
+        let tile = TILE as usize;
+        let block = block.unwrap_or(8 * tile).max(1).div_ceil(tile) * tile;
+        Ok(CpuBackend {
+            threads: pool.current_num_threads(),
+            pool,
+            block,
+        })
+    }
+
+    /// Evaluate one block; returns the band-worst m² of each sample.
+    pub fn evaluate_block(
+        &self,
+        plan: &Plan,
+        start: u64,
+        len: usize,
+        acc: &mut Accumulators,
+    ) -> Vec<f64> {
+        self.pool
+            .install(|| evaluate_block(plan, start, len, acc, self.threads))
+    }
+}
+
+impl Backend for CpuBackend {
+    fn info(&self) -> BackendInfo {
+        BackendInfo {
+            kind: "cpu".into(),
+            name: cpu_name(),
+            device_type: format!("{} threads", self.threads),
+            driver: format!("f64, {}", simd_level()),
+        }
+    }
+
+    fn evaluate(
+        &self,
+        plan: &Plan,
+        range: Range<u64>,
+        acc: &mut Accumulators,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<()> {
+        if !range.start.is_multiple_of(TILE) {
+            return Err(Error::Unsupported(format!(
+                "sample ranges start on a multiple of {TILE} (got {}); split runs at tile boundaries",
+                range.start
+            )));
+        }
+        let mut start = range.start;
+        while start < range.end {
+            let len = (self.block as u64).min(range.end - start) as usize;
+            self.evaluate_block(plan, start, len, acc);
+            progress(len as u64);
+            start += len as u64;
+        }
+        Ok(())
+    }
+}
+
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}
+
+fn simd_level() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx512f") {
+            return "avx512";
+        }
+        if is_x86_feature_detected!("avx2") {
+            return "avx2";
+        }
+    }
+    "baseline"
+}
+
+/// Per-block inputs of the frequency passes, structure of arrays.
+struct Block<'a> {
+    len: usize,
+    /// coefficients[t * len + i]
+    coefficients: &'a [f64],
+    kappa: &'a [f64],
+    tau: &'a [f64],
+}
+
+fn evaluate_block(
+    plan: &Plan,
+    start: u64,
+    len: usize,
+    acc: &mut Accumulators,
+    threads: usize,
+) -> Vec<f64> {
+    let rows: Vec<_> = (0..len as u64)
+        .into_par_iter()
+        .map(|i| plan.coefficients(&plan.factors(start + i)))
+        .collect();
+    let k = plan.terms.len();
+    let mut coefficients = vec![0.0; k * len];
+    for (i, row) in rows.iter().enumerate() {
+        for t in 0..k {
+            coefficients[t * len + i] = row.a[t];
+        }
+    }
+    let (kappa, tau): (Vec<f64>, Vec<f64>) = if plan.per_sample_delay {
+        rows.iter().map(|r| (r.kappa, r.tau)).unzip()
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let block = Block {
+        len,
+        coefficients: &coefficients,
+        kappa: &kappa,
+        tau: &tau,
+    };
+    let freqs = plan.freqs.len();
+    let chunk = freqs.div_ceil(threads * 4).max(1);
+    let band = acc
+        .frequencies
+        .par_chunks_mut(chunk)
+        .enumerate()
+        .map(|(c, accs)| {
+            let mut band = vec![0.0; len];
+            for (j, a) in accs.iter_mut().enumerate() {
+                frequency_pass(plan, c * chunk + j, &block, a, &mut band);
+            }
+            band
+        })
+        .reduce(
+            || vec![0.0; len],
+            |mut x, y| {
+                for (a, b) in x.iter_mut().zip(y) {
+                    *a = a.max(b);
+                }
+                x
+            },
+        );
+    band_worst_pass(&band, plan.max_error * plan.max_error, &mut acc.band_worst);
+    band
+}
+
+/// The band-worst values: |m| = √(max m²) per sample.
+fn band_worst_pass(band: &[f64], threshold_square: f64, acc: &mut MetricAccumulator) {
+    for tile in band.chunks(TILE as usize) {
+        let mut sum = [0.0; LANES];
+        let mut sum_sq = [0.0; LANES];
+        for (i, &m2) in tile.iter().enumerate() {
+            sum[i % LANES] += m2.sqrt();
+            sum_sq[i % LANES] += m2;
+            acc.counts[bin_of_square(m2)] += 1;
+            acc.pass += (m2 <= threshold_square) as u64;
+            acc.max_square = acc.max_square.max(m2);
+        }
+        acc.sum.add(lanes_sum(&sum));
+        acc.sum_sq.add(lanes_sum(&sum_sq));
+        acc.n += tile.len() as u64;
+    }
+}
+
+/// A fixed pairwise order, so that the tile sum does not depend on SIMD width.
+#[inline(always)]
+fn lanes_sum(s: &[f64; LANES]) -> f64 {
+    ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
+}
+
+/// What the kernel needs of one frequency.
+#[derive(Clone, Copy)]
+struct Frequency {
+    w: C64,
+    w_abs: f64,
+    inv_w_square: f64,
+    nu: f64,
+    threshold_square: f64,
+}
+
+/// How a metric value and its square follow from e, lane by lane.
+trait MetricKind {
+    fn eval(re: &[f64; LANES], im: &[f64; LANES], f: &Frequency) -> ([f64; LANES], [f64; LANES]);
+}
+
+struct ComplexMetric;
+struct MagnitudeMetric;
+struct PhaseMetric;
+
+impl MetricKind for ComplexMetric {
+    #[inline(always)]
+    fn eval(re: &[f64; LANES], im: &[f64; LANES], f: &Frequency) -> ([f64; LANES], [f64; LANES]) {
+        let m2: [f64; LANES] =
+            std::array::from_fn(|l| (re[l] * re[l] + im[l] * im[l]) * f.inv_w_square);
+        (m2.map(f64::sqrt), m2)
+    }
+}
+
+impl MetricKind for MagnitudeMetric {
+    #[inline(always)]
+    fn eval(re: &[f64; LANES], im: &[f64; LANES], f: &Frequency) -> ([f64; LANES], [f64; LANES]) {
+        let (wr, wi) = (f.w.re, f.w.im);
+        let v: [f64; LANES] = std::array::from_fn(|l| {
+            let (r, i) = (re[l], im[l]);
+            let sum = ((wr + r) * (wr + r) + (wi + i) * (wi + i)).sqrt();
+            (2.0 * (r * wr + i * wi) + r * r + i * i) / (f.w_abs * (sum + f.w_abs))
+        });
+        (v, v.map(|x| x * x))
+    }
+}
+
+impl MetricKind for PhaseMetric {
+    #[inline(always)]
+    fn eval(re: &[f64; LANES], im: &[f64; LANES], f: &Frequency) -> ([f64; LANES], [f64; LANES]) {
+        // z = e/W = e W̄ / |W|².
+        let v: [f64; LANES] = std::array::from_fn(|l| {
+            let zr = (re[l] * f.w.re + im[l] * f.w.im) * f.inv_w_square;
+            let zi = (im[l] * f.w.re - re[l] * f.w.im) * f.inv_w_square;
+            zi.atan2(1.0 + zr).to_degrees()
+        });
+        (v, v.map(|x| x * x))
+    }
+}
+
+fn frequency_pass(
+    plan: &Plan,
+    fi: usize,
+    block: &Block,
+    acc: &mut MetricAccumulator,
+    band: &mut [f64],
+) {
+    let k = plan.terms.len();
+    let basis = &plan.basis[fi * k..(fi + 1) * k];
+    let f = Frequency {
+        w: plan.w_y0[fi],
+        w_abs: plan.w_y0[fi].norm(),
+        inv_w_square: plan.inv_w_y0_square[fi],
+        nu: std::f64::consts::TAU * plan.freqs[fi],
+        threshold_square: plan.max_error * plan.max_error,
+    };
+    let band = if plan.in_band[fi] { Some(band) } else { None };
+    macro_rules! dispatch_k {
+        ($m:ty, $d:expr) => {
+            match k {
+                1 => run::<1, $m, $d>(basis, &f, block, acc, band),
+                2 => run::<2, $m, $d>(basis, &f, block, acc, band),
+                3 => run::<3, $m, $d>(basis, &f, block, acc, band),
+                4 => run::<4, $m, $d>(basis, &f, block, acc, band),
+                5 => run::<5, $m, $d>(basis, &f, block, acc, band),
+                6 => run::<6, $m, $d>(basis, &f, block, acc, band),
+                7 => run::<7, $m, $d>(basis, &f, block, acc, band),
+                8 => run::<8, $m, $d>(basis, &f, block, acc, band),
+                9 => run::<9, $m, $d>(basis, &f, block, acc, band),
+                _ => run::<MAX_TERMS, $m, $d>(basis, &f, block, acc, band),
+            }
+        };
+    }
+    match (plan.metric, plan.per_sample_delay) {
+        (Metric::Complex, false) => dispatch_k!(ComplexMetric, false),
+        (Metric::Complex, true) => dispatch_k!(ComplexMetric, true),
+        (Metric::Magnitude, false) => dispatch_k!(MagnitudeMetric, false),
+        (Metric::Magnitude, true) => dispatch_k!(MagnitudeMetric, true),
+        (Metric::Phase, false) => dispatch_k!(PhaseMetric, false),
+        (Metric::Phase, true) => dispatch_k!(PhaseMetric, true),
+    }
+}
+
+/// Pick the widest vector unit available; all variants compute the same bits
+/// (no FMA contraction, IEEE sqrt).
+fn run<const K: usize, M: MetricKind, const DELAY: bool>(
+    basis: &[C64],
+    f: &Frequency,
+    block: &Block,
+    acc: &mut MetricAccumulator,
+    band: Option<&mut [f64]>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx512f") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { run_avx512::<K, M, DELAY>(basis, f, block, acc, band) };
+        }
+        if is_x86_feature_detected!("avx2") {
+            // SAFETY: the feature was detected at run time.
+            return unsafe { run_avx2::<K, M, DELAY>(basis, f, block, acc, band) };
+        }
+    }
+    kernel::<K, M, DELAY>(basis, f, block, acc, band)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
+unsafe fn run_avx512<const K: usize, M: MetricKind, const DELAY: bool>(
+    basis: &[C64],
+    f: &Frequency,
+    block: &Block,
+    acc: &mut MetricAccumulator,
+    band: Option<&mut [f64]>,
+) {
+    kernel::<K, M, DELAY>(basis, f, block, acc, band)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<const K: usize, M: MetricKind, const DELAY: bool>(
+    basis: &[C64],
+    f: &Frequency,
+    block: &Block,
+    acc: &mut MetricAccumulator,
+    band: Option<&mut [f64]>,
+) {
+    kernel::<K, M, DELAY>(basis, f, block, acc, band)
+}
+
+/// LANES consecutive values of a column from `i` (the caller keeps i + LANES ≤ len).
+#[inline(always)]
+fn lanes(column: &[f64], i: usize) -> [f64; LANES] {
+    <[f64; LANES]>::try_from(&column[i..i + LANES]).unwrap_or([0.0; LANES])
+}
+
+/// e at LANES samples from `i`: Σ_t a_t b_t in term order, then the per-sample
+/// reference ratio if τ varies.
+#[inline(always)]
+fn errors<const K: usize, const DELAY: bool>(
+    cols: &[&[f64]; K],
+    br: &[f64; K],
+    bi: &[f64; K],
+    i: usize,
+    f: &Frequency,
+    block: &Block,
+) -> ([f64; LANES], [f64; LANES]) {
+    let mut re = [0.0; LANES];
+    let mut im = [0.0; LANES];
+    for t in 0..K {
+        let a = lanes(cols[t], i);
+        for l in 0..LANES {
+            re[l] += a[l] * br[t];
+            im[l] += a[l] * bi[t];
+        }
+    }
+    if DELAY {
+        for l in 0..LANES {
+            (re[l], im[l]) = with_reference(re[l], im[l], block.kappa[i + l], block.tau[i + l], f);
+        }
+    }
+    (re, im)
+}
+
+/// ((1 + E) e₀ + (E − κ) W) / (1 + κ) with E = e^{jντ} − 1 (MODEL.md §7).
+#[inline(always)]
+fn with_reference(re: f64, im: f64, kappa: f64, tau: f64, f: &Frequency) -> (f64, f64) {
+    let x = f.nu * tau;
+    let h = (0.5 * x).sin();
+    let (er, ei) = (-2.0 * h * h, x.sin());
+    let nr = (1.0 + er) * re - ei * im + (er - kappa) * f.w.re - ei * f.w.im;
+    let ni = (1.0 + er) * im + ei * re + (er - kappa) * f.w.im + ei * f.w.re;
+    (nr / (1.0 + kappa), ni / (1.0 + kappa))
+}
+
+/// e at one sample (the tail of a tile), in the same term order.
+#[inline(always)]
+fn error_at<const K: usize, const DELAY: bool>(
+    cols: &[&[f64]; K],
+    br: &[f64; K],
+    bi: &[f64; K],
+    i: usize,
+    f: &Frequency,
+    block: &Block,
+) -> (f64, f64) {
+    let mut re = 0.0;
+    let mut im = 0.0;
+    for t in 0..K {
+        let a = cols[t][i];
+        re += a * br[t];
+        im += a * bi[t];
+    }
+    if DELAY {
+        return with_reference(re, im, block.kappa[i], block.tau[i], f);
+    }
+    (re, im)
+}
+
+#[inline(always)]
+fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
+    basis: &[C64],
+    f: &Frequency,
+    block: &Block,
+    acc: &mut MetricAccumulator,
+    mut band: Option<&mut [f64]>,
+) {
+    let len = block.len;
+    let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
+    let br: [f64; K] = std::array::from_fn(|t| basis[t].re);
+    let bi: [f64; K] = std::array::from_fn(|t| basis[t].im);
+    let Ok(counts) = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice()) else {
+        return;
+    };
+    let mut pass = 0u64;
+    let mut max_square = acc.max_square;
+    let tile = TILE as usize;
+    let mut tile_start = 0;
+    while tile_start < len {
+        let tile_end = (tile_start + tile).min(len);
+        let mut sum = [0.0; LANES];
+        let mut sum_sq = [0.0; LANES];
+        let mut i = tile_start;
+        while i + LANES <= tile_end {
+            let (re, im) = errors::<K, DELAY>(&cols, &br, &bi, i, f, block);
+            let (value, m2) = M::eval(&re, &im, f);
+            let mut passed = 0u64;
+            for l in 0..LANES {
+                sum[l] += value[l];
+                sum_sq[l] += m2[l];
+                max_square = max_square.max(m2[l]);
+                passed += (m2[l] <= f.threshold_square) as u64;
+            }
+            pass += passed;
+            if let Some(band) = band.as_deref_mut() {
+                let slot = &mut band[i..i + LANES];
+                for l in 0..LANES {
+                    slot[l] = slot[l].max(m2[l]);
+                }
+            }
+            let bins: [usize; LANES] = m2.map(bin_of_square);
+            for b in bins {
+                counts[b] += 1;
+            }
+            i += LANES;
+        }
+        while i < tile_end {
+            let (re, im) = error_at::<K, DELAY>(&cols, &br, &bi, i, f, block);
+            let (value, m2) = M::eval(&[re; LANES], &[im; LANES], f);
+            let (value, m2) = (value[0], m2[0]);
+            let lane = (i - tile_start) % LANES;
+            sum[lane] += value;
+            sum_sq[lane] += m2;
+            max_square = max_square.max(m2);
+            pass += (m2 <= f.threshold_square) as u64;
+            if let Some(band) = band.as_deref_mut() {
+                band[i] = band[i].max(m2);
+            }
+            counts[bin_of_square(m2)] += 1;
+            i += 1;
+        }
+        acc.sum.add(lanes_sum(&sum));
+        acc.sum_sq.add(lanes_sum(&sum_sq));
+        tile_start = tile_end;
+    }
+    acc.n += len as u64;
+    acc.pass += pass;
+    acc.max_square = max_square;
+}

@@ -1,0 +1,40 @@
+//! Backends evaluate a plan over a range of sample indices into mergeable
+//! accumulators. The CPU backend (f64) is the reference; the GPU backend (f32,
+//! WGSL) must reproduce it sample for sample.
+
+pub mod cpu;
+pub mod plan;
+
+use crate::error::Result;
+use crate::stats::accumulator::Accumulators;
+use std::ops::Range;
+
+/// Samples per tile: sums are formed per tile of absolute sample indices and
+/// then added exactly, so any chunking gives the same bits. Ranges handed to a
+/// backend start on a tile boundary.
+pub const TILE: u64 = 1024;
+
+/// What ran the evaluation, for summaries.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct BackendInfo {
+    /// "cpu" or "gpu".
+    pub kind: String,
+    /// The processor or adapter.
+    pub name: String,
+    /// Adapter type (Cpu, DiscreteGpu, …) or thread count.
+    pub device_type: String,
+    pub driver: String,
+}
+
+pub trait Backend {
+    fn info(&self) -> BackendInfo;
+
+    /// Add the evaluations of samples `range` to `acc`; `progress` gets sample counts as they finish.
+    fn evaluate(
+        &self,
+        plan: &plan::Plan,
+        range: Range<u64>,
+        acc: &mut Accumulators,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<()>;
+}

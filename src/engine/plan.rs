@@ -1,0 +1,259 @@
+//! The plan of a Monte Carlo evaluation: what every backend computes.
+//!
+//! Per sample: unit draws → factor values → coefficients a_t (f64 on the CPU, f32
+//! on the GPU). Per frequency: the basis b_t(ν), computed once here in f64. Then
+//! e = Σ a_t b_t. With a constant reference delay τ the reference ratio is folded
+//! into the basis (MODEL.md §7): e = r [(1+E) e₀ + E W_y0 − κ W_y0] with
+//! r = 1/(1+κ) and E = e^{jντ} − 1, so the terms are r (constant term), r β_k, and r κ. A random τ makes E differ
+//! per sample; then e₀ = Σ a_t b_t and the reference is applied per evaluation.
+
+use crate::error::Result;
+use crate::model::basis::error_basis;
+use crate::model::bench::{Axis, Bench};
+use crate::model::coefficients::{error_coefficients, TERMS};
+use crate::model::estimate::expj_minus_one;
+use crate::model::factors::{Factor, Factors};
+use crate::model::gyro::Gyro;
+use crate::model::metrics::Metric;
+use crate::model::transfer::ClosedLoop;
+use crate::model::{angular_frequency, C64};
+use crate::sampling::design::Design;
+use crate::sampling::distributions::Distribution;
+use crate::study::{DesignName, Study};
+
+/// The most terms a plan can have: the constant term, β_1..β_8 and κ.
+pub const MAX_TERMS: usize = TERMS + 2;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Term {
+    /// Coefficient r (1 with a per-sample delay): cross-axis motion and E·W_y0.
+    Constant,
+    /// Coefficient r·β_k, k = 1..8.
+    Beta(usize),
+    /// Coefficient r·κ, basis −W_y0.
+    Kappa,
+}
+
+/// A random factor: its distribution (in the factor's own SI unit), the factor
+/// that converts it to the model quantity (σ = k·Δz), and its design dimension.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledFactor {
+    pub factor: Factor,
+    pub distribution: Distribution,
+    pub model_scale: f64,
+    pub dim: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub gyro: Gyro,
+    pub bench: Bench,
+    pub freqs: Vec<f64>,
+    pub w_y0: Vec<C64>,
+    /// 1/|W_y0|² per frequency.
+    pub inv_w_y0_square: Vec<f64>,
+    pub in_band: Vec<bool>,
+    pub terms: Vec<Term>,
+    /// b_t(ν), frequency-major: basis[f * terms.len() + t].
+    pub basis: Vec<C64>,
+    /// τ is random: the reference ratio is applied per evaluation.
+    pub per_sample_delay: bool,
+    pub random: Vec<SampledFactor>,
+    /// All factors at their constant values (random ones are overwritten per sample).
+    pub constants: Factors,
+    /// Every factor the study names, in order, with its constant value (for outputs).
+    pub named: Vec<(Factor, Option<usize>, f64)>,
+    pub design: Design,
+    pub metric: Metric,
+    pub max_error: f64,
+    pub band_hz: (f64, f64),
+}
+
+/// Per-sample quantities a backend needs: the coefficients, and κ, τ for the
+/// per-sample delay mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleCoefficients {
+    pub a: [f64; MAX_TERMS],
+    pub kappa: f64,
+    pub tau: f64,
+}
+
+impl Plan {
+    pub fn new(study: &Study, samples: u64, seed: u64, design: DesignName) -> Result<Plan> {
+        Plan::with_scales(study, samples, seed, design, &[])
+    }
+
+    /// A plan whose random factors' tolerances are multiplied by `scales` (one per
+    /// random factor, in order; empty: unscaled), for the allocation searches.
+    pub fn with_scales(
+        study: &Study,
+        samples: u64,
+        seed: u64,
+        design: DesignName,
+        scales: &[f64],
+    ) -> Result<Plan> {
+        let gyro = study.gyro.clone();
+        let mut constants = Factors::default();
+        let mut random = Vec::new();
+        let mut named = Vec::new();
+        for d in &study.defects.list {
+            if d.distribution.is_random() {
+                let scale = scales.get(random.len()).copied().unwrap_or(1.0);
+                let dim = random.len();
+                named.push((d.factor, Some(dim), d.distribution.center()));
+                random.push(SampledFactor {
+                    factor: d.factor,
+                    distribution: d.distribution.scaled(scale),
+                    model_scale: d.factor.model_scale(&gyro),
+                    dim,
+                });
+            } else {
+                let v = d.distribution.center();
+                named.push((d.factor, None, v));
+                d.factor.apply(&mut constants, v, &gyro);
+            }
+        }
+        let is_random = |f: Factor| {
+            random
+                .iter()
+                .any(|r| r.factor == f || Some(r.factor) == f.alternative())
+        };
+        let nonzero = |f: Factor| {
+            is_random(f)
+                || study.defects.list.iter().any(|d| {
+                    (d.factor == f || Some(d.factor) == f.alternative())
+                        && d.distribution.center() != 0.0
+                })
+        };
+        let per_sample_delay = is_random(Factor::Tau);
+        let drift = nonzero(Factor::SigmaZ) || nonzero(Factor::SigmaQ) || nonzero(Factor::SigmaEta);
+        let mut terms = Vec::new();
+        let has_cross = !study.bench.cross_axis.is_none();
+        if has_cross || (!per_sample_delay && constants.reference_delay != 0.0) {
+            terms.push(Term::Constant);
+        }
+        if nonzero(Factor::Phi) || nonzero(Factor::Alpha1) || nonzero(Factor::Alpha2) {
+            terms.extend([Term::Beta(1), Term::Beta(2)]);
+        }
+        if nonzero(Factor::D) && drift {
+            terms.extend([Term::Beta(3), Term::Beta(4)]);
+        }
+        if matches!(study.bench.axis, Axis::Horizontal { .. }) && drift {
+            terms.extend([Term::Beta(5), Term::Beta(6)]);
+        }
+        if study.bench.earth.is_some() {
+            terms.extend([Term::Beta(7), Term::Beta(8)]);
+        }
+        if !per_sample_delay && nonzero(Factor::Kappa) {
+            terms.push(Term::Kappa);
+        }
+        if terms.is_empty() {
+            // A perfect installation: one term that is always zero keeps kernels uniform.
+            terms.push(Term::Beta(1));
+        }
+        let freqs = study.grid.clone();
+        let mut basis = Vec::with_capacity(freqs.len() * terms.len());
+        let mut w_y0 = Vec::with_capacity(freqs.len());
+        for &f in &freqs {
+            let cl = ClosedLoop::at(&gyro, f);
+            let b = error_basis(&cl, f);
+            let w = cl.dynamic_error();
+            let cross = study.bench.cross_axis.at(f) * cl.w_yy;
+            let e_tau = if per_sample_delay {
+                C64::new(0.0, 0.0)
+            } else {
+                expj_minus_one(angular_frequency(f) * constants.reference_delay)
+            };
+            let one_plus = e_tau + 1.0;
+            for t in &terms {
+                basis.push(match *t {
+                    Term::Constant => one_plus * cross + e_tau * w,
+                    Term::Beta(k) => one_plus * b[k - 1],
+                    Term::Kappa => -w,
+                });
+            }
+            w_y0.push(w);
+        }
+        let spec = &study.spec;
+        Ok(Plan {
+            inv_w_y0_square: w_y0.iter().map(|w| 1.0 / w.norm_sqr()).collect(),
+            in_band: freqs
+                .iter()
+                .map(|&f| f >= spec.band_hz.0 && f <= spec.band_hz.1)
+                .collect(),
+            design: Design::new(design, seed, samples, random.len())?,
+            gyro,
+            bench: study.bench.clone(),
+            freqs,
+            w_y0,
+            terms,
+            basis,
+            per_sample_delay,
+            random,
+            constants,
+            named,
+            metric: spec.metric,
+            max_error: spec.max_error,
+            band_hz: spec.band_hz,
+        })
+    }
+
+    /// The random factors' values for a sample, each in its own SI unit.
+    pub fn values(&self, index: u64) -> Vec<f64> {
+        self.random
+            .iter()
+            .map(|r| r.distribution.quantile(&self.design.draw(index, r.dim)))
+            .collect()
+    }
+
+    /// The model's factors for a sample.
+    pub fn factors(&self, index: u64) -> Factors {
+        let mut f = self.constants;
+        for r in &self.random {
+            let v = r.distribution.quantile(&self.design.draw(index, r.dim));
+            r.factor.apply(&mut f, v, &self.gyro);
+        }
+        f
+    }
+
+    pub fn coefficients(&self, factors: &Factors) -> SampleCoefficients {
+        let beta = error_coefficients(&self.bench, factors);
+        let kappa = factors.reference_gain_error;
+        let r = if self.per_sample_delay {
+            1.0
+        } else {
+            1.0 / (1.0 + kappa)
+        };
+        let mut a = [0.0; MAX_TERMS];
+        for (slot, t) in a.iter_mut().zip(&self.terms) {
+            *slot = match *t {
+                Term::Constant => r,
+                Term::Beta(k) => r * beta[k - 1],
+                Term::Kappa => r * kappa,
+            };
+        }
+        SampleCoefficients {
+            a,
+            kappa,
+            tau: factors.reference_delay,
+        }
+    }
+
+    /// e for one sample at one frequency, straight from the plan (reference path
+    /// for tests; the kernels compute the same in batches).
+    pub fn error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
+        let k = self.terms.len();
+        let b = &self.basis[freq_index * k..(freq_index + 1) * k];
+        let e0: C64 = (0..k).map(|t| b[t] * c.a[t]).sum();
+        if !self.per_sample_delay {
+            return e0;
+        }
+        let e = expj_minus_one(angular_frequency(self.freqs[freq_index]) * c.tau);
+        ((e + 1.0) * e0 + (e - c.kappa) * self.w_y0[freq_index]) / (1.0 + c.kappa)
+    }
+
+    /// Evaluations (sample × frequency) for `samples` samples.
+    pub fn evaluations(&self, samples: u64) -> f64 {
+        samples as f64 * self.freqs.len() as f64
+    }
+}

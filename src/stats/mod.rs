@@ -1,0 +1,6 @@
+//! Streaming, mergeable statistics: log-binned histograms, exact sums, intervals.
+
+pub mod accumulator;
+pub mod exact_sum;
+pub mod histogram;
+pub mod interval;
