@@ -17,10 +17,10 @@ pub enum Error {
     /// TOML syntax, an unknown key, or a value of the wrong type.
     #[error("{location}: {message}")]
     Syntax { location: String, message: String },
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error(
         "{location}: the {channel} rebalance loop is not closed-loop stable: \
@@ -56,10 +56,10 @@ impl Error {
         }
     }
 
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            cause,
         }
     }
 

@@ -14,7 +14,18 @@ pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64, f64) {
     let denom = 1.0 + z2 / n_f;
     let center = (p + z2 / (2.0 * n_f)) / denom;
     let half = z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
-    (p, (center - half).max(0.0), (center + half).min(1.0))
+    // At k = 0 or k = n the bound is exactly 0 or 1; rounding must not move it.
+    let lo = if k == 0 {
+        0.0
+    } else {
+        (center - half).max(0.0)
+    };
+    let hi = if k == n {
+        1.0
+    } else {
+        (center + half).min(1.0)
+    };
+    (p, lo, hi)
 }
 
 #[cfg(test)]

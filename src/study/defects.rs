@@ -152,9 +152,11 @@ fn check_support<T>(
     }
 }
 
+/// The values the design can produce: a 32-bit draw reaches at most
+/// Φ⁻¹(2⁻³³) ≈ −6.23σ, so a normal's reach is taken as ±6.5σ.
 fn support(d: &Distribution) -> (f64, f64) {
     match d {
-        Distribution::Normal(_) => (f64::NEG_INFINITY, f64::INFINITY),
+        Distribution::Normal(n) => (n.mean() - 6.5 * n.sd(), n.mean() + 6.5 * n.sd()),
         Distribution::LogNormal(_) => (0.0, f64::INFINITY),
         other => other.bounds(),
     }
