@@ -439,9 +439,11 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
     let Ok(counts) = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice()) else {
         return;
     };
-    let mut pass = 0u64;
-    let mut max_square = acc.max_square;
+    // Lane-wise counters and maxima keep the loop in vector registers.
+    let mut pass = [0u64; LANES];
+    let mut max_square = [acc.max_square; LANES];
     let tile = TILE as usize;
+    let mut bins = [0u32; TILE as usize];
     let mut tile_start = 0;
     while tile_start < len {
         let tile_end = (tile_start + tile).min(len);
@@ -451,25 +453,27 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
         while i + LANES <= tile_end {
             let (re, im) = errors::<K, DELAY>(&cols, &br, &bi, i, f, block);
             let (value, m2) = M::eval(&re, &im, f);
-            let mut passed = 0u64;
             for l in 0..LANES {
                 sum[l] += value[l];
                 sum_sq[l] += m2[l];
-                max_square = max_square.max(m2[l]);
-                passed += (m2[l] <= f.threshold_square) as u64;
+                max_square[l] = if m2[l] > max_square[l] { m2[l] } else { max_square[l] };
+                pass[l] += (m2[l] <= f.threshold_square) as u64;
             }
-            pass += passed;
             if let Some(band) = band.as_deref_mut() {
                 let slot = &mut band[i..i + LANES];
                 for l in 0..LANES {
                     slot[l] = slot[l].max(m2[l]);
                 }
             }
-            let bins: [usize; LANES] = m2.map(bin_of_square);
-            for b in bins {
-                counts[b] += 1;
+            // Bins go through a buffer: vector stores, then scalar increments fed by loads.
+            let offset = i - tile_start;
+            for l in 0..LANES {
+                bins[offset + l] = bin_of_square(m2[l]) as u32;
             }
             i += LANES;
+        }
+        for &b in &bins[..(i - tile_start)] {
+            counts[b as usize] += 1;
         }
         while i < tile_end {
             let (re, im) = error_at::<K, DELAY>(&cols, &br, &bi, i, f, block);
@@ -478,8 +482,8 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
             let lane = (i - tile_start) % LANES;
             sum[lane] += value;
             sum_sq[lane] += m2;
-            max_square = max_square.max(m2);
-            pass += (m2 <= f.threshold_square) as u64;
+            max_square[lane] = if m2 > max_square[lane] { m2 } else { max_square[lane] };
+            pass[lane] += (m2 <= f.threshold_square) as u64;
             if let Some(band) = band.as_deref_mut() {
                 band[i] = band[i].max(m2);
             }
@@ -491,6 +495,6 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
         tile_start = tile_end;
     }
     acc.n += len as u64;
-    acc.pass += pass;
-    acc.max_square = max_square;
+    acc.pass += pass.iter().sum::<u64>();
+    acc.max_square = max_square.iter().fold(acc.max_square, |m, &x| if x > m { x } else { m });
 }
