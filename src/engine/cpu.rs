@@ -456,7 +456,11 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
             for l in 0..LANES {
                 sum[l] += value[l];
                 sum_sq[l] += m2[l];
-                max_square[l] = if m2[l] > max_square[l] { m2[l] } else { max_square[l] };
+                max_square[l] = if m2[l] > max_square[l] {
+                    m2[l]
+                } else {
+                    max_square[l]
+                };
                 pass[l] += (m2[l] <= f.threshold_square) as u64;
             }
             if let Some(band) = band.as_deref_mut() {
@@ -482,7 +486,11 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
             let lane = (i - tile_start) % LANES;
             sum[lane] += value;
             sum_sq[lane] += m2;
-            max_square[lane] = if m2 > max_square[lane] { m2 } else { max_square[lane] };
+            max_square[lane] = if m2 > max_square[lane] {
+                m2
+            } else {
+                max_square[lane]
+            };
             pass[lane] += (m2 <= f.threshold_square) as u64;
             if let Some(band) = band.as_deref_mut() {
                 band[i] = band[i].max(m2);
@@ -496,5 +504,7 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
     }
     acc.n += len as u64;
     acc.pass += pass.iter().sum::<u64>();
-    acc.max_square = max_square.iter().fold(acc.max_square, |m, &x| if x > m { x } else { m });
+    acc.max_square = max_square
+        .iter()
+        .fold(acc.max_square, |m, &x| if x > m { x } else { m });
 }
