@@ -3,6 +3,7 @@
 //! WGSL) must reproduce it sample for sample.
 
 pub mod cpu;
+pub mod gpu;
 pub mod plan;
 
 use crate::error::Result;

@@ -14,7 +14,7 @@ pub use lognormal::LogNormal;
 pub use normal::Normal;
 pub use triangular::Triangular;
 pub use truncated_normal::TruncatedNormal;
-pub use uniform::Uniform;
+pub use uniform::{Anchor, Uniform};
 
 use super::unit_draw::UnitDraw;
 

@@ -1,13 +1,33 @@
-//! Uniform on [min, max], drawn as centre + half-width·(2u − 1) so that values
-//! near a zero centre keep their relative precision.
+//! Uniform on [min, max], drawn from whichever of min, centre or max lies nearest
+//! zero, so that values near zero keep their relative precision in f32 as in f64:
+//! centre + h·(2u − 1), min + 2h·u, or max − 2h·(1 − u).
 
 use super::{finite, DistributionError};
 use crate::sampling::unit_draw::UnitDraw;
+
+/// The point a draw is measured from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Anchor {
+    Center,
+    Min,
+    Max,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Uniform {
     center: f64,
     half_width: f64,
+    anchor: Anchor,
+}
+
+fn anchor(min: f64, center: f64, max: f64) -> Anchor {
+    if center.abs() <= min.abs() && center.abs() <= max.abs() {
+        Anchor::Center
+    } else if min.abs() <= max.abs() {
+        Anchor::Min
+    } else {
+        Anchor::Max
+    }
 }
 
 impl Uniform {
@@ -16,9 +36,11 @@ impl Uniform {
         if min > max {
             return Err(DistributionError::MinAboveMax);
         }
+        let center = 0.5 * (min + max);
         Ok(Uniform {
-            center: 0.5 * (min + max),
+            center,
             half_width: 0.5 * (max - min),
+            anchor: anchor(min, center, max),
         })
     }
 
@@ -31,7 +53,15 @@ impl Uniform {
     }
 
     pub fn quantile(&self, u: &UnitDraw) -> f64 {
-        self.center + self.half_width * u.centered
+        match self.anchor {
+            Anchor::Center => self.center + self.half_width * u.centered,
+            Anchor::Min => self.min() + 2.0 * self.half_width * u.lower,
+            Anchor::Max => self.max() - 2.0 * self.half_width * u.upper,
+        }
+    }
+
+    pub fn anchor(&self) -> Anchor {
+        self.anchor
     }
 
     pub fn center(&self) -> f64 {
@@ -51,9 +81,15 @@ impl Uniform {
     }
 
     pub fn scaled(&self, lambda: f64) -> Self {
+        let half_width = self.half_width * lambda;
         Uniform {
             center: self.center,
-            half_width: self.half_width * lambda,
+            half_width,
+            anchor: anchor(
+                self.center - half_width,
+                self.center,
+                self.center + half_width,
+            ),
         }
     }
 }
@@ -73,5 +109,10 @@ mod tests {
         let d = Uniform::new(-2.0, 6.0).unwrap();
         assert_eq!(d.quantile(&UnitDraw::from_probability(0.5)), 2.0);
         assert_eq!(d.quantile(&UnitDraw::from_probability(0.25)), 0.0);
+        // From zero the draw keeps its relative precision: min + 2h·u.
+        let d = Uniform::new(0.0, 5e-3).unwrap();
+        assert_eq!(d.anchor(), Anchor::Min);
+        let tiny = d.quantile(&UnitDraw::from_bits(3));
+        assert!((tiny - 5e-3 * 3.5 / 4_294_967_296.0).abs() < 1e-30);
     }
 }

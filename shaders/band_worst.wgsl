@@ -1,0 +1,64 @@
+// The band-worst of src/engine/cpu.rs (`band_worst_pass`): each sample's largest
+// m² over the band, binned into the last row; then the per-chunk sums of every row.
+
+@compute @workgroup_size(256)
+fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let tile = tile_index(wg);
+    if (tile >= dispatch.tiles) {
+        return;
+    }
+    let row = dispatch.freq_count;
+    let rows = row + 1u;
+    if (lid == 0u) {
+        atomicStore(&wg_pass, 0u);
+        atomicStore(&wg_max, 0u);
+    }
+    workgroupBarrier();
+    var sum = vec2<f32>(0.0, 0.0);
+    var passed = 0u;
+    var max_square = 0.0;
+    for (var s = 0u; s < SAMPLES; s++) {
+        let local = local_sample(tile, s, lid);
+        if (local < dispatch.count) {
+            let m2 = bitcast<f32>(atomicExchange(&band[local], 0u));
+            sum = sum + vec2<f32>(sqrt(m2), m2);
+            passed = passed + select(0u, 1u, m2 <= model.threshold_square);
+            max_square = max(max_square, m2);
+            atomicAdd(&hist[row * BINS + bin_of_square(m2)], 1u);
+        }
+    }
+    atomicAdd(&wg_pass, passed);
+    atomicMax(&wg_max, bitcast<u32>(max_square));
+    reduce_sum[lid] = sum;
+    workgroupBarrier();
+    for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
+        if (lid < stride) {
+            reduce_sum[lid] = reduce_sum[lid] + reduce_sum[lid + stride];
+        }
+        workgroupBarrier();
+    }
+    if (lid == 0u) {
+        partials[tile * rows + row] = reduce_sum[0];
+        atomicAdd(&counters[2u * row], atomicLoad(&wg_pass));
+        atomicMax(&counters[2u * row + 1u], atomicLoad(&wg_max));
+    }
+}
+
+// Σ over the chunk's tiles of each row's partial sums, compensated (Kahan).
+@compute @workgroup_size(64)
+fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
+    let rows = dispatch.freq_count + 1u;
+    let row = id.x;
+    if (row >= rows) {
+        return;
+    }
+    var total = vec2<f32>(0.0, 0.0);
+    var carry = vec2<f32>(0.0, 0.0);
+    for (var t = 0u; t < dispatch.tiles; t++) {
+        let y = partials[t * rows + row] - carry;
+        let next = total + y;
+        carry = (next - total) - y;
+        total = next;
+    }
+    sums[row] = total;
+}

@@ -1,0 +1,97 @@
+// Per-sample coefficients, as src/engine/plan.rs (Plan::factors, Plan::coefficients)
+// and src/model/coefficients.rs (error_coefficients), in cancellation-free f32.
+
+struct Sample {
+    a: array<f32, 10>,  // coefficients of the plan's terms
+    kappa: f32,
+    tau: f32,
+}
+
+fn model_constant(slot: u32) -> f32 {
+    return model.constants[slot / 4u][slot % 4u];
+}
+
+// Rᵀ v for R = R_z(φ) R_x(α1) R_y(α2), from the sines and cosines.
+fn to_gyro(v: vec3<f32>, sp: f32, cp: f32, s1: f32, c1: f32, s2: f32, c2: f32) -> vec3<f32> {
+    let r11 = cp * c2 - sp * s1 * s2;
+    let r12 = -sp * c1;
+    let r13 = cp * s2 + sp * s1 * c2;
+    let r21 = sp * c2 + cp * s1 * s2;
+    let r22 = cp * c1;
+    let r23 = sp * s2 - cp * s1 * c2;
+    let r31 = -c1 * s2;
+    let r32 = s1;
+    let r33 = c1 * c2;
+    return vec3<f32>(r11 * v.x + r21 * v.y + r31 * v.z, r12 * v.x + r22 * v.y + r32 * v.z, r13 * v.x + r23 * v.y + r33 * v.z);
+}
+
+// The model slots of one sample: constants, then each random factor's draw.
+fn sample_slots(index_lo: u32, index_hi: u32) -> array<f32, 10> {
+    var slots: array<f32, 10>;
+    for (var s = 0u; s < 10u; s++) {
+        slots[s] = model_constant(s);
+    }
+    for (var i = 0u; i < model.factor_count; i++) {
+        let f = model.factors[i];
+        let u = design_draw(index_lo, index_hi, f.dim, f.dim_key);
+        slots[f.slot] = f.model_scale * quantile(f, u);
+    }
+    return slots;
+}
+
+fn sample_coefficients(index_lo: u32, index_hi: u32) -> Sample {
+    let x = sample_slots(index_lo, index_hi);
+    let phi = x[0];
+    let d = x[1];
+    let psi = x[2];
+    let sz = x[7];
+    let sq = x[8];
+    let se = x[9];
+    let rp = sin_cos(phi);
+    let r1 = sin_cos(x[3]);
+    let r2 = sin_cos(x[4]);
+    let sp = rp.x;
+    let cp = rp.y;
+    let s1 = r1.x;
+    let c1 = r1.y;
+    let s2 = r2.x;
+    let c2 = r2.y;
+    // c_x − 1 = −2 sin²(φ/2) cos α2 − 2 sin²(α2/2) − sin φ sin α1 sin α2
+    let half_phi = sin_cos(0.5 * phi).x;
+    let half_a2 = sin_cos(0.5 * x[4]).x;
+    let cx_m1 = -2.0 * half_phi * half_phi * c2 - 2.0 * half_a2 * half_a2 - sp * s1 * s2;
+    let cy = -sp * c1;
+    let sps = sin_cos(psi);
+    let g = to_gyro(model.up.xyz, sp, cp, s1, c1, s2, c2);
+    let p = to_gyro(vec3<f32>(0.0, -d * sps.y, -d * sps.x), sp, cp, s1, c1, s2, c2);
+    let h = to_gyro(model.cross_up.xyz, sp, cp, s1, c1, s2, c2);
+    let earth = to_gyro(model.cross_earth.xyz, sp, cp, s1, c1, s2, c2);
+    var beta: array<f32, 9>;
+    beta[1] = cx_m1;
+    beta[2] = cy;
+    beta[3] = (sq * p.y - sz * p.x - se * (g.x * p.z + p.x * g.z)) / model.gravity;
+    beta[4] = (-sq * p.x - sz * p.y - se * (g.y * p.z + p.y * g.z)) / model.gravity;
+    beta[5] = -(sq * h.y - sz * h.x - se * (g.x * h.z + h.x * g.z));
+    beta[6] = -(-sq * h.x - sz * h.y - se * (g.y * h.z + h.y * g.z));
+    beta[7] = -earth.x;
+    beta[8] = -earth.y;
+    let kappa = x[5];
+    var r = 1.0 / (1.0 + kappa);
+    if (model.per_sample_delay == 1u) {
+        r = 1.0;
+    }
+    var out: Sample;
+    for (var t = 0u; t < model.term_count; t++) {
+        let kind = model.terms[t / 4u][t % 4u];
+        if (kind == 0u) {
+            out.a[t] = r;
+        } else if (kind == 9u) {
+            out.a[t] = r * kappa;
+        } else {
+            out.a[t] = r * beta[kind];
+        }
+    }
+    out.kappa = kappa;
+    out.tau = x[6];
+    return out;
+}

@@ -1,0 +1,92 @@
+// Inverse CDFs of src/sampling/distributions, in f32, fed the same unit draws.
+
+// AS 241 (PPND16) coefficients of src/sampling/distributions/normal.rs, rounded to f32.
+const CENTRAL_NUM: array<f32, 8> = array<f32, 8>(3.3871328727963665, 133.14166789178438, 1971.5909503065513, 13731.69376550946, 45921.95393154987, 67265.7709270087, 33430.57558358813, 2509.0809287301227);
+const CENTRAL_DEN: array<f32, 8> = array<f32, 8>(1.0, 42.31333070160091, 687.1870074920579, 5394.196021424751, 21213.794301586597, 39307.89580009271, 28729.085735721943, 5226.495278852854);
+const NEAR_NUM: array<f32, 8> = array<f32, 8>(1.4234371107496835, 4.630337846156546, 5.769497221460691, 3.6478483247632045, 1.2704582524523684, 0.2417807251774506, 0.022723844989269184, 0.0007745450142783414);
+const NEAR_DEN: array<f32, 8> = array<f32, 8>(1.0, 2.053191626637759, 1.6763848301838038, 0.6897673349851, 0.14810397642748008, 0.015198666563616457, 0.0005475938084995345, 1.0507500716444169e-09);
+const FAR_NUM: array<f32, 8> = array<f32, 8>(6.657904643501103, 5.463784911164114, 1.7848265399172913, 0.29656057182850487, 0.026532189526576124, 0.0012426609473880784, 2.7115555687434876e-05, 2.0103343992922881e-07);
+const FAR_DEN: array<f32, 8> = array<f32, 8>(1.0, 0.599832206555888, 0.1369298809227358, 0.014875361290850615, 0.0007868691311456133, 1.8463183175100548e-05, 1.421511758316446e-07, 2.0442631033899397e-15);
+
+fn rational8(num: array<f32, 8>, den: array<f32, 8>, x: f32) -> f32 {
+    // Horner with constant indices (value arrays are indexed by constants only).
+    let n = ((((((num[7] * x + num[6]) * x + num[5]) * x + num[4]) * x + num[3]) * x + num[2]) * x + num[1]) * x + num[0];
+    let d = ((((((den[7] * x + den[6]) * x + den[5]) * x + den[4]) * x + den[3]) * x + den[2]) * x + den[1]) * x + den[0];
+    return n / d;
+}
+
+// normal::standard_quantile: q = p − ½, with p and 1 − p for the tails.
+fn standard_quantile(q: f32, lower: f32, upper: f32) -> f32 {
+    if (abs(q) <= 0.425) {
+        let r = 0.180625 - q * q;
+        return q * rational8(CENTRAL_NUM, CENTRAL_DEN, r);
+    }
+    var tail = upper;
+    if (q < 0.0) {
+        tail = lower;
+    }
+    let r = sqrt(-log(tail));
+    var z: f32;
+    if (r <= 5.0) {
+        z = rational8(NEAR_NUM, NEAR_DEN, r - 1.6);
+    } else {
+        z = rational8(FAR_NUM, FAR_DEN, r - 5.0);
+    }
+    if (q < 0.0) {
+        return -z;
+    }
+    return z;
+}
+
+// Distribution::quantile. Parameters (p[0], p[1]):
+// 1 uniform (centre, half-width, anchor; min, max); 2 normal (mean, sd); 3 truncated normal
+// (mean, sd, Φ(a), 1 − Φ(b) | Φ(b) − Φ(a), min, max); 4 triangular (min, mode, max);
+// 5 lognormal (median, sigma).
+fn quantile(f: FactorParams, u: UnitDraw) -> f32 {
+    let a = f.p[0];
+    let b = f.p[1];
+    switch f.dist {
+        case 1u: {
+            // From the anchor nearest zero: centre, min or max (uniform.rs).
+            if (a.z == 1.0) {
+                return b.x + 2.0 * a.y * u.lower;
+            }
+            if (a.z == 2.0) {
+                return b.y - 2.0 * a.y * u.upper;
+            }
+            return a.x + a.y * u.centered;
+        }
+        case 2u: {
+            return a.x + a.y * standard_quantile(0.5 * u.centered, u.lower, u.upper);
+        }
+        case 3u: {
+            let lower_tail = a.z;
+            let upper_tail = a.w;
+            let width = b.x;
+            let lower = lower_tail + u.lower * width;
+            let upper = upper_tail + u.upper * width;
+            let q = 0.5 * (lower_tail - upper_tail) + 0.5 * width * u.centered;
+            let z = standard_quantile(q, lower, upper);
+            return clamp(a.x + a.y * z, b.y, b.z);
+        }
+        case 4u: {
+            let lo = a.x;
+            let mode = a.y;
+            let hi = a.z;
+            let span = hi - lo;
+            if (span == 0.0) {
+                return mode;
+            }
+            if (u.lower * span < mode - lo) {
+                return lo + sqrt(u.lower * span * (mode - lo));
+            }
+            return hi - sqrt(u.upper * span * (hi - mode));
+        }
+        case 5u: {
+            return a.x * exp(a.y * standard_quantile(0.5 * u.centered, u.lower, u.upper));
+        }
+        default: {
+            return a.x;
+        }
+    }
+}

@@ -1,0 +1,164 @@
+// The per-(sample, frequency) work of src/engine/cpu.rs (`kernel`): the basis sum
+// e = Σ a_t b_t, the metric, the band-worst, and the histogram with the bin edges
+// of src/stats/histogram.rs, privatized per workgroup for a window of bins.
+//
+// A workgroup takes a tile of WORKGROUP × SAMPLES samples of the chunk; each thread
+// keeps SAMPLES samples' coefficients in registers and walks the group's frequencies.
+
+override TERMS: u32 = 4u;
+override SAMPLES: u32 = 8u;
+
+var<workgroup> window_counts: array<atomic<u32>, WINDOW>;
+var<workgroup> wg_pass: atomic<u32>;
+var<workgroup> wg_max: atomic<u32>;
+var<workgroup> reduce_sum: array<vec2<f32>, WORKGROUP>;
+
+// histogram::bin_of_square_f32.
+fn bin_of_square(m2: f32) -> u32 {
+    let raw = i32(bitcast<u32>(m2) >> (23u - SUB_BITS)) - F32_OFFSET;
+    return u32(clamp(raw, 0, i32(OVERFLOW_BIN)));
+}
+
+// (value, m²) of the metric from e (cpu.rs: ComplexMetric, MagnitudeMetric, PhaseMetric).
+fn metric_value(re: f32, im: f32, f: FrequencyParams) -> vec2<f32> {
+    if (model.metric == 1u) {
+        let wr = f.w.x;
+        let wi = f.w.y;
+        let sum = sqrt((wr + re) * (wr + re) + (wi + im) * (wi + im));
+        let v = (2.0 * (re * wr + im * wi) + re * re + im * im) / (f.w_abs * (sum + f.w_abs));
+        return vec2<f32>(v, v * v);
+    }
+    if (model.metric == 2u) {
+        let zr = (re * f.w.x + im * f.w.y) * f.inv_w_square;
+        let zi = (im * f.w.x - re * f.w.y) * f.inv_w_square;
+        let v = atan2_accurate(zi, 1.0 + zr) * 57.29577951;
+        return vec2<f32>(v, v * v);
+    }
+    let m2 = (re * re + im * im) * f.inv_w_square;
+    return vec2<f32>(sqrt(m2), m2);
+}
+
+// ((1 + E) e₀ + (E − κ) W) / (1 + κ), E = e^{jντ} − 1 (cpu.rs: with_reference).
+fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> vec2<f32> {
+    let x = f.nu * tau;
+    let h = sin_cos(0.5 * x).x;
+    let er = -2.0 * h * h;
+    let ei = sin_cos(x).x;
+    let nr = (1.0 + er) * e0.x - ei * e0.y + (er - kappa) * f.w.x - ei * f.w.y;
+    let ni = (1.0 + er) * e0.y + ei * e0.x + (er - kappa) * f.w.y + ei * f.w.x;
+    return vec2<f32>(nr, ni) / (1.0 + kappa);
+}
+
+fn tile_index(wg: vec3<u32>) -> u32 {
+    return wg.x + wg.y * dispatch.tiles_x;
+}
+
+// The chunk-local index of a thread's s-th sample; consecutive threads, consecutive samples.
+fn local_sample(tile: u32, s: u32, lid: u32) -> u32 {
+    return tile * WORKGROUP * SAMPLES + s * WORKGROUP + lid;
+}
+
+// Absolute index (lo, hi) of a chunk-local sample.
+fn absolute_index(local: u32) -> vec2<u32> {
+    let lo = dispatch.start_lo + local;
+    return vec2<u32>(lo, dispatch.start_hi + select(0u, 1u, lo < local));
+}
+
+@compute @workgroup_size(256)
+fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let tile = tile_index(wg);
+    if (tile >= dispatch.tiles) {
+        return;
+    }
+    var coef: array<array<f32, MAX_TERMS>, MAX_SAMPLES>;
+    var kappa: array<f32, MAX_SAMPLES>;
+    var tau: array<f32, MAX_SAMPLES>;
+    var band_max: array<f32, MAX_SAMPLES>;
+    for (var s = 0u; s < SAMPLES; s++) {
+        let local = local_sample(tile, s, lid);
+        if (local < dispatch.count) {
+            let index = absolute_index(local);
+            let sample = sample_coefficients(index.x, index.y);
+            for (var t = 0u; t < TERMS; t++) {
+                coef[s][t] = sample.a[t];
+            }
+            kappa[s] = sample.kappa;
+            tau[s] = sample.tau;
+        }
+        band_max[s] = 0.0;
+    }
+    for (var b = lid; b < WINDOW; b += WORKGROUP) {
+        atomicStore(&window_counts[b], 0u);
+    }
+    if (lid == 0u) {
+        atomicStore(&wg_pass, 0u);
+        atomicStore(&wg_max, 0u);
+    }
+    workgroupBarrier();
+    let rows = dispatch.freq_count + 1u;
+    for (var j = 0u; j < dispatch.freq_count; j++) {
+        let fi = dispatch.freq_first + j;
+        let f = freqs[fi];
+        let in_band = fi >= dispatch.band_first && fi <= dispatch.band_last;
+        var passed = 0u;
+        var max_square = 0.0;
+        var sum = vec2<f32>(0.0, 0.0);
+        for (var s = 0u; s < SAMPLES; s++) {
+            let local = local_sample(tile, s, lid);
+            if (local < dispatch.count) {
+                var e = vec2<f32>(0.0, 0.0);
+                for (var t = 0u; t < TERMS; t++) {
+                    e = e + coef[s][t] * f.basis[t];
+                }
+                if (model.per_sample_delay == 1u) {
+                    e = with_reference(e, kappa[s], tau[s], f);
+                }
+                let m = metric_value(e.x, e.y, f);
+                let m2 = m.y;
+                sum = sum + vec2<f32>(m.x, m2);
+                max_square = max(max_square, m2);
+                passed = passed + select(0u, 1u, m2 <= model.threshold_square);
+                if (in_band) {
+                    band_max[s] = max(band_max[s], m2);
+                }
+                let bin = bin_of_square(m2);
+                let w = bin - f.window_lo;
+                if (bin >= f.window_lo && w < WINDOW) {
+                    atomicAdd(&window_counts[w], 1u);
+                } else {
+                    atomicAdd(&hist[j * BINS + bin], 1u);
+                }
+            }
+        }
+        if (passed > 0u) {
+            atomicAdd(&wg_pass, passed);
+        }
+        atomicMax(&wg_max, bitcast<u32>(max_square));
+        reduce_sum[lid] = sum;
+        workgroupBarrier();
+        for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
+            if (lid < stride) {
+                reduce_sum[lid] = reduce_sum[lid] + reduce_sum[lid + stride];
+            }
+            workgroupBarrier();
+        }
+        for (var b = lid; b < WINDOW; b += WORKGROUP) {
+            let c = atomicExchange(&window_counts[b], 0u);
+            if (c > 0u) {
+                atomicAdd(&hist[j * BINS + f.window_lo + b], c);
+            }
+        }
+        if (lid == 0u) {
+            partials[tile * rows + j] = reduce_sum[0];
+            atomicAdd(&counters[2u * j], atomicExchange(&wg_pass, 0u));
+            atomicMax(&counters[2u * j + 1u], atomicExchange(&wg_max, 0u));
+        }
+        workgroupBarrier();
+    }
+    for (var s = 0u; s < SAMPLES; s++) {
+        let local = local_sample(tile, s, lid);
+        if (local < dispatch.count && band_max[s] > 0.0) {
+            atomicMax(&band[local], bitcast<u32>(band_max[s]));
+        }
+    }
+}

@@ -1,0 +1,90 @@
+// Structures shared with Rust (src/engine/gpu/layout.rs) and the bindings every
+// stage sees. Sizes and offsets are checked against Rust by tests/gpu_layout.rs.
+
+const MAX_TERMS: u32 = 10u;
+const MAX_SAMPLES: u32 = 16u;
+const WORKGROUP: u32 = 256u;
+// The histogram of stats/histogram.rs: 128 bins per octave of m², 2^-60 .. 2^20.
+const BINS: u32 = 10242u;
+const OVERFLOW_BIN: u32 = 10241u;
+const SUB_BITS: u32 = 7u;
+const F32_OFFSET: i32 = 8575; // ((127 − 60) << 7) − 1
+// Bins privatized per workgroup; the rest go straight to global atomics.
+const WINDOW: u32 = 2048u;
+
+// One dispatch: a chunk of samples and a group of frequencies.
+struct Dispatch {
+    start_lo: u32,        // absolute index of the chunk's first sample
+    start_hi: u32,
+    count: u32,           // samples in the chunk
+    freq_first: u32,      // first frequency of the group
+    freq_count: u32,      // frequencies in the group; row freq_count is the band-worst
+    band_first: u32,      // absolute frequency indices of the band, inclusive
+    band_last: u32,
+    tiles: u32,           // workgroup tiles of the chunk
+    tiles_x: u32,         // tiles per row of the 2-D dispatch
+    dump_count: u32,      // samples to dump (parity tests)
+    pad0: u32,
+    pad1: u32,
+}
+
+// A random factor: which model slot it sets, its design dimension and distribution.
+struct FactorParams {
+    slot: u32,            // 0 φ, 1 d, 2 ψ, 3 α1, 4 α2, 5 κ, 6 τ, 7 σ_z, 8 σ_q, 9 σ_η
+    dim: u32,
+    dist: u32,            // 1 uniform, 2 normal, 3 truncated normal, 4 triangular, 5 lognormal
+    dim_key: u32,         // LHS permutation key or Sobol' scramble seed
+    p: array<vec4<f32>, 2>,
+    model_scale: f32,
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
+}
+
+// Everything constant over a run.
+struct Model {
+    constants: array<vec4<f32>, 3>,   // the 10 model slots at their constant values
+    cross_up: vec4<f32>,              // e × u in N coordinates (zero for a vertical axis)
+    up: vec4<f32>,                    // u in N coordinates
+    cross_earth: vec4<f32>,           // e × Ω_E in N coordinates, rad/s
+    terms: array<vec4<u32>, 3>,       // term kinds: 0 constant, k = 1..8 β_k, 9 κ
+    key: vec2<u32>,                   // Philox key (the seed)
+    design: u32,                      // 0 mc, 1 lhs, 2 sobol
+    design_samples: u32,              // N, the LHS strata
+    factor_count: u32,
+    term_count: u32,
+    metric: u32,                      // 0 complex, 1 magnitude, 2 phase
+    per_sample_delay: u32,
+    threshold_square: f32,
+    gravity: f32,
+    pad0: u32,
+    pad1: u32,
+    factors: array<FactorParams, 16>,
+    directions: array<u32, 2048>,     // Sobol' direction numbers, 32 per dimension
+}
+
+// One frequency: the folded basis, W_y0, and the privatized histogram window.
+struct FrequencyParams {
+    basis: array<vec2<f32>, 10>,
+    w: vec2<f32>,
+    inv_w_square: f32,
+    w_abs: f32,
+    nu: f32,
+    window_lo: u32,
+}
+
+@group(0) @binding(0) var<uniform> dispatch: Dispatch;
+@group(0) @binding(1) var<storage, read> model: Model;
+@group(0) @binding(2) var<storage, read> freqs: array<FrequencyParams>;
+// rows × BINS counts; rows = freq_count + 1, the last is the band-worst.
+@group(0) @binding(3) var<storage, read_write> hist: array<atomic<u32>>;
+// Per row: yield count, then the f32 bits of the largest m².
+@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
+// Per sample of the chunk: f32 bits of its band-worst m².
+@group(0) @binding(5) var<storage, read_write> band: array<atomic<u32>>;
+// Per (tile, row): Σ m and Σ m² of the tile.
+@group(0) @binding(6) var<storage, read_write> partials: array<vec2<f32>>;
+// Per row: the chunk's Σ m and Σ m².
+@group(0) @binding(7) var<storage, read_write> sums: array<vec2<f32>>;
+// Parity dumps: per sample and dimension, the draw's bits then the factor value's bits.
+@group(0) @binding(8) var<storage, read_write> dump: array<u32>;

@@ -1,0 +1,152 @@
+//! Adapters and devices, kept apart from the work so that tests pass their own.
+
+use crate::error::{Error, Result};
+use std::sync::{Arc, Mutex};
+
+/// Which adapters a run may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Selection {
+    /// A hardware GPU (discrete, integrated or virtual), never a software rasterizer.
+    Hardware,
+    /// Any adapter, lavapipe included.
+    Any,
+}
+
+/// What `gyrotol devices` prints of an adapter.
+#[derive(Debug, Clone)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub device_type: String,
+    pub backend: String,
+    pub driver: String,
+    pub hardware: bool,
+    pub max_storage_binding_mb: f64,
+    pub max_workgroup_storage_kb: f64,
+}
+
+pub fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+fn is_hardware(info: &wgpu::AdapterInfo) -> bool {
+    matches!(
+        info.device_type,
+        wgpu::DeviceType::DiscreteGpu
+            | wgpu::DeviceType::IntegratedGpu
+            | wgpu::DeviceType::VirtualGpu
+    )
+}
+
+/// Compute-capable adapters, hardware first.
+pub fn adapters() -> Vec<wgpu::Adapter> {
+    let mut list: Vec<wgpu::Adapter> =
+        pollster::block_on(instance().enumerate_adapters(wgpu::Backends::all()))
+            .into_iter()
+            .filter(|a| {
+                a.get_downlevel_capabilities()
+                    .flags
+                    .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+            })
+            .collect();
+    list.sort_by_key(|a| {
+        let info = a.get_info();
+        match info.device_type {
+            wgpu::DeviceType::DiscreteGpu => 0,
+            wgpu::DeviceType::IntegratedGpu => 1,
+            wgpu::DeviceType::VirtualGpu => 2,
+            wgpu::DeviceType::Cpu => 3,
+            wgpu::DeviceType::Other => 4,
+        }
+    });
+    list
+}
+
+pub fn summarize(adapter: &wgpu::Adapter) -> AdapterSummary {
+    let info = adapter.get_info();
+    let limits = adapter.limits();
+    AdapterSummary {
+        name: info.name.clone(),
+        device_type: format!("{:?}", info.device_type),
+        backend: format!("{:?}", info.backend),
+        driver: format!("{} {}", info.driver, info.driver_info)
+            .trim()
+            .to_string(),
+        hardware: is_hardware(&info),
+        max_storage_binding_mb: limits.max_storage_buffer_binding_size as f64 / (1 << 20) as f64,
+        max_workgroup_storage_kb: limits.max_compute_workgroup_storage_size as f64 / 1024.0,
+    }
+}
+
+/// A device and queue with what the backend needs to know of them.
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    /// Set by the device-lost callback and the uncaptured-error handler.
+    pub failure: Arc<Mutex<Option<String>>>,
+}
+
+impl GpuContext {
+    /// Open a device on `adapter` with all the limits it offers.
+    pub fn open(adapter: &wgpu::Adapter) -> Result<GpuContext> {
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("gyrotol"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| {
+            Error::Gpu(format!(
+                "cannot open {} ({:?}): {e}",
+                info.name, info.device_type
+            ))
+        })?;
+        let failure = Arc::new(Mutex::new(None));
+        let lost = failure.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut f) = lost.lock() {
+                f.get_or_insert(format!("device lost ({reason:?}): {message}"));
+            }
+        });
+        let errors = failure.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut f) = errors.lock() {
+                let what = match &e {
+                    wgpu::Error::OutOfMemory { .. } => "out of GPU memory".to_string(),
+                    other => other.to_string(),
+                };
+                f.get_or_insert(what);
+            }
+        }));
+        Ok(GpuContext {
+            device,
+            queue,
+            info,
+            limits,
+            failure,
+        })
+    }
+
+    /// The first adapter that `selection` admits, opened; None when there is none.
+    pub fn acquire(selection: Selection) -> Result<Option<GpuContext>> {
+        let list = adapters();
+        let chosen = list
+            .iter()
+            .find(|a| selection == Selection::Any || is_hardware(&a.get_info()));
+        chosen.map(GpuContext::open).transpose()
+    }
+
+    /// An error recorded by the device since it opened, if any.
+    pub fn check(&self) -> Result<()> {
+        match self.failure.lock().ok().and_then(|f| f.clone()) {
+            Some(message) => Err(Error::Gpu(format!(
+                "{} ({:?}): {message}",
+                self.info.name, self.info.device_type
+            ))),
+            None => Ok(()),
+        }
+    }
+}

@@ -1,0 +1,129 @@
+//! The WGSL stages assembled into one module, and their compute pipelines.
+
+use super::device::GpuContext;
+use crate::error::{Error, Result};
+
+/// The stages, in dependency order; each is named after the CPU code it mirrors.
+pub const STAGES: [(&str, &str); 8] = [
+    ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
+    ("math.wgsl", include_str!("../../../shaders/math.wgsl")),
+    ("philox.wgsl", include_str!("../../../shaders/philox.wgsl")),
+    (
+        "designs.wgsl",
+        include_str!("../../../shaders/designs.wgsl"),
+    ),
+    (
+        "distributions.wgsl",
+        include_str!("../../../shaders/distributions.wgsl"),
+    ),
+    (
+        "coefficients.wgsl",
+        include_str!("../../../shaders/coefficients.wgsl"),
+    ),
+    (
+        "evaluate.wgsl",
+        include_str!("../../../shaders/evaluate.wgsl"),
+    ),
+    (
+        "band_worst.wgsl",
+        include_str!("../../../shaders/band_worst.wgsl"),
+    ),
+];
+
+pub const DUMP_STAGE: &str = include_str!("../../../shaders/dump.wgsl");
+
+/// The whole module: every stage, then the dump entry point.
+pub fn source() -> String {
+    let mut s = String::new();
+    for (name, text) in STAGES {
+        s.push_str(&format!("// ---- {name}\n"));
+        s.push_str(text);
+        s.push('\n');
+    }
+    s.push_str("// ---- dump.wgsl\n");
+    s.push_str(DUMP_STAGE);
+    s
+}
+
+pub struct Pipelines {
+    pub layout: wgpu::BindGroupLayout,
+    pub evaluate: wgpu::ComputePipeline,
+    pub band_worst: wgpu::ComputePipeline,
+    pub reduce: wgpu::ComputePipeline,
+    pub dump: wgpu::ComputePipeline,
+}
+
+fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl Pipelines {
+    /// Compile for a plan's number of terms and samples per thread.
+    pub fn new(ctx: &GpuContext, terms: u32, samples: u32) -> Result<Pipelines> {
+        let device = &ctx.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("gyrotol"),
+            source: wgpu::ShaderSource::Wgsl(source().into()),
+        });
+        let read = wgpu::BufferBindingType::Storage { read_only: true };
+        let write = wgpu::BufferBindingType::Storage { read_only: false };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("gyrotol"),
+            entries: &[
+                entry(0, wgpu::BufferBindingType::Uniform),
+                entry(1, read),
+                entry(2, read),
+                entry(3, write),
+                entry(4, write),
+                entry(5, write),
+                entry(6, write),
+                entry(7, write),
+                entry(8, write),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("gyrotol"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let constants = [("TERMS", terms as f64), ("SAMPLES", samples as f64)];
+        let pipeline = |name: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(name),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some(name),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    zero_initialize_workgroup_memory: true,
+                },
+                cache: None,
+            })
+        };
+        let pipelines = Pipelines {
+            evaluate: pipeline("evaluate"),
+            band_worst: pipeline("band_worst"),
+            reduce: pipeline("reduce"),
+            dump: pipeline("dump_samples"),
+            layout,
+        };
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "the shaders do not compile on {}: {e}",
+                ctx.info.name
+            )));
+        }
+        ctx.check()?;
+        Ok(pipelines)
+    }
+}

@@ -1,0 +1,214 @@
+//! The plan in the shaders' f32 form (`layout`): the model, the random factors'
+//! distributions, the folded basis per frequency, and the histogram windows.
+
+use super::layout::{
+    FactorParams, FrequencyParams, Model, MAX_FACTORS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+};
+use crate::engine::cpu::CpuBackend;
+use crate::engine::plan::{Plan, Term};
+use crate::engine::TILE;
+use crate::error::{Error, Result};
+use crate::model::factors::{Factor, Factors};
+use crate::model::metrics::Metric;
+use crate::sampling::distributions::{Anchor, Distribution};
+use crate::sampling::sobol;
+use crate::stats::accumulator::Accumulators;
+use crate::stats::histogram::{bin_of_square, BINS, PER_OCTAVE};
+use crate::study::DesignName;
+use crate::units::STANDARD_GRAVITY;
+use nalgebra::Vector3;
+
+/// The model slot a factor sets (shaders/coefficients.wgsl `sample_slots`).
+pub fn slot(factor: Factor) -> u32 {
+    match factor {
+        Factor::Phi => 0,
+        Factor::D => 1,
+        Factor::Psi => 2,
+        Factor::Alpha1 => 3,
+        Factor::Alpha2 => 4,
+        Factor::Kappa => 5,
+        Factor::Tau => 6,
+        Factor::Dz | Factor::SigmaZ => 7,
+        Factor::Q | Factor::SigmaQ => 8,
+        Factor::Eta | Factor::SigmaEta => 9,
+    }
+}
+
+fn slots(f: &Factors) -> [f32; 12] {
+    let v = [
+        f.spin_axis_rotation,
+        f.offset,
+        f.offset_azimuth,
+        f.alpha1,
+        f.alpha2,
+        f.reference_gain_error,
+        f.reference_delay,
+        f.sigma_z,
+        f.sigma_q,
+        f.sigma_eta,
+        0.0,
+        0.0,
+    ];
+    v.map(|x| x as f32)
+}
+
+fn vec4(v: Vector3<f64>) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, 0.0]
+}
+
+/// Distribution code and parameters (shaders/distributions.wgsl `quantile`).
+fn distribution(d: &Distribution) -> (u32, [[f32; 4]; 2]) {
+    let f = |x: f64| x as f32;
+    match d {
+        Distribution::Constant(c) => (0, [[f(c.value()), 0.0, 0.0, 0.0], [0.0; 4]]),
+        Distribution::Uniform(u) => {
+            let anchor = match u.anchor() {
+                Anchor::Center => 0.0,
+                Anchor::Min => 1.0,
+                Anchor::Max => 2.0,
+            };
+            (
+                1,
+                [
+                    [f(u.center()), f(u.half_width()), anchor, 0.0],
+                    [f(u.min()), f(u.max()), 0.0, 0.0],
+                ],
+            )
+        }
+        Distribution::Normal(n) => (2, [[f(n.mean()), f(n.sd()), 0.0, 0.0], [0.0; 4]]),
+        Distribution::TruncatedNormal(t) => {
+            let (lower, upper, width) = t.tail_constants();
+            (
+                3,
+                [
+                    [f(t.mean()), f(t.sd()), f(lower), f(upper)],
+                    [f(width), f(t.min()), f(t.max()), 0.0],
+                ],
+            )
+        }
+        Distribution::Triangular(t) => (4, [[f(t.min()), f(t.mode()), f(t.max()), 0.0], [0.0; 4]]),
+        Distribution::LogNormal(l) => (5, [[f(l.median()), f(l.sigma()), 0.0, 0.0], [0.0; 4]]),
+    }
+}
+
+pub fn model(plan: &Plan) -> Result<Model> {
+    if plan.random.len() > MAX_FACTORS {
+        return Err(Error::Gpu(format!(
+            "{} random factors; the shaders hold {MAX_FACTORS}",
+            plan.random.len()
+        )));
+    }
+    let constants = slots(&plan.constants);
+    let mut terms = [[0u32; 4]; 3];
+    for (t, term) in plan.terms.iter().enumerate() {
+        terms[t / 4][t % 4] = match *term {
+            Term::Constant => 0,
+            Term::Beta(k) => k as u32,
+            Term::Kappa => 9,
+        };
+    }
+    let mut factors = [FactorParams::default(); MAX_FACTORS];
+    for (slot_params, r) in factors.iter_mut().zip(&plan.random) {
+        let (dist, p) = distribution(&r.distribution);
+        *slot_params = FactorParams {
+            slot: slot(r.factor),
+            dim: r.dim as u32,
+            dist,
+            dim_key: plan.design.dimension_keys[r.dim],
+            p,
+            model_scale: r.model_scale as f32,
+            ..FactorParams::default()
+        };
+    }
+    let mut directions = [0u32; SOBOL_WORDS];
+    if plan.design.kind == DesignName::Sobol {
+        for (dim, v) in sobol::directions()
+            .iter()
+            .enumerate()
+            .take(plan.random.len())
+        {
+            directions[dim * 32..dim * 32 + 32].copy_from_slice(v);
+        }
+    }
+    let e = Vector3::x();
+    let up = plan.bench.up();
+    Ok(Model {
+        constants: [
+            [constants[0], constants[1], constants[2], constants[3]],
+            [constants[4], constants[5], constants[6], constants[7]],
+            [constants[8], constants[9], 0.0, 0.0],
+        ],
+        cross_up: vec4(e.cross(&up)),
+        up: vec4(up),
+        cross_earth: vec4(e.cross(&plan.bench.earth_rate())),
+        terms,
+        key: plan.design.key,
+        design: match plan.design.kind {
+            DesignName::Mc => 0,
+            DesignName::Lhs => 1,
+            DesignName::Sobol => 2,
+        },
+        design_samples: plan.design.samples.min(u32::MAX as u64) as u32,
+        factor_count: plan.random.len() as u32,
+        term_count: plan.terms.len() as u32,
+        metric: match plan.metric {
+            Metric::Complex => 0,
+            Metric::Magnitude => 1,
+            Metric::Phase => 2,
+        },
+        per_sample_delay: plan.per_sample_delay as u32,
+        threshold_square: (plan.max_error * plan.max_error) as f32,
+        gravity: STANDARD_GRAVITY as f32,
+        pad0: 0,
+        pad1: 0,
+        factors,
+        directions,
+    })
+}
+
+impl Default for FactorParams {
+    fn default() -> Self {
+        bytemuck::Zeroable::zeroed()
+    }
+}
+
+/// Each frequency's window of privatized bins, placed from a CPU pilot: it ends
+/// two octaves of m² above the pilot's largest value and spans 16 octaves below.
+/// Any window gives the same counts; a good one keeps global atomics rare.
+pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
+    let pilot = (2 * TILE).min(plan.design.samples.max(1));
+    let cpu = CpuBackend::new(None, Some(pilot as usize))?;
+    let mut acc = Accumulators::new(plan.freqs.len());
+    cpu.evaluate_block(plan, 0, pilot as usize, &mut acc);
+    Ok(acc
+        .frequencies
+        .iter()
+        .map(|a| {
+            let top = bin_of_square(a.max_square) + 2 * PER_OCTAVE;
+            (top + 1)
+                .saturating_sub(WINDOW as usize)
+                .min(BINS - WINDOW as usize) as u32
+        })
+        .collect())
+}
+
+pub fn frequencies(plan: &Plan, windows: &[u32]) -> Vec<FrequencyParams> {
+    let k = plan.terms.len();
+    (0..plan.freqs.len())
+        .map(|i| {
+            let mut basis = [[0f32; 2]; MAX_TERMS];
+            for (t, b) in plan.basis[i * k..(i + 1) * k].iter().enumerate() {
+                basis[t] = [b.re as f32, b.im as f32];
+            }
+            let w = plan.w_y0[i];
+            FrequencyParams {
+                basis,
+                w: [w.re as f32, w.im as f32],
+                inv_w_square: plan.inv_w_y0_square[i] as f32,
+                w_abs: w.norm() as f32,
+                nu: (std::f64::consts::TAU * plan.freqs[i]) as f32,
+                window_lo: windows[i],
+            }
+        })
+        .collect()
+}
