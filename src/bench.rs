@@ -1,9 +1,9 @@
 //! `gyrotol bench`: evaluations per second of the CPU backend on the main study.
 
 use crate::BenchArgs;
-use gyrotol::engine::cpu::CpuBackend;
+use gyrotol::engine::gpu::device;
 use gyrotol::engine::plan::Plan;
-use gyrotol::engine::Backend;
+use gyrotol::engine::select;
 use gyrotol::output::report;
 use gyrotol::stats::accumulator::Accumulators;
 use gyrotol::{Error, Study};
@@ -35,7 +35,7 @@ pub fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
         .into());
     }
     let samples = samples as u64;
-    let backend = CpuBackend::new(args.threads, None)?;
+    let backend = select::backend(crate::parse_backend(&args.backend)?, args.threads)?;
     let plan = Plan::new(&study, samples, study.sampling.seed, study.sampling.design)?;
     let info = backend.info();
     println!(
@@ -51,6 +51,14 @@ pub fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
         "backend: {} ({}, {}, {})",
         info.kind, info.name, info.device_type, info.driver
     );
+    // An untimed warm-up: pipelines compile, caches fill.
+    let mut warm = Accumulators::new(plan.freqs.len());
+    backend.evaluate(
+        &plan,
+        0..samples.min(4 * gyrotol::engine::TILE),
+        &mut warm,
+        &|_| {},
+    )?;
     let mut rows = Vec::new();
     let mut best = 0.0f64;
     for rep in 0..args.repeat.max(1) {
@@ -87,4 +95,51 @@ pub fn peak_memory_mb() -> Option<f64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
+}
+
+pub fn devices_command() -> anyhow::Result<()> {
+    let adapters = device::adapters();
+    if adapters.is_empty() {
+        println!("no GPU adapters found: the CPU backend will run every study.");
+        println!("(On Debian, mesa-vulkan-drivers provides lavapipe, a software Vulkan adapter that --backend gpu can use.)");
+        return Ok(());
+    }
+    let rows: Vec<Vec<String>> = adapters
+        .iter()
+        .map(|a| {
+            let s = device::summarize(a);
+            vec![
+                s.name,
+                s.device_type,
+                s.backend,
+                s.driver,
+                format!("{:.0} MB", s.max_storage_binding_mb),
+                format!("{:.0} KB", s.max_workgroup_storage_kb),
+                if s.hardware {
+                    "gpu, auto".into()
+                } else {
+                    "gpu only".into()
+                },
+            ]
+        })
+        .collect();
+    println!(
+        "{}",
+        report::table(
+            &[
+                "adapter",
+                "type",
+                "api",
+                "driver",
+                "storage binding",
+                "workgroup memory",
+                "used by --backend"
+            ],
+            &rows
+        )
+    );
+    if !adapters.iter().any(|a| device::summarize(a).hardware) {
+        println!("no hardware GPU: --backend auto uses the CPU backend; --backend gpu uses the adapter above.");
+    }
+    Ok(())
 }

@@ -9,7 +9,7 @@ use gyrotol::output::monte_carlo::Summary;
 use gyrotol::output::report;
 use gyrotol::run::{RunOptions, RunReport};
 use gyrotol::sampling::distributions::Distribution;
-use gyrotol::study::{DesignName, Samples};
+use gyrotol::study::{BackendName, DesignName, Samples};
 use gyrotol::units::{self, Kind};
 use gyrotol::{Error, Study};
 use std::path::{Path, PathBuf};
@@ -36,8 +36,10 @@ enum Command {
     Point(Box<PointArgs>),
     /// Run a study and write its files.
     Run(RunArgs),
-    /// Time the CPU backend on the main study's shape (1000 frequencies, seven random factors).
+    /// Time a backend on the main study's shape (1000 frequencies, seven random factors).
     Bench(BenchArgs),
+    /// List the GPU adapters wgpu sees and which one each backend choice would use.
+    Devices,
 }
 
 #[derive(Args)]
@@ -121,6 +123,9 @@ struct RunArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
+    #[arg(long)]
+    backend: Option<String>,
 }
 
 #[derive(Args)]
@@ -129,11 +134,14 @@ struct BenchArgs {
     #[arg(long)]
     study: Option<PathBuf>,
     /// Samples per timed run.
-    #[arg(long, default_value = "262144")]
+    #[arg(long, default_value = "1048576")]
     samples: String,
     /// CPU threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// cpu, gpu or auto.
+    #[arg(long, default_value = "cpu")]
+    backend: String,
     /// Timed repetitions; the best is reported.
     #[arg(long, default_value_t = 3)]
     repeat: u32,
@@ -146,6 +154,7 @@ fn main() -> ExitCode {
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
         Command::Bench(args) => bench::bench_command(args),
+        Command::Devices => bench::devices_command(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -182,6 +191,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         quiet: args.quiet,
         sampling,
         threads: args.threads,
+        backend: args.backend.as_deref().map(parse_backend).transpose()?,
     };
     let report = gyrotol::run::run(&study, &options)?;
     match report {
@@ -262,6 +272,21 @@ fn parse_samples(text: &str) -> anyhow::Result<Samples> {
     Ok(Samples::Fixed(n as u64))
 }
 
+pub fn parse_backend(text: &str) -> anyhow::Result<BackendName> {
+    match text {
+        "auto" => Ok(BackendName::Auto),
+        "gpu" => Ok(BackendName::Gpu),
+        "cpu" => Ok(BackendName::Cpu),
+        _ => Err(Error::invalid(
+            "command line",
+            "--backend",
+            text,
+            "must be auto, gpu or cpu",
+        )
+        .into()),
+    }
+}
+
 fn parse_design(text: &str) -> anyhow::Result<DesignName> {
     match text {
         "mc" => Ok(DesignName::Mc),
@@ -281,7 +306,7 @@ fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         format!(" {}", s.metric_unit)
     };
     let mut out = format!(
-        "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} ({:.3e} evaluations/s)\n\n",
+        "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} [{}] ({:.3e} evaluations/s)\n\n",
         study.name,
         s.samples,
         format!("{:?}", s.design).to_lowercase(),
@@ -289,6 +314,7 @@ fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         s.frequencies,
         s.elapsed_s,
         s.backend,
+        s.adapter.name,
         s.evals_per_s
     );
     out += &format!(

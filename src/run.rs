@@ -3,12 +3,12 @@
 use crate::analysis::monte_carlo::{self, McResult, SamplingOverrides};
 use crate::analysis::point::{self, PointRow};
 use crate::analysis::sweep::{self, SweepLine};
-use crate::engine::cpu::CpuBackend;
+use crate::engine::select;
 use crate::error::Result;
 use crate::output::files::prepare_dir;
 use crate::output::monte_carlo::{self as mc_output, Summary};
 use crate::output::{plots, sweep_figures};
-use crate::study::{Study, StudyKind};
+use crate::study::{BackendName, Study, StudyKind};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Default)]
@@ -22,6 +22,8 @@ pub struct RunOptions {
     pub sampling: SamplingOverrides,
     /// CPU threads (None: all cores).
     pub threads: Option<usize>,
+    /// Overrides study.backend.
+    pub backend: Option<BackendName>,
 }
 
 #[derive(Debug)]
@@ -71,9 +73,11 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
         }
         StudyKind::MonteCarlo => {
             let files: Vec<String> = mc_output::FILES.iter().map(|s| s.to_string()).collect();
+            let backend =
+                select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             prepare_dir(&dir, &names(&files), options.force)?;
-            let backend = CpuBackend::new(options.threads, None)?;
-            let result = monte_carlo::run(study, &backend, options.sampling, options.quiet)?;
+            let result =
+                monte_carlo::run(study, backend.as_ref(), options.sampling, options.quiet)?;
             let summary = mc_output::write(&dir, study, &result)?;
             Ok(RunReport::MonteCarlo {
                 dir,

@@ -14,7 +14,6 @@ use gyrotol::engine::plan::Plan;
 use gyrotol::engine::{Backend, TILE};
 use gyrotol::stats::accumulator::{Accumulators, MetricAccumulator};
 use gyrotol::stats::histogram::{bin_of_square, near_edge, BINS};
-use gyrotol::study::DesignName;
 use gyrotol::Study;
 use std::ops::Range;
 
@@ -313,4 +312,51 @@ fn parity_for_a_range_beyond_two_to_the_32() {
     let s = study("mc", "");
     let start = (1u64 << 32) - 2 * TILE;
     check_parity(&gpu, &plan(&s, 1 << 40), start..start + 4 * TILE + 17);
+}
+
+#[test]
+fn the_main_study_gives_the_same_headline_on_both_backends() {
+    let Some(_gpu) = gpu() else { return };
+    let dir = common::scratch("backends");
+    let mut summaries = Vec::new();
+    for backend in ["cpu", "gpu"] {
+        let out = dir.join(backend);
+        let o = common::gyrotol(&[
+            "run",
+            "studies/mg4_bench.toml",
+            "--backend",
+            backend,
+            "--samples",
+            "65536",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        summaries.push(serde_json::from_str::<serde_json::Value>(&text).unwrap());
+    }
+    let (cpu, gpu) = (&summaries[0], &summaries[1]);
+    assert_eq!(gpu["backend"], "gpu");
+    assert!(gpu["adapter"]["name"]
+        .as_str()
+        .is_some_and(|n| !n.is_empty()));
+    assert!(gpu["adapter"]["device_type"].as_str().is_some());
+    for key in ["yield", "yield_lo", "yield_hi"] {
+        let (a, b) = (
+            cpu["band_worst"][key].as_f64().unwrap(),
+            gpu["band_worst"][key].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() <= 1e-4, "{key}: cpu {a} gpu {b}");
+    }
+    for key in ["p50", "p95", "p99_73"] {
+        let (a, b) = (
+            cpu["band_worst"][key].as_f64().unwrap(),
+            gpu["band_worst"][key].as_f64().unwrap(),
+        );
+        assert!(
+            (a / b - 1.0).abs() < 0.008,
+            "{key}: cpu {a} gpu {b} (one bin is 0.39 %)"
+        );
+    }
 }

@@ -5,6 +5,7 @@
 pub mod cpu;
 pub mod gpu;
 pub mod plan;
+pub mod select;
 
 use crate::error::Result;
 use crate::stats::accumulator::Accumulators;

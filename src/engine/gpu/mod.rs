@@ -30,6 +30,8 @@ const FLUSH_SAMPLES: u64 = 1 << 31;
 
 pub struct GpuBackend {
     ctx: GpuContext,
+    /// Compiled pipelines by (terms, samples per thread).
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32), std::sync::Arc<Pipelines>>>,
     /// Caps below the limits-derived sizes, for tests that must span several chunks or groups.
     max_chunk: u64,
     max_group: u64,
@@ -54,6 +56,7 @@ impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Self {
         GpuBackend {
             ctx,
+            pipelines: Default::default(),
             max_chunk: MAX_CHUNK,
             max_group: u64::MAX,
         }
@@ -73,6 +76,23 @@ impl GpuBackend {
 
     pub fn context(&self) -> &GpuContext {
         &self.ctx
+    }
+
+    fn pipelines(&self, plan: &Plan) -> Result<std::sync::Arc<Pipelines>> {
+        let key = (plan.terms.len() as u32, Self::samples_per_thread(plan));
+        if let Some(p) = self
+            .pipelines
+            .lock()
+            .ok()
+            .and_then(|m| m.get(&key).cloned())
+        {
+            return Ok(p);
+        }
+        let p = std::sync::Arc::new(Pipelines::new(&self.ctx, key.0, key.1)?);
+        if let Ok(mut m) = self.pipelines.lock() {
+            m.insert(key, p.clone());
+        }
+        Ok(p)
     }
 
     /// Samples per thread: fewer when many terms would crowd the registers.
@@ -146,11 +166,7 @@ impl GpuBackend {
     pub fn dump(&self, plan: &Plan, start: u64, count: u32) -> Result<(Vec<u32>, Vec<f32>)> {
         let k = plan.random.len() as u64;
         let model = upload::model(plan)?;
-        let pipes = Pipelines::new(
-            &self.ctx,
-            plan.terms.len() as u32,
-            Self::samples_per_thread(plan),
-        )?;
+        let pipes = self.pipelines(plan)?;
         let storage = wgpu::BufferUsages::STORAGE;
         let dispatch = Dispatch {
             start_lo: start as u32,
@@ -274,7 +290,9 @@ impl Backend for GpuBackend {
         let limits = &self.ctx.limits;
         let spt = Self::samples_per_thread(plan);
         let per_tile = (WORKGROUP * spt) as u64;
-        let binding = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
         // Frequencies per group: rows × BINS counts must fit one binding.
         let max_rows = binding / (BINS as u64 * 4);
         if max_rows < 2 {
@@ -299,7 +317,7 @@ impl Backend for GpuBackend {
             .ctx
             .device
             .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let pipes = Pipelines::new(&self.ctx, plan.terms.len() as u32, spt)?;
+        let pipes = self.pipelines(plan)?;
         let model = upload::model(plan)?;
         let windows = upload::windows(plan)?;
         let storage = wgpu::BufferUsages::STORAGE;
