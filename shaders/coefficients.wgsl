@@ -25,22 +25,36 @@ fn to_gyro(v: vec3<f32>, sp: f32, cp: f32, s1: f32, c1: f32, s2: f32, c2: f32) -
     return vec3<f32>(r11 * v.x + r21 * v.y + r31 * v.z, r12 * v.x + r22 * v.y + r32 * v.z, r13 * v.x + r23 * v.y + r33 * v.z);
 }
 
+// A Monte Carlo sample rather than a pick-and-freeze matrix.
+const PLAIN: u32 = 0xffffffffu;
+
 // The model slots of one sample: constants, then each random factor's draw.
-fn sample_slots(index_lo: u32, index_hi: u32) -> array<f32, 10> {
+// For `matrix` = 1 (B) or 2 + i (AB_i, factor i) a factor draws from dimension
+// k + dim (engine/sensitivity.rs: SensitivityPlan::factors_for).
+fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, 10> {
     var slots: array<f32, 10>;
     for (var s = 0u; s < 10u; s++) {
         slots[s] = model_constant(s);
     }
     for (var i = 0u; i < model.factor_count; i++) {
         let f = model.factors[i];
-        let u = design_draw(index_lo, index_hi, f.dim, f.dim_key);
+        var u: UnitDraw;
+        if (matrix == 1u || matrix == 2u + i) {
+            u = design_draw(index_lo, index_hi, model.factor_count + f.dim, f.dim_key_b);
+        } else {
+            u = design_draw(index_lo, index_hi, f.dim, f.dim_key);
+        }
         slots[f.slot] = f.model_scale * quantile(f, u);
     }
     return slots;
 }
 
 fn sample_coefficients(index_lo: u32, index_hi: u32) -> Sample {
-    let x = sample_slots(index_lo, index_hi);
+    return matrix_coefficients(index_lo, index_hi, PLAIN);
+}
+
+fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
+    let x = sample_slots(index_lo, index_hi, matrix);
     let phi = x[0];
     let d = x[1];
     let psi = x[2];

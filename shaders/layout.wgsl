@@ -36,7 +36,7 @@ struct FactorParams {
     dim_key: u32,         // LHS permutation key or Sobol' scramble seed
     p: array<vec4<f32>, 2>,
     model_scale: f32,
-    pad0: f32,
+    dim_key_b: u32,       // key of dimension factor_count + dim (sensitivity matrix B)
     pad1: f32,
     pad2: f32,
 }

@@ -232,6 +232,10 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
             );
             println!("wrote {} in {}", files.join(", "), dir.display());
         }
+        RunReport::Allocate { dir, files, report } => {
+            println!("{}", allocation_report(&report));
+            println!("wrote {} in {}", files.join(", "), dir.display());
+        }
         RunReport::MonteCarlo {
             dir,
             files,
@@ -243,6 +247,151 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// A unit people use for each factor, and the factor from SI.
+fn display_unit(factor: Factor) -> (&'static str, f64) {
+    let arcmin = 180.0 * 60.0 / std::f64::consts::PI;
+    let deg_h = 180.0 * 3600.0 / std::f64::consts::PI;
+    match factor {
+        Factor::Phi | Factor::Psi | Factor::Alpha1 | Factor::Alpha2 => ("arcmin", arcmin),
+        Factor::D => ("mm", 1e3),
+        Factor::Dz | Factor::Q => ("um", 1e6),
+        Factor::Eta => ("um/N", 1e6),
+        Factor::SigmaZ | Factor::SigmaQ => ("deg/h/g", deg_h),
+        Factor::SigmaEta => ("deg/h/g^2", deg_h),
+        Factor::Kappa => ("%", 100.0),
+        Factor::Tau => ("ms", 1e3),
+    }
+}
+
+/// A Sobol' index with its interval, in scientific notation when small.
+fn index(v: f64, lo: f64, hi: f64) -> String {
+    if v.abs() >= 1e-3 || v == 0.0 {
+        format!("{v:.3} [{lo:.3}, {hi:.3}]")
+    } else {
+        format!("{v:.1e} [{lo:.1e}, {hi:.1e}]")
+    }
+}
+
+fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
+    let s = &r.summary;
+    let a = &s.allocation;
+    let mut out = format!(
+        "{}: spec {} error ≤ {} over {}–{} Hz with probability {} ({} backend, {})\n",
+        s.study,
+        s.metric,
+        s.max_error,
+        s.band_hz[0],
+        s.band_hz[1],
+        s.probability,
+        s.backend,
+        s.adapter
+    );
+    out += &format!(
+        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n\n",
+        s.baseline.yield_, s.baseline.yield_lo, s.baseline.yield_hi, s.baseline_samples
+    );
+    let show = |v: f64, scale: f64| -> String {
+        if v.is_infinite() {
+            "no limit".into()
+        } else if v == 0.0 {
+            "unreachable".into()
+        } else {
+            format!("{:.3}", v * scale)
+        }
+    };
+    let rows: Vec<Vec<String>> = r
+        .rows
+        .iter()
+        .zip(&r.plan.random)
+        .map(|(row, f)| {
+            let (unit, scale) = display_unit(f.factor);
+            vec![
+                format!("{} [{unit}]", row.factor),
+                show(row.study_tolerance, scale),
+                index(row.st, row.st_lo, row.st_hi),
+                format!("{:.1}", row.contribution_pct),
+                format!("{:.2}", row.worst_case_share),
+                format!("{:.2}", row.rss_share),
+                show(row.max_tolerance_alone, scale),
+                show(row.tolerance_joint, scale),
+                show(row.tolerance_weighted, scale),
+                if row.verified_yield.is_nan() {
+                    "-".into()
+                } else {
+                    format!(
+                        "{:.4}{}",
+                        row.verified_yield_lo,
+                        if row.verified { " ok" } else { " NO" }
+                    )
+                },
+            ]
+        })
+        .collect();
+    out += &report::table(
+        &[
+            "factor",
+            "study tol",
+            "ST [95 %]",
+            "contrib %",
+            "wc share",
+            "rss share",
+            "alone",
+            "joint",
+            "weighted",
+            "verified lo",
+        ],
+        &rows,
+    );
+    let verdict = |v: &Option<gyrotol::analysis::allocation::Verification>| match v {
+        Some(v) => format!(
+            "yield {:.5} [{:.5}, {:.5}] over {} new samples: {}",
+            v.yield_,
+            v.yield_lo,
+            v.yield_hi,
+            v.samples,
+            if v.verified {
+                "verified"
+            } else {
+                "NOT verified"
+            }
+        ),
+        None => "not reachable".into(),
+    };
+    out += &format!(
+        "\n\njoint: every allocated tolerance × {:.3}; {}\n",
+        a.joint.scale,
+        verdict(&a.verify_joint)
+    );
+    let weights: Vec<String> = r
+        .plan
+        .random
+        .iter()
+        .zip(&a.weights)
+        .zip(&a.allocated)
+        .filter(|(_, &on)| on)
+        .map(|((f, w), _)| format!("{} {w}", f.factor.key()))
+        .collect();
+    out += &format!(
+        "cost-weighted (weights: {}): {}\n",
+        weights.join(", "),
+        verdict(&a.verify_weighted)
+    );
+    let l = &s.linearized;
+    out += &format!(
+        "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo p{} {:.4} (×{:.2})",
+        l.worst_case,
+        l.worst_case_frequency_hz,
+        l.monte_carlo_max,
+        l.worst_case / l.monte_carlo_max,
+        l.rss,
+        l.rss_frequency_hz,
+        s.probability,
+        l.monte_carlo_quantile,
+        l.rss / l.monte_carlo_quantile
+    );
+    out
 }
 
 fn parse_samples(text: &str) -> anyhow::Result<Samples> {

@@ -1,5 +1,9 @@
 //! What a study computes from the model: one point, the paper's sweeps.
 
+pub mod allocation;
+pub mod linearized;
 pub mod monte_carlo;
 pub mod point;
+pub mod sensitivity;
 pub mod sweep;
+pub mod tolerance;

@@ -98,6 +98,25 @@ impl Backend for CpuBackend {
         }
         Ok(())
     }
+
+    fn evaluate_sensitivity(
+        &self,
+        plan: &super::sensitivity::SensitivityPlan,
+        range: Range<u64>,
+        sums: &mut crate::stats::sobol_indices::SobolSums,
+    ) -> Result<()> {
+        if !range
+            .start
+            .is_multiple_of(crate::stats::sobol_indices::TILE)
+        {
+            return Err(Error::Unsupported(
+                "sensitivity ranges start on a multiple of 256 samples".into(),
+            ));
+        }
+        self.pool
+            .install(|| super::sensitivity::evaluate_cpu(plan, range, sums));
+        Ok(())
+    }
 }
 
 fn cpu_name() -> String {

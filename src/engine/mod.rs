@@ -6,6 +6,7 @@ pub mod cpu;
 pub mod gpu;
 pub mod plan;
 pub mod select;
+pub mod sensitivity;
 
 use crate::error::Result;
 use crate::stats::accumulator::Accumulators;
@@ -38,5 +39,14 @@ pub trait Backend {
         range: Range<u64>,
         acc: &mut Accumulators,
         progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<()>;
+
+    /// Add the pick-and-freeze sums of base samples `range` (starting on a
+    /// multiple of the sensitivity tile) to `sums`.
+    fn evaluate_sensitivity(
+        &self,
+        plan: &sensitivity::SensitivityPlan,
+        range: Range<u64>,
+        sums: &mut crate::stats::sobol_indices::SobolSums,
     ) -> Result<()>;
 }

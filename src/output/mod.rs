@@ -9,3 +9,4 @@ pub mod progress;
 pub mod report;
 pub mod sweep_figures;
 pub mod table;
+pub mod tolerance;

@@ -9,7 +9,7 @@ use std::sync::Once;
 static FONT: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+pub fn register_font() {
     REGISTER.call_once(|| {
         // The font is bundled; registering it cannot fail for valid bytes.
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);

@@ -4,3 +4,4 @@ pub mod accumulator;
 pub mod exact_sum;
 pub mod histogram;
 pub mod interval;
+pub mod sobol_indices;

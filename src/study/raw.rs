@@ -457,6 +457,10 @@ pub struct RawAllocation {
     pub verify_samples: Option<Spanned<RawCount>>,
     /// Relative bisection tolerance on each tolerance.
     pub rel_tol: Option<Spanned<f64>>,
+    /// The factors the joint and cost-weighted searches allocate (default: every random factor).
+    pub factors: Option<Vec<Spanned<String>>>,
+    /// How far the joint and cost-weighted searches may relax a tolerance, × its study value.
+    pub max_relax: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize, Default)]

@@ -5,7 +5,7 @@ use super::raw::{
     DesignName, RawAllocation, RawHeader, RawOutputs, RawSamples, RawSensitivity, RawSpec,
 };
 use super::source::Source;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::factors::Factor;
 use crate::model::metrics::Metric;
 use crate::units::Kind;
@@ -196,6 +196,9 @@ pub fn outputs(raw: Option<&RawOutputs>, stem: &str, source: &Source) -> Result<
 pub struct AllocationSettings {
     /// Cost weight per factor; factors not named weigh 1.
     pub weights: BTreeMap<Factor, f64>,
+    /// The factors the joint and weighted searches move; None: every random factor.
+    pub factors: Option<Vec<Factor>>,
+    pub max_relax: f64,
     pub samples: u64,
     pub verify_samples: u64,
     pub rel_tol: f64,
@@ -261,8 +264,59 @@ pub fn allocation(
         Some(t) => *t.get_ref(),
         None => 0.01,
     };
+    let factors = match &raw.factors {
+        None => None,
+        Some(list) => {
+            let mut out = Vec::new();
+            for f in list {
+                let Some(factor) = Factor::from_key(f.get_ref()) else {
+                    return Err(source.invalid(
+                        Some(f.span()),
+                        "allocation.factors",
+                        format!("\"{}\"", f.get_ref()),
+                        "unknown factor",
+                    ));
+                };
+                if !defects
+                    .get(factor)
+                    .is_some_and(|d| d.distribution.is_random())
+                {
+                    return Err(source.invalid(
+                        Some(f.span()),
+                        "allocation.factors",
+                        format!("\"{}\"", f.get_ref()),
+                        "is not a random factor of this study",
+                    ));
+                }
+                out.push(factor);
+            }
+            if out.is_empty() {
+                return Err(Error::invalid(
+                    source.name(),
+                    "allocation.factors",
+                    "[]",
+                    "name at least one factor",
+                ));
+            }
+            Some(out)
+        }
+    };
+    let max_relax = match &raw.max_relax {
+        Some(m) if !(*m.get_ref() >= 1.0 && m.get_ref().is_finite()) => {
+            return Err(source.invalid(
+                Some(m.span()),
+                "allocation.max_relax",
+                m.get_ref(),
+                "must be at least 1",
+            ))
+        }
+        Some(m) => *m.get_ref(),
+        None => 10.0,
+    };
     Ok(AllocationSettings {
         weights,
+        factors,
+        max_relax,
         samples: count("allocation.samples", &raw.samples, 20_000)?,
         verify_samples: count("allocation.verify_samples", &raw.verify_samples, 200_000)?,
         rel_tol,

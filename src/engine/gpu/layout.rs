@@ -39,7 +39,8 @@ pub struct FactorParams {
     pub dim_key: u32,
     pub p: [[f32; 4]; 2],
     pub model_scale: f32,
-    pub pad0: f32,
+    /// The key of dimension k + dim (matrix B of a sensitivity study).
+    pub dim_key_b: u32,
     pub pad1: f32,
     pub pad2: f32,
 }
@@ -118,7 +119,7 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             dim_key,
             p,
             model_scale,
-            pad0,
+            dim_key_b,
             pad1,
             pad2
         }),

@@ -13,10 +13,12 @@ pub mod pipelines;
 pub mod upload;
 
 use super::plan::Plan;
+use super::sensitivity::{self, SensitivityPlan};
 use super::{Backend, BackendInfo};
 use crate::error::{Error, Result};
 use crate::stats::accumulator::Accumulators;
 use crate::stats::histogram::BINS;
+use crate::stats::sobol_indices::{self, quantities, SobolSums};
 use device::GpuContext;
 use layout::{Dispatch, WORKGROUP};
 use pipelines::Pipelines;
@@ -275,6 +277,143 @@ impl Backend for GpuBackend {
                 .trim()
                 .to_string(),
         }
+    }
+
+    fn evaluate_sensitivity(
+        &self,
+        sp: &SensitivityPlan,
+        range: Range<u64>,
+        sums: &mut SobolSums,
+    ) -> Result<()> {
+        if range.is_empty() {
+            return Ok(());
+        }
+        let plan = &sp.plan;
+        let tile = sobol_indices::TILE;
+        if !range.start.is_multiple_of(tile) {
+            return Err(Error::Unsupported(
+                "sensitivity ranges start on a multiple of 256 samples".into(),
+            ));
+        }
+        if sensitivity::matrices(sp.factors) > 12 {
+            return Err(Error::Gpu(format!(
+                "{} random factors; the sensitivity shader holds 10",
+                sp.factors
+            )));
+        }
+        let limits = &self.ctx.limits;
+        let outputs = sp.outputs() as u64;
+        let pairs = (quantities(sp.factors) / 2) as u64;
+        let binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let per_dim = limits.max_compute_workgroups_per_dimension as u64;
+        let tiles_max = (binding / (outputs * pairs * 8))
+            .min(per_dim * per_dim)
+            .min(self.max_chunk.div_ceil(tile))
+            .max(1);
+        let pipes = self.pipelines(plan)?;
+        let scope = self
+            .ctx
+            .device
+            .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let storage = wgpu::BufferUsages::STORAGE;
+        let model_buf = self.init("model", bytemuck::bytes_of(&upload::model(plan)?), storage);
+        let freq_buf = self.init(
+            "freqs",
+            bytemuck::cast_slice(&upload::frequencies(plan, &vec![0; plan.freqs.len()])),
+            storage,
+        );
+        let dispatch_buf = self.buffer(
+            "dispatch",
+            std::mem::size_of::<Dispatch>() as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
+        let bytes = tiles_max * outputs * pairs * 8;
+        let partials = self.buffer("partials", bytes, storage | wgpu::BufferUsages::COPY_SRC);
+        let read = self.buffer(
+            "partials read",
+            bytes,
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        );
+        let small = |name: &str| self.buffer(name, 16, storage);
+        let (hist, counters, band, sums_buf, dump) = (
+            small("hist"),
+            small("counters"),
+            small("band"),
+            small("sums"),
+            small("dump"),
+        );
+        let bind = self.bind(
+            &pipes,
+            &dispatch_buf,
+            &model_buf,
+            &freq_buf,
+            &hist,
+            &counters,
+            &band,
+            &partials,
+            &sums_buf,
+            &dump,
+        );
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "{}: cannot allocate the sensitivity buffers ({e})",
+                self.ctx.info.name
+            )));
+        }
+        let band_first = plan.in_band.iter().position(|&b| b).unwrap_or(0) as u32;
+        let band_last = plan.in_band.iter().rposition(|&b| b).unwrap_or(0) as u32;
+        let q = quantities(sp.factors);
+        let mut partial = vec![0.0f64; q];
+        let mut start = range.start;
+        while start < range.end {
+            let count = (tiles_max * tile).min(range.end - start);
+            let tiles = count.div_ceil(tile);
+            let tiles_x = tiles.min(per_dim);
+            let d = Dispatch {
+                start_lo: start as u32,
+                start_hi: (start >> 32) as u32,
+                count: count as u32,
+                freq_first: 0,
+                freq_count: plan.freqs.len() as u32,
+                band_first,
+                band_last,
+                tiles: tiles as u32,
+                tiles_x: tiles_x as u32,
+                dump_count: 0,
+                pad0: 0,
+                pad1: 0,
+            };
+            self.ctx
+                .queue
+                .write_buffer(&dispatch_buf, 0, bytemuck::bytes_of(&d));
+            let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&pipes.sensitivity);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(tiles_x as u32, tiles.div_ceil(tiles_x) as u32, 1);
+            }
+            let used = tiles * outputs * pairs * 8;
+            enc.copy_buffer_to_buffer(&partials, 0, &read, 0, used);
+            self.ctx.queue.submit([enc.finish()]);
+            let data = self.read(&[&read])?.remove(0);
+            let values: &[f32] = bytemuck::cast_slice(&data[..used as usize]);
+            for t in 0..tiles {
+                let batch = ((start / tile + t) % sp.batches as u64) as usize;
+                sums.add_count(batch, (count - t * tile).min(tile));
+                for o in 0..outputs {
+                    let base = ((t * outputs + o) * pairs * 2) as usize;
+                    for (p, &v) in partial.iter_mut().zip(&values[base..base + q]) {
+                        *p = v as f64;
+                    }
+                    sums.add(batch, o as usize, &partial);
+                }
+            }
+            start += count;
+        }
+        Ok(())
     }
 
     fn evaluate(

@@ -4,7 +4,7 @@ use super::device::GpuContext;
 use crate::error::{Error, Result};
 
 /// The stages, in dependency order; each is named after the CPU code it mirrors.
-pub const STAGES: [(&str, &str); 8] = [
+pub const STAGES: [(&str, &str); 9] = [
     ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
     ("math.wgsl", include_str!("../../../shaders/math.wgsl")),
     ("philox.wgsl", include_str!("../../../shaders/philox.wgsl")),
@@ -27,6 +27,10 @@ pub const STAGES: [(&str, &str); 8] = [
     (
         "band_worst.wgsl",
         include_str!("../../../shaders/band_worst.wgsl"),
+    ),
+    (
+        "sensitivity.wgsl",
+        include_str!("../../../shaders/sensitivity.wgsl"),
     ),
 ];
 
@@ -51,6 +55,7 @@ pub struct Pipelines {
     pub band_worst: wgpu::ComputePipeline,
     pub reduce: wgpu::ComputePipeline,
     pub dump: wgpu::ComputePipeline,
+    pub sensitivity: wgpu::ComputePipeline,
 }
 
 fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
@@ -115,6 +120,7 @@ impl Pipelines {
             band_worst: pipeline("band_worst"),
             reduce: pipeline("reduce"),
             dump: pipeline("dump_samples"),
+            sensitivity: pipeline("sensitivity"),
             layout,
         };
         if let Some(e) = pollster::block_on(scope.pop()) {

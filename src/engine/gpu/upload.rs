@@ -115,6 +115,12 @@ pub fn model(plan: &Plan) -> Result<Model> {
             dim: r.dim as u32,
             dist,
             dim_key: plan.design.dimension_keys[r.dim],
+            dim_key_b: plan
+                .design
+                .dimension_keys
+                .get(plan.random.len() + r.dim)
+                .copied()
+                .unwrap_or(0),
             p,
             model_scale: r.model_scale as f32,
             ..FactorParams::default()
@@ -125,7 +131,7 @@ pub fn model(plan: &Plan) -> Result<Model> {
         for (dim, v) in sobol::directions()
             .iter()
             .enumerate()
-            .take(plan.random.len())
+            .take(plan.design.dimension_keys.len())
         {
             directions[dim * 32..dim * 32 + 32].copy_from_slice(v);
         }

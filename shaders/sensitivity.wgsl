@@ -1,0 +1,112 @@
+// The pick-and-freeze sums of src/engine/sensitivity.rs (`evaluate_cpu`,
+// `sample_terms`): one base sample per thread, the k + 2 matrices A, B, AB_i,
+// per frequency the sums of stats/sobol_indices.rs (`accumulate`) reduced per
+// workgroup tile; the band-worst output last.
+
+const MAX_MATRICES: u32 = 12u;
+
+var<workgroup> reduce4: array<vec4<f32>, WORKGROUP>;
+
+// Quantity q of one sample: f_A, f_A², f_B, f_B², then f_B (f_ABi − f_A), (f_A − f_ABi)².
+fn sobol_quantity(q: u32, values: array<f32, MAX_MATRICES>, k: u32) -> f32 {
+    var v = values;
+    if (q >= 4u + 2u * k) {
+        return 0.0;
+    }
+    if (q == 0u) {
+        return v[0];
+    }
+    if (q == 1u) {
+        return v[0] * v[0];
+    }
+    if (q == 2u) {
+        return v[1];
+    }
+    if (q == 3u) {
+        return v[1] * v[1];
+    }
+    let i = (q - 4u) / 2u;
+    let ab = v[2u + i];
+    if ((q & 1u) == 0u) {
+        return v[1] * (ab - v[0]);
+    }
+    return (v[0] - ab) * (v[0] - ab);
+}
+
+// Reduce the workgroup's quantities of one output into partials[(tile · outputs + output) · q/2 ..].
+fn reduce_output(values: array<f32, MAX_MATRICES>, valid: bool, lid: u32, tile: u32, output: u32) {
+    let k = model.factor_count;
+    let pairs = 2u + k;
+    let outputs = dispatch.freq_count + 1u;
+    for (var c = 0u; c < pairs; c += 2u) {
+        var mine = vec4<f32>(0.0);
+        if (valid) {
+            mine = vec4<f32>(sobol_quantity(2u * c, values, k), sobol_quantity(2u * c + 1u, values, k), sobol_quantity(2u * c + 2u, values, k), sobol_quantity(2u * c + 3u, values, k));
+        }
+        reduce4[lid] = mine;
+        workgroupBarrier();
+        for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
+            if (lid < stride) {
+                reduce4[lid] = reduce4[lid] + reduce4[lid + stride];
+            }
+            workgroupBarrier();
+        }
+        if (lid == 0u) {
+            let base = (tile * outputs + output) * pairs;
+            partials[base + c] = reduce4[0].xy;
+            if (c + 1u < pairs) {
+                partials[base + c + 1u] = reduce4[0].zw;
+            }
+        }
+        workgroupBarrier();
+    }
+}
+
+@compute @workgroup_size(256)
+fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let tile = tile_index(wg);
+    if (tile >= dispatch.tiles) {
+        return;
+    }
+    let local = tile * WORKGROUP + lid;
+    let valid = local < dispatch.count;
+    let m = model.factor_count + 2u;
+    var coef: array<array<f32, MAX_TERMS>, MAX_MATRICES>;
+    var kappa: array<f32, MAX_MATRICES>;
+    var tau: array<f32, MAX_MATRICES>;
+    var worst: array<f32, MAX_MATRICES>;
+    if (valid) {
+        let index = absolute_index(local);
+        for (var x = 0u; x < m; x++) {
+            let sample = matrix_coefficients(index.x, index.y, x);
+            for (var t = 0u; t < TERMS; t++) {
+                coef[x][t] = sample.a[t];
+            }
+            kappa[x] = sample.kappa;
+            tau[x] = sample.tau;
+        }
+    }
+    for (var j = 0u; j < dispatch.freq_count; j++) {
+        let fi = dispatch.freq_first + j;
+        let f = freqs[fi];
+        let in_band = fi >= dispatch.band_first && fi <= dispatch.band_last;
+        var values: array<f32, MAX_MATRICES>;
+        if (valid) {
+            for (var x = 0u; x < m; x++) {
+                var e = vec2<f32>(0.0, 0.0);
+                for (var t = 0u; t < TERMS; t++) {
+                    e = e + coef[x][t] * f.basis[t];
+                }
+                if (model.per_sample_delay == 1u) {
+                    e = with_reference(e, kappa[x], tau[x], f);
+                }
+                values[x] = abs(metric_value(e.x, e.y, f).x);
+                if (in_band) {
+                    worst[x] = max(worst[x], values[x]);
+                }
+            }
+        }
+        reduce_output(values, valid, lid, tile, j);
+    }
+    reduce_output(worst, valid, lid, tile, dispatch.freq_count);
+}

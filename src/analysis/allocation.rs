@@ -1,0 +1,393 @@
+//! Tolerance allocation under the spec. Each random factor's distribution has a
+//! scale, its tolerance T (half-width or 3σ). Every search draws the same samples
+//! (common random numbers: same seed, design and N), so the headline yield is a
+//! deterministic function of the tolerances, and "meets the spec" means the
+//! yield's Wilson 95 % lower bound reaches the probability.
+//!
+//! - each alone: the largest T_i, others at their study values (bisection in log T);
+//! - jointly: the largest common scale λ of all the tolerances;
+//! - cost-weighted: the T that maximize Σ w_i log T_i subject to the spec, started
+//!   from the RSS optimum T_i ∝ √w_i / a_i (a_i: RSS sensitivity per unit
+//!   tolerance) and refined by steps along the spec boundary.
+//!
+//! Every allocated set is then checked by an independent run with a new seed.
+
+use super::linearized;
+use crate::engine::plan::Plan;
+use crate::engine::Backend;
+use crate::error::Result;
+use crate::stats::accumulator::Accumulators;
+use crate::study::Study;
+use std::cell::Cell;
+
+/// The searches stop expanding at this multiple of the study tolerance.
+pub const MAX_SCALE: f64 = 1000.0;
+pub const MIN_SCALE: f64 = 1e-4;
+
+/// The result of a one-dimensional search for the largest passing scale.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Search {
+    /// The largest scale found to pass (0 when none does).
+    pub scale: f64,
+    /// false when the spec still held at MAX_SCALE: no limit was found.
+    pub bounded: bool,
+    /// false when the spec failed even at MIN_SCALE.
+    pub reachable: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Verification {
+    #[serde(rename = "yield")]
+    pub yield_: f64,
+    pub yield_lo: f64,
+    pub yield_hi: f64,
+    pub samples: u64,
+    pub seed: u64,
+    pub verified: bool,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Allocation {
+    pub study_tolerance: Vec<f64>,
+    pub alone: Vec<Search>,
+    pub joint: Search,
+    pub weighted: Vec<f64>,
+    pub weights: Vec<f64>,
+    /// Which factors the joint and weighted searches moved.
+    pub allocated: Vec<bool>,
+    pub verify_alone: Vec<Option<Verification>>,
+    pub verify_joint: Option<Verification>,
+    pub verify_weighted: Option<Verification>,
+    /// Monte Carlo runs the searches used.
+    pub yield_evaluations: u64,
+    pub search_samples: u64,
+    pub search_seed: u64,
+}
+
+/// The headline yield of a study as a function of the tolerance scales, under
+/// common random numbers, on the band's frequencies only (the rest cannot change it).
+pub struct YieldOracle<'a> {
+    study: Study,
+    backend: &'a dyn Backend,
+    pub samples: u64,
+    pub seed: u64,
+    pub probability: f64,
+    calls: Cell<u64>,
+}
+
+impl<'a> YieldOracle<'a> {
+    pub fn new(study: &Study, backend: &'a dyn Backend, samples: u64, seed: u64) -> Self {
+        let mut band = study.clone();
+        let (lo, hi) = study.spec.band_hz;
+        band.grid.retain(|&f| f >= lo && f <= hi);
+        YieldOracle {
+            study: band,
+            backend,
+            samples,
+            seed,
+            probability: study.spec.probability,
+            calls: Cell::new(0),
+        }
+    }
+
+    /// (yield, lo, hi) of the band-worst metric at tolerance scales `scales`.
+    pub fn yield_at(&self, scales: &[f64]) -> Result<(f64, f64, f64)> {
+        self.calls.set(self.calls.get() + 1);
+        let plan = Plan::with_scales(
+            &self.study,
+            self.samples,
+            self.seed,
+            self.study.sampling.design,
+            scales,
+        )?;
+        let mut acc = Accumulators::new(plan.freqs.len());
+        self.backend
+            .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
+        Ok(acc.band_worst.yield_interval())
+    }
+
+    pub fn passes(&self, scales: &[f64]) -> Result<bool> {
+        Ok(self.yield_at(scales)?.1 >= self.probability)
+    }
+
+    pub fn calls(&self) -> u64 {
+        self.calls.get()
+    }
+}
+
+/// The largest λ with `passes(λ)`, for `passes` true for small λ and false for large.
+pub fn largest_passing(passes: &dyn Fn(f64) -> Result<bool>, rel_tol: f64) -> Result<Search> {
+    let (mut lo, mut hi);
+    if passes(1.0)? {
+        lo = 1.0;
+        hi = 2.0;
+        while passes(hi)? {
+            lo = hi;
+            hi *= 2.0;
+            if lo >= MAX_SCALE {
+                return Ok(Search {
+                    scale: lo,
+                    bounded: false,
+                    reachable: true,
+                });
+            }
+        }
+    } else {
+        hi = 1.0;
+        lo = 0.5;
+        while !passes(lo)? {
+            hi = lo;
+            lo /= 2.0;
+            if lo < MIN_SCALE {
+                return Ok(Search {
+                    scale: 0.0,
+                    bounded: true,
+                    reachable: false,
+                });
+            }
+        }
+    }
+    while hi / lo - 1.0 > rel_tol {
+        let mid = (lo * hi).sqrt();
+        if passes(mid)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(Search {
+        scale: lo,
+        bounded: true,
+        reachable: true,
+    })
+}
+
+/// A seed for the verification runs, distinct from the search's.
+pub fn verification_seed(seed: u64) -> u64 {
+    seed ^ 0x9E37_79B9_7F4A_7C15
+}
+
+pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
+    let settings = &study.allocation;
+    let seed = study.sampling.seed;
+    let oracle = YieldOracle::new(study, backend, settings.samples, seed);
+    let plan = Plan::new(&oracle.study, 1, seed, study.sampling.design)?;
+    let n = plan.random.len();
+    let study_tolerance: Vec<f64> = plan
+        .random
+        .iter()
+        .map(|r| r.distribution.tolerance())
+        .collect();
+    let weights: Vec<f64> = plan
+        .random
+        .iter()
+        .map(|r| settings.weights.get(&r.factor).copied().unwrap_or(1.0))
+        .collect();
+    let allocated: Vec<bool> = plan
+        .random
+        .iter()
+        .map(|r| {
+            settings
+                .factors
+                .as_ref()
+                .is_none_or(|list| list.contains(&r.factor))
+        })
+        .collect();
+    let rel = settings.rel_tol;
+
+    let mut alone = Vec::with_capacity(n);
+    for i in 0..n {
+        let f = |lambda: f64| {
+            let mut s = vec![1.0; n];
+            s[i] = lambda;
+            oracle.passes(&s)
+        };
+        alone.push(largest_passing(&f, rel)?);
+    }
+    let common = |lambda: f64| -> Vec<f64> {
+        allocated
+            .iter()
+            .map(|&a| if a { lambda } else { 1.0 })
+            .collect()
+    };
+    let joint = largest_passing(&|lambda: f64| oracle.passes(&common(lambda)), rel)?;
+    let weighted_scales = weighted(
+        &oracle,
+        &plan,
+        &alone,
+        &weights,
+        &allocated,
+        settings.max_relax,
+        rel,
+    )?;
+    let weighted: Vec<f64> = weighted_scales
+        .iter()
+        .zip(&study_tolerance)
+        .map(|(s, t)| s * t)
+        .collect();
+
+    let verifier = YieldOracle::new(
+        study,
+        backend,
+        settings.verify_samples,
+        verification_seed(seed),
+    );
+    let verify = |scales: &[f64]| -> Result<Verification> {
+        let (y, lo, hi) = verifier.yield_at(scales)?;
+        Ok(Verification {
+            yield_: y,
+            yield_lo: lo,
+            yield_hi: hi,
+            samples: verifier.samples,
+            seed: verifier.seed,
+            verified: lo >= verifier.probability,
+        })
+    };
+    let mut verify_alone = Vec::with_capacity(n);
+    for (i, a) in alone.iter().enumerate() {
+        verify_alone.push(if a.reachable {
+            let mut s = vec![1.0; n];
+            s[i] = a.scale;
+            Some(verify(&s)?)
+        } else {
+            None
+        });
+    }
+    let verify_joint = if joint.reachable {
+        Some(verify(&common(joint.scale))?)
+    } else {
+        None
+    };
+    let verify_weighted = if weighted_scales.iter().all(|&s| s > 0.0) {
+        Some(verify(&weighted_scales)?)
+    } else {
+        None
+    };
+    Ok(Allocation {
+        study_tolerance,
+        alone,
+        joint,
+        weighted,
+        weights,
+        allocated,
+        verify_alone,
+        verify_joint,
+        verify_weighted,
+        yield_evaluations: oracle.calls(),
+        search_samples: settings.samples,
+        search_seed: seed,
+    })
+}
+
+/// Scales of the cost-weighted allocation (0 everywhere when the spec cannot be met).
+///
+/// For an RSS constraint Σ (a_i T_i)² ≤ C with caps, maximizing Σ w_i log T_i gives
+/// T_i = min(cap_i, t √w_i / a_i) for one t (KKT with bounds); t is found by
+/// bisection against the Monte Carlo yield. Exchange steps then move tolerance
+/// between factors while the objective improves: relax one factor by 10 %, tighten
+/// the others by the common factor that keeps the spec.
+fn weighted(
+    oracle: &YieldOracle,
+    plan: &Plan,
+    alone: &[Search],
+    weights: &[f64],
+    allocated: &[bool],
+    max_relax: f64,
+    rel: f64,
+) -> Result<Vec<f64>> {
+    let n = weights.len();
+    if alone.iter().any(|a| !a.reachable) {
+        return Ok(vec![0.0; n]);
+    }
+    // Scales: each capped by what the factor could take alone and by max_relax.
+    let cap: Vec<f64> = (0..n)
+        .map(|i| {
+            if allocated[i] {
+                alone[i].scale.min(max_relax)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let lin = linearized::analyse(plan, oracle.probability);
+    let worst = (0..plan.freqs.len())
+        .max_by(|&a, &b| lin.rss[a].total_cmp(&lin.rss[b]))
+        .unwrap_or(0);
+    let tol: Vec<f64> = plan
+        .random
+        .iter()
+        .map(|r| r.distribution.tolerance())
+        .collect();
+    // t √w_i / a_i in units of the study tolerance; a_i = 0 means "at the cap".
+    let unit: Vec<f64> = (0..n)
+        .map(|i| {
+            let a = lin.per_tolerance[worst][i] * tol[i];
+            if a > 0.0 {
+                weights[i].sqrt() / a
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    // t = 1 puts the most sensitive allocated factor at its study tolerance.
+    let reference = (0..n)
+        .filter(|&i| allocated[i])
+        .map(|i| unit[i])
+        .fold(f64::INFINITY, f64::min);
+    let shape = |t: f64| -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                if !allocated[i] {
+                    1.0
+                } else if unit[i].is_finite() && reference.is_finite() {
+                    (t * unit[i] / reference).min(cap[i])
+                } else {
+                    cap[i]
+                }
+            })
+            .collect()
+    };
+    let s = largest_passing(&|t: f64| oracle.passes(&shape(t)), rel)?;
+    if !s.reachable {
+        return Ok(vec![0.0; n]);
+    }
+    let mut best = shape(s.scale);
+    let objective = |s: &[f64]| -> f64 { (0..n).map(|i| weights[i] * (s[i] * tol[i]).ln()).sum() };
+    let mut best_value = objective(&best);
+    for _ in 0..3 {
+        let mut improved = false;
+        for i in 0..n {
+            if !allocated[i] || best[i] >= cap[i] {
+                continue;
+            }
+            let mut trial = best.clone();
+            trial[i] = (trial[i] * 1.1).min(cap[i]);
+            let others = |f: f64| -> Vec<f64> {
+                (0..n)
+                    .map(|j| {
+                        if j != i && allocated[j] {
+                            trial[j] * f
+                        } else {
+                            trial[j]
+                        }
+                    })
+                    .collect()
+            };
+            let fit = largest_passing(&|f: f64| Ok(f <= 1.0 && oracle.passes(&others(f))?), rel)?;
+            if !fit.reachable {
+                continue;
+            }
+            let candidate = others(fit.scale);
+            let value = objective(&candidate);
+            if value > best_value + 1e-9 {
+                best = candidate;
+                best_value = value;
+                improved = true;
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    Ok(best)
+}

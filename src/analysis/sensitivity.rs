@@ -1,0 +1,42 @@
+//! Sobol' indices of every random factor for the band-worst metric and for each
+//! frequency, through a backend (GPU by default where present).
+
+use crate::engine::sensitivity::SensitivityPlan;
+use crate::engine::Backend;
+use crate::error::Result;
+use crate::stats::sobol_indices::{SobolEstimate, SobolSums};
+use crate::study::Study;
+
+#[derive(Debug, Clone)]
+pub struct SensitivityResult {
+    /// [frequency][factor]
+    pub by_frequency: Vec<Vec<SobolEstimate>>,
+    /// [factor], for the band-worst metric.
+    pub band_worst: Vec<SobolEstimate>,
+    pub base_samples: u64,
+    pub evaluations: f64,
+}
+
+pub fn run(study: &Study, backend: &dyn Backend, seed: u64) -> Result<SensitivityResult> {
+    let n = study.sensitivity.samples;
+    let sp = SensitivityPlan::new(study, n, seed, study.sampling.design)?;
+    let mut sums = sp.new_sums();
+    backend.evaluate_sensitivity(&sp, 0..n, &mut sums)?;
+    Ok(estimate(&sp, &sums, study.sensitivity.bootstrap, seed))
+}
+
+/// Point estimates and bootstrap intervals from accumulated sums.
+pub fn estimate(
+    sp: &SensitivityPlan,
+    sums: &SobolSums,
+    resamples: u64,
+    seed: u64,
+) -> SensitivityResult {
+    let f = sp.plan.freqs.len();
+    SensitivityResult {
+        by_frequency: (0..f).map(|o| sums.estimate(o, resamples, seed)).collect(),
+        band_worst: sums.estimate(f, resamples, seed),
+        base_samples: sums.counts.iter().sum(),
+        evaluations: sums.counts.iter().sum::<u64>() as f64 * (sp.factors + 2) as f64 * f as f64,
+    }
+}

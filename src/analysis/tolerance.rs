@@ -1,0 +1,199 @@
+//! The tolerance table: per random factor, its share of the variance (Sobol'
+//! indices of the band-worst metric), its shares of the linearized bounds, and
+//! the tolerances the three allocations allow, with their verification.
+
+use super::allocation::Allocation;
+use super::linearized::Linearized;
+use super::monte_carlo::McResult;
+use super::sensitivity::SensitivityResult;
+use crate::engine::plan::Plan;
+use crate::output::table::{Column, Table};
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ToleranceRow {
+    pub factor: String,
+    pub unit: String,
+    pub distribution: String,
+    pub study_tolerance: f64,
+    pub s1: f64,
+    pub s1_lo: f64,
+    pub s1_hi: f64,
+    pub st: f64,
+    pub st_lo: f64,
+    pub st_hi: f64,
+    pub contribution_pct: f64,
+    pub worst_case_share: f64,
+    pub rss_share: f64,
+    pub max_tolerance_alone: f64,
+    pub tolerance_joint: f64,
+    pub tolerance_weighted: f64,
+    pub verified_yield: f64,
+    pub verified_yield_lo: f64,
+    pub verified: bool,
+}
+
+/// How the linearized answers compare with the Monte Carlo one over the band.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct LinearizedComparison {
+    /// Largest worst-case bound over the band, and the Monte Carlo band-worst maximum.
+    pub worst_case: f64,
+    pub monte_carlo_max: f64,
+    /// Largest RSS level over the band, and the Monte Carlo band-worst quantile at the spec probability.
+    pub rss: f64,
+    pub monte_carlo_quantile: f64,
+    pub worst_case_frequency_hz: f64,
+    pub rss_frequency_hz: f64,
+}
+
+fn band_argmax(plan: &Plan, v: &[f64]) -> usize {
+    (0..plan.freqs.len())
+        .filter(|&k| plan.in_band[k])
+        .max_by(|&a, &b| v[a].total_cmp(&v[b]))
+        .unwrap_or(0)
+}
+
+pub fn compare(
+    plan: &Plan,
+    lin: &Linearized,
+    mc: &McResult,
+    probability: f64,
+) -> LinearizedComparison {
+    let wk = band_argmax(plan, &lin.worst_case);
+    let rk = band_argmax(plan, &lin.rss);
+    LinearizedComparison {
+        worst_case: lin.worst_case[wk],
+        monte_carlo_max: mc.acc.band_worst.max(),
+        rss: lin.rss[rk],
+        monte_carlo_quantile: mc.acc.band_worst.quantile(probability),
+        worst_case_frequency_hz: plan.freqs[wk],
+        rss_frequency_hz: plan.freqs[rk],
+    }
+}
+
+pub fn rows(
+    plan: &Plan,
+    sens: &SensitivityResult,
+    lin: &Linearized,
+    alloc: &Allocation,
+) -> Vec<ToleranceRow> {
+    let wk = band_argmax(plan, &lin.worst_case);
+    let rk = band_argmax(plan, &lin.rss);
+    let total_st: f64 = sens
+        .band_worst
+        .iter()
+        .map(|e| e.st.max(0.0))
+        .filter(|x| x.is_finite())
+        .sum();
+    plan.random
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let e = sens.band_worst[i];
+            let t0 = alloc.study_tolerance[i];
+            let a = alloc.alone[i];
+            let alone = if !a.reachable {
+                0.0
+            } else if !a.bounded {
+                f64::INFINITY
+            } else {
+                a.scale * t0
+            };
+            let v = alloc.verify_alone[i];
+            ToleranceRow {
+                factor: r.factor.key().to_string(),
+                unit: r.factor.kind().si_unit().to_string(),
+                distribution: r.distribution.name().to_string(),
+                study_tolerance: t0,
+                s1: e.s1,
+                s1_lo: e.s1_lo,
+                s1_hi: e.s1_hi,
+                st: e.st,
+                st_lo: e.st_lo,
+                st_hi: e.st_hi,
+                contribution_pct: if total_st > 0.0 {
+                    100.0 * e.st.max(0.0) / total_st
+                } else {
+                    0.0
+                },
+                worst_case_share: lin.worst_case_share[wk][i],
+                rss_share: lin.rss_share[rk][i],
+                max_tolerance_alone: alone,
+                tolerance_joint: match (alloc.allocated[i], alloc.joint.reachable) {
+                    (false, _) => t0,
+                    (true, true) => alloc.joint.scale * t0,
+                    (true, false) => 0.0,
+                },
+                tolerance_weighted: alloc.weighted[i],
+                verified_yield: v.map_or(f64::NAN, |v| v.yield_),
+                verified_yield_lo: v.map_or(f64::NAN, |v| v.yield_lo),
+                verified: v.is_some_and(|v| v.verified),
+            }
+        })
+        .collect()
+}
+
+pub fn table(rows: &[ToleranceRow]) -> Table {
+    let f = |g: fn(&ToleranceRow) -> f64| Column::F64(rows.iter().map(g).collect());
+    let units: Vec<String> = rows.iter().map(|r| r.unit.clone()).collect();
+    let mut t = Table::new();
+    t.push(
+        "factor",
+        "",
+        Column::Str(rows.iter().map(|r| r.factor.clone()).collect()),
+    )
+    .push("unit", "", Column::Str(units))
+    .push(
+        "distribution",
+        "",
+        Column::Str(rows.iter().map(|r| r.distribution.clone()).collect()),
+    )
+    .push("study_tolerance", "unit", f(|r| r.study_tolerance))
+    .push("s1", "1", f(|r| r.s1))
+    .push("s1_lo", "1", f(|r| r.s1_lo))
+    .push("s1_hi", "1", f(|r| r.s1_hi))
+    .push("st", "1", f(|r| r.st))
+    .push("st_lo", "1", f(|r| r.st_lo))
+    .push("st_hi", "1", f(|r| r.st_hi))
+    .push("contribution_pct", "%", f(|r| r.contribution_pct))
+    .push("worst_case_share", "1", f(|r| r.worst_case_share))
+    .push("rss_share", "1", f(|r| r.rss_share))
+    .push("max_tolerance_alone", "unit", f(|r| r.max_tolerance_alone))
+    .push("tolerance_joint", "unit", f(|r| r.tolerance_joint))
+    .push("tolerance_weighted", "unit", f(|r| r.tolerance_weighted))
+    .push("verified_yield", "1", f(|r| r.verified_yield))
+    .push("verified_yield_lo", "1", f(|r| r.verified_yield_lo))
+    .push(
+        "verified",
+        "",
+        Column::Bool(rows.iter().map(|r| r.verified).collect()),
+    );
+    t
+}
+
+/// One row per (frequency, factor) with the indices and their intervals.
+pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
+    let (mut freq, mut factor) = (Vec::new(), Vec::new());
+    let mut cols: [Vec<f64>; 6] = Default::default();
+    for (k, per) in sens.by_frequency.iter().enumerate() {
+        for (i, e) in per.iter().enumerate() {
+            freq.push(plan.freqs[k]);
+            factor.push(plan.random[i].factor.key().to_string());
+            for (c, v) in cols
+                .iter_mut()
+                .zip([e.s1, e.s1_lo, e.s1_hi, e.st, e.st_lo, e.st_hi])
+            {
+                c.push(v);
+            }
+        }
+    }
+    let mut t = Table::new();
+    t.push("freq_hz", "Hz", Column::F64(freq))
+        .push("factor", "", Column::Str(factor));
+    for (name, c) in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
+        .iter()
+        .zip(cols)
+    {
+        t.push(name, "1", Column::F64(c));
+    }
+    t
+}

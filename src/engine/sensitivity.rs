@@ -1,0 +1,129 @@
+//! The pick-and-freeze plan of a sensitivity study: base sample j draws matrix A
+//! from design dimensions 0..k and B from k..2k of one 2k-dimensional design
+//! (with Sobol', one sequence), AB_i is A with factor i from B. The CPU pass here
+//! is the reference that `shaders/sensitivity.wgsl` mirrors.
+
+use super::plan::Plan;
+use crate::error::Result;
+use crate::model::factors::Factors;
+use crate::sampling::design::Design;
+use crate::stats::sobol_indices::{self, accumulate, quantities, SobolSums};
+use crate::study::{DesignName, Study};
+use rayon::prelude::*;
+use std::ops::Range;
+
+#[derive(Debug, Clone)]
+pub struct SensitivityPlan {
+    pub plan: Plan,
+    /// k, the random factors.
+    pub factors: usize,
+    pub batches: usize,
+}
+
+/// Matrix 0 is A, 1 is B, 2 + i is AB_i.
+pub fn matrices(factors: usize) -> usize {
+    factors + 2
+}
+
+/// Whether factor i of `matrix` is drawn from B's dimensions.
+pub fn from_b(matrix: usize, factor: usize) -> bool {
+    matrix == 1 || matrix == 2 + factor
+}
+
+impl SensitivityPlan {
+    pub fn new(study: &Study, base_samples: u64, seed: u64, design: DesignName) -> Result<Self> {
+        let mut plan = Plan::new(study, base_samples, seed, design)?;
+        let k = plan.random.len();
+        plan.design = Design::new(design, seed, base_samples, 2 * k)?;
+        Ok(SensitivityPlan {
+            plan,
+            factors: k,
+            batches: sobol_indices::batches_for(base_samples),
+        })
+    }
+
+    /// Outputs: each frequency, then the band-worst.
+    pub fn outputs(&self) -> usize {
+        self.plan.freqs.len() + 1
+    }
+
+    pub fn new_sums(&self) -> SobolSums {
+        SobolSums::new(self.factors, self.outputs(), self.batches)
+    }
+
+    pub fn factors_for(&self, index: u64, matrix: usize) -> Factors {
+        let p = &self.plan;
+        let mut f = p.constants;
+        for (i, r) in p.random.iter().enumerate() {
+            let dim = if from_b(matrix, i) {
+                self.factors + i
+            } else {
+                i
+            };
+            let v = r.distribution.quantile(&p.design.draw(index, dim));
+            r.factor.apply(&mut f, v, &p.gyro);
+        }
+        f
+    }
+}
+
+/// The pick-and-freeze driver every CPU sensitivity goes through (the gyro model
+/// and the tests' Ishigami function alike): base samples in tiles, in parallel;
+/// `outputs(j, matrix, out)` writes matrix `matrix`'s outputs for base sample j;
+/// each tile's partial sums are added exactly into its batch.
+pub fn pick_and_freeze(
+    factors: usize,
+    outputs: usize,
+    range: Range<u64>,
+    sums: &mut SobolSums,
+    evaluate: &(dyn Fn(u64, &mut [Vec<f64>]) + Sync),
+) {
+    let tile = sobol_indices::TILE;
+    let q = quantities(factors);
+    let m = matrices(factors);
+    let partials: Vec<(u64, u64, Vec<f64>)> = (range.start / tile..range.end.div_ceil(tile))
+        .into_par_iter()
+        .map(|t| {
+            let lo = (t * tile).max(range.start);
+            let hi = ((t + 1) * tile).min(range.end);
+            let mut partial = vec![0.0; outputs * q];
+            let mut values = vec![vec![0.0; outputs]; m];
+            for j in lo..hi {
+                evaluate(j, &mut values);
+                for (o, slot) in partial.chunks_mut(q).enumerate() {
+                    let ab: Vec<f64> = (2..m).map(|x| values[x][o]).collect();
+                    accumulate(slot, values[0][o], values[1][o], &ab);
+                }
+            }
+            (t, hi - lo, partial)
+        })
+        .collect();
+    for (t, n, partial) in partials {
+        let batch = (t % sums.batches as u64) as usize;
+        sums.add_count(batch, n);
+        for (o, chunk) in partial.chunks(q).enumerate() {
+            sums.add(batch, o, chunk);
+        }
+    }
+}
+
+/// The gyro model's outputs: |metric| at each frequency, then the band-worst.
+pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSums) {
+    let p = &sp.plan;
+    let f = p.freqs.len();
+    let model = |j: u64, values: &mut [Vec<f64>]| {
+        for (x, out) in values.iter_mut().enumerate() {
+            let c = p.coefficients(&sp.factors_for(j, x));
+            let mut worst = 0.0f64;
+            for (k, slot) in out.iter_mut().take(f).enumerate() {
+                let v = p.metric.value(p.error(&c, k), p.w_y0[k]).abs();
+                if p.in_band[k] {
+                    worst = worst.max(v);
+                }
+                *slot = v;
+            }
+            out[f] = worst;
+        }
+    };
+    pick_and_freeze(sp.factors, sp.outputs(), range, sums, &model);
+}

@@ -1,0 +1,245 @@
+//! Allocation: a closed form for φ alone, monotone yields under common random
+//! numbers, verification of the allocated sets, and the files of kind = "allocate".
+
+mod common;
+use common::*;
+use gyrotol::analysis::allocation::{self, YieldOracle};
+use gyrotol::engine::cpu::CpuBackend;
+use gyrotol::model::transfer::ClosedLoop;
+use gyrotol::stats::interval::{wilson, Z95};
+use gyrotol::Study;
+
+const T0_ARCMIN: f64 = 30.0;
+const MAX_ERROR: f64 = 0.05;
+const P: f64 = 0.99;
+const N: u64 = 4096;
+const REL_TOL: f64 = 0.005;
+
+fn phi_only() -> Study {
+    let text = format!(
+        "[study]\nname = \"phi alone\"\nkind = \"allocate\"\nsamples = 8192\ndesign = \"sobol\"\nseed = 11\n\
+         [grid]\nstart = \"5 Hz\"\nstop = \"100 Hz\"\npoints = 20\n\
+         [defects]\nphi = {{ tol = \"{T0_ARCMIN} arcmin\", dist = \"uniform\" }}\n\
+         [spec]\nmax_error = {MAX_ERROR}\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = {P}\n\
+         [allocation]\nsamples = {N}\nverify_samples = 100000\nrel_tol = {REL_TOL}\n[sensitivity]\nsamples = 1024\n"
+    );
+    Study::parse(&text, "phi_alone.toml", "phi_alone").unwrap()
+}
+
+/// The band-worst complex error of φ alone: the largest over the band of
+/// |(cos φ − 1) W_y0 − sin φ W_yy| / |W_y0|, exact trigonometry.
+fn band_worst(study: &Study, phi: f64) -> f64 {
+    study
+        .grid
+        .iter()
+        .filter(|&&f| f >= 10.0)
+        .map(|&f| {
+            let cl = ClosedLoop::at(&study.gyro, f);
+            (cl.w_yx * (phi.cos() - 1.0) - cl.w_yy * phi.sin()).norm() / cl.w_yx.norm()
+        })
+        .fold(0.0, f64::max)
+}
+
+fn root(g: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn each_alone_finds_the_closed_form_tolerance_for_phi() {
+    let s = phi_only();
+    // The roots of the band-worst error on each side of zero (it is monotone there).
+    let plus = root(|p| band_worst(&s, p) - MAX_ERROR, 0.0, 0.5);
+    let minus = root(|p| band_worst(&s, -p) - MAX_ERROR, 0.0, 0.5);
+    assert!((band_worst(&s, plus) - MAX_ERROR).abs() < 1e-12);
+    // φ uniform on ±T passes with probability Y(T) = (min(φ+, T) + min(φ−, T)) / 2T.
+    let yield_of = |t: f64| (plus.min(t) + minus.min(t)) / (2.0 * t);
+    // The spec is met when the Wilson 95 % lower bound of k passes in N reaches P:
+    // the smallest such k fixes the yield the searches need.
+    let k_needed = (0..=N).find(|&k| wilson(k, N, Z95).1 >= P).unwrap();
+    let needed = k_needed as f64 / N as f64;
+    let t_star = root(
+        |t| needed - yield_of(t),
+        plus.min(minus),
+        10.0 * plus.max(minus),
+    );
+    let cpu = CpuBackend::new(None, None).unwrap();
+    let a = allocation::allocate(&s, &cpu).unwrap();
+    let alone = a.alone[0].scale * a.study_tolerance[0];
+    let tol = REL_TOL + 2.0 / N as f64;
+    assert_rel("φ each alone vs closed form", alone, t_star, tol);
+    assert_rel(
+        "φ jointly (the only factor)",
+        a.joint.scale * a.study_tolerance[0],
+        t_star,
+        tol,
+    );
+    assert!(a.alone[0].bounded && a.alone[0].reachable);
+    // The verification with a new seed meets the spec.
+    let v = a.verify_alone[0].unwrap();
+    assert!(v.verified && v.yield_lo >= P, "{v:?}");
+    assert_ne!(v.seed, s.sampling.seed);
+}
+
+#[test]
+fn yield_is_monotone_in_the_common_scale() {
+    let s = Study::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/studies/mg4_bench.toml"
+    )))
+    .unwrap();
+    let cpu = CpuBackend::new(None, None).unwrap();
+    let oracle = YieldOracle::new(&s, &cpu, 8192, 5);
+    let n = s.defects.random().len();
+    let mut last = f64::INFINITY;
+    for lambda in [0.25, 0.5, 0.75, 0.9, 1.0, 1.1, 1.25, 1.5, 2.0, 3.0] {
+        let (y, lo, hi) = oracle.yield_at(&vec![lambda; n]).unwrap();
+        assert!(y <= last, "yield rose from {last} to {y} at λ = {lambda}");
+        assert!(lo <= y && y <= hi);
+        // Deterministic: the same scales give the same yield.
+        assert_eq!(oracle.yield_at(&vec![lambda; n]).unwrap().0, y);
+        last = y;
+    }
+    assert!(last < 0.99, "large scales fail the spec: {last}");
+}
+
+#[test]
+fn allocation_study_writes_a_verified_table() {
+    let dir = scratch("allocate");
+    let o = gyrotol(&[
+        "run",
+        "studies/mg4_allocation.toml",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stdout.contains("phi [arcmin]") && o.stdout.contains("verified"),
+        "{}",
+        o.stdout
+    );
+    let t = read_parquet(&dir.join("tolerance_table.parquet"));
+    let names: Vec<String> = t.get_column_names().iter().map(|s| s.to_string()).collect();
+    assert_eq!(
+        names,
+        [
+            "factor",
+            "unit",
+            "distribution",
+            "study_tolerance",
+            "s1",
+            "s1_lo",
+            "s1_hi",
+            "st",
+            "st_lo",
+            "st_hi",
+            "contribution_pct",
+            "worst_case_share",
+            "rss_share",
+            "max_tolerance_alone",
+            "tolerance_joint",
+            "tolerance_weighted",
+            "verified_yield",
+            "verified_yield_lo",
+            "verified"
+        ]
+    );
+    assert_eq!(t.height(), 7);
+    let factors = str_column(&t, "factor");
+    assert_eq!(factors[0], "phi");
+    // Every row is filled from computed values.
+    for col in [
+        "s1",
+        "st",
+        "contribution_pct",
+        "worst_case_share",
+        "rss_share",
+        "tolerance_joint",
+        "tolerance_weighted",
+        "verified_yield",
+        "verified_yield_lo",
+    ] {
+        let v = f64_column(&t, col);
+        assert!(v.iter().all(|x| !x.is_nan()), "{col} has NaN: {v:?}");
+    }
+    let contribution = f64_column(&t, "contribution_pct");
+    assert!((contribution.iter().sum::<f64>() - 100.0).abs() < 1e-6);
+    assert!(
+        contribution[0] > 99.0,
+        "phi dominates, as the seed concludes: {contribution:?}"
+    );
+    let verified = t
+        .column("verified")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .all(|v| v == Some(true));
+    assert!(verified, "every allocated set verified");
+    let lo = f64_column(&t, "verified_yield_lo");
+    assert!(lo.iter().all(|&x| x >= 0.9973), "{lo:?}");
+    // φ's allowance: about 10 arcmin (3σ) with the rest at their study values.
+    let phi_alone = f64_column(&t, "max_tolerance_alone")[0].to_degrees() * 60.0;
+    assert!(phi_alone > 8.0 && phi_alone < 12.0, "{phi_alone} arcmin");
+    let by_freq = read_parquet(&dir.join("sensitivity_by_frequency.parquet"));
+    let names: Vec<String> = by_freq
+        .get_column_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    assert_eq!(
+        names,
+        ["freq_hz", "factor", "s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
+    );
+    assert_eq!(by_freq.height(), 100 * 7);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("allocation.json")).unwrap())
+            .unwrap();
+    for key in ["verify_joint", "verify_weighted"] {
+        assert_eq!(summary["allocation"][key]["verified"], true, "{key}");
+        assert!(summary["allocation"][key]["yield_lo"].as_f64().unwrap() >= 0.9973);
+    }
+    for png in ["tornado.png", "sensitivity_vs_frequency.png"] {
+        let bytes = std::fs::read(dir.join(png)).unwrap();
+        assert_eq!(&bytes[..4], b"\x89PNG");
+    }
+}
+
+#[test]
+fn bad_allocation_settings_are_refused() {
+    let dir = scratch("alloc-bad");
+    let path = dir.join("a.toml");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/studies/mg4_allocation.toml"
+    ))
+    .unwrap();
+    for (from, to, expect) in [
+        ("d = 2 }", "d = -2 }", "weights must be positive"),
+        (
+            "factors = [\"phi\",",
+            "factors = [\"phy\",",
+            "unknown factor",
+        ),
+        ("max_relax = 10 ", "max_relax = 0.5 ", "at least 1"),
+        ("samples = 20000 ", "samples = 10 ", "at least 100"),
+    ] {
+        assert!(base.contains(from), "{from}");
+        std::fs::write(&path, base.replace(from, to)).unwrap();
+        let o = gyrotol(&["check", path.to_str().unwrap()]);
+        assert_eq!(o.code, 2, "{to}: {}", o.stderr);
+        assert!(
+            o.stderr.contains(expect) && o.stderr.contains("allocation."),
+            "{to}: {}",
+            o.stderr
+        );
+    }
+}
