@@ -13,7 +13,11 @@
 //! Every allocated set is then checked by an independent run with a new seed.
 
 use super::linearized;
-use crate::engine::plan::Plan;
+use crate::engine::plan::{self as plan_mod, Plan, SampledFactor};
+
+fn plan_tolerance(r: &SampledFactor) -> f64 {
+    plan_mod::tolerance(r.factor, &r.distribution)
+}
 use crate::engine::Backend;
 use crate::error::Result;
 use crate::stats::accumulator::Accumulators;
@@ -173,11 +177,7 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
     let oracle = YieldOracle::new(study, backend, settings.samples, seed);
     let plan = Plan::new(&oracle.study, 1, seed, study.sampling.design)?;
     let n = plan.random.len();
-    let study_tolerance: Vec<f64> = plan
-        .random
-        .iter()
-        .map(|r| r.distribution.tolerance())
-        .collect();
+    let study_tolerance: Vec<f64> = plan.random.iter().map(plan_tolerance).collect();
     let weights: Vec<f64> = plan
         .random
         .iter()
@@ -313,11 +313,7 @@ fn weighted(
     let worst = (0..plan.freqs.len())
         .max_by(|&a, &b| lin.rss[a].total_cmp(&lin.rss[b]))
         .unwrap_or(0);
-    let tol: Vec<f64> = plan
-        .random
-        .iter()
-        .map(|r| r.distribution.tolerance())
-        .collect();
+    let tol: Vec<f64> = plan.random.iter().map(plan_tolerance).collect();
     // t √w_i / a_i in units of the study tolerance; a_i = 0 means "at the cap".
     let unit: Vec<f64> = (0..n)
         .map(|i| {

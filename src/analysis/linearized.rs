@@ -74,7 +74,7 @@ pub fn analyse(plan: &Plan, probability: f64) -> Linearized {
             .map(|k| (error(plan, &up, k) - error(plan, &down, k)) / (2.0 * h))
             .collect();
         sigma[i] = r.distribution.variance().sqrt();
-        tolerance[i] = r.distribution.tolerance();
+        tolerance[i] = crate::engine::plan::tolerance(r.factor, &r.distribution);
     }
     let mut out = Linearized {
         worst_case: Vec::new(),

@@ -44,6 +44,24 @@ pub struct SampledFactor {
     pub dim: usize,
 }
 
+/// A factor's tolerance: half-width or 3σ about its nominal value, except for a
+/// distance (d), whose tolerance is its largest value (a normal's mean + 3σ).
+pub fn tolerance(factor: Factor, d: &Distribution) -> f64 {
+    match factor {
+        Factor::D => d.bounds().1,
+        _ => d.tolerance(),
+    }
+}
+
+/// The distribution with its tolerance multiplied by λ: about the nominal value,
+/// or from zero for a distance, so that d stays non-negative.
+pub fn scale_tolerance(factor: Factor, d: &Distribution, lambda: f64) -> Distribution {
+    match factor {
+        Factor::D => d.scaled_from_zero(lambda),
+        _ => d.scaled(lambda),
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Plan {
     pub gyro: Gyro,
@@ -103,7 +121,7 @@ impl Plan {
                 named.push((d.factor, Some(dim), d.distribution.center()));
                 random.push(SampledFactor {
                     factor: d.factor,
-                    distribution: d.distribution.scaled(scale),
+                    distribution: scale_tolerance(d.factor, &d.distribution, scale),
                     model_scale: d.factor.model_scale(&gyro),
                     dim,
                 });

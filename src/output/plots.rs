@@ -103,6 +103,21 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     (lo, hi + pad)
 }
 
+/// Tick labels: powers of ten on a log axis, plain numbers otherwise.
+pub fn tick(v: f64, log: bool) -> String {
+    if log {
+        format!("{v:.0e}")
+    } else {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".into()
+        } else {
+            s.to_string()
+        }
+    }
+}
+
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
@@ -129,8 +144,12 @@ where
     macro_rules! finish {
         ($chart:expr) => {{
             let mut chart = $chart;
+            let log_x = panel.log_x;
+            let log_y = panel.log_y;
             chart
                 .configure_mesh()
+                .x_label_formatter(&|v: &f64| tick(*v, log_x))
+                .y_label_formatter(&|v: &f64| tick(*v, log_y))
                 .x_desc(&panel.x_label)
                 .y_desc(&panel.y_label)
                 .label_style(("sans-serif", 16))

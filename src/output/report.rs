@@ -184,6 +184,27 @@ pub fn describe(study: &Study) -> String {
                     n as f64 * grid.len() as f64
                 );
             }
+            if study.kind == StudyKind::Allocate {
+                let a = &study.allocation;
+                let _ = writeln!(
+                    s,
+                    "allocates  {} by bisection to {} relative, {} samples per yield (common random numbers), verified with {} new samples",
+                    match &a.factors {
+                        Some(list) => list.iter().map(|f| f.key()).collect::<Vec<_>>().join(", "),
+                        None => "every random factor".into(),
+                    },
+                    a.rel_tol,
+                    a.samples,
+                    a.verify_samples
+                );
+                let _ = writeln!(
+                    s,
+                    "indices    Sobol' S1 and ST from {} base samples ({} evaluations per frequency), {} bootstrap resamples",
+                    study.sensitivity.samples,
+                    study.sensitivity.samples * (study.defects.random().len() as u64 + 2),
+                    study.sensitivity.bootstrap
+                );
+            }
             let _ = writeln!(s, "writes     into {}", study.outputs.dir.display());
         }
     }

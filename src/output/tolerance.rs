@@ -79,113 +79,166 @@ pub fn write(
             y_label: "ST (share of the variance, with interactions)".into(),
             series,
             log_x: false,
-            log_y: false,
-            notes: Vec::new(),
+            // Indices span many decades when one factor dominates.
+            log_y: true,
+            notes: vec!["log scale; estimates at or below 0 are not drawn".into()],
         }],
     };
     plots::draw(&dir.join(FILES[4]), &figure)
 }
 
-/// Horizontal bars of each factor's contribution (ST, with its interval) and S1.
+/// Horizontal bars of each factor's contribution (ST, with its interval) and S1,
+/// on a logarithmic axis when the indices span more than three decades.
 fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     plots::register_font();
     let mut order: Vec<usize> = (0..rows.len()).collect();
     order.sort_by(|&a, &b| rows[a].st.total_cmp(&rows[b].st));
     let n = rows.len().max(1);
+    let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
     let top = rows
         .iter()
-        .map(|r| r.st_hi.max(r.st).max(r.s1_hi))
-        .filter(|x| x.is_finite())
+        .map(|r| finite(r.st_hi).max(finite(r.st)).max(finite(r.s1_hi)))
         .fold(0.05, f64::max)
         * 1.1;
+    let smallest = rows
+        .iter()
+        .map(|r| r.st)
+        .filter(|&x| x.is_finite() && x > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let log = smallest < 1e-3 * top;
+    let floor = if log {
+        (smallest / 3.0).max(1e-16)
+    } else {
+        0.0
+    };
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
     let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, (1000, 120 + 70 * n as u32)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, (1000, 140 + 70 * n as u32)).into_drawing_area();
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
+        let mut builder = ChartBuilder::on(&root);
+        builder
             .caption(
                 format!("Contributions to the band-worst error — {study}"),
                 ("sans-serif", 24),
             )
             .margin(20)
             .x_label_area_size(50)
-            .y_label_area_size(110)
-            .build_cartesian_2d(0.0..top, (0..n).into_segmented())?;
-        chart
-            .configure_mesh()
-            .x_desc("Sobol' index (share of the variance)")
-            .y_labels(n)
-            .y_label_formatter(&|v| match v {
-                SegmentValue::CenterOf(i) => order
-                    .get(*i)
-                    .map(|&k| rows[k].factor.clone())
-                    .unwrap_or_default(),
-                _ => String::new(),
-            })
-            .label_style(("sans-serif", 18))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()?;
+            .y_label_area_size(110);
         let st_color = RGBColor(200, 60, 60);
         let s1_color = RGBColor(60, 90, 200);
-        for (slot, &k) in order.iter().enumerate() {
-            let r = &rows[k];
-            let y0 = SegmentValue::Exact(slot);
-            let y1 = SegmentValue::Exact(slot + 1);
-            let st = if r.st.is_finite() { r.st.max(0.0) } else { 0.0 };
-            let s1 = if r.s1.is_finite() { r.s1.max(0.0) } else { 0.0 };
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(0.0, y0), (st, y1.clone())],
-                st_color.mix(0.45).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(0.0, SegmentValue::CenterOf(slot)), (s1, y1)],
-                s1_color.mix(0.7).filled(),
-            )))?;
-            if r.st_lo.is_finite() && r.st_hi.is_finite() {
-                let c = SegmentValue::CenterOf(slot);
-                chart.draw_series(std::iter::once(PathElement::new(
-                    vec![(r.st_lo.max(0.0), c.clone()), (r.st_hi, c)],
-                    BLACK.stroke_width(2),
-                )))?;
+        let clamp = |x: f64| if x.is_finite() { x.max(floor) } else { floor };
+        // Labels sit just past short bars and inside long ones, so they stay on the chart.
+        let label_at = |x: f64| {
+            let x = clamp(x);
+            let long = if log {
+                x.ln() - floor.ln() > 0.7 * (top.ln() - floor.ln())
+            } else {
+                x > 0.7 * top
+            };
+            if long {
+                if log {
+                    (floor.ln() + 0.55 * (top.ln() - floor.ln())).exp()
+                } else {
+                    0.55 * top
+                }
+            } else {
+                x
             }
-            chart.draw_series(std::iter::once(Text::new(
-                format!("{:.1} %", r.contribution_pct),
-                (
-                    (st + 0.01 * top).min(top * 0.9),
-                    SegmentValue::CenterOf(slot),
-                ),
-                ("sans-serif", 16).into_font(),
-            )))?;
+        };
+        macro_rules! bars {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(if log {
+                        "Sobol' index (share of the variance), log scale"
+                    } else {
+                        "Sobol' index (share of the variance)"
+                    })
+                    .x_label_formatter(&|v: &f64| plots::tick(*v, log))
+                    .y_labels(n)
+                    .y_label_formatter(&|v| match v {
+                        SegmentValue::CenterOf(i) => order
+                            .get(*i)
+                            .map(|&k| rows[k].factor.clone())
+                            .unwrap_or_default(),
+                        _ => String::new(),
+                    })
+                    .label_style(("sans-serif", 18))
+                    .axis_desc_style(("sans-serif", 18))
+                    .draw()?;
+                for (slot, &k) in order.iter().enumerate() {
+                    let r = &rows[k];
+                    let c = SegmentValue::CenterOf(slot);
+                    chart.draw_series(std::iter::once(Rectangle::new(
+                        [(floor, SegmentValue::Exact(slot)), (clamp(r.st), c.clone())],
+                        st_color.mix(0.5).filled(),
+                    )))?;
+                    chart.draw_series(std::iter::once(Rectangle::new(
+                        [
+                            (floor, c.clone()),
+                            (clamp(r.s1), SegmentValue::Exact(slot + 1)),
+                        ],
+                        s1_color.mix(0.6).filled(),
+                    )))?;
+                    if r.st_lo.is_finite() && r.st_hi.is_finite() {
+                        chart.draw_series(std::iter::once(PathElement::new(
+                            vec![(clamp(r.st_lo), c.clone()), (clamp(r.st_hi), c.clone())],
+                            BLACK.stroke_width(2),
+                        )))?;
+                    }
+                    chart.draw_series(std::iter::once(Text::new(
+                        if r.contribution_pct >= 0.01 || r.contribution_pct == 0.0 {
+                            format!("{:.2} %", r.contribution_pct)
+                        } else {
+                            format!("{:.1e} %", r.contribution_pct)
+                        },
+                        (label_at(r.st.max(r.s1)), c),
+                        ("sans-serif", 16).into_font(),
+                    )))?;
+                }
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [
+                            (floor, SegmentValue::Exact(0)),
+                            (floor, SegmentValue::Exact(0)),
+                        ],
+                        st_color.mix(0.5).filled(),
+                    )))?
+                    .label("ST, total, with its 95 % interval")
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 6), (x + 20, y + 6)], st_color.mix(0.5).filled())
+                    });
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [
+                            (floor, SegmentValue::Exact(0)),
+                            (floor, SegmentValue::Exact(0)),
+                        ],
+                        s1_color.mix(0.6).filled(),
+                    )))?
+                    .label("S1, first order")
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 6), (x + 20, y + 6)], s1_color.mix(0.6).filled())
+                    });
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::LowerRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 16))
+                    .draw()?;
+            }};
         }
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(0.0, SegmentValue::Exact(0)), (0.0, SegmentValue::Exact(0))],
-                st_color.mix(0.45).filled(),
-            )))?
-            .label("ST, total (bar) with 95 % interval (line)")
-            .legend(move |(x, y)| {
-                Rectangle::new([(x, y - 6), (x + 20, y + 6)], st_color.mix(0.45).filled())
-            });
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(0.0, SegmentValue::Exact(0)), (0.0, SegmentValue::Exact(0))],
-                s1_color.mix(0.7).filled(),
-            )))?
-            .label("S1, first order")
-            .legend(move |(x, y)| {
-                Rectangle::new([(x, y - 6), (x + 20, y + 6)], s1_color.mix(0.7).filled())
-            });
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 16))
-            .draw()?;
+        if log {
+            bars!(builder.build_cartesian_2d((floor..top).log_scale(), (0..n).into_segmented())?);
+        } else {
+            bars!(builder.build_cartesian_2d(0.0..top, (0..n).into_segmented())?);
+        }
         root.present()?;
         Ok(())
     };

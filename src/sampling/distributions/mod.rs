@@ -127,6 +127,33 @@ impl Distribution {
         }
     }
 
+    /// Every value multiplied by λ: the scaling of a non-negative quantity (a
+    /// distance), whose tolerance is its largest value rather than a half-width.
+    pub fn scaled_from_zero(&self, lambda: f64) -> Distribution {
+        if lambda == 0.0 {
+            return Distribution::constant(0.0);
+        }
+        let l = lambda;
+        let rebuilt = match self {
+            Distribution::Constant(d) => Ok(Distribution::constant(d.value() * l)),
+            Distribution::Uniform(d) => {
+                Uniform::new(d.min() * l, d.max() * l).map(Distribution::Uniform)
+            }
+            Distribution::Normal(d) => {
+                Normal::new(d.mean() * l, d.sd() * l).map(Distribution::Normal)
+            }
+            Distribution::TruncatedNormal(d) => {
+                TruncatedNormal::new(d.mean() * l, d.sd() * l, d.min() * l, d.max() * l)
+                    .map(Distribution::TruncatedNormal)
+            }
+            Distribution::Triangular(d) => Triangular::new(d.min() * l, d.mode() * l, d.max() * l)
+                .map(Distribution::Triangular),
+            Distribution::LogNormal(d) => Ok(Distribution::LogNormal(d.scaled(l))),
+        };
+        // λ > 0 keeps every constraint of the parameters.
+        rebuilt.unwrap_or_else(|_| self.clone())
+    }
+
     /// Exact variance, for the linearized RSS analysis.
     pub fn variance(&self) -> f64 {
         match self {
