@@ -29,14 +29,7 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
     }
     atomicAdd(&wg_pass, passed);
     atomicMax(&wg_max, bitcast<u32>(max_square));
-    reduce_sum[lid] = sum;
-    workgroupBarrier();
-    for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
-        if (lid < stride) {
-            reduce_sum[lid] = reduce_sum[lid] + reduce_sum[lid + stride];
-        }
-        workgroupBarrier();
-    }
+    workgroup_sum(sum, lid);
     if (lid == 0u) {
         partials[tile * rows + row] = reduce_sum[0];
         atomicAdd(&counters[2u * row], atomicLoad(&wg_pass));

@@ -49,6 +49,19 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> ve
     return vec2<f32>(nr, ni) / (1.0 + kappa);
 }
 
+// Σ over the workgroup of each thread's (Σ m, Σ m²), left in reduce_sum[0].
+// Called in uniform control flow: it holds barriers.
+fn workgroup_sum(mine: vec2<f32>, lid: u32) {
+    reduce_sum[lid] = mine;
+    workgroupBarrier();
+    for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
+        if (lid < stride) {
+            reduce_sum[lid] = reduce_sum[lid] + reduce_sum[lid + stride];
+        }
+        workgroupBarrier();
+    }
+}
+
 fn tile_index(wg: vec3<u32>) -> u32 {
     return wg.x + wg.y * dispatch.tiles_x;
 }
@@ -134,14 +147,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             atomicAdd(&wg_pass, passed);
         }
         atomicMax(&wg_max, bitcast<u32>(max_square));
-        reduce_sum[lid] = sum;
-        workgroupBarrier();
-        for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
-            if (lid < stride) {
-                reduce_sum[lid] = reduce_sum[lid] + reduce_sum[lid + stride];
-            }
-            workgroupBarrier();
-        }
+        workgroup_sum(sum, lid);
         for (var b = lid; b < WINDOW; b += WORKGROUP) {
             let c = atomicExchange(&window_counts[b], 0u);
             if (c > 0u) {

@@ -105,14 +105,7 @@ impl Backend for CpuBackend {
         range: Range<u64>,
         sums: &mut crate::stats::sobol_indices::SobolSums,
     ) -> Result<()> {
-        if !range
-            .start
-            .is_multiple_of(crate::stats::sobol_indices::TILE)
-        {
-            return Err(Error::Unsupported(
-                "sensitivity ranges start on a multiple of 256 samples".into(),
-            ));
-        }
+        super::sensitivity::check_start(&range)?;
         self.pool
             .install(|| super::sensitivity::evaluate_cpu(plan, range, sums));
         Ok(())

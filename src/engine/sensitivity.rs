@@ -20,6 +20,19 @@ pub struct SensitivityPlan {
     pub batches: usize,
 }
 
+/// Backends take ranges of base samples that start on a tile.
+pub fn check_start(range: &Range<u64>) -> crate::error::Result<()> {
+    if range.start.is_multiple_of(sobol_indices::TILE) {
+        Ok(())
+    } else {
+        Err(crate::error::Error::Unsupported(format!(
+            "sensitivity ranges start on a multiple of {} samples (got {})",
+            sobol_indices::TILE,
+            range.start
+        )))
+    }
+}
+
 /// Matrix 0 is A, 1 is B, 2 + i is AB_i.
 pub fn matrices(factors: usize) -> usize {
     factors + 2
@@ -69,8 +82,8 @@ impl SensitivityPlan {
 
 /// The pick-and-freeze driver every CPU sensitivity goes through (the gyro model
 /// and the tests' Ishigami function alike): base samples in tiles, in parallel;
-/// `outputs(j, matrix, out)` writes matrix `matrix`'s outputs for base sample j;
-/// each tile's partial sums are added exactly into its batch.
+/// `evaluate(j, values)` fills values[matrix][output] for base sample j; each
+/// tile's partial sums are added exactly into its batch.
 pub fn pick_and_freeze(
     factors: usize,
     outputs: usize,

@@ -290,11 +290,7 @@ impl Backend for GpuBackend {
         }
         let plan = &sp.plan;
         let tile = sobol_indices::TILE;
-        if !range.start.is_multiple_of(tile) {
-            return Err(Error::Unsupported(
-                "sensitivity ranges start on a multiple of 256 samples".into(),
-            ));
-        }
+        sensitivity::check_start(&range)?;
         if sensitivity::matrices(sp.factors) > 12 {
             return Err(Error::Gpu(format!(
                 "{} random factors; the sensitivity shader holds 10",
@@ -362,8 +358,7 @@ impl Backend for GpuBackend {
                 self.ctx.info.name
             )));
         }
-        let band_first = plan.in_band.iter().position(|&b| b).unwrap_or(0) as u32;
-        let band_last = plan.in_band.iter().rposition(|&b| b).unwrap_or(0) as u32;
+        let (band_first, band_last) = band_range(plan);
         let q = quantities(sp.factors);
         let mut partial = vec![0.0f64; q];
         let mut start = range.start;
@@ -371,20 +366,13 @@ impl Backend for GpuBackend {
             let count = (tiles_max * tile).min(range.end - start);
             let tiles = count.div_ceil(tile);
             let tiles_x = tiles.min(per_dim);
-            let d = Dispatch {
-                start_lo: start as u32,
-                start_hi: (start >> 32) as u32,
-                count: count as u32,
-                freq_first: 0,
-                freq_count: plan.freqs.len() as u32,
-                band_first,
-                band_last,
-                tiles: tiles as u32,
-                tiles_x: tiles_x as u32,
-                dump_count: 0,
-                pad0: 0,
-                pad1: 0,
-            };
+            let d = Dispatch::chunk(
+                start,
+                count,
+                (0, plan.freqs.len() as u32),
+                (band_first, band_last),
+                (tiles, tiles_x),
+            );
             self.ctx
                 .queue
                 .write_buffer(&dispatch_buf, 0, bytemuck::bytes_of(&d));
@@ -514,8 +502,7 @@ impl Backend for GpuBackend {
         }
         self.ctx.check()?;
 
-        let band_first = plan.in_band.iter().position(|&b| b).unwrap_or(0) as u32;
-        let band_last = plan.in_band.iter().rposition(|&b| b).unwrap_or(0) as u32;
+        let (band_first, band_last) = band_range(plan);
         let mut start = range.start;
         let mut since_flush = 0u64;
         while start < range.end {
@@ -524,20 +511,13 @@ impl Backend for GpuBackend {
             let tiles_x = tiles.min(per_dim);
             let tiles_y = tiles.div_ceil(tiles_x);
             for g in &groups {
-                let d = Dispatch {
-                    start_lo: start as u32,
-                    start_hi: (start >> 32) as u32,
-                    count: count as u32,
-                    freq_first: g.first,
-                    freq_count: g.count,
-                    band_first,
-                    band_last,
-                    tiles: tiles as u32,
-                    tiles_x: tiles_x as u32,
-                    dump_count: 0,
-                    pad0: 0,
-                    pad1: 0,
-                };
+                let d = Dispatch::chunk(
+                    start,
+                    count,
+                    (g.first, g.count),
+                    (band_first, band_last),
+                    (tiles, tiles_x),
+                );
                 self.ctx
                     .queue
                     .write_buffer(&g.dispatch, 0, bytemuck::bytes_of(&d));
@@ -592,6 +572,39 @@ impl Backend for GpuBackend {
             }
         }
         Ok(())
+    }
+}
+
+/// First and last frequency index of the band (the grid is ascending).
+fn band_range(plan: &Plan) -> (u32, u32) {
+    let first = plan.in_band.iter().position(|&b| b).unwrap_or(0) as u32;
+    let last = plan.in_band.iter().rposition(|&b| b).unwrap_or(0) as u32;
+    (first, last)
+}
+
+impl Dispatch {
+    /// A chunk of `count` samples from `start`, over frequencies `first..first + freqs`.
+    fn chunk(
+        start: u64,
+        count: u64,
+        freq: (u32, u32),
+        band: (u32, u32),
+        tiles: (u64, u64),
+    ) -> Dispatch {
+        Dispatch {
+            start_lo: start as u32,
+            start_hi: (start >> 32) as u32,
+            count: count as u32,
+            freq_first: freq.0,
+            freq_count: freq.1,
+            band_first: band.0,
+            band_last: band.1,
+            tiles: tiles.0 as u32,
+            tiles_x: tiles.1 as u32,
+            dump_count: 0,
+            pad0: 0,
+            pad1: 0,
+        }
     }
 }
 
