@@ -29,9 +29,9 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
     }
     atomicAdd(&wg_pass, passed);
     atomicMax(&wg_max, bitcast<u32>(max_square));
-    workgroup_sum(sum, lid);
+    let total = workgroup_sum(vec4<f32>(sum, 0.0, 0.0), lid);
     if (lid == 0u) {
-        partials[tile * rows + row] = reduce_sum[0];
+        partials[tile * rows + row] = total.xy;
         atomicAdd(&counters[2u * row], atomicLoad(&wg_pass));
         atomicMax(&counters[2u * row + 1u], atomicLoad(&wg_max));
     }

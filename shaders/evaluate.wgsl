@@ -11,7 +11,7 @@ override SAMPLES: u32 = 8u;
 var<workgroup> window_counts: array<atomic<u32>, WINDOW>;
 var<workgroup> wg_pass: atomic<u32>;
 var<workgroup> wg_max: atomic<u32>;
-var<workgroup> reduce_sum: array<vec2<f32>, WORKGROUP>;
+var<workgroup> reduce_sum: array<vec4<f32>, WORKGROUP>;
 
 // histogram::bin_of_square_f32.
 fn bin_of_square(m2: f32) -> u32 {
@@ -49,9 +49,10 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> ve
     return vec2<f32>(nr, ni) / (1.0 + kappa);
 }
 
-// Σ over the workgroup of each thread's (Σ m, Σ m²), left in reduce_sum[0].
-// Called in uniform control flow: it holds barriers.
-fn workgroup_sum(mine: vec2<f32>, lid: u32) {
+// Σ over the workgroup of each thread's four values, returned to every thread.
+// Every stage's reduction goes through here. Call it in uniform control flow:
+// it holds barriers.
+fn workgroup_sum(mine: vec4<f32>, lid: u32) -> vec4<f32> {
     reduce_sum[lid] = mine;
     workgroupBarrier();
     for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
@@ -60,6 +61,9 @@ fn workgroup_sum(mine: vec2<f32>, lid: u32) {
         }
         workgroupBarrier();
     }
+    let total = reduce_sum[0];
+    workgroupBarrier();
+    return total;
 }
 
 fn tile_index(wg: vec3<u32>) -> u32 {
@@ -147,7 +151,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             atomicAdd(&wg_pass, passed);
         }
         atomicMax(&wg_max, bitcast<u32>(max_square));
-        workgroup_sum(sum, lid);
+        let total = workgroup_sum(vec4<f32>(sum, 0.0, 0.0), lid);
         for (var b = lid; b < WINDOW; b += WORKGROUP) {
             let c = atomicExchange(&window_counts[b], 0u);
             if (c > 0u) {
@@ -155,7 +159,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             }
         }
         if (lid == 0u) {
-            partials[tile * rows + j] = reduce_sum[0];
+            partials[tile * rows + j] = total.xy;
             atomicAdd(&counters[2u * j], atomicExchange(&wg_pass, 0u));
             atomicMax(&counters[2u * j + 1u], atomicExchange(&wg_max, 0u));
         }

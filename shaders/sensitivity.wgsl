@@ -5,8 +5,6 @@
 
 const MAX_MATRICES: u32 = 12u;
 
-var<workgroup> reduce4: array<vec4<f32>, WORKGROUP>;
-
 // Quantity q of one sample: f_A, f_A², f_B, f_B², then f_B (f_ABi − f_A), (f_A − f_ABi)².
 fn sobol_quantity(q: u32, values: array<f32, MAX_MATRICES>, k: u32) -> f32 {
     var v = values;
@@ -43,22 +41,14 @@ fn reduce_output(values: array<f32, MAX_MATRICES>, valid: bool, lid: u32, tile: 
         if (valid) {
             mine = vec4<f32>(sobol_quantity(2u * c, values, k), sobol_quantity(2u * c + 1u, values, k), sobol_quantity(2u * c + 2u, values, k), sobol_quantity(2u * c + 3u, values, k));
         }
-        reduce4[lid] = mine;
-        workgroupBarrier();
-        for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
-            if (lid < stride) {
-                reduce4[lid] = reduce4[lid] + reduce4[lid + stride];
-            }
-            workgroupBarrier();
-        }
+        let total = workgroup_sum(mine, lid);
         if (lid == 0u) {
             let base = (tile * outputs + output) * pairs;
-            partials[base + c] = reduce4[0].xy;
+            partials[base + c] = total.xy;
             if (c + 1u < pairs) {
-                partials[base + c + 1u] = reduce4[0].zw;
+                partials[base + c + 1u] = total.zw;
             }
         }
-        workgroupBarrier();
     }
 }
 

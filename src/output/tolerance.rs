@@ -201,30 +201,24 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
                         ("sans-serif", 16).into_font(),
                     )))?;
                 }
-                chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [
-                            (floor, SegmentValue::Exact(0)),
-                            (floor, SegmentValue::Exact(0)),
-                        ],
-                        st_color.mix(0.5).filled(),
-                    )))?
-                    .label("ST, total, with its 95 % interval")
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 6), (x + 20, y + 6)], st_color.mix(0.5).filled())
-                    });
-                chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [
-                            (floor, SegmentValue::Exact(0)),
-                            (floor, SegmentValue::Exact(0)),
-                        ],
-                        s1_color.mix(0.6).filled(),
-                    )))?
-                    .label("S1, first order")
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 6), (x + 20, y + 6)], s1_color.mix(0.6).filled())
-                    });
+                // Legend entries: empty rectangles that carry a label and a swatch.
+                for (label, color) in [
+                    ("ST, total, with its 95 % interval", st_color.mix(0.5)),
+                    ("S1, first order", s1_color.mix(0.6)),
+                ] {
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [
+                                (floor, SegmentValue::Exact(0)),
+                                (floor, SegmentValue::Exact(0)),
+                            ],
+                            color.filled(),
+                        )))?
+                        .label(label)
+                        .legend(move |(x, y)| {
+                            Rectangle::new([(x, y - 6), (x + 20, y + 6)], color.filled())
+                        });
+                }
                 chart
                     .configure_series_labels()
                     .position(SeriesLabelPosition::LowerRight)

@@ -184,14 +184,6 @@ impl GpuBackend {
         let model_buf = self.init("model", bytemuck::bytes_of(&model), storage);
         let freqs = upload::frequencies(plan, &vec![0; plan.freqs.len()]);
         let freq_buf = self.init("freqs", bytemuck::cast_slice(&freqs), storage);
-        let small = |name: &str| self.buffer(name, 16, storage);
-        let (hist, counters, band, partials, sums) = (
-            small("hist"),
-            small("counters"),
-            small("band"),
-            small("partials"),
-            small("sums"),
-        );
         let bytes = count as u64 * 2 * k * 4;
         let dump = self.buffer("dump", bytes, storage | wgpu::BufferUsages::COPY_SRC);
         let read = self.buffer(
@@ -199,17 +191,11 @@ impl GpuBackend {
             bytes,
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         );
-        let bind = self.bind(
+        let bind = self.bind_partial(
             &pipes,
-            &dispatch_buf,
-            &model_buf,
-            &freq_buf,
-            &hist,
-            &counters,
-            &band,
-            &partials,
-            &sums,
-            &dump,
+            [&dispatch_buf, &model_buf, &freq_buf],
+            None,
+            Some(&dump),
         );
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         {
@@ -229,6 +215,38 @@ impl GpuBackend {
             values.extend(row[k as usize..].iter().map(|&w| f32::from_bits(w)));
         }
         Ok((bits, values))
+    }
+
+    /// A bind group for a stage that writes only partial sums or only the dump:
+    /// the bindings it leaves alone get 16-byte placeholders.
+    fn bind_partial(
+        &self,
+        pipes: &Pipelines,
+        inputs: [&wgpu::Buffer; 3],
+        partials: Option<&wgpu::Buffer>,
+        dump: Option<&wgpu::Buffer>,
+    ) -> wgpu::BindGroup {
+        let placeholder = |name: &str| self.buffer(name, 16, wgpu::BufferUsages::STORAGE);
+        let (hist, counters, band, sums) = (
+            placeholder("hist"),
+            placeholder("counters"),
+            placeholder("band"),
+            placeholder("sums"),
+        );
+        let (unused_partials, unused_dump) = (placeholder("partials"), placeholder("dump"));
+        let [dispatch, model, freqs] = inputs;
+        self.bind(
+            pipes,
+            dispatch,
+            model,
+            freqs,
+            &hist,
+            &counters,
+            &band,
+            partials.unwrap_or(&unused_partials),
+            &sums,
+            dump.unwrap_or(&unused_dump),
+        )
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -332,25 +350,11 @@ impl Backend for GpuBackend {
             bytes,
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         );
-        let small = |name: &str| self.buffer(name, 16, storage);
-        let (hist, counters, band, sums_buf, dump) = (
-            small("hist"),
-            small("counters"),
-            small("band"),
-            small("sums"),
-            small("dump"),
-        );
-        let bind = self.bind(
+        let bind = self.bind_partial(
             &pipes,
-            &dispatch_buf,
-            &model_buf,
-            &freq_buf,
-            &hist,
-            &counters,
-            &band,
-            &partials,
-            &sums_buf,
-            &dump,
+            [&dispatch_buf, &model_buf, &freq_buf],
+            Some(&partials),
+            None,
         );
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!(
