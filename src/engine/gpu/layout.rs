@@ -1,5 +1,5 @@
 //! The structures shared with WGSL (`shaders/layout.wgsl`), in one place:
-//! `#[repr(C)]`, bytemuck Pod, explicit padding. tests/gpu_layout.rs parses the
+//! `#[repr(C)]`, bytemuck Pod, explicit padding. tests/suite/gpu_layout.rs parses the
 //! WGSL with naga and checks every size and field offset against these.
 
 use bytemuck::{Pod, Zeroable};

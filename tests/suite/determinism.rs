@@ -1,8 +1,7 @@
 //! Results are bit-identical for any thread count and block size, and two halves
 //! merged equal the whole run.
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::engine::plan::Plan;
 use gyrotol::engine::{Backend, TILE};

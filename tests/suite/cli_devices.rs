@@ -1,6 +1,6 @@
 //! `gyrotol devices` works with or without a GPU and says which backend is used.
 
-mod common;
+use crate::common;
 
 #[test]
 fn devices_lists_adapters_or_says_there_are_none() {

@@ -2,8 +2,7 @@
 //! complex error at each frequency is a known function of φ, monotone on each side
 //! of zero, so its quantiles, yields and mean follow by root finding and quadrature.
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::analysis::monte_carlo::{self, McResult, SamplingOverrides};
 use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::model::transfer::ClosedLoop;

@@ -1,8 +1,7 @@
 //! Allocation: a closed form for φ alone, monotone yields under common random
 //! numbers, verification of the allocated sets, and the files of kind = "allocate".
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::analysis::allocation::{self, YieldOracle};
 use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::model::transfer::ClosedLoop;

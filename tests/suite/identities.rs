@@ -1,8 +1,7 @@
 //! Identities of the model, and the closed forms of MODEL.md §2 against a direct
 //! solve of the equations of motion.
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::model::coefficients::error_coefficients;
 use gyrotol::model::estimate::estimate_error;
 use gyrotol::model::factors::Factors;

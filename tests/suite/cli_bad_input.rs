@@ -1,8 +1,7 @@
 //! Bad input: a clear message naming file, key and value, exit code 2, no panic,
 //! and nothing already written lost.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 
 fn study_file(dir: &Path, name: &str, body: &str) -> String {

@@ -3,8 +3,7 @@
 //! specific force and drift as phasors at ν, the reference ratio applied to Ŵ_y),
 //! without the β_k/B_k decomposition the library uses.
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::analysis::point::evaluate;
 use gyrotol::model::bench::{Axis, Bench, CrossAxis, EarthRate, Up, EARTH_RATE};
 use gyrotol::model::factors::Factors;

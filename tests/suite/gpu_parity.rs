@@ -6,7 +6,7 @@
 //!
 //! Without an adapter these tests skip with one line, unless GYROTOL_REQUIRE_GPU=1.
 
-mod common;
+use crate::common;
 use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::engine::gpu::device::{GpuContext, Selection};
 use gyrotol::engine::gpu::GpuBackend;

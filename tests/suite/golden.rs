@@ -1,8 +1,7 @@
 //! MODEL.md §8: the values the seed quotes, as the calibrated model gives them,
 //! pinned to 1e-3 relative.
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::analysis::point::evaluate;
 use gyrotol::model::factors::Factors;
 

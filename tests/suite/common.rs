@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests.
-#![allow(dead_code)]
+
 
 use gyrotol::model::bench::Bench;
 use gyrotol::model::factors::Factors;

@@ -1,8 +1,7 @@
 //! `gyrotol run` for kind = "monte_carlo": the three files, their columns, the
 //! headline table; refusals of bad distributions and specs.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn main_study_writes_three_files_with_their_columns() {

@@ -1,7 +1,6 @@
 //! `gyrotol point` and the paper-figures sweep against MODEL.md.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 fn csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();

@@ -1,7 +1,6 @@
 //! The seed's approximations against the exact model.
 
-mod common;
-use common::*;
+use crate::common::*;
 use gyrotol::model::coefficients::error_coefficients;
 use gyrotol::model::estimate::estimate_error;
 use gyrotol::model::factors::Factors;
