@@ -35,6 +35,13 @@ pub enum Error {
     OutputExists { dir: PathBuf, file: String },
     #[error("writing {path}: {message}")]
     Output { path: PathBuf, message: String },
+    /// More memory than the machine has: refused before it is allocated.
+    #[error("{what} needs about {needed} of memory, more than this machine can give ({available} available)")]
+    TooLarge {
+        what: String,
+        needed: String,
+        available: String,
+    },
     #[error("GPU: {0}")]
     Gpu(String),
     #[error("{0}")]

@@ -104,7 +104,7 @@ impl<'a> YieldOracle<'a> {
             self.study.sampling.design,
             scales,
         )?;
-        let mut acc = Accumulators::new(plan.freqs.len());
+        let mut acc = Accumulators::try_new(plan.freqs.len())?;
         self.backend
             .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
         Ok(acc.band_worst.yield_interval())

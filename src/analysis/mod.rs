@@ -4,6 +4,7 @@ pub mod allocation;
 pub mod linearized;
 pub mod monte_carlo;
 pub mod point;
+pub mod samples;
 pub mod sensitivity;
 pub mod sweep;
 pub mod tolerance;

@@ -69,7 +69,7 @@ pub fn run(
         }
     };
     let plan = Plan::new(study, planned, seed, design)?;
-    let mut acc = Accumulators::new(plan.freqs.len());
+    let mut acc = Accumulators::try_new(plan.freqs.len())?;
     let progress = Progress::new(
         matches!(samples, Samples::Fixed(_)).then_some(planned),
         "monte carlo",

@@ -4,9 +4,9 @@
 use super::files::write_atomically;
 use super::table::{Column, Table};
 use crate::analysis::monte_carlo::McResult;
-use crate::engine::cpu::CpuBackend;
+use crate::analysis::samples::{self, SampleBatch};
 use crate::engine::plan::Plan;
-use crate::engine::{BackendInfo, TILE};
+use crate::engine::BackendInfo;
 use crate::error::Result;
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::study::{DesignName, Study};
@@ -49,38 +49,40 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
     t
 }
 
-/// The first `count` samples, recomputed on the CPU in f64: factor values in
-/// their SI units, the band-worst metric and whether it meets max_error.
-pub fn samples_table(plan: &Plan, count: u64) -> Result<Table> {
-    let count = count.min(plan.design.samples);
-    let cpu = CpuBackend::new(None, Some((16 * TILE) as usize))?;
-    let mut band = Vec::with_capacity(count as usize);
-    let mut start = 0;
-    while start < count {
-        let len = (16 * TILE).min(count - start) as usize;
-        let mut scratch = Accumulators::new(plan.freqs.len());
-        band.extend(cpu.evaluate_block(plan, start, len, &mut scratch));
-        start += len as u64;
-    }
+/// One batch of samples as rows: the sample index, each factor's value in its SI
+/// unit, whether the band-worst metric meets max_error, and that metric.
+pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
     let mut t = Table::new();
-    t.push("sample", "", Column::U64((0..count).collect()));
-    let values: Vec<Vec<f64>> = (0..count).map(|i| plan.values(i)).collect();
-    for (factor, dim, constant) in &plan.named {
-        let column = match dim {
-            Some(d) => values.iter().map(|v| v[*d]).collect(),
-            None => vec![*constant; count as usize],
-        };
-        t.push(factor.key(), factor.kind().si_unit(), Column::F64(column));
+    let rows = batch.start..batch.start + batch.len() as u64;
+    t.push("sample", "", Column::U64(rows.collect()));
+    for (factor, column) in &batch.values {
+        t.push(factor.key(), factor.kind().si_unit(), Column::F64(column.clone()));
     }
     let threshold = plan.max_error;
-    let worst: Vec<f64> = band.iter().map(|m2| m2.sqrt()).collect();
     t.push(
         "pass",
         "",
-        Column::Bool(worst.iter().map(|&w| w <= threshold).collect()),
+        Column::Bool(batch.band_worst.iter().map(|&w| w <= threshold).collect()),
     );
-    t.push("band_worst", plan.metric.unit(), Column::F64(worst));
-    Ok(t)
+    t.push(
+        "band_worst",
+        plan.metric.unit(),
+        Column::F64(batch.band_worst.clone()),
+    );
+    t
+}
+
+/// Write `samples.parquet`: the first `count` samples, batch by batch.
+pub fn write_samples(path: &Path, plan: &Plan, count: u64) -> Result<()> {
+    let mut batches = samples::batches(plan, count)?;
+    let first = batches
+        .next()
+        .expect("there is always a first batch, empty when no sample is kept")?;
+    Table::write_parquet_batches(
+        path,
+        samples_table(plan, &first),
+        batches.map(|b| b.map(|b| samples_table(plan, &b))),
+    )
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -167,8 +169,11 @@ impl Summary {
 /// Write the three files of a Monte Carlo run into `dir`.
 pub fn write(dir: &Path, study: &Study, r: &McResult) -> Result<Summary> {
     frequency_stats(&r.plan, &r.acc).write_parquet(&dir.join(FILES[0]))?;
-    samples_table(&r.plan, study.outputs.samples.min(r.samples))?
-        .write_parquet(&dir.join(FILES[1]))?;
+    write_samples(
+        &dir.join(FILES[1]),
+        &r.plan,
+        study.outputs.samples.min(r.samples),
+    )?;
     let summary = Summary::of(study, r);
     summary.write(&dir.join(FILES[2]))?;
     Ok(summary)

@@ -83,8 +83,7 @@ impl Table {
         Ok(())
     }
 
-    /// Write as parquet; the units go into the key-value metadata as JSON.
-    pub fn write_parquet(&self, path: &Path) -> Result<()> {
+    fn frame(&self, path: &Path) -> Result<DataFrame> {
         self.check(path)?;
         let columns: Vec<PlColumn> = self
             .columns
@@ -96,16 +95,26 @@ impl Table {
                 Column::Str(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
             })
             .collect();
-        let mut frame = DataFrame::new(self.rows(), columns).map_err(|e| Error::output(path, e))?;
+        DataFrame::new(self.rows(), columns).map_err(|e| Error::output(path, e))
+    }
+
+    /// The units, as the file's key-value metadata (JSON).
+    fn metadata(&self) -> KeyValueMetadata {
         let units: serde_json::Map<String, serde_json::Value> = self
             .columns
             .iter()
             .map(|(n, u, _)| (n.clone(), serde_json::Value::String(u.clone())))
             .collect();
-        let metadata = KeyValueMetadata::from_static(vec![(
+        KeyValueMetadata::from_static(vec![(
             "gyrotol.units".to_string(),
             serde_json::Value::Object(units).to_string(),
-        )]);
+        )])
+    }
+
+    /// Write as parquet; the units go into the key-value metadata as JSON.
+    pub fn write_parquet(&self, path: &Path) -> Result<()> {
+        let mut frame = self.frame(path)?;
+        let metadata = self.metadata();
         write_atomically(path, |file| {
             ParquetWriter::new(file)
                 .with_key_value_metadata(Some(metadata))
@@ -113,6 +122,43 @@ impl Table {
                 .map(|_| ())
                 .map_err(std::io::Error::other)
         })
+    }
+
+    /// Write tables of the same columns as one parquet file, one row group each,
+    /// holding one table in memory at a time. `first` gives the columns and units.
+    pub fn write_parquet_batches(
+        path: &Path,
+        first: Table,
+        rest: impl Iterator<Item = Result<Table>>,
+    ) -> Result<()> {
+        let metadata = first.metadata();
+        let first_frame = first.frame(path)?;
+        // The iterator's own errors are kept apart from the writer's I/O errors.
+        let mut failed: Option<Error> = None;
+        let written = write_atomically(path, |file| {
+            let mut writer = ParquetWriter::new(file)
+                .with_key_value_metadata(Some(metadata))
+                .batched(first_frame.schema())
+                .map_err(std::io::Error::other)?;
+            writer
+                .write_batch(&first_frame)
+                .map_err(std::io::Error::other)?;
+            for table in rest {
+                let frame = match table.and_then(|t| t.frame(path)) {
+                    Ok(frame) => frame,
+                    Err(e) => {
+                        failed = Some(e);
+                        return Err(std::io::Error::other("a batch could not be computed"));
+                    }
+                };
+                writer.write_batch(&frame).map_err(std::io::Error::other)?;
+            }
+            writer.finish().map(|_| ()).map_err(std::io::Error::other)
+        });
+        match failed {
+            Some(e) => Err(e),
+            None => written,
+        }
     }
 
     pub fn write_csv(&self, path: &Path) -> Result<()> {

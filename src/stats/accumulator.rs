@@ -107,6 +107,15 @@ impl Accumulators {
         }
     }
 
+    /// As `new`, but an error instead of an abort when the memory is not there.
+    pub fn try_new(frequencies: usize) -> crate::Result<Self> {
+        super::memory::check(
+            &format!("the histograms of {frequencies} frequencies"),
+            frequencies as u64 * super::memory::BYTES_PER_FREQUENCY,
+        )?;
+        Ok(Accumulators::new(frequencies))
+    }
+
     pub fn samples(&self) -> u64 {
         self.band_worst.n
     }

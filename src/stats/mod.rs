@@ -4,4 +4,5 @@ pub mod accumulator;
 pub mod exact_sum;
 pub mod histogram;
 pub mod interval;
+pub mod memory;
 pub mod sobol_indices;

@@ -184,7 +184,7 @@ impl Default for FactorParams {
 pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
     let pilot = (2 * TILE).min(plan.design.samples.max(1));
     let cpu = CpuBackend::new(None, Some(pilot as usize))?;
-    let mut acc = Accumulators::new(plan.freqs.len());
+    let mut acc = Accumulators::try_new(plan.freqs.len())?;
     cpu.evaluate_block(plan, 0, pilot as usize, &mut acc);
     Ok(acc
         .frequencies

@@ -1,0 +1,86 @@
+//! The first samples of a run, recomputed on the CPU in f64 for `samples.parquet`:
+//! each factor's value in its SI unit and the band-worst metric, in batches, so
+//! that keeping 10⁷ samples costs one batch of memory, not all of them.
+
+use crate::engine::cpu::CpuBackend;
+use crate::engine::plan::Plan;
+use crate::engine::TILE;
+use crate::error::Result;
+use crate::model::factors::Factor;
+use crate::stats::accumulator::Accumulators;
+
+/// Samples per batch: one parquet row group (polars' default row group size).
+pub const BATCH: u64 = 1024 * TILE / 4;
+
+/// Samples [start, start + len) of a plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleBatch {
+    pub start: u64,
+    /// Each factor the study names, with its value per sample (SI).
+    pub values: Vec<(Factor, Vec<f64>)>,
+    /// The band-worst metric |m| per sample.
+    pub band_worst: Vec<f64>,
+}
+
+impl SampleBatch {
+    pub fn len(&self) -> usize {
+        self.band_worst.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.band_worst.is_empty()
+    }
+}
+
+/// The batches of the first `count` samples, computed as they are consumed.
+pub fn batches(plan: &Plan, count: u64) -> Result<impl Iterator<Item = Result<SampleBatch>> + '_> {
+    let count = count.min(plan.design.samples);
+    let block = 16 * TILE;
+    let cpu = CpuBackend::new(None, Some(block as usize))?;
+    // The evaluation adds into accumulators that nobody reads here; one set serves all blocks.
+    let mut scratch = Accumulators::try_new(plan.freqs.len())?;
+    let mut start = 0;
+    Ok(std::iter::from_fn(move || {
+        if start >= count && !(start == 0 && count == 0) {
+            return None;
+        }
+        let len = BATCH.min(count - start);
+        let batch = batch(plan, &cpu, &mut scratch, start, len, block);
+        start += len.max(1);
+        Some(Ok(batch))
+    }))
+}
+
+fn batch(
+    plan: &Plan,
+    cpu: &CpuBackend,
+    scratch: &mut Accumulators,
+    start: u64,
+    len: u64,
+    block: u64,
+) -> SampleBatch {
+    let mut band = Vec::with_capacity(len as usize);
+    let mut at = start;
+    while at < start + len {
+        let n = block.min(start + len - at) as usize;
+        band.extend(cpu.evaluate_block(plan, at, n, scratch));
+        at += n as u64;
+    }
+    let drawn: Vec<Vec<f64>> = (start..start + len).map(|i| plan.values(i)).collect();
+    let values = plan
+        .named
+        .iter()
+        .map(|(factor, dim, constant)| {
+            let column = match dim {
+                Some(d) => drawn.iter().map(|v| v[*d]).collect(),
+                None => vec![*constant; len as usize],
+            };
+            (*factor, column)
+        })
+        .collect();
+    SampleBatch {
+        start,
+        values,
+        band_worst: band.iter().map(|m2| m2.sqrt()).collect(),
+    }
+}
