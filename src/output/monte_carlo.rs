@@ -56,7 +56,11 @@ pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
     let rows = batch.start..batch.start + batch.len() as u64;
     t.push("sample", "", Column::U64(rows.collect()));
     for (factor, column) in &batch.values {
-        t.push(factor.key(), factor.kind().si_unit(), Column::F64(column.clone()));
+        t.push(
+            factor.key(),
+            factor.kind().si_unit(),
+            Column::F64(column.clone()),
+        );
     }
     let threshold = plan.max_error;
     t.push(

@@ -90,12 +90,9 @@ pub fn human_bytes(bytes: u64) -> String {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_frequency_costs_its_histogram() {
-        // 80 octaves × 128 bins + 2, eight bytes a count, plus the sums.
-        assert!(BYTES_PER_FREQUENCY >= 10_242 * 8);
-        assert!(BYTES_PER_FREQUENCY < 10_242 * 8 + 1024);
-    }
+    // 80 octaves × 128 bins + 2, eight bytes a count, plus the sums.
+    const _: () = assert!(BYTES_PER_FREQUENCY >= 10_242 * 8);
+    const _: () = assert!(BYTES_PER_FREQUENCY < 10_242 * 8 + 1024);
 
     #[test]
     fn human_units() {

@@ -126,7 +126,10 @@ fn grid_fits_in_memory(frequencies: usize, kind: StudyKind, source: &Source) -> 
     memory::check("", needed).map_err(|e| {
         let available = memory::available_bytes().unwrap_or(0);
         let most = (0.8 * available as f64 / (needed as f64 / frequencies as f64)) as u64;
-        let Error::TooLarge { needed, available, .. } = e else {
+        let Error::TooLarge {
+            needed, available, ..
+        } = e
+        else {
             return e;
         };
         Error::invalid(

@@ -3,18 +3,20 @@
 
 #![allow(dead_code)]
 
-mod common;
 mod allocation;
 mod cli_bad_input;
 mod cli_devices;
 mod cli_monte_carlo;
 mod cli_point_sweep;
+mod common;
 mod determinism;
+mod fuzz_studies;
 mod golden;
 mod gpu_layout;
 mod gpu_parity;
 mod identities;
 mod independent_model;
+mod memory;
 mod paper_approximations;
 mod plan_consistency;
 mod sampling_reference;
