@@ -3,10 +3,12 @@
 //! a half-written table that looks complete.
 
 pub mod files;
+pub mod interrupt;
 pub mod monte_carlo;
 pub mod plots;
 pub mod progress;
 pub mod report;
 pub mod sweep_figures;
 pub mod table;
+pub mod test_hook;
 pub mod tolerance;
