@@ -33,6 +33,14 @@ pub enum Error {
     },
     #[error("{dir} already holds results ({file}); pass --force to overwrite them")]
     OutputExists { dir: PathBuf, file: String },
+    #[error("{path} exists; pass --force to overwrite it")]
+    FileExists { path: PathBuf },
+    /// Another run holds the directory's lock.
+    #[error("{dir} is in use by another gyrotol run{holder}; wait for it to finish or choose another --out")]
+    OutputInUse { dir: PathBuf, holder: String },
+    /// An output path that cannot be used as given.
+    #[error("{path}: {reason}")]
+    OutputPath { path: PathBuf, reason: String },
     #[error("writing {path}: {message}")]
     Output { path: PathBuf, message: String },
     #[error("GPU: {0}")]

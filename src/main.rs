@@ -1,6 +1,5 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
-use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use gyrotol::analysis::monte_carlo::{McResult, SamplingOverrides};
 use gyrotol::analysis::point::{self, PointRow};
@@ -607,16 +606,8 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
     println!("{}", point_table(&rows, 12));
     if let Some(out) = &args.out {
-        if out.exists() && !args.force {
-            return Err(Error::OutputExists {
-                dir: out.parent().map(PathBuf::from).unwrap_or_default(),
-                file: out.display().to_string(),
-            }
-            .into());
-        }
-        point::table(&rows)
-            .write(out)
-            .with_context(|| format!("writing {}", out.display()))?;
+        gyrotol::output::files::check_out_file(out, args.force)?;
+        point::table(&rows).write(out)?;
         println!("wrote {} rows to {}", rows.len(), out.display());
     }
     Ok(())

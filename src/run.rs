@@ -1,4 +1,4 @@
-//! Running a study: compute, then write its files into the output directory.
+//! Running a study: stage the output directory, compute, write its files, publish.
 
 use crate::analysis::monte_carlo::{self, McResult, SamplingOverrides};
 use crate::analysis::point::{self, PointRow};
@@ -8,8 +8,9 @@ use crate::analysis::tolerance::{self, ToleranceRow};
 use crate::analysis::{allocation, linearized};
 use crate::engine::select;
 use crate::error::Result;
-use crate::output::files::prepare_dir;
 use crate::output::monte_carlo::{self as mc_output, BandWorst, Summary};
+use crate::output::publish::Staged;
+use crate::output::test_hook;
 use crate::output::tolerance::{self as tolerance_output, AllocationSummary};
 use crate::output::{plots, sweep_figures};
 use crate::study::{BackendName, Study, StudyKind};
@@ -63,31 +64,35 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
     match study.kind {
         StudyKind::Point => {
             let files = vec!["point.parquet".to_string()];
-            prepare_dir(&dir, &names(&files), options.force)?;
+            let staged = begin(&dir, &files, options)?;
             let factors = study.defects.nominal(&study.gyro);
             let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
-            point::table(&rows).write_parquet(&dir.join("point.parquet"))?;
+            point::table(&rows).write_parquet(&staged.path().join("point.parquet"))?;
+            staged.publish()?;
             Ok(RunReport::Point { dir, files, rows })
         }
         StudyKind::Sweep => {
             let mut files = vec!["sweep.parquet".to_string()];
             files.extend(study.plots.iter().map(|p| p.file.clone()));
-            prepare_dir(&dir, &names(&files), options.force)?;
+            let staged = begin(&dir, &files, options)?;
+            let out = staged.path();
             let lines = sweep::run(study);
-            sweep::table(&lines).write_parquet(&dir.join("sweep.parquet"))?;
+            sweep::table(&lines).write_parquet(&out.join("sweep.parquet"))?;
             for plot in &study.plots {
-                plots::draw(&dir.join(&plot.file), &sweep_figures::figure(plot, &lines))?;
+                plots::draw(&out.join(&plot.file), &sweep_figures::figure(plot, &lines))?;
             }
+            staged.publish()?;
             Ok(RunReport::Sweep { dir, files, lines })
         }
         StudyKind::MonteCarlo => {
             let files: Vec<String> = mc_output::FILES.iter().map(|s| s.to_string()).collect();
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
-            prepare_dir(&dir, &names(&files), options.force)?;
+            let staged = begin(&dir, &files, options)?;
             let result =
                 monte_carlo::run(study, backend.as_ref(), options.sampling, options.quiet)?;
-            let summary = mc_output::write(&dir, study, &result)?;
+            let summary = mc_output::write(staged.path(), study, &result)?;
+            staged.publish()?;
             Ok(RunReport::MonteCarlo {
                 dir,
                 files,
@@ -102,15 +107,16 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 .collect();
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
-            prepare_dir(&dir, &names(&files), options.force)?;
+            let staged = begin(&dir, &files, options)?;
             let report = allocate(study, backend.as_ref(), options)?;
             tolerance_output::write(
-                &dir,
+                staged.path(),
                 &report.plan,
                 &report.sensitivity,
                 &report.rows,
                 &report.summary,
             )?;
+            staged.publish()?;
             Ok(RunReport::Allocate {
                 dir,
                 files,
@@ -120,8 +126,12 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
     }
 }
 
-fn names(files: &[String]) -> Vec<&str> {
-    files.iter().map(|s| s.as_str()).collect()
+/// Lock and stage the output directory before computing, so that a refusal
+/// comes at once and the results appear together or not at all.
+fn begin(dir: &std::path::Path, files: &[String], options: &RunOptions) -> Result<Staged> {
+    let staged = Staged::begin(dir, files, options.force)?;
+    test_hook::pause_at("evaluate");
+    Ok(staged)
 }
 
 /// Everything an allocation study computes.

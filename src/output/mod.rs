@@ -1,12 +1,14 @@
-//! Files for programs: parquet tables, CSV, summary JSON, plots. Every file is
-//! written under a temporary name and renamed, so an interrupted run never leaves
-//! a half-written table that looks complete.
+//! Files for programs: parquet tables, CSV, summary JSON, plots. A run's files are
+//! staged and published together (`publish`); each file is written under a
+//! temporary name and renamed (`files`), so an interrupted run never leaves a
+//! half-written table or a mix of two runs.
 
 pub mod files;
 pub mod interrupt;
 pub mod monte_carlo;
 pub mod plots;
 pub mod progress;
+pub mod publish;
 pub mod report;
 pub mod sweep_figures;
 pub mod table;

@@ -1,6 +1,7 @@
 //! PNG charts with plotters: axes with units, a legend, values marked where asked.
 
-use crate::error::{Error, Result};
+use super::files::via_temp;
+use crate::error::Result;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
@@ -46,20 +47,9 @@ const PANEL_HEIGHT: u32 = 600;
 /// Draw `figure` to `path` (PNG), via a temporary file.
 pub fn draw(path: &Path, figure: &Figure) -> Result<()> {
     register_font();
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
     let height = PANEL_HEIGHT * figure.panels.len().max(1) as u32 + 50;
     // The encoder picks PNG from the extension, so the temporary name ends in .png.
-    let result = render(&tmp, figure, height)
-        .map_err(|e| Error::output(path, e))
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| Error::output(path, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    via_temp(path, ".png", |tmp| render(tmp, figure, height))
 }
 
 fn render(

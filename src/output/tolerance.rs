@@ -1,7 +1,7 @@
 //! The files of an allocation study: the tolerance table, the indices by
 //! frequency, a JSON summary, and two charts.
 
-use super::files::write_atomically;
+use super::files::{via_temp, write_atomically};
 use super::plots::{self, Figure, Panel, Series};
 use crate::analysis::allocation::Allocation;
 use crate::analysis::sensitivity::SensitivityResult;
@@ -111,13 +111,8 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     } else {
         0.0
     };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
-    let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, (1000, 140 + 70 * n as u32)).into_drawing_area();
+    let draw = |tmp: &Path| -> std::result::Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(tmp, (1000, 140 + 70 * n as u32)).into_drawing_area();
         root.fill(&WHITE)?;
         let mut builder = ChartBuilder::on(&root);
         builder
@@ -236,11 +231,6 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
         root.present()?;
         Ok(())
     };
-    let result = draw()
-        .map_err(|e| Error::output(path, e))
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| Error::output(path, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    // The encoder picks PNG from the extension, so the temporary name ends in .png.
+    via_temp(path, ".png", draw)
 }

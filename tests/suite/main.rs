@@ -3,12 +3,12 @@
 
 #![allow(dead_code)]
 
-mod common;
 mod allocation;
 mod cli_bad_input;
 mod cli_devices;
 mod cli_monte_carlo;
 mod cli_point_sweep;
+mod common;
 mod determinism;
 mod golden;
 mod gpu_layout;
@@ -17,6 +17,7 @@ mod identities;
 mod independent_model;
 mod paper_approximations;
 mod plan_consistency;
+mod results_dir;
 mod sampling_reference;
 mod sensitivity;
 mod stability;

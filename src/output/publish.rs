@@ -1,0 +1,540 @@
+//! A run's files appear together or not at all.
+//!
+//! A run into `PARENT/NAME` takes the lock `PARENT/.NAME.gyrotol-lock` (flock:
+//! the kernel releases it when the process dies, even by SIGKILL), writes every
+//! file into the fresh sibling `PARENT/.NAME.gyrotol-tmp-PID`, and publishes it
+//! with one atomic swap (Linux `renameat2(RENAME_EXCHANGE)`; elsewhere, or where
+//! the file system refuses it, two renames, between which `NAME` is absent).
+//! The previous directory, now at the staging name, is then removed.
+//!
+//! The directory is replaced as a whole, so files gyrotol did not write are
+//! carried across as hard links (same files, not copies); a directory holding a
+//! sub-directory gyrotol did not write, or the current directory, is refused.
+//! `.gyrotol-run.json` in each results directory names the run and its files, so
+//! that a later run knows which files are its own. A run that finds staging
+//! directories of a killed run (their lock is free) removes them with a note.
+
+use super::files::is_temporary;
+use super::{interrupt, test_hook};
+use crate::error::{Error, Result};
+use std::collections::BTreeSet;
+use std::fs::{self, File};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+/// The manifest in every results directory.
+pub const MANIFEST: &str = ".gyrotol-run.json";
+
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct Manifest {
+    /// Process id and start time: unique per run.
+    run: String,
+    command: Vec<String>,
+    files: Vec<String>,
+}
+
+/// An output directory being staged: write into `path()`, then `publish()`.
+/// Dropped unpublished, it removes the staging directory and leaves the
+/// previous results untouched.
+pub struct Staged {
+    /// As the user named it, for messages.
+    dir: PathBuf,
+    /// Where the results go, with a symbolic link at `dir` itself followed.
+    target: PathBuf,
+    staging: PathBuf,
+    files: Vec<String>,
+    /// Names in the previous directory that gyrotol wrote.
+    previous_ours: BTreeSet<String>,
+    _lock: DirLock,
+    guard: Option<interrupt::Guard>,
+}
+
+impl Staged {
+    /// Lock `dir`, clean what a killed run left, check that the run may write
+    /// `files` there (existing results only with `force`), and create the
+    /// staging directory. Nothing is written to `dir` itself until `publish`.
+    pub fn begin(dir: &Path, files: &[String], force: bool) -> Result<Staged> {
+        let target = resolve(dir)?;
+        let (parent, name) = split(&target);
+        fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+        let lock = DirLock::acquire(&parent.join(format!(".{name}.gyrotol-lock")), dir)?;
+        clean_stale(&parent, &name, &target);
+        let previous = Contents::read(&target, files)?;
+        if !previous.foreign_dirs.is_empty() {
+            return Err(foreign_dirs(dir, &previous.foreign_dirs));
+        }
+        if !force {
+            if let Some(file) = previous.results.first() {
+                return Err(Error::OutputExists {
+                    dir: dir.to_path_buf(),
+                    file: file.clone(),
+                });
+            }
+        }
+        let staging = parent.join(format!(".{name}.gyrotol-tmp-{}", std::process::id()));
+        let note = if previous.results.is_empty() {
+            format!("interrupted: no results written to {}", dir.display())
+        } else {
+            format!(
+                "interrupted: no results written; previous results in {} are unchanged",
+                dir.display()
+            )
+        };
+        let guard = interrupt::protect(vec![staging.clone(), lock.path.clone()], Some(note));
+        fs::create_dir(&staging).map_err(|e| Error::io(&staging, e))?;
+        let staged = Staged {
+            dir: dir.to_path_buf(),
+            target,
+            staging,
+            files: files.to_vec(),
+            previous_ours: previous.ours,
+            _lock: lock,
+            guard: Some(guard),
+        };
+        staged.write_manifest()?;
+        Ok(staged)
+    }
+
+    /// Where the run writes its files.
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    fn write_manifest(&self) -> Result<()> {
+        let started = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        let manifest = Manifest {
+            run: format!("{}-{}", std::process::id(), started.as_nanos()),
+            command: std::env::args().collect(),
+            files: self.files.clone(),
+        };
+        let text = serde_json::to_string_pretty(&manifest).expect("a manifest serializes");
+        super::files::write_atomically(&self.staging.join(MANIFEST), |f| {
+            f.write_all(text.as_bytes())
+        })
+    }
+
+    /// Put the staged files in place of the previous results in one step.
+    pub fn publish(mut self) -> Result<()> {
+        if let Some(missing) = self
+            .files
+            .iter()
+            .find(|f| !self.staging.join(f.as_str()).exists())
+        {
+            return Err(Error::output(
+                self.dir.join(missing),
+                "the run did not write it; nothing was published",
+            ));
+        }
+        let mut held = interrupt::hold();
+        let previous = Contents::read(&self.target, &self.files)?;
+        if !previous.foreign_dirs.is_empty() {
+            return Err(foreign_dirs(&self.dir, &previous.foreign_dirs));
+        }
+        for name in &previous.foreign {
+            let from = self.target.join(name);
+            fs::hard_link(&from, self.staging.join(name)).map_err(|e| {
+                Error::output(&from, format!("cannot carry it into the new results: {e}"))
+            })?;
+        }
+        if let Ok(meta) = fs::metadata(&self.target) {
+            let _ = fs::set_permissions(&self.staging, meta.permissions());
+        }
+        sync_dir(&self.staging)?;
+        test_hook::pause_at("publish");
+        let (parent, name) = split(&self.target);
+        let old = if previous.exists {
+            let swapped = if test_hook::two_renames() {
+                Err(std::io::ErrorKind::Unsupported.into())
+            } else {
+                exchange(&self.staging, &self.target)
+            };
+            match swapped {
+                Ok(()) => self.staging.clone(),
+                Err(e) if exchange_unsupported(&e) => {
+                    let old = parent.join(format!(".{name}.gyrotol-old-{}", std::process::id()));
+                    fs::rename(&self.target, &old).map_err(|e| Error::output(&self.dir, e))?;
+                    test_hook::pause_at("between-renames");
+                    if let Err(e) = fs::rename(&self.staging, &self.target) {
+                        let _ = fs::rename(&old, &self.target);
+                        return Err(Error::output(&self.dir, e));
+                    }
+                    old
+                }
+                Err(e) => return Err(Error::output(&self.dir, e)),
+            }
+        } else {
+            fs::rename(&self.staging, &self.target).map_err(|e| Error::output(&self.dir, e))?;
+            PathBuf::new()
+        };
+        // Published: from here on the staging path, if it exists, holds the old run.
+        held.release(self.guard.take().expect("an unpublished run is protected"));
+        let _ = sync_dir(&parent);
+        test_hook::pause_at("exchanged");
+        if previous.exists {
+            let mut ours = self.previous_ours.clone();
+            ours.extend(previous.ours);
+            if let Err(left) = remove_ours(&old, &self.target, &ours) {
+                eprintln!(
+                    "note: left {} in place: it holds {}, which gyrotol did not write",
+                    old.display(),
+                    left.join(", ")
+                );
+            }
+        }
+        drop(held);
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if self.guard.is_some() {
+            let _ = fs::remove_dir_all(&self.staging);
+        }
+    }
+}
+
+/// The results directory itself, with a symbolic link at `dir` followed, and
+/// refused when it is not a directory or when the current directory is inside it.
+fn resolve(dir: &Path) -> Result<PathBuf> {
+    let bad = |reason: &str| Error::OutputPath {
+        path: dir.to_path_buf(),
+        reason: reason.into(),
+    };
+    if dir.as_os_str().is_empty() || dir.file_name().is_none() {
+        // `.`, `..` and `/` name no entry that could be replaced.
+        if !dir.is_dir() {
+            return Err(bad("is not a directory"));
+        }
+        return Err(bad(
+            "gyrotol replaces its output directory as a whole; name a sub-directory such as results",
+        ));
+    }
+    match fs::symlink_metadata(dir) {
+        Err(_) => Ok(dir.to_path_buf()),
+        Ok(m) if m.is_symlink() || m.is_dir() => {
+            let target = fs::canonicalize(dir).map_err(|e| Error::io(dir, e))?;
+            if !target.is_dir() {
+                return Err(bad("is a file, not a directory"));
+            }
+            let inside = std::env::current_dir()
+                .and_then(fs::canonicalize)
+                .is_ok_and(|cwd| cwd.starts_with(&target));
+            if inside {
+                return Err(bad(
+                    "is or contains the current directory; gyrotol replaces its output directory as a whole, so run it from elsewhere",
+                ));
+            }
+            Ok(target)
+        }
+        Ok(_) => Err(bad("is a file, not a directory")),
+    }
+}
+
+fn split(target: &Path) -> (PathBuf, String) {
+    let parent = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = target
+        .file_name()
+        .expect("resolve refuses paths without a final name")
+        .to_string_lossy()
+        .into_owned();
+    (parent, name)
+}
+
+fn foreign_dirs(dir: &Path, names: &[String]) -> Error {
+    Error::OutputPath {
+        path: dir.to_path_buf(),
+        reason: format!(
+            "holds {}, which gyrotol did not write; gyrotol replaces its output directory \
+             as a whole and carries only plain files across: move them or choose another --out",
+            names.join(", ")
+        ),
+    }
+}
+
+/// What an existing results directory holds, by who wrote it.
+struct Contents {
+    exists: bool,
+    /// gyrotol's: the manifest's files, the files this run writes, the manifest
+    /// and temporaries.
+    ours: BTreeSet<String>,
+    /// Those of `ours` that are results (not the manifest or temporaries).
+    results: Vec<String>,
+    /// Files and links gyrotol did not write.
+    foreign: Vec<String>,
+    /// Directories and other entries gyrotol did not write and cannot carry.
+    foreign_dirs: Vec<String>,
+}
+
+impl Contents {
+    fn read(dir: &Path, files: &[String]) -> Result<Contents> {
+        let mut c = Contents {
+            exists: false,
+            ours: BTreeSet::new(),
+            results: Vec::new(),
+            foreign: Vec::new(),
+            foreign_dirs: Vec::new(),
+        };
+        let entries = match fs::read_dir(dir) {
+            Ok(entries) => entries,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(c),
+            Err(e) => return Err(Error::io(dir, e)),
+        };
+        c.exists = true;
+        let mut listed: BTreeSet<String> = files.iter().cloned().collect();
+        listed.extend(read_manifest(dir).map(|m| m.files).unwrap_or_default());
+        for entry in entries {
+            let entry = entry.map_err(|e| Error::io(dir, e))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let kind = entry.file_type().map_err(|e| Error::io(entry.path(), e))?;
+            if listed.contains(&name) {
+                c.results.push(name.clone());
+                c.ours.insert(name);
+            } else if name == MANIFEST || is_temporary(&name) {
+                c.ours.insert(name);
+            } else if kind.is_file() || kind.is_symlink() {
+                c.foreign.push(name);
+            } else {
+                c.foreign_dirs.push(name);
+            }
+        }
+        // The run's own files first, in its order, as the refusal names the first.
+        c.results.sort_by_key(|n| {
+            (
+                files.iter().position(|f| f == n).unwrap_or(usize::MAX),
+                n.clone(),
+            )
+        });
+        c.foreign_dirs.sort();
+        Ok(c)
+    }
+}
+
+fn read_manifest(dir: &Path) -> Option<Manifest> {
+    let text = fs::read_to_string(dir.join(MANIFEST)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Remove from `dir` what gyrotol wrote there (`ours`, the names its manifest
+/// lists, temporaries) and hard links of the same files in `live`, then `dir`
+/// itself. Anything else is left, and named in the error.
+fn remove_ours(dir: &Path, live: &Path, ours: &BTreeSet<String>) -> Result<(), Vec<String>> {
+    let mut listed = ours.clone();
+    listed.extend(read_manifest(dir).map(|m| m.files).unwrap_or_default());
+    let mut left = Vec::new();
+    for entry in fs::read_dir(dir).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let path = entry.path();
+        let mine = listed.contains(&name)
+            || name == MANIFEST
+            || is_temporary(&name)
+            || same_file(&path, &live.join(&name));
+        let removed = match entry.file_type() {
+            Ok(t) if mine && t.is_dir() => fs::remove_dir_all(&path).is_ok(),
+            Ok(_) if mine => fs::remove_file(&path).is_ok(),
+            _ => false,
+        };
+        if !removed {
+            left.push(name);
+        }
+    }
+    if left.is_empty() && fs::remove_dir(dir).is_ok() {
+        Ok(())
+    } else {
+        left.sort();
+        Err(left)
+    }
+}
+
+#[cfg(unix)]
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (fs::symlink_metadata(a), fs::symlink_metadata(b)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_: &Path, _: &Path) -> bool {
+    false
+}
+
+/// Staging and previous directories beside `target` belong to killed runs once
+/// we hold the lock: put the previous results back if a run died between its two
+/// renames, then remove them, and the temporaries an older gyrotol wrote inside
+/// `target`.
+fn clean_stale(parent: &Path, name: &str, target: &Path) {
+    let prefixes = [
+        format!(".{name}.gyrotol-old-"),
+        format!(".{name}.gyrotol-tmp-"),
+    ];
+    let mut stale: Vec<PathBuf> = fs::read_dir(parent)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            prefixes.iter().any(|p| n.starts_with(p.as_str()))
+        })
+        .map(|e| e.path())
+        .collect();
+    stale.sort();
+    if !target.exists() {
+        if let Some(i) = stale
+            .iter()
+            .position(|p| p.to_string_lossy().contains(prefixes[0].as_str()))
+        {
+            let old = stale.remove(i);
+            if fs::rename(&old, target).is_ok() {
+                eprintln!(
+                    "note: put back the previous results in {}, which an interrupted run had moved to {}",
+                    target.display(),
+                    old.display()
+                );
+            }
+        }
+    }
+    let temporaries = fs::read_dir(target).into_iter().flatten().flatten();
+    for entry in temporaries.filter(|e| is_temporary(&e.file_name().to_string_lossy())) {
+        if fs::remove_file(entry.path()).is_ok() {
+            eprintln!(
+                "note: removed {}, left by an interrupted gyrotol run",
+                entry.path().display()
+            );
+        }
+    }
+    for path in stale {
+        match remove_ours(&path, target, &BTreeSet::new()) {
+            Ok(()) => eprintln!(
+                "note: removed {}, left by an interrupted gyrotol run",
+                path.display()
+            ),
+            Err(left) => eprintln!(
+                "note: left {} (from an interrupted gyrotol run) in place: it holds {}, which gyrotol did not write",
+                path.display(),
+                left.join(", ")
+            ),
+        }
+    }
+}
+
+fn sync_dir(dir: &Path) -> Result<()> {
+    File::open(dir)
+        .and_then(|f| f.sync_all())
+        .map_err(|e| Error::io(dir, e))
+}
+
+/// Swap two directory entries atomically.
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    use std::ffi::CString;
+    use std::os::unix::ffi::OsStrExt;
+    let a = CString::new(a.as_os_str().as_bytes())?;
+    let b = CString::new(b.as_os_str().as_bytes())?;
+    // SAFETY: both are valid NUL-terminated paths that live across the call.
+    let rc = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            a.as_ptr(),
+            libc::AT_FDCWD,
+            b.as_ptr(),
+            libc::RENAME_EXCHANGE,
+        )
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn exchange(_: &Path, _: &Path) -> std::io::Result<()> {
+    Err(std::io::ErrorKind::Unsupported.into())
+}
+
+fn exchange_unsupported(e: &std::io::Error) -> bool {
+    #[cfg(target_os = "linux")]
+    if let Some(code) = e.raw_os_error() {
+        return [libc::EINVAL, libc::ENOSYS, libc::EOPNOTSUPP].contains(&code);
+    }
+    e.kind() == std::io::ErrorKind::Unsupported
+}
+
+/// An exclusive lock on a file beside the results directory.
+struct DirLock {
+    path: PathBuf,
+    /// Holds the lock while open.
+    _file: File,
+}
+
+impl DirLock {
+    fn acquire(path: &Path, dir: &Path) -> Result<DirLock> {
+        loop {
+            let mut file = fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(path)
+                .map_err(|e| Error::io(path, e))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(fs::TryLockError::WouldBlock) => {
+                    let mut pid = String::new();
+                    let _ = file.read_to_string(&mut pid);
+                    let pid = pid.trim();
+                    return Err(Error::OutputInUse {
+                        dir: dir.to_path_buf(),
+                        holder: if pid.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" (pid {pid})")
+                        },
+                    });
+                }
+                Err(fs::TryLockError::Error(e)) => return Err(Error::io(path, e)),
+            }
+            // The previous holder removes the file as it releases it; a lock on a
+            // removed file guards nothing, so open the path again.
+            if !same_file_handle(&file, path) {
+                continue;
+            }
+            let _ = file.set_len(0);
+            let _ = write!(file, "{}", std::process::id());
+            return Ok(DirLock {
+                path: path.to_path_buf(),
+                _file: file,
+            });
+        }
+    }
+}
+
+impl Drop for DirLock {
+    /// Remove the file while still holding the lock (`acquire` notices a removed
+    /// file); the lock goes with the file handle, dropped after this.
+    fn drop(&mut self) {
+        #[cfg(unix)]
+        let _ = fs::remove_file(&self.path);
+    }
+}
+
+#[cfg(unix)]
+fn same_file_handle(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file_handle(_: &File, _: &Path) -> bool {
+    true
+}
