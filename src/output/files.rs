@@ -6,9 +6,19 @@ use crate::error::{Error, Result};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-/// Whether `name` is one of the temporaries `via_temp` writes.
+/// Whether `name` is one of the temporaries `via_temp` writes, and the process
+/// that wrote it: `.NAME.tmp-PID`, or `.NAME.tmp-PID.png`.
+pub fn temporary_pid(name: &str) -> Option<u32> {
+    let (head, tail) = name.rsplit_once(".tmp-")?;
+    let pid = tail.strip_suffix(".png").unwrap_or(tail);
+    if head.len() < 2 || !head.starts_with('.') || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    pid.parse().ok()
+}
+
 pub fn is_temporary(name: &str) -> bool {
-    name.starts_with('.') && name.contains(".tmp-")
+    temporary_pid(name).is_some()
 }
 
 /// Write through `f` to `path.tmp-PID`, then rename over `path`.
@@ -87,5 +97,63 @@ pub fn check_out_file(path: &Path, force: bool) -> Result<()> {
             path: path.to_path_buf(),
         });
     }
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    clean_stale_temporaries(parent, name.as_deref());
     Ok(())
+}
+
+/// Remove the temporaries (of the file `of`, or all) that a killed process left
+/// in `dir`; name those whose process may still be running.
+pub fn clean_stale_temporaries(dir: &Path, of: Option<&str>) {
+    let prefix = of.map_or(String::new(), |name| format!(".{name}.tmp-"));
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let entry_name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = temporary_pid(&entry_name).filter(|_| entry_name.starts_with(&prefix))
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !process_exists(pid) {
+            if std::fs::remove_file(entry.path()).is_ok() {
+                eprintln!(
+                    "note: removed {}, left by an interrupted gyrotol run",
+                    entry.path().display()
+                );
+            }
+        } else {
+            eprintln!(
+                "note: {} belongs to a gyrotol run that may still be running (pid {pid}); left in place",
+                entry.path().display()
+            );
+        }
+    }
+}
+
+/// Whether a process with this id exists; where that cannot be told, assume so.
+fn process_exists(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::temporary_pid;
+
+    #[test]
+    fn temporaries_are_recognized_by_their_exact_form() {
+        assert_eq!(temporary_pid(".samples.parquet.tmp-123"), Some(123));
+        assert_eq!(temporary_pid(".fig1.png.tmp-7.png"), Some(7));
+        assert_eq!(temporary_pid(".gyrotol-run.json.tmp-42"), Some(42));
+        for name in [
+            ".notes.tmp-old",
+            "a.parquet.tmp-1",
+            ".tmp-1",
+            ".x.tmp-",
+            ".x.tmp-1.csv",
+        ] {
+            assert_eq!(temporary_pid(name), None, "{name}");
+        }
+    }
 }

@@ -14,7 +14,7 @@
 //! that a later run knows which files are its own. A run that finds staging
 //! directories of a killed run (their lock is free) removes them with a note.
 
-use super::files::is_temporary;
+use super::files::{clean_stale_temporaries, is_temporary};
 use super::{interrupt, test_hook};
 use crate::error::{Error, Result};
 use std::collections::BTreeSet;
@@ -400,15 +400,7 @@ fn clean_stale(parent: &Path, name: &str, target: &Path) {
             }
         }
     }
-    let temporaries = fs::read_dir(target).into_iter().flatten().flatten();
-    for entry in temporaries.filter(|e| is_temporary(&e.file_name().to_string_lossy())) {
-        if fs::remove_file(entry.path()).is_ok() {
-            eprintln!(
-                "note: removed {}, left by an interrupted gyrotol run",
-                entry.path().display()
-            );
-        }
-    }
+    clean_stale_temporaries(target, None);
     for path in stale {
         match remove_ours(&path, target, &BTreeSet::new()) {
             Ok(()) => eprintln!(

@@ -38,6 +38,10 @@ fn run_args(out: &Path, seed: u64) -> Vec<String> {
     .to_vec()
 }
 
+fn run(args: &[String]) -> Output {
+    gyrotol(&args.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
 /// Start gyrotol with `env`, and wait until it reports that it paused at `stage`.
 fn start_paused(args: &[String], env: &[(&str, &str)], stage: &str) -> (Child, Vec<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_gyrotol"))
@@ -160,12 +164,7 @@ fn temporaries(dir: &Path) -> Vec<String> {
 #[test]
 fn a_run_killed_at_any_stage_leaves_the_previous_or_the_new_results() {
     let out = scratch("kill").join("out");
-    let first = gyrotol(
-        &run_args(&out, 1)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+    let first = run(&run_args(&out, 1));
     assert_eq!(first.code, 0, "{}", first.stderr);
     std::fs::write(out.join("note.txt"), "mine").unwrap();
     let mut current = snapshot(&out);
@@ -207,18 +206,17 @@ fn a_run_killed_at_any_stage_leaves_the_previous_or_the_new_results() {
         stale_seen >= stages.len() - 1,
         "each run notes the stale ones"
     );
-    let last = gyrotol(
-        &run_args(&out, 99)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+    // A temporary an older gyrotol left inside the directory (its pid is gone).
+    let legacy = ".samples.parquet.tmp-4999999";
+    std::fs::write(out.join(legacy), "half").unwrap();
+    let last = run(&run_args(&out, 99));
     assert_eq!(last.code, 0, "{}", last.stderr);
     assert!(
         last.stderr.contains("left by an interrupted gyrotol run"),
         "{}",
         last.stderr
     );
+    assert!(last.stderr.contains(legacy), "{}", last.stderr);
     assert_complete(&out, &snapshot(&out), 99);
     assert_eq!(std::fs::read(out.join("note.txt")).unwrap(), b"mine");
     assert!(siblings(&out).is_empty(), "{:?}", siblings(&out));
@@ -226,14 +224,44 @@ fn a_run_killed_at_any_stage_leaves_the_previous_or_the_new_results() {
 }
 
 #[test]
+fn a_killed_point_out_leaves_its_file_intact_and_the_next_one_removes_the_temporary() {
+    let dir = scratch("kill-point");
+    let file = dir.join("p.parquet");
+    let args = |phi: &str| -> Vec<String> {
+        [
+            "point",
+            "--phi",
+            phi,
+            "--force",
+            "--out",
+            &file.display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let first = run(&args("5deg"));
+    assert_eq!(first.code, 0, "{}", first.stderr);
+    let before = std::fs::read(&file).unwrap();
+    let (mut child, _) = start_paused(&args("1deg"), &[], "writing:p.parquet");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(std::fs::read(&file).unwrap(), before);
+    assert_eq!(temporaries(&dir).len(), 1, "{:?}", temporaries(&dir));
+    let next = run(&args("2deg"));
+    assert_eq!(next.code, 0, "{}", next.stderr);
+    assert!(
+        next.stderr.contains("left by an interrupted gyrotol run"),
+        "{}",
+        next.stderr
+    );
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+    assert_ne!(std::fs::read(&file).unwrap(), before);
+}
+
+#[test]
 fn a_run_killed_between_two_renames_leaves_nothing_then_the_previous_results() {
     let out = scratch("two-renames").join("out");
-    let first = gyrotol(
-        &run_args(&out, 1)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+    let first = run(&run_args(&out, 1));
     assert_eq!(first.code, 0, "{}", first.stderr);
     let before = snapshot(&out);
     let (mut child, _) = start_paused(
@@ -249,7 +277,7 @@ fn a_run_killed_between_two_renames_leaves_nothing_then_the_previous_results() {
         .into_iter()
         .filter(|a| a != "--force")
         .collect();
-    let next = gyrotol(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let next = run(&args);
     assert_eq!(next.code, 2, "{}", next.stderr);
     assert!(
         next.stderr.contains("put back the previous results"),
@@ -263,12 +291,7 @@ fn a_run_killed_between_two_renames_leaves_nothing_then_the_previous_results() {
     );
     assert_eq!(snapshot(&out), before);
     assert!(siblings(&out).is_empty(), "{:?}", siblings(&out));
-    let forced = gyrotol(
-        &run_args(&out, 4)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+    let forced = run(&run_args(&out, 4));
     assert_eq!(forced.code, 0, "{}", forced.stderr);
     assert_complete(&out, &snapshot(&out), 4);
 }
@@ -284,12 +307,7 @@ fn a_second_run_into_a_directory_in_use_is_refused() {
         &[("GYROTOL_TEST_RESUME", &resume_s)],
         "evaluate",
     );
-    let second = gyrotol(
-        &run_args(&out, 6)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+    let second = run(&run_args(&out, 6));
     assert_eq!(second.code, 2, "{}", second.stderr);
     let out_s = out.display().to_string();
     assert!(second.stderr.contains(&out_s), "{}", second.stderr);
@@ -333,12 +351,7 @@ fn a_second_run_into_a_directory_in_use_is_refused() {
 #[test]
 fn sigint_and_sigterm_stop_with_a_message_and_leave_the_previous_results() {
     let out = scratch("signals").join("out");
-    let first = gyrotol(
-        &run_args(&out, 1)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
+    let first = run(&run_args(&out, 1));
     assert_eq!(first.code, 0, "{}", first.stderr);
     let before = snapshot(&out);
     let out_s = out.display().to_string();
