@@ -88,7 +88,9 @@ fn install() {
                 }
                 let note = r.entries.first().and_then(|e| e.note.clone());
                 eprintln!("{}", note.unwrap_or_else(|| "interrupted".into()));
-                std::process::exit(128 + signal);
+                // _exit, as the default action would: no atexit handlers (GPU
+                // drivers register some) run while other threads are mid-work.
+                signal_hook::low_level::exit(128 + signal);
             }
         });
     });

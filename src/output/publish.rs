@@ -57,6 +57,14 @@ impl Staged {
         let target = resolve(dir)?;
         let (parent, name) = split(&target);
         fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+        if is_mount_point(&target, &parent) {
+            return Err(Error::OutputPath {
+                path: dir.to_path_buf(),
+                reason: "is a mount point; gyrotol replaces its output directory as a whole, \
+                         so name a directory inside it"
+                    .into(),
+            });
+        }
         let lock = DirLock::acquire(&parent.join(format!(".{name}.gyrotol-lock")), dir)?;
         clean_stale(&parent, &name, &target);
         let previous = Contents::read(&target, files)?;
@@ -231,6 +239,21 @@ fn resolve(dir: &Path) -> Result<PathBuf> {
         }
         Ok(_) => Err(bad("is a file, not a directory")),
     }
+}
+
+/// A directory on another file system than its parent cannot be swapped.
+#[cfg(unix)]
+fn is_mount_point(target: &Path, parent: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (fs::metadata(target), fs::metadata(parent)) {
+        (Ok(t), Ok(p)) => t.dev() != p.dev(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn is_mount_point(_: &Path, _: &Path) -> bool {
+    false
 }
 
 fn split(target: &Path) -> (PathBuf, String) {
