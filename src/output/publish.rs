@@ -9,7 +9,8 @@
 //!
 //! The directory is replaced as a whole, so files gyrotol did not write are
 //! carried across as hard links (same files, not copies); a directory holding a
-//! sub-directory gyrotol did not write, or the current directory, is refused.
+//! sub-directory gyrotol did not write, the current directory and a mount point
+//! are refused.
 //! `.gyrotol-run.json` in each results directory names the run and its files, so
 //! that a later run knows which files are its own. A run that finds staging
 //! directories of a killed run (their lock is free) removes them with a note.
