@@ -19,6 +19,7 @@ mod independent_model;
 mod memory;
 mod paper_approximations;
 mod plan_consistency;
+mod results_dir;
 mod sampling_reference;
 mod sensitivity;
 mod stability;
