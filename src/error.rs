@@ -39,6 +39,9 @@ pub enum Error {
     Gpu(String),
     #[error("{0}")]
     Unsupported(String),
+    /// A study path that is not a readable study: a directory, too large, not UTF-8.
+    #[error("{path}: {reason}")]
+    StudyFile { path: PathBuf, reason: String },
 }
 
 impl Error {

@@ -6,6 +6,7 @@ mod defects;
 pub mod grid;
 mod gyro;
 pub mod raw;
+pub mod read;
 mod settings;
 pub mod source;
 mod sweep;
@@ -46,7 +47,7 @@ pub struct Study {
 impl Study {
     /// Read and validate a study file.
     pub fn load(path: &Path) -> Result<Study> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = read::study_text(path)?;
         let stem = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
