@@ -5,6 +5,7 @@ mod bench;
 mod defects;
 pub mod grid;
 mod gyro;
+mod locate;
 pub mod raw;
 pub mod read;
 mod settings;
@@ -58,10 +59,7 @@ impl Study {
     /// Validate study text; `name` is used in messages, `stem` for the default output dir.
     pub fn parse(text: &str, name: &str, stem: &str) -> Result<Study> {
         let source = Source::file(name, text);
-        let raw: raw::RawStudy = toml::from_str(text).map_err(|e| Error::Syntax {
-            location: source.at(e.span()),
-            message: e.message().to_string(),
-        })?;
+        let raw: raw::RawStudy = toml::from_str(text).map_err(|e| syntax(&source, text, &e))?;
         Study::from_raw(raw, &source, stem)
     }
 
@@ -113,5 +111,23 @@ impl Study {
             allocation,
             sensitivity,
         })
+    }
+}
+
+/// A deserializer error, with the key (and value) its span falls in: the
+/// deserializer reports "-1 is negative" or "duplicate key" without them.
+fn syntax(source: &Source, text: &str, e: &toml::de::Error) -> Error {
+    let location = source.at(e.span());
+    let message = e.message().to_string();
+    match e.span().and_then(|span| locate::key_at(text, span)) {
+        Some(locate::Located {
+            key,
+            value: Some(value),
+        }) => Error::invalid(location, key, value, message),
+        Some(found) => Error::Syntax {
+            location,
+            message: format!("`{}`: {message}", found.key),
+        },
+        None => Error::Syntax { location, message },
     }
 }
