@@ -6,6 +6,8 @@ use gyrotol::engine::plan::Plan;
 use gyrotol::engine::select;
 use gyrotol::output::report;
 use gyrotol::stats::accumulator::Accumulators;
+use gyrotol::study::command_line::{self, RunFlags};
+use gyrotol::study::Samples;
 use gyrotol::{Error, Study};
 use std::time::Instant;
 
@@ -17,25 +19,27 @@ pub fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
         Some(p) => Study::load(p)?,
         None => Study::parse(MAIN_STUDY, "studies/mg4_bench.toml (built in)", "mg4_bench")?,
     };
-    let samples: f64 = args.samples.parse().map_err(|_| {
-        Error::invalid(
-            "command line",
-            "--samples",
-            &args.samples,
-            "give a whole number such as 262144 or 1e6",
-        )
-    })?;
-    if !(samples >= 1.0 && samples.fract() == 0.0) {
-        return Err(Error::invalid(
-            "command line",
-            "--samples",
-            &args.samples,
-            "must be a whole number of at least 1",
-        )
-        .into());
+    let samples = match command_line::samples(&args.samples, &study.sampling)? {
+        Samples::Fixed(n) => n,
+        Samples::Auto { .. } => {
+            return Err(Error::invalid(
+                command_line::LOCATION,
+                "--samples",
+                &args.samples,
+                "bench times a fixed number of samples",
+            )
+            .into())
+        }
+    };
+    let threads = args.threads.map(command_line::threads).transpose()?;
+    // The study's checks on the timed count, blaming --samples.
+    let study = RunFlags {
+        samples: Some(&args.samples),
+        ..RunFlags::default()
     }
-    let samples = samples as u64;
-    let backend = select::backend(crate::parse_backend(&args.backend)?, args.threads)?;
+    .apply(&study)?
+    .study;
+    let backend = select::backend(command_line::backend(&args.backend)?, threads)?;
     let plan = Plan::new(&study, samples, study.sampling.seed, study.sampling.design)?;
     let info = backend.info();
     println!(

@@ -2,14 +2,14 @@
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use gyrotol::analysis::monte_carlo::{McResult, SamplingOverrides};
+use gyrotol::analysis::monte_carlo::McResult;
 use gyrotol::analysis::point::{self, PointRow};
 use gyrotol::model::factors::Factor;
 use gyrotol::output::monte_carlo::Summary;
 use gyrotol::output::report;
 use gyrotol::run::{RunOptions, RunReport};
 use gyrotol::sampling::distributions::Distribution;
-use gyrotol::study::{BackendName, DesignName, Samples};
+use gyrotol::study::command_line::{self, RunFlags};
 use gyrotol::units::{self, Kind};
 use gyrotol::{Error, Study};
 use std::path::{Path, PathBuf};
@@ -111,20 +111,21 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    // allow_hyphen_values: `--samples -1` is a bad value to refuse as such, not an unknown flag.
     /// Samples: a number (1e6 allowed) or "auto"; overrides study.samples.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     samples: Option<String>,
     /// Seed of the draws; overrides study.seed.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Design: mc, lhs or sobol; overrides study.design.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     design: Option<String>,
     /// CPU threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     threads: Option<usize>,
     /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     backend: Option<String>,
 }
 
@@ -134,13 +135,13 @@ struct BenchArgs {
     #[arg(long)]
     study: Option<PathBuf>,
     /// Samples per timed run.
-    #[arg(long, default_value = "1048576")]
+    #[arg(long, default_value = "1048576", allow_hyphen_values = true)]
     samples: String,
     /// CPU threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     threads: Option<usize>,
     /// cpu, gpu or auto.
-    #[arg(long, default_value = "cpu")]
+    #[arg(long, default_value = "cpu", allow_hyphen_values = true)]
     backend: String,
     /// Timed repetitions; the best is reported.
     #[arg(long, default_value_t = 3)]
@@ -171,8 +172,16 @@ fn main() -> ExitCode {
     }
 }
 
+/// Say on stderr what the study asks that gyrotol does differently.
+fn warn(study: &Study) {
+    for w in &study.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
 fn check(path: &Path) -> anyhow::Result<()> {
     let study = Study::load(path)?;
+    warn(&study);
     print!("{}", report::describe(&study));
     println!("ok: {} is valid", path.display());
     Ok(())
@@ -180,18 +189,23 @@ fn check(path: &Path) -> anyhow::Result<()> {
 
 fn run_command(args: RunArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
-    let sampling = SamplingOverrides {
-        samples: args.samples.as_deref().map(parse_samples).transpose()?,
+    let applied = RunFlags {
+        samples: args.samples.as_deref(),
         seed: args.seed,
-        design: args.design.as_deref().map(parse_design).transpose()?,
-    };
+        design: args.design.as_deref(),
+        backend: args.backend.as_deref(),
+        threads: args.threads,
+    }
+    .apply(&study)?;
+    let study = applied.study;
+    warn(&study);
     let options = RunOptions {
         out_dir: args.out,
         force: args.force,
         quiet: args.quiet,
-        sampling,
-        threads: args.threads,
-        backend: args.backend.as_deref().map(parse_backend).transpose()?,
+        sampling: Default::default(),
+        threads: applied.threads,
+        backend: None,
     };
     let report = gyrotol::run::run(&study, &options)?;
     match report {
@@ -394,59 +408,6 @@ fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
     out
 }
 
-fn parse_samples(text: &str) -> anyhow::Result<Samples> {
-    if text == "auto" {
-        return Ok(Samples::Auto {
-            half_width: 1e-3,
-            max: 100_000_000,
-        });
-    }
-    let n: f64 = text.parse().map_err(|_| {
-        Error::invalid(
-            "command line",
-            "--samples",
-            text,
-            "give a whole number such as 1000000 or 1e6, or \"auto\"",
-        )
-    })?;
-    if !(n >= 1.0 && n.fract() == 0.0 && n < 1.8e19) {
-        return Err(Error::invalid(
-            "command line",
-            "--samples",
-            text,
-            "must be a whole number of at least 1",
-        )
-        .into());
-    }
-    Ok(Samples::Fixed(n as u64))
-}
-
-pub fn parse_backend(text: &str) -> anyhow::Result<BackendName> {
-    match text {
-        "auto" => Ok(BackendName::Auto),
-        "gpu" => Ok(BackendName::Gpu),
-        "cpu" => Ok(BackendName::Cpu),
-        _ => Err(Error::invalid(
-            "command line",
-            "--backend",
-            text,
-            "must be auto, gpu or cpu",
-        )
-        .into()),
-    }
-}
-
-fn parse_design(text: &str) -> anyhow::Result<DesignName> {
-    match text {
-        "mc" => Ok(DesignName::Mc),
-        "lhs" => Ok(DesignName::Lhs),
-        "sobol" => Ok(DesignName::Sobol),
-        _ => {
-            Err(Error::invalid("command line", "--design", text, "must be mc, lhs or sobol").into())
-        }
-    }
-}
-
 fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     let b = &s.band_worst;
     let unit = if s.metric_unit == "1" {
@@ -523,6 +484,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         Some(path) => Study::load(path)?,
         None => Study::default_point(),
     };
+    warn(&study);
     let flags: [(Factor, &str, &Option<String>); 13] = [
         (Factor::Phi, "--phi", &args.phi),
         (Factor::D, "--d", &args.d),
@@ -589,7 +551,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         study.bench.amplitude = q.si;
     }
     if let Some(text) = &args.freq {
-        study.grid = parse_freq(text)?;
+        study.grid = command_line::freq(text)?;
     }
     let random: Vec<&str> = study
         .defects
@@ -620,65 +582,6 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         println!("wrote {} rows to {}", rows.len(), out.display());
     }
     Ok(())
-}
-
-fn parse_freq(text: &str) -> anyhow::Result<Vec<f64>> {
-    let bad = |reason: &str| Error::invalid("command line", "--freq", text, reason.to_string());
-    let hz = |s: &str| -> Result<f64, Error> {
-        let s = s.trim();
-        let v = match s.parse::<f64>() {
-            Ok(v) => v,
-            Err(_) => {
-                units::parse(s, Kind::Frequency)
-                    .map_err(|e| Error::invalid("command line", "--freq", text, e.to_string()))?
-                    .si
-            }
-        };
-        if v > 0.0 && v.is_finite() {
-            Ok(v)
-        } else {
-            Err(bad(
-                "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
-            ))
-        }
-    };
-    let parts: Vec<&str> = text.split(':').collect();
-    if parts.len() >= 3 {
-        let (start, stop) = (hz(parts[0])?, hz(parts[1])?);
-        let points: usize = parts[2]
-            .trim()
-            .parse()
-            .map_err(|_| bad("POINTS must be a whole number"))?;
-        if points == 0 || points > 1_000_000 || stop < start || (points == 1 && stop != start) {
-            return Err(bad(
-                "use START:STOP:POINTS with 0 < START ≤ STOP and 1 ≤ POINTS ≤ 1000000",
-            )
-            .into());
-        }
-        let log = match parts.get(3).map(|s| s.trim()) {
-            None | Some("lin") | Some("linear") => false,
-            Some("log") => true,
-            Some(_) => return Err(bad("the fourth field is the spacing: lin or log").into()),
-        };
-        let sq = |s: f64, e: f64, n| {
-            if log {
-                gyrotol::study::grid::logarithmic(s, e, n)
-            } else {
-                gyrotol::study::grid::linear(s, e, n)
-            }
-        };
-        return Ok(sq(start, stop, points));
-    }
-    if parts.len() == 2 {
-        return Err(bad("use START:STOP:POINTS or a comma-separated list").into());
-    }
-    let mut list = text
-        .split(',')
-        .map(hz)
-        .collect::<Result<Vec<f64>, Error>>()?;
-    list.sort_by(f64::total_cmp);
-    list.dedup();
-    Ok(list)
 }
 
 fn point_table(rows: &[PointRow], max_rows: usize) -> String {

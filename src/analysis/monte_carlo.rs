@@ -3,10 +3,11 @@
 
 use crate::engine::plan::Plan;
 use crate::engine::{Backend, BackendInfo, TILE};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::output::progress::Progress;
 use crate::stats::accumulator::Accumulators;
-use crate::study::{DesignName, Samples, Study};
+use crate::study::validate::{self, Blame, Origin};
+use crate::study::{DesignName, Samples, Sampling, Study};
 use std::time::Instant;
 
 /// Overrides of the study's `[study]` sampling keys.
@@ -46,27 +47,33 @@ pub fn run(
     let samples = overrides.samples.unwrap_or(study.sampling.samples);
     let seed = overrides.seed.unwrap_or(study.sampling.seed);
     let design = overrides.design.unwrap_or(study.sampling.design);
-    if study.defects.random().is_empty() {
-        return Err(Error::invalid(
-            study.source.as_str(),
-            "defects",
-            "(no distribution)",
-            "a Monte Carlo study needs at least one factor with a distribution",
-        ));
-    }
+    // The study's own checks, on the overridden sampling (the command line has
+    // already run them naming its flags; this covers library callers).
+    let sampling = Sampling {
+        samples,
+        seed,
+        design,
+        ..study.sampling
+    };
+    let origin = |s: validate::Setting| Origin {
+        location: study.source.clone(),
+        key: s.key().into(),
+        value: s.value(&sampling, &study.allocation, &study.sensitivity),
+    };
+    validate::sampling(
+        study.kind,
+        &sampling,
+        study.defects.random().len(),
+        &study.allocation,
+        &study.sensitivity,
+        &Blame {
+            origin: &|s| Some(origin(s)),
+            fallback: &origin,
+        },
+    )?;
     let planned = match samples {
         Samples::Fixed(n) => n,
-        Samples::Auto { max, .. } => {
-            if design == DesignName::Lhs {
-                return Err(Error::invalid(
-                    study.source.as_str(),
-                    "study.samples",
-                    "\"auto\"",
-                    "a Latin hypercube needs its N in advance; give a number, or use design = \"mc\" or \"sobol\"",
-                ));
-            }
-            max
-        }
+        Samples::Auto { max, .. } => max,
     };
     let plan = Plan::new(study, planned, seed, design)?;
     let mut acc = Accumulators::new(plan.freqs.len());

@@ -33,8 +33,8 @@ impl CpuBackend {
         if let Some(t) = threads {
             if t == 0 {
                 return Err(Error::invalid(
-                    "command line",
-                    "--threads",
+                    "CPU backend",
+                    "threads",
                     "0",
                     "needs at least one thread",
                 ));

@@ -2,6 +2,7 @@
 //! and the MG-4 preset.
 
 mod bench;
+pub mod command_line;
 mod defects;
 pub mod grid;
 mod gyro;
@@ -11,6 +12,7 @@ pub mod read;
 mod settings;
 pub mod source;
 mod sweep;
+pub mod validate;
 
 pub use defects::{Defect, Defects};
 pub use raw::{BackendName, DesignName, PlotQuantity, StudyKind};
@@ -43,6 +45,8 @@ pub struct Study {
     pub outputs: Outputs,
     pub allocation: AllocationSettings,
     pub sensitivity: SensitivitySettings,
+    /// What the study asks that gyrotol does differently, said on stderr.
+    pub warnings: Vec<String>,
 }
 
 impl Study {
@@ -73,6 +77,7 @@ impl Study {
     }
 
     fn from_raw(raw: raw::RawStudy, source: &Source, stem: &str) -> Result<Study> {
+        validate::sections(&raw, source)?;
         let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
@@ -93,6 +98,67 @@ impl Study {
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
             ));
         }
+        let mut warnings = Vec::new();
+        let kind = raw.study.kind;
+        let random: Vec<&str> = defects.random().iter().map(|d| d.factor.key()).collect();
+        match kind {
+            StudyKind::MonteCarlo | StudyKind::Allocate if random.is_empty() => {
+                return Err(Error::invalid(
+                    source.at(source.header("defects")),
+                    "defects",
+                    "(no distribution)",
+                    format!(
+                        "a study of kind {} needs at least one factor with a distribution",
+                        kind.name()
+                    ),
+                ));
+            }
+            StudyKind::Point | StudyKind::Sweep if !random.is_empty() => warnings.push(format!(
+                "{}: {} have distributions; a study of kind {} uses their nominal values",
+                source.name(),
+                random.join(", "),
+                kind.name()
+            )),
+            _ => {}
+        }
+        let h = &raw.study;
+        let spanned = |setting: validate::Setting| match setting {
+            validate::Setting::Samples => h.samples.as_ref().map(|s| s.span()),
+            validate::Setting::Design => h.design.as_ref().map(|s| s.span()),
+            validate::Setting::MaxSamples => h.max_samples.as_ref().map(|s| s.span()),
+            validate::Setting::AllocationSamples => raw
+                .allocation
+                .as_ref()
+                .and_then(|a| a.samples.as_ref())
+                .map(|s| s.span()),
+            validate::Setting::VerifySamples => raw
+                .allocation
+                .as_ref()
+                .and_then(|a| a.verify_samples.as_ref())
+                .map(|s| s.span()),
+            validate::Setting::SensitivitySamples => raw
+                .sensitivity
+                .as_ref()
+                .and_then(|a| a.samples.as_ref())
+                .map(|s| s.span()),
+        };
+        let origin =
+            |setting: validate::Setting, span: Option<std::ops::Range<usize>>| validate::Origin {
+                location: source.at(span),
+                key: setting.key().into(),
+                value: setting.value(&sampling, &allocation, &sensitivity),
+            };
+        validate::sampling(
+            kind,
+            &sampling,
+            random.len(),
+            &allocation,
+            &sensitivity,
+            &validate::Blame {
+                origin: &|s| spanned(s).map(|span| origin(s, Some(span))),
+                fallback: &|s| origin(s, None),
+            },
+        )?;
         Ok(Study {
             source: source.name().to_string(),
             name: raw.study.name,
@@ -103,13 +169,14 @@ impl Study {
             grid,
             defects,
             sampling,
-            backend: raw.study.backend.unwrap_or_default(),
+            backend: raw.study.backend.map(|b| *b.get_ref()).unwrap_or_default(),
             spec,
             sweeps,
             plots,
             outputs,
             allocation,
             sensitivity,
+            warnings,
         })
     }
 }

@@ -172,9 +172,9 @@ pub struct RawHeader {
     pub kind: StudyKind,
     pub description: Option<String>,
     pub samples: Option<Spanned<RawSamples>>,
-    pub seed: Option<u64>,
-    pub design: Option<DesignName>,
-    pub backend: Option<BackendName>,
+    pub seed: Option<Spanned<u64>>,
+    pub design: Option<Spanned<DesignName>>,
+    pub backend: Option<Spanned<BackendName>>,
     /// With `samples = "auto"`: stop when the headline yield's 95 % half-width is this small.
     pub half_width: Option<Spanned<f64>>,
     /// With `samples = "auto"`: the most samples to draw.

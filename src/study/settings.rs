@@ -115,7 +115,14 @@ pub struct Sampling {
     pub samples: Samples,
     pub seed: u64,
     pub design: DesignName,
+    /// `study.half_width` and `study.max_samples` (or their defaults): what
+    /// `samples = "auto"` and `--samples auto` stop at.
+    pub half_width: f64,
+    pub max_samples: u64,
 }
+
+pub const DEFAULT_HALF_WIDTH: f64 = 1e-3;
+pub const DEFAULT_MAX_SAMPLES: u64 = 100_000_000;
 
 pub const DEFAULT_SEED: u64 = 2022;
 pub const DEFAULT_SAMPLES: u64 = 1_000_000;
@@ -134,7 +141,7 @@ pub fn sampling(raw: &RawHeader, source: &Source) -> Result<Sampling> {
             }
             v
         }
-        None => 1e-3,
+        None => DEFAULT_HALF_WIDTH,
     };
     let max = match &raw.max_samples {
         Some(m) => {
@@ -148,7 +155,7 @@ pub fn sampling(raw: &RawHeader, source: &Source) -> Result<Sampling> {
             }
             m.get_ref().0
         }
-        None => 100_000_000,
+        None => DEFAULT_MAX_SAMPLES,
     };
     let samples = match raw.samples.as_ref().map(|s| (*s.get_ref(), s.span())) {
         None => Samples::Fixed(DEFAULT_SAMPLES),
@@ -160,8 +167,14 @@ pub fn sampling(raw: &RawHeader, source: &Source) -> Result<Sampling> {
     };
     Ok(Sampling {
         samples,
-        seed: raw.seed.unwrap_or(DEFAULT_SEED),
-        design: raw.design.unwrap_or_default(),
+        seed: raw.seed.as_ref().map_or(DEFAULT_SEED, |s| *s.get_ref()),
+        design: raw
+            .design
+            .as_ref()
+            .map(|d| *d.get_ref())
+            .unwrap_or_default(),
+        half_width,
+        max_samples: max,
     })
 }
 

@@ -43,6 +43,30 @@ impl Source {
         }
     }
 
+    /// The text of a span, for messages.
+    pub fn text(&self, span: Range<usize>) -> Option<&str> {
+        self.text.get(span).map(str::trim)
+    }
+
+    /// The span of the `[table]` or `[[table]]` header (or `table.` dotted
+    /// header) that opens `table`, for messages about a whole section.
+    pub fn header(&self, table: &str) -> Option<Range<usize>> {
+        let mut offset = 0;
+        for line in self.text.split_inclusive('\n') {
+            let t = line.trim_start();
+            let name = t.trim_start_matches('[').trim_start();
+            if t.starts_with('[')
+                && name.starts_with(table)
+                && name[table.len()..].starts_with([']', '.', ' '])
+            {
+                let start = offset + (line.len() - t.len());
+                return Some(start..start + t.trim_end().len());
+            }
+            offset += line.len();
+        }
+        None
+    }
+
     pub fn invalid(
         &self,
         span: Option<Range<usize>>,

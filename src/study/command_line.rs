@@ -1,0 +1,250 @@
+//! Command-line values: `--samples`, `--seed`, `--design`, `--backend` and
+//! `--threads` of `run`, checked against the study they override as its own
+//! keys are (so that a refusal names the flag, not the key), and `--freq`.
+
+use super::grid;
+use super::raw::{BackendName, DesignName, StudyKind};
+use super::settings::{Samples, Sampling};
+use super::validate::{self, Blame, Origin, Setting};
+use super::Study;
+use crate::error::{Error, Result};
+use crate::units::{self, Kind};
+
+pub const LOCATION: &str = "command line";
+
+fn refuse(flag: &str, value: &str, reason: impl Into<String>) -> Error {
+    Error::invalid(LOCATION, flag, value, reason)
+}
+
+/// `--samples`: a whole number (1e6 allowed) or "auto", which stops where the
+/// study's `half_width` and `max_samples` say.
+pub fn samples(text: &str, sampling: &Sampling) -> Result<Samples> {
+    if text == "auto" {
+        return Ok(Samples::Auto {
+            half_width: sampling.half_width,
+            max: sampling.max_samples,
+        });
+    }
+    let n: f64 = text.trim().parse().map_err(|_| {
+        refuse(
+            "--samples",
+            text,
+            "give a whole number such as 1000000 or 1e6, or \"auto\"",
+        )
+    })?;
+    if !(n >= 1.0 && n.fract() == 0.0 && n < 1.8e19) {
+        return Err(refuse(
+            "--samples",
+            text,
+            "must be a whole number of at least 1",
+        ));
+    }
+    Ok(Samples::Fixed(n as u64))
+}
+
+pub fn design(text: &str) -> Result<DesignName> {
+    match text {
+        "mc" => Ok(DesignName::Mc),
+        "lhs" => Ok(DesignName::Lhs),
+        "sobol" => Ok(DesignName::Sobol),
+        _ => Err(refuse("--design", text, "must be mc, lhs or sobol")),
+    }
+}
+
+pub fn backend(text: &str) -> Result<BackendName> {
+    match text {
+        "auto" => Ok(BackendName::Auto),
+        "gpu" => Ok(BackendName::Gpu),
+        "cpu" => Ok(BackendName::Cpu),
+        _ => Err(refuse("--backend", text, "must be auto, gpu or cpu")),
+    }
+}
+
+/// The most CPU threads: more than a few per core only slows the evaluation
+/// (2000 threads take 35× longer), and 100 000 never start. At least 64, so
+/// that a thread count chosen on one machine still runs on a smaller one.
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (4 * cores).clamp(64, 1024)
+}
+
+/// `--threads`: 1 to [`max_threads`].
+pub fn threads(n: usize) -> Result<usize> {
+    let limit = max_threads();
+    if n == 0 || n > limit {
+        return Err(refuse(
+            "--threads",
+            &n.to_string(),
+            format!(
+                "must be between 1 and {limit} (4 per available core, at least 64, at most 1024)"
+            ),
+        ));
+    }
+    Ok(n)
+}
+
+/// The overrides `run` takes, as typed.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunFlags<'a> {
+    pub samples: Option<&'a str>,
+    pub seed: Option<u64>,
+    pub design: Option<&'a str>,
+    pub backend: Option<&'a str>,
+    pub threads: Option<usize>,
+}
+
+/// A study with the overrides applied, and the CPU threads asked for.
+#[derive(Debug, Clone)]
+pub struct Applied {
+    pub study: Study,
+    pub threads: Option<usize>,
+}
+
+impl RunFlags<'_> {
+    /// The study with these overrides, refused where the study's kind does not
+    /// sample or where the overridden sampling fails the study's own checks.
+    pub fn apply(&self, study: &Study) -> Result<Applied> {
+        let seed = self.seed.map(|s| s.to_string());
+        let thread_count = self.threads.map(|t| t.to_string());
+        let given = [
+            ("--samples", self.samples),
+            ("--seed", seed.as_deref()),
+            ("--design", self.design),
+            ("--backend", self.backend),
+            ("--threads", thread_count.as_deref()),
+        ];
+        if !matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
+            if let Some((flag, Some(value))) = given.iter().find(|(_, v)| v.is_some()) {
+                return Err(refuse(
+                    flag,
+                    value,
+                    format!(
+                        "the study is of kind {}; {flag} applies to monte_carlo and allocate studies",
+                        study.kind.name()
+                    ),
+                ));
+            }
+        }
+        let mut out = study.clone();
+        if let Some(text) = self.samples {
+            out.sampling.samples = samples(text, &study.sampling)?;
+        }
+        if let Some(seed) = self.seed {
+            out.sampling.seed = seed;
+        }
+        if let Some(text) = self.design {
+            out.sampling.design = design(text)?;
+        }
+        if let Some(text) = self.backend {
+            out.backend = backend(text)?;
+        }
+        let flag = |setting: Setting| -> Option<Origin> {
+            let (flag, value) = match setting {
+                Setting::Samples => ("--samples", self.samples?),
+                Setting::Design => ("--design", self.design?),
+                _ => return None,
+            };
+            Some(Origin {
+                location: LOCATION.into(),
+                key: flag.into(),
+                value: value.into(),
+            })
+        };
+        let file = |setting: Setting| Origin {
+            location: study.source.clone(),
+            key: setting.key().into(),
+            value: setting.value(&out.sampling, &out.allocation, &out.sensitivity),
+        };
+        validate::sampling(
+            out.kind,
+            &out.sampling,
+            out.defects.random().len(),
+            &out.allocation,
+            &out.sensitivity,
+            &Blame {
+                origin: &flag,
+                fallback: &file,
+            },
+        )?;
+        if let Some(n) = self.threads {
+            threads(n)?;
+            if out.backend == BackendName::Gpu {
+                return Err(refuse(
+                    "--threads",
+                    &n.to_string(),
+                    "sets the CPU backend's threads, and this run uses the gpu backend",
+                ));
+            }
+        }
+        Ok(Applied {
+            study: out,
+            threads: self.threads,
+        })
+    }
+}
+
+/// `--freq`: START:STOP:POINTS with an optional fourth field lin or log (Hz, or
+/// with units), or a comma-separated list.
+pub fn freq(text: &str) -> Result<Vec<f64>> {
+    let bad = |reason: &str| refuse("--freq", text, reason);
+    let hz = |s: &str| -> Result<f64> {
+        let s = s.trim();
+        let v = match s.parse::<f64>() {
+            Ok(v) => v,
+            Err(_) => {
+                units::parse(s, Kind::Frequency)
+                    .map_err(|e| refuse("--freq", text, e.to_string()))?
+                    .si
+            }
+        };
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(bad(
+                "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
+            ))
+        }
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    match parts.len() {
+        1 => {}
+        3 | 4 => {
+            let (start, stop) = (hz(parts[0])?, hz(parts[1])?);
+            let points: u64 = parts[2]
+                .trim()
+                .parse()
+                .map_err(|_| bad("POINTS must be a whole number"))?;
+            if points == 0 || points > grid::MAX_POINTS || stop < start {
+                return Err(bad(&format!(
+                    "use START:STOP:POINTS with 0 < START ≤ STOP and 1 ≤ POINTS ≤ {}",
+                    grid::MAX_POINTS
+                )));
+            }
+            if (points == 1) != (stop == start) {
+                return Err(bad(
+                    "one point needs START = STOP, and START = STOP gives one point",
+                ));
+            }
+            let log = match parts.get(3).map(|s| s.trim()) {
+                None | Some("lin") | Some("linear") => false,
+                Some("log") => true,
+                Some(_) => return Err(bad("the fourth field is the spacing: lin or log")),
+            };
+            let points = points as usize;
+            return Ok(if log {
+                grid::logarithmic(start, stop, points)
+            } else {
+                grid::linear(start, stop, points)
+            });
+        }
+        _ => {
+            return Err(bad(
+                "use START:STOP:POINTS[:lin|log] or a comma-separated list",
+            ))
+        }
+    }
+    let mut list = text.split(',').map(hz).collect::<Result<Vec<f64>>>()?;
+    list.sort_by(f64::total_cmp);
+    list.dedup();
+    Ok(list)
+}

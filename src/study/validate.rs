@@ -1,0 +1,269 @@
+//! The checks that weigh several settings against each other: the sampling
+//! design against every count it must index, and which sections a study's kind
+//! uses. A study file runs them when it is read (so `check` refuses what `run`
+//! would) and `run` runs them again on its command-line overrides.
+
+use super::raw::{DesignName, RawStudy, StudyKind};
+use super::settings::{AllocationSettings, Samples, Sampling, SensitivitySettings};
+use super::source::Source;
+use crate::error::{Error, Result};
+use crate::sampling::{lhs, sobol};
+
+/// A setting the checks may blame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Setting {
+    Samples,
+    Design,
+    MaxSamples,
+    AllocationSamples,
+    VerifySamples,
+    SensitivitySamples,
+}
+
+impl Setting {
+    /// Its key in a study file.
+    pub fn key(self) -> &'static str {
+        match self {
+            Setting::Samples => "study.samples",
+            Setting::Design => "study.design",
+            Setting::MaxSamples => "study.max_samples",
+            Setting::AllocationSamples => "allocation.samples",
+            Setting::VerifySamples => "allocation.verify_samples",
+            Setting::SensitivitySamples => "sensitivity.samples",
+        }
+    }
+
+    /// Its value, as a study file writes it.
+    pub fn value(
+        self,
+        s: &Sampling,
+        allocation: &AllocationSettings,
+        sensitivity: &SensitivitySettings,
+    ) -> String {
+        match self {
+            Setting::Samples => match s.samples {
+                Samples::Fixed(n) => n.to_string(),
+                Samples::Auto { .. } => "\"auto\"".into(),
+            },
+            Setting::Design => format!("\"{}\"", design_name(s.design)),
+            Setting::MaxSamples => s.max_samples.to_string(),
+            Setting::AllocationSamples => allocation.samples.to_string(),
+            Setting::VerifySamples => allocation.verify_samples.to_string(),
+            Setting::SensitivitySamples => sensitivity.samples.to_string(),
+        }
+    }
+}
+
+pub fn design_name(d: DesignName) -> &'static str {
+    match d {
+        DesignName::Mc => "mc",
+        DesignName::Lhs => "lhs",
+        DesignName::Sobol => "sobol",
+    }
+}
+
+/// Where a setting was written: `study.samples` at its line, `--samples` on the
+/// command line.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Origin {
+    pub location: String,
+    pub key: String,
+    pub value: String,
+}
+
+impl Origin {
+    pub fn refuse(&self, reason: impl Into<String>) -> Error {
+        Error::invalid(&self.location, &self.key, &self.value, reason)
+    }
+}
+
+/// Names the setting at fault: `origin` answers for the settings the user gave
+/// (None for defaults); a check blames the first of its settings that was given.
+pub struct Blame<'a> {
+    pub origin: &'a dyn Fn(Setting) -> Option<Origin>,
+    /// For a check none of whose settings was given (only defaults can meet it).
+    pub fallback: &'a dyn Fn(Setting) -> Origin,
+}
+
+impl Blame<'_> {
+    fn pick(&self, settings: &[Setting]) -> Origin {
+        settings
+            .iter()
+            .find_map(|&s| (self.origin)(s))
+            .unwrap_or_else(|| (self.fallback)(settings[0]))
+    }
+}
+
+/// The most samples a design indexes, and its name in messages.
+pub fn design_limit(design: DesignName) -> Option<(u64, &'static str)> {
+    match design {
+        DesignName::Mc => None,
+        DesignName::Lhs => Some((
+            lhs::MAX_SAMPLES,
+            "the Latin hypercube (lhs) indexes at most 2^31",
+        )),
+        DesignName::Sobol => Some((sobol::MAX_SAMPLES, "the Sobol' design indexes at most 2^32")),
+    }
+}
+
+/// The sampling of a Monte Carlo or allocation study, against its design.
+pub fn sampling(
+    kind: StudyKind,
+    s: &Sampling,
+    random: usize,
+    allocation: &AllocationSettings,
+    sensitivity: &SensitivitySettings,
+    blame: &Blame,
+) -> Result<()> {
+    use Setting::{AllocationSamples, Design, MaxSamples, SensitivitySamples, VerifySamples};
+    let samples_key = Setting::Samples;
+    if !matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
+        return Ok(());
+    }
+    if matches!(s.samples, Samples::Auto { .. }) && s.design == DesignName::Lhs {
+        return Err(blame.pick(&[samples_key, Design]).refuse(
+            "a Latin hypercube needs its N in advance: give a number of samples, \
+             or use the mc or sobol design with \"auto\"",
+        ));
+    }
+    if let Some((limit, says)) = design_limit(s.design) {
+        let over = |n: u64, settings: &[Setting]| -> Result<()> {
+            if n > limit {
+                Err(blame.pick(settings).refuse(format!(
+                    "{n} samples: {says} = {limit} samples; the mc design has no limit"
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        match s.samples {
+            Samples::Fixed(n) => over(n, &[samples_key, Design])?,
+            Samples::Auto { max, .. } => over(max, &[MaxSamples, Design, samples_key])?,
+        }
+        if kind == StudyKind::Allocate {
+            over(allocation.samples, &[AllocationSamples, Design])?;
+            over(allocation.verify_samples, &[VerifySamples, Design])?;
+            over(sensitivity.samples, &[SensitivitySamples, Design])?;
+        }
+    }
+    // The sensitivity indices draw two dimensions per factor (matrices A and B).
+    let dimensions = if kind == StudyKind::Allocate {
+        2 * random
+    } else {
+        random
+    };
+    if s.design == DesignName::Sobol && dimensions > sobol::DIMENSIONS {
+        return Err(blame.pick(&[Design]).refuse(format!(
+            "{dimensions} random dimensions; the Sobol' tables hold {}",
+            sobol::DIMENSIONS
+        )));
+    }
+    Ok(())
+}
+
+/// Refuse the sections and `[study]` keys a study of its kind would ignore.
+pub fn sections(raw: &RawStudy, source: &Source) -> Result<()> {
+    let kind = raw.study.kind;
+    let h = &raw.study;
+    let keys: [(&str, bool, Option<std::ops::Range<usize>>); 12] = [
+        ("spec", raw.spec.is_some(), source.header("spec")),
+        (
+            "allocation",
+            raw.allocation.is_some(),
+            source.header("allocation"),
+        ),
+        (
+            "sensitivity",
+            raw.sensitivity.is_some(),
+            source.header("sensitivity"),
+        ),
+        ("sweep", raw.sweep.is_some(), source.header("sweep")),
+        ("plot", raw.plot.is_some(), source.header("plot")),
+        (
+            "outputs.samples",
+            raw.outputs.as_ref().is_some_and(|o| o.samples.is_some()),
+            raw.outputs
+                .as_ref()
+                .and_then(|o| o.samples.as_ref())
+                .map(|s| s.span()),
+        ),
+        (
+            "study.samples",
+            h.samples.is_some(),
+            h.samples.as_ref().map(|s| s.span()),
+        ),
+        (
+            "study.seed",
+            h.seed.is_some(),
+            h.seed.as_ref().map(|s| s.span()),
+        ),
+        (
+            "study.design",
+            h.design.is_some(),
+            h.design.as_ref().map(|s| s.span()),
+        ),
+        (
+            "study.backend",
+            h.backend.is_some(),
+            h.backend.as_ref().map(|s| s.span()),
+        ),
+        (
+            "study.half_width",
+            h.half_width.is_some(),
+            h.half_width.as_ref().map(|s| s.span()),
+        ),
+        (
+            "study.max_samples",
+            h.max_samples.is_some(),
+            h.max_samples.as_ref().map(|s| s.span()),
+        ),
+    ];
+    for (key, present, span) in keys {
+        if !present {
+            continue;
+        }
+        if let Err(reason) = section_applies(key, kind) {
+            let value = span
+                .clone()
+                .and_then(|s| source.text(s))
+                .unwrap_or("(given)")
+                .to_string();
+            return Err(source.invalid(span, key, value, reason));
+        }
+    }
+    Ok(())
+}
+
+/// Why a section does not apply to a study of `kind`, if it does not.
+pub fn section_applies(section: &str, kind: StudyKind) -> Result<(), String> {
+    let (applies, to) = match section {
+        "spec" => (
+            matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate),
+            "monte_carlo and allocate studies",
+        ),
+        "allocation" | "sensitivity" => (kind == StudyKind::Allocate, "allocate studies"),
+        "sweep" | "plot" => (kind == StudyKind::Sweep, "sweep studies"),
+        "outputs.samples" => (
+            kind == StudyKind::MonteCarlo,
+            "monte_carlo studies (their samples.parquet)",
+        ),
+        _ => (
+            matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate),
+            "monte_carlo and allocate studies",
+        ),
+    };
+    // Sections as their headers are written, keys as they are.
+    let name = match section {
+        "sweep" | "plot" => format!("[[{section}]]"),
+        s if !s.contains('.') => format!("[{s}]"),
+        s => s.to_string(),
+    };
+    if applies {
+        Ok(())
+    } else {
+        Err(format!(
+            "the study is of kind {}; {name} applies to {to}",
+            kind.name()
+        ))
+    }
+}
