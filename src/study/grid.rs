@@ -87,6 +87,14 @@ pub fn grid(raw: Option<&RawGrid>, source: &Source) -> Result<Vec<f64>> {
                     "one point needs start = stop",
                 ));
             }
+            if n > 1 && stop == start {
+                return Err(source.invalid(
+                    Some(p.span()),
+                    "grid.points",
+                    n,
+                    "start = stop gives one frequency; use points = 1 or a stop above start",
+                ));
+            }
             n as usize
         }
         None => {

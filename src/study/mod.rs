@@ -87,7 +87,14 @@ impl Study {
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
-        let plots = sweep::plots(raw.plot.as_deref().unwrap_or(&[]), &sweeps, source)?;
+        let mut warnings = Vec::new();
+        let plots = sweep::plots(
+            raw.plot.as_deref().unwrap_or(&[]),
+            &sweeps,
+            &grid,
+            source,
+            &mut warnings,
+        )?;
         let allocation = settings::allocation(raw.allocation.as_ref(), &defects, source)?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
@@ -98,7 +105,6 @@ impl Study {
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
             ));
         }
-        let mut warnings = Vec::new();
         let kind = raw.study.kind;
         let random: Vec<&str> = defects.random().iter().map(|d| d.factor.key()).collect();
         match kind {

@@ -431,11 +431,11 @@ pub struct RawPlot {
     pub quantity: PlotQuantity,
     pub cases: Option<Vec<Spanned<String>>>,
     /// Frequencies at which each line's value is printed on the chart.
-    pub mark_hz: Option<Vec<f64>>,
+    pub mark_hz: Option<Spanned<Vec<f64>>>,
     /// Print each line's maximum and where it occurs.
     pub mark_max: Option<bool>,
     /// Logarithmic value axis.
-    pub log_y: Option<bool>,
+    pub log_y: Option<Spanned<bool>>,
 }
 
 #[derive(Debug, Deserialize, Default)]

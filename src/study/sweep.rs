@@ -119,7 +119,13 @@ pub struct PlotSpec {
     pub log_y: bool,
 }
 
-pub fn plots(raw: &[RawPlot], cases: &[SweepCase], source: &Source) -> Result<Vec<PlotSpec>> {
+pub fn plots(
+    raw: &[RawPlot],
+    cases: &[SweepCase],
+    grid: &[f64],
+    source: &Source,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<PlotSpec>> {
     let mut out = Vec::new();
     for (i, p) in raw.iter().enumerate() {
         let key = format!("plot[{i}]");
@@ -169,14 +175,31 @@ pub fn plots(raw: &[RawPlot], cases: &[SweepCase], source: &Source) -> Result<Ve
                 "two plots write the same file",
             ));
         }
+        let log_y = p.log_y.as_ref().is_some_and(|l| *l.get_ref());
+        if log_y && signed(p.quantity) {
+            let l = p.log_y.as_ref().map(|l| l.span());
+            return Err(source.invalid(
+                l,
+                &format!("{key}.log_y"),
+                true,
+                format!(
+                    "{} takes negative values, which a logarithmic axis cannot show",
+                    quantity_name(p.quantity)
+                ),
+            ));
+        }
+        let mark_hz = match &p.mark_hz {
+            Some(marks) => marks_on_grid(marks, grid, &key, source, warnings)?,
+            None => Vec::new(),
+        };
         out.push(PlotSpec {
             file: file.clone(),
             title: p.title.clone().unwrap_or_else(|| default_title(p.quantity)),
             quantity: p.quantity,
             cases: names,
-            mark_hz: p.mark_hz.clone().unwrap_or_default(),
+            mark_hz,
             mark_max: p.mark_max.unwrap_or(false),
-            log_y: p.log_y.unwrap_or(false),
+            log_y,
         });
     }
     if raw.is_empty() {
@@ -191,6 +214,64 @@ pub fn plots(raw: &[RawPlot], cases: &[SweepCase], source: &Source) -> Result<Ve
                 log_y: false,
             });
         }
+    }
+    Ok(out)
+}
+
+/// Quantities with negative values: the magnitude and phase errors, and the
+/// real and imaginary parts of W_y0 that a dynamic-error plot draws.
+fn signed(q: PlotQuantity) -> bool {
+    matches!(
+        q,
+        PlotQuantity::ErrMagnitude | PlotQuantity::ErrPhaseDeg | PlotQuantity::DynamicError
+    )
+}
+
+fn quantity_name(q: PlotQuantity) -> &'static str {
+    match q {
+        PlotQuantity::TransferRatio => "transfer_ratio",
+        PlotQuantity::DynamicError => "dynamic_error (its Re and Im panel)",
+        PlotQuantity::ErrComplex => "err_complex",
+        PlotQuantity::ErrMagnitude => "err_magnitude",
+        PlotQuantity::ErrPhaseDeg => "err_phase_deg",
+        PlotQuantity::DriftDegH => "drift_deg_h",
+    }
+}
+
+/// Each mark as the grid frequency it is drawn at: refused off the grid's
+/// range, moved to the nearest grid point (with a warning) between points.
+fn marks_on_grid(
+    marks: &toml::Spanned<Vec<f64>>,
+    grid: &[f64],
+    key: &str,
+    source: &Source,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f64>> {
+    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
+    let mut out = Vec::new();
+    for (j, &mark) in marks.get_ref().iter().enumerate() {
+        let k = format!("{key}.mark_hz[{j}]");
+        if !(mark >= lo && mark <= hi) {
+            return Err(source.invalid(
+                Some(marks.span()),
+                &k,
+                mark,
+                format!("must be a frequency within the grid, {lo} to {hi} Hz"),
+            ));
+        }
+        let nearest = grid
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - mark).abs().total_cmp(&(b - mark).abs()))
+            .unwrap_or(mark);
+        // Grid points are computed (start + i·step), so "on the grid" allows rounding.
+        if (nearest - mark).abs() > 1e-9 * mark {
+            warnings.push(format!(
+                "{}: `{k}` = {mark} Hz lies between grid points; the mark is drawn at the nearest, {nearest} Hz",
+                source.at(Some(marks.span()))
+            ));
+        }
+        out.push(nearest);
     }
     Ok(out)
 }
