@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use gyrotol::analysis::monte_carlo::McResult;
+use gyrotol::analysis::monte_carlo::{AutoOutcome, McResult};
 use gyrotol::analysis::point::{self, PointRow};
 use gyrotol::model::factors::Factor;
 use gyrotol::output::monte_carlo::Summary;
@@ -248,6 +248,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         }
         RunReport::Allocate { dir, files, report } => {
             println!("{}", allocation_report(&report));
+            warn_auto(report.summary.baseline_auto.as_ref());
             println!("wrote {} in {}", files.join(", "), dir.display());
         }
         RunReport::MonteCarlo {
@@ -257,6 +258,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
             summary,
         } => {
             println!("{}", monte_carlo_report(&study, &result, &summary));
+            warn_auto(summary.auto.as_ref());
             println!("wrote {} in {}", files.join(", "), dir.display());
         }
     }
@@ -303,9 +305,11 @@ fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
         s.adapter
     );
     out += &format!(
-        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n\n",
+        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n",
         s.baseline.yield_, s.baseline.yield_lo, s.baseline.yield_hi, s.baseline_samples
     );
+    out += &auto_line(s.baseline_auto.as_ref());
+    out += "\n";
     let show = |v: f64, scale: f64| -> String {
         if v.is_infinite() {
             "no limit".into()
@@ -408,6 +412,31 @@ fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
     out
 }
 
+/// How a `samples = "auto"` run ended, one line; empty for a fixed count.
+fn auto_line(auto: Option<&AutoOutcome>) -> String {
+    match auto {
+        None => String::new(),
+        Some(a) if a.reached => format!(
+            "  auto: 95 % half-width {:.2e} ≤ target {:.2e} after {} samples\n",
+            a.achieved_half_width, a.target_half_width, a.samples
+        ),
+        Some(a) => format!(
+            "  auto: TARGET NOT REACHED: 95 % half-width {:.2e} > target {:.2e} after {} samples, the study's max_samples ({})\n",
+            a.achieved_half_width, a.target_half_width, a.samples, a.max_samples
+        ),
+    }
+}
+
+/// The stderr warning of an automatic run that stopped at max_samples.
+fn warn_auto(auto: Option<&AutoOutcome>) {
+    if let Some(a) = auto.filter(|a| !a.reached) {
+        eprintln!(
+            "warning: samples = \"auto\" stopped at max_samples = {} with the headline yield's 95 % half-width {:.2e}, above its target {:.2e}",
+            a.max_samples, a.achieved_half_width, a.target_half_width
+        );
+    }
+}
+
 fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     let b = &s.band_worst;
     let unit = if s.metric_unit == "1" {
@@ -440,9 +469,11 @@ fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         if s.pass { "PASS" } else { "FAIL" }
     );
     out += &format!(
-        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n\n",
+        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n",
         b.p50, b.p95, b.p99, b.p99_73, b.max
     );
+    out += &auto_line(s.auto.as_ref());
+    out += "\n";
     let mut order: Vec<usize> = (0..r.plan.freqs.len())
         .filter(|&i| r.plan.in_band[i])
         .collect();

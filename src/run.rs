@@ -163,6 +163,7 @@ fn allocate(
         probability: study.spec.probability,
         baseline: BandWorst::of(&baseline.acc.band_worst),
         baseline_samples: baseline.samples,
+        baseline_auto: baseline.auto,
         sensitivity_base_samples: sensitivity.base_samples,
         linearized: tolerance::compare(&plan, &lin, &baseline, study.spec.probability),
         allocation,

@@ -27,6 +27,20 @@ pub struct McResult {
     pub design: DesignName,
     pub elapsed_s: f64,
     pub backend: BackendInfo,
+    /// How a `samples = "auto"` run ended; None for a fixed count.
+    pub auto: Option<AutoOutcome>,
+}
+
+/// Whether an automatic run reached its target before `max_samples`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AutoOutcome {
+    /// The headline yield's 95 % half-width asked for.
+    pub target_half_width: f64,
+    /// The half-width the samples drawn give.
+    pub achieved_half_width: f64,
+    pub reached: bool,
+    pub samples: u64,
+    pub max_samples: u64,
 }
 
 impl McResult {
@@ -83,10 +97,10 @@ pub fn run(
         quiet,
     );
     let started = Instant::now();
-    let done = match samples {
+    let (done, auto) = match samples {
         Samples::Fixed(n) => {
             backend.evaluate(&plan, 0..n, &mut acc, &|k| progress.advance(k))?;
-            n
+            (n, None)
         }
         Samples::Auto { half_width, max } => {
             let mut done = 0;
@@ -95,12 +109,21 @@ pub fn run(
                 backend.evaluate(&plan, done..target, &mut acc, &|k| progress.advance(k))?;
                 done = target;
                 let (_, lo, hi) = acc.band_worst.yield_interval();
-                if 0.5 * (hi - lo) <= half_width || done >= max {
-                    break;
+                let achieved = 0.5 * (hi - lo);
+                if achieved <= half_width || done >= max {
+                    break (
+                        done,
+                        Some(AutoOutcome {
+                            target_half_width: half_width,
+                            achieved_half_width: achieved,
+                            reached: achieved <= half_width,
+                            samples: done,
+                            max_samples: max,
+                        }),
+                    );
                 }
                 target = (2 * done).min(max);
             }
-            done
         }
     };
     progress.finish();
@@ -112,5 +135,6 @@ pub fn run(
         seed,
         design,
         elapsed_s: started.elapsed().as_secs_f64().max(1e-9),
+        auto,
     })
 }

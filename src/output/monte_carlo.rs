@@ -3,7 +3,7 @@
 
 use super::files::write_atomically;
 use super::table::{Column, Table};
-use crate::analysis::monte_carlo::McResult;
+use crate::analysis::monte_carlo::{AutoOutcome, McResult};
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::Plan;
 use crate::engine::{BackendInfo, TILE};
@@ -131,6 +131,10 @@ pub struct Summary {
     pub band_worst: BandWorst,
     /// The spec is met: the headline yield's 95 % lower bound reaches the probability.
     pub pass: bool,
+    /// With `samples = "auto"`: the target half-width, the one achieved, whether
+    /// it was reached, and the samples drawn against `max_samples`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub auto: Option<AutoOutcome>,
     pub gyrotol_version: String,
 }
 
@@ -154,6 +158,7 @@ impl Summary {
             probability: study.spec.probability,
             pass: band_worst.yield_lo >= study.spec.probability,
             band_worst,
+            auto: r.auto,
             gyrotol_version: env!("CARGO_PKG_VERSION").into(),
         }
     }

@@ -32,6 +32,9 @@ pub struct AllocationSummary {
     /// The Monte Carlo run at the study's tolerances.
     pub baseline: BandWorst,
     pub baseline_samples: u64,
+    /// With `samples = "auto"`: how the baseline run ended (see the Monte Carlo summary).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline_auto: Option<crate::analysis::monte_carlo::AutoOutcome>,
     pub sensitivity_base_samples: u64,
     pub linearized: LinearizedComparison,
     pub allocation: Allocation,
