@@ -1,6 +1,5 @@
 //! Helpers shared by the integration tests.
 
-
 use gyrotol::model::bench::Bench;
 use gyrotol::model::factors::Factors;
 use gyrotol::model::gyro::Gyro;

@@ -3,18 +3,19 @@
 
 #![allow(dead_code)]
 
-mod common;
 mod allocation;
 mod cli_bad_input;
 mod cli_devices;
 mod cli_monte_carlo;
 mod cli_point_sweep;
+mod common;
 mod determinism;
 mod golden;
 mod gpu_layout;
 mod gpu_parity;
 mod identities;
 mod independent_model;
+mod input_handling;
 mod paper_approximations;
 mod plan_consistency;
 mod sampling_reference;
