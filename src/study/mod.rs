@@ -83,11 +83,11 @@ impl Study {
         let bench = bench::bench(&raw_bench, source)?;
         let grid = grid::grid(raw.grid.as_ref(), source)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
-        let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
+        let mut warnings = Vec::new();
+        let spec = settings::spec(raw.spec.as_ref(), &grid, source, &mut warnings)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
-        let mut warnings = Vec::new();
         let plots = sweep::plots(
             raw.plot.as_deref().unwrap_or(&[]),
             &sweeps,

@@ -22,7 +22,12 @@ pub struct Spec {
     pub probability: f64,
 }
 
-pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec> {
+pub fn spec(
+    raw: Option<&RawSpec>,
+    grid: &[f64],
+    source: &Source,
+    warnings: &mut Vec<String>,
+) -> Result<Spec> {
     let whole = (grid[0], grid[grid.len() - 1]);
     let Some(raw) = raw else {
         return Ok(Spec {
@@ -87,6 +92,22 @@ pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec
                         "holds no grid frequency (the grid spans {} to {} Hz)",
                         whole.0, whole.1
                     ),
+                ));
+            }
+            if lo < whole.0 || hi > whole.1 {
+                let inside: Vec<f64> = grid
+                    .iter()
+                    .copied()
+                    .filter(|&f| f >= lo && f <= hi)
+                    .collect();
+                warnings.push(format!(
+                    "{}: `spec.band` = [{lo} Hz, {hi} Hz] reaches beyond the grid ({} to {} Hz);                      the headline covers the grid's {} frequencies from {} to {} Hz",
+                    source.at(Some(band.span())),
+                    whole.0,
+                    whole.1,
+                    inside.len(),
+                    inside[0],
+                    inside[inside.len() - 1]
                 ));
             }
             (lo, hi)

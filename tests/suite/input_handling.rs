@@ -655,3 +655,31 @@ fn unbounded_or_unreadable_study_paths_are_refused() {
     refused(&["run", dir.to_str().unwrap()], &["is a directory"]);
     refused(&["point", dir.to_str().unwrap()], &["is a directory"]);
 }
+
+#[test]
+fn a_spec_band_beyond_the_grid_says_what_the_headline_covers() {
+    let dir = scratch("band-beyond");
+    let body = format!(
+        "{MC}{PHI}[spec]\nmax_error = \"5 %\"\nband = [\"10 Hz\", \"200 Hz\"]\nprobability = 0.9\n"
+    );
+    let f = write(&dir, "b.toml", &body);
+    let o = gyrotol(&["check", &f]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    // The default grid: 1 to 100 Hz in 1 Hz steps, so 10..=100 Hz is 91 points.
+    assert!(
+        o.stderr.contains("warning")
+            && o.stderr
+                .contains(&format!("{f}:{}", position(&body, "[\"10 Hz\"")))
+            && o.stderr.contains("`spec.band`")
+            && o.stderr.contains("91 frequencies from 10 to 100 Hz"),
+        "{}",
+        o.stderr
+    );
+    // A band with no grid frequency is refused.
+    let f = write(
+        &dir,
+        "none.toml",
+        &format!("{MC}{PHI}[spec]\nmax_error = \"5 %\"\nband = [\"150 Hz\", \"200 Hz\"]\nprobability = 0.9\n"),
+    );
+    refused(&["check", &f], &["spec.band", "holds no grid frequency"]);
+}
