@@ -208,6 +208,15 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         backend: None,
     };
     let report = gyrotol::run::run(&study, &options)?;
+    // `--backend auto` may pick a GPU, which has no use for --threads.
+    let ran_on = match &report {
+        RunReport::MonteCarlo { summary, .. } => summary.backend.as_str(),
+        RunReport::Allocate { report, .. } => report.summary.backend.as_str(),
+        _ => "cpu",
+    };
+    if options.threads.is_some() && ran_on == "gpu" {
+        eprintln!("warning: --threads sets CPU threads; the run used the gpu backend, which does not use them");
+    }
     match report {
         RunReport::Point { dir, files, rows } => {
             println!("{}", point_table(&rows, 12));
