@@ -115,13 +115,12 @@ pub fn sampling(
     sensitivity: &SensitivitySettings,
     blame: &Blame,
 ) -> Result<()> {
-    use Setting::{AllocationSamples, Design, MaxSamples, SensitivitySamples, VerifySamples};
-    let samples_key = Setting::Samples;
+    use Setting as S;
     if !matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
         return Ok(());
     }
     if matches!(s.samples, Samples::Auto { .. }) && s.design == DesignName::Lhs {
-        return Err(blame.pick(&[samples_key, Design]).refuse(
+        return Err(blame.pick(&[S::Samples, S::Design]).refuse(
             "a Latin hypercube needs its N in advance: give a number of samples, \
              or use the mc or sobol design with \"auto\"",
         ));
@@ -137,13 +136,13 @@ pub fn sampling(
             }
         };
         match s.samples {
-            Samples::Fixed(n) => over(n, &[samples_key, Design])?,
-            Samples::Auto { max, .. } => over(max, &[MaxSamples, Design, samples_key])?,
+            Samples::Fixed(n) => over(n, &[S::Samples, S::Design])?,
+            Samples::Auto { max, .. } => over(max, &[S::MaxSamples, S::Design, S::Samples])?,
         }
         if kind == StudyKind::Allocate {
-            over(allocation.samples, &[AllocationSamples, Design])?;
-            over(allocation.verify_samples, &[VerifySamples, Design])?;
-            over(sensitivity.samples, &[SensitivitySamples, Design])?;
+            over(allocation.samples, &[S::AllocationSamples, S::Design])?;
+            over(allocation.verify_samples, &[S::VerifySamples, S::Design])?;
+            over(sensitivity.samples, &[S::SensitivitySamples, S::Design])?;
         }
     }
     // The sensitivity indices draw two dimensions per factor (matrices A and B).
@@ -153,7 +152,7 @@ pub fn sampling(
         random
     };
     if s.design == DesignName::Sobol && dimensions > sobol::DIMENSIONS {
-        return Err(blame.pick(&[Design]).refuse(format!(
+        return Err(blame.pick(&[S::Design]).refuse(format!(
             "{dimensions} random dimensions; the Sobol' tables hold {}",
             sobol::DIMENSIONS
         )));
