@@ -105,65 +105,19 @@ impl Study {
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
             ));
         }
-        let kind = raw.study.kind;
-        let random: Vec<&str> = defects.random().iter().map(|d| d.factor.key()).collect();
-        match kind {
-            StudyKind::MonteCarlo | StudyKind::Allocate if random.is_empty() => {
-                return Err(Error::invalid(
-                    source.at(source.header("defects")),
-                    "defects",
-                    "(no distribution)",
-                    format!(
-                        "a study of kind {} needs at least one factor with a distribution",
-                        kind.name()
-                    ),
-                ));
-            }
-            StudyKind::Point | StudyKind::Sweep if !random.is_empty() => warnings.push(format!(
-                "{}: {} have distributions; a study of kind {} uses their nominal values",
-                source.name(),
-                random.join(", "),
-                kind.name()
-            )),
-            _ => {}
-        }
-        let h = &raw.study;
-        let spanned = |setting: validate::Setting| match setting {
-            validate::Setting::Samples => h.samples.as_ref().map(|s| s.span()),
-            validate::Setting::Design => h.design.as_ref().map(|s| s.span()),
-            validate::Setting::MaxSamples => h.max_samples.as_ref().map(|s| s.span()),
-            validate::Setting::AllocationSamples => raw
-                .allocation
-                .as_ref()
-                .and_then(|a| a.samples.as_ref())
-                .map(|s| s.span()),
-            validate::Setting::VerifySamples => raw
-                .allocation
-                .as_ref()
-                .and_then(|a| a.verify_samples.as_ref())
-                .map(|s| s.span()),
-            validate::Setting::SensitivitySamples => raw
-                .sensitivity
-                .as_ref()
-                .and_then(|a| a.samples.as_ref())
-                .map(|s| s.span()),
+        let random = validate::random_factors(raw.study.kind, &defects, source, &mut warnings)?;
+        let written = validate::Written {
+            header: &raw.study,
+            allocation: raw.allocation.as_ref(),
+            sensitivity: raw.sensitivity.as_ref(),
         };
-        let origin =
-            |setting: validate::Setting, span: Option<std::ops::Range<usize>>| validate::Origin {
-                location: source.at(span),
-                key: setting.key().into(),
-                value: setting.value(&sampling, &allocation, &sensitivity),
-            };
-        validate::sampling(
-            kind,
+        validate::file_sampling(
+            &written,
+            source,
             &sampling,
-            random.len(),
+            random,
             &allocation,
             &sensitivity,
-            &validate::Blame {
-                origin: &|s| spanned(s).map(|span| origin(s, Some(span))),
-                fallback: &|s| origin(s, None),
-            },
         )?;
         Ok(Study {
             source: source.name().to_string(),

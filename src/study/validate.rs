@@ -3,7 +3,8 @@
 //! uses. A study file runs them when it is read (so `check` refuses what `run`
 //! would) and `run` runs them again on its command-line overrides.
 
-use super::raw::{DesignName, RawStudy, StudyKind};
+use super::defects::Defects;
+use super::raw::{DesignName, RawAllocation, RawHeader, RawSensitivity, RawStudy, StudyKind};
 use super::settings::{AllocationSettings, Samples, Sampling, SensitivitySettings};
 use super::source::Source;
 use crate::error::{Error, Result};
@@ -158,6 +159,90 @@ pub fn sampling(
         )));
     }
     Ok(())
+}
+
+/// A Monte Carlo or allocate study needs a random factor; a point or sweep
+/// study uses nominal values, which a warning says. Returns how many are random.
+pub fn random_factors(
+    kind: StudyKind,
+    defects: &Defects,
+    source: &Source,
+    warnings: &mut Vec<String>,
+) -> Result<usize> {
+    let random: Vec<&str> = defects.random().iter().map(|d| d.factor.key()).collect();
+    let samples = matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate);
+    if samples && random.is_empty() {
+        return Err(Error::invalid(
+            source.at(source.header("defects")),
+            "defects",
+            "(no distribution)",
+            format!(
+                "a study of kind {} needs at least one factor with a distribution",
+                kind.name()
+            ),
+        ));
+    }
+    if !samples && !random.is_empty() {
+        warnings.push(format!(
+            "{}: {} have distributions; a study of kind {} uses their nominal values",
+            source.name(),
+            random.join(", "),
+            kind.name()
+        ));
+    }
+    Ok(random.len())
+}
+
+/// The sections of a study file that hold sampling counts, for their spans.
+pub struct Written<'a> {
+    pub header: &'a RawHeader,
+    pub allocation: Option<&'a RawAllocation>,
+    pub sensitivity: Option<&'a RawSensitivity>,
+}
+
+/// [`sampling`] on a study file, blaming the keys at their lines.
+pub fn file_sampling(
+    raw: &Written,
+    source: &Source,
+    s: &Sampling,
+    random: usize,
+    allocation: &AllocationSettings,
+    sensitivity: &SensitivitySettings,
+) -> Result<()> {
+    let h = raw.header;
+    let span = |setting: Setting| match setting {
+        Setting::Samples => h.samples.as_ref().map(|s| s.span()),
+        Setting::Design => h.design.as_ref().map(|s| s.span()),
+        Setting::MaxSamples => h.max_samples.as_ref().map(|s| s.span()),
+        Setting::AllocationSamples => raw
+            .allocation
+            .and_then(|a| a.samples.as_ref())
+            .map(|s| s.span()),
+        Setting::VerifySamples => raw
+            .allocation
+            .and_then(|a| a.verify_samples.as_ref())
+            .map(|s| s.span()),
+        Setting::SensitivitySamples => raw
+            .sensitivity
+            .and_then(|a| a.samples.as_ref())
+            .map(|s| s.span()),
+    };
+    let origin = |setting: Setting, span: Option<std::ops::Range<usize>>| Origin {
+        location: source.at(span),
+        key: setting.key().into(),
+        value: setting.value(s, allocation, sensitivity),
+    };
+    sampling(
+        h.kind,
+        s,
+        random,
+        allocation,
+        sensitivity,
+        &Blame {
+            origin: &|setting| span(setting).map(|sp| origin(setting, Some(sp))),
+            fallback: &|setting| origin(setting, None),
+        },
+    )
 }
 
 /// Refuse the sections and `[study]` keys a study of its kind would ignore.
