@@ -1,14 +1,14 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
 use clap::{Args, Parser, Subcommand};
-use gyrotol::analysis::monte_carlo::{McResult, SamplingOverrides};
+use gyrotol::analysis::monte_carlo::{AutoOutcome, McResult};
 use gyrotol::analysis::point::{self, PointRow};
 use gyrotol::model::factors::Factor;
 use gyrotol::output::monte_carlo::Summary;
 use gyrotol::output::report;
 use gyrotol::run::{RunOptions, RunReport};
 use gyrotol::sampling::distributions::Distribution;
-use gyrotol::study::{BackendName, DesignName, Samples};
+use gyrotol::study::command_line::{self, RunFlags};
 use gyrotol::units::{self, Kind};
 use gyrotol::{Error, Study};
 use std::path::{Path, PathBuf};
@@ -110,20 +110,21 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    // allow_hyphen_values: `--samples -1` is a bad value to refuse as such, not an unknown flag.
     /// Samples: a number (1e6 allowed) or "auto"; overrides study.samples.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     samples: Option<String>,
     /// Seed of the draws; overrides study.seed.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Design: mc, lhs or sobol; overrides study.design.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     design: Option<String>,
     /// CPU threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     threads: Option<usize>,
     /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     backend: Option<String>,
 }
 
@@ -133,13 +134,13 @@ struct BenchArgs {
     #[arg(long)]
     study: Option<PathBuf>,
     /// Samples per timed run.
-    #[arg(long, default_value = "1048576")]
+    #[arg(long, default_value = "1048576", allow_hyphen_values = true)]
     samples: String,
     /// CPU threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     threads: Option<usize>,
     /// cpu, gpu or auto.
-    #[arg(long, default_value = "cpu")]
+    #[arg(long, default_value = "cpu", allow_hyphen_values = true)]
     backend: String,
     /// Timed repetitions; the best is reported.
     #[arg(long, default_value_t = 3)]
@@ -170,8 +171,16 @@ fn main() -> ExitCode {
     }
 }
 
+/// Say on stderr what the study asks that gyrotol does differently.
+fn warn(study: &Study) {
+    for w in &study.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
 fn check(path: &Path) -> anyhow::Result<()> {
     let study = Study::load(path)?;
+    warn(&study);
     print!("{}", report::describe(&study));
     println!("ok: {} is valid", path.display());
     Ok(())
@@ -179,20 +188,34 @@ fn check(path: &Path) -> anyhow::Result<()> {
 
 fn run_command(args: RunArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
-    let sampling = SamplingOverrides {
-        samples: args.samples.as_deref().map(parse_samples).transpose()?,
+    let applied = RunFlags {
+        samples: args.samples.as_deref(),
         seed: args.seed,
-        design: args.design.as_deref().map(parse_design).transpose()?,
-    };
+        design: args.design.as_deref(),
+        backend: args.backend.as_deref(),
+        threads: args.threads,
+    }
+    .apply(&study)?;
+    let study = applied.study;
+    warn(&study);
     let options = RunOptions {
         out_dir: args.out,
         force: args.force,
         quiet: args.quiet,
-        sampling,
-        threads: args.threads,
-        backend: args.backend.as_deref().map(parse_backend).transpose()?,
+        sampling: Default::default(),
+        threads: applied.threads,
+        backend: None,
     };
     let report = gyrotol::run::run(&study, &options)?;
+    // `--backend auto` may pick a GPU, which has no use for --threads.
+    let ran_on = match &report {
+        RunReport::MonteCarlo { summary, .. } => summary.backend.as_str(),
+        RunReport::Allocate { report, .. } => report.summary.backend.as_str(),
+        _ => "cpu",
+    };
+    if options.threads.is_some() && ran_on == "gpu" {
+        eprintln!("warning: --threads sets CPU threads; the run used the gpu backend, which does not use them");
+    }
     match report {
         RunReport::Point { dir, files, rows } => {
             println!("{}", point_table(&rows, 12));
@@ -233,6 +256,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         }
         RunReport::Allocate { dir, files, report } => {
             println!("{}", allocation_report(&report));
+            warn_auto(report.summary.baseline_auto.as_ref());
             println!("wrote {} in {}", files.join(", "), dir.display());
         }
         RunReport::MonteCarlo {
@@ -242,6 +266,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
             summary,
         } => {
             println!("{}", monte_carlo_report(&study, &result, &summary));
+            warn_auto(summary.auto.as_ref());
             println!("wrote {} in {}", files.join(", "), dir.display());
         }
     }
@@ -288,9 +313,11 @@ fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
         s.adapter
     );
     out += &format!(
-        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n\n",
+        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n",
         s.baseline.yield_, s.baseline.yield_lo, s.baseline.yield_hi, s.baseline_samples
     );
+    out += &auto_line(s.baseline_auto.as_ref());
+    out += "\n";
     let show = |v: f64, scale: f64| -> String {
         if v.is_infinite() {
             "no limit".into()
@@ -393,56 +420,28 @@ fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
     out
 }
 
-fn parse_samples(text: &str) -> anyhow::Result<Samples> {
-    if text == "auto" {
-        return Ok(Samples::Auto {
-            half_width: 1e-3,
-            max: 100_000_000,
-        });
-    }
-    let n: f64 = text.parse().map_err(|_| {
-        Error::invalid(
-            "command line",
-            "--samples",
-            text,
-            "give a whole number such as 1000000 or 1e6, or \"auto\"",
-        )
-    })?;
-    if !(n >= 1.0 && n.fract() == 0.0 && n < 1.8e19) {
-        return Err(Error::invalid(
-            "command line",
-            "--samples",
-            text,
-            "must be a whole number of at least 1",
-        )
-        .into());
-    }
-    Ok(Samples::Fixed(n as u64))
-}
-
-pub fn parse_backend(text: &str) -> anyhow::Result<BackendName> {
-    match text {
-        "auto" => Ok(BackendName::Auto),
-        "gpu" => Ok(BackendName::Gpu),
-        "cpu" => Ok(BackendName::Cpu),
-        _ => Err(Error::invalid(
-            "command line",
-            "--backend",
-            text,
-            "must be auto, gpu or cpu",
-        )
-        .into()),
+/// How a `samples = "auto"` run ended, one line; empty for a fixed count.
+fn auto_line(auto: Option<&AutoOutcome>) -> String {
+    match auto {
+        None => String::new(),
+        Some(a) if a.reached => format!(
+            "  auto: 95 % half-width {:.2e} ≤ target {:.2e} after {} samples\n",
+            a.achieved_half_width, a.target_half_width, a.samples
+        ),
+        Some(a) => format!(
+            "  auto: TARGET NOT REACHED: 95 % half-width {:.2e} > target {:.2e} after {} samples, the study's max_samples ({})\n",
+            a.achieved_half_width, a.target_half_width, a.samples, a.max_samples
+        ),
     }
 }
 
-fn parse_design(text: &str) -> anyhow::Result<DesignName> {
-    match text {
-        "mc" => Ok(DesignName::Mc),
-        "lhs" => Ok(DesignName::Lhs),
-        "sobol" => Ok(DesignName::Sobol),
-        _ => {
-            Err(Error::invalid("command line", "--design", text, "must be mc, lhs or sobol").into())
-        }
+/// The stderr warning of an automatic run that stopped at max_samples.
+fn warn_auto(auto: Option<&AutoOutcome>) {
+    if let Some(a) = auto.filter(|a| !a.reached) {
+        eprintln!(
+            "warning: samples = \"auto\" stopped at max_samples = {} with the headline yield's 95 % half-width {:.2e}, above its target {:.2e}",
+            a.max_samples, a.achieved_half_width, a.target_half_width
+        );
     }
 }
 
@@ -478,9 +477,11 @@ fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         if s.pass { "PASS" } else { "FAIL" }
     );
     out += &format!(
-        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n\n",
+        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n",
         b.p50, b.p95, b.p99, b.p99_73, b.max
     );
+    out += &auto_line(s.auto.as_ref());
+    out += "\n";
     let mut order: Vec<usize> = (0..r.plan.freqs.len())
         .filter(|&i| r.plan.in_band[i])
         .collect();
@@ -522,6 +523,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         Some(path) => Study::load(path)?,
         None => Study::default_point(),
     };
+    warn(&study);
     let flags: [(Factor, &str, &Option<String>); 13] = [
         (Factor::Phi, "--phi", &args.phi),
         (Factor::D, "--d", &args.d),
@@ -588,7 +590,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         study.bench.amplitude = q.si;
     }
     if let Some(text) = &args.freq {
-        study.grid = parse_freq(text)?;
+        study.grid = command_line::freq(text)?;
     }
     let random: Vec<&str> = study
         .defects
@@ -611,65 +613,6 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         println!("wrote {} rows to {}", rows.len(), out.display());
     }
     Ok(())
-}
-
-fn parse_freq(text: &str) -> anyhow::Result<Vec<f64>> {
-    let bad = |reason: &str| Error::invalid("command line", "--freq", text, reason.to_string());
-    let hz = |s: &str| -> Result<f64, Error> {
-        let s = s.trim();
-        let v = match s.parse::<f64>() {
-            Ok(v) => v,
-            Err(_) => {
-                units::parse(s, Kind::Frequency)
-                    .map_err(|e| Error::invalid("command line", "--freq", text, e.to_string()))?
-                    .si
-            }
-        };
-        if v > 0.0 && v.is_finite() {
-            Ok(v)
-        } else {
-            Err(bad(
-                "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
-            ))
-        }
-    };
-    let parts: Vec<&str> = text.split(':').collect();
-    if parts.len() >= 3 {
-        let (start, stop) = (hz(parts[0])?, hz(parts[1])?);
-        let points: usize = parts[2]
-            .trim()
-            .parse()
-            .map_err(|_| bad("POINTS must be a whole number"))?;
-        if points == 0 || points > 1_000_000 || stop < start || (points == 1 && stop != start) {
-            return Err(bad(
-                "use START:STOP:POINTS with 0 < START ≤ STOP and 1 ≤ POINTS ≤ 1000000",
-            )
-            .into());
-        }
-        let log = match parts.get(3).map(|s| s.trim()) {
-            None | Some("lin") | Some("linear") => false,
-            Some("log") => true,
-            Some(_) => return Err(bad("the fourth field is the spacing: lin or log").into()),
-        };
-        let sq = |s: f64, e: f64, n| {
-            if log {
-                gyrotol::study::grid::logarithmic(s, e, n)
-            } else {
-                gyrotol::study::grid::linear(s, e, n)
-            }
-        };
-        return Ok(sq(start, stop, points));
-    }
-    if parts.len() == 2 {
-        return Err(bad("use START:STOP:POINTS or a comma-separated list").into());
-    }
-    let mut list = text
-        .split(',')
-        .map(hz)
-        .collect::<Result<Vec<f64>, Error>>()?;
-    list.sort_by(f64::total_cmp);
-    list.dedup();
-    Ok(list)
 }
 
 fn point_table(rows: &[PointRow], max_rows: usize) -> String {

@@ -3,10 +3,11 @@
 
 use crate::engine::plan::Plan;
 use crate::engine::{Backend, BackendInfo, TILE};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::output::progress::Progress;
 use crate::stats::accumulator::Accumulators;
-use crate::study::{DesignName, Samples, Study};
+use crate::study::validate::{self, Blame, Origin};
+use crate::study::{DesignName, Samples, Sampling, Study};
 use std::time::Instant;
 
 /// Overrides of the study's `[study]` sampling keys.
@@ -26,6 +27,20 @@ pub struct McResult {
     pub design: DesignName,
     pub elapsed_s: f64,
     pub backend: BackendInfo,
+    /// How a `samples = "auto"` run ended; None for a fixed count.
+    pub auto: Option<AutoOutcome>,
+}
+
+/// Whether an automatic run reached its target before `max_samples`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AutoOutcome {
+    /// The headline yield's 95 % half-width asked for.
+    pub target_half_width: f64,
+    /// The half-width the samples drawn give.
+    pub achieved_half_width: f64,
+    pub reached: bool,
+    pub samples: u64,
+    pub max_samples: u64,
 }
 
 impl McResult {
@@ -46,27 +61,33 @@ pub fn run(
     let samples = overrides.samples.unwrap_or(study.sampling.samples);
     let seed = overrides.seed.unwrap_or(study.sampling.seed);
     let design = overrides.design.unwrap_or(study.sampling.design);
-    if study.defects.random().is_empty() {
-        return Err(Error::invalid(
-            study.source.as_str(),
-            "defects",
-            "(no distribution)",
-            "a Monte Carlo study needs at least one factor with a distribution",
-        ));
-    }
+    // The study's own checks, on the overridden sampling (the command line has
+    // already run them naming its flags; this covers library callers).
+    let sampling = Sampling {
+        samples,
+        seed,
+        design,
+        ..study.sampling
+    };
+    let origin = |s: validate::Setting| Origin {
+        location: study.source.clone(),
+        key: s.key().into(),
+        value: s.value(&sampling, &study.allocation, &study.sensitivity),
+    };
+    validate::sampling(
+        study.kind,
+        &sampling,
+        study.defects.random().len(),
+        &study.allocation,
+        &study.sensitivity,
+        &Blame {
+            origin: &|s| Some(origin(s)),
+            fallback: &origin,
+        },
+    )?;
     let planned = match samples {
         Samples::Fixed(n) => n,
-        Samples::Auto { max, .. } => {
-            if design == DesignName::Lhs {
-                return Err(Error::invalid(
-                    study.source.as_str(),
-                    "study.samples",
-                    "\"auto\"",
-                    "a Latin hypercube needs its N in advance; give a number, or use design = \"mc\" or \"sobol\"",
-                ));
-            }
-            max
-        }
+        Samples::Auto { max, .. } => max,
     };
     let plan = Plan::new(study, planned, seed, design)?;
     let mut acc = Accumulators::try_new(plan.freqs.len())?;
@@ -76,10 +97,10 @@ pub fn run(
         quiet,
     );
     let started = Instant::now();
-    let done = match samples {
+    let (done, auto) = match samples {
         Samples::Fixed(n) => {
             backend.evaluate(&plan, 0..n, &mut acc, &|k| progress.advance(k))?;
-            n
+            (n, None)
         }
         Samples::Auto { half_width, max } => {
             let mut done = 0;
@@ -88,12 +109,21 @@ pub fn run(
                 backend.evaluate(&plan, done..target, &mut acc, &|k| progress.advance(k))?;
                 done = target;
                 let (_, lo, hi) = acc.band_worst.yield_interval();
-                if 0.5 * (hi - lo) <= half_width || done >= max {
-                    break;
+                let achieved = 0.5 * (hi - lo);
+                if achieved <= half_width || done >= max {
+                    break (
+                        done,
+                        Some(AutoOutcome {
+                            target_half_width: half_width,
+                            achieved_half_width: achieved,
+                            reached: achieved <= half_width,
+                            samples: done,
+                            max_samples: max,
+                        }),
+                    );
                 }
                 target = (2 * done).min(max);
             }
-            done
         }
     };
     progress.finish();
@@ -105,5 +135,6 @@ pub fn run(
         seed,
         design,
         elapsed_s: started.elapsed().as_secs_f64().max(1e-9),
+        auto,
     })
 }

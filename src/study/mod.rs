@@ -2,13 +2,17 @@
 //! and the MG-4 preset.
 
 mod bench;
+pub mod command_line;
 mod defects;
 pub mod grid;
 mod gyro;
+mod locate;
 pub mod raw;
+pub mod read;
 mod settings;
 pub mod source;
 mod sweep;
+pub mod validate;
 
 pub use defects::{Defect, Defects};
 pub use raw::{BackendName, DesignName, PlotQuantity, StudyKind};
@@ -41,12 +45,14 @@ pub struct Study {
     pub outputs: Outputs,
     pub allocation: AllocationSettings,
     pub sensitivity: SensitivitySettings,
+    /// What the study asks that gyrotol does differently, said on stderr.
+    pub warnings: Vec<String>,
 }
 
 impl Study {
     /// Read and validate a study file.
     pub fn load(path: &Path) -> Result<Study> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = read::study_text(path)?;
         let stem = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -57,10 +63,7 @@ impl Study {
     /// Validate study text; `name` is used in messages, `stem` for the default output dir.
     pub fn parse(text: &str, name: &str, stem: &str) -> Result<Study> {
         let source = Source::file(name, text);
-        let raw: raw::RawStudy = toml::from_str(text).map_err(|e| Error::Syntax {
-            location: source.at(e.span()),
-            message: e.message().to_string(),
-        })?;
+        let raw: raw::RawStudy = toml::from_str(text).map_err(|e| syntax(&source, text, &e))?;
         Study::from_raw(raw, &source, stem)
     }
 
@@ -74,16 +77,24 @@ impl Study {
     }
 
     fn from_raw(raw: raw::RawStudy, source: &Source, stem: &str) -> Result<Study> {
+        validate::sections(&raw, source)?;
         let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
         let grid = grid::grid(raw.grid.as_ref(), source)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
-        let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
+        let mut warnings = Vec::new();
+        let spec = settings::spec(raw.spec.as_ref(), &grid, source, &mut warnings)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
-        let plots = sweep::plots(raw.plot.as_deref().unwrap_or(&[]), &sweeps, source)?;
+        let plots = sweep::plots(
+            raw.plot.as_deref().unwrap_or(&[]),
+            &sweeps,
+            &grid,
+            source,
+            &mut warnings,
+        )?;
         let allocation = settings::allocation(raw.allocation.as_ref(), &defects, source)?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         if matches!(raw.study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
@@ -97,6 +108,20 @@ impl Study {
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
             ));
         }
+        let random = validate::random_factors(raw.study.kind, &defects, source, &mut warnings)?;
+        let written = validate::Written {
+            header: &raw.study,
+            allocation: raw.allocation.as_ref(),
+            sensitivity: raw.sensitivity.as_ref(),
+        };
+        validate::file_sampling(
+            &written,
+            source,
+            &sampling,
+            random,
+            &allocation,
+            &sensitivity,
+        )?;
         Ok(Study {
             source: source.name().to_string(),
             name: raw.study.name,
@@ -107,13 +132,14 @@ impl Study {
             grid,
             defects,
             sampling,
-            backend: raw.study.backend.unwrap_or_default(),
+            backend: raw.study.backend.map(|b| *b.get_ref()).unwrap_or_default(),
             spec,
             sweeps,
             plots,
             outputs,
             allocation,
             sensitivity,
+            warnings,
         })
     }
 }
@@ -146,4 +172,22 @@ fn grid_fits_in_memory(frequencies: usize, kind: StudyKind, source: &Source) -> 
             ),
         )
     })
+}
+
+/// A deserializer error, with the key (and value) its span falls in: the
+/// deserializer reports "-1 is negative" or "duplicate key" without them.
+fn syntax(source: &Source, text: &str, e: &toml::de::Error) -> Error {
+    let location = source.at(e.span());
+    let message = e.message().to_string();
+    match e.span().and_then(|span| locate::key_at(text, span)) {
+        Some(locate::Located {
+            key,
+            value: Some(value),
+        }) => Error::invalid(location, key, value, message),
+        Some(found) => Error::Syntax {
+            location,
+            message: format!("`{}`: {message}", found.key),
+        },
+        None => Error::Syntax { location, message },
+    }
 }

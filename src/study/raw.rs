@@ -172,9 +172,9 @@ pub struct RawHeader {
     pub kind: StudyKind,
     pub description: Option<String>,
     pub samples: Option<Spanned<RawSamples>>,
-    pub seed: Option<u64>,
-    pub design: Option<DesignName>,
-    pub backend: Option<BackendName>,
+    pub seed: Option<Spanned<u64>>,
+    pub design: Option<Spanned<DesignName>>,
+    pub backend: Option<Spanned<BackendName>>,
     /// With `samples = "auto"`: stop when the headline yield's 95 % half-width is this small.
     pub half_width: Option<Spanned<f64>>,
     /// With `samples = "auto"`: the most samples to draw.
@@ -431,11 +431,11 @@ pub struct RawPlot {
     pub quantity: PlotQuantity,
     pub cases: Option<Vec<Spanned<String>>>,
     /// Frequencies at which each line's value is printed on the chart.
-    pub mark_hz: Option<Vec<f64>>,
+    pub mark_hz: Option<Spanned<Vec<f64>>>,
     /// Print each line's maximum and where it occurs.
     pub mark_max: Option<bool>,
     /// Logarithmic value axis.
-    pub log_y: Option<bool>,
+    pub log_y: Option<Spanned<bool>>,
 }
 
 #[derive(Debug, Deserialize, Default)]

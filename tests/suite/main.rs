@@ -16,6 +16,7 @@ mod gpu_layout;
 mod gpu_parity;
 mod identities;
 mod independent_model;
+mod input_handling;
 mod memory;
 mod paper_approximations;
 mod plan_consistency;
