@@ -1,20 +1,19 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
 use clap::{Args, Parser, Subcommand};
-use gyrotol::analysis::monte_carlo::{AutoOutcome, McResult};
-use gyrotol::analysis::point::{self, PointRow};
+use gyrotol::analysis::point;
+use gyrotol::engine::gpu::device;
+use gyrotol::engine::{bench, select};
 use gyrotol::model::factors::Factor;
-use gyrotol::output::monte_carlo::Summary;
-use gyrotol::output::report;
+use gyrotol::output::{console, report};
 use gyrotol::run::{RunOptions, RunReport};
 use gyrotol::sampling::distributions::Distribution;
 use gyrotol::study::command_line::{self, RunFlags};
+use gyrotol::study::Samples;
 use gyrotol::units::{self, Kind};
 use gyrotol::{Error, Study};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-
-mod bench;
 
 #[derive(Parser)]
 #[command(
@@ -153,8 +152,8 @@ fn main() -> ExitCode {
         Command::Check { study } => check(&study),
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
-        Command::Bench(args) => bench::bench_command(args),
-        Command::Devices => bench::devices_command(),
+        Command::Bench(args) => bench_command(args),
+        Command::Devices => devices_command(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -216,306 +215,11 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
     if options.threads.is_some() && ran_on == "gpu" {
         eprintln!("warning: --threads sets CPU threads; the run used the gpu backend, which does not use them");
     }
-    match report {
-        RunReport::Point { dir, files, rows } => {
-            println!("{}", point_table(&rows, 12));
-            println!("wrote {} in {}", files.join(", "), dir.display());
-        }
-        RunReport::Sweep { dir, files, lines } => {
-            let rows: Vec<Vec<String>> = lines
-                .iter()
-                .map(|l| {
-                    let worst = l
-                        .rows
-                        .iter()
-                        .max_by(|a, b| a.err_complex.total_cmp(&b.err_complex));
-                    let drift = l.rows.iter().map(|r| r.drift_deg_h).fold(0.0, f64::max);
-                    vec![
-                        l.case.clone(),
-                        format!("{} = {} {}", l.factor, l.value, l.value_unit),
-                        worst.map_or("-".into(), |r| format!("{:.4}", r.err_complex)),
-                        worst.map_or("-".into(), |r| format!("{}", r.freq_hz)),
-                        format!("{drift:.4}"),
-                    ]
-                })
-                .collect();
-            println!(
-                "{}",
-                report::table(
-                    &[
-                        "case",
-                        "value",
-                        "max err_complex",
-                        "at Hz",
-                        "max drift deg/h"
-                    ],
-                    &rows
-                )
-            );
-            println!("wrote {} in {}", files.join(", "), dir.display());
-        }
-        RunReport::Allocate { dir, files, report } => {
-            println!("{}", allocation_report(&report));
-            warn_auto(report.summary.baseline_auto.as_ref());
-            println!("wrote {} in {}", files.join(", "), dir.display());
-        }
-        RunReport::MonteCarlo {
-            dir,
-            files,
-            result,
-            summary,
-        } => {
-            println!("{}", monte_carlo_report(&study, &result, &summary));
-            warn_auto(summary.auto.as_ref());
-            println!("wrote {} in {}", files.join(", "), dir.display());
-        }
+    for w in console::warnings(&report) {
+        eprintln!("warning: {w}");
     }
+    println!("{}", console::render(&study, &report));
     Ok(())
-}
-
-/// A unit people use for each factor, and the factor from SI.
-fn display_unit(factor: Factor) -> (&'static str, f64) {
-    let arcmin = 180.0 * 60.0 / std::f64::consts::PI;
-    let deg_h = 180.0 * 3600.0 / std::f64::consts::PI;
-    match factor {
-        Factor::Phi | Factor::Psi | Factor::Alpha1 | Factor::Alpha2 => ("arcmin", arcmin),
-        Factor::D => ("mm", 1e3),
-        Factor::Dz | Factor::Q => ("um", 1e6),
-        Factor::Eta => ("um/N", 1e6),
-        Factor::SigmaZ | Factor::SigmaQ => ("deg/h/g", deg_h),
-        Factor::SigmaEta => ("deg/h/g^2", deg_h),
-        Factor::Kappa => ("%", 100.0),
-        Factor::Tau => ("ms", 1e3),
-    }
-}
-
-/// A Sobol' index with its interval, in scientific notation when small.
-fn index(v: f64, lo: f64, hi: f64) -> String {
-    if v.abs() >= 1e-3 || v == 0.0 {
-        format!("{v:.3} [{lo:.3}, {hi:.3}]")
-    } else {
-        format!("{v:.1e} [{lo:.1e}, {hi:.1e}]")
-    }
-}
-
-fn allocation_report(r: &gyrotol::run::AllocationReport) -> String {
-    let s = &r.summary;
-    let a = &s.allocation;
-    let mut out = format!(
-        "{}: spec {} error ≤ {} over {}–{} Hz with probability {} ({} backend, {})\n",
-        s.study,
-        s.metric,
-        s.max_error,
-        s.band_hz[0],
-        s.band_hz[1],
-        s.probability,
-        s.backend,
-        s.adapter
-    );
-    out += &format!(
-        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n",
-        s.baseline.yield_, s.baseline.yield_lo, s.baseline.yield_hi, s.baseline_samples
-    );
-    out += &auto_line(s.baseline_auto.as_ref());
-    out += "\n";
-    let show = |v: f64, scale: f64| -> String {
-        if v.is_infinite() {
-            "no limit".into()
-        } else if v == 0.0 {
-            "unreachable".into()
-        } else {
-            format!("{:.3}", v * scale)
-        }
-    };
-    let rows: Vec<Vec<String>> = r
-        .rows
-        .iter()
-        .zip(&r.plan.random)
-        .map(|(row, f)| {
-            let (unit, scale) = display_unit(f.factor);
-            vec![
-                format!("{} [{unit}]", row.factor),
-                show(row.study_tolerance, scale),
-                index(row.st, row.st_lo, row.st_hi),
-                format!("{:.1}", row.contribution_pct),
-                format!("{:.2}", row.worst_case_share),
-                format!("{:.2}", row.rss_share),
-                show(row.max_tolerance_alone, scale),
-                show(row.tolerance_joint, scale),
-                show(row.tolerance_weighted, scale),
-                if row.verified_yield.is_nan() {
-                    "-".into()
-                } else {
-                    format!(
-                        "{:.4}{}",
-                        row.verified_yield_lo,
-                        if row.verified { " ok" } else { " NO" }
-                    )
-                },
-            ]
-        })
-        .collect();
-    out += &report::table(
-        &[
-            "factor",
-            "study tol",
-            "ST [95 %]",
-            "contrib %",
-            "wc share",
-            "rss share",
-            "alone",
-            "joint",
-            "weighted",
-            "verified lo",
-        ],
-        &rows,
-    );
-    let verdict = |v: &Option<gyrotol::analysis::allocation::Verification>| match v {
-        Some(v) => format!(
-            "yield {:.5} [{:.5}, {:.5}] over {} new samples: {}",
-            v.yield_,
-            v.yield_lo,
-            v.yield_hi,
-            v.samples,
-            if v.verified {
-                "verified"
-            } else {
-                "NOT verified"
-            }
-        ),
-        None => "not reachable".into(),
-    };
-    out += &format!(
-        "\n\njoint: every allocated tolerance × {:.3}; {}\n",
-        a.joint.scale,
-        verdict(&a.verify_joint)
-    );
-    let weights: Vec<String> = r
-        .plan
-        .random
-        .iter()
-        .zip(&a.weights)
-        .zip(&a.allocated)
-        .filter(|(_, &on)| on)
-        .map(|((f, w), _)| format!("{} {w}", f.factor.key()))
-        .collect();
-    out += &format!(
-        "cost-weighted (weights: {}): {}\n",
-        weights.join(", "),
-        verdict(&a.verify_weighted)
-    );
-    let l = &s.linearized;
-    out += &format!(
-        "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo p{} {:.4} (×{:.2})",
-        l.worst_case,
-        l.worst_case_frequency_hz,
-        l.monte_carlo_max,
-        l.worst_case / l.monte_carlo_max,
-        l.rss,
-        l.rss_frequency_hz,
-        s.probability,
-        l.monte_carlo_quantile,
-        l.rss / l.monte_carlo_quantile
-    );
-    out
-}
-
-/// How a `samples = "auto"` run ended, one line; empty for a fixed count.
-fn auto_line(auto: Option<&AutoOutcome>) -> String {
-    match auto {
-        None => String::new(),
-        Some(a) if a.reached => format!(
-            "  auto: 95 % half-width {:.2e} ≤ target {:.2e} after {} samples\n",
-            a.achieved_half_width, a.target_half_width, a.samples
-        ),
-        Some(a) => format!(
-            "  auto: TARGET NOT REACHED: 95 % half-width {:.2e} > target {:.2e} after {} samples, the study's max_samples ({})\n",
-            a.achieved_half_width, a.target_half_width, a.samples, a.max_samples
-        ),
-    }
-}
-
-/// The stderr warning of an automatic run that stopped at max_samples.
-fn warn_auto(auto: Option<&AutoOutcome>) {
-    if let Some(a) = auto.filter(|a| !a.reached) {
-        eprintln!(
-            "warning: samples = \"auto\" stopped at max_samples = {} with the headline yield's 95 % half-width {:.2e}, above its target {:.2e}",
-            a.max_samples, a.achieved_half_width, a.target_half_width
-        );
-    }
-}
-
-fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
-    let b = &s.band_worst;
-    let unit = if s.metric_unit == "1" {
-        String::new()
-    } else {
-        format!(" {}", s.metric_unit)
-    };
-    let mut out = format!(
-        "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} [{}] ({:.3e} evaluations/s)\n\n",
-        study.name,
-        s.samples,
-        format!("{:?}", s.design).to_lowercase(),
-        s.seed,
-        s.frequencies,
-        s.elapsed_s,
-        s.backend,
-        s.adapter.name,
-        s.evals_per_s
-    );
-    out += &format!(
-        "headline: worst {} error over {}–{} Hz\n  yield P(error ≤ {}{unit}) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
-        s.metric,
-        s.band_hz[0],
-        s.band_hz[1],
-        s.max_error,
-        b.yield_,
-        b.yield_lo,
-        b.yield_hi,
-        s.probability,
-        if s.pass { "PASS" } else { "FAIL" }
-    );
-    out += &format!(
-        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n",
-        b.p50, b.p95, b.p99, b.p99_73, b.max
-    );
-    out += &auto_line(s.auto.as_ref());
-    out += "\n";
-    let mut order: Vec<usize> = (0..r.plan.freqs.len())
-        .filter(|&i| r.plan.in_band[i])
-        .collect();
-    order.sort_by(|&a, &b| {
-        let ya = r.acc.frequencies[a].yield_interval().0;
-        let yb = r.acc.frequencies[b].yield_interval().0;
-        ya.total_cmp(&yb).then(
-            r.acc.frequencies[b]
-                .quantile(0.9973)
-                .total_cmp(&r.acc.frequencies[a].quantile(0.9973)),
-        )
-    });
-    let rows: Vec<Vec<String>> = order
-        .iter()
-        .take(5)
-        .map(|&i| {
-            let a = &r.acc.frequencies[i];
-            let (y, lo, hi) = a.yield_interval();
-            vec![
-                format!("{:.2}", r.plan.freqs[i]),
-                format!("{:.4}", a.quantile(0.5)),
-                format!("{:.4}", a.quantile(0.9973)),
-                format!("{:.4}", a.max()),
-                format!("{y:.5}"),
-                format!("[{lo:.5}, {hi:.5}]"),
-            ]
-        })
-        .collect();
-    out += "worst frequencies in the band\n";
-    out += &report::table(
-        &["freq Hz", "p50", "p99.73", "max", "yield", "95 % interval"],
-        &rows,
-    );
-    out
 }
 
 fn point_command(args: PointArgs) -> anyhow::Result<()> {
@@ -606,53 +310,52 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     }
     let factors = study.defects.nominal(&study.gyro);
     let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
-    println!("{}", point_table(&rows, 12));
+    println!("{}", console::point_table(&rows, 12));
     if let Some(out) = &args.out {
         gyrotol::output::files::check_out_file(out, args.force)?;
-        point::table(&rows).write(out)?;
+        gyrotol::output::point::table(&rows).write(out)?;
         println!("wrote {} rows to {}", rows.len(), out.display());
     }
     Ok(())
 }
 
-fn point_table(rows: &[PointRow], max_rows: usize) -> String {
-    let step = rows.len().div_ceil(max_rows).max(1);
-    let mut picked: Vec<&PointRow> = rows.iter().step_by(step).collect();
-    if let Some(last) = rows.last() {
-        if !std::ptr::eq(*picked.last().unwrap_or(&last), last) {
-            picked.push(last);
+fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
+    let study = match &args.study {
+        Some(p) => Study::load(p)?,
+        None => Study::parse(
+            bench::MAIN_STUDY,
+            "studies/mg4_bench.toml (built in)",
+            "mg4_bench",
+        )?,
+    };
+    let samples = match command_line::samples(&args.samples, &study.sampling)? {
+        Samples::Fixed(n) => n,
+        Samples::Auto { .. } => {
+            return Err(Error::invalid(
+                command_line::LOCATION,
+                "--samples",
+                &args.samples,
+                "bench times a fixed number of samples",
+            )
+            .into())
         }
+    };
+    let threads = args.threads.map(command_line::threads).transpose()?;
+    // The study's checks on the timed count, blaming --samples.
+    let study = RunFlags {
+        samples: Some(&args.samples),
+        ..RunFlags::default()
     }
-    let cells: Vec<Vec<String>> = picked
-        .iter()
-        .map(|r| {
-            vec![
-                format!("{}", r.freq_hz),
-                format!("{:.4}", r.w_y0.norm()),
-                format!("{:.4e}", r.err_complex),
-                format!("{:.4e}", r.err_magnitude),
-                format!("{:.4}", r.err_phase_deg),
-                format!("{:.4}", r.drift_deg_h),
-            ]
-        })
-        .collect();
-    let mut out = report::table(
-        &[
-            "freq Hz",
-            "|W_y0|",
-            "err_complex",
-            "err_magnitude",
-            "err_phase deg",
-            "drift deg/h",
-        ],
-        &cells,
-    );
-    if picked.len() < rows.len() {
-        out.push_str(&format!(
-            "\n({} of {} frequencies shown; --out FILE writes all)",
-            picked.len(),
-            rows.len()
-        ));
-    }
-    out
+    .apply(&study)?
+    .study;
+    let backend = select::backend(command_line::backend(&args.backend)?, threads)?;
+    let report = bench::time(&study, backend.as_ref(), samples, args.repeat)?;
+    println!("{}", console::bench_report(&report));
+    Ok(())
+}
+
+fn devices_command() -> anyhow::Result<()> {
+    let adapters: Vec<_> = device::adapters().iter().map(device::summarize).collect();
+    println!("{}", console::devices_table(&adapters));
+    Ok(())
 }

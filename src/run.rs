@@ -1,17 +1,17 @@
 //! Running a study: stage the output directory, compute, write its files, publish.
 
-use crate::analysis::monte_carlo::{self, McResult, SamplingOverrides};
-use crate::analysis::point::{self, PointRow};
-use crate::analysis::sensitivity::{self, SensitivityResult};
-use crate::analysis::sweep::{self, SweepLine};
-use crate::analysis::tolerance::{self, ToleranceRow};
-use crate::analysis::{allocation, linearized};
+use crate::analysis::allocate;
+use crate::analysis::monte_carlo::{self, SamplingOverrides, Summary};
+use crate::analysis::point;
+use crate::analysis::samples;
+use crate::analysis::sweep;
 use crate::engine::select;
 use crate::error::Result;
-use crate::output::monte_carlo::{self as mc_output, BandWorst, Summary};
+use crate::output::monte_carlo as mc_output;
+use crate::output::progress::Progress;
 use crate::output::publish::Staged;
 use crate::output::test_hook;
-use crate::output::tolerance::{self as tolerance_output, AllocationSummary};
+use crate::output::tolerance as tolerance_output;
 use crate::output::{plots, sweep_figures};
 use crate::study::{BackendName, Study, StudyKind};
 use std::path::PathBuf;
@@ -31,30 +31,7 @@ pub struct RunOptions {
     pub backend: Option<BackendName>,
 }
 
-#[derive(Debug)]
-pub enum RunReport {
-    Point {
-        dir: PathBuf,
-        files: Vec<String>,
-        rows: Vec<PointRow>,
-    },
-    Sweep {
-        dir: PathBuf,
-        files: Vec<String>,
-        lines: Vec<SweepLine>,
-    },
-    Allocate {
-        dir: PathBuf,
-        files: Vec<String>,
-        report: Box<AllocationReport>,
-    },
-    MonteCarlo {
-        dir: PathBuf,
-        files: Vec<String>,
-        result: Box<McResult>,
-        summary: Box<Summary>,
-    },
-}
+pub use crate::analysis::report::RunReport;
 
 pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
     let dir = options
@@ -67,7 +44,8 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let staged = begin(&dir, &files, options)?;
             let factors = study.defects.nominal(&study.gyro);
             let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
-            point::table(&rows).write_parquet(&staged.path().join("point.parquet"))?;
+            crate::output::point::table(&rows)
+                .write_parquet(&staged.path().join("point.parquet"))?;
             staged.publish()?;
             Ok(RunReport::Point { dir, files, rows })
         }
@@ -77,7 +55,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let staged = begin(&dir, &files, options)?;
             let out = staged.path();
             let lines = sweep::run(study);
-            sweep::table(&lines).write_parquet(&out.join("sweep.parquet"))?;
+            crate::output::sweep::table(&lines).write_parquet(&out.join("sweep.parquet"))?;
             for plot in &study.plots {
                 plots::draw(&out.join(&plot.file), &sweep_figures::figure(plot, &lines))?;
             }
@@ -89,9 +67,14 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             let staged = begin(&dir, &files, options)?;
-            let result =
-                monte_carlo::run(study, backend.as_ref(), options.sampling, options.quiet)?;
-            let summary = mc_output::write(staged.path(), study, &result)?;
+            let bar = progress_bar(study, options);
+            let result = monte_carlo::run(study, backend.as_ref(), options.sampling, &|k| {
+                bar.advance(k)
+            })?;
+            bar.finish();
+            let summary = Summary::of(study, &result);
+            let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
+            mc_output::write(staged.path(), &result, &summary, kept)?;
             staged.publish()?;
             Ok(RunReport::MonteCarlo {
                 dir,
@@ -108,7 +91,20 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             let staged = begin(&dir, &files, options)?;
-            let report = allocate(study, backend.as_ref(), options)?;
+            let bar = progress_bar(study, options);
+            let say = |what: &str| {
+                if !options.quiet {
+                    bar.println(what);
+                }
+            };
+            let report = allocate::run(
+                study,
+                backend.as_ref(),
+                options.sampling,
+                &|k| bar.advance(k),
+                &say,
+            )?;
+            bar.finish();
             tolerance_output::write(
                 staged.path(),
                 &report.plan,
@@ -134,56 +130,8 @@ fn begin(dir: &std::path::Path, files: &[String], options: &RunOptions) -> Resul
     Ok(staged)
 }
 
-/// Everything an allocation study computes.
-#[derive(Debug)]
-pub struct AllocationReport {
-    pub plan: crate::engine::plan::Plan,
-    pub sensitivity: SensitivityResult,
-    pub rows: Vec<ToleranceRow>,
-    pub summary: AllocationSummary,
-}
-
-fn allocate(
-    study: &Study,
-    backend: &dyn crate::engine::Backend,
-    options: &RunOptions,
-) -> Result<AllocationReport> {
-    let started = std::time::Instant::now();
-    let say = |what: &str| {
-        if !options.quiet {
-            eprintln!("{what}");
-        }
-    };
-    say("monte carlo at the study's tolerances…");
-    let baseline = monte_carlo::run(study, backend, options.sampling, options.quiet)?;
-    say("sensitivity indices…");
-    let sensitivity = sensitivity::run(study, backend, baseline.seed)?;
-    let plan = crate::engine::plan::Plan::new(study, 1, baseline.seed, baseline.design)?;
-    let lin = linearized::analyse(&plan, study.spec.probability);
-    say("allocating tolerances…");
-    let allocation = allocation::allocate(study, backend)?;
-    let rows = tolerance::rows(&plan, &sensitivity, &lin, &allocation);
-    let summary = AllocationSummary {
-        study: study.name.clone(),
-        backend: baseline.backend.kind.clone(),
-        adapter: baseline.backend.name.clone(),
-        metric: study.spec.metric.name().into(),
-        max_error: study.spec.max_error,
-        band_hz: [study.spec.band_hz.0, study.spec.band_hz.1],
-        probability: study.spec.probability,
-        baseline: BandWorst::of(&baseline.acc.band_worst),
-        baseline_samples: baseline.samples,
-        baseline_auto: baseline.auto,
-        sensitivity_base_samples: sensitivity.base_samples,
-        linearized: tolerance::compare(&plan, &lin, &baseline, study.spec.probability),
-        allocation,
-        table: rows.clone(),
-        elapsed_s: started.elapsed().as_secs_f64(),
-    };
-    Ok(AllocationReport {
-        plan,
-        sensitivity,
-        rows,
-        summary,
-    })
+/// The bar of a Monte Carlo run: its length where the samples are known.
+fn progress_bar(study: &Study, options: &RunOptions) -> Progress {
+    let total = monte_carlo::planned_samples(study, options.sampling);
+    Progress::new(total, "monte carlo", options.quiet)
 }

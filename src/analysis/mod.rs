@@ -1,9 +1,11 @@
 //! What a study computes from the model: one point, the paper's sweeps.
 
+pub mod allocate;
 pub mod allocation;
 pub mod linearized;
 pub mod monte_carlo;
 pub mod point;
+pub mod report;
 pub mod samples;
 pub mod sensitivity;
 pub mod sweep;

@@ -4,10 +4,10 @@
 use crate::engine::plan::Plan;
 use crate::engine::{Backend, BackendInfo, TILE};
 use crate::error::Result;
-use crate::output::progress::Progress;
-use crate::stats::accumulator::Accumulators;
+use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::study::validate::{self, Blame, Origin};
 use crate::study::{DesignName, Samples, Sampling, Study};
+use serde::Serialize;
 use std::time::Instant;
 
 /// Overrides of the study's `[study]` sampling keys.
@@ -49,6 +49,15 @@ impl McResult {
     }
 }
 
+/// How many samples a run will draw, where that is known before it starts
+/// (None for `samples = "auto"`): the length of a progress bar.
+pub fn planned_samples(study: &Study, overrides: SamplingOverrides) -> Option<u64> {
+    match overrides.samples.unwrap_or(study.sampling.samples) {
+        Samples::Fixed(n) => Some(n),
+        Samples::Auto { .. } => None,
+    }
+}
+
 /// The first round of an automatic run; each round doubles the total.
 const AUTO_FIRST: u64 = 64 * TILE;
 
@@ -56,7 +65,7 @@ pub fn run(
     study: &Study,
     backend: &dyn Backend,
     overrides: SamplingOverrides,
-    quiet: bool,
+    progress: &(dyn Fn(u64) + Sync),
 ) -> Result<McResult> {
     let samples = overrides.samples.unwrap_or(study.sampling.samples);
     let seed = overrides.seed.unwrap_or(study.sampling.seed);
@@ -91,22 +100,17 @@ pub fn run(
     };
     let plan = Plan::new(study, planned, seed, design)?;
     let mut acc = Accumulators::try_new(plan.freqs.len())?;
-    let progress = Progress::new(
-        matches!(samples, Samples::Fixed(_)).then_some(planned),
-        "monte carlo",
-        quiet,
-    );
     let started = Instant::now();
     let (done, auto) = match samples {
         Samples::Fixed(n) => {
-            backend.evaluate(&plan, 0..n, &mut acc, &|k| progress.advance(k))?;
+            backend.evaluate(&plan, 0..n, &mut acc, progress)?;
             (n, None)
         }
         Samples::Auto { half_width, max } => {
             let mut done = 0;
             let mut target = AUTO_FIRST.min(max);
             loop {
-                backend.evaluate(&plan, done..target, &mut acc, &|k| progress.advance(k))?;
+                backend.evaluate(&plan, done..target, &mut acc, progress)?;
                 done = target;
                 let (_, lo, hi) = acc.band_worst.yield_interval();
                 let achieved = 0.5 * (hi - lo);
@@ -126,7 +130,6 @@ pub fn run(
             }
         }
     };
-    progress.finish();
     Ok(McResult {
         backend: backend.info(),
         plan,
@@ -137,4 +140,85 @@ pub fn run(
         elapsed_s: started.elapsed().as_secs_f64().max(1e-9),
         auto,
     })
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BandWorst {
+    pub p50: f64,
+    pub p95: f64,
+    pub p99: f64,
+    pub p99_73: f64,
+    pub max: f64,
+    #[serde(rename = "yield")]
+    pub yield_: f64,
+    pub yield_lo: f64,
+    pub yield_hi: f64,
+}
+
+impl BandWorst {
+    pub fn of(a: &MetricAccumulator) -> Self {
+        let (y, lo, hi) = a.yield_interval();
+        BandWorst {
+            p50: a.quantile(0.5),
+            p95: a.quantile(0.95),
+            p99: a.quantile(0.99),
+            p99_73: a.quantile(0.9973),
+            max: a.max(),
+            yield_: y,
+            yield_lo: lo,
+            yield_hi: hi,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub study: String,
+    pub samples: u64,
+    pub frequencies: usize,
+    pub backend: String,
+    pub adapter: BackendInfo,
+    pub seed: u64,
+    pub design: DesignName,
+    pub elapsed_s: f64,
+    pub evals_per_s: f64,
+    pub metric: String,
+    pub metric_unit: String,
+    pub band_hz: [f64; 2],
+    pub max_error: f64,
+    pub probability: f64,
+    pub band_worst: BandWorst,
+    /// The spec is met: the headline yield's 95 % lower bound reaches the probability.
+    pub pass: bool,
+    /// With `samples = "auto"`: the target half-width, the one achieved, whether
+    /// it was reached, and the samples drawn against `max_samples`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub auto: Option<AutoOutcome>,
+    pub gyrotol_version: String,
+}
+
+impl Summary {
+    pub fn of(study: &Study, r: &McResult) -> Self {
+        let band_worst = BandWorst::of(&r.acc.band_worst);
+        Summary {
+            study: study.name.clone(),
+            samples: r.samples,
+            frequencies: r.plan.freqs.len(),
+            backend: r.backend.kind.clone(),
+            adapter: r.backend.clone(),
+            seed: r.seed,
+            design: r.design,
+            elapsed_s: r.elapsed_s,
+            evals_per_s: r.evals_per_s(),
+            metric: r.plan.metric.name().into(),
+            metric_unit: r.plan.metric.unit().into(),
+            band_hz: [r.plan.band_hz.0, r.plan.band_hz.1],
+            max_error: r.plan.max_error,
+            probability: study.spec.probability,
+            pass: band_worst.yield_lo >= study.spec.probability,
+            band_worst,
+            auto: r.auto,
+            gyrotol_version: env!("CARGO_PKG_VERSION").into(),
+        }
+    }
 }

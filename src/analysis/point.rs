@@ -8,7 +8,6 @@ use crate::model::gyro::Gyro;
 use crate::model::metrics::{complex_error, magnitude_error, phase_error_deg};
 use crate::model::transfer::ClosedLoop;
 use crate::model::C64;
-use crate::output::table::{Column, Table};
 
 /// rad/s → °/h.
 pub const DEG_PER_HOUR: f64 = 180.0 / std::f64::consts::PI * 3600.0;
@@ -45,27 +44,4 @@ pub fn evaluate(gyro: &Gyro, bench: &Bench, factors: &Factors, grid: &[f64]) -> 
             }
         })
         .collect()
-}
-
-/// The point columns, in order, with units.
-pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
-    let col = |f: fn(&PointRow) -> f64| Column::F64(rows.iter().map(f).collect());
-    table
-        .push("freq_hz", "Hz", col(|r| r.freq_hz))
-        .push("w_xx_re", "1", col(|r| r.w_xx.re))
-        .push("w_xx_im", "1", col(|r| r.w_xx.im))
-        .push("w_y0_re", "1", col(|r| r.w_y0.re))
-        .push("w_y0_im", "1", col(|r| r.w_y0.im))
-        .push("e_re", "1", col(|r| r.e.re))
-        .push("e_im", "1", col(|r| r.e.im))
-        .push("err_complex", "1", col(|r| r.err_complex))
-        .push("err_magnitude", "1", col(|r| r.err_magnitude))
-        .push("err_phase_deg", "deg", col(|r| r.err_phase_deg))
-        .push("drift_deg_h", "deg/h", col(|r| r.drift_deg_h));
-}
-
-pub fn table(rows: &[PointRow]) -> Table {
-    let mut t = Table::new();
-    push_columns(&mut t, rows);
-    t
 }

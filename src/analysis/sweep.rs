@@ -3,7 +3,6 @@
 
 use super::point::{evaluate, PointRow};
 use crate::model::factors::Factors;
-use crate::output::table::{Column, Table};
 use crate::study::{Study, SweepCase};
 
 /// One line of a sweep: a case at one value of its factor.
@@ -40,27 +39,4 @@ pub fn run(study: &Study) -> Vec<SweepLine> {
         }
     }
     lines
-}
-
-/// `sweep.parquet`: case, factor, value, value_unit, then the point columns.
-pub fn table(lines: &[SweepLine]) -> Table {
-    let mut rows = Vec::new();
-    let (mut case, mut factor, mut value, mut unit) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for line in lines {
-        for r in &line.rows {
-            case.push(line.case.clone());
-            factor.push(line.factor.to_string());
-            value.push(line.value);
-            unit.push(line.value_unit.clone());
-            rows.push(*r);
-        }
-    }
-    let mut t = Table::new();
-    t.push("case", "", Column::Str(case))
-        .push("factor", "", Column::Str(factor))
-        .push("value", "value_unit", Column::F64(value))
-        .push("value_unit", "", Column::Str(unit));
-    super::point::push_columns(&mut t, &rows);
-    t
 }

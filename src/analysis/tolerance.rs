@@ -7,7 +7,6 @@ use super::linearized::Linearized;
 use super::monte_carlo::McResult;
 use super::sensitivity::SensitivityResult;
 use crate::engine::plan::Plan;
-use crate::output::table::{Column, Table};
 
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ToleranceRow {
@@ -130,70 +129,4 @@ pub fn rows(
             }
         })
         .collect()
-}
-
-pub fn table(rows: &[ToleranceRow]) -> Table {
-    let f = |g: fn(&ToleranceRow) -> f64| Column::F64(rows.iter().map(g).collect());
-    let units: Vec<String> = rows.iter().map(|r| r.unit.clone()).collect();
-    let mut t = Table::new();
-    t.push(
-        "factor",
-        "",
-        Column::Str(rows.iter().map(|r| r.factor.clone()).collect()),
-    )
-    .push("unit", "", Column::Str(units))
-    .push(
-        "distribution",
-        "",
-        Column::Str(rows.iter().map(|r| r.distribution.clone()).collect()),
-    )
-    .push("study_tolerance", "unit", f(|r| r.study_tolerance))
-    .push("s1", "1", f(|r| r.s1))
-    .push("s1_lo", "1", f(|r| r.s1_lo))
-    .push("s1_hi", "1", f(|r| r.s1_hi))
-    .push("st", "1", f(|r| r.st))
-    .push("st_lo", "1", f(|r| r.st_lo))
-    .push("st_hi", "1", f(|r| r.st_hi))
-    .push("contribution_pct", "%", f(|r| r.contribution_pct))
-    .push("worst_case_share", "1", f(|r| r.worst_case_share))
-    .push("rss_share", "1", f(|r| r.rss_share))
-    .push("max_tolerance_alone", "unit", f(|r| r.max_tolerance_alone))
-    .push("tolerance_joint", "unit", f(|r| r.tolerance_joint))
-    .push("tolerance_weighted", "unit", f(|r| r.tolerance_weighted))
-    .push("verified_yield", "1", f(|r| r.verified_yield))
-    .push("verified_yield_lo", "1", f(|r| r.verified_yield_lo))
-    .push(
-        "verified",
-        "",
-        Column::Bool(rows.iter().map(|r| r.verified).collect()),
-    );
-    t
-}
-
-/// One row per (frequency, factor) with the indices and their intervals.
-pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
-    let (mut freq, mut factor) = (Vec::new(), Vec::new());
-    let mut cols: [Vec<f64>; 6] = Default::default();
-    for (k, per) in sens.by_frequency.iter().enumerate() {
-        for (i, e) in per.iter().enumerate() {
-            freq.push(plan.freqs[k]);
-            factor.push(plan.random[i].factor.key().to_string());
-            for (c, v) in cols
-                .iter_mut()
-                .zip([e.s1, e.s1_lo, e.s1_hi, e.st, e.st_lo, e.st_hi])
-            {
-                c.push(v);
-            }
-        }
-    }
-    let mut t = Table::new();
-    t.push("freq_hz", "Hz", Column::F64(freq))
-        .push("factor", "", Column::Str(factor));
-    for (name, c) in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
-        .iter()
-        .zip(cols)
-    {
-        t.push(name, "1", Column::F64(c));
-    }
-    t
 }

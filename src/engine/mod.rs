@@ -2,6 +2,7 @@
 //! accumulators. The CPU backend (f64) is the reference; the GPU backend (f32,
 //! WGSL) must reproduce it sample for sample.
 
+pub mod bench;
 pub mod cpu;
 pub mod gpu;
 pub mod plan;

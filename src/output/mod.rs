@@ -3,13 +3,16 @@
 //! temporary name and renamed (`files`), so an interrupted run never leaves a
 //! half-written table or a mix of two runs.
 
+pub mod console;
 pub mod files;
 pub mod interrupt;
 pub mod monte_carlo;
 pub mod plots;
+pub mod point;
 pub mod progress;
 pub mod publish;
 pub mod report;
+pub mod sweep;
 pub mod sweep_figures;
 pub mod table;
 pub mod test_hook;

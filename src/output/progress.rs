@@ -32,6 +32,15 @@ impl Progress {
         self.bar.inc(samples);
     }
 
+    /// A line above the bar (the bar is redrawn below it).
+    pub fn println(&self, line: &str) {
+        if self.bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            self.bar.println(line);
+        }
+    }
+
     pub fn set_total(&self, total: u64) {
         self.bar.set_length(total);
     }

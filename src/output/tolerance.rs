@@ -3,12 +3,12 @@
 
 use super::files::{via_temp, write_atomically};
 use super::plots::{self, Figure, Panel, Series};
-use crate::analysis::allocation::Allocation;
+use super::table::{Column, Table};
+use crate::analysis::allocate::AllocationSummary;
 use crate::analysis::sensitivity::SensitivityResult;
-use crate::analysis::tolerance::{self, LinearizedComparison, ToleranceRow};
+use crate::analysis::tolerance::ToleranceRow;
 use crate::engine::plan::Plan;
 use crate::error::{Error, Result};
-use crate::output::monte_carlo::BandWorst;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -20,28 +20,6 @@ pub const FILES: [&str; 5] = [
     "sensitivity_vs_frequency.png",
 ];
 
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct AllocationSummary {
-    pub study: String,
-    pub backend: String,
-    pub adapter: String,
-    pub metric: String,
-    pub max_error: f64,
-    pub band_hz: [f64; 2],
-    pub probability: f64,
-    /// The Monte Carlo run at the study's tolerances.
-    pub baseline: BandWorst,
-    pub baseline_samples: u64,
-    /// With `samples = "auto"`: how the baseline run ended (see the Monte Carlo summary).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub baseline_auto: Option<crate::analysis::monte_carlo::AutoOutcome>,
-    pub sensitivity_base_samples: u64,
-    pub linearized: LinearizedComparison,
-    pub allocation: Allocation,
-    pub table: Vec<ToleranceRow>,
-    pub elapsed_s: f64,
-}
-
 pub fn write(
     dir: &Path,
     plan: &Plan,
@@ -49,8 +27,8 @@ pub fn write(
     rows: &[ToleranceRow],
     summary: &AllocationSummary,
 ) -> Result<()> {
-    tolerance::table(rows).write_parquet(&dir.join(FILES[0]))?;
-    tolerance::by_frequency(plan, sens).write_parquet(&dir.join(FILES[1]))?;
+    table(rows).write_parquet(&dir.join(FILES[0]))?;
+    by_frequency(plan, sens).write_parquet(&dir.join(FILES[1]))?;
     let text =
         serde_json::to_string_pretty(summary).map_err(|e| Error::output(dir.join(FILES[2]), e))?;
     write_atomically(&dir.join(FILES[2]), |f| {
@@ -236,4 +214,71 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     };
     // The encoder picks PNG from the extension, so the temporary name ends in .png.
     via_temp(path, ".png", draw)
+}
+
+/// `tolerance_table.parquet`: one row per random factor.
+pub fn table(rows: &[ToleranceRow]) -> Table {
+    let f = |g: fn(&ToleranceRow) -> f64| Column::F64(rows.iter().map(g).collect());
+    let units: Vec<String> = rows.iter().map(|r| r.unit.clone()).collect();
+    let mut t = Table::new();
+    t.push(
+        "factor",
+        "",
+        Column::Str(rows.iter().map(|r| r.factor.clone()).collect()),
+    )
+    .push("unit", "", Column::Str(units))
+    .push(
+        "distribution",
+        "",
+        Column::Str(rows.iter().map(|r| r.distribution.clone()).collect()),
+    )
+    .push("study_tolerance", "unit", f(|r| r.study_tolerance))
+    .push("s1", "1", f(|r| r.s1))
+    .push("s1_lo", "1", f(|r| r.s1_lo))
+    .push("s1_hi", "1", f(|r| r.s1_hi))
+    .push("st", "1", f(|r| r.st))
+    .push("st_lo", "1", f(|r| r.st_lo))
+    .push("st_hi", "1", f(|r| r.st_hi))
+    .push("contribution_pct", "%", f(|r| r.contribution_pct))
+    .push("worst_case_share", "1", f(|r| r.worst_case_share))
+    .push("rss_share", "1", f(|r| r.rss_share))
+    .push("max_tolerance_alone", "unit", f(|r| r.max_tolerance_alone))
+    .push("tolerance_joint", "unit", f(|r| r.tolerance_joint))
+    .push("tolerance_weighted", "unit", f(|r| r.tolerance_weighted))
+    .push("verified_yield", "1", f(|r| r.verified_yield))
+    .push("verified_yield_lo", "1", f(|r| r.verified_yield_lo))
+    .push(
+        "verified",
+        "",
+        Column::Bool(rows.iter().map(|r| r.verified).collect()),
+    );
+    t
+}
+
+/// One row per (frequency, factor) with the indices and their intervals.
+pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
+    let (mut freq, mut factor) = (Vec::new(), Vec::new());
+    let mut cols: [Vec<f64>; 6] = Default::default();
+    for (k, per) in sens.by_frequency.iter().enumerate() {
+        for (i, e) in per.iter().enumerate() {
+            freq.push(plan.freqs[k]);
+            factor.push(plan.random[i].factor.key().to_string());
+            for (c, v) in cols
+                .iter_mut()
+                .zip([e.s1, e.s1_lo, e.s1_hi, e.st, e.st_lo, e.st_hi])
+            {
+                c.push(v);
+            }
+        }
+    }
+    let mut t = Table::new();
+    t.push("freq_hz", "Hz", Column::F64(freq))
+        .push("factor", "", Column::Str(factor));
+    for (name, c) in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
+        .iter()
+        .zip(cols)
+    {
+        t.push(name, "1", Column::F64(c));
+    }
+    t
 }

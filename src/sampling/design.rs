@@ -8,7 +8,17 @@ use super::philox::{self, stream};
 use super::unit_draw::UnitDraw;
 use super::{lhs, sobol};
 use crate::error::{Error, Result};
-use crate::study::DesignName;
+
+/// Which design draws the unit samples: Philox Monte Carlo, a Latin hypercube
+/// or scrambled Sobol' points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DesignName {
+    #[default]
+    Mc,
+    Lhs,
+    Sobol,
+}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {

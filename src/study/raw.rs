@@ -147,14 +147,8 @@ impl StudyKind {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum DesignName {
-    #[default]
-    Mc,
-    Lhs,
-    Sobol,
-}
+/// The designs are the sampling layer's; a study names one.
+pub use crate::sampling::design::DesignName;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -27,7 +27,7 @@ fn study(design: &str, samples: u64) -> Study {
 fn run(design: &str, samples: u64) -> McResult {
     let s = study(design, samples);
     let cpu = CpuBackend::new(None, None).unwrap();
-    monte_carlo::run(&s, &cpu, SamplingOverrides::default(), true).unwrap()
+    monte_carlo::run(&s, &cpu, SamplingOverrides::default(), &|_| {}).unwrap()
 }
 
 /// |e(φ)| / |W_y0| = |(cos φ − 1) W_y0 − sin φ W_yy| / |W_y0|, exact trigonometry.
@@ -219,7 +219,7 @@ fn auto_sampling_stops_at_the_target_half_width() {
         seed: None,
         design: Some(DesignName::Mc),
     };
-    let r = monte_carlo::run(&s, &cpu, overrides, true).unwrap();
+    let r = monte_carlo::run(&s, &cpu, overrides, &|_| {}).unwrap();
     let (_, lo, hi) = r.acc.band_worst.yield_interval();
     assert!(0.5 * (hi - lo) <= 2e-3, "half-width {}", 0.5 * (hi - lo));
     assert!(r.samples < 1 << 22, "stopped early: {}", r.samples);

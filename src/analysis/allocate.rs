@@ -1,0 +1,88 @@
+//! An allocation study (`kind = "allocate"`): the Monte Carlo run at the study's
+//! tolerances, the Sobol' indices, the linearized bounds and the three
+//! allocation searches, gathered into the tolerance table and its summary.
+
+use super::monte_carlo::{self, AutoOutcome, BandWorst, SamplingOverrides};
+use super::sensitivity::{self, SensitivityResult};
+use super::tolerance::{self, LinearizedComparison, ToleranceRow};
+use super::{allocation, linearized};
+use crate::engine::plan::Plan;
+use crate::engine::Backend;
+use crate::error::Result;
+use crate::study::Study;
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct AllocationSummary {
+    pub study: String,
+    pub backend: String,
+    pub adapter: String,
+    pub metric: String,
+    pub max_error: f64,
+    pub band_hz: [f64; 2],
+    pub probability: f64,
+    /// The Monte Carlo run at the study's tolerances.
+    pub baseline: BandWorst,
+    pub baseline_samples: u64,
+    /// With `samples = "auto"`: how the baseline run ended (see the Monte Carlo summary).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline_auto: Option<AutoOutcome>,
+    pub sensitivity_base_samples: u64,
+    pub linearized: LinearizedComparison,
+    pub allocation: allocation::Allocation,
+    pub table: Vec<ToleranceRow>,
+    pub elapsed_s: f64,
+}
+
+/// Everything an allocation study computes.
+#[derive(Debug)]
+pub struct AllocationReport {
+    pub plan: Plan,
+    pub sensitivity: SensitivityResult,
+    pub rows: Vec<ToleranceRow>,
+    pub summary: AllocationSummary,
+}
+
+/// Run an allocation study: the Monte Carlo run at the study's tolerances (its
+/// samples reported to `progress`), the indices, the searches and the table.
+/// `say` hears which stage begins.
+pub fn run(
+    study: &Study,
+    backend: &dyn Backend,
+    sampling: SamplingOverrides,
+    progress: &(dyn Fn(u64) + Sync),
+    say: &dyn Fn(&str),
+) -> Result<AllocationReport> {
+    let started = std::time::Instant::now();
+    say("monte carlo at the study's tolerances…");
+    let baseline = monte_carlo::run(study, backend, sampling, progress)?;
+    say("sensitivity indices…");
+    let sensitivity = sensitivity::run(study, backend, baseline.seed)?;
+    let plan = Plan::new(study, 1, baseline.seed, baseline.design)?;
+    let lin = linearized::analyse(&plan, study.spec.probability);
+    say("allocating tolerances…");
+    let allocation = allocation::allocate(study, backend)?;
+    let rows = tolerance::rows(&plan, &sensitivity, &lin, &allocation);
+    let summary = AllocationSummary {
+        study: study.name.clone(),
+        backend: baseline.backend.kind.clone(),
+        adapter: baseline.backend.name.clone(),
+        metric: study.spec.metric.name().into(),
+        max_error: study.spec.max_error,
+        band_hz: [study.spec.band_hz.0, study.spec.band_hz.1],
+        probability: study.spec.probability,
+        baseline: BandWorst::of(&baseline.acc.band_worst),
+        baseline_samples: baseline.samples,
+        baseline_auto: baseline.auto,
+        sensitivity_base_samples: sensitivity.base_samples,
+        linearized: tolerance::compare(&plan, &lin, &baseline, study.spec.probability),
+        allocation,
+        table: rows.clone(),
+        elapsed_s: started.elapsed().as_secs_f64(),
+    };
+    Ok(AllocationReport {
+        plan,
+        sensitivity,
+        rows,
+        summary,
+    })
+}

@@ -1,0 +1,437 @@
+//! What the console shows people after a run: the headline, the short tables,
+//! the allocation, each from the result structs (files are for programs).
+
+use super::report;
+use crate::analysis::allocate::AllocationReport;
+use crate::analysis::monte_carlo::{AutoOutcome, McResult, Summary};
+use crate::analysis::point::PointRow;
+use crate::analysis::report::RunReport;
+use crate::analysis::sweep::SweepLine;
+use crate::engine::bench::BenchReport;
+use crate::engine::gpu::device::AdapterSummary;
+use crate::model::factors::Factor;
+use crate::study::Study;
+
+/// The report of a finished run, ending with the files it wrote.
+pub fn render(study: &Study, run: &RunReport) -> String {
+    let (body, dir, files) = match run {
+        RunReport::Point { dir, files, rows } => (point_table(rows, 12), dir, files),
+        RunReport::Sweep { dir, files, lines } => (sweep_table(lines), dir, files),
+        RunReport::Allocate { dir, files, report } => (allocation_report(report), dir, files),
+        RunReport::MonteCarlo {
+            dir,
+            files,
+            result,
+            summary,
+        } => (monte_carlo_report(study, result, summary), dir, files),
+    };
+    format!("{body}\nwrote {} in {}", files.join(", "), dir.display())
+}
+
+/// What a finished run should warn about, one line each.
+pub fn warnings(run: &RunReport) -> Vec<String> {
+    let auto = match run {
+        RunReport::Allocate { report, .. } => report.summary.baseline_auto.as_ref(),
+        RunReport::MonteCarlo { summary, .. } => summary.auto.as_ref(),
+        _ => None,
+    };
+    auto_warning(auto).into_iter().collect()
+}
+
+/// A unit people use for each factor, and the factor from SI.
+pub fn display_unit(factor: Factor) -> (&'static str, f64) {
+    let arcmin = 180.0 * 60.0 / std::f64::consts::PI;
+    let deg_h = 180.0 * 3600.0 / std::f64::consts::PI;
+    match factor {
+        Factor::Phi | Factor::Psi | Factor::Alpha1 | Factor::Alpha2 => ("arcmin", arcmin),
+        Factor::D => ("mm", 1e3),
+        Factor::Dz | Factor::Q => ("um", 1e6),
+        Factor::Eta => ("um/N", 1e6),
+        Factor::SigmaZ | Factor::SigmaQ => ("deg/h/g", deg_h),
+        Factor::SigmaEta => ("deg/h/g^2", deg_h),
+        Factor::Kappa => ("%", 100.0),
+        Factor::Tau => ("ms", 1e3),
+    }
+}
+
+/// A Sobol' index with its interval, in scientific notation when small.
+pub fn index(v: f64, lo: f64, hi: f64) -> String {
+    if v.abs() >= 1e-3 || v == 0.0 {
+        format!("{v:.3} [{lo:.3}, {hi:.3}]")
+    } else {
+        format!("{v:.1e} [{lo:.1e}, {hi:.1e}]")
+    }
+}
+
+pub fn allocation_report(r: &AllocationReport) -> String {
+    let s = &r.summary;
+    let a = &s.allocation;
+    let mut out = format!(
+        "{}: spec {} error ≤ {} over {}–{} Hz with probability {} ({} backend, {})\n",
+        s.study,
+        s.metric,
+        s.max_error,
+        s.band_hz[0],
+        s.band_hz[1],
+        s.probability,
+        s.backend,
+        s.adapter
+    );
+    out += &format!(
+        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n",
+        s.baseline.yield_, s.baseline.yield_lo, s.baseline.yield_hi, s.baseline_samples
+    );
+    out += &auto_line(s.baseline_auto.as_ref());
+    out += "\n";
+    let show = |v: f64, scale: f64| -> String {
+        if v.is_infinite() {
+            "no limit".into()
+        } else if v == 0.0 {
+            "unreachable".into()
+        } else {
+            format!("{:.3}", v * scale)
+        }
+    };
+    let rows: Vec<Vec<String>> = r
+        .rows
+        .iter()
+        .zip(&r.plan.random)
+        .map(|(row, f)| {
+            let (unit, scale) = display_unit(f.factor);
+            vec![
+                format!("{} [{unit}]", row.factor),
+                show(row.study_tolerance, scale),
+                index(row.st, row.st_lo, row.st_hi),
+                format!("{:.1}", row.contribution_pct),
+                format!("{:.2}", row.worst_case_share),
+                format!("{:.2}", row.rss_share),
+                show(row.max_tolerance_alone, scale),
+                show(row.tolerance_joint, scale),
+                show(row.tolerance_weighted, scale),
+                if row.verified_yield.is_nan() {
+                    "-".into()
+                } else {
+                    format!(
+                        "{:.4}{}",
+                        row.verified_yield_lo,
+                        if row.verified { " ok" } else { " NO" }
+                    )
+                },
+            ]
+        })
+        .collect();
+    out += &report::table(
+        &[
+            "factor",
+            "study tol",
+            "ST [95 %]",
+            "contrib %",
+            "wc share",
+            "rss share",
+            "alone",
+            "joint",
+            "weighted",
+            "verified lo",
+        ],
+        &rows,
+    );
+    let verdict = |v: &Option<crate::analysis::allocation::Verification>| match v {
+        Some(v) => format!(
+            "yield {:.5} [{:.5}, {:.5}] over {} new samples: {}",
+            v.yield_,
+            v.yield_lo,
+            v.yield_hi,
+            v.samples,
+            if v.verified {
+                "verified"
+            } else {
+                "NOT verified"
+            }
+        ),
+        None => "not reachable".into(),
+    };
+    out += &format!(
+        "\n\njoint: every allocated tolerance × {:.3}; {}\n",
+        a.joint.scale,
+        verdict(&a.verify_joint)
+    );
+    let weights: Vec<String> = r
+        .plan
+        .random
+        .iter()
+        .zip(&a.weights)
+        .zip(&a.allocated)
+        .filter(|(_, &on)| on)
+        .map(|((f, w), _)| format!("{} {w}", f.factor.key()))
+        .collect();
+    out += &format!(
+        "cost-weighted (weights: {}): {}\n",
+        weights.join(", "),
+        verdict(&a.verify_weighted)
+    );
+    let l = &s.linearized;
+    out += &format!(
+        "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo p{} {:.4} (×{:.2})",
+        l.worst_case,
+        l.worst_case_frequency_hz,
+        l.monte_carlo_max,
+        l.worst_case / l.monte_carlo_max,
+        l.rss,
+        l.rss_frequency_hz,
+        s.probability,
+        l.monte_carlo_quantile,
+        l.rss / l.monte_carlo_quantile
+    );
+    out
+}
+
+/// How a `samples = "auto"` run ended, one line; empty for a fixed count.
+pub fn auto_line(auto: Option<&AutoOutcome>) -> String {
+    match auto {
+        None => String::new(),
+        Some(a) if a.reached => format!(
+            "  auto: 95 % half-width {:.2e} ≤ target {:.2e} after {} samples\n",
+            a.achieved_half_width, a.target_half_width, a.samples
+        ),
+        Some(a) => format!(
+            "  auto: TARGET NOT REACHED: 95 % half-width {:.2e} > target {:.2e} after {} samples, the study's max_samples ({})\n",
+            a.achieved_half_width, a.target_half_width, a.samples, a.max_samples
+        ),
+    }
+}
+
+/// The warning of an automatic run that stopped at max_samples.
+pub fn auto_warning(auto: Option<&AutoOutcome>) -> Option<String> {
+    auto.filter(|a| !a.reached).map(|a| {
+        format!(
+            "samples = \"auto\" stopped at max_samples = {} with the headline yield's 95 % half-width {:.2e}, above its target {:.2e}",
+            a.max_samples, a.achieved_half_width, a.target_half_width
+        )
+    })
+}
+
+pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
+    let b = &s.band_worst;
+    let unit = if s.metric_unit == "1" {
+        String::new()
+    } else {
+        format!(" {}", s.metric_unit)
+    };
+    let mut out = format!(
+        "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} [{}] ({:.3e} evaluations/s)\n\n",
+        study.name,
+        s.samples,
+        format!("{:?}", s.design).to_lowercase(),
+        s.seed,
+        s.frequencies,
+        s.elapsed_s,
+        s.backend,
+        s.adapter.name,
+        s.evals_per_s
+    );
+    out += &format!(
+        "headline: worst {} error over {}–{} Hz\n  yield P(error ≤ {}{unit}) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
+        s.metric,
+        s.band_hz[0],
+        s.band_hz[1],
+        s.max_error,
+        b.yield_,
+        b.yield_lo,
+        b.yield_hi,
+        s.probability,
+        if s.pass { "PASS" } else { "FAIL" }
+    );
+    out += &format!(
+        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n",
+        b.p50, b.p95, b.p99, b.p99_73, b.max
+    );
+    out += &auto_line(s.auto.as_ref());
+    out += "\n";
+    let mut order: Vec<usize> = (0..r.plan.freqs.len())
+        .filter(|&i| r.plan.in_band[i])
+        .collect();
+    order.sort_by(|&a, &b| {
+        let ya = r.acc.frequencies[a].yield_interval().0;
+        let yb = r.acc.frequencies[b].yield_interval().0;
+        ya.total_cmp(&yb).then(
+            r.acc.frequencies[b]
+                .quantile(0.9973)
+                .total_cmp(&r.acc.frequencies[a].quantile(0.9973)),
+        )
+    });
+    let rows: Vec<Vec<String>> = order
+        .iter()
+        .take(5)
+        .map(|&i| {
+            let a = &r.acc.frequencies[i];
+            let (y, lo, hi) = a.yield_interval();
+            vec![
+                format!("{:.2}", r.plan.freqs[i]),
+                format!("{:.4}", a.quantile(0.5)),
+                format!("{:.4}", a.quantile(0.9973)),
+                format!("{:.4}", a.max()),
+                format!("{y:.5}"),
+                format!("[{lo:.5}, {hi:.5}]"),
+            ]
+        })
+        .collect();
+    out += "worst frequencies in the band\n";
+    out += &report::table(
+        &["freq Hz", "p50", "p99.73", "max", "yield", "95 % interval"],
+        &rows,
+    );
+    out
+}
+
+pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
+    let step = rows.len().div_ceil(max_rows).max(1);
+    let mut picked: Vec<&PointRow> = rows.iter().step_by(step).collect();
+    if let Some(last) = rows.last() {
+        if !std::ptr::eq(*picked.last().unwrap_or(&last), last) {
+            picked.push(last);
+        }
+    }
+    let cells: Vec<Vec<String>> = picked
+        .iter()
+        .map(|r| {
+            vec![
+                format!("{}", r.freq_hz),
+                format!("{:.4}", r.w_y0.norm()),
+                format!("{:.4e}", r.err_complex),
+                format!("{:.4e}", r.err_magnitude),
+                format!("{:.4}", r.err_phase_deg),
+                format!("{:.4}", r.drift_deg_h),
+            ]
+        })
+        .collect();
+    let mut out = report::table(
+        &[
+            "freq Hz",
+            "|W_y0|",
+            "err_complex",
+            "err_magnitude",
+            "err_phase deg",
+            "drift deg/h",
+        ],
+        &cells,
+    );
+    if picked.len() < rows.len() {
+        out.push_str(&format!(
+            "\n({} of {} frequencies shown; --out FILE writes all)",
+            picked.len(),
+            rows.len()
+        ));
+    }
+    out
+}
+
+/// The sweep's lines: each one's worst complex error and largest drift.
+pub fn sweep_table(lines: &[SweepLine]) -> String {
+    let rows: Vec<Vec<String>> = lines
+        .iter()
+        .map(|l| {
+            let worst = l
+                .rows
+                .iter()
+                .max_by(|a, b| a.err_complex.total_cmp(&b.err_complex));
+            let drift = l.rows.iter().map(|r| r.drift_deg_h).fold(0.0, f64::max);
+            vec![
+                l.case.clone(),
+                format!("{} = {} {}", l.factor, l.value, l.value_unit),
+                worst.map_or("-".into(), |r| format!("{:.4}", r.err_complex)),
+                worst.map_or("-".into(), |r| format!("{}", r.freq_hz)),
+                format!("{drift:.4}"),
+            ]
+        })
+        .collect();
+    report::table(
+        &[
+            "case",
+            "value",
+            "max err_complex",
+            "at Hz",
+            "max drift deg/h",
+        ],
+        &rows,
+    )
+}
+
+/// `gyrotol bench`: the shape, the backend, each repetition and the best rate.
+pub fn bench_report(b: &BenchReport) -> String {
+    let mut out = format!(
+        "bench: {} — {} samples × {} frequencies, {} random factors, {} terms, design {:?}\n",
+        b.study, b.samples, b.frequencies, b.random_factors, b.terms, b.design
+    );
+    out += &format!(
+        "backend: {} ({}, {}, {})\n",
+        b.backend.kind, b.backend.name, b.backend.device_type, b.backend.driver
+    );
+    let rows: Vec<Vec<String>> = b
+        .repetitions
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            vec![
+                format!("{}", i + 1),
+                format!("{:.3}", r.seconds),
+                format!("{:.4e}", r.evaluations_per_s),
+                format!("{:.5}", r.headline_yield),
+            ]
+        })
+        .collect();
+    out += &report::table(
+        &["run", "seconds", "evaluations/s", "headline yield"],
+        &rows,
+    );
+    out += &format!(
+        "\nbest: {:.4e} evaluations/s (one evaluation = one sample at one frequency)",
+        b.best()
+    );
+    if let Some(peak) = b.peak_memory_mb {
+        out += &format!("\npeak memory: {peak:.1} MB");
+    }
+    out
+}
+
+/// `gyrotol devices`: each adapter wgpu sees and which backend choice uses it.
+pub fn devices_table(adapters: &[AdapterSummary]) -> String {
+    if adapters.is_empty() {
+        return "no GPU adapters found: the CPU backend will run every study.\n\
+                (On Debian, mesa-vulkan-drivers provides lavapipe, a software Vulkan adapter that --backend gpu can use.)"
+            .into();
+    }
+    let rows: Vec<Vec<String>> = adapters
+        .iter()
+        .map(|s| {
+            vec![
+                s.name.clone(),
+                s.device_type.clone(),
+                s.backend.clone(),
+                s.driver.clone(),
+                format!("{:.0} MB", s.max_storage_binding_mb),
+                format!("{:.0} KB", s.max_workgroup_storage_kb),
+                if s.hardware {
+                    "gpu, auto".into()
+                } else {
+                    "gpu only".into()
+                },
+            ]
+        })
+        .collect();
+    let mut out = report::table(
+        &[
+            "adapter",
+            "type",
+            "api",
+            "driver",
+            "storage binding",
+            "workgroup memory",
+            "used by --backend",
+        ],
+        &rows,
+    );
+    if !adapters.iter().any(|a| a.hardware) {
+        out += "\nno hardware GPU: --backend auto uses the CPU backend; --backend gpu uses the adapter above.";
+    }
+    out
+}
