@@ -13,6 +13,13 @@ pub const STANDARD_GRAVITY: f64 = 9.80665;
 /// Exponents of (mass, length, time, angle, cycles).
 type Dims = [i8; 5];
 
+/// Limits on what a unit string may be: no quantity gyrotol takes needs more
+/// than a handful of factors or a base-unit exponent beyond ±4, and the caps keep
+/// the exponent arithmetic far from i8 overflow.
+pub const MAX_TEXT_LEN: usize = 200;
+pub const MAX_FACTORS: usize = 8;
+pub const MAX_EXPONENT: i8 = 8;
+
 const MASS: Dims = [1, 0, 0, 0, 0];
 const LENGTH: Dims = [0, 1, 0, 0, 0];
 const TIME: Dims = [0, 0, 1, 0, 0];
@@ -135,6 +142,12 @@ pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
         reason,
         accepted: kind.accepted(),
     };
+    if text.chars().count() > MAX_TEXT_LEN {
+        return Err(fail(format!(
+            "the quantity is {} characters long; at most {MAX_TEXT_LEN} are accepted",
+            text.chars().count()
+        )));
+    }
     let trimmed = text.trim();
     let split = number_prefix_len(trimmed);
     if split == 0 {
@@ -167,11 +180,11 @@ pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
             "`{text}`: unit `{unit}` has the wrong dimension here"
         )));
     }
-    Ok(Quantity {
-        si: number * factor * kind.stored_factor(),
-        number,
-        unit,
-    })
+    let si = number * factor * kind.stored_factor();
+    if !si.is_finite() {
+        return Err(fail(format!("`{text}` overflows a 64-bit float")));
+    }
+    Ok(Quantity { si, number, unit })
 }
 
 /// Length of the leading decimal number (sign, digits, point, exponent).
@@ -215,7 +228,12 @@ fn parse_unit(unit: &str) -> Result<(f64, Dims), String> {
         in_denominator = true;
         rest = r;
     }
+    let mut factors = 0;
     loop {
+        factors += 1;
+        if factors > MAX_FACTORS {
+            return Err(format!("unit `{unit}` has more than {MAX_FACTORS} factors"));
+        }
         let end = rest.find(['*', '/']).unwrap_or(rest.len());
         let token = &rest[..end];
         if token.is_empty() {
@@ -227,7 +245,13 @@ fn parse_unit(unit: &str) -> Result<(f64, Dims), String> {
         let signed = if in_denominator { -power } else { power };
         factor *= atom_factor.powi(signed);
         for (d, a) in dims.iter_mut().zip(atom_dims) {
-            *d += a * signed as i8;
+            // |power| ≤ 4 and |a| ≤ 2: the product fits; the sum is capped below.
+            *d = d
+                .checked_add(a * signed as i8)
+                .filter(|e| e.abs() <= MAX_EXPONENT)
+                .ok_or_else(|| {
+                    format!("unit `{unit}` has a base-unit exponent beyond ±{MAX_EXPONENT}")
+                })?;
         }
         if end == rest.len() {
             break;
@@ -366,5 +390,24 @@ mod tests {
         assert!(parse("0", Kind::Angle).is_ok());
         assert!(close(si("0.1 %", Kind::Dimensionless), 1e-3));
         assert!(parse("219 Hz", Kind::LoopGain).is_err());
+    }
+
+    #[test]
+    fn absurd_units_are_refused_not_wrapped() {
+        // 64 factors of s^4 wrapped the i8 time exponent to 0 (256 ≡ 0).
+        let long = format!("5 {}", ["s^4"; 64].join("*"));
+        let e = parse(&long, Kind::Dimensionless).unwrap_err();
+        assert!(e.to_string().contains("at most 200"), "{e}");
+        let many = format!("5 {}", ["s"; 9].join("*"));
+        let e = parse(&many, Kind::Dimensionless).unwrap_err();
+        assert!(e.to_string().contains("more than 8 factors"), "{e}");
+        let e = parse("5 s^4*s^4*s^4/m", Kind::Dimensionless).unwrap_err();
+        assert!(e.to_string().contains("exponent beyond ±8"), "{e}");
+        let e = parse("1e300 km*km", Kind::Length).unwrap_err();
+        assert!(e.to_string().contains("wrong dimension"), "{e}");
+        let e = parse("1e306 km", Kind::Length).unwrap_err();
+        assert!(e.to_string().contains("overflows"), "{e}");
+        // Eight factors and exponent 8 are still fine.
+        assert!(close(si("1 s^4*s^4/s^4/s^4", Kind::Dimensionless), 1.0));
     }
 }
