@@ -2,7 +2,16 @@
 //! from the eigenvalues of the companion matrix.
 
 use super::C64;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Schur};
+
+/// Why the roots of a polynomial could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RootsError {
+    #[error("a coefficient is not finite, or the monic form overflows")]
+    NotFinite,
+    #[error("the eigenvalue iteration did not converge within {0} QR steps")]
+    NoConvergence(usize),
+}
 
 /// p(x) = c[0] + c[1] x + c[2] x² + …
 #[derive(Debug, Clone, PartialEq)]
@@ -81,11 +90,17 @@ impl Polynomial {
         Polynomial::new(out)
     }
 
-    /// All complex roots: eigenvalues of the companion matrix of the monic form.
-    pub fn roots(&self) -> Vec<C64> {
+    /// All complex roots: eigenvalues of the companion matrix of the monic form,
+    /// by a QR iteration bounded as LAPACK bounds it (30 steps per eigenvalue, at
+    /// least 300), so that an ill-conditioned matrix gives an error, not a hang.
+    pub fn roots(&self) -> Result<Vec<C64>, RootsError> {
+        self.roots_within(30 * self.degree().max(10))
+    }
+
+    fn roots_within(&self, max_steps: usize) -> Result<Vec<C64>, RootsError> {
         let n = self.degree();
         if n == 0 {
-            return Vec::new();
+            return Ok(Vec::new());
         }
         let lead = self.coefficients[n];
         let mut companion = DMatrix::<f64>::zeros(n, n);
@@ -95,7 +110,19 @@ impl Polynomial {
         for i in 0..n {
             companion[(i, n - 1)] = -self.coefficients[i] / lead;
         }
-        companion.complex_eigenvalues().iter().copied().collect()
+        if companion.iter().any(|c| !c.is_finite()) {
+            return Err(RootsError::NotFinite);
+        }
+        let schur = Schur::try_new(companion, f64::EPSILON, max_steps)
+            .ok_or(RootsError::NoConvergence(max_steps))?;
+        let roots: Vec<C64> = schur.complex_eigenvalues().iter().copied().collect();
+        if roots
+            .iter()
+            .any(|r| !(r.re.is_finite() && r.im.is_finite()))
+        {
+            return Err(RootsError::NotFinite);
+        }
+        Ok(roots)
     }
 }
 
@@ -109,7 +136,7 @@ mod tests {
         let p = Polynomial::new(vec![-1.0, 1.0])
             .mul(&Polynomial::new(vec![2.0, 1.0]))
             .mul(&Polynomial::new(vec![5.0, 2.0, 1.0]));
-        let mut roots = p.roots();
+        let mut roots = p.roots().unwrap();
         roots.sort_by(|a, b| (a.re, a.im).partial_cmp(&(b.re, b.im)).unwrap());
         let expected = [
             C64::new(-2.0, 0.0),
@@ -128,5 +155,51 @@ mod tests {
         let q = p.in_scaled_variable(10.0);
         let x = C64::new(0.3, -0.2);
         assert!((q.eval(x) - p.eval(x * 10.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn degree_twelve_roots_are_exact() {
+        // Π (x − r_k) over the known roots −1, −2, …, −6 and −1 ± j·k, k = 1..3.
+        let mut p = Polynomial::constant(1.0);
+        let mut expected = Vec::new();
+        for k in 1..=6 {
+            p = p.mul(&Polynomial::new(vec![k as f64, 1.0]));
+            expected.push(C64::new(-(k as f64), 0.0));
+        }
+        for k in 1..=3 {
+            // (x + 1)² + k² = x² + 2x + 1 + k²
+            let k = k as f64;
+            p = p.mul(&Polynomial::new(vec![1.0 + k * k, 2.0, 1.0]));
+            expected.push(C64::new(-1.0, k));
+            expected.push(C64::new(-1.0, -k));
+        }
+        assert_eq!(p.degree(), 12);
+        let roots = p.roots().unwrap();
+        assert_eq!(roots.len(), 12);
+        for e in expected {
+            let nearest = roots
+                .iter()
+                .map(|r| (r - e).norm())
+                .fold(f64::INFINITY, f64::min);
+            // Clustered roots of a degree-12 polynomial: 1e-6 is ample and honest.
+            assert!(nearest < 1e-6, "{e}: {nearest}");
+        }
+    }
+
+    #[test]
+    fn pathological_polynomials_return_an_error_promptly() {
+        // Coefficients spanning 1e-300..1e300: the monic form overflows.
+        let p = Polynomial::new(vec![1e300, 1.0, 1e-300]);
+        assert_eq!(p.roots(), Err(RootsError::NotFinite));
+        // x⁶ + 1: six roots on the unit circle, a companion matrix on which the
+        // unshifted-start Francis iteration stalls; unbounded, it never returned.
+        let started = std::time::Instant::now();
+        let p = Polynomial::new(vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(p.roots(), Err(RootsError::NoConvergence(300)));
+        assert!(started.elapsed().as_secs() < 5);
+        // A well-behaved polynomial given too few steps stops the same way.
+        let q = Polynomial::new(vec![6.0, 11.0, 6.0, 1.0]);
+        assert_eq!(q.roots_within(1), Err(RootsError::NoConvergence(1)));
+        assert_eq!(q.roots().map(|r| r.len()), Ok(3));
     }
 }

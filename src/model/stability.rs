@@ -2,7 +2,7 @@
 
 use super::gyro::Gyro;
 use super::loops::Loop;
-use super::polynomial::Polynomial;
+use super::polynomial::{Polynomial, RootsError};
 use super::C64;
 use std::f64::consts::TAU;
 
@@ -13,14 +13,14 @@ pub struct ClosedLoopPoles {
 }
 
 impl ClosedLoopPoles {
-    pub fn of(gyro: &Gyro) -> Self {
+    pub fn of(gyro: &Gyro) -> Result<Self, RootsError> {
         let wn = gyro.nutation_rate();
         let roots = characteristic_polynomial(gyro)
-            .roots()
+            .roots()?
             .into_iter()
             .map(|r| r * wn)
             .collect();
-        ClosedLoopPoles { roots }
+        Ok(ClosedLoopPoles { roots })
     }
 
     /// Roots with a non-negative real part: the loop is not asymptotically stable.
@@ -99,7 +99,7 @@ mod tests {
 
     #[test]
     fn mg4_default_loop_is_stable_with_the_quoted_margins() {
-        let poles = ClosedLoopPoles::of(&Gyro::mg4());
+        let poles = ClosedLoopPoles::of(&Gyro::mg4()).unwrap();
         assert!(poles.unstable().is_empty(), "{:?}", poles.roots);
         // MODEL.md §3: slowest decay −100 s⁻¹, least-damped pole ζ = 0.097.
         assert!(
@@ -112,5 +112,34 @@ mod tests {
             "{}",
             poles.least_damping()
         );
+    }
+
+    #[test]
+    fn loops_that_hung_the_unbounded_solve_return_promptly() {
+        // The reproducers, past the study's range checks: each used to
+        // spin forever in the companion-matrix QR iteration.
+        let mut gyros = Vec::new();
+        let mut g = Gyro::mg4();
+        g.loop_x = Loop::lag_filter(219.0, 56.0, 1e-100, 0.47);
+        g.loop_y = g.loop_x.clone();
+        gyros.push(g);
+        let mut g = Gyro::mg4();
+        g.angular_momentum = 1e46;
+        gyros.push(g);
+        let mut g = Gyro::mg4();
+        g.inertia = 1e-102;
+        gyros.push(g);
+        let mut g = Gyro::mg4();
+        g.loop_x = Loop::from_coefficients(219.0, vec![1.0], vec![1e-3; 61]);
+        g.loop_y = g.loop_x.clone();
+        gyros.push(g);
+        for g in gyros {
+            let started = std::time::Instant::now();
+            let poles = ClosedLoopPoles::of(&g);
+            assert!(started.elapsed().as_secs() < 10, "{poles:?}");
+            if let Ok(p) = poles {
+                assert!(p.roots.iter().all(|r| r.re.is_finite() && r.im.is_finite()));
+            }
+        }
     }
 }

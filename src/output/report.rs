@@ -71,7 +71,8 @@ pub fn describe(study: &Study) -> String {
         let _ = writeln!(s, "loop x     {}", describe_loop(&g.loop_x));
         let _ = writeln!(s, "loop y     {}", describe_loop(&g.loop_y));
     }
-    let poles = ClosedLoopPoles::of(g);
+    // Deterministic: study validation already solved the same polynomial.
+    let poles = ClosedLoopPoles::of(g).expect("a validated study's loop poles are solvable");
     let listed: Vec<String> = poles
         .roots
         .iter()

@@ -17,7 +17,7 @@ fn with_loop(l: Loop) -> Gyro {
 
 #[test]
 fn mg4_default_loop_is_stable() {
-    let poles = ClosedLoopPoles::of(&Gyro::mg4());
+    let poles = ClosedLoopPoles::of(&Gyro::mg4()).unwrap();
     assert!(poles.unstable().is_empty());
     // den_x den_y Δ has degree 2·3 + 4 = 10.
     assert_eq!(poles.roots.len(), 10);
@@ -30,14 +30,16 @@ fn proportional_and_single_lag_loops_are_unstable_at_any_gain() {
             gain,
             vec![1.0],
             vec![1.0],
-        )));
+        )))
+        .unwrap();
         assert!(!p.unstable().is_empty(), "proportional loop, K = {gain}");
         for lag in [5.0, 56.0, 500.0] {
             let p = ClosedLoopPoles::of(&with_loop(Loop::from_corners(
                 gain,
                 &[],
                 &[Corner::Real { hz: lag }],
-            )));
+            )))
+            .unwrap();
             assert!(!p.unstable().is_empty(), "lag at {lag} Hz, K = {gain}");
         }
     }
