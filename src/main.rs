@@ -574,6 +574,9 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
             )
             .into());
         }
+        gyrotol::model::validity::factor(factor)
+            .check(q.si)
+            .map_err(|reason| Error::invalid("command line", flag, text, reason))?;
         study
             .defects
             .set(factor, Distribution::constant(q.si), text.clone());
@@ -581,11 +584,9 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     if let Some(text) = &args.amplitude {
         let q = units::parse(text, Kind::AngularRate)
             .map_err(|e| Error::invalid("command line", "--amplitude", text, e.to_string()))?;
-        if q.si <= 0.0 {
-            return Err(
-                Error::invalid("command line", "--amplitude", text, "must be positive").into(),
-            );
-        }
+        gyrotol::model::validity::AMPLITUDE
+            .check(q.si)
+            .map_err(|reason| Error::invalid("command line", "--amplitude", text, reason))?;
         study.bench.amplitude = q.si;
     }
     if let Some(text) = &args.freq {
@@ -634,13 +635,14 @@ fn parse_freq(text: &str) -> anyhow::Result<Vec<f64>> {
                     .si
             }
         };
-        if v > 0.0 && v.is_finite() {
-            Ok(v)
-        } else {
-            Err(bad(
+        if v.is_nan() || v <= 0.0 {
+            return Err(bad(
                 "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
-            ))
+            ));
         }
+        gyrotol::model::validity::FREQUENCY
+            .check(v)
+            .map_err(|reason| bad(&reason))
     };
     let parts: Vec<&str> = text.split(':').collect();
     if parts.len() >= 3 {

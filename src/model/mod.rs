@@ -12,6 +12,7 @@ pub mod orientation;
 pub mod polynomial;
 pub mod stability;
 pub mod transfer;
+pub mod validity;
 
 /// Complex numbers in f64.
 pub type C64 = nalgebra::Complex<f64>;

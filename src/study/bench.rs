@@ -4,6 +4,7 @@ use super::raw::{AxisName, RawBench, RawCrossAxis, UpName};
 use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::bench::{Axis, Bench, CrossAxis, EarthRate, Up};
+use crate::model::validity;
 use crate::model::C64;
 use crate::units::Kind;
 
@@ -29,16 +30,12 @@ pub fn bench(raw: &RawBench, source: &Source) -> Result<Bench> {
         (Some(AxisName::Horizontal), Some(UpName::Y)) => Axis::Horizontal { up: Up::Y },
     };
     if let Some(q) = &raw.amplitude {
-        let a = source.si("bench.amplitude", q, Kind::AngularRate)?;
-        if a <= 0.0 {
-            return Err(source.invalid(
-                Some(q.span()),
-                "bench.amplitude",
-                q.get_ref(),
-                "must be positive",
-            ));
-        }
-        bench.amplitude = a;
+        bench.amplitude = source.si_within(
+            "bench.amplitude",
+            q,
+            Kind::AngularRate,
+            &validity::AMPLITUDE,
+        )?;
     }
     if let Some(c) = &raw.cross_axis {
         bench.cross_axis = cross_axis(c, source)?;
@@ -56,7 +53,7 @@ pub fn bench(raw: &RawBench, source: &Source) -> Result<Bench> {
                 ));
             }
             let azimuth = match az {
-                Some(q) => source.si("bench.azimuth", q, Kind::Angle)?,
+                Some(q) => source.si_within("bench.azimuth", q, Kind::Angle, &validity::TURN)?,
                 None => 0.0,
             };
             Some(EarthRate { latitude, azimuth })
@@ -85,9 +82,16 @@ fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
                     "give `magnitude`/`phase` or a table, not both",
                 ));
             }
-            let mag = source.si(&format!("{key}.magnitude"), m, Kind::Dimensionless)?;
+            let mag = source.si_within(
+                &format!("{key}.magnitude"),
+                m,
+                Kind::Dimensionless,
+                &validity::CROSS_AXIS_MAGNITUDE,
+            )?;
             let phase = match &raw.phase {
-                Some(p) => source.si(&format!("{key}.phase"), p, Kind::Angle)?,
+                Some(p) => {
+                    source.si_within(&format!("{key}.phase"), p, Kind::Angle, &validity::TURN)?
+                }
                 None => 0.0,
             };
             Ok(CrossAxis::Constant(C64::from_polar(mag, phase)))
@@ -101,6 +105,14 @@ fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
                     &format!("{key}.table_hz"),
                     format!("{freqs:?}"),
                     "needs table_magnitude (and optionally table_phase) with one entry per frequency",
+                ));
+            }
+            if let Some(&f) = freqs.iter().find(|&&f| !validity::FREQUENCY.contains(f)) {
+                return Err(source.invalid(
+                    Some(hz.span()),
+                    &format!("{key}.table_hz"),
+                    f,
+                    validity::FREQUENCY.refusal(),
                 ));
             }
             if freqs.windows(2).any(|w| w[1] <= w[0]) || freqs[0] <= 0.0 {
@@ -122,13 +134,19 @@ fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
             }
             let mut value = Vec::with_capacity(freqs.len());
             for (i, m) in mags.iter().enumerate() {
-                let mag = source.si(
+                let mag = source.si_within(
                     &format!("{key}.table_magnitude[{i}]"),
                     m,
                     Kind::Dimensionless,
+                    &validity::CROSS_AXIS_MAGNITUDE,
                 )?;
                 let phase = match phases.get(i) {
-                    Some(p) => source.si(&format!("{key}.table_phase[{i}]"), p, Kind::Angle)?,
+                    Some(p) => source.si_within(
+                        &format!("{key}.table_phase[{i}]"),
+                        p,
+                        Kind::Angle,
+                        &validity::TURN,
+                    )?,
                     None => 0.0,
                 };
                 value.push(C64::from_polar(mag, phase));

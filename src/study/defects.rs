@@ -5,6 +5,7 @@ use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::factors::{Factor, Factors};
 use crate::model::gyro::Gyro;
+use crate::model::validity;
 use crate::sampling::distributions::{
     Distribution, DistributionError, LogNormal, Normal, Triangular, TruncatedNormal, Uniform,
 };
@@ -104,7 +105,7 @@ pub fn defects(
                 describe_raw(d),
             ),
         };
-        check_support(factor, &distribution, &full_key, value, source)?;
+        check_support(factor, &distribution, &full_key, &written, value, source)?;
         out.set(factor, distribution, written);
     }
     for (factor, q) in [(Factor::Kappa, &bench.kappa), (Factor::Tau, &bench.tau)] {
@@ -123,21 +124,24 @@ pub fn defects(
         }
         let v = source.si(&key, q, factor.kind())?;
         let d = Distribution::constant(v);
-        check_support(factor, &d, &key, q, source)?;
-        out.set(factor, d, q.get_ref().to_string());
+        let written = q.get_ref().to_string();
+        check_support(factor, &d, &key, &written, q, source)?;
+        out.set(factor, d, written);
     }
     Ok(out)
 }
 
-/// d is a distance (its direction is ψ); 1 + κ must stay positive.
-fn check_support<T>(
+/// d is a distance (its direction is ψ); 1 + κ must stay positive; and every
+/// value the design can draw lies in the factor's range of validity.
+pub(super) fn check_support<T>(
     factor: Factor,
     d: &Distribution,
     key: &str,
+    written: &str,
     at: &Spanned<T>,
     source: &Source,
 ) -> Result<()> {
-    let (low, _) = support(d);
+    let (low, high) = support(d);
     let bad = match factor {
         Factor::D if low < 0.0 => Some(
             "d is a distance and must not be negative (its direction is the azimuth psi); \
@@ -146,18 +150,36 @@ fn check_support<T>(
         Factor::Kappa if low <= -1.0 => Some("the reference gain 1 + kappa must stay positive"),
         _ => None,
     };
-    match bad {
-        Some(reason) => Err(source.invalid(Some(at.span()), key, d.describe(), reason)),
-        None => Ok(()),
+    if let Some(reason) = bad {
+        return Err(source.invalid(Some(at.span()), key, d.describe(), reason));
     }
+    let range = validity::factor(factor);
+    if range.contains(low) && range.contains(high) {
+        return Ok(());
+    }
+    let reason = if d.is_random() {
+        format!(
+            "draws values from {low:.4e} to {high:.4e} {}; every value {}",
+            factor.kind().si_unit(),
+            range.refusal()
+        )
+    } else {
+        range.refusal()
+    };
+    Err(source.invalid(Some(at.span()), key, written, reason))
 }
 
 /// The values the design can produce: a 32-bit draw reaches at most
-/// Φ⁻¹(2⁻³³) ≈ −6.23σ, so a normal's reach is taken as ±6.5σ.
-fn support(d: &Distribution) -> (f64, f64) {
+/// Φ⁻¹(2⁻³³) ≈ −6.23σ, so a normal's reach is taken as ±6.5σ, and a
+/// lognormal's as median·e^{±6.5σ} (which overflows for an absurd σ: refused).
+pub(super) fn support(d: &Distribution) -> (f64, f64) {
+    const REACH: f64 = 6.5;
     match d {
-        Distribution::Normal(n) => (n.mean() - 6.5 * n.sd(), n.mean() + 6.5 * n.sd()),
-        Distribution::LogNormal(_) => (0.0, f64::INFINITY),
+        Distribution::Normal(n) => (n.mean() - REACH * n.sd(), n.mean() + REACH * n.sd()),
+        Distribution::LogNormal(l) => (
+            l.median() * (-REACH * l.sigma()).exp(),
+            l.median() * (REACH * l.sigma()).exp(),
+        ),
         other => other.bounds(),
     }
 }

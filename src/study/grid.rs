@@ -3,6 +3,7 @@
 use super::raw::{RawGrid, Spacing};
 use super::source::Source;
 use crate::error::{Error, Result};
+use crate::model::validity;
 use crate::units::Kind;
 
 /// The most frequencies a grid may hold.
@@ -38,6 +39,14 @@ pub fn grid(raw: Option<&RawGrid>, source: &Source) -> Result<Vec<f64>> {
                 "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
             ));
         }
+        if let Some(bad) = list.iter().find(|f| !validity::FREQUENCY.contains(**f)) {
+            return Err(source.invalid(
+                Some(hz.span()),
+                "grid.hz",
+                bad,
+                validity::FREQUENCY.refusal(),
+            ));
+        }
         list.sort_by(f64::total_cmp);
         list.dedup();
         return Ok(list);
@@ -60,6 +69,20 @@ pub fn grid(raw: Option<&RawGrid>, source: &Source) -> Result<Vec<f64>> {
             "must be above 0 Hz (W_y0 vanishes at 0 Hz)",
         ));
     }
+    source.within(
+        Some(start_q.span()),
+        "grid.start",
+        start_q.get_ref(),
+        start,
+        &validity::FREQUENCY,
+    )?;
+    source.within(
+        Some(stop_q.span()),
+        "grid.stop",
+        stop_q.get_ref(),
+        stop,
+        &validity::FREQUENCY,
+    )?;
     if stop < start {
         return Err(source.invalid(
             Some(stop_q.span()),

@@ -7,6 +7,7 @@ use crate::model::gyro::Gyro;
 use crate::model::loops::{Corner, Loop};
 use crate::model::polynomial::Polynomial;
 use crate::model::stability::{describe, ClosedLoopPoles};
+use crate::model::validity::{self, Validity};
 use crate::units::Kind;
 
 pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<Gyro> {
@@ -15,25 +16,35 @@ pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<Gyro> {
     let Some(raw) = raw else {
         return Ok(gyro);
     };
-    let positive = |key: &str, q: &super::raw::Q, kind: Kind| -> Result<f64> {
-        let v = source.si(key, q, kind)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(source.invalid(Some(q.span()), key, q.get_ref(), "must be positive"))
-        }
+    let within = |key: &str, q: &super::raw::Q, kind: Kind, range: &Validity| {
+        source.si_within(key, q, kind, range)
     };
     if let Some(q) = &raw.angular_momentum {
-        gyro.angular_momentum = positive("gyro.angular_momentum", q, Kind::AngularMomentum)?;
+        gyro.angular_momentum = within(
+            "gyro.angular_momentum",
+            q,
+            Kind::AngularMomentum,
+            &validity::ANGULAR_MOMENTUM,
+        )?;
     }
     if let Some(q) = &raw.inertia {
-        gyro.inertia = positive("gyro.inertia", q, Kind::MomentOfInertia)?;
+        gyro.inertia = within("gyro.inertia", q, Kind::MomentOfInertia, &validity::INERTIA)?;
     }
     if let Some(q) = &raw.rotor_mass {
-        gyro.rotor_mass = positive("gyro.rotor_mass", q, Kind::Mass)?;
+        gyro.rotor_mass = within("gyro.rotor_mass", q, Kind::Mass, &validity::ROTOR_MASS)?;
     }
     if let Some(q) = &raw.range {
-        gyro.range = positive("gyro.range", q, Kind::AngularRate)?;
+        gyro.range = within("gyro.range", q, Kind::AngularRate, &validity::RATE_RANGE)?;
+    }
+    let nutation_hz = gyro.nutation_rate() / std::f64::consts::TAU;
+    if !validity::NUTATION_FREQUENCY.contains(nutation_hz) {
+        let span = raw.inertia.as_ref().or(raw.angular_momentum.as_ref());
+        return Err(source.invalid(
+            span.map(|q| q.span()),
+            "gyro.angular_momentum / gyro.inertia",
+            format!("H/(2πA) = {nutation_hz:.4e} Hz"),
+            validity::NUTATION_FREQUENCY.refusal(),
+        ));
     }
     let base = match &raw.loop_both {
         Some(l) => loop_from(l, &gyro.loop_x, "gyro.loop", source)?,
@@ -51,9 +62,20 @@ pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<Gyro> {
     Ok(gyro)
 }
 
-/// Refuse a loop whose closed-loop poles are not all in the left half-plane.
+/// Refuse a loop whose closed-loop poles are not all in the left half-plane, or
+/// cannot be computed.
 pub fn check_stability(gyro: &Gyro, source: &Source) -> Result<()> {
-    let poles = ClosedLoopPoles::of(gyro);
+    let poles = ClosedLoopPoles::of(gyro).map_err(|e| {
+        Error::invalid(
+            source.name(),
+            "gyro.loop",
+            "(the loops as given)",
+            format!(
+                "the closed-loop poles could not be computed ({e}); \
+                 the loop's corners and gain are too far apart to be solved reliably"
+            ),
+        )
+    })?;
     let unstable = poles.unstable();
     if unstable.is_empty() {
         return Ok(());
@@ -75,18 +97,7 @@ pub fn check_stability(gyro: &Gyro, source: &Source) -> Result<()> {
 fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Result<Loop> {
     let key = |k: &str| format!("{section}.{k}");
     let gain = match &raw.gain {
-        Some(q) => {
-            let g = source.si(&key("gain"), q, Kind::LoopGain)?;
-            if g <= 0.0 || !g.is_finite() {
-                return Err(source.invalid(
-                    Some(q.span()),
-                    &key("gain"),
-                    q.get_ref(),
-                    "must be positive",
-                ));
-            }
-            g
-        }
+        Some(q) => source.si_within(&key("gain"), q, Kind::LoopGain, &validity::LOOP_GAIN)?,
         None => base.gain,
     };
     let rational = raw.numerator.is_some() || raw.denominator.is_some();
@@ -115,16 +126,25 @@ fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Resu
                     .map(|l| {
                         l.get_ref()
                             .iter()
-                            .map(|c| corner(c, &key(name), source))
+                            .map(|c| corner(c, &key(name), l.span(), source))
                             .collect()
                     })
                     .unwrap_or_else(|| Ok(Vec::new()))
             };
-        return Ok(Loop::from_corners(
-            gain,
-            &parse(&raw.zeros, "zeros")?,
-            &parse(&raw.poles, "poles")?,
-        ));
+        let zeros = parse(&raw.zeros, "zeros")?;
+        let poles = parse(&raw.poles, "poles")?;
+        for (name, list, corners) in [("zeros", &raw.zeros, &zeros), ("poles", &raw.poles, &poles)]
+        {
+            let degree: usize = corners
+                .iter()
+                .map(|c| match c {
+                    Corner::Real { .. } => 1,
+                    Corner::Pair { .. } => 2,
+                })
+                .sum();
+            check_degree(degree, list.as_ref().map(|l| l.span()), &key(name), source)?;
+        }
+        return Ok(Loop::from_corners(gain, &zeros, &poles));
     }
     if lag_filter {
         // Start from the MG-4 corners; each key edits one of them.
@@ -132,21 +152,19 @@ fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Resu
         let mut filter = 190.0;
         let mut damping = 0.47;
         if let Some(q) = &raw.lag {
-            lag = positive_hz(q, &key("lag"), source)?;
+            lag = corner_hz(q, &key("lag"), source)?;
         }
         if let Some(q) = &raw.filter {
-            filter = positive_hz(q, &key("filter"), source)?;
+            filter = corner_hz(q, &key("filter"), source)?;
         }
         if let Some(d) = &raw.filter_damping {
-            damping = *d.get_ref();
-            if damping <= 0.0 || !damping.is_finite() {
-                return Err(source.invalid(
-                    Some(d.span()),
-                    &key("filter_damping"),
-                    damping,
-                    "must be positive",
-                ));
-            }
+            damping = source.within(
+                Some(d.span()),
+                &key("filter_damping"),
+                d.get_ref(),
+                *d.get_ref(),
+                &validity::LOOP_DAMPING,
+            )?;
         }
         return Ok(Loop::lag_filter(gain, lag, filter, damping));
     }
@@ -200,6 +218,14 @@ fn rational_loop(raw: &RawLoop, gain: f64, section: &str, source: &Source) -> Re
     }
     let numerator = Polynomial::new(ascending(num.get_ref()));
     let denominator = Polynomial::new(ascending(den.get_ref()));
+    for (name, list, p) in [
+        ("numerator", num, &numerator),
+        ("denominator", den, &denominator),
+    ] {
+        let key = format!("{section}.{name}");
+        check_degree(p.degree(), Some(list.span()), &key, source)?;
+        check_roots(p, list, &key, source)?;
+    }
     if denominator.coefficients()[0] == 0.0 || numerator.degree() > denominator.degree() {
         return Err(source.invalid(
             Some(den.span()),
@@ -215,59 +241,98 @@ fn rational_loop(raw: &RawLoop, gain: f64, section: &str, source: &Source) -> Re
     })
 }
 
-fn positive_hz(q: &super::raw::Q, key: &str, source: &Source) -> Result<f64> {
+/// A real loop has few poles; the cap keeps the closed-loop eigenvalue solve small.
+fn check_degree(
+    degree: usize,
+    span: Option<std::ops::Range<usize>>,
+    key: &str,
+    source: &Source,
+) -> Result<()> {
+    if degree <= validity::MAX_LOOP_DEGREE {
+        return Ok(());
+    }
+    Err(source.invalid(
+        span,
+        key,
+        format!("(degree {degree})"),
+        format!(
+            "a loop's w(s) may have degree at most {} in s (a real rebalance loop has a few poles)",
+            validity::MAX_LOOP_DEGREE
+        ),
+    ))
+}
+
+/// The zeros and poles of a rational w(s) are loop corners: their |s|/2π must lie
+/// in the corner range (a zero at s = 0 is allowed).
+fn check_roots(
+    p: &Polynomial,
+    list: &toml::Spanned<Vec<f64>>,
+    key: &str,
+    source: &Source,
+) -> Result<()> {
+    let written = format!("{:?}", list.get_ref());
+    let roots = p.roots().map_err(|e| {
+        source.invalid(
+            Some(list.span()),
+            key,
+            &written,
+            format!("its roots could not be computed: {e}"),
+        )
+    })?;
+    for r in roots.iter().filter(|r| r.norm() != 0.0) {
+        let hz = r.norm() / std::f64::consts::TAU;
+        if !validity::LOOP_CORNER.contains(hz) {
+            return Err(source.invalid(
+                Some(list.span()),
+                key,
+                &written,
+                format!(
+                    "has a root at |s|/2π = {hz:.4e} Hz, which {}",
+                    validity::LOOP_CORNER.refusal()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A loop corner in Hz (a bare number is taken as Hz).
+fn corner_hz(q: &super::raw::Q, key: &str, source: &Source) -> Result<f64> {
     let hz = match q.get_ref() {
         RawQuantity::Number(x) => *x,
         RawQuantity::Text(_) => source.si(key, q, Kind::Frequency)?,
     };
-    if hz > 0.0 && hz.is_finite() {
-        Ok(hz)
-    } else {
-        Err(source.invalid(
-            Some(q.span()),
-            key,
-            q.get_ref(),
-            "must be a positive frequency",
-        ))
-    }
+    source.within(Some(q.span()), key, q.get_ref(), hz, &validity::LOOP_CORNER)
 }
 
-fn corner(c: &RawCorner, key: &str, source: &Source) -> Result<Corner> {
+fn corner(
+    c: &RawCorner,
+    key: &str,
+    list: std::ops::Range<usize>,
+    source: &Source,
+) -> Result<Corner> {
     match c {
-        RawCorner::Real(RawQuantity::Number(hz)) if *hz > 0.0 => Ok(Corner::Real { hz: *hz }),
         RawCorner::Real(q) => {
             let hz = match q {
                 RawQuantity::Text(t) => {
                     crate::units::parse(t, Kind::Frequency)
-                        .map_err(|e| {
-                            Error::invalid(source.name(), key, q.to_string(), e.to_string())
-                        })?
+                        .map_err(|e| source.invalid(Some(list.clone()), key, q, e.to_string()))?
                         .si
                 }
                 RawQuantity::Number(x) => *x,
             };
-            if hz > 0.0 {
-                Ok(Corner::Real { hz })
-            } else {
-                Err(Error::invalid(
-                    source.name(),
-                    key,
-                    q.to_string(),
-                    "corner frequencies must be positive",
-                ))
-            }
+            let hz = source.within(Some(list), key, q, hz, &validity::LOOP_CORNER)?;
+            Ok(Corner::Real { hz })
         }
         RawCorner::Pair { freq, damping } => {
-            let hz = positive_hz(freq, key, source)?;
-            let d = *damping.get_ref();
-            if d <= 0.0 || !d.is_finite() {
-                return Err(source.invalid(
-                    Some(damping.span()),
-                    key,
-                    d,
-                    "damping must be positive",
-                ));
-            }
+            let hz = corner_hz(freq, key, source)?;
+            let d = source.within(
+                Some(damping.span()),
+                key,
+                damping.get_ref(),
+                *damping.get_ref(),
+                &validity::LOOP_DAMPING,
+            )?;
             Ok(Corner::Pair { hz, damping: d })
         }
     }

@@ -2,6 +2,7 @@
 
 use super::raw::{RawQuantity, Q};
 use crate::error::Error;
+use crate::model::validity::Validity;
 use crate::units::{self, Kind, Quantity};
 use std::ops::Range;
 
@@ -85,6 +86,26 @@ impl Source {
 
     pub fn si(&self, key: &str, q: &Q, kind: Kind) -> Result<f64, Error> {
         self.quantity(key, q, kind).map(|q| q.si)
+    }
+
+    /// A quantity of `kind` at `key` within the model's range of validity.
+    pub fn si_within(&self, key: &str, q: &Q, kind: Kind, range: &Validity) -> Result<f64, Error> {
+        let v = self.si(key, q, kind)?;
+        self.within(Some(q.span()), key, q.get_ref(), v, range)
+    }
+
+    /// `v` (written as `written`) if it lies in `range`, else the refusal naming the range.
+    pub fn within(
+        &self,
+        span: Option<Range<usize>>,
+        key: &str,
+        written: impl std::fmt::Display,
+        v: f64,
+        range: &Validity,
+    ) -> Result<f64, Error> {
+        range
+            .check(v)
+            .map_err(|reason| self.invalid(span, key, written, reason))
     }
 }
 

@@ -4,6 +4,7 @@ use super::raw::{PlotQuantity, RawPlot, RawSweep};
 use super::source::Source;
 use crate::error::Result;
 use crate::model::factors::Factor;
+use crate::model::validity;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepValue {
@@ -54,6 +55,13 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
                     "d is a distance and must not be negative",
                 ));
             }
+            source.within(
+                Some(q.span()),
+                &format!("{key}.values[{j}]"),
+                q.get_ref(),
+                v.si,
+                validity::factor(factor),
+            )?;
             values.push(SweepValue {
                 si: v.si,
                 number: v.number,
@@ -87,6 +95,13 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
                     "d is a distance and must not be negative",
                 ));
             }
+            source.within(
+                Some(q.span()),
+                &format!("{key}.set.{k}"),
+                q.get_ref(),
+                v,
+                validity::factor(f),
+            )?;
             set.push((f, v));
         }
         let name = s.name.clone().unwrap_or_else(|| factor.key().to_string());
