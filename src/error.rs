@@ -31,6 +31,25 @@ pub enum Error {
         channel: String,
         roots: String,
     },
+    /// A metric that came out NaN or infinite: never binned or written silently.
+    #[error(
+        "{samples} gave a non-finite error metric at {freq_hz} Hz{elsewhere}: \
+         the factors or the grid reach values the model cannot evaluate; \
+         narrow the distributions or the grid"
+    )]
+    NonFinite {
+        /// "3 of 1048576 samples", or "some samples" where the backend cannot count.
+        samples: String,
+        freq_hz: f64,
+        /// ", and at N other frequencies", or empty.
+        elsewhere: String,
+    },
+    /// An exact sum that left its ±2¹²⁷ range.
+    #[error(
+        "the exact sums of the error metric overflow their range (±2^127) at {freq_hz} Hz: \
+         narrow the distributions or the grid"
+    )]
+    SumOverflow { freq_hz: f64 },
     #[error("{dir} already holds results ({file}); pass --force to overwrite them")]
     OutputExists { dir: PathBuf, file: String },
     #[error("writing {path}: {message}")]

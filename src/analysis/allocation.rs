@@ -107,6 +107,7 @@ impl<'a> YieldOracle<'a> {
         let mut acc = Accumulators::new(plan.freqs.len());
         self.backend
             .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
+        acc.check(&plan.freqs)?;
         Ok(acc.band_worst.yield_interval())
     }
 

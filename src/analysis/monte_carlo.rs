@@ -97,6 +97,7 @@ pub fn run(
         }
     };
     progress.finish();
+    acc.check(&plan.freqs)?;
     Ok(McResult {
         backend: backend.info(),
         plan,

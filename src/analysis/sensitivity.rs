@@ -3,7 +3,8 @@
 
 use crate::engine::sensitivity::SensitivityPlan;
 use crate::engine::Backend;
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::stats::exact_sum::SumStatus;
 use crate::stats::sobol_indices::{SobolEstimate, SobolSums};
 use crate::study::Study;
 
@@ -22,6 +23,18 @@ pub fn run(study: &Study, backend: &dyn Backend, seed: u64) -> Result<Sensitivit
     let sp = SensitivityPlan::new(study, n, seed, study.sampling.design)?;
     let mut sums = sp.new_sums();
     backend.evaluate_sensitivity(&sp, 0..n, &mut sums)?;
+    if let Some((output, status)) = sums.first_inexact() {
+        // The band-worst output comes last; report a frequency where there is one.
+        let freq_hz = sp.plan.freqs.get(output).copied().unwrap_or(f64::NAN);
+        return Err(match status {
+            SumStatus::Overflow => Error::SumOverflow { freq_hz },
+            _ => Error::NonFinite {
+                samples: format!("some of the {n} Sobol' base samples"),
+                freq_hz,
+                elsewhere: String::new(),
+            },
+        });
+    }
     Ok(estimate(&sp, &sums, study.sensitivity.bootstrap, seed))
 }
 

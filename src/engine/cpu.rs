@@ -211,6 +211,7 @@ fn band_worst_pass(band: &[f64], threshold_square: f64, acc: &mut MetricAccumula
             acc.counts[bin_of_square(m2)] += 1;
             acc.pass += (m2 <= threshold_square) as u64;
             acc.max_square = acc.max_square.max(m2);
+            acc.non_finite += (!m2.is_finite()) as u64;
         }
         acc.sum.add(lanes_sum(&sum));
         acc.sum_sq.add(lanes_sum(&sum_sq));
@@ -436,6 +437,26 @@ fn error_at<const K: usize, const DELAY: bool>(
     (re, im)
 }
 
+/// How many samples of `range` give a non-finite m²: the cold path of a tile whose
+/// sum came out non-finite, recomputed so that the hot loop carries no counter.
+#[cold]
+#[inline(never)]
+fn count_non_finite<const K: usize, M: MetricKind, const DELAY: bool>(
+    cols: &[&[f64]; K],
+    br: &[f64; K],
+    bi: &[f64; K],
+    range: std::ops::Range<usize>,
+    f: &Frequency,
+    block: &Block,
+) -> u64 {
+    range
+        .filter(|&i| {
+            let (re, im) = error_at::<K, DELAY>(cols, br, bi, i, f, block);
+            !M::eval(&[re; LANES], &[im; LANES], f).1[0].is_finite()
+        })
+        .count() as u64
+}
+
 #[inline(always)]
 fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
     basis: &[C64],
@@ -510,8 +531,14 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
             counts[bin_of_square(m2)] += 1;
             i += 1;
         }
+        // One check per tile: a NaN or ∞ anywhere in it makes the tile sum non-finite.
+        let tile_sum_sq = lanes_sum(&sum_sq);
+        if !tile_sum_sq.is_finite() {
+            acc.non_finite +=
+                count_non_finite::<K, M, DELAY>(&cols, &br, &bi, tile_start..tile_end, f, block);
+        }
         acc.sum.add(lanes_sum(&sum));
-        acc.sum_sq.add(lanes_sum(&sum_sq));
+        acc.sum_sq.add(tile_sum_sq);
         tile_start = tile_end;
     }
     acc.n += len as u64;

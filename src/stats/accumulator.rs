@@ -2,9 +2,10 @@
 //! sums and the maximum. They merge exactly, so chunks, threads and shards combine
 //! to the same numbers as one sequential run.
 
-use super::exact_sum::ExactSum;
+use super::exact_sum::{ExactSum, SumStatus};
 use super::histogram::{self, BINS};
 use super::interval::{wilson, Z95};
+use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct MetricAccumulator {
@@ -18,6 +19,9 @@ pub struct MetricAccumulator {
     pub sum_sq: ExactSum,
     /// The largest m².
     pub max_square: f64,
+    /// Values that came out NaN or infinite, where the backend counts them (the
+    /// exact sums flag them in any case).
+    pub non_finite: u64,
 }
 
 impl Default for MetricAccumulator {
@@ -35,6 +39,7 @@ impl MetricAccumulator {
             sum: ExactSum::new(),
             sum_sq: ExactSum::new(),
             max_square: 0.0,
+            non_finite: 0,
         }
     }
 
@@ -47,6 +52,7 @@ impl MetricAccumulator {
         self.sum.add(value);
         self.sum_sq.add(m2);
         self.max_square = self.max_square.max(m2);
+        self.non_finite += (!m2.is_finite()) as u64;
     }
 
     pub fn merge(&mut self, other: &MetricAccumulator) {
@@ -58,6 +64,17 @@ impl MetricAccumulator {
         self.sum.merge(&other.sum);
         self.sum_sq.merge(&other.sum_sq);
         self.max_square = self.max_square.max(other.max_square);
+        self.non_finite += other.non_finite;
+    }
+
+    /// Whether every value was finite and every sum exact.
+    pub fn status(&self) -> SumStatus {
+        match (self.sum.status(), self.sum_sq.status()) {
+            _ if self.non_finite > 0 => SumStatus::NonFinite,
+            (SumStatus::NonFinite, _) | (_, SumStatus::NonFinite) => SumStatus::NonFinite,
+            (SumStatus::Overflow, _) | (_, SumStatus::Overflow) => SumStatus::Overflow,
+            _ => SumStatus::Exact,
+        }
     }
 
     pub fn mean(&self) -> f64 {
@@ -116,5 +133,72 @@ impl Accumulators {
             a.merge(b);
         }
         self.band_worst.merge(&other.band_worst);
+    }
+
+    /// Refuse to report a run in which a metric value was not finite or a sum
+    /// overflowed: name the first such frequency (`freqs` in Hz) and how many.
+    pub fn check(&self, freqs: &[f64]) -> Result<()> {
+        let bad: Vec<(usize, SumStatus)> = self
+            .frequencies
+            .iter()
+            .map(MetricAccumulator::status)
+            .enumerate()
+            .filter(|(_, s)| *s != SumStatus::Exact)
+            .collect();
+        let Some(&(first, status)) = bad
+            .iter()
+            .find(|(_, s)| *s == SumStatus::NonFinite)
+            .or(bad.first())
+        else {
+            return Ok(());
+        };
+        let a = &self.frequencies[first];
+        let freq_hz = freqs.get(first).copied().unwrap_or(f64::NAN);
+        if status == SumStatus::Overflow {
+            return Err(Error::SumOverflow { freq_hz });
+        }
+        let samples = if a.non_finite > 0 {
+            format!("{} of {} samples", a.non_finite, a.n)
+        } else {
+            format!("some of {} samples", a.n)
+        };
+        let others = bad.iter().filter(|(i, _)| *i != first).count();
+        Err(Error::NonFinite {
+            samples,
+            freq_hz,
+            elsewhere: if others > 0 {
+                format!(" (and at {others} other frequencies)")
+            } else {
+                String::new()
+            },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_values_and_overflowing_sums_fail_the_check() {
+        let mut acc = Accumulators::new(3);
+        acc.frequencies[0].add(0.5, 1.0);
+        acc.frequencies[1].add(f64::NAN, 1.0);
+        acc.frequencies[1].add(f64::INFINITY, 1.0);
+        acc.frequencies[1].add(0.1, 1.0);
+        acc.frequencies[2].add(f64::NAN, 1.0);
+        let e = acc.check(&[1.0, 2.0, 3.0]).unwrap_err().to_string();
+        assert!(
+            e.contains("2 of 3 samples") && e.contains("at 2 Hz") && e.contains("1 other"),
+            "{e}"
+        );
+        let mut acc = Accumulators::new(1);
+        acc.frequencies[0].add(1e20, 1.0);
+        acc.frequencies[0].add(1e20, 1.0);
+        let e = acc.check(&[7.0]).unwrap_err();
+        assert!(matches!(e, Error::SumOverflow { .. }), "{e}");
+        let mut ok = Accumulators::new(1);
+        ok.frequencies[0].add(3.0, 1.0);
+        assert!(ok.check(&[1.0]).is_ok());
     }
 }

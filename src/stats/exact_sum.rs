@@ -2,11 +2,29 @@
 //! with 2⁻¹²⁸ resolution. Adding is exact (below 2⁻¹²⁸ the value is truncated
 //! toward zero, the same way every time), so any grouping of the same values,
 //! across tiles, threads, chunks or shards, gives the same bits.
+//!
+//! The range is ±2¹²⁷. A term beyond it, a sum that leaves it, or a non-finite
+//! term is not added but flagged, and the flags survive merging: the caller
+//! checks [`ExactSum::status`] before it reports the value.
 
 /// Two's complement, little-endian 64-bit limbs; value = N · 2⁻¹²⁸.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 pub struct ExactSum {
     limbs: [u64; 4],
+    /// A NaN or infinite term was offered.
+    non_finite: bool,
+    /// A term or the running sum left ±2¹²⁷.
+    overflowed: bool,
+}
+
+/// Whether an [`ExactSum`] holds the exact sum of what it was given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SumStatus {
+    Exact,
+    /// Some term was NaN or infinite (it was left out).
+    NonFinite,
+    /// Some term or partial sum was beyond ±2¹²⁷.
+    Overflow,
 }
 
 const FRACTION_BITS: i32 = 128;
@@ -16,9 +34,13 @@ impl ExactSum {
         ExactSum::default()
     }
 
-    /// Add a finite value; non-finite values are the caller's to avoid.
+    /// Add a value; a non-finite one or one beyond ±2¹²⁷ is flagged instead.
     pub fn add(&mut self, x: f64) {
-        if x == 0.0 || !x.is_finite() {
+        if x == 0.0 {
+            return;
+        }
+        if !x.is_finite() {
+            self.non_finite = true;
             return;
         }
         let bits = x.to_bits();
@@ -31,7 +53,10 @@ impl ExactSum {
             (fraction | (1u64 << 52), exponent - 1075)
         };
         let shift = e + FRACTION_BITS;
-        let magnitude = if shift >= 0 {
+        let magnitude = if shift > MAX_SHIFT {
+            self.overflowed = true;
+            return;
+        } else if shift >= 0 {
             shifted_left(mantissa, shift as u32)
         } else if shift > -64 {
             [mantissa >> (-shift) as u32, 0, 0, 0]
@@ -43,11 +68,33 @@ impl ExactSum {
         } else {
             magnitude
         };
-        self.limbs = add(self.limbs, term);
+        self.accumulate(term);
     }
 
     pub fn merge(&mut self, other: &ExactSum) {
-        self.limbs = add(self.limbs, other.limbs);
+        self.non_finite |= other.non_finite;
+        self.overflowed |= other.overflowed;
+        self.accumulate(other.limbs);
+    }
+
+    /// Two's complement addition; a carry into the sign bit is a signed overflow.
+    fn accumulate(&mut self, term: [u64; 4]) {
+        let sum = add(self.limbs, term);
+        let sign = |x: &[u64; 4]| (x[3] as i64) < 0;
+        if sign(&self.limbs) == sign(&term) && sign(&sum) != sign(&term) {
+            self.overflowed = true;
+        }
+        self.limbs = sum;
+    }
+
+    pub fn status(&self) -> SumStatus {
+        if self.non_finite {
+            SumStatus::NonFinite
+        } else if self.overflowed {
+            SumStatus::Overflow
+        } else {
+            SumStatus::Exact
+        }
     }
 
     /// The sum, rounded to f64 (a pure function of the exact value).
@@ -71,12 +118,11 @@ impl ExactSum {
     }
 }
 
-/// mantissa · 2^shift as 256 bits; values beyond 2^127 saturate (never reached by
-/// sums of metrics, which are far below).
+/// The largest shift of a 53-bit mantissa that stays below the sign bit.
+const MAX_SHIFT: i32 = 255 - 53;
+
+/// mantissa · 2^shift as 256 bits, shift ≤ MAX_SHIFT.
 fn shifted_left(mantissa: u64, shift: u32) -> [u64; 4] {
-    if shift > 255 - 53 {
-        return [u64::MAX, u64::MAX, u64::MAX, i64::MAX as u64];
-    }
     let word = (shift / 64) as usize;
     let bit = shift % 64;
     let wide = (mantissa as u128) << bit;
@@ -146,5 +192,48 @@ mod tests {
         let mut t = ExactSum::new();
         t.add(-1e-12);
         assert_eq!(t.value(), -1e-12);
+    }
+
+    #[test]
+    fn overflow_and_non_finite_terms_are_flagged_not_dropped() {
+        let mut s = ExactSum::new();
+        s.add(1.0);
+        assert_eq!(s.status(), SumStatus::Exact);
+        // 2^128 is beyond the range: flagged, not saturated into the value.
+        let mut big = ExactSum::new();
+        big.add(2f64.powi(128));
+        assert_eq!(big.status(), SumStatus::Overflow);
+        // 2^126 twice is 2^127: exactly the first value out of range.
+        let mut near = ExactSum::new();
+        near.add(2f64.powi(126));
+        assert_eq!(near.status(), SumStatus::Exact);
+        assert_eq!(near.value(), 2f64.powi(126));
+        near.add(2f64.powi(126));
+        assert_eq!(near.status(), SumStatus::Overflow);
+        // The same from below, and through merging.
+        let mut neg = ExactSum::new();
+        neg.add(-2f64.powi(126));
+        let mut other = ExactSum::new();
+        other.add(-2f64.powi(126));
+        other.add(-1.0);
+        neg.merge(&other);
+        assert_eq!(neg.status(), SumStatus::Overflow);
+        // A flag survives merging into a clean sum.
+        s.merge(&big);
+        assert_eq!(s.status(), SumStatus::Overflow);
+        let mut nan = ExactSum::new();
+        nan.add(f64::NAN);
+        nan.add(f64::INFINITY);
+        assert_eq!(nan.status(), SumStatus::NonFinite);
+        let mut clean = ExactSum::new();
+        clean.merge(&nan);
+        assert_eq!(clean.status(), SumStatus::NonFinite);
+        // Opposite signs near the edge do not overflow.
+        let mut mixed = ExactSum::new();
+        mixed.add(2f64.powi(126));
+        mixed.add(-2f64.powi(126));
+        mixed.add(2f64.powi(126));
+        assert_eq!(mixed.status(), SumStatus::Exact);
+        assert_eq!(mixed.value(), 2f64.powi(126));
     }
 }

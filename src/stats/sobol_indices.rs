@@ -8,7 +8,7 @@
 //! from a bootstrap over the batches (resampled with replacement by Philox), so
 //! memory is O(batches × outputs × factors), never O(N).
 
-use super::exact_sum::ExactSum;
+use super::exact_sum::{ExactSum, SumStatus};
 use crate::sampling::philox::{self, stream};
 
 /// Samples per tile; a batch is a set of tiles (tile index mod batches).
@@ -66,6 +66,16 @@ impl SobolSums {
         {
             s.add(p);
         }
+    }
+
+    /// The first output (frequency index; `outputs − 1` is the band-worst) whose
+    /// sums met a non-finite value or overflowed, and how.
+    pub fn first_inexact(&self) -> Option<(usize, SumStatus)> {
+        let per_output = quantities(self.factors);
+        self.sums.iter().enumerate().find_map(|(i, s)| {
+            let status = s.status();
+            (status != SumStatus::Exact).then_some(((i / per_output) % self.outputs, status))
+        })
     }
 
     pub fn add_count(&mut self, batch: usize, samples: u64) {
