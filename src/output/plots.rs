@@ -78,9 +78,34 @@ fn render(
     Ok(())
 }
 
+/// Values beyond this magnitude are drawn at it: a chart cannot show them, and
+/// spans of two such values still fit an f64 (plotters' tick search needs a
+/// finite, non-degenerate range or it does not return).
+const PLOT_LIMIT: f64 = 1e300;
+/// A log axis spans at most 1e-100..1e100: plotters' log ticks do not return
+/// for an axis of hundreds of decades.
+const LOG_FLOOR: f64 = 1e-100;
+const LOG_CEILING: f64 = 1e100;
+
+/// A finite value as it is drawn; None for what the axis cannot show.
+fn drawable(v: f64, log: bool) -> Option<f64> {
+    if !v.is_finite() || (log && v <= 0.0) {
+        return None;
+    }
+    // Subnormal values would make a zero-width padded range.
+    if !log && v.abs() < LOG_FLOOR {
+        return Some(0.0);
+    }
+    Some(if log {
+        v.clamp(LOG_FLOOR, LOG_CEILING)
+    } else {
+        v.clamp(-PLOT_LIMIT, PLOT_LIMIT)
+    })
+}
+
 fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
+    for v in values.filter_map(|v| drawable(v, log)) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
@@ -90,7 +115,8 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     if log {
         return (lo / 1.5, hi * 1.5);
     }
-    if hi == lo {
+    // A span too small to tick (or zero) is widened about the value.
+    if hi - lo <= 1e-9 * lo.abs().max(hi.abs()) {
         let pad = if lo == 0.0 { 1.0 } else { lo.abs() * 0.1 };
         return (lo - pad, hi + pad);
     }
@@ -159,8 +185,8 @@ where
                 let color = Palette99::pick(i).to_rgba();
                 chart
                     .draw_series(LineSeries::new(
-                        s.points.iter().copied().filter(|p| {
-                            p.0.is_finite() && p.1.is_finite() && (!panel.log_y || p.1 > 0.0)
+                        s.points.iter().filter_map(|p| {
+                            Some((drawable(p.0, panel.log_x)?, drawable(p.1, panel.log_y)?))
                         }),
                         color.stroke_width(2),
                     ))?
@@ -194,4 +220,65 @@ where
         ))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_stay_finite_and_non_degenerate() {
+        let cases: [&[f64]; 6] = [
+            &[1e308, -1e308],
+            &[f64::MAX, 0.0, f64::NAN, f64::INFINITY],
+            &[5e-324, 5e-324],
+            &[1.0, 1.0 + 1e-15],
+            &[],
+            &[0.0, 0.0],
+        ];
+        for values in cases {
+            for log in [false, true] {
+                let (lo, hi) = range(values.iter().copied(), log);
+                assert!(
+                    lo.is_finite() && hi.is_finite() && hi > lo,
+                    "{values:?} {log}: {lo} {hi}"
+                );
+                assert!((hi - lo).is_finite(), "{values:?}");
+                assert!(!log || lo > 0.0, "{values:?}: {lo} {hi}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_figure_of_huge_values_is_drawn_promptly() {
+        let dir = std::env::temp_dir().join(format!("gyrotol-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let started = std::time::Instant::now();
+        for log_y in [false, true] {
+            let figure = Figure {
+                title: "huge".into(),
+                panels: vec![Panel {
+                    caption: String::new(),
+                    x_label: "x".into(),
+                    y_label: "y".into(),
+                    series: vec![Series {
+                        label: "s".into(),
+                        points: vec![
+                            (1.0, 1e308),
+                            (2.0, -1e308),
+                            (3.0, f64::NAN),
+                            (4.0, 1e-320),
+                            (5.0, 1e-300),
+                        ],
+                    }],
+                    log_x: false,
+                    log_y,
+                    notes: vec![],
+                }],
+            };
+            draw(&dir.join(format!("huge-{log_y}.png")), &figure).unwrap();
+        }
+        assert!(started.elapsed().as_secs() < 20);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
