@@ -2,7 +2,6 @@
 //! model, on functions with analytic indices: Ishigami (a = 7, b = 0.1) and a
 //! linear model with known variance shares. Then the gyro model on CPU and GPU.
 
-use crate::common;
 use gyrotol::engine::sensitivity::{from_b, matrices, pick_and_freeze, SensitivityPlan};
 use gyrotol::engine::Backend;
 use gyrotol::sampling::design::Design;
