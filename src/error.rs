@@ -33,23 +33,24 @@ pub enum Error {
     },
     /// A metric that came out NaN or infinite: never binned or written silently.
     #[error(
-        "{samples} gave a non-finite error metric at {freq_hz} Hz{elsewhere}: \
+        "{samples} gave a non-finite error metric at {freq}{elsewhere}: \
          the factors or the grid reach values the model cannot evaluate; \
          narrow the distributions or the grid"
     )]
     NonFinite {
         /// "3 of 1048576 samples", or "some samples" where the backend cannot count.
         samples: String,
-        freq_hz: f64,
+        /// "10 Hz", or what else the metric was.
+        freq: String,
         /// ", and at N other frequencies", or empty.
         elsewhere: String,
     },
     /// An exact sum that left its ±2¹²⁷ range.
     #[error(
-        "the exact sums of the error metric overflow their range (±2^127) at {freq_hz} Hz: \
+        "the exact sums of the error metric overflow their range (±2^127) at {freq}: \
          narrow the distributions or the grid"
     )]
-    SumOverflow { freq_hz: f64 },
+    SumOverflow { freq: String },
     #[error("{dir} already holds results ({file}); pass --force to overwrite them")]
     OutputExists { dir: PathBuf, file: String },
     #[error("writing {path}: {message}")]
@@ -58,6 +59,15 @@ pub enum Error {
     Gpu(String),
     #[error("{0}")]
     Unsupported(String),
+}
+
+/// A frequency for a message, "10 Hz" or "1e-300 Hz".
+pub fn format_hz(hz: f64) -> String {
+    if (1e-3..1e6).contains(&hz.abs()) {
+        format!("{hz} Hz")
+    } else {
+        format!("{hz:e} Hz")
+    }
 }
 
 impl Error {

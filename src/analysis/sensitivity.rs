@@ -3,7 +3,7 @@
 
 use crate::engine::sensitivity::SensitivityPlan;
 use crate::engine::Backend;
-use crate::error::{Error, Result};
+use crate::error::{format_hz, Error, Result};
 use crate::stats::exact_sum::SumStatus;
 use crate::stats::sobol_indices::{SobolEstimate, SobolSums};
 use crate::study::Study;
@@ -25,12 +25,15 @@ pub fn run(study: &Study, backend: &dyn Backend, seed: u64) -> Result<Sensitivit
     backend.evaluate_sensitivity(&sp, 0..n, &mut sums)?;
     if let Some((output, status)) = sums.first_inexact() {
         // The band-worst output comes last; report a frequency where there is one.
-        let freq_hz = sp.plan.freqs.get(output).copied().unwrap_or(f64::NAN);
+        let freq = match sp.plan.freqs.get(output) {
+            Some(&hz) => format_hz(hz),
+            None => "the band-worst metric".to_string(),
+        };
         return Err(match status {
-            SumStatus::Overflow => Error::SumOverflow { freq_hz },
+            SumStatus::Overflow => Error::SumOverflow { freq },
             _ => Error::NonFinite {
                 samples: format!("some of the {n} Sobol' base samples"),
-                freq_hz,
+                freq,
                 elsewhere: String::new(),
             },
         });

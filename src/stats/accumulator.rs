@@ -5,7 +5,7 @@
 use super::exact_sum::{ExactSum, SumStatus};
 use super::histogram::{self, BINS};
 use super::interval::{wilson, Z95};
-use crate::error::{Error, Result};
+use crate::error::{format_hz, Error, Result};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct MetricAccumulator {
@@ -153,9 +153,9 @@ impl Accumulators {
             return Ok(());
         };
         let a = &self.frequencies[first];
-        let freq_hz = freqs.get(first).copied().unwrap_or(f64::NAN);
+        let freq = format_hz(freqs[first]);
         if status == SumStatus::Overflow {
-            return Err(Error::SumOverflow { freq_hz });
+            return Err(Error::SumOverflow { freq });
         }
         let samples = if a.non_finite > 0 {
             format!("{} of {} samples", a.non_finite, a.n)
@@ -165,7 +165,7 @@ impl Accumulators {
         let others = bad.iter().filter(|(i, _)| *i != first).count();
         Err(Error::NonFinite {
             samples,
-            freq_hz,
+            freq,
             elsewhere: if others > 0 {
                 format!(" (and at {others} other frequencies)")
             } else {
