@@ -21,3 +21,4 @@ mod sampling_reference;
 mod sensitivity;
 mod stability;
 mod statistics;
+mod validity;
