@@ -133,6 +133,9 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
 pub fn tick(v: f64, log: bool) -> String {
     if log {
         format!("{v:.0e}")
+    } else if v.abs() >= 1e6 {
+        // Plain digits of a huge value would fill the chart.
+        format!("{v:.3e}")
     } else {
         let s = format!("{v:.4}");
         let s = s.trim_end_matches('0').trim_end_matches('.');

@@ -86,12 +86,12 @@ fn panel(plot: &PlotSpec, caption: &str, x: &str, y: &str, series: Vec<Series>) 
                 .iter()
                 .min_by(|a, b| (a.0 - mark).abs().total_cmp(&(b.0 - mark).abs()))
             {
-                notes.push(format!("{}: {:.4} at {} Hz", s.label, v, trim(f)));
+                notes.push(format!("{}: {} at {} Hz", s.label, value(v), trim(f)));
             }
         }
         if plot.mark_max {
             if let Some(&(f, v)) = s.points.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
-                notes.push(format!("{}: max {:.4} at {} Hz", s.label, v, trim(f)));
+                notes.push(format!("{}: max {} at {} Hz", s.label, value(v), trim(f)));
             }
         }
     }
@@ -103,6 +103,15 @@ fn panel(plot: &PlotSpec, caption: &str, x: &str, y: &str, series: Vec<Series>) 
         log_x: false,
         log_y: plot.log_y,
         notes,
+    }
+}
+
+/// A marked value: four decimals, or scientific where plain digits would not fit.
+fn value(v: f64) -> String {
+    if v.abs() >= 1e6 {
+        format!("{v:.4e}")
+    } else {
+        format!("{v:.4}")
     }
 }
 
