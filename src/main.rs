@@ -606,6 +606,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     }
     let factors = study.defects.nominal(&study.gyro);
     let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+    point::check_finite(&rows)?;
     println!("{}", point_table(&rows, 12));
     if let Some(out) = &args.out {
         if out.exists() && !args.force {

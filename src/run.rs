@@ -66,6 +66,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             prepare_dir(&dir, &names(&files), options.force)?;
             let factors = study.defects.nominal(&study.gyro);
             let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+            point::check_finite(&rows)?;
             point::table(&rows).write_parquet(&dir.join("point.parquet"))?;
             Ok(RunReport::Point { dir, files, rows })
         }
@@ -74,6 +75,9 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             files.extend(study.plots.iter().map(|p| p.file.clone()));
             prepare_dir(&dir, &names(&files), options.force)?;
             let lines = sweep::run(study);
+            for line in &lines {
+                point::check_finite(&line.rows)?;
+            }
             sweep::table(&lines).write_parquet(&dir.join("sweep.parquet"))?;
             for plot in &study.plots {
                 plots::draw(&dir.join(&plot.file), &sweep_figures::figure(plot, &lines))?;

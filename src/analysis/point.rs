@@ -1,6 +1,7 @@
 //! One combination of factors across a frequency grid: the `point` command and
 //! each line of a sweep.
 
+use crate::error::{format_hz, Error, Result};
 use crate::model::bench::Bench;
 use crate::model::estimate::estimate_error;
 use crate::model::factors::Factors;
@@ -47,6 +48,40 @@ pub fn evaluate(gyro: &Gyro, bench: &Bench, factors: &Factors, grid: &[f64]) -> 
         .collect()
 }
 
+/// Refuse rows that are not all finite: a table never carries NaN or inf silently.
+/// Validated inputs keep every row finite; this is the net under that promise.
+pub fn check_finite(rows: &[PointRow]) -> Result<()> {
+    let finite = |r: &PointRow| {
+        [
+            r.w_xx.re,
+            r.w_xx.im,
+            r.w_y0.re,
+            r.w_y0.im,
+            r.e.re,
+            r.e.im,
+            r.err_complex,
+            r.err_magnitude,
+            r.err_phase_deg,
+            r.drift_deg_h,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    };
+    let bad: Vec<&PointRow> = rows.iter().filter(|r| !finite(r)).collect();
+    match bad.first() {
+        None => Ok(()),
+        Some(first) => Err(Error::NonFinite {
+            samples: "the combination of factors".into(),
+            freq: format_hz(first.freq_hz),
+            elsewhere: if bad.len() > 1 {
+                format!(" (and at {} other frequencies)", bad.len() - 1)
+            } else {
+                String::new()
+            },
+        }),
+    }
+}
+
 /// The point columns, in order, with units.
 pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
     let col = |f: fn(&PointRow) -> f64| Column::F64(rows.iter().map(f).collect());
@@ -68,4 +103,25 @@ pub fn table(rows: &[PointRow]) -> Table {
     let mut t = Table::new();
     push_columns(&mut t, rows);
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_with_nan_or_inf_are_refused_naming_the_frequency() {
+        let rows = evaluate(
+            &Gyro::mg4(),
+            &Bench::paper(),
+            &Factors::default(),
+            &[10.0, 20.0, 30.0],
+        );
+        assert!(check_finite(&rows).is_ok());
+        let mut bad = rows.clone();
+        bad[1].err_complex = f64::NAN;
+        bad[2].drift_deg_h = f64::INFINITY;
+        let e = check_finite(&bad).unwrap_err().to_string();
+        assert!(e.contains("at 20 Hz") && e.contains("1 other"), "{e}");
+    }
 }
