@@ -27,6 +27,8 @@ use std::cell::Cell;
 /// The searches stop expanding at this multiple of the study tolerance.
 pub const MAX_SCALE: f64 = 1000.0;
 pub const MIN_SCALE: f64 = 1e-4;
+/// Bisection steps of `largest_passing` at most.
+const MAX_BISECTIONS: usize = 64;
 
 /// The result of a one-dimensional search for the largest passing scale.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -152,8 +154,17 @@ pub fn largest_passing(passes: &dyn Fn(f64) -> Result<bool>, rel_tol: f64) -> Re
             }
         }
     }
-    while hi / lo - 1.0 > rel_tol {
+    // Bounded: from a factor-2 bracket, 64 halvings of log λ reach adjacent
+    // floats, after which the midpoint can no longer move (a rel_tol below the
+    // f64 spacing would otherwise loop forever, each step a Monte Carlo run).
+    for _ in 0..MAX_BISECTIONS {
+        if hi / lo - 1.0 <= rel_tol {
+            break;
+        }
         let mid = (lo * hi).sqrt();
+        if mid <= lo || mid >= hi {
+            break;
+        }
         if passes(mid)? {
             lo = mid;
         } else {
@@ -387,4 +398,25 @@ fn weighted(
         }
     }
     Ok(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tolerance_below_the_f64_spacing_still_ends_the_search() {
+        // The spec holds up to λ = 3.7; the search must bracket it and stop.
+        let calls = std::cell::Cell::new(0);
+        let passes = |x: f64| {
+            calls.set(calls.get() + 1);
+            Ok(x <= 3.7)
+        };
+        let s = largest_passing(&passes, 1e-300).unwrap();
+        assert!(s.bounded && s.reachable);
+        assert!(s.scale <= 3.7 && 3.7 - s.scale < 1e-14, "{}", s.scale);
+        assert!(calls.get() < 100, "{} calls", calls.get());
+        let s = largest_passing(&passes, 0.01).unwrap();
+        assert!(s.scale <= 3.7 && s.scale > 3.7 / 1.01, "{}", s.scale);
+    }
 }
