@@ -159,8 +159,10 @@ pub(super) fn check_support<T>(
     }
     let reason = if d.is_random() {
         format!(
-            "draws values from {low:.4e} to {high:.4e} {}; every value {}",
-            factor.kind().si_unit(),
+            "draws values from {:.4e} to {:.4e} {}; every value {}",
+            low / range.scale,
+            high / range.scale,
+            range.unit,
             range.refusal()
         )
     } else {
