@@ -279,6 +279,9 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
             )
             .into());
         }
+        gyrotol::model::validity::factor(factor)
+            .check(q.si)
+            .map_err(|reason| Error::invalid("command line", flag, text, reason))?;
         study
             .defects
             .set(factor, Distribution::constant(q.si), text.clone());
@@ -286,11 +289,9 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     if let Some(text) = &args.amplitude {
         let q = units::parse(text, Kind::AngularRate)
             .map_err(|e| Error::invalid("command line", "--amplitude", text, e.to_string()))?;
-        if q.si <= 0.0 {
-            return Err(
-                Error::invalid("command line", "--amplitude", text, "must be positive").into(),
-            );
-        }
+        gyrotol::model::validity::AMPLITUDE
+            .check(q.si)
+            .map_err(|reason| Error::invalid("command line", "--amplitude", text, reason))?;
         study.bench.amplitude = q.si;
     }
     if let Some(text) = &args.freq {
@@ -310,6 +311,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     }
     let factors = study.defects.nominal(&study.gyro);
     let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+    point::check_finite(&rows)?;
     println!("{}", console::point_table(&rows, 12));
     if let Some(out) = &args.out {
         gyrotol::output::files::check_out_file(out, args.force)?;

@@ -44,6 +44,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let staged = begin(&dir, &files, options)?;
             let factors = study.defects.nominal(&study.gyro);
             let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+            point::check_finite(&rows)?;
             crate::output::point::table(&rows)
                 .write_parquet(&staged.path().join("point.parquet"))?;
             staged.publish()?;
@@ -55,6 +56,9 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let staged = begin(&dir, &files, options)?;
             let out = staged.path();
             let lines = sweep::run(study);
+            for line in &lines {
+                point::check_finite(&line.rows)?;
+            }
             crate::output::sweep::table(&lines).write_parquet(&out.join("sweep.parquet"))?;
             for plot in &study.plots {
                 plots::draw(&out.join(&plot.file), &sweep_figures::figure(plot, &lines))?;

@@ -130,6 +130,7 @@ pub fn run(
             }
         }
     };
+    acc.check(&plan.freqs)?;
     Ok(McResult {
         backend: backend.info(),
         plan,

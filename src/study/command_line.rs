@@ -197,13 +197,14 @@ pub fn freq(text: &str) -> Result<Vec<f64>> {
                     .si
             }
         };
-        if v > 0.0 && v.is_finite() {
-            Ok(v)
-        } else {
-            Err(bad(
+        if v.is_nan() || v <= 0.0 {
+            return Err(bad(
                 "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
-            ))
+            ));
         }
+        crate::model::validity::FREQUENCY
+            .check(v)
+            .map_err(|reason| bad(&reason))
     };
     let parts: Vec<&str> = text.split(':').collect();
     match parts.len() {

@@ -22,6 +22,7 @@ fn a_grid_too_large_for_memory_is_refused_with_what_it_needs() {
     .unwrap();
     // 10 242 bins of eight bytes per frequency and copy: about 246 GB.
     let needed = memory::human_bytes(points * PEAK_COPIES * BYTES_PER_FREQUENCY);
+    let per_frequency = format!("{} per frequency", memory::human_bytes(BYTES_PER_FREQUENCY));
     for command in ["check", "run"] {
         let f = file.display().to_string();
         let out_dir = dir.join("out").display().to_string();
