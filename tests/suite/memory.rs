@@ -32,7 +32,7 @@ fn a_grid_too_large_for_memory_is_refused_with_what_it_needs() {
             f.as_str(),
             "grid",
             "1000000 frequencies",
-            "82.0 KB per frequency",
+            &per_frequency,
             &needed,
         ] {
             assert!(
