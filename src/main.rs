@@ -1,150 +1,20 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
-use clap::{Args, Parser, Subcommand};
+use clap::Parser;
+use cli::{BenchArgs, Cli, Command, PointArgs, RunArgs};
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
 use gyrotol::engine::{bench, select};
 use gyrotol::model::factors::Factor;
 use gyrotol::output::{console, report};
 use gyrotol::run::{RunOptions, RunReport};
-use gyrotol::sampling::distributions::Distribution;
-use gyrotol::study::command_line::{self, RunFlags};
+use gyrotol::study::command_line::{self, PointFlags, RunFlags};
 use gyrotol::study::Samples;
-use gyrotol::units::{self, Kind};
 use gyrotol::{Error, Study};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
-#[derive(Parser)]
-#[command(
-    name = "gyrotol",
-    version,
-    about = "Tolerances for the bench test of a DTG rate sensor's dynamic error"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Validate a study file and print what it would compute.
-    Check { study: PathBuf },
-    /// Evaluate one combination of factors across a frequency grid.
-    Point(Box<PointArgs>),
-    /// Run a study and write its files.
-    Run(RunArgs),
-    /// Time a backend on the main study's shape (1000 frequencies, seven random factors).
-    Bench(BenchArgs),
-    /// List the GPU adapters wgpu sees and which one each backend choice would use.
-    Devices,
-}
-
-#[derive(Args)]
-struct PointArgs {
-    /// Study file for the gyro, bench, grid and defects (default: MG-4 on the paper's bench).
-    study: Option<PathBuf>,
-    /// Rotation of the case about the spin axis, e.g. 5deg.
-    #[arg(long, allow_hyphen_values = true)]
-    phi: Option<String>,
-    /// Offset of the rotor centre of mass from the oscillation axis, e.g. 1cm.
-    #[arg(long, allow_hyphen_values = true)]
-    d: Option<String>,
-    /// Azimuth of that offset, e.g. 90deg.
-    #[arg(long, allow_hyphen_values = true)]
-    psi: Option<String>,
-    /// Tilt of the spin axis about x, e.g. 10arcmin.
-    #[arg(long, allow_hyphen_values = true)]
-    alpha1: Option<String>,
-    /// Tilt of the spin axis about y, e.g. 10arcmin.
-    #[arg(long, allow_hyphen_values = true)]
-    alpha2: Option<String>,
-    /// Gain error of the bench reference, e.g. 0.1%.
-    #[arg(long, allow_hyphen_values = true)]
-    kappa: Option<String>,
-    /// Delay of the bench reference, e.g. 1ms.
-    #[arg(long, allow_hyphen_values = true)]
-    tau: Option<String>,
-    /// Pendulosity Δz, e.g. 0.37um.
-    #[arg(long, allow_hyphen_values = true)]
-    dz: Option<String>,
-    /// Drift sensitivity from pendulosity, e.g. 15deg/h/g.
-    #[arg(long = "sigma-z", allow_hyphen_values = true)]
-    sigma_z: Option<String>,
-    /// Quadrature coefficient q, e.g. 0.37um.
-    #[arg(long, allow_hyphen_values = true)]
-    q: Option<String>,
-    /// Drift sensitivity from quadrature, e.g. 15deg/h/g.
-    #[arg(long = "sigma-q", allow_hyphen_values = true)]
-    sigma_q: Option<String>,
-    /// Anisoelasticity η, e.g. 0.01um/N.
-    #[arg(long, allow_hyphen_values = true)]
-    eta: Option<String>,
-    /// Drift sensitivity from anisoelasticity, e.g. 2deg/h/g^2.
-    #[arg(long = "sigma-eta", allow_hyphen_values = true)]
-    sigma_eta: Option<String>,
-    /// Bench amplitude Ω0, e.g. 50deg/s.
-    #[arg(long, allow_hyphen_values = true)]
-    amplitude: Option<String>,
-    /// Frequencies: START:STOP:POINTS (Hz, linear; add :log for log spacing) or a list 10,20,40.
-    #[arg(long, allow_hyphen_values = true)]
-    freq: Option<String>,
-    /// Write every row to FILE.parquet or FILE.csv.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Overwrite --out if it exists.
-    #[arg(long)]
-    force: bool,
-}
-
-#[derive(Args)]
-struct RunArgs {
-    study: PathBuf,
-    /// Output directory (overrides outputs.dir).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Overwrite results already in the output directory.
-    #[arg(long)]
-    force: bool,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-    // allow_hyphen_values: `--samples -1` is a bad value to refuse as such, not an unknown flag.
-    /// Samples: a number (1e6 allowed) or "auto"; overrides study.samples.
-    #[arg(long, allow_hyphen_values = true)]
-    samples: Option<String>,
-    /// Seed of the draws; overrides study.seed.
-    #[arg(long, allow_hyphen_values = true)]
-    seed: Option<u64>,
-    /// Design: mc, lhs or sobol; overrides study.design.
-    #[arg(long, allow_hyphen_values = true)]
-    design: Option<String>,
-    /// CPU threads (default: all cores).
-    #[arg(long, allow_hyphen_values = true)]
-    threads: Option<usize>,
-    /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
-    #[arg(long, allow_hyphen_values = true)]
-    backend: Option<String>,
-}
-
-#[derive(Args)]
-struct BenchArgs {
-    /// Study to time (default: the built-in copy of studies/mg4_bench.toml).
-    #[arg(long)]
-    study: Option<PathBuf>,
-    /// Samples per timed run.
-    #[arg(long, default_value = "1048576", allow_hyphen_values = true)]
-    samples: String,
-    /// CPU threads (default: all cores).
-    #[arg(long, allow_hyphen_values = true)]
-    threads: Option<usize>,
-    /// cpu, gpu or auto.
-    #[arg(long, default_value = "cpu", allow_hyphen_values = true)]
-    backend: String,
-    /// Timed repetitions; the best is reported.
-    #[arg(long, default_value_t = 3)]
-    repeat: u32,
-}
+mod cli;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -223,7 +93,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
 }
 
 fn point_command(args: PointArgs) -> anyhow::Result<()> {
-    let mut study = match &args.study {
+    let study = match &args.study {
         Some(path) => Study::load(path)?,
         None => Study::default_point(),
     };
@@ -243,60 +113,15 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         (Factor::Eta, "--eta", &args.eta),
         (Factor::SigmaEta, "--sigma-eta", &args.sigma_eta),
     ];
-    for (factor, flag, value) in flags {
-        let Some(text) = value else { continue };
-        if let Some(other) = factor.alternative() {
-            if flags.iter().any(|(f, _, v)| *f == other && v.is_some()) {
-                return Err(Error::invalid(
-                    "command line",
-                    flag,
-                    text,
-                    format!(
-                        "give --{} or {flag}, not both",
-                        other.key().replace('_', "-")
-                    ),
-                )
-                .into());
-            }
-        }
-        let q = units::parse(text, factor.kind())
-            .map_err(|e| Error::invalid("command line", flag, text, e.to_string()))?;
-        if factor == Factor::D && q.si < 0.0 {
-            return Err(Error::invalid(
-                "command line",
-                flag,
-                text,
-                "d is a distance and must not be negative",
-            )
-            .into());
-        }
-        if factor == Factor::Kappa && q.si <= -1.0 {
-            return Err(Error::invalid(
-                "command line",
-                flag,
-                text,
-                "the reference gain 1 + kappa must stay positive",
-            )
-            .into());
-        }
-        gyrotol::model::validity::factor(factor)
-            .check(q.si)
-            .map_err(|reason| Error::invalid("command line", flag, text, reason))?;
-        study
-            .defects
-            .set(factor, Distribution::constant(q.si), text.clone());
+    let study = PointFlags {
+        factors: flags
+            .iter()
+            .filter_map(|(f, flag, v)| v.as_deref().map(|v| (*f, *flag, v)))
+            .collect(),
+        amplitude: args.amplitude.as_deref(),
+        freq: args.freq.as_deref(),
     }
-    if let Some(text) = &args.amplitude {
-        let q = units::parse(text, Kind::AngularRate)
-            .map_err(|e| Error::invalid("command line", "--amplitude", text, e.to_string()))?;
-        gyrotol::model::validity::AMPLITUDE
-            .check(q.si)
-            .map_err(|reason| Error::invalid("command line", "--amplitude", text, reason))?;
-        study.bench.amplitude = q.si;
-    }
-    if let Some(text) = &args.freq {
-        study.grid = command_line::freq(text)?;
-    }
+    .apply(&study)?;
     let random: Vec<&str> = study
         .defects
         .random()

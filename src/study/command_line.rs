@@ -1,13 +1,18 @@
 //! Command-line values: `--samples`, `--seed`, `--design`, `--backend` and
 //! `--threads` of `run`, checked against the study they override as its own
-//! keys are (so that a refusal names the flag, not the key), and `--freq`.
+//! keys are (so that a refusal names the flag, not the key); `point`'s flags
+//! and `--freq`.
 
+use super::defects::{refusal, Refusal};
 use super::grid;
 use super::raw::{BackendName, DesignName, StudyKind};
 use super::settings::{Samples, Sampling};
 use super::validate::{self, Blame, Origin, Setting};
 use super::Study;
 use crate::error::{Error, Result};
+use crate::model::factors::Factor;
+use crate::model::validity;
+use crate::sampling::distributions::Distribution;
 use crate::units::{self, Kind};
 
 pub const LOCATION: &str = "command line";
@@ -248,4 +253,55 @@ pub fn freq(text: &str) -> Result<Vec<f64>> {
     list.sort_by(f64::total_cmp);
     list.dedup();
     Ok(list)
+}
+
+/// `point`'s flags: factor values, the bench amplitude and the grid, each
+/// held to the rules the same value obeys in a study file.
+#[derive(Debug, Clone, Default)]
+pub struct PointFlags<'a> {
+    /// (factor, its flag, the value as written), for the flags given.
+    pub factors: Vec<(Factor, &'static str, &'a str)>,
+    pub amplitude: Option<&'a str>,
+    pub freq: Option<&'a str>,
+}
+
+impl PointFlags<'_> {
+    /// The study with the flags' values in place of its own.
+    pub fn apply(&self, study: &Study) -> Result<Study> {
+        let mut out = study.clone();
+        for &(factor, flag, text) in &self.factors {
+            if let Some(other) = factor.alternative() {
+                if self.factors.iter().any(|(f, _, _)| *f == other) {
+                    return Err(refuse(
+                        flag,
+                        text,
+                        format!(
+                            "give --{} or {flag}, not both",
+                            other.key().replace('_', "-")
+                        ),
+                    ));
+                }
+            }
+            let q =
+                units::parse(text, factor.kind()).map_err(|e| refuse(flag, text, e.to_string()))?;
+            let value = Distribution::constant(q.si);
+            if let Some(Refusal::Distribution(reason) | Refusal::Value(reason)) =
+                refusal(factor, &value)
+            {
+                return Err(refuse(flag, text, reason));
+            }
+            out.defects.set(factor, value, text.to_string());
+        }
+        if let Some(text) = self.amplitude {
+            let q = units::parse(text, Kind::AngularRate)
+                .map_err(|e| refuse("--amplitude", text, e.to_string()))?;
+            out.bench.amplitude = validity::AMPLITUDE
+                .check(q.si)
+                .map_err(|reason| refuse("--amplitude", text, reason))?;
+        }
+        if let Some(text) = self.freq {
+            out.grid = freq(text)?;
+        }
+        Ok(out)
+    }
 }

@@ -141,23 +141,44 @@ pub(super) fn check_support<T>(
     at: &Spanned<T>,
     source: &Source,
 ) -> Result<()> {
+    match refusal(factor, d) {
+        None => Ok(()),
+        Some(Refusal::Distribution(reason)) => {
+            Err(source.invalid(Some(at.span()), key, d.describe(), reason))
+        }
+        Some(Refusal::Value(reason)) => Err(source.invalid(Some(at.span()), key, written, reason)),
+    }
+}
+
+/// Why a factor may not follow a distribution: the rule it breaks as a whole,
+/// or the range its values leave.
+pub enum Refusal {
+    Distribution(String),
+    Value(String),
+}
+
+/// The rules every value of a factor obeys, wherever it is given (a study file,
+/// a sweep, `point`'s flags): None when `d` keeps them.
+pub fn refusal(factor: Factor, d: &Distribution) -> Option<Refusal> {
     let (low, high) = support(d);
-    let bad = match factor {
-        Factor::D if low < 0.0 => Some(
+    let rule = match factor {
+        Factor::D if low < 0.0 => Some(if d.is_random() {
             "d is a distance and must not be negative (its direction is the azimuth psi); \
-             use a distribution on [0, ∞) such as uniform with min = \"0 mm\", truncated_normal or lognormal",
-        ),
+             use a distribution on [0, ∞) such as uniform with min = \"0 mm\", truncated_normal or lognormal"
+        } else {
+            "d is a distance and must not be negative (its direction is the azimuth psi)"
+        }),
         Factor::Kappa if low <= -1.0 => Some("the reference gain 1 + kappa must stay positive"),
         _ => None,
     };
-    if let Some(reason) = bad {
-        return Err(source.invalid(Some(at.span()), key, d.describe(), reason));
+    if let Some(reason) = rule {
+        return Some(Refusal::Distribution(reason.to_string()));
     }
     let range = validity::factor(factor);
     if range.contains(low) && range.contains(high) {
-        return Ok(());
+        return None;
     }
-    let reason = if d.is_random() {
+    Some(Refusal::Value(if d.is_random() {
         format!(
             "draws values from {:.4e} to {:.4e} {}; every value {}",
             low / range.scale,
@@ -167,8 +188,7 @@ pub(super) fn check_support<T>(
         )
     } else {
         range.refusal()
-    };
-    Err(source.invalid(Some(at.span()), key, written, reason))
+    }))
 }
 
 /// The values the design can produce: a 32-bit draw reaches at most

@@ -1,0 +1,137 @@
+//! The command line's arguments (the binary's, not the library's): what each
+//! command takes, for clap. Their values are checked by the library
+//! (`study::command_line`), against the study they apply to.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "gyrotol",
+    version,
+    about = "Tolerances for the bench test of a DTG rate sensor's dynamic error"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Validate a study file and print what it would compute.
+    Check { study: PathBuf },
+    /// Evaluate one combination of factors across a frequency grid.
+    Point(Box<PointArgs>),
+    /// Run a study and write its files.
+    Run(RunArgs),
+    /// Time a backend on the main study's shape (1000 frequencies, seven random factors).
+    Bench(BenchArgs),
+    /// List the GPU adapters wgpu sees and which one each backend choice would use.
+    Devices,
+}
+
+#[derive(Args)]
+pub struct PointArgs {
+    /// Study file for the gyro, bench, grid and defects (default: MG-4 on the paper's bench).
+    pub study: Option<PathBuf>,
+    /// Rotation of the case about the spin axis, e.g. 5deg.
+    #[arg(long, allow_hyphen_values = true)]
+    pub phi: Option<String>,
+    /// Offset of the rotor centre of mass from the oscillation axis, e.g. 1cm.
+    #[arg(long, allow_hyphen_values = true)]
+    pub d: Option<String>,
+    /// Azimuth of that offset, e.g. 90deg.
+    #[arg(long, allow_hyphen_values = true)]
+    pub psi: Option<String>,
+    /// Tilt of the spin axis about x, e.g. 10arcmin.
+    #[arg(long, allow_hyphen_values = true)]
+    pub alpha1: Option<String>,
+    /// Tilt of the spin axis about y, e.g. 10arcmin.
+    #[arg(long, allow_hyphen_values = true)]
+    pub alpha2: Option<String>,
+    /// Gain error of the bench reference, e.g. 0.1%.
+    #[arg(long, allow_hyphen_values = true)]
+    pub kappa: Option<String>,
+    /// Delay of the bench reference, e.g. 1ms.
+    #[arg(long, allow_hyphen_values = true)]
+    pub tau: Option<String>,
+    /// Pendulosity Δz, e.g. 0.37um.
+    #[arg(long, allow_hyphen_values = true)]
+    pub dz: Option<String>,
+    /// Drift sensitivity from pendulosity, e.g. 15deg/h/g.
+    #[arg(long = "sigma-z", allow_hyphen_values = true)]
+    pub sigma_z: Option<String>,
+    /// Quadrature coefficient q, e.g. 0.37um.
+    #[arg(long, allow_hyphen_values = true)]
+    pub q: Option<String>,
+    /// Drift sensitivity from quadrature, e.g. 15deg/h/g.
+    #[arg(long = "sigma-q", allow_hyphen_values = true)]
+    pub sigma_q: Option<String>,
+    /// Anisoelasticity η, e.g. 0.01um/N.
+    #[arg(long, allow_hyphen_values = true)]
+    pub eta: Option<String>,
+    /// Drift sensitivity from anisoelasticity, e.g. 2deg/h/g^2.
+    #[arg(long = "sigma-eta", allow_hyphen_values = true)]
+    pub sigma_eta: Option<String>,
+    /// Bench amplitude Ω0, e.g. 50deg/s.
+    #[arg(long, allow_hyphen_values = true)]
+    pub amplitude: Option<String>,
+    /// Frequencies: START:STOP:POINTS (Hz, linear; add :log for log spacing) or a list 10,20,40.
+    #[arg(long, allow_hyphen_values = true)]
+    pub freq: Option<String>,
+    /// Write every row to FILE.parquet or FILE.csv.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite --out if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    pub study: PathBuf,
+    /// Output directory (overrides outputs.dir).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite results already in the output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    // allow_hyphen_values: `--samples -1` is a bad value to refuse as such, not an unknown flag.
+    /// Samples: a number (1e6 allowed) or "auto"; overrides study.samples.
+    #[arg(long, allow_hyphen_values = true)]
+    pub samples: Option<String>,
+    /// Seed of the draws; overrides study.seed.
+    #[arg(long, allow_hyphen_values = true)]
+    pub seed: Option<u64>,
+    /// Design: mc, lhs or sobol; overrides study.design.
+    #[arg(long, allow_hyphen_values = true)]
+    pub design: Option<String>,
+    /// CPU threads (default: all cores).
+    #[arg(long, allow_hyphen_values = true)]
+    pub threads: Option<usize>,
+    /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
+    #[arg(long, allow_hyphen_values = true)]
+    pub backend: Option<String>,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Study to time (default: the built-in copy of studies/mg4_bench.toml).
+    #[arg(long)]
+    pub study: Option<PathBuf>,
+    /// Samples per timed run.
+    #[arg(long, default_value = "1048576", allow_hyphen_values = true)]
+    pub samples: String,
+    /// CPU threads (default: all cores).
+    #[arg(long, allow_hyphen_values = true)]
+    pub threads: Option<usize>,
+    /// cpu, gpu or auto.
+    #[arg(long, default_value = "cpu", allow_hyphen_values = true)]
+    pub backend: String,
+    /// Timed repetitions; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
+}
