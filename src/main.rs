@@ -49,6 +49,7 @@ fn warn(study: &Study) {
 
 fn check(path: &Path) -> anyhow::Result<()> {
     let study = Study::load(path)?;
+    gyrotol::run::preflight(&study)?;
     warn(&study);
     print!("{}", report::describe(&study));
     println!("ok: {} is valid", path.display());

@@ -13,6 +13,7 @@ use crate::output::publish::Staged;
 use crate::output::test_hook;
 use crate::output::tolerance as tolerance_output;
 use crate::output::{plots, sweep_figures};
+use crate::stats::memory;
 use crate::study::{BackendName, Study, StudyKind};
 use std::path::PathBuf;
 
@@ -33,7 +34,47 @@ pub struct RunOptions {
 
 pub use crate::analysis::report::RunReport;
 
+/// What a run checks of a study before it computes anything, beyond what the
+/// study file's own validation checks: `check` runs it too.
+pub fn preflight(study: &Study) -> Result<()> {
+    if matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
+        grid_fits_in_memory(study)?;
+    }
+    Ok(())
+}
+
+/// A Monte Carlo grid keeps a histogram per frequency: refuse one whose
+/// histograms cannot fit in this machine's memory, before anything is allocated.
+fn grid_fits_in_memory(study: &Study) -> Result<()> {
+    let frequencies = study.grid.len();
+    let needed = memory::run_bytes(frequencies);
+    memory::check("", needed).map_err(|e| {
+        let available = memory::available_bytes().unwrap_or(0);
+        let most = (0.8 * available as f64 / (needed as f64 / frequencies as f64)) as u64;
+        let crate::Error::TooLarge {
+            needed, available, ..
+        } = e
+        else {
+            return e;
+        };
+        crate::Error::invalid(
+            study.source.as_str(),
+            "grid",
+            format!("{frequencies} frequencies"),
+            format!(
+                "a {} study keeps a histogram of {} per frequency ({} copies at the peak): \
+                 {needed} for this grid, more than this machine can give ({available} \
+                 available); use at most {most} frequencies",
+                study.kind.name(),
+                memory::human_bytes(memory::BYTES_PER_FREQUENCY),
+                memory::PEAK_COPIES,
+            ),
+        )
+    })
+}
+
 pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
+    preflight(study)?;
     let dir = options
         .out_dir
         .clone()

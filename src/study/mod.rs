@@ -97,9 +97,6 @@ impl Study {
         )?;
         let allocation = settings::allocation(raw.allocation.as_ref(), &defects, source)?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
-        if matches!(raw.study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
-            grid_fits_in_memory(grid.len(), raw.study.kind, source)?;
-        }
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(
                 source.name(),
@@ -142,36 +139,6 @@ impl Study {
             warnings,
         })
     }
-}
-
-/// A Monte Carlo grid keeps a histogram per frequency: refuse one whose
-/// histograms cannot fit in this machine's memory, before anything is allocated.
-fn grid_fits_in_memory(frequencies: usize, kind: StudyKind, source: &Source) -> Result<()> {
-    use crate::stats::memory;
-    let needed = memory::run_bytes(frequencies);
-    memory::check("", needed).map_err(|e| {
-        let available = memory::available_bytes().unwrap_or(0);
-        let most = (0.8 * available as f64 / (needed as f64 / frequencies as f64)) as u64;
-        let Error::TooLarge {
-            needed, available, ..
-        } = e
-        else {
-            return e;
-        };
-        Error::invalid(
-            source.name(),
-            "grid",
-            format!("{frequencies} frequencies"),
-            format!(
-                "a {} study keeps a histogram of {} per frequency ({} copies at the peak): \
-                 {needed} for this grid, more than this machine can give ({available} \
-                 available); use at most {most} frequencies",
-                kind.name(),
-                memory::human_bytes(memory::BYTES_PER_FREQUENCY),
-                memory::PEAK_COPIES,
-            ),
-        )
-    })
 }
 
 /// A deserializer error, with the key (and value) its span falls in: the
