@@ -64,11 +64,11 @@ pub enum Error {
     #[error("writing {path}: {message}")]
     Output { path: PathBuf, message: String },
     /// More memory than the machine has: refused before it is allocated.
-    #[error("{what} needs about {needed} of memory, more than this machine can give ({available} available)")]
+    #[error("{what} needs about {needed} of memory; this run may use {usable}")]
     TooLarge {
         what: String,
         needed: String,
-        available: String,
+        usable: String,
     },
     #[error("GPU: {0}")]
     Gpu(String),

@@ -35,42 +35,54 @@ pub struct RunOptions {
 pub use crate::analysis::report::RunReport;
 
 /// What a run checks of a study before it computes anything, beyond what the
-/// study file's own validation checks: `check` runs it too.
+/// study file's own validation checks: that its results fit in the memory this
+/// process may use. `check` runs it too.
 pub fn preflight(study: &Study) -> Result<()> {
-    if matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
-        grid_fits_in_memory(study)?;
-    }
-    Ok(())
-}
-
-/// A Monte Carlo grid keeps a histogram per frequency: refuse one whose
-/// histograms cannot fit in this machine's memory, before anything is allocated.
-fn grid_fits_in_memory(study: &Study) -> Result<()> {
-    let frequencies = study.grid.len();
-    let needed = memory::run_bytes(frequencies);
-    memory::check("", needed).map_err(|e| {
-        let available = memory::available_bytes().unwrap_or(0);
-        let most = (0.8 * available as f64 / (needed as f64 / frequencies as f64)) as u64;
-        let crate::Error::TooLarge {
-            needed, available, ..
-        } = e
-        else {
-            return e;
-        };
-        crate::Error::invalid(
-            study.source.as_str(),
-            "grid",
-            format!("{frequencies} frequencies"),
+    let frequencies = study.grid.len() as u64;
+    let (needed, what) = match study.kind {
+        StudyKind::MonteCarlo | StudyKind::Allocate => (
+            memory::run_bytes(study.grid.len()),
             format!(
-                "a {} study keeps a histogram of {} per frequency ({} copies at the peak): \
-                 {needed} for this grid, more than this machine can give ({available} \
-                 available); use at most {most} frequencies",
-                study.kind.name(),
+                "keeps a histogram of {} per frequency ({} copies at the peak)",
                 memory::human_bytes(memory::BYTES_PER_FREQUENCY),
-                memory::PEAK_COPIES,
+                memory::PEAK_COPIES
             ),
-        )
-    })
+        ),
+        StudyKind::Point | StudyKind::Sweep => {
+            let lines: u64 = match study.kind {
+                StudyKind::Sweep => study.sweeps.iter().map(|c| c.values.len() as u64).sum(),
+                _ => 1,
+            };
+            (
+                lines * frequencies * memory::BYTES_PER_ROW,
+                format!(
+                    "holds {lines} line(s) × {frequencies} frequencies in memory, \
+                     about {} a row",
+                    memory::human_bytes(memory::BYTES_PER_ROW)
+                ),
+            )
+        }
+    };
+    let Some(usable) = memory::usable() else {
+        return Ok(());
+    };
+    if needed <= usable.bytes {
+        return Ok(());
+    }
+    let most = usable.bytes / (needed / frequencies).max(1);
+    Err(crate::Error::invalid(
+        study.source.as_str(),
+        "grid",
+        format!("{frequencies} frequencies"),
+        format!(
+            "a {} study {what}: {} for this grid; this run may use {} ({}); \
+             use at most {most} frequencies",
+            study.kind.name(),
+            memory::human_bytes(needed),
+            memory::human_bytes(usable.bytes),
+            usable.why,
+        ),
+    ))
 }
 
 pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {

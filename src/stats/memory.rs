@@ -19,39 +19,115 @@ pub const BYTES_PER_FREQUENCY: u64 =
 /// GPU's read-back of its counts.
 pub const PEAK_COPIES: u64 = 3;
 
+/// Memory a point or sweep holds per row (one line at one frequency) while it
+/// computes and writes its table: measured at about 460 bytes.
+pub const BYTES_PER_ROW: u64 = 512;
+
 /// Memory the per-frequency accumulators of a run over `frequencies` need at
 /// their peak, bytes.
 pub fn run_bytes(frequencies: usize) -> u64 {
     PEAK_COPIES * frequencies as u64 * BYTES_PER_FREQUENCY
 }
 
-/// Memory the system can give this process now, bytes: `MemAvailable` of
-/// /proc/meminfo, or None where that is not known (then only the allocation
-/// itself can fail, and it does so with an error, not an abort).
-pub fn available_bytes() -> Option<u64> {
+/// Refuse what needs more than this share of the memory left: the rest is for
+/// the process itself, the files and the other programs.
+const USABLE_SHARE: f64 = 0.8;
+
+/// The memory this process may still use, and what bounds it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Usable {
+    /// Bytes a run may allocate: `USABLE_SHARE` of the tightest bound.
+    pub bytes: u64,
+    /// "80 % of the 23.9 GB this machine has available", for messages.
+    pub why: String,
+}
+
+/// The tightest of: the machine's available memory (`MemAvailable`), the
+/// cgroup's limit less its use (a container or a Slurm job), and the address
+/// space limit (`ulimit -v`) less what the process has mapped. None where none
+/// is known (then only the allocation itself can fail, with an error).
+pub fn usable() -> Option<Usable> {
+    let bounds = [
+        meminfo_available().map(|b| (b, "this machine has available")),
+        cgroup_left().map(|b| (b, "its memory cgroup has left")),
+        address_space_left().map(|b| (b, "the address-space limit (ulimit -v) leaves")),
+    ];
+    let (left, what) = bounds.into_iter().flatten().min_by_key(|(b, _)| *b)?;
+    let bytes = (USABLE_SHARE * left as f64) as u64;
+    Some(Usable {
+        bytes,
+        why: format!(
+            "{:.0} % of the {} {what}",
+            100.0 * USABLE_SHARE,
+            human_bytes(left)
+        ),
+    })
+}
+
+fn meminfo_available() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    kib_field(&text, "MemAvailable:")
+}
+
+/// A "Key:   123 kB" line of /proc, in bytes.
+fn kib_field(text: &str, key: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(key))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb.saturating_mul(1024))
 }
 
-/// Refuse `needed` bytes for `what` when more than this share of the available
-/// memory: the rest is for the process, the files and the other programs.
-const USABLE_SHARE: f64 = 0.8;
+/// cgroup v2: memory.max − memory.current of this process's group.
+fn cgroup_left() -> Option<u64> {
+    let membership = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    let path = membership.lines().find_map(|l| l.strip_prefix("0::"))?;
+    let dir = std::path::Path::new("/sys/fs/cgroup").join(path.trim_start_matches('/'));
+    let max = std::fs::read_to_string(dir.join("memory.max")).ok()?;
+    let max: u64 = max.trim().parse().ok()?; // "max": no limit
+    let current: u64 = std::fs::read_to_string(dir.join("memory.current"))
+        .ok()?
+        .trim()
+        .parse()
+        .ok()?;
+    Some(max.saturating_sub(current))
+}
 
-/// Err when `needed` bytes do not fit in the memory available now.
-pub fn check(what: &str, needed: u64) -> Result<()> {
-    let Some(available) = available_bytes() else {
-        return Ok(());
+/// RLIMIT_AS less the address space mapped now (VmSize).
+#[cfg(target_os = "linux")]
+fn address_space_left() -> Option<u64> {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
     };
-    if needed as f64 <= USABLE_SHARE * available as f64 {
-        return Ok(());
+    // SAFETY: getrlimit writes one rlimit into the struct it is given.
+    if unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut limit) } != 0
+        || limit.rlim_cur == libc::RLIM_INFINITY
+    {
+        return None;
     }
-    Err(Error::TooLarge {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let mapped = kib_field(&status, "VmSize:")?;
+    Some((limit.rlim_cur as u64).saturating_sub(mapped))
+}
+
+#[cfg(not(target_os = "linux"))]
+fn address_space_left() -> Option<u64> {
+    None
+}
+
+/// Err when `needed` bytes for `what` do not fit in the memory usable now.
+pub fn check(what: &str, needed: u64) -> Result<()> {
+    match usable() {
+        Some(u) if needed > u.bytes => Err(too_large(what, needed, &u)),
+        _ => Ok(()),
+    }
+}
+
+fn too_large(what: &str, needed: u64, u: &Usable) -> Error {
+    Error::TooLarge {
         what: what.to_string(),
         needed: human_bytes(needed),
-        available: human_bytes(available),
-    })
+        usable: format!("{} ({})", human_bytes(u.bytes), u.why),
+    }
 }
 
 /// A vector of `len` copies of `value`, or an error naming `what` when the
@@ -61,7 +137,9 @@ pub fn try_vec<T: Clone>(what: &str, len: usize, value: T) -> Result<Vec<T>> {
     v.try_reserve_exact(len).map_err(|_| Error::TooLarge {
         what: what.to_string(),
         needed: human_bytes((len * std::mem::size_of::<T>()) as u64),
-        available: available_bytes().map_or("less".into(), human_bytes),
+        usable: usable().map_or("less".into(), |u| {
+            format!("{} ({})", human_bytes(u.bytes), u.why)
+        }),
     })?;
     v.resize(len, value);
     Ok(v)
@@ -104,9 +182,10 @@ mod tests {
 
     #[test]
     fn more_than_the_machine_is_refused() {
-        if let Some(available) = available_bytes() {
-            let e = check("a test", available.saturating_mul(2)).unwrap_err();
+        if let Some(u) = usable() {
+            let e = check("a test", u.bytes.saturating_mul(2)).unwrap_err();
             assert!(e.to_string().contains("a test"), "{e}");
+            assert!(e.to_string().contains(&u.why), "{e}");
             assert!(check("a test", 1024).is_ok());
         }
     }
