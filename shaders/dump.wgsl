@@ -1,8 +1,12 @@
-// Parity dumps for the tests: for each of the first samples and each random
-// factor, the 32-bit draw (Design::bits) and the factor's value (Plan::values).
+// Stage dumps for the tests (vello's habit): one entry point per stage, each
+// writing, for the first `dump_count` samples of the dispatch, what that stage
+// computes, so that the tests compare it with the CPU function of the same name
+// (src/engine/gpu/mod.rs: GpuBackend::dump_*). None of them is used by a run.
 
+// Design::bits and Design::draw: per sample and random factor, the 32-bit draw
+// and the unit draw's three forms (u, 1 − u, 2u − 1).
 @compute @workgroup_size(64)
-fn dump_samples(@builtin(global_invocation_id) id: vec3<u32>) {
+fn dump_draws(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= dispatch.dump_count) {
         return;
@@ -11,8 +15,74 @@ fn dump_samples(@builtin(global_invocation_id) id: vec3<u32>) {
     let k = model.factor_count;
     for (var d = 0u; d < k; d++) {
         let f = model.factors[d];
-        dump[i * 2u * k + d] = design_bits(index.x, index.y, f.dim, f.dim_key);
+        let at = (i * k + d) * 4u;
+        dump[at] = design_bits(index.x, index.y, f.dim, f.dim_key);
         let u = design_draw(index.x, index.y, f.dim, f.dim_key);
-        dump[i * 2u * k + k + d] = bitcast<u32>(quantile(f, u));
+        dump[at + 1u] = bitcast<u32>(u.lower);
+        dump[at + 2u] = bitcast<u32>(u.upper);
+        dump[at + 3u] = bitcast<u32>(u.centered);
     }
+}
+
+// Plan::values: per sample and random factor, the value after the inverse CDF
+// (the factor's own SI unit, before the model scale).
+@compute @workgroup_size(64)
+fn dump_values(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= dispatch.dump_count) {
+        return;
+    }
+    let index = absolute_index(i);
+    let k = model.factor_count;
+    for (var d = 0u; d < k; d++) {
+        let f = model.factors[d];
+        let u = design_draw(index.x, index.y, f.dim, f.dim_key);
+        dump[i * k + d] = bitcast<u32>(quantile(f, u));
+    }
+}
+
+// Plan::coefficients: per sample, MAX_TERMS coefficients a_t (those past the
+// plan's terms zero), then κ and τ.
+@compute @workgroup_size(64)
+fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= dispatch.dump_count) {
+        return;
+    }
+    let index = absolute_index(i);
+    let s = sample_coefficients(index.x, index.y);
+    let stride = MAX_TERMS + 2u;
+    for (var t = 0u; t < MAX_TERMS; t++) {
+        var a = 0.0;
+        if (t < model.term_count) {
+            a = s.a[t];
+        }
+        dump[i * stride + t] = bitcast<u32>(a);
+    }
+    dump[i * stride + MAX_TERMS] = bitcast<u32>(s.kappa);
+    dump[i * stride + MAX_TERMS + 1u] = bitcast<u32>(s.tau);
+}
+
+// Plan::error and Metric::value at frequency `freq_first`, with the arithmetic
+// of `evaluate`: per sample, e (re, im), then the metric's value.
+@compute @workgroup_size(64)
+fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= dispatch.dump_count) {
+        return;
+    }
+    let index = absolute_index(i);
+    let s = sample_coefficients(index.x, index.y);
+    let f = freqs[dispatch.freq_first];
+    var e = vec2<f32>(0.0, 0.0);
+    for (var t = 0u; t < TERMS; t++) {
+        e = e + s.a[t] * f.basis[t];
+    }
+    if (model.per_sample_delay == 1u) {
+        e = with_reference(e, s.kappa, s.tau, f);
+    }
+    let m = metric_value(e.x, e.y, f);
+    dump[i * 3u] = bitcast<u32>(e.x);
+    dump[i * 3u + 1u] = bitcast<u32>(e.y);
+    dump[i * 3u + 2u] = bitcast<u32>(m.x);
 }

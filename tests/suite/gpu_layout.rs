@@ -21,7 +21,10 @@ fn the_shaders_parse_and_validate() {
         .validate(&m)
         .unwrap_or_else(|e| panic!("WGSL does not validate: {e:?}"));
     let entries: Vec<&str> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
-    for name in ["evaluate", "band_worst", "reduce", "dump_samples"] {
+    for name in ["evaluate", "band_worst", "reduce", "sensitivity"]
+        .into_iter()
+        .chain(gyrotol::engine::gpu::pipelines::DUMP_ENTRIES)
+    {
         assert!(
             entries.contains(&name),
             "entry point {name} missing: {entries:?}"

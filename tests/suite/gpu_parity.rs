@@ -192,7 +192,13 @@ fn philox_words_and_factor_values_match() {
         let k = p.random.len();
         for start in [0u64, 1234] {
             let count = 2000u32;
-            let (bits, values) = gpu.dump(&p, start, count).unwrap();
+            let bits: Vec<u32> = gpu
+                .dump_draws(&p, start, count)
+                .unwrap()
+                .iter()
+                .map(|d| d.bits)
+                .collect();
+            let values = gpu.dump_values(&p, start, count).unwrap();
             let mut bad = Vec::new();
             for i in 0..count as usize {
                 let index = start + i as u64;
@@ -235,7 +241,12 @@ fn philox_words_beyond_two_to_the_32() {
     let s = study("mc", "");
     let p = plan(&s, 1 << 40);
     let start = (1u64 << 32) - 5;
-    let (bits, _) = gpu.dump(&p, start, 10).unwrap();
+    let bits: Vec<u32> = gpu
+        .dump_draws(&p, start, 10)
+        .unwrap()
+        .iter()
+        .map(|d| d.bits)
+        .collect();
     let k = p.random.len();
     for i in 0..10usize {
         for d in 0..k {

@@ -104,7 +104,8 @@ pub fn summarize(adapter: &wgpu::Adapter) -> AdapterSummary {
     }
 }
 
-/// A device and queue with what the backend needs to know of them.
+/// A device and queue with what the backend needs to know of them; clones share them.
+#[derive(Clone)]
 pub struct GpuContext {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,

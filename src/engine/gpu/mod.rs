@@ -12,7 +12,7 @@ pub mod layout;
 pub mod pipelines;
 pub mod upload;
 
-use super::plan::Plan;
+use super::plan::{Plan, MAX_TERMS};
 use super::sensitivity::{self, SensitivityPlan};
 use super::{Backend, BackendInfo};
 use crate::error::{Error, Result};
@@ -37,6 +37,32 @@ pub struct GpuBackend {
     /// Caps below the limits-derived sizes, for tests that must span several chunks or groups.
     max_chunk: u64,
     max_group: u64,
+}
+
+/// One unit draw from the GPU stage `dump_draws` (Design::bits, Design::draw).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageDraw {
+    pub bits: u32,
+    pub lower: f32,
+    pub upper: f32,
+    pub centered: f32,
+}
+
+/// One sample's coefficients from the GPU stage `dump_coefficients` (Plan::coefficients).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageCoefficients {
+    pub a: [f32; MAX_TERMS],
+    pub kappa: f32,
+    pub tau: f32,
+}
+
+/// One sample's error at one frequency from the GPU stage `dump_error` (Plan::error).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageError {
+    pub re: f32,
+    pub im: f32,
+    /// The metric's value (Metric::value).
+    pub metric: f32,
 }
 
 /// Buffers of one frequency group.
@@ -163,16 +189,26 @@ impl GpuBackend {
         Ok(out)
     }
 
-    /// Draw bits and factor values of the first `count` samples, for parity tests:
-    /// per sample, one u32 per random factor, then one f32 per random factor.
-    pub fn dump(&self, plan: &Plan, start: u64, count: u32) -> Result<(Vec<u32>, Vec<f32>)> {
-        let k = plan.random.len() as u64;
+    /// Run the dump entry point `entry` (pipelines::DUMP_ENTRIES) over samples
+    /// `start..start + count` at frequency `freq`; `words` u32 per sample come back.
+    fn dump_stage(
+        &self,
+        plan: &Plan,
+        entry: &str,
+        start: u64,
+        count: u32,
+        freq: usize,
+        words: u64,
+    ) -> Result<Vec<u32>> {
         let model = upload::model(plan)?;
         let pipes = self.pipelines(plan)?;
+        let pipeline = pipes.dump_stage(&self.ctx, entry)?;
         let storage = wgpu::BufferUsages::STORAGE;
         let dispatch = Dispatch {
             start_lo: start as u32,
             start_hi: (start >> 32) as u32,
+            freq_first: freq as u32,
+            freq_count: 1,
             dump_count: count,
             ..bytemuck::Zeroable::zeroed()
         };
@@ -184,7 +220,7 @@ impl GpuBackend {
         let model_buf = self.init("model", bytemuck::bytes_of(&model), storage);
         let freqs = upload::frequencies(plan, &vec![0; plan.freqs.len()]);
         let freq_buf = self.init("freqs", bytemuck::cast_slice(&freqs), storage);
-        let bytes = count as u64 * 2 * k * 4;
+        let bytes = count as u64 * words * 4;
         let dump = self.buffer("dump", bytes, storage | wgpu::BufferUsages::COPY_SRC);
         let read = self.buffer(
             "dump read",
@@ -200,21 +236,89 @@ impl GpuBackend {
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pipes.dump);
+            pass.set_pipeline(&pipeline);
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups(count.div_ceil(64), 1, 1);
         }
         enc.copy_buffer_to_buffer(&dump, 0, &read, 0, bytes.max(16));
         self.ctx.queue.submit([enc.finish()]);
         let data = self.read(&[&read])?.remove(0);
-        let words: &[u32] = bytemuck::cast_slice(&data[..bytes as usize]);
-        let (mut bits, mut values) = (Vec::new(), Vec::new());
-        for i in 0..count as usize {
-            let row = &words[i * 2 * k as usize..(i + 1) * 2 * k as usize];
-            bits.extend_from_slice(&row[..k as usize]);
-            values.extend(row[k as usize..].iter().map(|&w| f32::from_bits(w)));
+        Ok(bytemuck::cast_slice(&data[..bytes as usize]).to_vec())
+    }
+
+    /// Stage `dump_draws`, against `Design::bits` and `Design::draw`: per sample
+    /// and random factor (sample-major), the 32-bit draw and (u, 1 − u, 2u − 1).
+    pub fn dump_draws(&self, plan: &Plan, start: u64, count: u32) -> Result<Vec<StageDraw>> {
+        let k = plan.random.len() as u64;
+        let words = self.dump_stage(plan, "dump_draws", start, count, 0, 4 * k)?;
+        Ok(words
+            .chunks_exact(4)
+            .map(|w| StageDraw {
+                bits: w[0],
+                lower: f32::from_bits(w[1]),
+                upper: f32::from_bits(w[2]),
+                centered: f32::from_bits(w[3]),
+            })
+            .collect())
+    }
+
+    /// Stage `dump_values`, against `Plan::values`: per sample and random factor
+    /// (sample-major), the factor's value after its inverse CDF.
+    pub fn dump_values(&self, plan: &Plan, start: u64, count: u32) -> Result<Vec<f32>> {
+        let k = plan.random.len() as u64;
+        let words = self.dump_stage(plan, "dump_values", start, count, 0, k)?;
+        Ok(words.into_iter().map(f32::from_bits).collect())
+    }
+
+    /// Stage `dump_coefficients`, against `Plan::coefficients(&Plan::factors(i))`.
+    pub fn dump_coefficients(
+        &self,
+        plan: &Plan,
+        start: u64,
+        count: u32,
+    ) -> Result<Vec<StageCoefficients>> {
+        let stride = MAX_TERMS as u64 + 2;
+        let words = self.dump_stage(plan, "dump_coefficients", start, count, 0, stride)?;
+        Ok(words
+            .chunks_exact(stride as usize)
+            .map(|w| {
+                let mut a = [0.0f32; MAX_TERMS];
+                for (slot, &x) in a.iter_mut().zip(w) {
+                    *slot = f32::from_bits(x);
+                }
+                StageCoefficients {
+                    a,
+                    kappa: f32::from_bits(w[MAX_TERMS]),
+                    tau: f32::from_bits(w[MAX_TERMS + 1]),
+                }
+            })
+            .collect())
+    }
+
+    /// Stage `dump_error`, against `Plan::error` and `Metric::value` at frequency
+    /// `freq` (an index into the plan's grid): per sample, e and the metric's value.
+    pub fn dump_error(
+        &self,
+        plan: &Plan,
+        freq: usize,
+        start: u64,
+        count: u32,
+    ) -> Result<Vec<StageError>> {
+        if freq >= plan.freqs.len() {
+            return Err(Error::Gpu(format!(
+                "dump_error: frequency {freq} of {}",
+                plan.freqs.len()
+            )));
         }
-        Ok((bits, values))
+        let words = self.dump_stage(plan, "dump_error", start, count, freq, 3)?;
+        Ok(words
+            .chunks_exact(3)
+            .map(|w| StageError {
+                re: f32::from_bits(w[0]),
+                im: f32::from_bits(w[1]),
+                metric: f32::from_bits(w[2]),
+            })
+            .collect())
     }
 
     /// A bind group for a stage that writes only partial sums or only the dump:

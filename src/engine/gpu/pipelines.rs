@@ -36,7 +36,15 @@ pub const STAGES: [(&str, &str); 9] = [
 
 pub const DUMP_STAGE: &str = include_str!("../../../shaders/dump.wgsl");
 
-/// The whole module: every stage, then the dump entry point.
+/// The entry points of `dump.wgsl`, one per stage, for the stage-level parity tests.
+pub const DUMP_ENTRIES: [&str; 4] = [
+    "dump_draws",
+    "dump_values",
+    "dump_coefficients",
+    "dump_error",
+];
+
+/// The whole module: every stage, then the dump entry points.
 pub fn source() -> String {
     let mut s = String::new();
     for (name, text) in STAGES {
@@ -54,8 +62,12 @@ pub struct Pipelines {
     pub evaluate: wgpu::ComputePipeline,
     pub band_worst: wgpu::ComputePipeline,
     pub reduce: wgpu::ComputePipeline,
-    pub dump: wgpu::ComputePipeline,
     pub sensitivity: wgpu::ComputePipeline,
+    /// Kept for the dump entry points, which are compiled only when a test asks.
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    terms: u32,
+    samples: u32,
 }
 
 fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
@@ -101,27 +113,18 @@ impl Pipelines {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let constants = [("TERMS", terms as f64), ("SAMPLES", samples as f64)];
-        let pipeline = |name: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(name),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(name),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &constants,
-                    zero_initialize_workgroup_memory: true,
-                },
-                cache: None,
-            })
-        };
+        let pipeline =
+            |name: &str| compile(device, &module, &pipeline_layout, terms, samples, name);
         let pipelines = Pipelines {
             evaluate: pipeline("evaluate"),
             band_worst: pipeline("band_worst"),
             reduce: pipeline("reduce"),
-            dump: pipeline("dump_samples"),
             sensitivity: pipeline("sensitivity"),
             layout,
+            module: module.clone(),
+            pipeline_layout: pipeline_layout.clone(),
+            terms,
+            samples,
         };
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!(
@@ -132,4 +135,47 @@ impl Pipelines {
         ctx.check()?;
         Ok(pipelines)
     }
+
+    /// Compile one entry point of `dump.wgsl` (DUMP_ENTRIES) for these constants.
+    pub fn dump_stage(&self, ctx: &GpuContext, name: &str) -> Result<wgpu::ComputePipeline> {
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let p = compile(
+            &ctx.device,
+            &self.module,
+            &self.pipeline_layout,
+            self.terms,
+            self.samples,
+            name,
+        );
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "the dump stage {name} does not compile on {}: {e}",
+                ctx.info.name
+            )));
+        }
+        ctx.check()?;
+        Ok(p)
+    }
+}
+
+fn compile(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    terms: u32,
+    samples: u32,
+    name: &str,
+) -> wgpu::ComputePipeline {
+    let constants = [("TERMS", terms as f64), ("SAMPLES", samples as f64)];
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(name),
+        layout: Some(layout),
+        module,
+        entry_point: Some(name),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            zero_initialize_workgroup_memory: true,
+        },
+        cache: None,
+    })
 }
