@@ -1,5 +1,8 @@
 //! The integration tests, one binary: each file is a module, so polars and wgpu are
-//! linked once instead of once per file.
+//! linked once instead of once per file. The tests that run on every backend
+//! (statistics, determinism, sensitivity, allocation, GPU parity and stage dumps)
+//! are in the second binary, tests/backends (libtest-mimic, so that a GPU test
+//! without an adapter counts as ignored).
 
 #![allow(dead_code)]
 
@@ -13,7 +16,6 @@ mod determinism;
 mod fuzz_studies;
 mod golden;
 mod gpu_layout;
-mod gpu_parity;
 mod identities;
 mod independent_model;
 mod input_handling;
@@ -24,4 +26,3 @@ mod results_dir;
 mod sampling_reference;
 mod sensitivity;
 mod stability;
-mod statistics;

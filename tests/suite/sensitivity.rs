@@ -1,14 +1,13 @@
 //! The Sobol' estimators, through the same pick-and-freeze driver as the gyro
 //! model, on functions with analytic indices: Ishigami (a = 7, b = 0.1) and a
-//! linear model with known variance shares. Then the gyro model on CPU and GPU.
+//! linear model with known variance shares. The gyro model's indices, on every
+//! backend, are in tests/backends/sensitivity.rs.
 
-use gyrotol::engine::sensitivity::{from_b, matrices, pick_and_freeze, SensitivityPlan};
-use gyrotol::engine::Backend;
+use gyrotol::engine::sensitivity::{from_b, matrices, pick_and_freeze};
 use gyrotol::sampling::design::Design;
 use gyrotol::sampling::distributions::{Distribution, Uniform};
 use gyrotol::stats::sobol_indices::{batches_for, SobolEstimate, SobolSums};
 use gyrotol::study::DesignName;
-use gyrotol::Study;
 use std::f64::consts::PI;
 
 /// Run `f` over k inputs uniform on `ranges` through the pick-and-freeze driver.
@@ -103,88 +102,5 @@ fn a_linear_model_recovers_its_variance_shares() {
     assert!(
         est[3].st.abs() < 1e-12,
         "a factor with no effect has ST = 0"
-    );
-}
-
-fn small_study() -> Study {
-    let text = "[study]\nname = \"s\"\nkind = \"allocate\"\ndesign = \"sobol\"\n[grid]\nstart = \"5 Hz\"\nstop = \"100 Hz\"\npoints = 20\n\
-                [defects]\nphi = { tol = \"20 arcmin\", dist = \"uniform\" }\nd = { dist = \"uniform\", min = \"0 mm\", max = \"10 mm\" }\n\
-                alpha1 = { tol = \"3 deg\", dist = \"normal\" }\nsigma_z = { tol = \"3000 deg/h/g\", dist = \"normal\" }\n\
-                [spec]\nmax_error = \"10 %\"\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.99\n[sensitivity]\nsamples = 2048\nbootstrap = 200\n";
-    Study::parse(text, "s.toml", "s").unwrap_or_else(|e| panic!("{e}"))
-}
-
-#[test]
-fn gyro_indices_per_frequency_and_band_worst() {
-    let s = small_study();
-    let cpu = gyrotol::engine::cpu::CpuBackend::new(None, None).unwrap();
-    let r = gyrotol::analysis::sensitivity::run(&s, &cpu, 3).unwrap();
-    assert_eq!(r.by_frequency.len(), 20);
-    assert_eq!(r.band_worst.len(), 4);
-    // phi dominates (the seed's conclusion); the offset alone matters least.
-    let bw = &r.band_worst;
-    assert!(bw[0].st > 0.5, "{bw:?}");
-    assert!(bw[1].st < bw[0].st && bw[1].st < 0.05, "{bw:?}");
-    for per in &r.by_frequency {
-        for e in per {
-            assert!(e.s1_lo <= e.s1_hi && e.st_lo <= e.st_hi);
-        }
-    }
-}
-
-#[test]
-fn cpu_and_gpu_indices_agree_within_their_intervals() {
-    let require = std::env::var("GYROTOL_REQUIRE_GPU").is_ok_and(|v| v == "1");
-    let ctx = match gyrotol::engine::gpu::device::GpuContext::acquire(
-        gyrotol::engine::gpu::device::Selection::Any,
-    ) {
-        Ok(Some(ctx)) => ctx,
-        other => {
-            let why = match other {
-                Err(e) => e.to_string(),
-                _ => "wgpu finds no adapter".into(),
-            };
-            assert!(!require, "GYROTOL_REQUIRE_GPU=1 but {why}");
-            eprintln!("skipping GPU test: {why} (set GYROTOL_REQUIRE_GPU=1 to fail instead)");
-            return;
-        }
-    };
-    let gpu = gyrotol::engine::gpu::GpuBackend::new(ctx);
-    let cpu = gyrotol::engine::cpu::CpuBackend::new(None, None).unwrap();
-    let s = small_study();
-    let sp = SensitivityPlan::new(&s, 2048, 3, DesignName::Sobol).unwrap();
-    let mut a = sp.new_sums();
-    let mut b = sp.new_sums();
-    cpu.evaluate_sensitivity(&sp, 0..2048, &mut a).unwrap();
-    gpu.evaluate_sensitivity(&sp, 0..2048, &mut b)
-        .unwrap_or_else(|e| panic!("{e}"));
-    let ca = gyrotol::analysis::sensitivity::estimate(&sp, &a, 200, 3);
-    let gb = gyrotol::analysis::sensitivity::estimate(&sp, &b, 200, 3);
-    let mut bad = Vec::new();
-    let outputs = ca
-        .by_frequency
-        .iter()
-        .chain(std::iter::once(&ca.band_worst))
-        .zip(
-            gb.by_frequency
-                .iter()
-                .chain(std::iter::once(&gb.band_worst)),
-        );
-    for (o, (c, g)) in outputs.enumerate() {
-        for (i, (c, g)) in c.iter().zip(g).enumerate() {
-            let within = |x: f64, lo: f64, hi: f64| x >= lo - 1e-9 && x <= hi + 1e-9;
-            if !(within(g.s1, c.s1_lo, c.s1_hi)
-                && within(g.st, c.st_lo, c.st_hi)
-                && within(c.st, g.st_lo, g.st_hi))
-            {
-                bad.push(format!("output {o} factor {i}: cpu S1 {:.5} [{:.5}, {:.5}] ST {:.5} [{:.5}, {:.5}]; gpu S1 {:.5} ST {:.5}", c.s1, c.s1_lo, c.s1_hi, c.st, c.st_lo, c.st_hi, g.s1, g.st));
-            }
-        }
-    }
-    assert!(
-        bad.is_empty(),
-        "{} disagreements, first:\n{}",
-        bad.len(),
-        bad.iter().take(6).cloned().collect::<Vec<_>>().join("\n")
     );
 }

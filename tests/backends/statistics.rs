@@ -1,10 +1,18 @@
 //! Statistics against closed forms. With φ ~ uniform(±a) the only factor, the
 //! complex error at each frequency is a known function of φ, monotone on each side
 //! of zero, so its quantiles, yields and mean follow by root finding and quadrature.
+//!
+//! On every backend. Tolerances per backend: the CPU's are those of the sampling
+//! (bin centres within 0.2 % of a quantile, a stratified yield within 2/N). The
+//! GPU evaluates the metric in f32 (relative error about 1e-6), which moves a
+//! sample across a histogram bin edge or the yield threshold only when it lies
+//! within that of it: a quantile may land one bin (0.27 % in m) further, so
+//! 0.0025 + 0.0027 = 0.0052; a yield moves by at most the parity tolerance 1e-4
+//! more; means and maxima keep 1e-3 (f32 tile sums are added in f64).
 
 use crate::common::*;
+use crate::{backend_tests, Target};
 use gyrotol::analysis::monte_carlo::{self, McResult, SamplingOverrides};
-use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::model::transfer::ClosedLoop;
 use gyrotol::study::{DesignName, Samples};
 use gyrotol::Study;
@@ -24,10 +32,30 @@ fn study(design: &str, samples: u64) -> Study {
     Study::parse(&text, "phi_only.toml", "phi_only").unwrap()
 }
 
-fn run(design: &str, samples: u64) -> McResult {
+backend_tests! {
+    each: [
+        sobol_run_matches_the_closed_forms,
+        plain_monte_carlo_is_within_its_sampling_error,
+        latin_hypercube_run_matches_the_closed_forms,
+        auto_sampling_stops_at_the_target_half_width,
+    ],
+    plain: [the_metric_is_monotone_on_each_side_of_zero],
+}
+
+/// A quantile's relative tolerance: the CPU's 0.0025 (bin centre and strata), and one more bin on the GPU.
+fn quantile_tol(t: &Target) -> f64 {
+    t.pick(0.0025, 0.0052)
+}
+
+/// Extra allowance on a yield's deviation: none on the CPU, the parity tolerance on the GPU.
+fn yield_slack(t: &Target) -> f64 {
+    t.pick(0.0, 1e-4)
+}
+
+fn run(t: &Target, design: &str, samples: u64) -> McResult {
     let s = study(design, samples);
-    let cpu = CpuBackend::new(None, None).unwrap();
-    monte_carlo::run(&s, &cpu, SamplingOverrides::default(), true).unwrap()
+    monte_carlo::run(&s, t.backend, SamplingOverrides::default(), true)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// |e(φ)| / |W_y0| = |(cos φ − 1) W_y0 − sin φ W_yy| / |W_y0|, exact trigonometry.
@@ -98,7 +126,6 @@ fn mean(m: &dyn Fn(f64) -> f64) -> f64 {
     s * h / 3.0 / (2.0 * a)
 }
 
-#[test]
 fn the_metric_is_monotone_on_each_side_of_zero() {
     let a = deg(A_DEG);
     for &f in &GRID {
@@ -113,10 +140,9 @@ fn the_metric_is_monotone_on_each_side_of_zero() {
     }
 }
 
-#[test]
-fn sobol_run_matches_the_closed_forms() {
+fn sobol_run_matches_the_closed_forms(t: &Target) {
     let n = 1u64 << 16;
-    let r = run("sobol", n);
+    let r = run(t, "sobol", n);
     // Quantiles: the histogram reports bin centres (≤ 0.2 %), and the stratified
     // draws put each rank within one of N strata.
     for (i, &f) in GRID.iter().enumerate() {
@@ -124,16 +150,21 @@ fn sobol_run_matches_the_closed_forms() {
         let m = |p: f64| metric(f, p);
         for q in [0.5, 0.9, 0.99, 0.9973] {
             let exact = quantile(&m, q);
-            assert_rel(&format!("p{q} at {f} Hz"), acc.quantile(q), exact, 0.0025);
+            assert_rel(
+                &format!("p{q} at {f} Hz"),
+                acc.quantile(q),
+                exact,
+                quantile_tol(t),
+            );
         }
         let (y, lo, hi) = acc.yield_interval();
         let exact = cdf(&m, MAX_ERROR);
         assert!(
-            (y - exact).abs() <= 2.0 / n as f64,
+            (y - exact).abs() <= 2.0 / n as f64 + yield_slack(t),
             "yield at {f} Hz: {y} vs {exact}"
         );
         assert!(
-            lo <= exact && exact <= hi,
+            lo - yield_slack(t) <= exact && exact <= hi + yield_slack(t),
             "{f} Hz: {exact} not in [{lo}, {hi}] (estimate {y})"
         );
         assert_rel(&format!("mean at {f} Hz"), acc.mean(), mean(&m), 1e-3);
@@ -150,21 +181,20 @@ fn sobol_run_matches_the_closed_forms() {
             &format!("band-worst p{q}"),
             bw.quantile(q),
             quantile(&band_worst, q),
-            0.0025,
+            quantile_tol(t),
         );
     }
     let exact = cdf(&band_worst, MAX_ERROR);
     assert!(
-        (bw.yield_interval().0 - exact).abs() <= 2.0 / n as f64,
+        (bw.yield_interval().0 - exact).abs() <= 2.0 / n as f64 + yield_slack(t),
         "headline yield {} vs {exact}",
         bw.yield_interval().0
     );
 }
 
-#[test]
-fn plain_monte_carlo_is_within_its_sampling_error() {
+fn plain_monte_carlo_is_within_its_sampling_error(t: &Target) {
     let n = 100_000u64;
-    let r = run("mc", n);
+    let r = run(t, "mc", n);
     for (i, &f) in GRID.iter().enumerate() {
         let acc = &r.acc.frequencies[i];
         let m = |p: f64| metric(f, p);
@@ -174,7 +204,7 @@ fn plain_monte_carlo_is_within_its_sampling_error() {
             .sqrt()
             .max(1.0 / n as f64);
         assert!(
-            (y - exact).abs() <= 4.5 * sigma,
+            (y - exact).abs() <= 4.5 * sigma + yield_slack(t),
             "yield at {f} Hz: {y} vs {exact} (σ {sigma:e})"
         );
         // DKW: the empirical CDF is within ε of F with probability 1 − 2e^{−2nε²}.
@@ -183,34 +213,35 @@ fn plain_monte_carlo_is_within_its_sampling_error() {
             let (lo, hi) = (quantile(&m, q - eps), quantile(&m, q + eps));
             let got = acc.quantile(q);
             assert!(
-                got >= lo * 0.997 && got <= hi * 1.003,
+                got >= lo * (1.0 - t.pick(0.003, 0.0057))
+                    && got <= hi * (1.0 + t.pick(0.003, 0.0057)),
                 "p{q} at {f} Hz: {got} not in [{lo}, {hi}]"
             );
         }
     }
 }
 
-#[test]
-fn latin_hypercube_run_matches_the_closed_forms() {
+fn latin_hypercube_run_matches_the_closed_forms(t: &Target) {
     let n = 50_000u64;
-    let r = run("lhs", n);
+    let r = run(t, "lhs", n);
     for (i, &f) in GRID.iter().enumerate() {
         let m = |p: f64| metric(f, p);
         let (y, _, _) = r.acc.frequencies[i].yield_interval();
-        assert!((y - cdf(&m, MAX_ERROR)).abs() <= 2.0 / n as f64, "{f} Hz");
+        assert!(
+            (y - cdf(&m, MAX_ERROR)).abs() <= 2.0 / n as f64 + yield_slack(t),
+            "{f} Hz"
+        );
         assert_rel(
             &format!("p90 at {f} Hz"),
             r.acc.frequencies[i].quantile(0.9),
             quantile(&m, 0.9),
-            0.0025,
+            quantile_tol(t),
         );
     }
 }
 
-#[test]
-fn auto_sampling_stops_at_the_target_half_width() {
+fn auto_sampling_stops_at_the_target_half_width(t: &Target) {
     let s = study("mc", 1);
-    let cpu = CpuBackend::new(None, None).unwrap();
     let overrides = SamplingOverrides {
         samples: Some(Samples::Auto {
             half_width: 2e-3,
@@ -219,7 +250,7 @@ fn auto_sampling_stops_at_the_target_half_width() {
         seed: None,
         design: Some(DesignName::Mc),
     };
-    let r = monte_carlo::run(&s, &cpu, overrides, true).unwrap();
+    let r = monte_carlo::run(&s, t.backend, overrides, true).unwrap_or_else(|e| panic!("{e}"));
     let (_, lo, hi) = r.acc.band_worst.yield_interval();
     assert!(0.5 * (hi - lo) <= 2e-3, "half-width {}", 0.5 * (hi - lo));
     assert!(r.samples < 1 << 22, "stopped early: {}", r.samples);

@@ -4,11 +4,14 @@
 //! yields within 1e-4. Every design and distribution, N not a multiple of the
 //! workgroup, several chunks, several frequency groups, indices beyond 2^32.
 //!
-//! Without an adapter these tests skip with one line, unless GYROTOL_REQUIRE_GPU=1.
+//! The per-stage comparisons (draws, values, coefficients, e) are in stages.rs.
+//!
+//! GPU-only: each compares a GPU run with the CPU reference on the same inputs.
+//! Without an adapter they are reported as ignored, unless GYROTOL_REQUIRE_GPU=1.
 
 use crate::common;
+use crate::{backend_tests, Target};
 use gyrotol::engine::cpu::CpuBackend;
-use gyrotol::engine::gpu::device::{GpuContext, Selection};
 use gyrotol::engine::gpu::GpuBackend;
 use gyrotol::engine::plan::Plan;
 use gyrotol::engine::{Backend, TILE};
@@ -17,23 +20,19 @@ use gyrotol::stats::histogram::{bin_of_square, near_edge, BINS};
 use gyrotol::Study;
 use std::ops::Range;
 
-fn gpu() -> Option<GpuBackend> {
-    let require = std::env::var("GYROTOL_REQUIRE_GPU").is_ok_and(|v| v == "1");
-    let why = match GpuContext::acquire(Selection::Any) {
-        Ok(Some(ctx)) => return Some(GpuBackend::new(ctx)),
-        Ok(None) => "wgpu finds no adapter".to_string(),
-        Err(e) => e.to_string(),
-    };
-    assert!(
-        !require,
-        "GYROTOL_REQUIRE_GPU=1 but {why} (install Debian's mesa-vulkan-drivers for lavapipe)"
-    );
-    eprintln!("skipping GPU test: {why} (set GYROTOL_REQUIRE_GPU=1 to fail instead)");
-    None
+backend_tests! {
+    gpu_only: [
+        monte_carlo_parity_for_each_design,
+        parity_across_chunks_and_frequency_groups,
+        parity_with_the_reference_terms_and_a_random_delay,
+        parity_for_the_magnitude_and_phase_metrics_on_a_horizontal_bench,
+        parity_for_a_range_beyond_two_to_the_32,
+        the_main_study_gives_the_same_headline_on_both_backends,
+    ],
 }
 
 /// A study with every distribution, the delay and reference terms optional.
-fn study(design: &str, extra: &str) -> Study {
+pub fn study(design: &str, extra: &str) -> Study {
     let text = format!(
         "[study]\nname = \"parity\"\nkind = \"monte_carlo\"\ndesign = \"{design}\"\n\
          [grid]\nstart = \"2 Hz\"\nstop = \"100 Hz\"\npoints = 50\n\
@@ -47,7 +46,7 @@ fn study(design: &str, extra: &str) -> Study {
     Study::parse(&text, "parity.toml", "parity").unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn plan(study: &Study, n: u64) -> Plan {
+pub fn plan(study: &Study, n: u64) -> Plan {
     Plan::new(study, n, 77, study.sampling.design).unwrap()
 }
 
@@ -182,121 +181,41 @@ fn check_parity(gpu: &GpuBackend, plan: &Plan, range: Range<u64>) {
     );
 }
 
-#[test]
-fn philox_words_and_factor_values_match() {
-    let Some(gpu) = gpu() else { return };
-    for design in ["mc", "lhs", "sobol"] {
-        let s = study(design, "");
-        let n = 5000;
-        let p = plan(&s, n);
-        let k = p.random.len();
-        for start in [0u64, 1234] {
-            let count = 2000u32;
-            let bits: Vec<u32> = gpu
-                .dump_draws(&p, start, count)
-                .unwrap()
-                .iter()
-                .map(|d| d.bits)
-                .collect();
-            let values = gpu.dump_values(&p, start, count).unwrap();
-            let mut bad = Vec::new();
-            for i in 0..count as usize {
-                let index = start + i as u64;
-                let cpu_values = p.values(index);
-                for d in 0..k {
-                    let want = p.design.bits(index, d);
-                    if bits[i * k + d] != want {
-                        bad.push(format!(
-                            "{design} sample {index} dim {d}: bits cpu {want:08x} gpu {:08x}",
-                            bits[i * k + d]
-                        ));
-                    }
-                    let (c, g) = (cpu_values[d], values[i * k + d] as f64);
-                    // Relative to the value, or to the factor's tolerance near zero,
-                    // where no f32 formula keeps relative precision.
-                    let scale = c.abs().max(p.random[d].distribution.tolerance());
-                    if (c - g).abs() > 1e-6 * scale {
-                        bad.push(format!(
-                            "{design} sample {index} {}: cpu {c:.9e} gpu {g:.9e} |diff| {:.2e} tol {:.2e}",
-                            p.random[d].factor.key(),
-                            (c - g).abs(),
-                            1e-6 * scale
-                        ));
-                    }
-                }
-            }
-            assert!(
-                bad.is_empty(),
-                "{} mismatches, first:\n{}",
-                bad.len(),
-                bad.iter().take(8).cloned().collect::<Vec<_>>().join("\n")
-            );
-        }
-    }
-}
-
-#[test]
-fn philox_words_beyond_two_to_the_32() {
-    let Some(gpu) = gpu() else { return };
-    let s = study("mc", "");
-    let p = plan(&s, 1 << 40);
-    let start = (1u64 << 32) - 5;
-    let bits: Vec<u32> = gpu
-        .dump_draws(&p, start, 10)
-        .unwrap()
-        .iter()
-        .map(|d| d.bits)
-        .collect();
-    let k = p.random.len();
-    for i in 0..10usize {
-        for d in 0..k {
-            assert_eq!(
-                bits[i * k + d],
-                p.design.bits(start + i as u64, d),
-                "sample {} dim {d}",
-                start + i as u64
-            );
-        }
-    }
-}
-
-#[test]
-fn monte_carlo_parity_for_each_design() {
-    let Some(gpu) = gpu() else { return };
+fn monte_carlo_parity_for_each_design(t: &Target) {
+    let gpu = t.gpu();
     for design in ["mc", "lhs", "sobol"] {
         let s = study(design, "");
         let n = 20_007; // not a multiple of the workgroup or the tile
-        check_parity(&gpu, &plan(&s, n), 0..n);
+        check_parity(gpu, &plan(&s, n), 0..n);
     }
 }
 
-#[test]
-fn parity_across_chunks_and_frequency_groups() {
-    let Some(gpu) = gpu() else { return };
-    let gpu = gpu.with_max_chunk(4096).with_max_group(7);
+fn parity_across_chunks_and_frequency_groups(t: &Target) {
+    let gpu = t.gpu();
+    let gpu = &GpuBackend::new(gpu.context().clone())
+        .with_max_chunk(4096)
+        .with_max_group(7);
     let s = study("sobol", "");
     let n = 3 * 4096 + 555;
-    check_parity(&gpu, &plan(&s, n), 0..n);
+    check_parity(gpu, &plan(&s, n), 0..n);
 }
 
-#[test]
-fn parity_with_the_reference_terms_and_a_random_delay() {
-    let Some(gpu) = gpu() else { return };
+fn parity_with_the_reference_terms_and_a_random_delay(t: &Target) {
+    let gpu = t.gpu();
     let folded = study(
         "mc",
         "kappa = { tol = \"0.2 %\", dist = \"uniform\" }\ntau = \"0.05 ms\"",
     );
-    check_parity(&gpu, &plan(&folded, 8000), 0..8000);
+    check_parity(gpu, &plan(&folded, 8000), 0..8000);
     let per_sample = study(
         "mc",
         "kappa = \"0.1 %\"\ntau = { dist = \"uniform\", min = \"0 ms\", max = \"0.2 ms\" }",
     );
-    check_parity(&gpu, &plan(&per_sample, 8000), 0..8000);
+    check_parity(gpu, &plan(&per_sample, 8000), 0..8000);
 }
 
-#[test]
-fn parity_for_the_magnitude_and_phase_metrics_on_a_horizontal_bench() {
-    let Some(gpu) = gpu() else { return };
+fn parity_for_the_magnitude_and_phase_metrics_on_a_horizontal_bench(t: &Target) {
+    let gpu = t.gpu();
     for metric in ["magnitude", "phase"] {
         let mut text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -313,21 +232,19 @@ fn parity_for_the_magnitude_and_phase_metrics_on_a_horizontal_bench() {
             ),
         );
         let s = Study::parse(&text, "h.toml", "h").unwrap_or_else(|e| panic!("{e}"));
-        check_parity(&gpu, &plan(&s, 6000), 0..6000);
+        check_parity(gpu, &plan(&s, 6000), 0..6000);
     }
 }
 
-#[test]
-fn parity_for_a_range_beyond_two_to_the_32() {
-    let Some(gpu) = gpu() else { return };
+fn parity_for_a_range_beyond_two_to_the_32(t: &Target) {
+    let gpu = t.gpu();
     let s = study("mc", "");
     let start = (1u64 << 32) - 2 * TILE;
-    check_parity(&gpu, &plan(&s, 1 << 40), start..start + 4 * TILE + 17);
+    check_parity(gpu, &plan(&s, 1 << 40), start..start + 4 * TILE + 17);
 }
 
-#[test]
-fn the_main_study_gives_the_same_headline_on_both_backends() {
-    let Some(_gpu) = gpu() else { return };
+fn the_main_study_gives_the_same_headline_on_both_backends(t: &Target) {
+    let _gpu = t.gpu();
     let dir = common::scratch("backends");
     let mut summaries = Vec::new();
     for backend in ["cpu", "gpu"] {
