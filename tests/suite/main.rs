@@ -26,3 +26,4 @@ mod results_dir;
 mod sampling_reference;
 mod sensitivity;
 mod stability;
+mod value_stability;
