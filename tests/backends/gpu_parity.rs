@@ -1,10 +1,11 @@
-//! GPU against CPU on the same study, seed and N (MODEL.md §6, issue 4): identical
-//! Philox words, factor values to 1e-6, histogram counts identical but for the
-//! samples the CPU finds within 1e-4 of a bin edge, quantiles within one bin,
-//! yields within 1e-4. Every design and distribution, N not a multiple of the
+//! GPU against CPU on the same study, seed and N (MODEL.md §6, issue 4): histogram
+//! counts identical but for the samples the CPU finds within 1e-4 of a bin edge
+//! (f32 m² against f64), quantiles within one bin, yields, means and maxima
+//! within 1e-4. Every design and distribution, N not a multiple of the
 //! workgroup, several chunks, several frequency groups, indices beyond 2^32.
 //!
-//! The per-stage comparisons (draws, values, coefficients, e) are in stages.rs.
+//! The per-stage comparisons (Philox words and unit draws, factor values to 1e-6,
+//! coefficients, e) are in stages.rs.
 //!
 //! GPU-only: each compares a GPU run with the CPU reference on the same inputs.
 //! Without an adapter they are reported as ignored, unless GYROTOL_REQUIRE_GPU=1.
