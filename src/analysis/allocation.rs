@@ -35,7 +35,9 @@ const MAX_BISECTIONS: usize = 64;
 pub struct Search {
     /// The largest scale found to pass (0 when none does).
     pub scale: f64,
-    /// false when the spec still held at MAX_SCALE: no limit was found.
+    /// false when the spec still held at the largest scale searched (MAX_SCALE,
+    /// `max_relax`, or where the factor would leave its range of validity): the
+    /// spec sets no limit there, and `scale` is that largest scale.
     pub bounded: bool,
     /// false when the spec failed even at MIN_SCALE.
     pub reachable: bool,
@@ -122,22 +124,50 @@ impl<'a> YieldOracle<'a> {
     }
 }
 
-/// The largest λ with `passes(λ)`, for `passes` true for small λ and false for large.
-pub fn largest_passing(passes: &dyn Fn(f64) -> Result<bool>, rel_tol: f64) -> Result<Search> {
+/// The largest λ ≤ `max_scale` with `passes(λ)`, for `passes` true for small λ
+/// and false for large; the doubling search also stops at the first power of
+/// two at or past MAX_SCALE (`max_scale` infinite: that alone bounds it).
+pub fn largest_passing(
+    passes: &dyn Fn(f64) -> Result<bool>,
+    rel_tol: f64,
+    max_scale: f64,
+) -> Result<Search> {
     let (mut lo, mut hi);
-    if passes(1.0)? {
-        lo = 1.0;
-        hi = 2.0;
-        while passes(hi)? {
-            lo = hi;
-            hi *= 2.0;
-            if lo >= MAX_SCALE {
+    let unbounded = |scale| Search {
+        scale,
+        bounded: false,
+        reachable: true,
+    };
+    if max_scale < 1.0 {
+        // The study's own tolerance already reaches the limit: search below it.
+        if passes(max_scale)? {
+            return Ok(unbounded(max_scale));
+        }
+        hi = max_scale;
+        lo = max_scale / 2.0;
+        while !passes(lo)? {
+            hi = lo;
+            lo /= 2.0;
+            if lo < MIN_SCALE {
                 return Ok(Search {
-                    scale: lo,
-                    bounded: false,
-                    reachable: true,
+                    scale: 0.0,
+                    bounded: true,
+                    reachable: false,
                 });
             }
+        }
+    } else if passes(1.0)? {
+        lo = 1.0;
+        hi = 2.0f64.min(max_scale);
+        loop {
+            if !passes(hi)? {
+                break;
+            }
+            if hi >= max_scale || hi >= MAX_SCALE {
+                return Ok(unbounded(hi));
+            }
+            lo = hi;
+            hi = (2.0 * hi).min(max_scale);
         }
     } else {
         hi = 1.0;
@@ -178,6 +208,44 @@ pub fn largest_passing(passes: &dyn Fn(f64) -> Result<bool>, rel_tol: f64) -> Re
     })
 }
 
+/// The largest scale of each random factor's tolerance that keeps every value it
+/// can draw within the factor's range of validity: beyond it the model says
+/// nothing, so no search goes there. Infinite where the doubling search, which
+/// stops at the first power of two at or past MAX_SCALE, stays in range anyway.
+pub fn validity_caps(plan: &Plan) -> Vec<f64> {
+    plan.random
+        .iter()
+        .map(|r| {
+            let keeps = |lambda: f64| {
+                let scaled = plan_mod::scale_tolerance(r.factor, &r.distribution, lambda);
+                crate::study::refusal(r.factor, &scaled).is_none()
+            };
+            let reach = MAX_SCALE.log2().ceil().exp2();
+            if keeps(reach) {
+                return f64::INFINITY;
+            }
+            // Widths grow with λ: bisect in log λ between a kept and a refused scale.
+            let (mut lo, mut hi) = (0.0f64, reach);
+            for _ in 0..MAX_BISECTIONS {
+                let mid = if lo == 0.0 {
+                    hi / 1024.0
+                } else {
+                    (lo * hi).sqrt()
+                };
+                if keeps(mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+                if lo > 0.0 && hi / lo - 1.0 < 1e-9 {
+                    break;
+                }
+            }
+            lo
+        })
+        .collect()
+}
+
 /// A seed for the verification runs, distinct from the search's.
 pub fn verification_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
@@ -206,6 +274,7 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
         })
         .collect();
     let rel = settings.rel_tol;
+    let caps = validity_caps(&plan);
 
     let mut alone = Vec::with_capacity(n);
     for i in 0..n {
@@ -214,7 +283,7 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
             s[i] = lambda;
             oracle.passes(&s)
         };
-        alone.push(largest_passing(&f, rel)?);
+        alone.push(largest_passing(&f, rel, caps[i])?);
     }
     let common = |lambda: f64| -> Vec<f64> {
         allocated
@@ -222,7 +291,16 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
             .map(|&a| if a { lambda } else { 1.0 })
             .collect()
     };
-    let joint = largest_passing(&|lambda: f64| oracle.passes(&common(lambda)), rel)?;
+    // The joint scale is held to max_relax and to every allocated factor's range.
+    let joint_cap = (0..n)
+        .filter(|&i| allocated[i])
+        .map(|i| caps[i])
+        .fold(settings.max_relax, f64::min);
+    let joint = largest_passing(
+        &|lambda: f64| oracle.passes(&common(lambda)),
+        rel,
+        joint_cap,
+    )?;
     let weighted_scales = weighted(
         &oracle,
         &plan,
@@ -355,7 +433,7 @@ fn weighted(
             })
             .collect()
     };
-    let s = largest_passing(&|t: f64| oracle.passes(&shape(t)), rel)?;
+    let s = largest_passing(&|t: f64| oracle.passes(&shape(t)), rel, f64::INFINITY)?;
     if !s.reachable {
         return Ok(vec![0.0; n]);
     }
@@ -381,7 +459,11 @@ fn weighted(
                     })
                     .collect()
             };
-            let fit = largest_passing(&|f: f64| Ok(f <= 1.0 && oracle.passes(&others(f))?), rel)?;
+            let fit = largest_passing(
+                &|f: f64| Ok(f <= 1.0 && oracle.passes(&others(f))?),
+                rel,
+                f64::INFINITY,
+            )?;
             if !fit.reachable {
                 continue;
             }
@@ -412,11 +494,11 @@ mod tests {
             calls.set(calls.get() + 1);
             Ok(x <= 3.7)
         };
-        let s = largest_passing(&passes, 1e-300).unwrap();
+        let s = largest_passing(&passes, 1e-300, f64::INFINITY).unwrap();
         assert!(s.bounded && s.reachable);
         assert!(s.scale <= 3.7 && 3.7 - s.scale < 1e-14, "{}", s.scale);
         assert!(calls.get() < 100, "{} calls", calls.get());
-        let s = largest_passing(&passes, 0.01).unwrap();
+        let s = largest_passing(&passes, 0.01, f64::INFINITY).unwrap();
         assert!(s.scale <= 3.7 && s.scale > 3.7 / 1.01, "{}", s.scale);
     }
 }

@@ -143,12 +143,14 @@ pub fn run(
     })
 }
 
+/// The headline: the band-worst metric's quantiles, maximum and yield. A
+/// quantile above the histogram's ceiling (|m| > 1024) is None (null in JSON).
 #[derive(Debug, Clone, Serialize)]
 pub struct BandWorst {
-    pub p50: f64,
-    pub p95: f64,
-    pub p99: f64,
-    pub p99_73: f64,
+    pub p50: Option<f64>,
+    pub p95: Option<f64>,
+    pub p99: Option<f64>,
+    pub p99_73: Option<f64>,
     pub max: f64,
     #[serde(rename = "yield")]
     pub yield_: f64,
@@ -160,10 +162,10 @@ impl BandWorst {
     pub fn of(a: &MetricAccumulator) -> Self {
         let (y, lo, hi) = a.yield_interval();
         BandWorst {
-            p50: a.quantile(0.5),
-            p95: a.quantile(0.95),
-            p99: a.quantile(0.99),
-            p99_73: a.quantile(0.9973),
+            p50: a.quantile_known(0.5),
+            p95: a.quantile_known(0.95),
+            p99: a.quantile_known(0.99),
+            p99_73: a.quantile_known(0.9973),
             max: a.max(),
             yield_: y,
             yield_lo: lo,

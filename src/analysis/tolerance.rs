@@ -23,11 +23,17 @@ pub struct ToleranceRow {
     pub contribution_pct: f64,
     pub worst_case_share: f64,
     pub rss_share: f64,
-    pub max_tolerance_alone: f64,
-    pub tolerance_joint: f64,
-    pub tolerance_weighted: f64,
-    pub verified_yield: f64,
-    pub verified_yield_lo: f64,
+    /// The largest tolerance alone; None when the spec fails even at 1e-4×.
+    pub max_tolerance_alone: Option<f64>,
+    /// false: the spec set no limit up to `max_tolerance_alone`, where the search
+    /// stopped (the factor's range of validity, or 1000× its study tolerance).
+    pub alone_bounded: bool,
+    /// None when the joint (weighted) search cannot meet the spec.
+    pub tolerance_joint: Option<f64>,
+    pub tolerance_weighted: Option<f64>,
+    /// The independent check of the alone tolerance; None when there is none.
+    pub verified_yield: Option<f64>,
+    pub verified_yield_lo: Option<f64>,
     pub verified: bool,
 }
 
@@ -90,13 +96,7 @@ pub fn rows(
             let e = sens.band_worst[i];
             let t0 = alloc.study_tolerance[i];
             let a = alloc.alone[i];
-            let alone = if !a.reachable {
-                0.0
-            } else if !a.bounded {
-                f64::INFINITY
-            } else {
-                a.scale * t0
-            };
+            let alone = a.reachable.then_some(a.scale * t0);
             let v = alloc.verify_alone[i];
             ToleranceRow {
                 factor: r.factor.key().to_string(),
@@ -117,14 +117,15 @@ pub fn rows(
                 worst_case_share: lin.worst_case_share[wk][i],
                 rss_share: lin.rss_share[rk][i],
                 max_tolerance_alone: alone,
+                alone_bounded: a.bounded,
                 tolerance_joint: match (alloc.allocated[i], alloc.joint.reachable) {
-                    (false, _) => t0,
-                    (true, true) => alloc.joint.scale * t0,
-                    (true, false) => 0.0,
+                    (false, _) => Some(t0),
+                    (true, true) => Some(alloc.joint.scale * t0),
+                    (true, false) => None,
                 },
-                tolerance_weighted: alloc.weighted[i],
-                verified_yield: v.map_or(f64::NAN, |v| v.yield_),
-                verified_yield_lo: v.map_or(f64::NAN, |v| v.yield_lo),
+                tolerance_weighted: (alloc.weighted[i] > 0.0).then_some(alloc.weighted[i]),
+                verified_yield: v.map(|v| v.yield_),
+                verified_yield_lo: v.map(|v| v.yield_lo),
                 verified: v.is_some_and(|v| v.verified),
             }
         })

@@ -83,14 +83,11 @@ pub fn allocation_report(r: &AllocationReport) -> String {
     );
     out += &auto_line(s.baseline_auto.as_ref());
     out += "\n";
-    let show = |v: f64, scale: f64| -> String {
-        if v.is_infinite() {
-            "no limit".into()
-        } else if v == 0.0 {
-            "unreachable".into()
-        } else {
-            format!("{:.3}", v * scale)
-        }
+    let show = |v: f64, scale: f64| format!("{:.3}", v * scale);
+    let limit = |v: Option<f64>, bounded: bool, scale: f64| match v {
+        None => "unreachable".to_string(),
+        Some(v) if !bounded => format!("> {:.3}", v * scale),
+        Some(v) => show(v, scale),
     };
     let rows: Vec<Vec<String>> = r
         .rows
@@ -105,17 +102,12 @@ pub fn allocation_report(r: &AllocationReport) -> String {
                 format!("{:.1}", row.contribution_pct),
                 format!("{:.2}", row.worst_case_share),
                 format!("{:.2}", row.rss_share),
-                show(row.max_tolerance_alone, scale),
-                show(row.tolerance_joint, scale),
-                show(row.tolerance_weighted, scale),
-                if row.verified_yield.is_nan() {
-                    "-".into()
-                } else {
-                    format!(
-                        "{:.4}{}",
-                        row.verified_yield_lo,
-                        if row.verified { " ok" } else { " NO" }
-                    )
+                limit(row.max_tolerance_alone, row.alone_bounded, scale),
+                limit(row.tolerance_joint, true, scale),
+                limit(row.tolerance_weighted, true, scale),
+                match row.verified_yield_lo {
+                    None => "-".into(),
+                    Some(lo) => format!("{lo:.4}{}", if row.verified { " ok" } else { " NO" }),
                 },
             ]
         })
@@ -151,8 +143,13 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         None => "not reachable".into(),
     };
     out += &format!(
-        "\n\njoint: every allocated tolerance × {:.3}; {}\n",
+        "\n\njoint: every allocated tolerance × {:.3}{}; {}\n",
         a.joint.scale,
+        if a.joint.bounded {
+            ""
+        } else {
+            " (the spec still holds there: max_relax or a factor's range of validity stopped the search)"
+        },
         verdict(&a.verify_joint)
     );
     let weights: Vec<String> = r
@@ -200,6 +197,14 @@ pub fn auto_line(auto: Option<&AutoOutcome>) -> String {
     }
 }
 
+/// A quantile, or "> 1024" where it lies above what the histogram resolves.
+fn quantile_text(q: Option<f64>) -> String {
+    match q {
+        Some(v) => format!("{v:.4}"),
+        None => format!("> {}", crate::stats::histogram::ceiling()),
+    }
+}
+
 /// The warning of an automatic run that stopped at max_samples.
 pub fn auto_warning(auto: Option<&AutoOutcome>) -> Option<String> {
     auto.filter(|a| !a.reached).map(|a| {
@@ -242,8 +247,12 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         if s.pass { "PASS" } else { "FAIL" }
     );
     out += &format!(
-        "  p50 {:.4}  p95 {:.4}  p99 {:.4}  p99.73 {:.4}  max {:.4}{unit}\n",
-        b.p50, b.p95, b.p99, b.p99_73, b.max
+        "  p50 {}  p95 {}  p99 {}  p99.73 {}  max {:.4}{unit}\n",
+        quantile_text(b.p50),
+        quantile_text(b.p95),
+        quantile_text(b.p99),
+        quantile_text(b.p99_73),
+        b.max
     );
     out += &auto_line(s.auto.as_ref());
     out += "\n";
@@ -267,8 +276,8 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
             let (y, lo, hi) = a.yield_interval();
             vec![
                 format!("{:.2}", r.plan.freqs[i]),
-                format!("{:.4}", a.quantile(0.5)),
-                format!("{:.4}", a.quantile(0.9973)),
+                quantile_text(a.quantile_known(0.5)),
+                quantile_text(a.quantile_known(0.9973)),
                 format!("{:.4}", a.max()),
                 format!("{y:.5}"),
                 format!("[{lo:.5}, {hi:.5}]"),

@@ -35,11 +35,18 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
         )
         .push("mean", unit, per(&|a| a.mean()))
         .push("std", unit, per(&|a| a.std()));
-    for (name, q) in QUANTILES.iter().take(4) {
-        t.push(name, unit, per(&|a| a.quantile(*q)));
+    let known = |q: f64| {
+        Column::F64Opt(
+            acc.frequencies
+                .iter()
+                .map(|a| a.quantile_known(q))
+                .collect(),
+        )
+    };
+    for (name, q) in QUANTILES {
+        t.push(name, unit, known(q));
     }
-    t.push("p99_73", unit, per(&|a| a.quantile(0.9973)))
-        .push("max", unit, per(&|a| a.max()))
+    t.push("max", unit, per(&|a| a.max()))
         .push("yield", "1", per(&|a| a.yield_interval().0))
         .push("yield_lo", "1", per(&|a| a.yield_interval().1))
         .push("yield_hi", "1", per(&|a| a.yield_interval().2));

@@ -9,6 +9,8 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Column {
     F64(Vec<f64>),
+    /// A float column with documented nulls (a value that does not exist).
+    F64Opt(Vec<Option<f64>>),
     U64(Vec<u64>),
     Bool(Vec<bool>),
     Str(Vec<String>),
@@ -18,6 +20,7 @@ impl Column {
     pub fn len(&self) -> usize {
         match self {
             Column::F64(v) => v.len(),
+            Column::F64Opt(v) => v.len(),
             Column::U64(v) => v.len(),
             Column::Bool(v) => v.len(),
             Column::Str(v) => v.len(),
@@ -31,6 +34,7 @@ impl Column {
     fn cell(&self, i: usize) -> String {
         match self {
             Column::F64(v) => format!("{:e}", v[i]),
+            Column::F64Opt(v) => v[i].map_or(String::new(), |x| format!("{x:e}")),
             Column::U64(v) => v[i].to_string(),
             Column::Bool(v) => v[i].to_string(),
             Column::Str(v) => csv_quote(&v[i]),
@@ -90,6 +94,7 @@ impl Table {
             .iter()
             .map(|(name, _, c)| match c {
                 Column::F64(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
+                Column::F64Opt(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
                 Column::U64(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
                 Column::Bool(v) => PlColumn::new(name.as_str().into(), v.as_slice()),
                 Column::Str(v) => PlColumn::new(name.as_str().into(), v.as_slice()),

@@ -219,6 +219,7 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
 /// `tolerance_table.parquet`: one row per random factor.
 pub fn table(rows: &[ToleranceRow]) -> Table {
     let f = |g: fn(&ToleranceRow) -> f64| Column::F64(rows.iter().map(g).collect());
+    let opt = |g: fn(&ToleranceRow) -> Option<f64>| Column::F64Opt(rows.iter().map(g).collect());
     let units: Vec<String> = rows.iter().map(|r| r.unit.clone()).collect();
     let mut t = Table::new();
     t.push(
@@ -242,11 +243,20 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
     .push("contribution_pct", "%", f(|r| r.contribution_pct))
     .push("worst_case_share", "1", f(|r| r.worst_case_share))
     .push("rss_share", "1", f(|r| r.rss_share))
-    .push("max_tolerance_alone", "unit", f(|r| r.max_tolerance_alone))
-    .push("tolerance_joint", "unit", f(|r| r.tolerance_joint))
-    .push("tolerance_weighted", "unit", f(|r| r.tolerance_weighted))
-    .push("verified_yield", "1", f(|r| r.verified_yield))
-    .push("verified_yield_lo", "1", f(|r| r.verified_yield_lo))
+    .push(
+        "max_tolerance_alone",
+        "unit",
+        opt(|r| r.max_tolerance_alone),
+    )
+    .push(
+        "alone_bounded",
+        "",
+        Column::Bool(rows.iter().map(|r| r.alone_bounded).collect()),
+    )
+    .push("tolerance_joint", "unit", opt(|r| r.tolerance_joint))
+    .push("tolerance_weighted", "unit", opt(|r| r.tolerance_weighted))
+    .push("verified_yield", "1", opt(|r| r.verified_yield))
+    .push("verified_yield_lo", "1", opt(|r| r.verified_yield_lo))
     .push(
         "verified",
         "",

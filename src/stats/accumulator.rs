@@ -102,6 +102,15 @@ impl MetricAccumulator {
         histogram::quantile(&self.counts, q).min(self.max())
     }
 
+    /// The quantile where the histogram resolves it; None when it lies above the
+    /// histogram's ceiling (|m| > 1024), where only "more than 1024" is known.
+    pub fn quantile_known(&self, q: f64) -> Option<f64> {
+        match histogram::quantile_bin(&self.counts, q) {
+            Some(histogram::OVERFLOW) => None,
+            _ => Some(self.quantile(q)),
+        }
+    }
+
     /// P(|m| ≤ max_error) with its Wilson 95 % interval.
     pub fn yield_interval(&self) -> (f64, f64, f64) {
         wilson(self.pass, self.n, Z95)

@@ -83,6 +83,28 @@ pub fn quantile(counts: &[u64], q: f64) -> f64 {
     representative(OVERFLOW)
 }
 
+/// The bin holding the q-quantile (the ⌈qn⌉-th smallest); None with no counts.
+pub fn quantile_bin(counts: &[u64], q: f64) -> Option<usize> {
+    let n: u64 = counts.iter().sum();
+    if n == 0 {
+        return None;
+    }
+    let rank = ((q * n as f64).ceil() as u64).clamp(1, n);
+    let mut seen = 0;
+    for (bin, &c) in counts.iter().enumerate() {
+        seen += c;
+        if seen >= rank {
+            return Some(bin);
+        }
+    }
+    Some(OVERFLOW)
+}
+
+/// The largest |m| the histogram resolves: a quantile above it is unknown.
+pub fn ceiling() -> f64 {
+    representative(OVERFLOW)
+}
+
 /// Whether m² lies within `rel` (relative, in m) of a bin edge: such a value may
 /// land in a neighbouring bin when computed in f32.
 pub fn near_edge(m2: f64, rel: f64) -> bool {

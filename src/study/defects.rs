@@ -106,6 +106,24 @@ pub fn defects(
             ),
         };
         check_support(factor, &distribution, &full_key, &written, value, source)?;
+        let (low, high) = support(&distribution);
+        if distribution.is_random() && low == high {
+            return Err(source.invalid(
+                Some(value.span()),
+                &full_key,
+                &written,
+                format!(
+                    "has no spread: every draw is {} {}; write it as a value, \
+                     `{key} = \"…\"`, or give the distribution a width",
+                    if low == 0.0 {
+                        "0".to_string()
+                    } else {
+                        format!("{low:.4e}")
+                    },
+                    factor.kind().si_unit()
+                ),
+            ));
+        }
         out.set(factor, distribution, written);
     }
     for (factor, q) in [(Factor::Kappa, &bench.kappa), (Factor::Tau, &bench.tau)] {

@@ -14,7 +14,7 @@ pub mod source;
 mod sweep;
 pub mod validate;
 
-pub use defects::{Defect, Defects};
+pub use defects::{refusal, Defect, Defects, Refusal};
 pub use raw::{BackendName, DesignName, PlotQuantity, StudyKind};
 pub use settings::{AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec};
 pub use source::Source;
@@ -95,7 +95,8 @@ impl Study {
             source,
             &mut warnings,
         )?;
-        let allocation = settings::allocation(raw.allocation.as_ref(), &defects, source)?;
+        let allocation =
+            settings::allocation(raw.allocation.as_ref(), &defects, spec.probability, source)?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(

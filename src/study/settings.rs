@@ -238,9 +238,18 @@ pub struct AllocationSettings {
     pub rel_tol: f64,
 }
 
+/// The fewest samples whose yield's Wilson 95 % lower bound can reach
+/// `probability` at all: with every sample passing the bound is n/(n + z²), so
+/// n ≥ p z²/(1 − p) (1419 for 0.9973).
+pub fn fewest_samples_to_pass(probability: f64) -> u64 {
+    let z2 = crate::stats::interval::Z95 * crate::stats::interval::Z95;
+    (probability * z2 / (1.0 - probability)).ceil() as u64
+}
+
 pub fn allocation(
     raw: Option<&RawAllocation>,
     defects: &Defects,
+    probability: f64,
     source: &Source,
 ) -> Result<AllocationSettings> {
     let raw_default = RawAllocation::default();
@@ -275,12 +284,17 @@ pub fn allocation(
     }
     let count =
         |key: &str, v: &Option<toml::Spanned<super::raw::RawCount>>, default: u64| -> Result<u64> {
+            let fewest = fewest_samples_to_pass(probability).max(100);
             match v {
-                Some(c) if c.get_ref().0 < 100 => Err(source.invalid(
+                Some(c) if c.get_ref().0 < fewest => Err(source.invalid(
                     Some(c.span()),
                     key,
                     c.get_ref().0,
-                    "use at least 100 samples",
+                    format!(
+                        "with probability {probability} a yield's 95 % lower bound reaches it \
+                         only from {fewest} samples on (even when every sample passes): \
+                         use at least that many, better ten times more"
+                    ),
                 )),
                 Some(c) => Ok(c.get_ref().0),
                 None => Ok(default),

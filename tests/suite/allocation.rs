@@ -39,6 +39,7 @@ fn allocation_study_writes_a_verified_table() {
             "worst_case_share",
             "rss_share",
             "max_tolerance_alone",
+            "alone_bounded",
             "tolerance_joint",
             "tolerance_weighted",
             "verified_yield",
@@ -124,7 +125,13 @@ fn bad_allocation_settings_are_refused() {
             "unknown factor",
         ),
         ("max_relax = 10 ", "max_relax = 0.5 ", "at least 1"),
-        ("samples = 20000 ", "samples = 10 ", "at least 100"),
+        // With every sample passing, the Wilson bound is n/(n + 1.96²): it reaches
+        // 0.9973 from n = ⌈0.9973 · 1.96² / 0.0027⌉ = 1419 on.
+        (
+            "samples = 20000 ",
+            "samples = 1418 ",
+            "from 1419 samples on",
+        ),
     ] {
         assert!(base.contains(from), "{from}");
         std::fs::write(&path, base.replace(from, to)).unwrap();

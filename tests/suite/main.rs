@@ -23,6 +23,7 @@ mod memory;
 mod paper_approximations;
 mod plan_consistency;
 mod results_dir;
+mod review_limits;
 mod sampling_reference;
 mod sensitivity;
 mod stability;
