@@ -105,9 +105,7 @@ fn a_distribution_with_no_spread_is_refused() {
 fn too_few_search_samples_for_the_probability_are_refused() {
     let dir = scratch("review-few-samples");
     // n/(n + 1.96²) ≥ 0.9973 needs n ≥ 1419 (every sample passing).
-    let body = ALLOCATE
-        .replace("probability = 0.9\n", "probability = 0.9973\n")
-        .replace("samples = 1000\n", "samples = 1000\n");
+    let body = ALLOCATE.replace("probability = 0.9\n", "probability = 0.9973\n");
     let f = write(&dir, "s.toml", &body);
     let o = gyrotol(&["check", &f]);
     assert_eq!(o.code, 2, "{}", o.stderr);
