@@ -1,7 +1,7 @@
 // The band-worst of src/engine/cpu.rs (`band_worst_pass`): each sample's largest
 // m² over the band, binned into the last row; then the per-chunk sums of every row.
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP)
 fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let tile = tile_index(wg);
     if (tile >= dispatch.tiles) {
@@ -38,7 +38,7 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
 }
 
 // Σ over the chunk's tiles of each row's partial sums, compensated (Kahan).
-@compute @workgroup_size(64)
+@compute @workgroup_size(SMALL_WORKGROUP)
 fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
     let rows = dispatch.freq_count + 1u;
     let row = id.x;

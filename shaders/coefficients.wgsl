@@ -2,7 +2,7 @@
 // and src/model/coefficients.rs (error_coefficients), in cancellation-free f32.
 
 struct Sample {
-    a: array<f32, 10>,  // coefficients of the plan's terms
+    a: array<f32, MAX_TERMS>,  // coefficients of the plan's terms
     kappa: f32,
     tau: f32,
 }
@@ -31,9 +31,9 @@ const PLAIN: u32 = 0xffffffffu;
 // The model slots of one sample: constants, then each random factor's draw.
 // For `matrix` = 1 (B) or 2 + i (AB_i, factor i) a factor draws from dimension
 // k + dim (engine/sensitivity.rs: SensitivityPlan::factors_for).
-fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, 10> {
-    var slots: array<f32, 10>;
-    for (var s = 0u; s < 10u; s++) {
+fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, MODEL_SLOTS> {
+    var slots: array<f32, MODEL_SLOTS>;
+    for (var s = 0u; s < MODEL_SLOTS; s++) {
         slots[s] = model_constant(s);
     }
     for (var i = 0u; i < model.factor_count; i++) {
@@ -55,15 +55,15 @@ fn sample_coefficients(index_lo: u32, index_hi: u32) -> Sample {
 
 fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
     let x = sample_slots(index_lo, index_hi, matrix);
-    let phi = x[0];
-    let d = x[1];
-    let psi = x[2];
-    let sz = x[7];
-    let sq = x[8];
-    let se = x[9];
+    let phi = x[SLOT_PHI];
+    let d = x[SLOT_OFFSET];
+    let psi = x[SLOT_OFFSET_AZIMUTH];
+    let sz = x[SLOT_SIGMA_Z];
+    let sq = x[SLOT_SIGMA_Q];
+    let se = x[SLOT_SIGMA_ETA];
     let rp = sin_cos(phi);
-    let r1 = sin_cos(x[3]);
-    let r2 = sin_cos(x[4]);
+    let r1 = sin_cos(x[SLOT_ALPHA1]);
+    let r2 = sin_cos(x[SLOT_ALPHA2]);
     let sp = rp.x;
     let cp = rp.y;
     let s1 = r1.x;
@@ -72,7 +72,7 @@ fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
     let c2 = r2.y;
     // c_x − 1 = −2 sin²(φ/2) cos α2 − 2 sin²(α2/2) − sin φ sin α1 sin α2
     let half_phi = sin_cos(0.5 * phi).x;
-    let half_a2 = sin_cos(0.5 * x[4]).x;
+    let half_a2 = sin_cos(0.5 * x[SLOT_ALPHA2]).x;
     let cx_m1 = -2.0 * half_phi * half_phi * c2 - 2.0 * half_a2 * half_a2 - sp * s1 * s2;
     let cy = -sp * c1;
     let sps = sin_cos(psi);
@@ -89,7 +89,7 @@ fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
     beta[6] = -(-sq * h.x - sz * h.y - se * (g.y * h.z + h.y * g.z));
     beta[7] = -earth.x;
     beta[8] = -earth.y;
-    let kappa = x[5];
+    let kappa = x[SLOT_KAPPA];
     var r = 1.0 / (1.0 + kappa);
     if (model.per_sample_delay == 1u) {
         r = 1.0;
@@ -97,15 +97,15 @@ fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
     var out: Sample;
     for (var t = 0u; t < model.term_count; t++) {
         let kind = model.terms[t / 4u][t % 4u];
-        if (kind == 0u) {
+        if (kind == TERM_CONSTANT) {
             out.a[t] = r;
-        } else if (kind == 9u) {
+        } else if (kind == TERM_KAPPA) {
             out.a[t] = r * kappa;
         } else {
             out.a[t] = r * beta[kind];
         }
     }
     out.kappa = kappa;
-    out.tau = x[6];
+    out.tau = x[SLOT_TAU];
     return out;
 }

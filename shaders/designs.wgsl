@@ -99,16 +99,20 @@ fn sobol_scramble(x: u32, seed: u32) -> u32 {
 
 // Design::bits.
 fn design_bits(index_lo: u32, index_hi: u32, dim: u32, dim_key: u32) -> u32 {
-    if (model.design == 2u) {
-        return sobol_scramble(sobol_point(index_lo, dim), dim_key);
+    switch model.design {
+        case DESIGN_SOBOL: {
+            return sobol_scramble(sobol_point(index_lo, dim), dim_key);
+        }
+        case DESIGN_MC, DESIGN_LHS, default: {
+            return philox_draw(model.key, index_lo, index_hi, dim, 0u);
+        }
     }
-    return philox_draw(model.key, index_lo, index_hi, dim, 0u);
 }
 
 // Design::draw.
 fn design_draw(index_lo: u32, index_hi: u32, dim: u32, dim_key: u32) -> UnitDraw {
     let bits = design_bits(index_lo, index_hi, dim, dim_key);
-    if (model.design == 1u) {
+    if (model.design == DESIGN_LHS) {
         let stratum = lhs_permute(index_lo, model.design_samples, dim_key);
         return unit_from_stratum(stratum, model.design_samples, bits);
     }

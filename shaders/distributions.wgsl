@@ -38,28 +38,28 @@ fn standard_quantile(q: f32, lower: f32, upper: f32) -> f32 {
     return z;
 }
 
-// Distribution::quantile. Parameters (p[0], p[1]):
-// 1 uniform (centre, half-width, anchor; min, max); 2 normal (mean, sd); 3 truncated normal
-// (mean, sd, Φ(a), 1 − Φ(b) | Φ(b) − Φ(a), min, max); 4 triangular (min, mode, max);
-// 5 lognormal (median, sigma).
+// Distribution::quantile. Parameters (p[0], p[1]), as upload.rs `distribution` fills them:
+// uniform (centre, half-width, anchor; min, max); normal (mean, sd); truncated normal
+// (mean, sd, Φ(a), 1 − Φ(b) | Φ(b) − Φ(a), min, max); triangular (min, mode, max);
+// lognormal (median, sigma); constant (value).
 fn quantile(f: FactorParams, u: UnitDraw) -> f32 {
     let a = f.p[0];
     let b = f.p[1];
     switch f.dist {
-        case 1u: {
+        case DIST_UNIFORM: {
             // From the anchor nearest zero: centre, min or max (uniform.rs).
-            if (a.z == 1.0) {
+            if (a.z == ANCHOR_MIN) {
                 return b.x + 2.0 * a.y * u.lower;
             }
-            if (a.z == 2.0) {
+            if (a.z == ANCHOR_MAX) {
                 return b.y - 2.0 * a.y * u.upper;
             }
             return a.x + a.y * u.centered;
         }
-        case 2u: {
+        case DIST_NORMAL: {
             return a.x + a.y * standard_quantile(0.5 * u.centered, u.lower, u.upper);
         }
-        case 3u: {
+        case DIST_TRUNCATED_NORMAL: {
             let lower_tail = a.z;
             let upper_tail = a.w;
             let width = b.x;
@@ -69,7 +69,7 @@ fn quantile(f: FactorParams, u: UnitDraw) -> f32 {
             let z = standard_quantile(q, lower, upper);
             return clamp(a.x + a.y * z, b.y, b.z);
         }
-        case 4u: {
+        case DIST_TRIANGULAR: {
             let lo = a.x;
             let mode = a.y;
             let hi = a.z;
@@ -82,10 +82,10 @@ fn quantile(f: FactorParams, u: UnitDraw) -> f32 {
             }
             return hi - sqrt(u.upper * span * (hi - mode));
         }
-        case 5u: {
+        case DIST_LOGNORMAL: {
             return a.x * exp(a.y * standard_quantile(0.5 * u.centered, u.lower, u.upper));
         }
-        default: {
+        case DIST_CONSTANT, default: {
             return a.x;
         }
     }

@@ -1,7 +1,7 @@
 // Parity dumps for the tests: for each of the first samples and each random
 // factor, the 32-bit draw (Design::bits) and the factor's value (Plan::values).
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_samples(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= dispatch.dump_count) {

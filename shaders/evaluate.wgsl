@@ -4,38 +4,31 @@
 //
 // A workgroup takes a tile of WORKGROUP × SAMPLES samples of the chunk; each thread
 // keeps SAMPLES samples' coefficients in registers and walks the group's frequencies.
-
-override TERMS: u32 = 4u;
-override SAMPLES: u32 = 8u;
+// The shared helpers (workgroup_sum, local_sample, bin_of_square, ...) are in common.wgsl.
 
 var<workgroup> window_counts: array<atomic<u32>, WINDOW>;
-var<workgroup> wg_pass: atomic<u32>;
-var<workgroup> wg_max: atomic<u32>;
-var<workgroup> reduce_sum: array<vec4<f32>, WORKGROUP>;
-
-// histogram::bin_of_square_f32.
-fn bin_of_square(m2: f32) -> u32 {
-    let raw = i32(bitcast<u32>(m2) >> (23u - SUB_BITS)) - F32_OFFSET;
-    return u32(clamp(raw, 0, i32(OVERFLOW_BIN)));
-}
 
 // (value, m²) of the metric from e (cpu.rs: ComplexMetric, MagnitudeMetric, PhaseMetric).
 fn metric_value(re: f32, im: f32, f: FrequencyParams) -> vec2<f32> {
-    if (model.metric == 1u) {
-        let wr = f.w.x;
-        let wi = f.w.y;
-        let sum = sqrt((wr + re) * (wr + re) + (wi + im) * (wi + im));
-        let v = (2.0 * (re * wr + im * wi) + re * re + im * im) / (f.w_abs * (sum + f.w_abs));
-        return vec2<f32>(v, v * v);
+    switch model.metric {
+        case METRIC_MAGNITUDE: {
+            let wr = f.w.x;
+            let wi = f.w.y;
+            let sum = sqrt((wr + re) * (wr + re) + (wi + im) * (wi + im));
+            let v = (2.0 * (re * wr + im * wi) + re * re + im * im) / (f.w_abs * (sum + f.w_abs));
+            return vec2<f32>(v, v * v);
+        }
+        case METRIC_PHASE: {
+            let zr = (re * f.w.x + im * f.w.y) * f.inv_w_square;
+            let zi = (im * f.w.x - re * f.w.y) * f.inv_w_square;
+            let v = atan2_accurate(zi, 1.0 + zr) * 57.29577951;
+            return vec2<f32>(v, v * v);
+        }
+        case METRIC_COMPLEX, default: {
+            let m2 = (re * re + im * im) * f.inv_w_square;
+            return vec2<f32>(sqrt(m2), m2);
+        }
     }
-    if (model.metric == 2u) {
-        let zr = (re * f.w.x + im * f.w.y) * f.inv_w_square;
-        let zi = (im * f.w.x - re * f.w.y) * f.inv_w_square;
-        let v = atan2_accurate(zi, 1.0 + zr) * 57.29577951;
-        return vec2<f32>(v, v * v);
-    }
-    let m2 = (re * re + im * im) * f.inv_w_square;
-    return vec2<f32>(sqrt(m2), m2);
 }
 
 // ((1 + E) e₀ + (E − κ) W) / (1 + κ), E = e^{jντ} − 1 (cpu.rs: with_reference).
@@ -49,39 +42,7 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> ve
     return vec2<f32>(nr, ni) / (1.0 + kappa);
 }
 
-// Σ over the workgroup of each thread's four values, returned to every thread.
-// Every stage's reduction goes through here. Call it in uniform control flow:
-// it holds barriers.
-fn workgroup_sum(mine: vec4<f32>, lid: u32) -> vec4<f32> {
-    reduce_sum[lid] = mine;
-    workgroupBarrier();
-    for (var stride = WORKGROUP / 2u; stride > 0u; stride = stride / 2u) {
-        if (lid < stride) {
-            reduce_sum[lid] = reduce_sum[lid] + reduce_sum[lid + stride];
-        }
-        workgroupBarrier();
-    }
-    let total = reduce_sum[0];
-    workgroupBarrier();
-    return total;
-}
-
-fn tile_index(wg: vec3<u32>) -> u32 {
-    return wg.x + wg.y * dispatch.tiles_x;
-}
-
-// The chunk-local index of a thread's s-th sample; consecutive threads, consecutive samples.
-fn local_sample(tile: u32, s: u32, lid: u32) -> u32 {
-    return tile * WORKGROUP * SAMPLES + s * WORKGROUP + lid;
-}
-
-// Absolute index (lo, hi) of a chunk-local sample.
-fn absolute_index(local: u32) -> vec2<u32> {
-    let lo = dispatch.start_lo + local;
-    return vec2<u32>(lo, dispatch.start_hi + select(0u, 1u, lo < local));
-}
-
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP)
 fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let tile = tile_index(wg);
     if (tile >= dispatch.tiles) {

@@ -1,16 +1,9 @@
 // Structures shared with Rust (src/engine/gpu/layout.rs) and the bindings every
-// stage sees. Sizes and offsets are checked against Rust by tests/gpu_layout.rs.
-
-const MAX_TERMS: u32 = 10u;
-const MAX_SAMPLES: u32 = 16u;
-const WORKGROUP: u32 = 256u;
-// The histogram of stats/histogram.rs: 128 bins per octave of m², 2^-60 .. 2^20.
-const BINS: u32 = 10242u;
-const OVERFLOW_BIN: u32 = 10241u;
-const SUB_BITS: u32 = 7u;
-const F32_OFFSET: i32 = 8575; // ((127 − 60) << 7) − 1
-// Bins privatized per workgroup; the rest go straight to global atomics.
-const WINDOW: u32 = 2048u;
+// stage sees. Sizes and offsets are checked against Rust by tests/suite/gpu_layout.rs.
+//
+// The constants (MAX_TERMS, WORKGROUP, BINS, WINDOW, the DIST_/TERM_/METRIC_/
+// DESIGN_/SLOT_ codes, ...) are not declared here: Rust prepends them
+// (layout.rs `shared_constants`), so both sides read one definition.
 
 // One dispatch: a chunk of samples and a group of frequencies.
 struct Dispatch {
@@ -30,9 +23,9 @@ struct Dispatch {
 
 // A random factor: which model slot it sets, its design dimension and distribution.
 struct FactorParams {
-    slot: u32,            // 0 φ, 1 d, 2 ψ, 3 α1, 4 α2, 5 κ, 6 τ, 7 σ_z, 8 σ_q, 9 σ_η
+    slot: u32,            // SLOT_PHI .. SLOT_SIGMA_ETA
     dim: u32,
-    dist: u32,            // 1 uniform, 2 normal, 3 truncated normal, 4 triangular, 5 lognormal
+    dist: u32,            // DIST_CONSTANT .. DIST_LOGNORMAL
     dim_key: u32,         // LHS permutation key or Sobol' scramble seed
     p: array<vec4<f32>, 2>,
     model_scale: f32,
@@ -43,29 +36,29 @@ struct FactorParams {
 
 // Everything constant over a run.
 struct Model {
-    constants: array<vec4<f32>, 3>,   // the 10 model slots at their constant values
+    constants: array<vec4<f32>, 3>,   // the MODEL_SLOTS slots at their constant values
     cross_up: vec4<f32>,              // e × u in N coordinates (zero for a vertical axis)
     up: vec4<f32>,                    // u in N coordinates
     cross_earth: vec4<f32>,           // e × Ω_E in N coordinates, rad/s
-    terms: array<vec4<u32>, 3>,       // term kinds: 0 constant, k = 1..8 β_k, 9 κ
+    terms: array<vec4<u32>, 3>,       // term kinds: TERM_CONSTANT, k = 1..8 β_k, TERM_KAPPA
     key: vec2<u32>,                   // Philox key (the seed)
-    design: u32,                      // 0 mc, 1 lhs, 2 sobol
+    design: u32,                      // DESIGN_MC, DESIGN_LHS, DESIGN_SOBOL
     design_samples: u32,              // N, the LHS strata
     factor_count: u32,
     term_count: u32,
-    metric: u32,                      // 0 complex, 1 magnitude, 2 phase
+    metric: u32,                      // METRIC_COMPLEX, METRIC_MAGNITUDE, METRIC_PHASE
     per_sample_delay: u32,
     threshold_square: f32,
     gravity: f32,
     pad0: u32,
     pad1: u32,
-    factors: array<FactorParams, 16>,
-    directions: array<u32, 2048>,     // Sobol' direction numbers, 32 per dimension
+    factors: array<FactorParams, MAX_FACTORS>,
+    directions: array<u32, SOBOL_WORDS>,     // Sobol' direction numbers, 32 per dimension
 }
 
 // One frequency: the folded basis, W_y0, and the privatized histogram window.
 struct FrequencyParams {
-    basis: array<vec2<f32>, 10>,
+    basis: array<vec2<f32>, MAX_TERMS>,
     w: vec2<f32>,
     inv_w_square: f32,
     w_abs: f32,

@@ -3,8 +3,6 @@
 // per frequency the sums of stats/sobol_indices.rs (`accumulate`) reduced per
 // workgroup tile; the band-worst output last.
 
-const MAX_MATRICES: u32 = 12u;
-
 // Quantity q of one sample: f_A, f_A², f_B, f_B², then f_B (f_ABi − f_A), (f_A − f_ABi)².
 fn sobol_quantity(q: u32, values: array<f32, MAX_MATRICES>, k: u32) -> f32 {
     var v = values;
@@ -52,7 +50,7 @@ fn reduce_output(values: array<f32, MAX_MATRICES>, valid: bool, lid: u32, tile: 
     }
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WORKGROUP)
 fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let tile = tile_index(wg);
     if (tile >= dispatch.tiles) {

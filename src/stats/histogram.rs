@@ -19,7 +19,7 @@ pub const OVERFLOW: usize = BINS - 1;
 
 /// Offset subtracted from (bits >> (52 − SUB_BITS)) of an f64 m², minus one.
 const F64_OFFSET: i64 = (((1023 + OCTAVE_MIN) as i64) << SUB_BITS) - 1;
-const F32_OFFSET: i64 = (((127 + OCTAVE_MIN) as i64) << SUB_BITS) - 1;
+pub const F32_OFFSET: i64 = (((127 + OCTAVE_MIN) as i64) << SUB_BITS) - 1;
 
 /// The bin of m² (f64): exponent and top mantissa bits, clamped to the ends.
 /// 0 and values below 2^OCTAVE_MIN fall in bin 0; ∞ and NaN in the last.

@@ -1,13 +1,42 @@
-//! The WGSL module parses and validates with naga, and every structure shared
-//! with Rust has the same size and field offsets on both sides.
+//! The WGSL module parses and validates with naga, every structure shared
+//! with Rust has the same size and field offsets on both sides, and every
+//! constant the shaders share with Rust comes from Rust and is used by name.
 
-use gyrotol::engine::gpu::layout::shared_layouts;
-use gyrotol::engine::gpu::pipelines::{source, STAGES};
+use gyrotol::engine::gpu::layout::{shared_constants, shared_layouts, WgslValue};
+use gyrotol::engine::gpu::pipelines::{source, DUMP_STAGE, STAGES};
 
 fn module() -> naga::Module {
     let src = source();
     naga::front::wgsl::parse_str(&src)
         .unwrap_or_else(|e| panic!("WGSL does not parse:\n{}", e.emit_to_string(&src)))
+}
+
+/// The stage sources as written, without the generated prelude.
+fn stage_texts() -> Vec<(&'static str, &'static str)> {
+    let mut v = STAGES.to_vec();
+    v.push(("dump.wgsl", DUMP_STAGE));
+    v
+}
+
+/// A stage's text with `//` comments removed, so that a name in a comment
+/// does not count as a use.
+fn code_of(text: &str) -> String {
+    text.lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn has_word(text: &str, word: &str) -> bool {
+    text.match_indices(word).any(|(i, _)| {
+        let ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
+        let before = text[..i].chars().next_back().is_none_or(|c| !ident(c));
+        let after = text[i + word.len()..]
+            .chars()
+            .next()
+            .is_none_or(|c| !ident(c));
+        before && after
+    })
 }
 
 #[test]
@@ -20,16 +49,97 @@ fn the_shaders_parse_and_validate() {
     validator
         .validate(&m)
         .unwrap_or_else(|e| panic!("WGSL does not validate: {e:?}"));
-    let entries: Vec<&str> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
-    for name in ["evaluate", "band_worst", "reduce", "dump_samples"] {
-        assert!(
-            entries.contains(&name),
-            "entry point {name} missing: {entries:?}"
-        );
-    }
-    assert!(STAGES.len() >= 6);
+    let mut entries: Vec<&str> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
+    entries.sort_unstable();
+    assert_eq!(
+        entries,
+        [
+            "band_worst",
+            "dump_samples",
+            "evaluate",
+            "reduce",
+            "sensitivity"
+        ]
+    );
+    let names: Vec<&str> = STAGES.iter().map(|s| s.0).collect();
+    assert_eq!(
+        names,
+        [
+            "layout.wgsl",
+            "common.wgsl",
+            "math.wgsl",
+            "philox.wgsl",
+            "designs.wgsl",
+            "distributions.wgsl",
+            "coefficients.wgsl",
+            "evaluate.wgsl",
+            "band_worst.wgsl",
+            "sensitivity.wgsl"
+        ]
+    );
 }
 
+#[test]
+fn shared_constants_come_from_rust_with_rust_values() {
+    let m = module();
+    for (name, rust) in shared_constants() {
+        let c = m
+            .constants
+            .iter()
+            .map(|(_, c)| c)
+            .find(|c| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("constant {name} is not in the WGSL"));
+        let naga::Expression::Literal(literal) = m.global_expressions[c.init] else {
+            panic!(
+                "{name} is not a literal: {:?}",
+                m.global_expressions[c.init]
+            );
+        };
+        let wgsl = match literal {
+            naga::Literal::U32(v) => WgslValue::U32(v),
+            naga::Literal::I32(v) => WgslValue::I32(v),
+            naga::Literal::F32(v) => WgslValue::F32(v),
+            other => panic!("{name}: unexpected literal {other:?}"),
+        };
+        assert_eq!(wgsl, rust, "{name}: WGSL {wgsl:?}, Rust {rust:?}");
+    }
+}
+
+#[test]
+fn every_shared_constant_is_used_and_declared_only_by_rust() {
+    let code: Vec<(&str, String)> = stage_texts()
+        .into_iter()
+        .map(|(n, t)| (n, code_of(t)))
+        .collect();
+    for (name, _) in shared_constants() {
+        assert!(
+            code.iter().any(|(_, c)| has_word(c, name)),
+            "{name} is generated but no stage uses it"
+        );
+        for (stage, c) in &code {
+            assert!(
+                !c.contains(&format!("const {name}:")),
+                "{stage} declares {name}; it comes from Rust"
+            );
+        }
+    }
+}
+
+#[test]
+fn no_switch_on_a_code_uses_a_bare_number() {
+    for (stage, text) in stage_texts() {
+        for (n, line) in code_of(text).lines().enumerate() {
+            let t = line.trim_start();
+            if let Some(rest) = t.strip_prefix("case ") {
+                assert!(
+                    !rest.starts_with(|c: char| c.is_ascii_digit()),
+                    "{stage}:{}: `{t}` names no code",
+                    n + 1
+                );
+            }
+        }
+    }
+}
 #[test]
 fn shared_structs_match_rust() {
     let m = module();

@@ -8,10 +8,153 @@ use bytemuck::{Pod, Zeroable};
 pub const MAX_TERMS: usize = 10;
 pub const MAX_SAMPLES_PER_THREAD: u32 = 16;
 pub const MAX_FACTORS: usize = 16;
+/// Threads of the per-sample stages (evaluate, band_worst, sensitivity).
 pub const WORKGROUP: u32 = 256;
+/// Threads of the per-row and per-sample helper stages (reduce, dump_samples).
+pub const SMALL_WORKGROUP: u32 = 64;
 /// Histogram bins privatized per workgroup.
 pub const WINDOW: u32 = 2048;
 pub const SOBOL_WORDS: usize = 2048;
+/// The model slots a sample sets (`Model::constants`, shaders' `sample_slots`).
+pub const MODEL_SLOTS: u32 = 10;
+/// Matrices A, B and AB_i of a sensitivity sample the shader holds at most.
+pub const MAX_MATRICES: u32 = 12;
+
+/// The model slot a factor's draw sets (`FactorParams::slot`).
+pub struct Slot;
+impl Slot {
+    pub const PHI: u32 = 0;
+    pub const OFFSET: u32 = 1;
+    pub const OFFSET_AZIMUTH: u32 = 2;
+    pub const ALPHA1: u32 = 3;
+    pub const ALPHA2: u32 = 4;
+    pub const KAPPA: u32 = 5;
+    pub const TAU: u32 = 6;
+    pub const SIGMA_Z: u32 = 7;
+    pub const SIGMA_Q: u32 = 8;
+    pub const SIGMA_ETA: u32 = 9;
+}
+
+/// A random factor's distribution (`FactorParams::dist`).
+pub struct DistCode;
+impl DistCode {
+    pub const CONSTANT: u32 = 0;
+    pub const UNIFORM: u32 = 1;
+    pub const NORMAL: u32 = 2;
+    pub const TRUNCATED_NORMAL: u32 = 3;
+    pub const TRIANGULAR: u32 = 4;
+    pub const LOGNORMAL: u32 = 5;
+}
+
+/// Where a uniform distribution is drawn from (`FactorParams::p[0].z`, an f32);
+/// the shader takes any value but MIN and MAX for the centre.
+pub struct AnchorCode;
+impl AnchorCode {
+    pub const CENTER: f32 = 0.0;
+    pub const MIN: f32 = 1.0;
+    pub const MAX: f32 = 2.0;
+}
+
+/// A term of the plan (`Model::terms`); β_k is k itself, 1..=8.
+pub struct TermKind;
+impl TermKind {
+    pub const CONSTANT: u32 = 0;
+    pub const KAPPA: u32 = 9;
+}
+
+/// The error metric (`Model::metric`).
+pub struct MetricCode;
+impl MetricCode {
+    pub const COMPLEX: u32 = 0;
+    pub const MAGNITUDE: u32 = 1;
+    pub const PHASE: u32 = 2;
+}
+
+/// The sampling design (`Model::design`).
+pub struct DesignCode;
+impl DesignCode {
+    pub const MC: u32 = 0;
+    pub const LHS: u32 = 1;
+    pub const SOBOL: u32 = 2;
+}
+
+/// A WGSL module-scope constant's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WgslValue {
+    U32(u32),
+    I32(i32),
+    F32(f32),
+}
+
+impl WgslValue {
+    /// The literal and its type, e.g. `10u` and `u32`.
+    fn literal(self) -> (String, &'static str) {
+        match self {
+            WgslValue::U32(v) => (format!("{v}u"), "u32"),
+            WgslValue::I32(v) => (format!("{v}i"), "i32"),
+            WgslValue::F32(v) => (format!("{v:?}f"), "f32"),
+        }
+    }
+}
+
+/// Every constant the shaders share with Rust, by its WGSL name. Rust is the
+/// source: `pipelines::source` prepends these as `const` declarations, and the
+/// shaders use the names, never the numbers.
+pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
+    use crate::stats::histogram;
+    use WgslValue::{F32, I32, U32};
+    vec![
+        ("MAX_TERMS", U32(MAX_TERMS as u32)),
+        ("MAX_SAMPLES", U32(MAX_SAMPLES_PER_THREAD)),
+        ("MAX_FACTORS", U32(MAX_FACTORS as u32)),
+        ("MAX_MATRICES", U32(MAX_MATRICES)),
+        ("MODEL_SLOTS", U32(MODEL_SLOTS)),
+        ("WORKGROUP", U32(WORKGROUP)),
+        ("SMALL_WORKGROUP", U32(SMALL_WORKGROUP)),
+        ("WINDOW", U32(WINDOW)),
+        ("SOBOL_WORDS", U32(SOBOL_WORDS as u32)),
+        ("BINS", U32(histogram::BINS as u32)),
+        ("OVERFLOW_BIN", U32(histogram::OVERFLOW as u32)),
+        ("SUB_BITS", U32(histogram::SUB_BITS)),
+        ("F32_OFFSET", I32(histogram::F32_OFFSET as i32)),
+        ("SLOT_PHI", U32(Slot::PHI)),
+        ("SLOT_OFFSET", U32(Slot::OFFSET)),
+        ("SLOT_OFFSET_AZIMUTH", U32(Slot::OFFSET_AZIMUTH)),
+        ("SLOT_ALPHA1", U32(Slot::ALPHA1)),
+        ("SLOT_ALPHA2", U32(Slot::ALPHA2)),
+        ("SLOT_KAPPA", U32(Slot::KAPPA)),
+        ("SLOT_TAU", U32(Slot::TAU)),
+        ("SLOT_SIGMA_Z", U32(Slot::SIGMA_Z)),
+        ("SLOT_SIGMA_Q", U32(Slot::SIGMA_Q)),
+        ("SLOT_SIGMA_ETA", U32(Slot::SIGMA_ETA)),
+        ("DIST_CONSTANT", U32(DistCode::CONSTANT)),
+        ("DIST_UNIFORM", U32(DistCode::UNIFORM)),
+        ("DIST_NORMAL", U32(DistCode::NORMAL)),
+        ("DIST_TRUNCATED_NORMAL", U32(DistCode::TRUNCATED_NORMAL)),
+        ("DIST_TRIANGULAR", U32(DistCode::TRIANGULAR)),
+        ("DIST_LOGNORMAL", U32(DistCode::LOGNORMAL)),
+        ("ANCHOR_MIN", F32(AnchorCode::MIN)),
+        ("ANCHOR_MAX", F32(AnchorCode::MAX)),
+        ("TERM_CONSTANT", U32(TermKind::CONSTANT)),
+        ("TERM_KAPPA", U32(TermKind::KAPPA)),
+        ("METRIC_COMPLEX", U32(MetricCode::COMPLEX)),
+        ("METRIC_MAGNITUDE", U32(MetricCode::MAGNITUDE)),
+        ("METRIC_PHASE", U32(MetricCode::PHASE)),
+        ("DESIGN_MC", U32(DesignCode::MC)),
+        ("DESIGN_LHS", U32(DesignCode::LHS)),
+        ("DESIGN_SOBOL", U32(DesignCode::SOBOL)),
+    ]
+}
+
+/// The WGSL declarations of `shared_constants`, one per line.
+pub fn wgsl_prelude() -> String {
+    let mut s = String::from("// Generated from src/engine/gpu/layout.rs (shared_constants).\n");
+    for (name, value) in shared_constants() {
+        let (literal, ty) = value.literal();
+        s.push_str(&format!("const {name}: {ty} = {literal};\n"));
+    }
+    s
+}
 
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]

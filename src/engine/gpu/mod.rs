@@ -20,10 +20,14 @@ use crate::stats::accumulator::Accumulators;
 use crate::stats::histogram::BINS;
 use crate::stats::sobol_indices::{self, quantities, SobolSums};
 use device::GpuContext;
-use layout::{Dispatch, WORKGROUP};
+use layout::{Dispatch, MAX_MATRICES, SMALL_WORKGROUP, WORKGROUP};
 use pipelines::Pipelines;
 use std::ops::Range;
 use wgpu::util::DeviceExt;
+
+// The sensitivity shader takes one sample per thread, so a workgroup is one
+// tile of the Sobol' batches.
+const _: () = assert!(crate::stats::sobol_indices::TILE == WORKGROUP as u64);
 
 /// At most this many samples per chunk (one submission); fewer where limits say.
 const MAX_CHUNK: u64 = 1 << 22;
@@ -202,7 +206,7 @@ impl GpuBackend {
             let mut pass = enc.begin_compute_pass(&Default::default());
             pass.set_pipeline(&pipes.dump);
             pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(count.div_ceil(64), 1, 1);
+            pass.dispatch_workgroups(count.div_ceil(SMALL_WORKGROUP), 1, 1);
         }
         enc.copy_buffer_to_buffer(&dump, 0, &read, 0, bytes.max(16));
         self.ctx.queue.submit([enc.finish()]);
@@ -309,10 +313,11 @@ impl Backend for GpuBackend {
         let plan = &sp.plan;
         let tile = sobol_indices::TILE;
         sensitivity::check_start(&range)?;
-        if sensitivity::matrices(sp.factors) > 12 {
+        if sensitivity::matrices(sp.factors) > MAX_MATRICES as usize {
             return Err(Error::Gpu(format!(
-                "{} random factors; the sensitivity shader holds 10",
-                sp.factors
+                "{} random factors; the sensitivity shader holds {}",
+                sp.factors,
+                MAX_MATRICES - 2
             )));
         }
         let limits = &self.ctx.limits;
@@ -545,7 +550,7 @@ impl Backend for GpuBackend {
                     let mut pass = enc.begin_compute_pass(&Default::default());
                     pass.set_pipeline(&pipes.reduce);
                     pass.set_bind_group(0, &g.bind, &[]);
-                    pass.dispatch_workgroups((g.rows as u32).div_ceil(64), 1, 1);
+                    pass.dispatch_workgroups((g.rows as u32).div_ceil(SMALL_WORKGROUP), 1, 1);
                 }
                 enc.copy_buffer_to_buffer(&g.sums, 0, &g.sums_read, 0, g.rows * 8);
             }

@@ -1,11 +1,13 @@
 //! The WGSL stages assembled into one module, and their compute pipelines.
 
 use super::device::GpuContext;
+use super::layout::wgsl_prelude;
 use crate::error::{Error, Result};
 
 /// The stages, in dependency order; each is named after the CPU code it mirrors.
-pub const STAGES: [(&str, &str); 9] = [
+pub const STAGES: [(&str, &str); 10] = [
     ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
+    ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("math.wgsl", include_str!("../../../shaders/math.wgsl")),
     ("philox.wgsl", include_str!("../../../shaders/philox.wgsl")),
     (
@@ -36,9 +38,10 @@ pub const STAGES: [(&str, &str); 9] = [
 
 pub const DUMP_STAGE: &str = include_str!("../../../shaders/dump.wgsl");
 
-/// The whole module: every stage, then the dump entry point.
+/// The whole module: the constants shared with Rust, every stage, then the
+/// dump entry point.
 pub fn source() -> String {
-    let mut s = String::new();
+    let mut s = wgsl_prelude();
     for (name, text) in STAGES {
         s.push_str(&format!("// ---- {name}\n"));
         s.push_str(text);

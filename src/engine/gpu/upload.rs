@@ -2,7 +2,8 @@
 //! distributions, the folded basis per frequency, and the histogram windows.
 
 use super::layout::{
-    FactorParams, FrequencyParams, Model, MAX_FACTORS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    AnchorCode, DesignCode, DistCode, FactorParams, FrequencyParams, MetricCode, Model, Slot,
+    TermKind, MAX_FACTORS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
@@ -21,34 +22,32 @@ use nalgebra::Vector3;
 /// The model slot a factor sets (shaders/coefficients.wgsl `sample_slots`).
 pub fn slot(factor: Factor) -> u32 {
     match factor {
-        Factor::Phi => 0,
-        Factor::D => 1,
-        Factor::Psi => 2,
-        Factor::Alpha1 => 3,
-        Factor::Alpha2 => 4,
-        Factor::Kappa => 5,
-        Factor::Tau => 6,
-        Factor::Dz | Factor::SigmaZ => 7,
-        Factor::Q | Factor::SigmaQ => 8,
-        Factor::Eta | Factor::SigmaEta => 9,
+        Factor::Phi => Slot::PHI,
+        Factor::D => Slot::OFFSET,
+        Factor::Psi => Slot::OFFSET_AZIMUTH,
+        Factor::Alpha1 => Slot::ALPHA1,
+        Factor::Alpha2 => Slot::ALPHA2,
+        Factor::Kappa => Slot::KAPPA,
+        Factor::Tau => Slot::TAU,
+        Factor::Dz | Factor::SigmaZ => Slot::SIGMA_Z,
+        Factor::Q | Factor::SigmaQ => Slot::SIGMA_Q,
+        Factor::Eta | Factor::SigmaEta => Slot::SIGMA_ETA,
     }
 }
 
+/// The model slots at their constant values, padded to whole vec4s.
 fn slots(f: &Factors) -> [f32; 12] {
-    let v = [
-        f.spin_axis_rotation,
-        f.offset,
-        f.offset_azimuth,
-        f.alpha1,
-        f.alpha2,
-        f.reference_gain_error,
-        f.reference_delay,
-        f.sigma_z,
-        f.sigma_q,
-        f.sigma_eta,
-        0.0,
-        0.0,
-    ];
+    let mut v = [0.0f64; 12];
+    v[Slot::PHI as usize] = f.spin_axis_rotation;
+    v[Slot::OFFSET as usize] = f.offset;
+    v[Slot::OFFSET_AZIMUTH as usize] = f.offset_azimuth;
+    v[Slot::ALPHA1 as usize] = f.alpha1;
+    v[Slot::ALPHA2 as usize] = f.alpha2;
+    v[Slot::KAPPA as usize] = f.reference_gain_error;
+    v[Slot::TAU as usize] = f.reference_delay;
+    v[Slot::SIGMA_Z as usize] = f.sigma_z;
+    v[Slot::SIGMA_Q as usize] = f.sigma_q;
+    v[Slot::SIGMA_ETA as usize] = f.sigma_eta;
     v.map(|x| x as f32)
 }
 
@@ -60,34 +59,46 @@ fn vec4(v: Vector3<f64>) -> [f32; 4] {
 fn distribution(d: &Distribution) -> (u32, [[f32; 4]; 2]) {
     let f = |x: f64| x as f32;
     match d {
-        Distribution::Constant(c) => (0, [[f(c.value()), 0.0, 0.0, 0.0], [0.0; 4]]),
+        Distribution::Constant(c) => (
+            DistCode::CONSTANT,
+            [[f(c.value()), 0.0, 0.0, 0.0], [0.0; 4]],
+        ),
         Distribution::Uniform(u) => {
             let anchor = match u.anchor() {
-                Anchor::Center => 0.0,
-                Anchor::Min => 1.0,
-                Anchor::Max => 2.0,
+                Anchor::Center => AnchorCode::CENTER,
+                Anchor::Min => AnchorCode::MIN,
+                Anchor::Max => AnchorCode::MAX,
             };
             (
-                1,
+                DistCode::UNIFORM,
                 [
                     [f(u.center()), f(u.half_width()), anchor, 0.0],
                     [f(u.min()), f(u.max()), 0.0, 0.0],
                 ],
             )
         }
-        Distribution::Normal(n) => (2, [[f(n.mean()), f(n.sd()), 0.0, 0.0], [0.0; 4]]),
+        Distribution::Normal(n) => (
+            DistCode::NORMAL,
+            [[f(n.mean()), f(n.sd()), 0.0, 0.0], [0.0; 4]],
+        ),
         Distribution::TruncatedNormal(t) => {
             let (lower, upper, width) = t.tail_constants();
             (
-                3,
+                DistCode::TRUNCATED_NORMAL,
                 [
                     [f(t.mean()), f(t.sd()), f(lower), f(upper)],
                     [f(width), f(t.min()), f(t.max()), 0.0],
                 ],
             )
         }
-        Distribution::Triangular(t) => (4, [[f(t.min()), f(t.mode()), f(t.max()), 0.0], [0.0; 4]]),
-        Distribution::LogNormal(l) => (5, [[f(l.median()), f(l.sigma()), 0.0, 0.0], [0.0; 4]]),
+        Distribution::Triangular(t) => (
+            DistCode::TRIANGULAR,
+            [[f(t.min()), f(t.mode()), f(t.max()), 0.0], [0.0; 4]],
+        ),
+        Distribution::LogNormal(l) => (
+            DistCode::LOGNORMAL,
+            [[f(l.median()), f(l.sigma()), 0.0, 0.0], [0.0; 4]],
+        ),
     }
 }
 
@@ -102,9 +113,9 @@ pub fn model(plan: &Plan) -> Result<Model> {
     let mut terms = [[0u32; 4]; 3];
     for (t, term) in plan.terms.iter().enumerate() {
         terms[t / 4][t % 4] = match *term {
-            Term::Constant => 0,
+            Term::Constant => TermKind::CONSTANT,
             Term::Beta(k) => k as u32,
-            Term::Kappa => 9,
+            Term::Kappa => TermKind::KAPPA,
         };
     }
     let mut factors = [FactorParams::default(); MAX_FACTORS];
@@ -150,17 +161,17 @@ pub fn model(plan: &Plan) -> Result<Model> {
         terms,
         key: plan.design.key,
         design: match plan.design.kind {
-            DesignName::Mc => 0,
-            DesignName::Lhs => 1,
-            DesignName::Sobol => 2,
+            DesignName::Mc => DesignCode::MC,
+            DesignName::Lhs => DesignCode::LHS,
+            DesignName::Sobol => DesignCode::SOBOL,
         },
         design_samples: plan.design.samples.min(u32::MAX as u64) as u32,
         factor_count: plan.random.len() as u32,
         term_count: plan.terms.len() as u32,
         metric: match plan.metric {
-            Metric::Complex => 0,
-            Metric::Magnitude => 1,
-            Metric::Phase => 2,
+            Metric::Complex => MetricCode::COMPLEX,
+            Metric::Magnitude => MetricCode::MAGNITUDE,
+            Metric::Phase => MetricCode::PHASE,
         },
         per_sample_delay: plan.per_sample_delay as u32,
         threshold_square: (plan.max_error * plan.max_error) as f32,
