@@ -24,6 +24,57 @@ pub struct CpuBackend {
     pool: rayon::ThreadPool,
     threads: usize,
     block: usize,
+    simd: SimdLevel,
+}
+
+/// The vector unit the frequency passes are compiled for. Every level gives the
+/// same bits (no FMA contraction, IEEE sqrt, a fixed lane order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimdLevel {
+    /// No target features beyond the build's baseline.
+    Portable,
+    Avx2,
+    /// AVX-512 F, DQ and VL with AVX2: what `run_avx512` enables.
+    Avx512,
+}
+
+impl SimdLevel {
+    pub const ALL: [SimdLevel; 3] = [SimdLevel::Portable, SimdLevel::Avx2, SimdLevel::Avx512];
+
+    /// Whether this CPU has every feature the level's code is compiled with.
+    pub fn supported(self) -> bool {
+        match self {
+            SimdLevel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx2 => is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx512 => {
+                is_x86_feature_detected!("avx512f")
+                    && is_x86_feature_detected!("avx512dq")
+                    && is_x86_feature_detected!("avx512vl")
+                    && is_x86_feature_detected!("avx2")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The widest level this CPU supports.
+    pub fn detect() -> SimdLevel {
+        SimdLevel::ALL
+            .into_iter()
+            .rev()
+            .find(|l| l.supported())
+            .unwrap_or(SimdLevel::Portable)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdLevel::Portable => "baseline",
+            SimdLevel::Avx2 => "avx2",
+            SimdLevel::Avx512 => "avx512",
+        }
+    }
 }
 
 impl CpuBackend {
@@ -50,7 +101,25 @@ impl CpuBackend {
             threads: pool.current_num_threads(),
             pool,
             block,
+            simd: SimdLevel::detect(),
         })
+    }
+
+    /// Use `level`'s code path instead of the widest one; refused if this CPU
+    /// lacks one of its features. For tests that compare the paths.
+    pub fn with_simd(mut self, level: SimdLevel) -> Result<Self> {
+        if !level.supported() {
+            return Err(Error::Unsupported(format!(
+                "this CPU lacks the {} instructions",
+                level.name()
+            )));
+        }
+        self.simd = level;
+        Ok(self)
+    }
+
+    pub fn simd(&self) -> SimdLevel {
+        self.simd
     }
 
     /// Evaluate one block; returns the band-worst m² of each sample.
@@ -62,7 +131,7 @@ impl CpuBackend {
         acc: &mut Accumulators,
     ) -> Vec<f64> {
         self.pool
-            .install(|| evaluate_block(plan, start, len, acc, self.threads))
+            .install(|| evaluate_block(plan, start, len, acc, self.threads, self.simd))
     }
 }
 
@@ -72,7 +141,7 @@ impl Backend for CpuBackend {
             kind: "cpu".into(),
             name: cpu_name(),
             device_type: format!("{} threads", self.threads),
-            driver: format!("f64, {}", simd_level()),
+            driver: format!("f64, {}", self.simd.name()),
         }
     }
 
@@ -123,19 +192,6 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
-fn simd_level() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if is_x86_feature_detected!("avx512f") {
-            return "avx512";
-        }
-        if is_x86_feature_detected!("avx2") {
-            return "avx2";
-        }
-    }
-    "baseline"
-}
-
 /// Per-block inputs of the frequency passes, structure of arrays.
 struct Block<'a> {
     len: usize,
@@ -151,6 +207,7 @@ fn evaluate_block(
     len: usize,
     acc: &mut Accumulators,
     threads: usize,
+    simd: SimdLevel,
 ) -> Vec<f64> {
     let rows: Vec<_> = (0..len as u64)
         .into_par_iter()
@@ -183,7 +240,7 @@ fn evaluate_block(
         .map(|(c, accs)| {
             let mut band = vec![0.0; len];
             for (j, a) in accs.iter_mut().enumerate() {
-                frequency_pass(plan, c * chunk + j, &block, a, &mut band);
+                frequency_pass(plan, c * chunk + j, &block, a, &mut band, simd);
             }
             band
         })
@@ -284,6 +341,7 @@ fn frequency_pass(
     block: &Block,
     acc: &mut MetricAccumulator,
     band: &mut [f64],
+    simd: SimdLevel,
 ) {
     let k = plan.terms.len();
     let basis = &plan.basis[fi * k..(fi + 1) * k];
@@ -298,16 +356,16 @@ fn frequency_pass(
     macro_rules! dispatch_k {
         ($m:ty, $d:expr) => {
             match k {
-                1 => run::<1, $m, $d>(basis, &f, block, acc, band),
-                2 => run::<2, $m, $d>(basis, &f, block, acc, band),
-                3 => run::<3, $m, $d>(basis, &f, block, acc, band),
-                4 => run::<4, $m, $d>(basis, &f, block, acc, band),
-                5 => run::<5, $m, $d>(basis, &f, block, acc, band),
-                6 => run::<6, $m, $d>(basis, &f, block, acc, band),
-                7 => run::<7, $m, $d>(basis, &f, block, acc, band),
-                8 => run::<8, $m, $d>(basis, &f, block, acc, band),
-                9 => run::<9, $m, $d>(basis, &f, block, acc, band),
-                _ => run::<MAX_TERMS, $m, $d>(basis, &f, block, acc, band),
+                1 => run::<1, $m, $d>(simd, basis, &f, block, acc, band),
+                2 => run::<2, $m, $d>(simd, basis, &f, block, acc, band),
+                3 => run::<3, $m, $d>(simd, basis, &f, block, acc, band),
+                4 => run::<4, $m, $d>(simd, basis, &f, block, acc, band),
+                5 => run::<5, $m, $d>(simd, basis, &f, block, acc, band),
+                6 => run::<6, $m, $d>(simd, basis, &f, block, acc, band),
+                7 => run::<7, $m, $d>(simd, basis, &f, block, acc, band),
+                8 => run::<8, $m, $d>(simd, basis, &f, block, acc, band),
+                9 => run::<9, $m, $d>(simd, basis, &f, block, acc, band),
+                _ => run::<MAX_TERMS, $m, $d>(simd, basis, &f, block, acc, band),
             }
         };
     }
@@ -321,27 +379,25 @@ fn frequency_pass(
     }
 }
 
-/// Pick the widest vector unit available; all variants compute the same bits
-/// (no FMA contraction, IEEE sqrt).
+/// Run the kernel compiled for `simd`; all variants compute the same bits.
 fn run<const K: usize, M: MetricKind, const DELAY: bool>(
+    simd: SimdLevel,
     basis: &[C64],
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
     band: Option<&mut [f64]>,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if is_x86_feature_detected!("avx512f") {
-            // SAFETY: the feature was detected at run time.
-            return unsafe { run_avx512::<K, M, DELAY>(basis, f, block, acc, band) };
-        }
-        if is_x86_feature_detected!("avx2") {
-            // SAFETY: the feature was detected at run time.
-            return unsafe { run_avx2::<K, M, DELAY>(basis, f, block, acc, band) };
-        }
+    match simd {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: a CpuBackend holds only a level whose `supported` detected at run
+        // time every feature run_avx512 enables (avx512f, avx512dq, avx512vl, avx2).
+        SimdLevel::Avx512 => unsafe { run_avx512::<K, M, DELAY>(basis, f, block, acc, band) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above, avx2 was detected at run time.
+        SimdLevel::Avx2 => unsafe { run_avx2::<K, M, DELAY>(basis, f, block, acc, band) },
+        _ => kernel::<K, M, DELAY>(basis, f, block, acc, band),
     }
-    kernel::<K, M, DELAY>(basis, f, block, acc, band)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -371,7 +427,7 @@ unsafe fn run_avx2<const K: usize, M: MetricKind, const DELAY: bool>(
 /// LANES consecutive values of a column from `i` (the caller keeps i + LANES ≤ len).
 #[inline(always)]
 fn lanes(column: &[f64], i: usize) -> [f64; LANES] {
-    <[f64; LANES]>::try_from(&column[i..i + LANES]).unwrap_or([0.0; LANES])
+    <[f64; LANES]>::try_from(&column[i..i + LANES]).expect("a slice of LANES values")
 }
 
 /// e at LANES samples from `i`: Σ_t a_t b_t in term order, then the per-sample
@@ -448,9 +504,8 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
     let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
     let br: [f64; K] = std::array::from_fn(|t| basis[t].re);
     let bi: [f64; K] = std::array::from_fn(|t| basis[t].im);
-    let Ok(counts) = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice()) else {
-        return;
-    };
+    let counts = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice())
+        .expect("an accumulator holds BINS counts");
     // Lane-wise counters and maxima keep the loop in vector registers.
     let mut pass = [0u64; LANES];
     let mut max_square = [acc.max_square; LANES];

@@ -23,5 +23,6 @@ mod plan_consistency;
 mod results_dir;
 mod sampling_reference;
 mod sensitivity;
+mod simd_paths;
 mod stability;
 mod statistics;
