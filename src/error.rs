@@ -52,6 +52,11 @@ pub enum Error {
     },
     #[error("GPU: {0}")]
     Gpu(String),
+    /// The GPU backend was asked for and no adapter admits it.
+    #[error(
+        "GPU: no GPU adapter found (on Debian, mesa-vulkan-drivers provides the lavapipe software adapter)"
+    )]
+    NoGpuAdapter,
     #[error("{0}")]
     Unsupported(String),
     /// A study path that is not a readable study: a directory, too large, not UTF-8.

@@ -148,6 +148,8 @@ struct BenchArgs {
 }
 
 fn main() -> ExitCode {
+    // Before any thread starts: std::env::set_var races with readers elsewhere.
+    quiet_window_system_probe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check { study } => check(&study),
@@ -159,15 +161,50 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {e:#}{}", hint(&e));
             // User input errors exit 2; failures while computing or writing exit 1.
             let user_error = match e.downcast_ref::<Error>() {
-                Some(Error::Output { .. } | Error::Gpu(_)) => false,
+                Some(Error::Output { .. } | Error::Gpu(_) | Error::NoGpuAdapter) => false,
                 Some(_) => true,
                 None => false,
             };
             ExitCode::from(if user_error { 2 } else { 1 })
         }
+    }
+}
+
+/// What the user can do about an engine error, in the CLI's flag names.
+fn hint(e: &anyhow::Error) -> &'static str {
+    match e.downcast_ref::<Error>() {
+        Some(Error::NoGpuAdapter) => "; use --backend cpu or auto",
+        _ => "",
+    }
+}
+
+/// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every start when
+/// the variable is unset (headless machines, CI); a private directory quiets them.
+/// Call only while the process has one thread.
+fn quiet_window_system_probe() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    // One directory per user, reused across runs.
+    let uid = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("Uid:"))
+                .and_then(|l| l.split_whitespace().nth(1).map(String::from))
+        })
+        .unwrap_or_else(|| "user".into());
+    let dir = std::env::temp_dir().join(format!("gyrotol-runtime-{uid}"));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
     }
 }
 

@@ -14,11 +14,7 @@ pub fn backend(choice: BackendName, threads: Option<usize>) -> Result<Box<dyn Ba
         BackendName::Cpu => Ok(Box::new(CpuBackend::new(threads, None)?)),
         BackendName::Gpu => match GpuContext::acquire(Selection::Any)? {
             Some(ctx) => Ok(Box::new(GpuBackend::new(ctx))),
-            None => Err(Error::Gpu(
-                "no GPU adapter found (on Debian, mesa-vulkan-drivers provides the lavapipe software adapter); \
-                 use --backend cpu or auto"
-                    .into(),
-            )),
+            None => Err(Error::NoGpuAdapter),
         },
         BackendName::Auto => match GpuContext::acquire(Selection::Hardware) {
             Ok(Some(ctx)) => Ok(Box::new(GpuBackend::new(ctx))),

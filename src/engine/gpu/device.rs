@@ -1,7 +1,7 @@
 //! Adapters and devices, kept apart from the work so that tests pass their own.
 
 use crate::error::{Error, Result};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 /// Which adapters a run may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,35 +24,19 @@ pub struct AdapterSummary {
     pub max_workgroup_storage_kb: f64,
 }
 
+/// The instance every enumeration goes through. It reads the environment
+/// (WGPU_BACKEND and the like) but never writes it: a process that wants Mesa's
+/// XDG_RUNTIME_DIR warning quieted sets the variable before its threads start
+/// (the CLI does, in `main`).
 pub fn instance() -> wgpu::Instance {
-    quiet_window_system_probe();
     wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
 }
 
-/// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every start when
-/// the variable is unset (headless machines, CI); a private directory quiets them.
-fn quiet_window_system_probe() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
-        return;
-    }
-    // One directory per user, reused across runs.
-    let uid = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("Uid:"))
-                .and_then(|l| l.split_whitespace().nth(1).map(String::from))
-        })
-        .unwrap_or_else(|| "user".into());
-    let dir = std::env::temp_dir().join(format!("gyrotol-runtime-{uid}"));
-    if std::fs::create_dir_all(&dir).is_ok() {
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-        }
-        std::env::set_var("XDG_RUNTIME_DIR", &dir);
-    }
+/// The backend's locks guard values a panic cannot leave half-written (a
+/// message, a list of flags, a cache of compiled pipelines), so a poisoned one
+/// is used as it is rather than losing what it holds.
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 fn is_hardware(info: &wgpu::AdapterInfo) -> bool {
@@ -134,19 +118,15 @@ impl GpuContext {
         let failure = Arc::new(Mutex::new(None));
         let lost = failure.clone();
         device.set_device_lost_callback(move |reason, message| {
-            if let Ok(mut f) = lost.lock() {
-                f.get_or_insert(format!("device lost ({reason:?}): {message}"));
-            }
+            lock(&lost).get_or_insert(format!("device lost ({reason:?}): {message}"));
         });
         let errors = failure.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-            if let Ok(mut f) = errors.lock() {
-                let what = match &e {
-                    wgpu::Error::OutOfMemory { .. } => "out of GPU memory".to_string(),
-                    other => other.to_string(),
-                };
-                f.get_or_insert(what);
-            }
+            let what = match &e {
+                wgpu::Error::OutOfMemory { .. } => "out of GPU memory".to_string(),
+                other => other.to_string(),
+            };
+            lock(&errors).get_or_insert(what);
         }));
         Ok(GpuContext {
             device,
@@ -168,7 +148,7 @@ impl GpuContext {
 
     /// An error recorded by the device since it opened, if any.
     pub fn check(&self) -> Result<()> {
-        match self.failure.lock().ok().and_then(|f| f.clone()) {
+        match lock(&self.failure).clone() {
             Some(message) => Err(Error::Gpu(format!(
                 "{} ({:?}): {message}",
                 self.info.name, self.info.device_type

@@ -584,11 +584,15 @@ impl Backend for GpuBackend {
     }
 }
 
-/// First and last frequency index of the band (the grid is ascending).
+/// First and last frequency index of the band (the grid is ascending); with no
+/// frequency in the band, an empty range (first > last), as the CPU sees it.
 fn band_range(plan: &Plan) -> (u32, u32) {
-    let first = plan.in_band.iter().position(|&b| b).unwrap_or(0) as u32;
-    let last = plan.in_band.iter().rposition(|&b| b).unwrap_or(0) as u32;
-    (first, last)
+    let first = plan.in_band.iter().position(|&b| b);
+    let last = plan.in_band.iter().rposition(|&b| b);
+    match (first, last) {
+        (Some(first), Some(last)) => (first as u32, last as u32),
+        _ => (1, 0),
+    }
 }
 
 impl Dispatch {
