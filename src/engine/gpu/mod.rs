@@ -2,32 +2,36 @@
 //! sample the CPU backend's draws. Only accumulators come back to the host:
 //! histogram counts, yield counts and maxima at the end, per-chunk sums per row.
 //!
-//! Work is cut by the adapter's limits: frequencies into groups whose histograms
-//! fit a storage binding, samples into chunks whose per-sample band-worst buffer
-//! and per-tile partial sums fit one, tiles into a 2-D dispatch within the
-//! workgroups allowed per dimension. The shaders guard every bound.
+//! Work is cut by the adapter's limits (`cuts`); the shaders guard every bound.
+//! The device comes from `device`, apart from the work, so tests pass their own.
 
+pub mod buffers;
+pub mod cuts;
 pub mod device;
 pub mod layout;
 pub mod pipelines;
+pub mod readback;
 pub mod upload;
 
 use super::plan::Plan;
 use super::sensitivity::{self, SensitivityPlan};
 use super::{Backend, BackendInfo};
 use crate::error::{Error, Result};
-use crate::stats::accumulator::Accumulators;
+use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::stats::histogram::BINS;
 use crate::stats::sobol_indices::{self, quantities, SobolSums};
-use device::GpuContext;
+use buffers::{bind_partial, Bindings, READ_BACK, STORAGE};
+use cuts::{EvaluationCuts, TileGrid};
+use device::{lock, GpuContext};
 use layout::{Dispatch, MAX_MATRICES, SMALL_WORKGROUP, WORKGROUP};
 use pipelines::Pipelines;
+use std::collections::HashMap;
 use std::ops::Range;
-use wgpu::util::DeviceExt;
+use std::sync::{Arc, Mutex};
 
 // The sensitivity shader takes one sample per thread, so a workgroup is one
 // tile of the Sobol' batches.
-const _: () = assert!(crate::stats::sobol_indices::TILE == WORKGROUP as u64);
+const _: () = assert!(sobol_indices::TILE == WORKGROUP as u64);
 
 /// At most this many samples per chunk (one submission); fewer where limits say.
 const MAX_CHUNK: u64 = 1 << 22;
@@ -37,7 +41,7 @@ const FLUSH_SAMPLES: u64 = 1 << 31;
 pub struct GpuBackend {
     ctx: GpuContext,
     /// Compiled pipelines by (terms, samples per thread).
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, u32), std::sync::Arc<Pipelines>>>,
+    pipelines: Mutex<HashMap<(u32, u32), Arc<Pipelines>>>,
     /// Caps below the limits-derived sizes, for tests that must span several chunks or groups.
     max_chunk: u64,
     max_group: u64,
@@ -56,6 +60,23 @@ struct Group {
     sums: wgpu::Buffer,
     sums_read: wgpu::Buffer,
     bind: wgpu::BindGroup,
+}
+
+impl Group {
+    /// The host accumulators of the group's frequencies.
+    fn frequencies<'a>(&self, acc: &'a mut Accumulators) -> &'a mut [MetricAccumulator] {
+        &mut acc.frequencies[self.first as usize..(self.first + self.count) as usize]
+    }
+}
+
+/// What `evaluate` allocates once per run. The shared buffers are held here so
+/// that they live as long as the groups' bind groups that name them.
+struct EvaluationBuffers {
+    groups: Vec<Group>,
+    _model: wgpu::Buffer,
+    _freqs: wgpu::Buffer,
+    _band: wgpu::Buffer,
+    _dump: wgpu::Buffer,
 }
 
 impl GpuBackend {
@@ -84,20 +105,13 @@ impl GpuBackend {
         &self.ctx
     }
 
-    fn pipelines(&self, plan: &Plan) -> Result<std::sync::Arc<Pipelines>> {
+    fn pipelines(&self, plan: &Plan) -> Result<Arc<Pipelines>> {
         let key = (plan.terms.len() as u32, Self::samples_per_thread(plan));
-        if let Some(p) = self
-            .pipelines
-            .lock()
-            .ok()
-            .and_then(|m| m.get(&key).cloned())
-        {
-            return Ok(p);
+        if let Some(p) = lock(&self.pipelines).get(&key) {
+            return Ok(p.clone());
         }
-        let p = std::sync::Arc::new(Pipelines::new(&self.ctx, key.0, key.1)?);
-        if let Ok(mut m) = self.pipelines.lock() {
-            m.insert(key, p.clone());
-        }
+        let p = Arc::new(Pipelines::new(&self.ctx, key.0, key.1)?);
+        lock(&self.pipelines).insert(key, p.clone());
         Ok(p)
     }
 
@@ -110,182 +124,71 @@ impl GpuBackend {
         }
     }
 
-    fn buffer(&self, label: &str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
-        self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: size.max(16),
-            usage,
-            mapped_at_creation: false,
-        })
+    /// Encode `pass` over `grid`'s workgroups with `pipeline` and `bind`.
+    fn pass(
+        enc: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::ComputePipeline,
+        bind: &wgpu::BindGroup,
+        workgroups: (u32, u32),
+    ) {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bind, &[]);
+        pass.dispatch_workgroups(workgroups.0, workgroups.1, 1);
     }
 
-    fn init(&self, label: &str, bytes: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    fn out_of_memory_scope(&self) -> wgpu::ErrorScopeGuard {
         self.ctx
             .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: bytes,
-                usage,
-            })
+            .push_error_scope(wgpu::ErrorFilter::OutOfMemory)
     }
+}
 
-    /// Wait for the queue and map `buffers` for reading.
-    fn read(&self, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<u8>>> {
-        let status = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-        for b in buffers {
-            let s = status.clone();
-            b.map_async(wgpu::MapMode::Read, .., move |r| {
-                if let Ok(mut v) = s.lock() {
-                    v.push(r.is_ok());
-                }
-            });
-        }
-        self.ctx
-            .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("{}: waiting for the GPU: {e}", self.ctx.info.name)))?;
-        self.ctx.check()?;
-        let ok = status
-            .lock()
-            .map(|v| v.len() == buffers.len() && v.iter().all(|&x| x))
-            .unwrap_or(false);
-        if !ok {
-            return Err(Error::Gpu(format!(
-                "{}: reading results back failed",
-                self.ctx.info.name
-            )));
-        }
-        let mut out = Vec::with_capacity(buffers.len());
-        for b in buffers {
-            let view = b
-                .get_mapped_range(..)
-                .map_err(|e| Error::Gpu(format!("mapping a result buffer: {e}")))?;
-            out.push(view.to_vec());
-            drop(view);
-            b.unmap();
-        }
-        Ok(out)
-    }
-
+impl GpuBackend {
     /// Draw bits and factor values of the first `count` samples, for parity tests:
     /// per sample, one u32 per random factor, then one f32 per random factor.
     pub fn dump(&self, plan: &Plan, start: u64, count: u32) -> Result<(Vec<u32>, Vec<f32>)> {
-        let k = plan.random.len() as u64;
+        let k = plan.random.len();
         let model = upload::model(plan)?;
         let pipes = self.pipelines(plan)?;
-        let storage = wgpu::BufferUsages::STORAGE;
+        let ctx = &self.ctx;
         let dispatch = Dispatch {
             start_lo: start as u32,
             start_hi: (start >> 32) as u32,
             dump_count: count,
             ..bytemuck::Zeroable::zeroed()
         };
-        let dispatch_buf = self.init(
-            "dispatch",
-            bytemuck::bytes_of(&dispatch),
-            wgpu::BufferUsages::UNIFORM,
-        );
-        let model_buf = self.init("model", bytemuck::bytes_of(&model), storage);
+        let uniform = wgpu::BufferUsages::UNIFORM;
+        let dispatch_buf = ctx.buffer_init("dispatch", bytemuck::bytes_of(&dispatch), uniform);
+        let model_buf = ctx.buffer_init("model", bytemuck::bytes_of(&model), STORAGE);
         let freqs = upload::frequencies(plan, &vec![0; plan.freqs.len()]);
-        let freq_buf = self.init("freqs", bytemuck::cast_slice(&freqs), storage);
-        let bytes = count as u64 * 2 * k * 4;
-        let dump = self.buffer("dump", bytes, storage | wgpu::BufferUsages::COPY_SRC);
-        let read = self.buffer(
-            "dump read",
-            bytes,
-            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        );
-        let bind = self.bind_partial(
-            &pipes,
-            [&dispatch_buf, &model_buf, &freq_buf],
-            None,
-            Some(&dump),
-        );
-        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pipes.dump);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(count.div_ceil(SMALL_WORKGROUP), 1, 1);
-        }
+        let freq_buf = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
+        let bytes = count as u64 * 2 * k as u64 * 4;
+        let dump = ctx.buffer("dump", bytes, STORAGE | wgpu::BufferUsages::COPY_SRC);
+        let read = ctx.buffer("dump read", bytes, READ_BACK);
+        let inputs = [&dispatch_buf, &model_buf, &freq_buf];
+        let bind = bind_partial(ctx, &pipes, inputs, None, Some(&dump));
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        let workgroups = (count.div_ceil(SMALL_WORKGROUP), 1);
+        Self::pass(&mut enc, &pipes.dump, &bind, workgroups);
         enc.copy_buffer_to_buffer(&dump, 0, &read, 0, bytes.max(16));
-        self.ctx.queue.submit([enc.finish()]);
-        let data = self.read(&[&read])?.remove(0);
-        let words: &[u32] = bytemuck::cast_slice(&data[..bytes as usize]);
-        let (mut bits, mut values) = (Vec::new(), Vec::new());
-        for i in 0..count as usize {
-            let row = &words[i * 2 * k as usize..(i + 1) * 2 * k as usize];
-            bits.extend_from_slice(&row[..k as usize]);
-            values.extend(row[k as usize..].iter().map(|&w| f32::from_bits(w)));
-        }
-        Ok((bits, values))
+        ctx.queue.submit([enc.finish()]);
+        let data = ctx.read_back(&[&read])?.remove(0);
+        Ok(split_dump(bytemuck::cast_slice(&data[..bytes as usize]), k))
     }
+}
 
-    /// A bind group for a stage that writes only partial sums or only the dump:
-    /// the bindings it leaves alone get 16-byte placeholders.
-    fn bind_partial(
-        &self,
-        pipes: &Pipelines,
-        inputs: [&wgpu::Buffer; 3],
-        partials: Option<&wgpu::Buffer>,
-        dump: Option<&wgpu::Buffer>,
-    ) -> wgpu::BindGroup {
-        let placeholder = |name: &str| self.buffer(name, 16, wgpu::BufferUsages::STORAGE);
-        let (hist, counters, band, sums) = (
-            placeholder("hist"),
-            placeholder("counters"),
-            placeholder("band"),
-            placeholder("sums"),
-        );
-        let (unused_partials, unused_dump) = (placeholder("partials"), placeholder("dump"));
-        let [dispatch, model, freqs] = inputs;
-        self.bind(
-            pipes,
-            dispatch,
-            model,
-            freqs,
-            &hist,
-            &counters,
-            &band,
-            partials.unwrap_or(&unused_partials),
-            &sums,
-            dump.unwrap_or(&unused_dump),
-        )
+/// Rows of 2k words, the bits then the values, into (bits, values).
+fn split_dump(words: &[u32], k: usize) -> (Vec<u32>, Vec<f32>) {
+    let (mut bits, mut values) = (Vec::new(), Vec::new());
+    if k == 0 {
+        return (bits, values);
     }
-
-    #[allow(clippy::too_many_arguments)]
-    fn bind(
-        &self,
-        pipes: &Pipelines,
-        dispatch: &wgpu::Buffer,
-        model: &wgpu::Buffer,
-        freqs: &wgpu::Buffer,
-        hist: &wgpu::Buffer,
-        counters: &wgpu::Buffer,
-        band: &wgpu::Buffer,
-        partials: &wgpu::Buffer,
-        sums: &wgpu::Buffer,
-        dump: &wgpu::Buffer,
-    ) -> wgpu::BindGroup {
-        let buffers = [
-            dispatch, model, freqs, hist, counters, band, partials, sums, dump,
-        ];
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        self.ctx
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("gyrotol"),
-                layout: &pipes.layout,
-                entries: &entries,
-            })
+    for row in words.chunks_exact(2 * k) {
+        bits.extend_from_slice(&row[..k]);
+        values.extend(row[k..].iter().map(|&w| f32::from_bits(w)));
     }
+    (bits, values)
 }
 
 impl Backend for GpuBackend {
@@ -310,8 +213,6 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
-        let plan = &sp.plan;
-        let tile = sobol_indices::TILE;
         sensitivity::check_start(&range)?;
         if sensitivity::matrices(sp.factors) > MAX_MATRICES as usize {
             return Err(Error::Gpu(format!(
@@ -320,94 +221,12 @@ impl Backend for GpuBackend {
                 MAX_MATRICES - 2
             )));
         }
-        let limits = &self.ctx.limits;
-        let outputs = sp.outputs() as u64;
-        let pairs = (quantities(sp.factors) / 2) as u64;
-        let binding = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
-        let per_dim = limits.max_compute_workgroups_per_dimension as u64;
-        let tiles_max = (binding / (outputs * pairs * 8))
-            .min(per_dim * per_dim)
-            .min(self.max_chunk.div_ceil(tile))
-            .max(1);
-        let pipes = self.pipelines(plan)?;
-        let scope = self
-            .ctx
-            .device
-            .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let storage = wgpu::BufferUsages::STORAGE;
-        let model_buf = self.init("model", bytemuck::bytes_of(&upload::model(plan)?), storage);
-        let freq_buf = self.init(
-            "freqs",
-            bytemuck::cast_slice(&upload::frequencies(plan, &vec![0; plan.freqs.len()])),
-            storage,
-        );
-        let dispatch_buf = self.buffer(
-            "dispatch",
-            std::mem::size_of::<Dispatch>() as u64,
-            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        );
-        let bytes = tiles_max * outputs * pairs * 8;
-        let partials = self.buffer("partials", bytes, storage | wgpu::BufferUsages::COPY_SRC);
-        let read = self.buffer(
-            "partials read",
-            bytes,
-            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        );
-        let bind = self.bind_partial(
-            &pipes,
-            [&dispatch_buf, &model_buf, &freq_buf],
-            Some(&partials),
-            None,
-        );
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!(
-                "{}: cannot allocate the sensitivity buffers ({e})",
-                self.ctx.info.name
-            )));
-        }
-        let (band_first, band_last) = band_range(plan);
-        let q = quantities(sp.factors);
-        let mut partial = vec![0.0f64; q];
+        let run = self.sensitivity_buffers(sp)?;
         let mut start = range.start;
         while start < range.end {
-            let count = (tiles_max * tile).min(range.end - start);
-            let tiles = count.div_ceil(tile);
-            let tiles_x = tiles.min(per_dim);
-            let d = Dispatch::chunk(
-                start,
-                count,
-                (0, plan.freqs.len() as u32),
-                (band_first, band_last),
-                (tiles, tiles_x),
-            );
-            self.ctx
-                .queue
-                .write_buffer(&dispatch_buf, 0, bytemuck::bytes_of(&d));
-            let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&pipes.sensitivity);
-                pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(tiles_x as u32, tiles.div_ceil(tiles_x) as u32, 1);
-            }
-            let used = tiles * outputs * pairs * 8;
-            enc.copy_buffer_to_buffer(&partials, 0, &read, 0, used);
-            self.ctx.queue.submit([enc.finish()]);
-            let data = self.read(&[&read])?.remove(0);
-            let values: &[f32] = bytemuck::cast_slice(&data[..used as usize]);
-            for t in 0..tiles {
-                let batch = ((start / tile + t) % sp.batches as u64) as usize;
-                sums.add_count(batch, (count - t * tile).min(tile));
-                for o in 0..outputs {
-                    let base = ((t * outputs + o) * pairs * 2) as usize;
-                    for (p, &v) in partial.iter_mut().zip(&values[base..base + q]) {
-                        *p = v as f64;
-                    }
-                    sums.add(batch, o as usize, &partial);
-                }
-            }
+            let count = (run.tiles_max * sobol_indices::TILE).min(range.end - start);
+            let values = self.sensitivity_chunk(sp, &run, start, count)?;
+            add_sensitivity_partials(sp, &values, start, count, sums);
             start += count;
         }
         Ok(())
@@ -423,164 +242,326 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
-        let limits = &self.ctx.limits;
-        let spt = Self::samples_per_thread(plan);
-        let per_tile = (WORKGROUP * spt) as u64;
-        let binding = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
-        // Frequencies per group: rows × BINS counts must fit one binding.
-        let max_rows = binding / (BINS as u64 * 4);
-        if max_rows < 2 {
-            return Err(Error::Gpu(format!(
-                "{}: storage bindings of {binding} bytes cannot hold one histogram",
-                self.ctx.info.name
-            )));
-        }
-        let freqs = plan.freqs.len() as u64;
-        let group_size = freqs.min(max_rows - 1).min(self.max_group);
-        let rows_max = group_size + 1;
-        // Samples per chunk: the band buffer (4 B per sample) and the partial sums
-        // (8 B per tile and row) must fit one binding; tiles fit a 2-D dispatch.
-        let per_dim = limits.max_compute_workgroups_per_dimension as u64;
-        let mut chunk = self.max_chunk.min(binding / 4);
-        chunk = chunk.min(binding / (8 * rows_max) * per_tile);
-        chunk = chunk.min(per_dim * per_dim * per_tile);
-        chunk = (chunk / per_tile).max(1) * per_tile;
-        let tiles_max = chunk / per_tile;
-
-        let scope = self
-            .ctx
-            .device
-            .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let cuts = EvaluationCuts::new(
+            &self.ctx.limits,
+            &self.ctx.info.name,
+            plan.freqs.len() as u64,
+            Self::samples_per_thread(plan),
+            (self.max_chunk, self.max_group),
+        )?;
         let pipes = self.pipelines(plan)?;
-        let model = upload::model(plan)?;
-        let windows = upload::windows(plan)?;
-        let storage = wgpu::BufferUsages::STORAGE;
-        let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
-        let model_buf = self.init("model", bytemuck::bytes_of(&model), storage);
-        let freq_buf = self.init(
-            "freqs",
-            bytemuck::cast_slice(&upload::frequencies(plan, &windows)),
-            storage,
-        );
-        let band = self.buffer("band", chunk * 4, storage);
-        let dump = self.buffer("dump", 16, storage);
-        let mut groups = Vec::new();
-        let mut first = 0u64;
-        while first < freqs {
-            let count = group_size.min(freqs - first);
-            let rows = count + 1;
-            let dispatch = self.buffer(
-                "dispatch",
-                std::mem::size_of::<Dispatch>() as u64,
-                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            );
-            let hist = self.buffer("hist", rows * BINS as u64 * 4, storage | copy);
-            let counters = self.buffer("counters", rows * 8, storage | copy);
-            let partials = self.buffer("partials", tiles_max * rows * 8, storage);
-            let sums = self.buffer("sums", rows * 8, storage | copy);
-            let sums_read = self.buffer(
-                "sums read",
-                rows * 8,
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            );
-            let bind = self.bind(
-                &pipes, &dispatch, &model_buf, &freq_buf, &hist, &counters, &band, &partials,
-                &sums, &dump,
-            );
-            groups.push(Group {
-                first: first as u32,
-                count: count as u32,
-                rows,
-                dispatch,
-                hist,
-                counters,
-                _partials: partials,
-                sums,
-                sums_read,
-                bind,
-            });
-            first += count;
-        }
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!(
-                "{}: cannot allocate the buffers ({e}); try fewer frequencies",
-                self.ctx.info.name
-            )));
-        }
-        self.ctx.check()?;
-
-        let (band_first, band_last) = band_range(plan);
+        let run = self.evaluation_buffers(plan, &pipes, &cuts)?;
+        let band = band_range(plan);
         let mut start = range.start;
         let mut since_flush = 0u64;
         while start < range.end {
-            let count = chunk.min(range.end - start);
-            let tiles = count.div_ceil(per_tile);
-            let tiles_x = tiles.min(per_dim);
-            let tiles_y = tiles.div_ceil(tiles_x);
-            for g in &groups {
-                let d = Dispatch::chunk(
-                    start,
-                    count,
-                    (g.first, g.count),
-                    (band_first, band_last),
-                    (tiles, tiles_x),
-                );
-                self.ctx
-                    .queue
-                    .write_buffer(&g.dispatch, 0, bytemuck::bytes_of(&d));
-            }
-            let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-            for g in &groups {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&pipes.evaluate);
-                pass.set_bind_group(0, &g.bind, &[]);
-                pass.dispatch_workgroups(tiles_x as u32, tiles_y as u32, 1);
-            }
-            {
-                // The band-worst row belongs to the first group.
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&pipes.band_worst);
-                pass.set_bind_group(0, &groups[0].bind, &[]);
-                pass.dispatch_workgroups(tiles_x as u32, tiles_y as u32, 1);
-            }
-            for g in &groups {
-                {
-                    let mut pass = enc.begin_compute_pass(&Default::default());
-                    pass.set_pipeline(&pipes.reduce);
-                    pass.set_bind_group(0, &g.bind, &[]);
-                    pass.dispatch_workgroups((g.rows as u32).div_ceil(SMALL_WORKGROUP), 1, 1);
-                }
-                enc.copy_buffer_to_buffer(&g.sums, 0, &g.sums_read, 0, g.rows * 8);
-            }
-            self.ctx.queue.submit([enc.finish()]);
-            let reads: Vec<&wgpu::Buffer> = groups.iter().map(|g| &g.sums_read).collect();
-            let data = self.read(&reads)?;
-            for (gi, (g, bytes)) in groups.iter().zip(&data).enumerate() {
-                let sums: &[[f32; 2]] = bytemuck::cast_slice(&bytes[..(g.rows * 8) as usize]);
-                let group = &mut acc.frequencies[g.first as usize..(g.first + g.count) as usize];
-                for (a, s) in group.iter_mut().zip(sums) {
-                    a.sum.add(s[0] as f64);
-                    a.sum_sq.add(s[1] as f64);
-                    a.n += count;
-                }
-                if gi == 0 {
-                    let bw = sums[g.count as usize];
-                    acc.band_worst.sum.add(bw[0] as f64);
-                    acc.band_worst.sum_sq.add(bw[1] as f64);
-                    acc.band_worst.n += count;
-                }
-            }
+            let count = cuts.chunk.min(range.end - start);
+            let grid = TileGrid::new(count, cuts.per_tile, cuts.per_dim);
+            let sums = self.evaluation_chunk(&pipes, &run.groups, (start, count), band, grid)?;
+            add_chunk_sums(&run.groups, &sums, count, acc);
             start += count;
             since_flush += count;
             progress(count);
-            if since_flush + chunk > FLUSH_SAMPLES || start >= range.end {
-                self.flush(&groups, acc)?;
+            if since_flush + cuts.chunk > FLUSH_SAMPLES || start >= range.end {
+                self.flush(&run.groups, acc)?;
                 since_flush = 0;
             }
         }
         Ok(())
+    }
+}
+
+/// What a sensitivity run allocates once, and how its chunks are sized.
+struct SensitivityBuffers {
+    pipes: Arc<Pipelines>,
+    dispatch: wgpu::Buffer,
+    _model: wgpu::Buffer,
+    _freqs: wgpu::Buffer,
+    partials: wgpu::Buffer,
+    read: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    tiles_max: u64,
+    /// Bytes of one tile's partial sums: per output, the quantities in f32 pairs.
+    tile_bytes: u64,
+    band: (u32, u32),
+}
+
+impl GpuBackend {
+    fn sensitivity_buffers(&self, sp: &SensitivityPlan) -> Result<SensitivityBuffers> {
+        let plan = &sp.plan;
+        let ctx = &self.ctx;
+        let pairs = (quantities(sp.factors) / 2) as u64;
+        let tile_bytes = sp.outputs() as u64 * pairs * 8;
+        let tile = sobol_indices::TILE;
+        let tiles_max = cuts::sensitivity_tiles(&ctx.limits, tile_bytes, tile, self.max_chunk);
+        let pipes = self.pipelines(plan)?;
+        let scope = self.out_of_memory_scope();
+        let model = ctx.buffer_init("model", bytemuck::bytes_of(&upload::model(plan)?), STORAGE);
+        let freqs = upload::frequencies(plan, &vec![0; plan.freqs.len()]);
+        let freqs = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
+        let dispatch = ctx.dispatch_buffer();
+        let bytes = tiles_max * tile_bytes;
+        let partials = ctx.buffer("partials", bytes, STORAGE | wgpu::BufferUsages::COPY_SRC);
+        let read = ctx.buffer("partials read", bytes, READ_BACK);
+        let inputs = [&dispatch, &model, &freqs];
+        let bind = bind_partial(ctx, &pipes, inputs, Some(&partials), None);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "{}: cannot allocate the sensitivity buffers ({e})",
+                ctx.info.name
+            )));
+        }
+        Ok(SensitivityBuffers {
+            pipes,
+            dispatch,
+            _model: model,
+            _freqs: freqs,
+            partials,
+            read,
+            bind,
+            tiles_max,
+            tile_bytes,
+            band: band_range(plan),
+        })
+    }
+
+    /// Run one chunk of `count` base samples from `start`; its tiles' partial sums.
+    fn sensitivity_chunk(
+        &self,
+        sp: &SensitivityPlan,
+        run: &SensitivityBuffers,
+        start: u64,
+        count: u64,
+    ) -> Result<Vec<f32>> {
+        let ctx = &self.ctx;
+        let grid = TileGrid::new(
+            count,
+            sobol_indices::TILE,
+            ctx.limits.max_compute_workgroups_per_dimension as u64,
+        );
+        let freqs = (0, sp.plan.freqs.len() as u32);
+        let d = Dispatch::chunk(start, count, freqs, run.band, grid);
+        ctx.queue
+            .write_buffer(&run.dispatch, 0, bytemuck::bytes_of(&d));
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        let workgroups = (grid.x as u32, grid.y as u32);
+        Self::pass(&mut enc, &run.pipes.sensitivity, &run.bind, workgroups);
+        let used = grid.tiles * run.tile_bytes;
+        enc.copy_buffer_to_buffer(&run.partials, 0, &run.read, 0, used);
+        ctx.queue.submit([enc.finish()]);
+        let data = ctx.read_back(&[&run.read])?.remove(0);
+        Ok(bytemuck::cast_slice(&data[..used as usize]).to_vec())
+    }
+}
+
+/// Add a chunk's per-tile partial sums to the Sobol' sums, each tile to its batch.
+fn add_sensitivity_partials(
+    sp: &SensitivityPlan,
+    values: &[f32],
+    start: u64,
+    count: u64,
+    sums: &mut SobolSums,
+) {
+    let tile = sobol_indices::TILE;
+    let outputs = sp.outputs() as u64;
+    let pairs = (quantities(sp.factors) / 2) as u64;
+    let q = quantities(sp.factors);
+    let mut partial = vec![0.0f64; q];
+    for t in 0..count.div_ceil(tile) {
+        let batch = ((start / tile + t) % sp.batches as u64) as usize;
+        sums.add_count(batch, (count - t * tile).min(tile));
+        for o in 0..outputs {
+            let base = ((t * outputs + o) * pairs * 2) as usize;
+            for (p, &v) in partial.iter_mut().zip(&values[base..base + q]) {
+                *p = v as f64;
+            }
+            sums.add(batch, o as usize, &partial);
+        }
+    }
+}
+
+impl GpuBackend {
+    /// The model, the frequencies with their histogram windows, the band buffer,
+    /// and each frequency group's buffers and bind group.
+    fn evaluation_buffers(
+        &self,
+        plan: &Plan,
+        pipes: &Pipelines,
+        cuts: &EvaluationCuts,
+    ) -> Result<EvaluationBuffers> {
+        let ctx = &self.ctx;
+        let scope = self.out_of_memory_scope();
+        let model = upload::model(plan)?;
+        let windows = upload::windows(plan)?;
+        let model = ctx.buffer_init("model", bytemuck::bytes_of(&model), STORAGE);
+        let freqs = upload::frequencies(plan, &windows);
+        let freqs = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
+        let band = ctx.buffer("band", cuts.chunk * 4, STORAGE);
+        let dump = ctx.buffer("dump", 16, STORAGE);
+        let shared = (&model, &freqs, &band, &dump);
+        let groups = cuts
+            .groups(plan.freqs.len() as u64)
+            .into_iter()
+            .map(|(first, count)| self.group(pipes, shared, cuts.tiles_max, first, count))
+            .collect();
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "{}: cannot allocate the buffers ({e}); try fewer frequencies",
+                ctx.info.name
+            )));
+        }
+        ctx.check()?;
+        Ok(EvaluationBuffers {
+            groups,
+            _model: model,
+            _freqs: freqs,
+            _band: band,
+            _dump: dump,
+        })
+    }
+
+    /// One frequency group's buffers: `count` rows and the band-worst row.
+    fn group(
+        &self,
+        pipes: &Pipelines,
+        (model, freqs, band, dump): (&wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer),
+        tiles_max: u64,
+        first: u64,
+        count: u64,
+    ) -> Group {
+        let ctx = &self.ctx;
+        let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let rows = count + 1;
+        let dispatch = ctx.dispatch_buffer();
+        let hist = ctx.buffer("hist", rows * BINS as u64 * 4, STORAGE | copy);
+        let counters = ctx.buffer("counters", rows * 8, STORAGE | copy);
+        let partials = ctx.buffer("partials", tiles_max * rows * 8, STORAGE);
+        let sums = ctx.buffer("sums", rows * 8, STORAGE | copy);
+        let sums_read = ctx.buffer("sums read", rows * 8, READ_BACK);
+        let bind = Bindings {
+            dispatch: &dispatch,
+            model,
+            freqs,
+            hist: &hist,
+            counters: &counters,
+            band,
+            partials: &partials,
+            sums: &sums,
+            dump,
+        }
+        .bind_group(ctx, pipes);
+        Group {
+            first: first as u32,
+            count: count as u32,
+            rows,
+            dispatch,
+            hist,
+            counters,
+            _partials: partials,
+            sums,
+            sums_read,
+            bind,
+        }
+    }
+
+    /// Run one chunk, `(start, count)` samples, over every group: evaluate, the
+    /// band-worst row, the per-row reduction. Returns each group's row sums.
+    fn evaluation_chunk(
+        &self,
+        pipes: &Pipelines,
+        groups: &[Group],
+        (start, count): (u64, u64),
+        band: (u32, u32),
+        grid: TileGrid,
+    ) -> Result<Vec<Vec<u8>>> {
+        let ctx = &self.ctx;
+        for g in groups {
+            let d = Dispatch::chunk(start, count, (g.first, g.count), band, grid);
+            ctx.queue
+                .write_buffer(&g.dispatch, 0, bytemuck::bytes_of(&d));
+        }
+        let workgroups = (grid.x as u32, grid.y as u32);
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        for g in groups {
+            Self::pass(&mut enc, &pipes.evaluate, &g.bind, workgroups);
+        }
+        // The band-worst row belongs to the first group.
+        Self::pass(&mut enc, &pipes.band_worst, &groups[0].bind, workgroups);
+        for g in groups {
+            let rows = ((g.rows as u32).div_ceil(SMALL_WORKGROUP), 1);
+            Self::pass(&mut enc, &pipes.reduce, &g.bind, rows);
+            enc.copy_buffer_to_buffer(&g.sums, 0, &g.sums_read, 0, g.rows * 8);
+        }
+        ctx.queue.submit([enc.finish()]);
+        let reads: Vec<&wgpu::Buffer> = groups.iter().map(|g| &g.sums_read).collect();
+        ctx.read_back(&reads)
+    }
+
+    /// Add the GPU's counts and maxima to the host accumulators and clear them.
+    fn flush(&self, groups: &[Group], acc: &mut Accumulators) -> Result<()> {
+        let ctx = &self.ctx;
+        let staging: Vec<(wgpu::Buffer, wgpu::Buffer)> = groups
+            .iter()
+            .map(|g| {
+                (
+                    ctx.buffer("hist read", g.rows * BINS as u64 * 4, READ_BACK),
+                    ctx.buffer("counters read", g.rows * 8, READ_BACK),
+                )
+            })
+            .collect();
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        for (g, (h, c)) in groups.iter().zip(&staging) {
+            enc.copy_buffer_to_buffer(&g.hist, 0, h, 0, g.rows * BINS as u64 * 4);
+            enc.copy_buffer_to_buffer(&g.counters, 0, c, 0, g.rows * 8);
+            enc.clear_buffer(&g.hist, 0, None);
+            enc.clear_buffer(&g.counters, 0, None);
+        }
+        ctx.queue.submit([enc.finish()]);
+        let list: Vec<&wgpu::Buffer> = staging.iter().flat_map(|(h, c)| [h, c]).collect();
+        let data = ctx.read_back(&list)?;
+        for (gi, g) in groups.iter().enumerate() {
+            let hist: &[u32] = bytemuck::cast_slice(&data[2 * gi]);
+            let counters: &[u32] = bytemuck::cast_slice(&data[2 * gi + 1]);
+            for (j, a) in g.frequencies(acc).iter_mut().enumerate() {
+                add_counts(a, hist, counters, j);
+            }
+            if gi == 0 {
+                add_counts(&mut acc.band_worst, hist, counters, g.count as usize);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Add a chunk's row sums to the host accumulators; the first group's last row
+/// is the band-worst.
+fn add_chunk_sums(groups: &[Group], data: &[Vec<u8>], count: u64, acc: &mut Accumulators) {
+    for (gi, (g, bytes)) in groups.iter().zip(data).enumerate() {
+        let sums: &[[f32; 2]] = bytemuck::cast_slice(&bytes[..(g.rows * 8) as usize]);
+        for (a, s) in g.frequencies(acc).iter_mut().zip(sums) {
+            a.sum.add(s[0] as f64);
+            a.sum_sq.add(s[1] as f64);
+            a.n += count;
+        }
+        if gi == 0 {
+            let bw = sums[g.count as usize];
+            acc.band_worst.sum.add(bw[0] as f64);
+            acc.band_worst.sum_sq.add(bw[1] as f64);
+            acc.band_worst.n += count;
+        }
+    }
+}
+
+/// Add row `r` of a group's histogram and counters (yield count, f32 bits of the
+/// largest m²) to `a`.
+fn add_counts(a: &mut MetricAccumulator, hist: &[u32], counters: &[u32], r: usize) {
+    for (c, &x) in a.counts.iter_mut().zip(&hist[r * BINS..(r + 1) * BINS]) {
+        *c += x as u64;
+    }
+    a.pass += counters[2 * r] as u64;
+    let m = f32::from_bits(counters[2 * r + 1]) as f64;
+    if m > a.max_square {
+        a.max_square = m;
     }
 }
 
@@ -602,7 +583,7 @@ impl Dispatch {
         count: u64,
         freq: (u32, u32),
         band: (u32, u32),
-        tiles: (u64, u64),
+        grid: TileGrid,
     ) -> Dispatch {
         Dispatch {
             start_lo: start as u32,
@@ -612,59 +593,11 @@ impl Dispatch {
             freq_count: freq.1,
             band_first: band.0,
             band_last: band.1,
-            tiles: tiles.0 as u32,
-            tiles_x: tiles.1 as u32,
+            tiles: grid.tiles as u32,
+            tiles_x: grid.x as u32,
             dump_count: 0,
             pad0: 0,
             pad1: 0,
         }
-    }
-}
-
-impl GpuBackend {
-    /// Add the GPU's counts and maxima to the host accumulators and clear them.
-    fn flush(&self, groups: &[Group], acc: &mut Accumulators) -> Result<()> {
-        let map = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
-        let staging: Vec<(wgpu::Buffer, wgpu::Buffer)> = groups
-            .iter()
-            .map(|g| {
-                (
-                    self.buffer("hist read", g.rows * BINS as u64 * 4, map),
-                    self.buffer("counters read", g.rows * 8, map),
-                )
-            })
-            .collect();
-        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        for (g, (h, c)) in groups.iter().zip(&staging) {
-            enc.copy_buffer_to_buffer(&g.hist, 0, h, 0, g.rows * BINS as u64 * 4);
-            enc.copy_buffer_to_buffer(&g.counters, 0, c, 0, g.rows * 8);
-            enc.clear_buffer(&g.hist, 0, None);
-            enc.clear_buffer(&g.counters, 0, None);
-        }
-        self.ctx.queue.submit([enc.finish()]);
-        let list: Vec<&wgpu::Buffer> = staging.iter().flat_map(|(h, c)| [h, c]).collect();
-        let data = self.read(&list)?;
-        for (gi, g) in groups.iter().enumerate() {
-            let hist: &[u32] = bytemuck::cast_slice(&data[2 * gi]);
-            let counters: &[u32] = bytemuck::cast_slice(&data[2 * gi + 1]);
-            let row = |r: usize| &hist[r * BINS..(r + 1) * BINS];
-            let apply = |a: &mut crate::stats::accumulator::MetricAccumulator, r: usize| {
-                for (c, &x) in a.counts.iter_mut().zip(row(r)) {
-                    *c += x as u64;
-                }
-                a.pass += counters[2 * r] as u64;
-                let m = f32::from_bits(counters[2 * r + 1]) as f64;
-                if m > a.max_square {
-                    a.max_square = m;
-                }
-            };
-            for j in 0..g.count as usize {
-                apply(&mut acc.frequencies[g.first as usize + j], j);
-            }
-            if gi == 0 {
-                apply(&mut acc.band_worst, g.count as usize);
-            }
-        }
-        Ok(())
     }
 }

@@ -1,0 +1,112 @@
+//! How a run is cut to the adapter's limits: frequencies into groups whose
+//! histograms fit a storage binding, samples into chunks whose band-worst
+//! buffer and per-tile partial sums fit one, tiles into a 2-D dispatch within
+//! the workgroups allowed per dimension.
+
+use super::layout::WORKGROUP;
+use crate::error::{Error, Result};
+use crate::stats::histogram::BINS;
+
+/// The largest buffer one storage binding can hold.
+fn binding_bytes(limits: &wgpu::Limits) -> u64 {
+    limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size)
+}
+
+/// The cuts of `evaluate`.
+#[derive(Debug, Clone, Copy)]
+pub struct EvaluationCuts {
+    /// Samples per workgroup tile.
+    pub per_tile: u64,
+    /// Frequencies per group (the last may hold fewer).
+    pub group_size: u64,
+    /// Samples per chunk, whole tiles.
+    pub chunk: u64,
+    pub tiles_max: u64,
+    pub per_dim: u64,
+}
+
+impl EvaluationCuts {
+    /// `caps`: (samples per chunk, frequencies per group) at most, below the limits.
+    pub fn new(
+        limits: &wgpu::Limits,
+        adapter: &str,
+        freqs: u64,
+        samples_per_thread: u32,
+        caps: (u64, u64),
+    ) -> Result<EvaluationCuts> {
+        let per_tile = (WORKGROUP * samples_per_thread) as u64;
+        let binding = binding_bytes(limits);
+        // Frequencies per group: rows × BINS counts must fit one binding.
+        let max_rows = binding / (BINS as u64 * 4);
+        if max_rows < 2 {
+            return Err(Error::Gpu(format!(
+                "{adapter}: storage bindings of {binding} bytes cannot hold one histogram"
+            )));
+        }
+        let group_size = freqs.min(max_rows - 1).min(caps.1);
+        let rows_max = group_size + 1;
+        // Samples per chunk: the band buffer (4 B per sample) and the partial sums
+        // (8 B per tile and row) must fit one binding; tiles fit a 2-D dispatch.
+        let per_dim = limits.max_compute_workgroups_per_dimension as u64;
+        let mut chunk = caps.0.min(binding / 4);
+        chunk = chunk.min(binding / (8 * rows_max) * per_tile);
+        chunk = chunk.min(per_dim * per_dim * per_tile);
+        chunk = (chunk / per_tile).max(1) * per_tile;
+        Ok(EvaluationCuts {
+            per_tile,
+            group_size,
+            chunk,
+            tiles_max: chunk / per_tile,
+            per_dim,
+        })
+    }
+
+    /// (first, count) of each frequency group.
+    pub fn groups(&self, freqs: u64) -> Vec<(u64, u64)> {
+        let mut groups = Vec::new();
+        let mut first = 0u64;
+        while first < freqs {
+            let count = self.group_size.min(freqs - first);
+            groups.push((first, count));
+            first += count;
+        }
+        groups
+    }
+}
+
+/// Tiles of a sensitivity chunk at most: each tile's partial sums, `bytes_per_tile`,
+/// must fit one binding, the tiles a 2-D dispatch, and the samples `max_chunk`.
+pub fn sensitivity_tiles(
+    limits: &wgpu::Limits,
+    bytes_per_tile: u64,
+    tile: u64,
+    max_chunk: u64,
+) -> u64 {
+    let per_dim = limits.max_compute_workgroups_per_dimension as u64;
+    (binding_bytes(limits) / bytes_per_tile)
+        .min(per_dim * per_dim)
+        .min(max_chunk.div_ceil(tile))
+        .max(1)
+}
+
+/// A chunk's tiles laid out in a 2-D dispatch, rows of `x` tiles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TileGrid {
+    pub tiles: u64,
+    pub x: u64,
+    pub y: u64,
+}
+
+impl TileGrid {
+    pub fn new(samples: u64, per_tile: u64, per_dim: u64) -> TileGrid {
+        let tiles = samples.div_ceil(per_tile);
+        let x = tiles.min(per_dim);
+        TileGrid {
+            tiles,
+            x,
+            y: tiles.div_ceil(x),
+        }
+    }
+}
