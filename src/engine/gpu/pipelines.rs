@@ -74,6 +74,29 @@ fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntr
     }
 }
 
+/// The one layout every stage shares (shaders/layout.wgsl): the dispatch
+/// uniform, two read-only inputs, six read-write outputs. One explicit layout,
+/// rather than one derived per pipeline, lets a frequency group's single bind
+/// group serve evaluate, band_worst and reduce alike.
+fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let read = wgpu::BufferBindingType::Storage { read_only: true };
+    let write = wgpu::BufferBindingType::Storage { read_only: false };
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("gyrotol"),
+        entries: &[
+            entry(0, wgpu::BufferBindingType::Uniform),
+            entry(1, read),
+            entry(2, read),
+            entry(3, write),
+            entry(4, write),
+            entry(5, write),
+            entry(6, write),
+            entry(7, write),
+            entry(8, write),
+        ],
+    })
+}
+
 impl Pipelines {
     /// Compile for a plan's number of terms and samples per thread.
     pub fn new(ctx: &GpuContext, terms: u32, samples: u32) -> Result<Pipelines> {
@@ -83,22 +106,7 @@ impl Pipelines {
             label: Some("gyrotol"),
             source: wgpu::ShaderSource::Wgsl(source().into()),
         });
-        let read = wgpu::BufferBindingType::Storage { read_only: true };
-        let write = wgpu::BufferBindingType::Storage { read_only: false };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("gyrotol"),
-            entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, read),
-                entry(2, read),
-                entry(3, write),
-                entry(4, write),
-                entry(5, write),
-                entry(6, write),
-                entry(7, write),
-                entry(8, write),
-            ],
-        });
+        let layout = bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("gyrotol"),
             bind_group_layouts: &[Some(&layout)],

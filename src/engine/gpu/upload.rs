@@ -102,14 +102,8 @@ fn distribution(d: &Distribution) -> (u32, [[f32; 4]; 2]) {
     }
 }
 
-pub fn model(plan: &Plan) -> Result<Model> {
-    if plan.random.len() > MAX_FACTORS {
-        return Err(Error::Gpu(format!(
-            "{} random factors; the shaders hold {MAX_FACTORS}",
-            plan.random.len()
-        )));
-    }
-    let constants = slots(&plan.constants);
+/// Each term's kind, four to a vec4 (`Model::terms`).
+fn term_kinds(plan: &Plan) -> [[u32; 4]; 3] {
     let mut terms = [[0u32; 4]; 3];
     for (t, term) in plan.terms.iter().enumerate() {
         terms[t / 4][t % 4] = match *term {
@@ -118,6 +112,12 @@ pub fn model(plan: &Plan) -> Result<Model> {
             Term::Kappa => TermKind::KAPPA,
         };
     }
+    terms
+}
+
+/// The random factors' slots, dimensions, keys and distributions. A plan
+/// without a sensitivity matrix B has no key for dimension k + dim: 0, unused.
+fn factor_params(plan: &Plan) -> [FactorParams; MAX_FACTORS] {
     let mut factors = [FactorParams::default(); MAX_FACTORS];
     for (slot_params, r) in factors.iter_mut().zip(&plan.random) {
         let (dist, p) = distribution(&r.distribution);
@@ -137,6 +137,11 @@ pub fn model(plan: &Plan) -> Result<Model> {
             ..FactorParams::default()
         };
     }
+    factors
+}
+
+/// Sobol' direction numbers, 32 per dimension; zeros for other designs.
+fn sobol_directions(plan: &Plan) -> [u32; SOBOL_WORDS] {
     let mut directions = [0u32; SOBOL_WORDS];
     if plan.design.kind == DesignName::Sobol {
         for (dim, v) in sobol::directions()
@@ -147,6 +152,20 @@ pub fn model(plan: &Plan) -> Result<Model> {
             directions[dim * 32..dim * 32 + 32].copy_from_slice(v);
         }
     }
+    directions
+}
+
+pub fn model(plan: &Plan) -> Result<Model> {
+    if plan.random.len() > MAX_FACTORS {
+        return Err(Error::Gpu(format!(
+            "{} random factors; the shaders hold {MAX_FACTORS}",
+            plan.random.len()
+        )));
+    }
+    let constants = slots(&plan.constants);
+    let terms = term_kinds(plan);
+    let factors = factor_params(plan);
+    let directions = sobol_directions(plan);
     let e = Vector3::x();
     let up = plan.bench.up();
     Ok(Model {
