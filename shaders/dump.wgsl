@@ -5,7 +5,7 @@
 
 // Design::bits and Design::draw: per sample and random factor, the 32-bit draw
 // and the unit draw's three forms (u, 1 − u, 2u − 1).
-@compute @workgroup_size(64)
+@compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_draws(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= dispatch.dump_count) {
@@ -26,7 +26,7 @@ fn dump_draws(@builtin(global_invocation_id) id: vec3<u32>) {
 
 // Plan::values: per sample and random factor, the value after the inverse CDF
 // (the factor's own SI unit, before the model scale).
-@compute @workgroup_size(64)
+@compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_values(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= dispatch.dump_count) {
@@ -43,7 +43,7 @@ fn dump_values(@builtin(global_invocation_id) id: vec3<u32>) {
 
 // Plan::coefficients: per sample, MAX_TERMS coefficients a_t (those past the
 // plan's terms zero), then κ and τ.
-@compute @workgroup_size(64)
+@compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= dispatch.dump_count) {
@@ -65,7 +65,7 @@ fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
 
 // Plan::error and Metric::value at frequency `freq_first`, with the arithmetic
 // of `evaluate`: per sample, e (re, im), then the metric's value.
-@compute @workgroup_size(64)
+@compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
     if (i >= dispatch.dump_count) {

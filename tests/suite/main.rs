@@ -26,6 +26,7 @@ mod results_dir;
 mod review_limits;
 mod sampling_reference;
 mod sensitivity;
+mod simd_paths;
 mod stability;
 mod validity;
 mod value_stability;

@@ -1,11 +1,13 @@
 //! The WGSL stages assembled into one module, and their compute pipelines.
 
 use super::device::GpuContext;
+use super::layout::wgsl_prelude;
 use crate::error::{Error, Result};
 
 /// The stages, in dependency order; each is named after the CPU code it mirrors.
-pub const STAGES: [(&str, &str); 9] = [
+pub const STAGES: [(&str, &str); 10] = [
     ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
+    ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("math.wgsl", include_str!("../../../shaders/math.wgsl")),
     ("philox.wgsl", include_str!("../../../shaders/philox.wgsl")),
     (
@@ -44,9 +46,10 @@ pub const DUMP_ENTRIES: [&str; 4] = [
     "dump_error",
 ];
 
-/// The whole module: every stage, then the dump entry points.
+/// The whole module: the constants shared with Rust, every stage, then the
+/// dump entry points.
 pub fn source() -> String {
-    let mut s = String::new();
+    let mut s = wgsl_prelude();
     for (name, text) in STAGES {
         s.push_str(&format!("// ---- {name}\n"));
         s.push_str(text);
@@ -83,6 +86,29 @@ fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntr
     }
 }
 
+/// The one layout every stage shares (shaders/layout.wgsl): the dispatch
+/// uniform, two read-only inputs, six read-write outputs. One explicit layout,
+/// rather than one derived per pipeline, lets a frequency group's single bind
+/// group serve evaluate, band_worst and reduce alike.
+fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let read = wgpu::BufferBindingType::Storage { read_only: true };
+    let write = wgpu::BufferBindingType::Storage { read_only: false };
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("gyrotol"),
+        entries: &[
+            entry(0, wgpu::BufferBindingType::Uniform),
+            entry(1, read),
+            entry(2, read),
+            entry(3, write),
+            entry(4, write),
+            entry(5, write),
+            entry(6, write),
+            entry(7, write),
+            entry(8, write),
+        ],
+    })
+}
+
 impl Pipelines {
     /// Compile for a plan's number of terms and samples per thread.
     pub fn new(ctx: &GpuContext, terms: u32, samples: u32) -> Result<Pipelines> {
@@ -92,22 +118,7 @@ impl Pipelines {
             label: Some("gyrotol"),
             source: wgpu::ShaderSource::Wgsl(source().into()),
         });
-        let read = wgpu::BufferBindingType::Storage { read_only: true };
-        let write = wgpu::BufferBindingType::Storage { read_only: false };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("gyrotol"),
-            entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, read),
-                entry(2, read),
-                entry(3, write),
-                entry(4, write),
-                entry(5, write),
-                entry(6, write),
-                entry(7, write),
-                entry(8, write),
-            ],
-        });
+        let layout = bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("gyrotol"),
             bind_group_layouts: &[Some(&layout)],
