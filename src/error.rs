@@ -24,12 +24,15 @@ pub enum Error {
     },
     #[error(
         "{location}: the {channel} rebalance loop is not closed-loop stable: \
-         poles with non-negative real part at {roots}"
+         poles with non-negative real part at {roots}; the loop is set by {keys}"
     )]
     UnstableLoop {
         location: String,
         channel: String,
         roots: String,
+        /// The keys that set the closed loop, with their values, and which lie
+        /// far from any DTG's.
+        keys: String,
     },
     /// A metric that came out NaN or infinite: never binned or written silently.
     #[error(

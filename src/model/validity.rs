@@ -99,6 +99,40 @@ pub const NUTATION_FREQUENCY: Validity = range(
     1.0,
     "the nutation frequency H/(2πA) of a real DTG, MG-4: 170.5 Hz",
 );
+/// Where real DTGs lie, narrower than the ranges above: a value inside its
+/// range but outside this is legal and suspect (an unstable loop names it).
+/// H: miniature DTGs ~1e-4 N·m·s, navigation-grade ~1e-1.
+pub const TYPICAL_ANGULAR_MOMENTUM: Validity = range(
+    1e-4,
+    1e-1,
+    "N*m*s",
+    1.0,
+    "miniature to navigation-grade DTGs, MG-4: 1.5e-3",
+);
+/// A: the MG-4 1.4e-6 kg·m², a navigation-grade rotor ~1e-3.
+pub const TYPICAL_INERTIA: Validity = range(
+    1e-7,
+    1e-2,
+    "kg*m^2",
+    1.0,
+    "miniature to navigation-grade DTG rotors, MG-4: 1.4e-6",
+);
+/// H/(2πA): tens to thousands of Hz.
+pub const TYPICAL_NUTATION_FREQUENCY: Validity = range(
+    10.0,
+    5e3,
+    "Hz",
+    1.0,
+    "real DTGs nutate at tens to thousands of Hz, MG-4: 170.5 Hz",
+);
+/// K: rebalance loops around ω_n; the MG-4 has 219 s⁻¹.
+pub const TYPICAL_LOOP_GAIN: Validity = range(
+    1.0,
+    1e4,
+    "1/s",
+    1.0,
+    "rebalance loop gains of real DTGs, MG-4: 219 1/s",
+);
 /// m: a tenth of a gram to 100 kg.
 pub const ROTOR_MASS: Validity = range(1e-4, 1e2, "kg", 1.0, "a real rotor mass, MG-4: 0.03");
 /// The measuring range: informational, but it must be a rate a sensor can have.

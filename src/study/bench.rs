@@ -170,3 +170,50 @@ fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
         )),
     }
 }
+
+/// The bench's amplitude must lie within the gyro's measuring range: beyond it
+/// the sensor saturates and the linear model of MODEL.md does not hold.
+pub fn amplitude_within_range(
+    bench: &Bench,
+    gyro: &crate::model::gyro::Gyro,
+    amplitude_span: Option<std::ops::Range<usize>>,
+    range_written: Option<String>,
+    source: &Source,
+) -> Result<()> {
+    if bench.amplitude <= gyro.range {
+        return Ok(());
+    }
+    Err(amplitude_refusal(
+        source.at(amplitude_span),
+        &format!("{} deg/s", round(bench.amplitude.to_degrees())),
+        gyro.range,
+        range_written,
+    ))
+}
+
+/// The refusal of an amplitude beyond the gyro's range, for a study file and `--amplitude`.
+pub fn amplitude_refusal(
+    location: String,
+    amplitude: &str,
+    range: f64,
+    range_written: Option<String>,
+) -> Error {
+    let range_text = match range_written {
+        Some(w) => format!("`gyro.range` = {w} ({} deg/s)", round(range.to_degrees())),
+        None => format!("`gyro.range` = {} deg/s", round(range.to_degrees())),
+    };
+    Error::invalid(
+        location,
+        "bench.amplitude",
+        amplitude,
+        format!(
+            "exceeds the gyro's measuring range, {range_text}: the sensor would saturate; \
+             lower the amplitude or raise gyro.range"
+        ),
+    )
+}
+
+/// A value in deg/s for a message, without the rad round trip's noise.
+fn round(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}

@@ -298,6 +298,14 @@ impl PointFlags<'_> {
             out.bench.amplitude = validity::AMPLITUDE
                 .check(q.si)
                 .map_err(|reason| refuse("--amplitude", text, reason))?;
+            if out.bench.amplitude > out.gyro.range {
+                return Err(super::bench::amplitude_refusal(
+                    "command line".into(),
+                    text,
+                    out.gyro.range,
+                    None,
+                ));
+            }
         }
         if let Some(text) = self.freq {
             out.grid = freq(text)?;

@@ -89,7 +89,153 @@ pub fn check_stability(gyro: &Gyro, source: &Source) -> Result<()> {
         location: source.name().to_string(),
         channel: channel.to_string(),
         roots: describe(&unstable),
+        keys: loop_keys(gyro),
     })
+}
+
+/// The keys that set the closed loop, with their SI values; those outside where
+/// real DTGs lie are said to be, with the likely unit slip for H.
+fn loop_keys(gyro: &Gyro) -> String {
+    let nutation_hz = gyro.nutation_rate() / std::f64::consts::TAU;
+    let mut keys = vec![
+        format!("gyro.angular_momentum = {:e} N*m*s", gyro.angular_momentum),
+        format!(
+            "gyro.inertia = {:e} kg*m^2 (nutation H/(2πA) = {nutation_hz:.4} Hz)",
+            gyro.inertia
+        ),
+    ];
+    let loops: Vec<(&str, &Loop)> = if gyro.loop_x == gyro.loop_y {
+        vec![("gyro.loop", &gyro.loop_x)]
+    } else {
+        vec![("gyro.loop_x", &gyro.loop_x), ("gyro.loop_y", &gyro.loop_y)]
+    };
+    for (section, l) in &loops {
+        keys.push(format!("{section}.gain = {} 1/s", l.gain));
+        keys.push(format!(
+            "{section} w(s) poles at {}",
+            corners_hz(&l.denominator)
+        ));
+        if l.numerator.degree() > 0 {
+            keys.push(format!(
+                "{section} w(s) zeros at {}",
+                corners_hz(&l.numerator)
+            ));
+        }
+    }
+    let mut far = Vec::new();
+    let mut suspect = |key: &str, v: f64, typical: &Validity, hint: &str| {
+        if !typical.contains(v) {
+            far.push(format!(
+                "{key} = {v:.4e} {} is far from any DTG's (typically {} to {} {}: {}){hint}",
+                typical.unit, typical.lo, typical.hi, typical.unit, typical.why
+            ));
+        }
+    };
+    suspect(
+        "gyro.angular_momentum",
+        gyro.angular_momentum,
+        &validity::TYPICAL_ANGULAR_MOMENTUM,
+        "; a unit slip such as \"g*cm^2/s\" for \"cN*cm*s\" makes H 1000 times too small",
+    );
+    suspect("gyro.inertia", gyro.inertia, &validity::TYPICAL_INERTIA, "");
+    suspect(
+        "H/(2πA)",
+        nutation_hz,
+        &validity::TYPICAL_NUTATION_FREQUENCY,
+        "",
+    );
+    for (section, l) in &loops {
+        suspect(
+            &format!("{section}.gain"),
+            l.gain,
+            &validity::TYPICAL_LOOP_GAIN,
+            "",
+        );
+    }
+    let mut text = keys.join(", ");
+    if !far.is_empty() {
+        text.push_str("; ");
+        text.push_str(&far.join("; "));
+    }
+    text
+}
+
+/// The roots of a w(s) polynomial as |s|/2π in Hz (with ζ for a complex pair).
+fn corners_hz(p: &Polynomial) -> String {
+    if p.degree() == 0 {
+        return "(none)".into();
+    }
+    match p.roots() {
+        Ok(roots) => {
+            let mut out = Vec::new();
+            for r in roots.iter().filter(|r| r.im >= 0.0) {
+                let hz = r.norm() / std::f64::consts::TAU;
+                if r.im.abs() > 1e-9 * r.norm() {
+                    out.push(format!("{hz:.4} Hz (ζ = {:.3})", -r.re / r.norm()));
+                } else {
+                    out.push(format!("{hz:.4} Hz"));
+                }
+            }
+            out.join(" and ")
+        }
+        Err(_) => "(not computed)".into(),
+    }
+}
+
+/// A closed-loop pole with damping below this rings: the study is warned.
+pub const LIGHT_DAMPING: f64 = 0.05;
+
+/// How much of a resonance peak a grid may miss: 5 % of its height.
+pub const PEAK_LOSS: f64 = 0.05;
+
+/// Warnings about the closed loop's resonances: a lightly damped pole, and a
+/// grid too coarse to resolve a peak inside it.
+///
+/// Near a pole at f_p with damping ζ ≪ 1 the response is
+/// |H(f)| / |H(f_p)| ≈ 1 / sqrt(1 + (δ/ζ)²) with δ = (f − f_p)/f_p, so its −3 dB
+/// width is 2ζ f_p. A grid of spacing S puts a point within S/2 of the peak,
+/// δ ≤ S/(2 f_p); losing at most a fraction ε of the peak needs
+/// (δ/ζ)² ≤ 1/(1 − ε)² − 1, that is S ≤ S' = 2 ζ f_p sqrt(1/(1 − ε)² − 1),
+/// 0.66 ζ f_p for ε = 5 %. Poles with ζ ≥ 0.3 have peaks too broad to miss
+/// on any grid that samples their neighbourhood, and are left alone.
+pub fn resonance_warnings(gyro: &Gyro, grid: &[f64], source: &Source, warnings: &mut Vec<String>) {
+    let Ok(poles) = ClosedLoopPoles::of(gyro) else {
+        return;
+    };
+    let mut seen: Vec<(f64, f64)> = Vec::new();
+    for r in poles.roots.iter().filter(|r| r.im > 1e-9 * r.norm()) {
+        let f_p = r.norm() / std::f64::consts::TAU;
+        let zeta = -r.re / r.norm();
+        if seen
+            .iter()
+            .any(|&(f, z)| (f - f_p).abs() <= 1e-6 * f_p && (z - zeta).abs() <= 1e-6)
+        {
+            continue;
+        }
+        seen.push((f_p, zeta));
+        if zeta < LIGHT_DAMPING {
+            warnings.push(format!(
+                "{}: the closed loop has a lightly damped pole at {f_p:.2} Hz with damping \
+                 ζ = {zeta:.4} (below {LIGHT_DAMPING}): the bench excites a sharp resonance there",
+                source.name()
+            ));
+        }
+        if zeta >= 0.3 || grid.len() < 2 || f_p < grid[0] || f_p > grid[grid.len() - 1] {
+            continue;
+        }
+        let i = grid.partition_point(|&f| f <= f_p).clamp(1, grid.len() - 1);
+        let spacing = grid[i] - grid[i - 1];
+        let needed = 2.0 * zeta * f_p * (1.0 / (1.0 - PEAK_LOSS).powi(2) - 1.0).sqrt();
+        if spacing > needed {
+            warnings.push(format!(
+                "{}: grid spacing near {f_p:.2} Hz is {spacing:.4} Hz; resolving the peak \
+                 needs ≤ {needed:.4} Hz (a closed-loop pole with ζ = {zeta:.4}: a coarser \
+                 grid can miss more than {} % of the peak)",
+                source.name(),
+                PEAK_LOSS * 100.0
+            ));
+        }
+    }
 }
 
 /// A loop section on top of `base`: `gain` alone changes the gain; the lag/filter

@@ -1,7 +1,7 @@
 //! Study files: the TOML schema, its validation into a [`Study`] with SI units,
 //! and the MG-4 preset.
 
-mod bench;
+pub mod bench;
 pub mod command_line;
 mod defects;
 pub mod grid;
@@ -81,10 +81,23 @@ impl Study {
         let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
+        let range_written = raw
+            .gyro
+            .as_ref()
+            .and_then(|g| g.range.as_ref())
+            .map(|q| q.get_ref().to_string());
+        bench::amplitude_within_range(
+            &bench,
+            &gyro,
+            raw_bench.amplitude.as_ref().map(|q| q.span()),
+            range_written,
+            source,
+        )?;
         let grid = grid::grid(raw.grid.as_ref(), source)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let mut warnings = Vec::new();
-        let spec = settings::spec(raw.spec.as_ref(), &grid, source, &mut warnings)?;
+        gyro::resonance_warnings(&gyro, &grid, source, &mut warnings);
+        let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;

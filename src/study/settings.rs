@@ -22,12 +22,7 @@ pub struct Spec {
     pub probability: f64,
 }
 
-pub fn spec(
-    raw: Option<&RawSpec>,
-    grid: &[f64],
-    source: &Source,
-    warnings: &mut Vec<String>,
-) -> Result<Spec> {
+pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec> {
     let whole = (grid[0], grid[grid.len() - 1]);
     let Some(raw) = raw else {
         return Ok(Spec {
@@ -42,7 +37,7 @@ pub fn spec(
         Metric::Phase => source
             .si("spec.max_error", &raw.max_error, Kind::Angle)?
             .to_degrees(),
-        _ => source.si("spec.max_error", &raw.max_error, Kind::Dimensionless)?,
+        _ => source.fraction("spec.max_error", &raw.max_error)?,
     };
     if !(max_error.is_finite() && max_error > 0.0) {
         return Err(source.invalid(
@@ -83,31 +78,26 @@ pub fn spec(
                     "needs 0 < low ≤ high",
                 ));
             }
+            // The headline covers the band; a band the grid does not cover
+            // would report on less than the spec asks, so it is refused.
+            let span_text = format!("the grid spans {} to {} Hz", whole.0, whole.1);
             if !grid.iter().any(|&f| f >= lo && f <= hi) {
                 return Err(source.invalid(
                     Some(band.span()),
                     "spec.band",
                     format!("[{lo} Hz, {hi} Hz]"),
-                    format!(
-                        "holds no grid frequency (the grid spans {} to {} Hz)",
-                        whole.0, whole.1
-                    ),
+                    format!("holds no grid frequency ({span_text})"),
                 ));
             }
             if lo < whole.0 || hi > whole.1 {
-                let inside: Vec<f64> = grid
-                    .iter()
-                    .copied()
-                    .filter(|&f| f >= lo && f <= hi)
-                    .collect();
-                warnings.push(format!(
-                    "{}: `spec.band` = [{lo} Hz, {hi} Hz] reaches beyond the grid ({} to {} Hz);                      the headline covers the grid's {} frequencies from {} to {} Hz",
-                    source.at(Some(band.span())),
-                    whole.0,
-                    whole.1,
-                    inside.len(),
-                    inside[0],
-                    inside[inside.len() - 1]
+                return Err(source.invalid(
+                    Some(band.span()),
+                    "spec.band",
+                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!(
+                        "reaches beyond the grid ({span_text}); narrow the band \
+                         or widen [grid] to cover it"
+                    ),
                 ));
             }
             (lo, hi)

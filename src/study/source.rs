@@ -108,6 +108,27 @@ impl Source {
         }
     }
 
+    /// A fraction at `key` (dimensionless): a bare number above 1 is refused,
+    /// since `max_error = 3` more likely means 3 % than 300 %.
+    pub fn fraction(&self, key: &str, q: &Q) -> Result<f64, Error> {
+        if let RawQuantity::Number(x) = q.get_ref() {
+            if x.abs() > 1.0 {
+                return Err(self.invalid(
+                    Some(q.span()),
+                    key,
+                    x,
+                    format!(
+                        "a fraction, and a bare number is taken as one ({x} = {} %): \
+                         write \"{x} %\" for {x} per cent, or \"{} %\" if that is meant",
+                        x * 100.0,
+                        x * 100.0
+                    ),
+                ));
+            }
+        }
+        self.si(key, q, Kind::Dimensionless)
+    }
+
     pub fn si(&self, key: &str, q: &Q, kind: Kind) -> Result<f64, Error> {
         self.quantity(key, q, kind).map(|q| q.si)
     }

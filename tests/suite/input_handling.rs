@@ -657,24 +657,26 @@ fn unbounded_or_unreadable_study_paths_are_refused() {
 }
 
 #[test]
-fn a_spec_band_beyond_the_grid_says_what_the_headline_covers() {
+fn a_spec_band_beyond_the_grid_is_refused_with_the_grid_span() {
     let dir = scratch("band-beyond");
     let body = format!(
         "{MC}{PHI}[spec]\nmax_error = \"5 %\"\nband = [\"10 Hz\", \"200 Hz\"]\nprobability = 0.9\n"
     );
     let f = write(&dir, "b.toml", &body);
-    let o = gyrotol(&["check", &f]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
-    // The default grid: 1 to 100 Hz in 1 Hz steps, so 10..=100 Hz is 91 points.
-    assert!(
-        o.stderr.contains("warning")
-            && o.stderr
-                .contains(&format!("{f}:{}", position(&body, "[\"10 Hz\"")))
-            && o.stderr.contains("`spec.band`")
-            && o.stderr.contains("91 frequencies from 10 to 100 Hz"),
-        "{}",
-        o.stderr
-    );
+    // The default grid: 1 to 100 Hz in 1 Hz steps.
+    let at = format!("{f}:{}", position(&body, "[\"10 Hz\""));
+    for command in ["check", "run"] {
+        refused(
+            &[command, &f],
+            &[
+                &at,
+                "`spec.band`",
+                "[10 Hz, 200 Hz]",
+                "reaches beyond the grid",
+                "the grid spans 1 to 100 Hz",
+            ],
+        );
+    }
     // A band with no grid frequency is refused.
     let f = write(
         &dir,

@@ -25,4 +25,5 @@ mod sampling_reference;
 mod sensitivity;
 mod stability;
 mod statistics;
+mod study_warnings;
 mod validity;
