@@ -141,7 +141,13 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     println!("{}", console::point_table(&rows, 12));
     if let Some(out) = &args.out {
         gyrotol::output::files::check_out_file(out, args.force)?;
-        gyrotol::output::point::table(&rows).write(out)?;
+        let provenance = gyrotol::analysis::provenance::Provenance::of(&study, None);
+        gyrotol::output::point::table(&rows)
+            .with_metadata(
+                gyrotol::analysis::provenance::PARQUET_KEY,
+                provenance.for_tables(),
+            )
+            .write(out)?;
         println!("wrote {} rows to {}", rows.len(), out.display());
     }
     Ok(())

@@ -3,6 +3,7 @@
 use crate::analysis::allocate;
 use crate::analysis::monte_carlo::{self, SamplingOverrides, Summary};
 use crate::analysis::point;
+use crate::analysis::provenance::{Provenance, PARQUET_KEY};
 use crate::analysis::samples;
 use crate::analysis::sweep;
 use crate::engine::select;
@@ -87,6 +88,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
             point::check_finite(&rows)?;
             crate::output::point::table(&rows)
+                .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())
                 .write_parquet(&staged.path().join("point.parquet"))?;
             staged.publish()?;
             Ok(RunReport::Point { dir, files, rows })
@@ -100,7 +102,9 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             for line in &lines {
                 point::check_finite(&line.rows)?;
             }
-            crate::output::sweep::table(&lines).write_parquet(&out.join("sweep.parquet"))?;
+            crate::output::sweep::table(&lines)
+                .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())
+                .write_parquet(&out.join("sweep.parquet"))?;
             for plot in &study.plots {
                 plots::draw(&out.join(&plot.file), &sweep_figures::figure(plot, &lines))?;
             }

@@ -31,6 +31,8 @@ pub struct AllocationSummary {
     pub allocation: allocation::Allocation,
     pub table: Vec<ToleranceRow>,
     pub elapsed_s: f64,
+    /// The version, command line, study file and its SHA-256, the resolved study.
+    pub provenance: super::provenance::Provenance,
 }
 
 /// Everything an allocation study computes.
@@ -78,6 +80,7 @@ pub fn run(
         allocation,
         table: rows.clone(),
         elapsed_s: started.elapsed().as_secs_f64(),
+        provenance: super::provenance::Provenance::of(study, Some(&baseline)),
     };
     Ok(AllocationReport {
         plan,

@@ -5,6 +5,7 @@ pub mod allocation;
 pub mod linearized;
 pub mod monte_carlo;
 pub mod point;
+pub mod provenance;
 pub mod report;
 pub mod samples;
 pub mod sensitivity;

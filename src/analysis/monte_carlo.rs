@@ -1,6 +1,7 @@
 //! A Monte Carlo study: draw samples through a backend into accumulators, a fixed
 //! number or until the headline yield is known well enough (`samples = "auto"`).
 
+use super::provenance::Provenance;
 use crate::engine::plan::Plan;
 use crate::engine::{Backend, BackendInfo, TILE};
 use crate::error::Result;
@@ -196,6 +197,8 @@ pub struct Summary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub auto: Option<AutoOutcome>,
     pub gyrotol_version: String,
+    /// The version, command line, study file and its SHA-256, the resolved study.
+    pub provenance: Provenance,
 }
 
 impl Summary {
@@ -220,6 +223,7 @@ impl Summary {
             band_worst,
             auto: r.auto,
             gyrotol_version: env!("CARGO_PKG_VERSION").into(),
+            provenance: Provenance::of(study, Some(r)),
         }
     }
 }

@@ -4,6 +4,7 @@
 use super::files::write_atomically;
 use super::table::{Column, Table};
 use crate::analysis::monte_carlo::{McResult, Summary};
+use crate::analysis::provenance::PARQUET_KEY;
 use crate::analysis::samples::SampleBatch;
 use crate::engine::plan::Plan;
 use crate::error::Result;
@@ -78,13 +79,14 @@ pub fn write_samples(
     path: &Path,
     plan: &Plan,
     mut batches: impl Iterator<Item = Result<SampleBatch>>,
+    provenance: &str,
 ) -> Result<()> {
     let first = batches
         .next()
         .expect("there is always a first batch, empty when no sample is kept")?;
     Table::write_parquet_batches(
         path,
-        samples_table(plan, &first),
+        samples_table(plan, &first).with_metadata(PARQUET_KEY, provenance.to_string()),
         batches.map(|b| b.map(|b| samples_table(plan, &b))),
     )
 }
@@ -103,7 +105,10 @@ pub fn write(
     summary: &Summary,
     kept: impl Iterator<Item = Result<SampleBatch>>,
 ) -> Result<()> {
-    frequency_stats(&r.plan, &r.acc).write_parquet(&dir.join(FILES[0]))?;
-    write_samples(&dir.join(FILES[1]), &r.plan, kept)?;
+    let provenance = summary.provenance.for_tables();
+    frequency_stats(&r.plan, &r.acc)
+        .with_metadata(PARQUET_KEY, provenance.clone())
+        .write_parquet(&dir.join(FILES[0]))?;
+    write_samples(&dir.join(FILES[1]), &r.plan, kept, &provenance)?;
     write_summary(&dir.join(FILES[2]), summary)
 }

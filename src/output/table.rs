@@ -50,6 +50,8 @@ fn csv_quote(s: &str) -> String {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
     pub columns: Vec<(String, String, Column)>,
+    /// Key-value metadata beyond the units (the provenance), written as given.
+    pub metadata: Vec<(String, String)>,
 }
 
 impl Table {
@@ -61,6 +63,12 @@ impl Table {
     pub fn push(&mut self, name: &str, unit: &str, column: Column) -> &mut Self {
         self.columns
             .push((name.to_string(), unit.to_string(), column));
+        self
+    }
+
+    /// Add a key-value pair to the parquet file's metadata.
+    pub fn with_metadata(mut self, key: &str, value: String) -> Self {
+        self.metadata.push((key.to_string(), value));
         self
     }
 
@@ -105,10 +113,12 @@ impl Table {
             .iter()
             .map(|(n, u, _)| (n.clone(), serde_json::Value::String(u.clone())))
             .collect();
-        KeyValueMetadata::from_static(vec![(
+        let mut pairs = vec![(
             "gyrotol.units".to_string(),
             serde_json::Value::Object(units).to_string(),
-        )])
+        )];
+        pairs.extend(self.metadata.iter().cloned());
+        KeyValueMetadata::from_static(pairs)
     }
 
     /// Write as parquet; the units go into the key-value metadata as JSON.

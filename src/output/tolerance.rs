@@ -5,6 +5,7 @@ use super::files::{via_temp, write_atomically};
 use super::plots::{self, Figure, Panel, Series};
 use super::table::{Column, Table};
 use crate::analysis::allocate::AllocationSummary;
+use crate::analysis::provenance::PARQUET_KEY;
 use crate::analysis::sensitivity::SensitivityResult;
 use crate::analysis::tolerance::ToleranceRow;
 use crate::engine::plan::Plan;
@@ -27,8 +28,13 @@ pub fn write(
     rows: &[ToleranceRow],
     summary: &AllocationSummary,
 ) -> Result<()> {
-    table(rows).write_parquet(&dir.join(FILES[0]))?;
-    by_frequency(plan, sens).write_parquet(&dir.join(FILES[1]))?;
+    let provenance = summary.provenance.for_tables();
+    table(rows)
+        .with_metadata(PARQUET_KEY, provenance.clone())
+        .write_parquet(&dir.join(FILES[0]))?;
+    by_frequency(plan, sens)
+        .with_metadata(PARQUET_KEY, provenance)
+        .write_parquet(&dir.join(FILES[1]))?;
     let text =
         serde_json::to_string_pretty(summary).map_err(|e| Error::output(dir.join(FILES[2]), e))?;
     write_atomically(&dir.join(FILES[2]), |f| {

@@ -9,6 +9,7 @@ mod gyro;
 mod locate;
 pub mod raw;
 pub mod read;
+mod resolved;
 mod settings;
 pub mod source;
 mod sweep;
@@ -29,6 +30,8 @@ use std::path::Path;
 #[derive(Debug, Clone)]
 pub struct Study {
     pub source: String,
+    /// SHA-256 of the study text, lowercase hex: which file a result came from.
+    pub sha256: String,
     pub name: String,
     pub description: Option<String>,
     pub kind: StudyKind,
@@ -64,7 +67,9 @@ impl Study {
     pub fn parse(text: &str, name: &str, stem: &str) -> Result<Study> {
         let source = Source::file(name, text);
         let raw: raw::RawStudy = toml::from_str(text).map_err(|e| syntax(&source, text, &e))?;
-        Study::from_raw(raw, &source, stem)
+        let mut study = Study::from_raw(raw, &source, stem)?;
+        study.sha256 = sha256_hex(text.as_bytes());
+        Ok(study)
     }
 
     /// The MG-4 on the paper's vertical bench, no defects: what `point` starts from.
@@ -134,6 +139,7 @@ impl Study {
         )?;
         Ok(Study {
             source: source.name().to_string(),
+            sha256: String::new(),
             name: raw.study.name,
             description: raw.study.description,
             kind: raw.study.kind,
@@ -169,5 +175,31 @@ fn syntax(source: &Source, text: &str, e: &toml::de::Error) -> Error {
             message: format!("`{}`: {message}", found.key),
         },
         None => Error::Syntax { location, message },
+    }
+}
+
+/// SHA-256 of `bytes` as lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sha256_hex;
+
+    #[test]
+    fn sha256_of_the_fips_180_vectors() {
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_eq!(
+            sha256_hex(b""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+        );
     }
 }

@@ -20,6 +20,7 @@ mod input_handling;
 mod memory;
 mod paper_approximations;
 mod plan_consistency;
+mod provenance;
 mod results_dir;
 mod sampling_reference;
 mod sensitivity;
