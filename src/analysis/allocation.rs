@@ -4,7 +4,11 @@
 //! deterministic function of the tolerances, and "meets the spec" means the
 //! yield's Wilson 95 % lower bound reaches the probability.
 //!
-//! - each alone: the largest T_i, others at their study values (bisection in log T);
+//! - each alone: the largest T_i, others at their study values (bisection in log T
+//!   at `allocation.samples`, then its last steps again at [`refine_samples`], so
+//!   that the limit's conservatism, set by the Wilson bound's width, shrinks as
+//!   the samples grow; the point-estimate limit at those samples gives the
+//!   conservatism that remains, reported next to the limit);
 //! - jointly: the largest common scale λ of all the tolerances;
 //! - cost-weighted: the T that maximize Σ w_i log T_i subject to the spec, started
 //!   from the RSS optimum T_i ∝ √w_i / a_i (a_i: RSS sensitivity per unit
@@ -62,6 +66,16 @@ pub struct Allocation {
     /// Which factors the joint and weighted searches moved.
     pub allocated: Vec<bool>,
     pub verify_alone: Vec<Option<Verification>>,
+    /// Each alone: the scale at which the point estimate of the yield (not its
+    /// Wilson lower bound) reaches the probability, at `refine_samples`; the
+    /// exact limit lies near it, within the sampling error.
+    pub alone_point: Vec<f64>,
+    /// Each alone: the conservatism that remains, (point − reported) / point,
+    /// the relative gap between the point-estimate limit and the reported
+    /// (Wilson lower bound) one; NaN where there is no finite limit.
+    pub alone_conservatism: Vec<f64>,
+    /// The samples of the each-alone searches' last steps.
+    pub refine_samples: u64,
     pub verify_joint: Option<Verification>,
     pub verify_weighted: Option<Verification>,
     /// Monte Carlo runs the searches used.
@@ -178,6 +192,28 @@ pub fn largest_passing(passes: &dyn Fn(f64) -> Result<bool>, rel_tol: f64) -> Re
     })
 }
 
+/// The samples of the each-alone searches' last steps: a quarter of the
+/// verification's (at least the search's own), so that a limit found at them,
+/// whose yield's lower bound is the probability, still has its yield about
+/// 2σ of the verification's above the probability and passes it.
+pub fn refine_samples(search: u64, verify: u64) -> u64 {
+    search.max(verify / 4)
+}
+
+/// `s` refined by `passes` at more samples: the largest passing scale near
+/// `s.scale` (a factor-2 bracket about it, then bisection to `rel_tol`).
+fn refine(s: Search, passes: &dyn Fn(f64) -> Result<bool>, rel_tol: f64) -> Result<Search> {
+    if !(s.reachable && s.bounded) || s.scale <= 0.0 {
+        return Ok(s);
+    }
+    let r = largest_passing(&|x: f64| passes(s.scale * x), rel_tol)?;
+    Ok(Search {
+        scale: if r.reachable { r.scale * s.scale } else { 0.0 },
+        bounded: r.bounded,
+        reachable: r.reachable,
+    })
+}
+
 /// A seed for the verification runs, distinct from the search's.
 pub fn verification_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
@@ -207,14 +243,42 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
         .collect();
     let rel = settings.rel_tol;
 
+    let refine_n = refine_samples(settings.samples, settings.verify_samples);
+    let fine = YieldOracle::new(study, backend, refine_n, seed);
     let mut alone = Vec::with_capacity(n);
+    let mut alone_point = Vec::with_capacity(n);
+    let mut alone_conservatism = Vec::with_capacity(n);
     for i in 0..n {
-        let f = |lambda: f64| {
+        let at = |lambda: f64| {
             let mut s = vec![1.0; n];
             s[i] = lambda;
-            oracle.passes(&s)
+            s
         };
-        alone.push(largest_passing(&f, rel)?);
+        let coarse = largest_passing(&|l: f64| oracle.passes(&at(l)), rel)?;
+        let (limit, point) = if refine_n > settings.samples {
+            let limit = refine(coarse, &|l: f64| fine.passes(&at(l)), rel)?;
+            let point = refine(
+                limit,
+                &|l: f64| Ok(fine.yield_at(&at(l))?.0 >= fine.probability),
+                rel,
+            )?;
+            (limit, point)
+        } else {
+            let point = refine(
+                coarse,
+                &|l: f64| Ok(oracle.yield_at(&at(l))?.0 >= oracle.probability),
+                rel,
+            )?;
+            (coarse, point)
+        };
+        let conservatism = if limit.reachable && limit.bounded && point.scale > 0.0 {
+            ((point.scale - limit.scale) / point.scale).max(0.0)
+        } else {
+            f64::NAN
+        };
+        alone.push(limit);
+        alone_point.push(point.scale);
+        alone_conservatism.push(conservatism);
     }
     let common = |lambda: f64| -> Vec<f64> {
         allocated
@@ -285,7 +349,10 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
         verify_alone,
         verify_joint,
         verify_weighted,
-        yield_evaluations: oracle.calls(),
+        alone_point,
+        alone_conservatism,
+        refine_samples: refine_n,
+        yield_evaluations: oracle.calls() + fine.calls(),
         search_samples: settings.samples,
         search_seed: seed,
     })

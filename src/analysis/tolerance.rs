@@ -24,6 +24,9 @@ pub struct ToleranceRow {
     pub worst_case_share: f64,
     pub rss_share: f64,
     pub max_tolerance_alone: f64,
+    /// What remains conservative in `max_tolerance_alone`: the relative gap to
+    /// the limit at which the yield's point estimate meets the spec (NaN: no limit).
+    pub alone_conservatism: f64,
     pub tolerance_joint: f64,
     pub tolerance_weighted: f64,
     pub verified_yield: f64,
@@ -117,6 +120,7 @@ pub fn rows(
                 worst_case_share: lin.worst_case_share[wk][i],
                 rss_share: lin.rss_share[rk][i],
                 max_tolerance_alone: alone,
+                alone_conservatism: alloc.alone_conservatism[i],
                 tolerance_joint: match (alloc.allocated[i], alloc.joint.reachable) {
                     (false, _) => t0,
                     (true, true) => alloc.joint.scale * t0,

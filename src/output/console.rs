@@ -106,6 +106,11 @@ pub fn allocation_report(r: &AllocationReport) -> String {
                 format!("{:.2}", row.worst_case_share),
                 format!("{:.2}", row.rss_share),
                 show(row.max_tolerance_alone, scale),
+                if row.alone_conservatism.is_nan() {
+                    "-".into()
+                } else {
+                    format!("{:.1}", 100.0 * row.alone_conservatism)
+                },
                 show(row.tolerance_joint, scale),
                 show(row.tolerance_weighted, scale),
                 if row.verified_yield.is_nan() {
@@ -129,6 +134,7 @@ pub fn allocation_report(r: &AllocationReport) -> String {
             "wc share",
             "rss share",
             "alone",
+            "alone -%",
             "joint",
             "weighted",
             "verified lo",
@@ -151,7 +157,12 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         None => "not reachable".into(),
     };
     out += &format!(
-        "\n\njoint: every allocated tolerance × {:.3}; {}\n",
+        "\n\nalone -%: how far each alone limit lies below the one at which the yield's point \
+         estimate meets the spec ({} samples), the conservatism of its 95 % bound",
+        a.refine_samples
+    );
+    out += &format!(
+        "\njoint: every allocated tolerance × {:.3}; {}\n",
         a.joint.scale,
         verdict(&a.verify_joint)
     );

@@ -249,6 +249,7 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
     .push("worst_case_share", "1", f(|r| r.worst_case_share))
     .push("rss_share", "1", f(|r| r.rss_share))
     .push("max_tolerance_alone", "unit", f(|r| r.max_tolerance_alone))
+    .push("alone_conservatism", "1", f(|r| r.alone_conservatism))
     .push("tolerance_joint", "unit", f(|r| r.tolerance_joint))
     .push("tolerance_weighted", "unit", f(|r| r.tolerance_weighted))
     .push("verified_yield", "1", f(|r| r.verified_yield))

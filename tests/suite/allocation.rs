@@ -60,24 +60,28 @@ fn each_alone_finds_the_closed_form_tolerance_for_phi() {
     assert!((band_worst(&s, plus) - MAX_ERROR).abs() < 1e-12);
     // φ uniform on ±T passes with probability Y(T) = (min(φ+, T) + min(φ−, T)) / 2T.
     let yield_of = |t: f64| (plus.min(t) + minus.min(t)) / (2.0 * t);
-    // The spec is met when the Wilson 95 % lower bound of k passes in N reaches P:
-    // the smallest such k fixes the yield the searches need.
-    let k_needed = (0..=N).find(|&k| wilson(k, N, Z95).1 >= P).unwrap();
-    let needed = k_needed as f64 / N as f64;
-    let t_star = root(
-        |t| needed - yield_of(t),
-        plus.min(minus),
-        10.0 * plus.max(minus),
-    );
     let cpu = CpuBackend::new(None, None).unwrap();
     let a = allocation::allocate(&s, &cpu).unwrap();
+    // The spec is met when the Wilson 95 % lower bound of k passes in N reaches P:
+    // the smallest such k fixes the yield the searches need. The each-alone
+    // search ends at its refinement's samples.
+    let needed_at = |n: u64| (0..=n).find(|&k| wilson(k, n, Z95).1 >= P).unwrap() as f64 / n as f64;
+    let star = |needed: f64| {
+        root(
+            |t| needed - yield_of(t),
+            plus.min(minus),
+            10.0 * plus.max(minus),
+        )
+    };
+    assert_eq!(a.refine_samples, 100_000 / 4);
+    let t_star = star(needed_at(a.refine_samples));
     let alone = a.alone[0].scale * a.study_tolerance[0];
     let tol = REL_TOL + 2.0 / N as f64;
     assert_rel("φ each alone vs closed form", alone, t_star, tol);
     assert_rel(
         "φ jointly (the only factor)",
         a.joint.scale * a.study_tolerance[0],
-        t_star,
+        star(needed_at(N)),
         tol,
     );
     assert!(a.alone[0].bounded && a.alone[0].reachable);
@@ -144,6 +148,7 @@ fn allocation_study_writes_a_verified_table() {
             "worst_case_share",
             "rss_share",
             "max_tolerance_alone",
+            "alone_conservatism",
             "tolerance_joint",
             "tolerance_weighted",
             "verified_yield",
@@ -241,4 +246,66 @@ fn bad_allocation_settings_are_refused() {
             o.stderr
         );
     }
+}
+
+/// φ alone, normal on ±T (T = 3σ), against the spec at 0.9973: the exact limit
+/// is the σ at which P(−φ− ≤ φ ≤ φ+) = 0.9973.
+fn phi_normal(samples: u64, verify_samples: u64) -> Study {
+    let text = format!(
+        "[study]\nname = \"phi normal\"\nkind = \"allocate\"\nsamples = 8192\ndesign = \"sobol\"\nseed = 3\n\
+         [grid]\nstart = \"5 Hz\"\nstop = \"100 Hz\"\npoints = 20\n\
+         [defects]\nphi = {{ tol = \"{T0_ARCMIN} arcmin\", dist = \"normal\" }}\n\
+         [spec]\nmax_error = {MAX_ERROR}\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.9973\n\
+         [allocation]\nsamples = {samples}\nverify_samples = {verify_samples}\nrel_tol = 0.002\n\
+         [sensitivity]\nsamples = 1024\n"
+    );
+    Study::parse(&text, "phi_normal.toml", "phi_normal").unwrap()
+}
+
+#[test]
+fn each_alone_converges_to_the_exact_limit_as_the_samples_grow() {
+    use gyrotol::sampling::distributions::normal::cdf;
+    let s = phi_normal(20_000, 20_000);
+    let plus = root(|p| band_worst(&s, p) - MAX_ERROR, 0.0, 0.5);
+    let minus = root(|p| band_worst(&s, -p) - MAX_ERROR, 0.0, 0.5);
+    let yield_of = |t: f64| {
+        let sd = t / 3.0;
+        cdf(plus / sd) - cdf(-minus / sd)
+    };
+    let exact = root(|t| 0.9973 - yield_of(t), 0.1 * plus.min(minus), 10.0 * plus);
+    let cpu = CpuBackend::new(None, None).unwrap();
+    let limit = |study: &Study| {
+        let a = allocation::allocate(study, &cpu).unwrap();
+        let t = a.alone[0].scale * a.study_tolerance[0];
+        (t, a)
+    };
+    // The old search (no refinement: 20 000 samples throughout) is a few per cent low.
+    let (coarse, a) = limit(&s);
+    assert_eq!(a.refine_samples, 20_000);
+    let low = 1.0 - coarse / exact;
+    assert!(low > 0.015, "coarse limit {coarse} vs exact {exact}: {low}");
+    assert!(a.alone_conservatism[0] > 0.01, "{:?}", a.alone_conservatism);
+    // Its last steps at 10^6 samples: within 1 % of the exact limit, and the
+    // conservatism it states is about the gap that remains.
+    let (fine, a) = limit(&phi_normal(20_000, 4_000_000));
+    assert_eq!(a.refine_samples, 1_000_000);
+    assert_rel("φ alone, refined, vs exact", fine, exact, 0.01);
+    assert!(
+        fine < exact * 1.002,
+        "still conservative: {fine} vs {exact}"
+    );
+    let c = a.alone_conservatism[0];
+    assert!(c >= 0.0 && c < 0.01, "conservatism {c}");
+    assert_rel(
+        "point-estimate limit vs exact",
+        a.alone_point[0] * a.study_tolerance[0],
+        exact,
+        0.005,
+    );
+    assert!(
+        a.verify_alone[0].unwrap().verified,
+        "{:?}",
+        a.verify_alone[0]
+    );
+    eprintln!("exact {exact}, coarse {coarse} ({low:.4} low), refined {fine}, conservatism {c:.4}");
 }
