@@ -295,7 +295,7 @@ fn each_alone_converges_to_the_exact_limit_as_the_samples_grow() {
         "still conservative: {fine} vs {exact}"
     );
     let c = a.alone_conservatism[0];
-    assert!(c >= 0.0 && c < 0.01, "conservatism {c}");
+    assert!((0.0..0.01).contains(&c), "conservatism {c}");
     assert_rel(
         "point-estimate limit vs exact",
         a.alone_point[0] * a.study_tolerance[0],

@@ -128,6 +128,15 @@ fn a_lightly_damped_pole_warns_with_its_frequency_and_damping() {
         &format!("{SWEEP}[gyro.loop]\ngain = \"20 1/s\"\n"),
     );
     let stderr = warned(&f, &["lightly damped pole at 169.93 Hz", "ζ = 0.0059"]);
+    // `run` says the same and runs.
+    let out = dir.join("out");
+    let o = gyrotol(&["run", &f, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("warning:") && o.stderr.contains("lightly damped pole at 169.93 Hz"),
+        "{}",
+        o.stderr
+    );
     // The default grid stops at 100 Hz, below the pole: no spacing warning.
     assert!(!stderr.contains("grid spacing"), "{stderr}");
     // The MG-4 as it is (least damping ζ = 0.097) does not warn.
