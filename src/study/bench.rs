@@ -82,12 +82,17 @@ fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
                     "give `magnitude`/`phase` or a table, not both",
                 ));
             }
-            let mag = source.si_within(
-                &format!("{key}.magnitude"),
-                m,
-                Kind::Dimensionless,
-                &validity::CROSS_AXIS_MAGNITUDE,
-            )?;
+            let mag = {
+                let key = format!("{key}.magnitude");
+                let v = source.fraction(&key, m)?;
+                source.within(
+                    Some(m.span()),
+                    &key,
+                    m.get_ref(),
+                    v,
+                    &validity::CROSS_AXIS_MAGNITUDE,
+                )?
+            };
             let phase = match &raw.phase {
                 Some(p) => {
                     source.si_within(&format!("{key}.phase"), p, Kind::Angle, &validity::TURN)?
@@ -134,12 +139,17 @@ fn cross_axis(raw: &RawCrossAxis, source: &Source) -> Result<CrossAxis> {
             }
             let mut value = Vec::with_capacity(freqs.len());
             for (i, m) in mags.iter().enumerate() {
-                let mag = source.si_within(
-                    &format!("{key}.table_magnitude[{i}]"),
-                    m,
-                    Kind::Dimensionless,
-                    &validity::CROSS_AXIS_MAGNITUDE,
-                )?;
+                let mag = {
+                    let key = format!("{key}.table_magnitude[{i}]");
+                    let v = source.fraction(&key, m)?;
+                    source.within(
+                        Some(m.span()),
+                        &key,
+                        m.get_ref(),
+                        v,
+                        &validity::CROSS_AXIS_MAGNITUDE,
+                    )?
+                };
                 let phase = match phases.get(i) {
                     Some(p) => source.si_within(
                         &format!("{key}.table_phase[{i}]"),

@@ -68,6 +68,13 @@ fn a_bare_number_above_one_for_a_fraction_is_refused_with_the_percent_hint() {
             "\"3 %\"",
         ],
     );
+    // The bench's cross-axis magnitude is a fraction too.
+    let f = write(
+        &dir,
+        "x.toml",
+        &format!("{MC}[bench]\ncross_axis = {{ magnitude = 2 }}\n"),
+    );
+    refused_by_both(&dir, &f, &["`bench.cross_axis.magnitude` = 2", "\"200 %\""]);
     // A bare fraction at or below 1 is still a fraction.
     let f = write(
         &dir,
