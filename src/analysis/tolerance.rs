@@ -28,6 +28,9 @@ pub struct ToleranceRow {
     /// false: the spec set no limit up to `max_tolerance_alone`, where the search
     /// stopped (the factor's range of validity, or 1000× its study tolerance).
     pub alone_bounded: bool,
+    /// What remains conservative in `max_tolerance_alone`: the relative gap to
+    /// the limit at which the yield's point estimate meets the spec (None: no limit).
+    pub alone_conservatism: Option<f64>,
     /// None when the joint (weighted) search cannot meet the spec.
     pub tolerance_joint: Option<f64>,
     pub tolerance_weighted: Option<f64>,
@@ -118,6 +121,7 @@ pub fn rows(
                 rss_share: lin.rss_share[rk][i],
                 max_tolerance_alone: alone,
                 alone_bounded: a.bounded,
+                alone_conservatism: alloc.alone_conservatism[i],
                 tolerance_joint: match (alloc.allocated[i], alloc.joint.reachable) {
                     (false, _) => Some(t0),
                     (true, true) => Some(alloc.joint.scale * t0),

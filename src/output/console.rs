@@ -103,6 +103,8 @@ pub fn allocation_report(r: &AllocationReport) -> String {
                 format!("{:.2}", row.worst_case_share),
                 format!("{:.2}", row.rss_share),
                 limit(row.max_tolerance_alone, row.alone_bounded, scale),
+                row.alone_conservatism
+                    .map_or("-".into(), |c| format!("{:.1}", 100.0 * c)),
                 limit(row.tolerance_joint, true, scale),
                 limit(row.tolerance_weighted, true, scale),
                 match row.verified_yield_lo {
@@ -121,6 +123,7 @@ pub fn allocation_report(r: &AllocationReport) -> String {
             "wc share",
             "rss share",
             "alone",
+            "alone -%",
             "joint",
             "weighted",
             "verified lo",
@@ -143,7 +146,12 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         None => "not reachable".into(),
     };
     out += &format!(
-        "\n\njoint: every allocated tolerance × {:.3}{}; {}\n",
+        "\n\nalone -%: how far each alone limit lies below the one at which the yield's point \
+         estimate meets the spec ({} samples), the conservatism of its 95 % bound",
+        a.refine_samples
+    );
+    out += &format!(
+        "\njoint: every allocated tolerance × {:.3}{}; {}\n",
         a.joint.scale,
         if a.joint.bounded {
             ""

@@ -1,7 +1,7 @@
 //! Study files: the TOML schema, its validation into a [`Study`] with SI units,
 //! and the MG-4 preset.
 
-mod bench;
+pub mod bench;
 pub mod command_line;
 mod defects;
 pub mod grid;
@@ -9,6 +9,7 @@ mod gyro;
 mod locate;
 pub mod raw;
 pub mod read;
+mod resolved;
 mod settings;
 pub mod source;
 mod sweep;
@@ -29,6 +30,8 @@ use std::path::Path;
 #[derive(Debug, Clone)]
 pub struct Study {
     pub source: String,
+    /// SHA-256 of the study text, lowercase hex: which file a result came from.
+    pub sha256: String,
     pub name: String,
     pub description: Option<String>,
     pub kind: StudyKind,
@@ -64,7 +67,9 @@ impl Study {
     pub fn parse(text: &str, name: &str, stem: &str) -> Result<Study> {
         let source = Source::file(name, text);
         let raw: raw::RawStudy = toml::from_str(text).map_err(|e| syntax(&source, text, &e))?;
-        Study::from_raw(raw, &source, stem)
+        let mut study = Study::from_raw(raw, &source, stem)?;
+        study.sha256 = sha256_hex(text.as_bytes());
+        Ok(study)
     }
 
     /// The MG-4 on the paper's vertical bench, no defects: what `point` starts from.
@@ -81,10 +86,23 @@ impl Study {
         let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
+        let range_written = raw
+            .gyro
+            .as_ref()
+            .and_then(|g| g.range.as_ref())
+            .map(|q| q.get_ref().to_string());
+        bench::amplitude_within_range(
+            &bench,
+            &gyro,
+            raw_bench.amplitude.as_ref().map(|q| q.span()),
+            range_written,
+            source,
+        )?;
         let grid = grid::grid(raw.grid.as_ref(), source)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let mut warnings = Vec::new();
-        let spec = settings::spec(raw.spec.as_ref(), &grid, source, &mut warnings)?;
+        gyro::resonance_warnings(&gyro, &grid, source, &mut warnings);
+        let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
@@ -122,6 +140,7 @@ impl Study {
         )?;
         Ok(Study {
             source: source.name().to_string(),
+            sha256: String::new(),
             name: raw.study.name,
             description: raw.study.description,
             kind: raw.study.kind,
@@ -157,5 +176,31 @@ fn syntax(source: &Source, text: &str, e: &toml::de::Error) -> Error {
             message: format!("`{}`: {message}", found.key),
         },
         None => Error::Syntax { location, message },
+    }
+}
+
+/// SHA-256 of `bytes` as lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sha256_hex;
+
+    #[test]
+    fn sha256_of_the_fips_180_vectors() {
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_eq!(
+            sha256_hex(b""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+        );
     }
 }

@@ -39,6 +39,7 @@ fn allocation_study_writes_a_verified_table() {
             "worst_case_share",
             "rss_share",
             "max_tolerance_alone",
+            "alone_conservatism",
             "alone_bounded",
             "tolerance_joint",
             "tolerance_weighted",

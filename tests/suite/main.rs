@@ -22,6 +22,7 @@ mod input_handling;
 mod memory;
 mod paper_approximations;
 mod plan_consistency;
+mod provenance;
 mod results_dir;
 mod review_limits;
 mod sampling_reference;
