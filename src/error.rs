@@ -98,7 +98,7 @@ impl Error {
         Error::Invalid {
             location: location.into(),
             key: key.into(),
-            value: value.into(),
+            value: crate::units::compact_text(&value.into()),
             reason: reason.into(),
         }
     }

@@ -123,6 +123,37 @@ pub struct Quantity {
     pub unit: String,
 }
 
+/// A number as messages and labels print it: plain for everyday magnitudes
+/// (1e-3 to 1e6), scientific beyond (`{}` of an f64 would print 1e-300 as 300
+/// digits). The one formatter for every number gyrotol echoes back to the user.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compact(pub f64);
+
+impl fmt::Display for Compact {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&x.abs()) {
+            write!(f, "{x}")
+        } else {
+            write!(f, "{x:e}")
+        }
+    }
+}
+
+/// `Compact(x).to_string()`.
+pub fn compact(x: f64) -> String {
+    Compact(x).to_string()
+}
+
+/// A value as written, compacted where it is a plain number printed in full
+/// (`100000000000000000000`, `0.000…01`): other text is kept as it is.
+pub fn compact_text(text: &str) -> String {
+    match text.trim().parse::<f64>() {
+        Ok(x) if text.len() > 12 && !text.contains(['e', 'E']) => compact(x),
+        _ => text.to_string(),
+    }
+}
+
 /// Why a quantity was refused; the caller adds the file and key.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnitError {

@@ -15,6 +15,18 @@ pub struct SweepLine {
     pub rows: Vec<PointRow>,
 }
 
+impl SweepLine {
+    /// `phi = 5 deg`, the number printed compactly (1e-300, not 300 digits).
+    pub fn value_label(&self) -> String {
+        format!(
+            "{} = {} {}",
+            self.factor,
+            crate::units::Compact(self.value),
+            self.value_unit
+        )
+    }
+}
+
 pub fn case_factors(study: &Study, case: &SweepCase, value_si: f64) -> Factors {
     let mut f = study.defects.nominal(&study.gyro);
     for &(factor, v) in &case.set {

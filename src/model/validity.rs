@@ -55,11 +55,7 @@ impl Validity {
 
 /// Plain for everyday magnitudes, scientific beyond.
 fn number(x: f64) -> String {
-    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
+    crate::units::compact(x)
 }
 
 const fn range(lo: f64, hi: f64, unit: &'static str, scale: f64, why: &'static str) -> Validity {

@@ -337,7 +337,7 @@ pub fn sweep_table(lines: &[SweepLine]) -> String {
             let drift = l.rows.iter().map(|r| r.drift_deg_h).fold(0.0, f64::max);
             vec![
                 l.case.clone(),
-                format!("{} = {} {}", l.factor, l.value, l.value_unit),
+                l.value_label(),
                 worst.map_or("-".into(), |r| format!("{:.4}", r.err_complex)),
                 worst.map_or("-".into(), |r| format!("{}", r.freq_hz)),
                 format!("{drift:.4}"),

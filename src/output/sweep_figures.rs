@@ -64,7 +64,7 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
                 .iter()
                 .filter(|l| plot.cases.contains(&l.case))
                 .map(|l| Series {
-                    label: format!("{}: {} = {} {}", l.case, l.factor, l.value, l.value_unit),
+                    label: format!("{}: {}", l.case, l.value_label()),
                     points: curve(&l.rows, f),
                 })
                 .collect();

@@ -37,14 +37,19 @@ pub fn samples(text: &str, sampling: &Sampling) -> Result<Samples> {
             "give a whole number such as 1000000 or 1e6, or \"auto\"",
         )
     })?;
-    if !(n >= 1.0 && n.fract() == 0.0 && n < 1.8e19) {
-        return Err(refuse(
+    match crate::study::raw::count_from_f64(n) {
+        Ok(0) => Err(refuse(
             "--samples",
             text,
             "must be a whole number of at least 1",
-        ));
+        )),
+        Ok(n) => Ok(Samples::Fixed(n)),
+        Err(why) => Err(refuse(
+            "--samples",
+            text,
+            format!("{why}; give a whole number of at least 1"),
+        )),
     }
-    Ok(Samples::Fixed(n as u64))
 }
 
 pub fn design(text: &str) -> Result<DesignName> {

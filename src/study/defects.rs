@@ -210,7 +210,7 @@ fn describe_raw(d: &RawDistribution) -> String {
     let mut parts = Vec::new();
     let name = d
         .dist
-        .map(|n| format!("{n:?}").to_lowercase())
+        .map(|n| n.key().to_string())
         .unwrap_or_default();
     if !name.is_empty() {
         parts.push(format!("dist = {name}"));
@@ -294,7 +294,22 @@ fn distribution(
             }
         }
     };
-    let dist_name = format!("{name:?}").to_lowercase();
+    let dist_name = name.key();
+    if let (true, Some(tol)) = (tolerance_form, &d.tol) {
+        // tol chose the tolerance form; a key of the other form conflicts with it.
+        if let Some(other) = present.iter().find(|k| !allowed.contains(k)) {
+            return Err(source.invalid(
+                Some(tol.span()),
+                &format!("{key}.tol"),
+                tol.get_ref(),
+                format!(
+                    "conflicts with {other}: dist = \"{dist_name}\" takes either tol \
+                     (and nominal) or {}, not both",
+                    if name == DistName::Normal { "mean and sd" } else { "min and max" }
+                ),
+            ));
+        }
+    }
     if let Some(extra) = present.iter().find(|k| !allowed.contains(k)) {
         return Err(source.invalid(
             Some(span),
@@ -378,7 +393,12 @@ fn distribution(
         let field = match &e {
             DistributionError::NotFinite(n)
             | DistributionError::Negative(n)
-            | DistributionError::NotPositive(n) => n.to_string(),
+            | DistributionError::NotPositive(n) => match (*n, &d.sigma) {
+                // A lognormal from mean and sd: its sigma and median come from them.
+                ("sigma", None) => "sd".to_string(),
+                ("median", None) if d.mean.is_some() => "mean".to_string(),
+                (n, _) => n.to_string(),
+            },
             DistributionError::MinAboveMax | DistributionError::EmptyTruncation => "min".into(),
             DistributionError::ModeOutside => "mode".into(),
         };
@@ -397,7 +417,7 @@ fn distribution(
             None => (
                 Some(span.clone()),
                 match (&d.sigma, field.as_str()) {
-                    (Some(s), "sigma") => s.get_ref().to_string(),
+                    (Some(s), "sigma") => crate::units::compact(*s.get_ref()),
                     _ => "…".into(),
                 },
             ),
@@ -408,6 +428,9 @@ fn distribution(
                 show(&d.min),
                 show(&d.max)
             ),
+            other if d.dist == Some(DistName::Lognormal) && d.sigma.is_none() => {
+                format!("{other} (the lognormal's median and sigma follow from mean and sd)")
+            }
             other => other.to_string(),
         };
         source.invalid(at, &format!("{key}.{field}"), value, reason)

@@ -21,7 +21,7 @@ impl fmt::Display for RawQuantity {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RawQuantity::Text(s) => write!(f, "\"{s}\""),
-            RawQuantity::Number(x) => write!(f, "{x}"),
+            RawQuantity::Number(x) => write!(f, "{}", crate::units::Compact(*x)),
         }
     }
 }
@@ -74,11 +74,56 @@ impl<'de> Deserialize<'de> for RawCount {
                 Ok(RawCount(x))
             }
             fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawCount, E> {
-                if x >= 0.0 && x.fract() == 0.0 && x < 1.8e19 {
-                    Ok(RawCount(x as u64))
-                } else {
-                    Err(E::custom(format!("{x} is not a whole number")))
-                }
+                count_from_f64(x).map(RawCount).map_err(E::custom)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The largest count gyrotol reads, in messages.
+pub const MAX_COUNT_TEXT: &str = "18446744073709551615 (2^64 − 1)";
+
+/// A count written as a float (`1e6`): a whole number from 0 to 2^64 − 1, or why not.
+pub fn count_from_f64(x: f64) -> Result<u64, String> {
+    let shown = crate::units::Compact(x);
+    if x.is_nan() || x.fract() != 0.0 {
+        Err(format!("{shown} is not a whole number"))
+    } else if x < 0.0 {
+        Err(format!("{shown} is negative"))
+    } else if x >= 18_446_744_073_709_551_616.0 {
+        Err(format!("{shown} is too large: the most is {MAX_COUNT_TEXT}"))
+    } else {
+        Ok(x as u64)
+    }
+}
+
+/// A seed: a whole number from 0 to 2^64 − 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RawSeed(pub u64);
+
+impl<'de> Deserialize<'de> for RawSeed {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawSeed;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a seed: a whole number from 0 to 2^64 − 1")
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawSeed, E> {
+                u64::try_from(x).map(RawSeed).map_err(|_| {
+                    E::custom(format!(
+                        "{x} is negative: a seed is a whole number from 0 to 2^64 − 1"
+                    ))
+                })
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<RawSeed, E> {
+                Ok(RawSeed(x))
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawSeed, E> {
+                count_from_f64(x).map(RawSeed).map_err(|why| {
+                    E::custom(format!("{why}: a seed is a whole number from 0 to 2^64 − 1"))
+                })
             }
         }
         d.deserialize_any(V)
@@ -166,7 +211,7 @@ pub struct RawHeader {
     pub kind: StudyKind,
     pub description: Option<String>,
     pub samples: Option<Spanned<RawSamples>>,
-    pub seed: Option<Spanned<u64>>,
+    pub seed: Option<Spanned<RawSeed>>,
     pub design: Option<Spanned<DesignName>>,
     pub backend: Option<Spanned<BackendName>>,
     /// With `samples = "auto"`: stop when the headline yield's 95 % half-width is this small.
@@ -328,6 +373,20 @@ pub enum DistName {
     TruncatedNormal,
     Triangular,
     Lognormal,
+}
+
+impl DistName {
+    /// The name as a study writes it: `truncated_normal`.
+    pub fn key(self) -> &'static str {
+        match self {
+            DistName::Constant => "constant",
+            DistName::Uniform => "uniform",
+            DistName::Normal => "normal",
+            DistName::TruncatedNormal => "truncated_normal",
+            DistName::Triangular => "triangular",
+            DistName::Lognormal => "lognormal",
+        }
+    }
 }
 
 /// A factor's distribution as written; which keys are needed depends on `dist`.

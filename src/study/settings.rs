@@ -8,7 +8,7 @@ use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::factors::Factor;
 use crate::model::metrics::Metric;
-use crate::units::Kind;
+use crate::units::{Compact, Kind};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -79,7 +79,7 @@ pub fn spec(
                 return Err(source.invalid(
                     Some(band.span()),
                     "spec.band",
-                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     "needs 0 < low ≤ high",
                 ));
             }
@@ -87,10 +87,11 @@ pub fn spec(
                 return Err(source.invalid(
                     Some(band.span()),
                     "spec.band",
-                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     format!(
                         "holds no grid frequency (the grid spans {} to {} Hz)",
-                        whole.0, whole.1
+                        Compact(whole.0),
+                        Compact(whole.1)
                     ),
                 ));
             }
@@ -101,13 +102,16 @@ pub fn spec(
                     .filter(|&f| f >= lo && f <= hi)
                     .collect();
                 warnings.push(format!(
-                    "{}: `spec.band` = [{lo} Hz, {hi} Hz] reaches beyond the grid ({} to {} Hz);                      the headline covers the grid's {} frequencies from {} to {} Hz",
+                    "{}: `spec.band` = [{} Hz, {} Hz] reaches beyond the grid ({} to {} Hz); \
+                     the headline covers the grid's {} frequencies from {} to {} Hz",
                     source.at(Some(band.span())),
-                    whole.0,
-                    whole.1,
+                    Compact(lo),
+                    Compact(hi),
+                    Compact(whole.0),
+                    Compact(whole.1),
                     inside.len(),
-                    inside[0],
-                    inside[inside.len() - 1]
+                    Compact(inside[0]),
+                    Compact(inside[inside.len() - 1])
                 ));
             }
             (lo, hi)
@@ -188,7 +192,7 @@ pub fn sampling(raw: &RawHeader, source: &Source) -> Result<Sampling> {
     };
     Ok(Sampling {
         samples,
-        seed: raw.seed.as_ref().map_or(DEFAULT_SEED, |s| *s.get_ref()),
+        seed: raw.seed.as_ref().map_or(DEFAULT_SEED, |s| s.get_ref().0),
         design: raw
             .design
             .as_ref()

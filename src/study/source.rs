@@ -95,10 +95,11 @@ impl Source {
                     Err(self.invalid(
                         span,
                         key,
-                        x,
+                        units::Compact(*x),
                         format!(
-                            "needs a unit, written as a string such as \"{x} {}\" \
+                            "needs a unit, written as a string such as \"{} {}\" \
                              (accepted units: {})",
+                            units::Compact(*x),
                             kind.accepted().split(',').next().unwrap_or(""),
                             kind.accepted()
                         ),
