@@ -94,6 +94,12 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
 }
 
 fn point_command(args: PointArgs) -> anyhow::Result<()> {
+    // A signal while the grid is computed is reported, as one while writing is.
+    gyrotol::output::interrupt::install();
+    // The output path is checked before anything is computed.
+    if let Some(out) = &args.out {
+        gyrotol::output::files::check_out_file(out, args.force)?;
+    }
     let study = match &args.study {
         Some(path) => Study::load(path)?,
         None => Study::default_point(),
@@ -135,12 +141,17 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
             random.join(", ")
         );
     }
+    if !study.sweeps.is_empty() {
+        eprintln!(
+            "note: point evaluates the study's [defects] only; its {} [[sweep]] case(s) are not evaluated (use gyrotol run)",
+            study.sweeps.len()
+        );
+    }
     let factors = study.defects.nominal(&study.gyro);
     let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
     point::check_finite(&rows)?;
     println!("{}", console::point_table(&rows, 12));
     if let Some(out) = &args.out {
-        gyrotol::output::files::check_out_file(out, args.force)?;
         gyrotol::output::point::table(&rows).write(out)?;
         println!("wrote {} rows to {}", rows.len(), out.display());
     }

@@ -92,6 +92,17 @@ pub fn check_out_file(path: &Path, force: bool) -> Result<()> {
             reason: format!("{} is not an existing directory", parent.display()),
         });
     }
+    if !matches!(
+        path.extension().and_then(|e| e.to_str()),
+        Some("parquet" | "csv")
+    ) {
+        return Err(Error::invalid(
+            "command line",
+            "--out",
+            path.display().to_string(),
+            "the output file must end in .parquet or .csv",
+        ));
+    }
     if path.exists() && !force {
         return Err(Error::FileExists {
             path: path.to_path_buf(),
@@ -99,7 +110,21 @@ pub fn check_out_file(path: &Path, force: bool) -> Result<()> {
     }
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
     clean_stale_temporaries(parent, name.as_deref());
-    Ok(())
+    // The temporary the write will use, created and removed now: a directory
+    // that refuses it (permission, a read-only or pseudo file system, a name too
+    // long) is the path's fault, said before anything is computed.
+    let tmp = temp_path(path, name.as_deref().unwrap_or("output"), "");
+    match File::create(&tmp) {
+        Ok(file) => {
+            drop(file);
+            let _ = std::fs::remove_file(&tmp);
+            Ok(())
+        }
+        Err(e) => Err(Error::OutputPath {
+            path: path.to_path_buf(),
+            reason: format!("cannot be written: {e}"),
+        }),
+    }
 }
 
 /// Remove the temporaries (of the file `of`, or all) that a killed process left

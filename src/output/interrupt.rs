@@ -1,4 +1,5 @@
-//! Ctrl-C and SIGTERM: remove what the run has not published, say so, exit 130/143.
+//! Ctrl-C, SIGTERM, SIGHUP and SIGQUIT: remove what the run has not published,
+//! say so, exit 128 + the signal (130, 143, 129, 131).
 //!
 //! Whatever writes a temporary file or directory registers it with `protect` and
 //! drops the returned guard when the path is published or gone. On SIGINT or
@@ -71,13 +72,16 @@ impl Held {
     }
 }
 
+/// Handle the signals from now on (registering a path does it too): a command
+/// that computes before it writes calls this first, so that a signal while it
+/// computes is reported, not a silent death.
 #[cfg(unix)]
-fn install() {
-    use signal_hook::consts::{SIGINT, SIGTERM};
+pub fn install() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
     static INSTALL: std::sync::Once = std::sync::Once::new();
     INSTALL.call_once(|| {
-        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
-            .expect("SIGINT and SIGTERM can always be handled");
+        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP, SIGQUIT])
+            .expect("SIGINT, SIGTERM, SIGHUP and SIGQUIT can always be handled");
         std::thread::spawn(move || {
             if let Some(signal) = signals.forever().next() {
                 let r = registry();
@@ -87,7 +91,11 @@ fn install() {
                     }
                 }
                 let note = r.entries.first().and_then(|e| e.note.clone());
-                eprintln!("{}", note.unwrap_or_else(|| "interrupted".into()));
+                eprintln!(
+                    "{} ({})",
+                    note.unwrap_or_else(|| "interrupted".into()),
+                    signal_name(signal)
+                );
                 // _exit, as the default action would: no atexit handlers (GPU
                 // drivers register some) run while other threads are mid-work.
                 signal_hook::low_level::exit(128 + signal);
@@ -96,8 +104,20 @@ fn install() {
     });
 }
 
+#[cfg(unix)]
+fn signal_name(signal: i32) -> &'static str {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    match signal {
+        SIGINT => "SIGINT",
+        SIGTERM => "SIGTERM",
+        SIGHUP => "SIGHUP",
+        SIGQUIT => "SIGQUIT",
+        _ => "a signal",
+    }
+}
+
 #[cfg(not(unix))]
-fn install() {}
+pub fn install() {}
 
 fn remove(path: &std::path::Path) {
     let _ = match std::fs::symlink_metadata(path) {

@@ -57,6 +57,22 @@ impl Staged {
     pub fn begin(dir: &Path, files: &[String], force: bool) -> Result<Staged> {
         let target = resolve(dir)?;
         let (parent, name) = split(&target);
+        // A file where a directory of the path should be: say which, not EEXIST.
+        for above in parent.ancestors() {
+            if let Ok(meta) = fs::metadata(above) {
+                if !meta.is_dir() {
+                    return Err(Error::OutputPath {
+                        path: dir.to_path_buf(),
+                        reason: format!(
+                            "{} is {}, not a directory",
+                            above.display(),
+                            crate::study::read::file_type_name(&meta.file_type())
+                        ),
+                    });
+                }
+                break;
+            }
+        }
         fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
         if is_mount_point(&target, &parent) {
             return Err(Error::OutputPath {

@@ -15,9 +15,15 @@ pub fn study_text(path: &Path) -> Result<String> {
         path: path.to_path_buf(),
         reason,
     };
-    // A directory opens on Unix and then fails to read with a bare OS error.
-    if path.is_dir() {
-        return Err(refuse("is a directory, not a study file".into()));
+    // Only a regular file is opened: a directory fails to read with a bare OS
+    // error, and opening a FIFO blocks until a writer comes (forever, for none).
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            return Err(refuse(format!(
+                "is {}, not a study file (a regular file)",
+                file_type_name(&meta.file_type())
+            )));
+        }
     }
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut bytes = Vec::new();
@@ -39,4 +45,31 @@ pub fn study_text(path: &Path) -> Result<String> {
             e.as_bytes()[valid.len()]
         ))
     })
+}
+
+/// What a path that is not a regular file is, for messages.
+pub fn file_type_name(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_file() {
+        "a regular file"
+    } else {
+        "not a regular file"
+    }
 }

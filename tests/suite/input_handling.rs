@@ -615,7 +615,7 @@ fn unbounded_or_unreadable_study_paths_are_refused() {
     if Path::new("/dev/zero").exists() {
         refused(
             &["check", "/dev/zero"],
-            &["/dev/zero", "larger than 1048576 bytes"],
+            &["/dev/zero", "is a character device, not a study file"],
         );
     }
     let big = dir.join("big.toml");
