@@ -104,7 +104,6 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         Some(path) => Study::load(path)?,
         None => Study::default_point(),
     };
-    warn(&study);
     let flags: [(Factor, &str, &Option<String>); 13] = [
         (Factor::Phi, "--phi", &args.phi),
         (Factor::D, "--d", &args.d),
@@ -129,6 +128,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         freq: args.freq.as_deref(),
     }
     .apply(&study)?;
+    warn(&study);
     let random: Vec<&str> = study
         .defects
         .random()

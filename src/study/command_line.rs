@@ -196,6 +196,11 @@ impl RunFlags<'_> {
 /// `--freq`: START:STOP:POINTS with an optional fourth field lin or log (Hz, or
 /// with units), or a comma-separated list.
 pub fn freq(text: &str) -> Result<Vec<f64>> {
+    freq_noted(text).map(|(list, _)| list)
+}
+
+/// `freq`, and a note when a list was not in increasing order (it is sorted).
+pub fn freq_noted(text: &str) -> Result<(Vec<f64>, Option<String>)> {
     let bad = |reason: &str| refuse("--freq", text, reason);
     let hz = |s: &str| -> Result<f64> {
         let s = s.trim();
@@ -242,11 +247,13 @@ pub fn freq(text: &str) -> Result<Vec<f64>> {
                 Some(_) => return Err(bad("the fourth field is the spacing: lin or log")),
             };
             let points = points as usize;
-            return Ok(if log {
+            let list = if log {
                 grid::logarithmic(start, stop, points)
             } else {
                 grid::linear(start, stop, points)
-            });
+            };
+            grid::distinct(&list, log).map_err(|reason| bad(&reason))?;
+            return Ok((list, None));
         }
         _ => {
             return Err(bad(
@@ -254,10 +261,11 @@ pub fn freq(text: &str) -> Result<Vec<f64>> {
             ))
         }
     }
-    let mut list = text.split(',').map(hz).collect::<Result<Vec<f64>>>()?;
-    list.sort_by(f64::total_cmp);
-    list.dedup();
-    Ok(list)
+    let written = text.split(',').map(hz).collect::<Result<Vec<f64>>>()?;
+    let mut list = written.clone();
+    grid::list_in_order(&mut list).map_err(|reason| bad(&reason))?;
+    let note = grid::sorted_note(&written, &list);
+    Ok((list, note))
 }
 
 /// `point`'s flags: factor values, the bench amplitude and the grid, each
@@ -305,7 +313,11 @@ impl PointFlags<'_> {
                 .map_err(|reason| refuse("--amplitude", text, reason))?;
         }
         if let Some(text) = self.freq {
-            out.grid = freq(text)?;
+            let (list, note) = freq_noted(text)?;
+            out.grid = list;
+            if let Some(note) = note {
+                out.warnings.push(format!("command line: `--freq` = {text}: {note}"));
+            }
         }
         Ok(out)
     }

@@ -4,13 +4,17 @@ use super::raw::{RawGrid, Spacing};
 use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::validity;
-use crate::units::Kind;
+use crate::units::{Compact, Kind};
 
 /// The most frequencies a grid may hold.
 pub const MAX_POINTS: u64 = 1_000_000;
 
 /// Default: 1 to 100 Hz in 1 Hz steps, the range of the seed's figures.
-pub fn grid(raw: Option<&RawGrid>, source: &Source) -> Result<Vec<f64>> {
+pub fn grid(
+    raw: Option<&RawGrid>,
+    source: &Source,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f64>> {
     let Some(raw) = raw else {
         return Ok(linear(1.0, 100.0, 100));
     };
@@ -47,8 +51,12 @@ pub fn grid(raw: Option<&RawGrid>, source: &Source) -> Result<Vec<f64>> {
                 validity::FREQUENCY.refusal(),
             ));
         }
-        list.sort_by(f64::total_cmp);
-        list.dedup();
+        list_in_order(&mut list).map_err(|reason| {
+            source.invalid(Some(hz.span()), "grid.hz", "(list)", reason)
+        })?;
+        if let Some(note) = sorted_note(hz.get_ref(), &list) {
+            warnings.push(format!("{}: `grid.hz`: {note}", source.at(Some(hz.span()))));
+        }
         return Ok(list);
     }
     let (Some(start_q), Some(stop_q)) = (&raw.start, &raw.stop) else {
@@ -129,9 +137,60 @@ pub fn grid(raw: Option<&RawGrid>, source: &Source) -> Result<Vec<f64>> {
             ))
         }
     };
-    Ok(match raw.spacing.unwrap_or(Spacing::Linear) {
+    let spacing = raw.spacing.unwrap_or(Spacing::Linear);
+    let list = match spacing {
         Spacing::Linear => linear(start, stop, points),
         Spacing::Log => logarithmic(start, stop, points),
+    };
+    distinct(&list, spacing == Spacing::Log).map_err(|reason| {
+        let span = raw.points.as_ref().map(|p| p.span());
+        source.invalid(span, "grid.points", points, reason)
+    })?;
+    Ok(list)
+}
+
+/// A computed grid's frequencies must be distinct as 64-bit floats: points
+/// closer than the floats' resolution would repeat rows under one frequency.
+pub fn distinct(list: &[f64], log: bool) -> std::result::Result<(), String> {
+    let Some(i) = list.windows(2).position(|w| w[1] <= w[0]) else {
+        return Ok(());
+    };
+    let n = list.len();
+    let distinct = 1 + list.windows(2).filter(|w| w[1] > w[0]).count();
+    let (a, b) = (list[0], list[n - 1]);
+    let spacing = if log {
+        format!("a ratio of {} between neighbours", Compact((b / a).powf(1.0 / (n - 1) as f64)))
+    } else {
+        format!("{} Hz apart", Compact((b - a) / (n - 1) as f64))
+    };
+    Err(format!(
+        "{n} points from {} to {} Hz are {spacing}, finer than a 64-bit float \
+         resolves near {} Hz: only {distinct} of them are distinct; use fewer points \
+         or a wider range",
+        Compact(a),
+        Compact(b),
+        Compact(list[i])
+    ))
+}
+
+/// A list of frequencies sorted; a frequency given twice is refused.
+pub fn list_in_order(list: &mut [f64]) -> std::result::Result<(), String> {
+    list.sort_by(f64::total_cmp);
+    match list.windows(2).find(|w| w[0] == w[1]) {
+        Some(w) => Err(format!(
+            "{} Hz is given more than once; give each frequency once",
+            Compact(w[0])
+        )),
+        None => Ok(()),
+    }
+}
+
+/// What sorting did to a list, if anything, for a warning.
+pub fn sorted_note(written: &[f64], sorted: &[f64]) -> Option<String> {
+    (written != sorted).then(|| {
+        "the frequencies are not in increasing order; gyrotol sorts them (the results \
+         list them from the lowest)"
+            .to_string()
     })
 }
 

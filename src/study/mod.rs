@@ -81,9 +81,9 @@ impl Study {
         let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
-        let grid = grid::grid(raw.grid.as_ref(), source)?;
-        let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let mut warnings = Vec::new();
+        let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
+        let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let spec = settings::spec(raw.spec.as_ref(), &grid, source, &mut warnings)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
