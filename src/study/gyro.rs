@@ -119,6 +119,14 @@ fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Resu
     if rational {
         return rational_loop(raw, gain, section, source);
     }
+    if let Some(order) = raw.coefficients {
+        return Err(Error::invalid(
+            source.at(source.header(section)),
+            key("coefficients"),
+            format!("{order:?}").to_lowercase(),
+            "applies to numerator/denominator only, and this loop has neither",
+        ));
+    }
     if corners {
         let parse =
             |list: &Option<toml::Spanned<Vec<RawCorner>>>, name: &str| -> Result<Vec<Corner>> {

@@ -119,7 +119,7 @@ impl Study {
             &allocation,
             &sensitivity,
         )?;
-        Ok(Study {
+        let mut study = Study {
             source: source.name().to_string(),
             name: raw.study.name,
             description: raw.study.description,
@@ -137,7 +137,17 @@ impl Study {
             allocation,
             sensitivity,
             warnings,
-        })
+        };
+        let mut notes = Vec::new();
+        validate::notices(
+            raw.spec.is_some(),
+            raw.outputs.as_ref(),
+            &study,
+            source,
+            &mut notes,
+        );
+        study.warnings.extend(notes);
+        Ok(study)
     }
 }
 

@@ -326,6 +326,14 @@ pub fn allocation(
                         "is not a random factor of this study",
                     ));
                 }
+                if out.contains(&factor) {
+                    return Err(source.invalid(
+                        Some(f.span()),
+                        "allocation.factors",
+                        format!("\"{}\"", f.get_ref()),
+                        "is named more than once; name each factor once",
+                    ));
+                }
                 out.push(factor);
             }
             if out.is_empty() {

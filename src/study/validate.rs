@@ -4,11 +4,15 @@
 //! would) and `run` runs them again on its command-line overrides.
 
 use super::defects::Defects;
-use super::raw::{DesignName, RawAllocation, RawHeader, RawSensitivity, RawStudy, StudyKind};
+use super::raw::{
+    DesignName, RawAllocation, RawHeader, RawOutputs, RawSensitivity, RawStudy, StudyKind,
+};
 use super::settings::{AllocationSettings, Samples, Sampling, SensitivitySettings};
 use super::source::Source;
 use crate::error::{Error, Result};
+use crate::model::bench::CrossAxis;
 use crate::sampling::{lhs, sobol};
+use crate::units::Compact;
 
 /// A setting the checks may blame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -191,6 +195,62 @@ pub fn random_factors(
         ));
     }
     Ok(random.len())
+}
+
+/// What a study accepts but does differently from what it may seem to ask, for
+/// warnings: a Monte Carlo or allocate study without `[spec]` (the default spec),
+/// `outputs.samples` above the samples drawn, a cross-axis table narrower than
+/// the grid (held at its end values outside it).
+pub fn notices(
+    has_spec: bool,
+    outputs: Option<&RawOutputs>,
+    study: &super::Study,
+    source: &Source,
+    warnings: &mut Vec<String>,
+) {
+    let sampled = matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate);
+    if sampled && !has_spec {
+        let s = &study.spec;
+        warnings.push(format!(
+            "{}: no [spec]; the study uses the default spec: metric = \"{}\", \
+             max_error = {}, band = [{} Hz, {} Hz] (the whole grid), probability = {}",
+            source.name(),
+            format!("{:?}", s.metric).to_lowercase(),
+            Compact(s.max_error),
+            Compact(s.band_hz.0),
+            Compact(s.band_hz.1),
+            s.probability
+        ));
+    }
+    if let (true, Samples::Fixed(n), Some(kept)) = (
+        study.kind == StudyKind::MonteCarlo,
+        study.sampling.samples,
+        outputs.and_then(|o| o.samples.as_ref()),
+    ) {
+        if kept.get_ref().0 > n {
+            warnings.push(format!(
+                "{}: `outputs.samples` = {} is more than the {n} samples drawn; \
+                 samples.parquet keeps all {n}",
+                source.at(Some(kept.span())),
+                kept.get_ref().0
+            ));
+        }
+    }
+    if let CrossAxis::Table { freq_hz, .. } = &study.bench.cross_axis {
+        let (lo, hi) = (freq_hz[0], freq_hz[freq_hz.len() - 1]);
+        let (g0, g1) = (study.grid[0], study.grid[study.grid.len() - 1]);
+        if g0 < lo || g1 > hi {
+            warnings.push(format!(
+                "{}: `bench.cross_axis.table_hz` spans {} to {} Hz, the grid {} to {} Hz; \
+                 outside the table the cross-axis coupling is held at its end values",
+                source.at(source.header("bench.cross_axis")),
+                Compact(lo),
+                Compact(hi),
+                Compact(g0),
+                Compact(g1)
+            ));
+        }
+    }
 }
 
 /// The sections of a study file that hold sampling counts, for their spans.
