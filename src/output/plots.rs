@@ -137,6 +137,47 @@ pub fn tick(v: f64, log: bool) -> String {
     }
 }
 
+/// The most points a line is drawn with: far more than the figure has pixel
+/// columns, so a longer line drawn from its extremes looks the same.
+pub const MAX_DRAWN_POINTS: usize = 4000;
+
+/// At most `max` points of a line (x ascending), the same to the eye: the line is
+/// cut into `max / 2` runs and each run keeps its lowest and highest point, in
+/// order, so no peak or dip is lost. A line of at most `max` points is kept whole.
+pub fn decimate(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max || max < 4 {
+        return points.to_vec();
+    }
+    let runs = max / 2;
+    let mut out = Vec::with_capacity(max + 2);
+    for r in 0..runs {
+        let run = &points[r * points.len() / runs..(r + 1) * points.len() / runs];
+        let finite = |p: &&(f64, f64)| p.1.is_finite();
+        let lo = run
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| finite(p))
+            .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+        let hi = run
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| finite(p))
+            .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+        match (lo, hi) {
+            (Some((i, a)), Some((j, b))) if i < j => out.extend([*a, *b]),
+            (Some((i, a)), Some((j, b))) if i > j => out.extend([*b, *a]),
+            (Some((_, a)), _) => out.push(*a),
+            _ => out.extend(run.first().copied()),
+        }
+    }
+    if let (Some(&last), Some(&end)) = (out.last(), points.last()) {
+        if last != end {
+            out.push(end);
+        }
+    }
+    out
+}
+
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
@@ -178,9 +219,11 @@ where
                 let color = Palette99::pick(i).to_rgba();
                 chart
                     .draw_series(LineSeries::new(
-                        s.points.iter().filter_map(|p| {
-                            Some((drawable(p.0, panel.log_x)?, drawable(p.1, panel.log_y)?))
-                        }),
+                        decimate(&s.points, MAX_DRAWN_POINTS)
+                            .into_iter()
+                            .filter_map(|p| {
+                                Some((drawable(p.0, panel.log_x)?, drawable(p.1, panel.log_y)?))
+                            }),
                         color.stroke_width(2),
                     ))?
                     .label(&s.label)
@@ -218,6 +261,31 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decimation_keeps_extremes_and_order() {
+        let line: Vec<(f64, f64)> = (0..100_000)
+            .map(|i| {
+                (
+                    i as f64,
+                    if i == 54_321 {
+                        9.0
+                    } else {
+                        (i as f64 * 0.01).sin()
+                    },
+                )
+            })
+            .collect();
+        let d = decimate(&line, MAX_DRAWN_POINTS);
+        assert!(d.len() <= MAX_DRAWN_POINTS + 1, "{}", d.len());
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+        assert!(d.contains(&(54_321.0, 9.0)));
+        assert_eq!(d.first(), line.first());
+        assert_eq!(d.last(), line.last());
+        let min = line.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        assert!(d.iter().any(|p| p.1 == min));
+        assert_eq!(decimate(&line[..10], MAX_DRAWN_POINTS), line[..10].to_vec());
+    }
 
     #[test]
     fn ranges_stay_finite_and_non_degenerate() {

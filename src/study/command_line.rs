@@ -316,7 +316,8 @@ impl PointFlags<'_> {
             let (list, note) = freq_noted(text)?;
             out.grid = list;
             if let Some(note) = note {
-                out.warnings.push(format!("command line: `--freq` = {text}: {note}"));
+                out.warnings
+                    .push(format!("command line: `--freq` = {text}: {note}"));
             }
         }
         Ok(out)

@@ -208,10 +208,7 @@ pub(super) fn support(d: &Distribution) -> (f64, f64) {
 
 fn describe_raw(d: &RawDistribution) -> String {
     let mut parts = Vec::new();
-    let name = d
-        .dist
-        .map(|n| n.key().to_string())
-        .unwrap_or_default();
+    let name = d.dist.map(|n| n.key().to_string()).unwrap_or_default();
     if !name.is_empty() {
         parts.push(format!("dist = {name}"));
     }
@@ -305,7 +302,11 @@ fn distribution(
                 format!(
                     "conflicts with {other}: dist = \"{dist_name}\" takes either tol \
                      (and nominal) or {}, not both",
-                    if name == DistName::Normal { "mean and sd" } else { "min and max" }
+                    if name == DistName::Normal {
+                        "mean and sd"
+                    } else {
+                        "min and max"
+                    }
                 ),
             ));
         }

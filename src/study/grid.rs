@@ -51,9 +51,8 @@ pub fn grid(
                 validity::FREQUENCY.refusal(),
             ));
         }
-        list_in_order(&mut list).map_err(|reason| {
-            source.invalid(Some(hz.span()), "grid.hz", "(list)", reason)
-        })?;
+        list_in_order(&mut list)
+            .map_err(|reason| source.invalid(Some(hz.span()), "grid.hz", "(list)", reason))?;
         if let Some(note) = sorted_note(hz.get_ref(), &list) {
             warnings.push(format!("{}: `grid.hz`: {note}", source.at(Some(hz.span()))));
         }
@@ -159,7 +158,10 @@ pub fn distinct(list: &[f64], log: bool) -> std::result::Result<(), String> {
     let distinct = 1 + list.windows(2).filter(|w| w[1] > w[0]).count();
     let (a, b) = (list[0], list[n - 1]);
     let spacing = if log {
-        format!("a ratio of {} between neighbours", Compact((b / a).powf(1.0 / (n - 1) as f64)))
+        format!(
+            "a ratio of {} between neighbours",
+            Compact((b / a).powf(1.0 / (n - 1) as f64))
+        )
     } else {
         format!("{} Hz apart", Compact((b - a) / (n - 1) as f64))
     };

@@ -92,7 +92,9 @@ pub fn count_from_f64(x: f64) -> Result<u64, String> {
     } else if x < 0.0 {
         Err(format!("{shown} is negative"))
     } else if x >= 18_446_744_073_709_551_616.0 {
-        Err(format!("{shown} is too large: the most is {MAX_COUNT_TEXT}"))
+        Err(format!(
+            "{shown} is too large: the most is {MAX_COUNT_TEXT}"
+        ))
     } else {
         Ok(x as u64)
     }
@@ -122,7 +124,9 @@ impl<'de> Deserialize<'de> for RawSeed {
             }
             fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawSeed, E> {
                 count_from_f64(x).map(RawSeed).map_err(|why| {
-                    E::custom(format!("{why}: a seed is a whole number from 0 to 2^64 − 1"))
+                    E::custom(format!(
+                        "{why}: a seed is a whole number from 0 to 2^64 − 1"
+                    ))
                 })
             }
         }

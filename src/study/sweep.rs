@@ -5,6 +5,7 @@ use super::source::Source;
 use crate::error::Result;
 use crate::model::factors::Factor;
 use crate::model::validity;
+use crate::units::Compact;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepValue {
@@ -134,6 +135,12 @@ pub struct PlotSpec {
     pub log_y: bool,
 }
 
+/// The most lines one plot draws (cases × their values): more than a palette and
+/// a legend can tell apart.
+pub const MAX_LINES_PER_PLOT: usize = 16;
+/// The most `mark_hz` values one plot prints (each line's value at each mark).
+pub const MAX_MARKS_PER_PLOT: usize = 16;
+
 pub fn plots(
     raw: &[RawPlot],
     cases: &[SweepCase],
@@ -174,6 +181,36 @@ pub fn plots(
             p.quantity,
             PlotQuantity::TransferRatio | PlotQuantity::DynamicError
         );
+        let lines: usize = cases
+            .iter()
+            .filter(|c| names.contains(&c.name))
+            .map(|c| c.values.len())
+            .sum();
+        if per_case && lines > MAX_LINES_PER_PLOT {
+            let span = p.cases.as_ref().and_then(|c| c.first()).map(|c| c.span());
+            return Err(source.invalid(
+                span,
+                &format!("{key}.cases"),
+                format!("{} cases", names.len()),
+                format!(
+                    "draw {lines} lines (cases × their values); a plot draws at most \
+                     {MAX_LINES_PER_PLOT}, which its palette and legend can tell apart: \
+                     split it into several plots"
+                ),
+            ));
+        }
+        if let Some(marks) = p
+            .mark_hz
+            .as_ref()
+            .filter(|m| m.get_ref().len() > MAX_MARKS_PER_PLOT)
+        {
+            return Err(source.invalid(
+                Some(marks.span()),
+                &format!("{key}.mark_hz"),
+                format!("{} values", marks.get_ref().len()),
+                format!("a plot marks at most {MAX_MARKS_PER_PLOT} frequencies"),
+            ));
+        }
         if per_case && names.is_empty() {
             return Err(source.invalid(
                 Some(p.file.span()),
@@ -264,6 +301,7 @@ fn marks_on_grid(
 ) -> Result<Vec<f64>> {
     let (lo, hi) = (grid[0], grid[grid.len() - 1]);
     let mut out = Vec::new();
+    let mut moved = Vec::new();
     for (j, &mark) in marks.get_ref().iter().enumerate() {
         let k = format!("{key}.mark_hz[{j}]");
         if !(mark >= lo && mark <= hi) {
@@ -271,7 +309,11 @@ fn marks_on_grid(
                 Some(marks.span()),
                 &k,
                 mark,
-                format!("must be a frequency within the grid, {lo} to {hi} Hz"),
+                format!(
+                    "must be a frequency within the grid, {} to {} Hz",
+                    Compact(lo),
+                    Compact(hi)
+                ),
             ));
         }
         let nearest = grid
@@ -281,12 +323,26 @@ fn marks_on_grid(
             .unwrap_or(mark);
         // Grid points are computed (start + i·step), so "on the grid" allows rounding.
         if (nearest - mark).abs() > 1e-9 * mark {
-            warnings.push(format!(
-                "{}: `{k}` = {mark} Hz lies between grid points; the mark is drawn at the nearest, {nearest} Hz",
-                source.at(Some(marks.span()))
+            moved.push(format!(
+                "`{k}` = {} Hz at the nearest, {} Hz",
+                Compact(mark),
+                Compact(nearest)
             ));
         }
         out.push(nearest);
+    }
+    // One warning for the plot, listing the marks moved.
+    if !moved.is_empty() {
+        warnings.push(format!(
+            "{}: `{key}.mark_hz`: {} between grid points, drawn at the nearest grid frequency: {}",
+            source.at(Some(marks.span())),
+            if moved.len() == 1 {
+                "1 mark lies".to_string()
+            } else {
+                format!("{} marks lie", moved.len())
+            },
+            moved.join(", ")
+        ));
     }
     Ok(out)
 }
