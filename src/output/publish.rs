@@ -327,7 +327,11 @@ impl Contents {
         };
         c.exists = true;
         let mut listed: BTreeSet<String> = files.iter().cloned().collect();
-        listed.extend(read_manifest(dir).map(|m| m.files).unwrap_or_default());
+        let entries: Vec<_> = entries.collect();
+        match read_manifest(dir) {
+            Some(m) => listed.extend(m.files),
+            None => listed.extend(unlisted_results(&entries)),
+        }
         for entry in entries {
             let entry = entry.map_err(|e| Error::io(dir, e))?;
             let name = entry.file_name().to_string_lossy().into_owned();
@@ -353,6 +357,40 @@ impl Contents {
         c.foreign_dirs.sort();
         Ok(c)
     }
+}
+
+/// The names a run of some kind writes at fixed names, whatever its study.
+pub fn fixed_result_names() -> Vec<&'static str> {
+    let mut names = vec!["point.parquet", "sweep.parquet"];
+    names.extend(super::monte_carlo::FILES);
+    names.extend(super::tolerance::FILES);
+    names
+}
+
+/// Without a manifest (results of an older gyrotol, or one the user removed), the
+/// files gyrotol's own: every file with a name some kind of run writes (so an old
+/// sweep.parquet is not carried into new Monte Carlo results as if it were the
+/// user's), and, where at least one of those is present, the PNGs too (a sweep's
+/// plots are named by its study, which is gone; beside gyrotol's tables they are
+/// its figures). PNGs in a directory with none of gyrotol's names are the user's.
+fn unlisted_results(entries: &[std::io::Result<fs::DirEntry>]) -> Vec<String> {
+    let fixed = fixed_result_names();
+    let plain: Vec<String> = entries
+        .iter()
+        .flatten()
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    let known: Vec<String> = plain
+        .iter()
+        .filter(|n| fixed.contains(&n.as_str()))
+        .cloned()
+        .collect();
+    if known.is_empty() {
+        return known;
+    }
+    let pngs = plain.iter().filter(|n| n.ends_with(".png")).cloned();
+    known.iter().cloned().chain(pngs).collect()
 }
 
 fn read_manifest(dir: &Path) -> Option<Manifest> {
