@@ -47,9 +47,45 @@ const PANEL_HEIGHT: u32 = 600;
 /// Draw `figure` to `path` (PNG), via a temporary file.
 pub fn draw(path: &Path, figure: &Figure) -> Result<()> {
     register_font();
+    // The file's name only: `path` is in the run's staging directory.
+    let name = path
+        .file_name()
+        .unwrap_or(path.as_os_str())
+        .to_string_lossy();
+    for why in blank_panels(figure) {
+        eprintln!("warning: {name}: {why}");
+    }
     let height = PANEL_HEIGHT * figure.panels.len().max(1) as u32 + 50;
     // The encoder picks PNG from the extension, so the temporary name ends in .png.
     via_temp(path, ".png", |tmp| render(tmp, figure, height))
+}
+
+/// Why a panel of `figure` draws no line: every value zero (or none positive) on
+/// a logarithmic axis, such as a drift plot of a study with no drift factors.
+pub fn blank_panels(figure: &Figure) -> Vec<String> {
+    figure
+        .panels
+        .iter()
+        .filter(|p| p.log_y && !p.series.is_empty())
+        .filter(|p| {
+            !p.series
+                .iter()
+                .flat_map(|s| &s.points)
+                .any(|pt| drawable(pt.1, true).is_some())
+        })
+        .map(|p| {
+            format!(
+                "{}{} has no positive value to draw on its logarithmic axis \
+                 (log_y = true on values that are all zero), so the plot is empty",
+                p.y_label,
+                if p.caption.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", p.caption)
+                }
+            )
+        })
+        .collect()
 }
 
 fn render(
