@@ -148,6 +148,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
         );
     }
     let factors = study.defects.nominal(&study.gyro);
+    gyrotol::output::test_hook::pause_at("point:evaluate");
     let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
     point::check_finite(&rows)?;
     println!("{}", console::point_table(&rows, 12));

@@ -2,7 +2,8 @@
 //! on stderr and wait there, so that a test can kill it at a known point; with
 //! `GYROTOL_TEST_RESUME=PATH` it goes on once PATH exists. Not for users.
 //!
-//! Stages: `evaluate` (output staged, before computing), `writing:FILE` (FILE's
+//! Stages: `evaluate` (output staged, before computing), `point:evaluate`
+//! (`point`, before computing its grid), `writing:FILE` (FILE's
 //! temporary written, not yet renamed), `after:FILE` (FILE in place in the staging
 //! directory), `publish` (everything staged, before the swap) and `exchanged`
 //! (new results published, the previous ones not yet removed). With

@@ -21,6 +21,7 @@ mod memory;
 mod paper_approximations;
 mod plan_consistency;
 mod results_dir;
+mod review_fixes;
 mod sampling_reference;
 mod sensitivity;
 mod stability;
