@@ -104,7 +104,7 @@ pub struct RunArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub samples: Option<String>,
     /// Seed of the draws; overrides study.seed.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = seed)]
     pub seed: Option<u64>,
     /// Design: mc, lhs or sobol; overrides study.design.
     #[arg(long, allow_hyphen_values = true)]
@@ -134,4 +134,11 @@ pub struct BenchArgs {
     /// Timed repetitions; the best is reported.
     #[arg(long, default_value_t = 3)]
     pub repeat: u32,
+}
+
+/// `--seed`: a whole number from 0 to 2^64 − 1 (clap's own message names neither).
+fn seed(text: &str) -> Result<u64, String> {
+    text.trim()
+        .parse::<u64>()
+        .map_err(|_| "a seed is a whole number from 0 to 2^64 − 1 (18446744073709551615)".into())
 }

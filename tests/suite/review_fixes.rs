@@ -110,6 +110,14 @@ fn counts_and_seeds_say_what_is_wrong_with_the_limit() {
         &["--samples", "1e20", "too large", "18446744073709551615"],
     );
     no_long_runs(&o.stderr);
+    refused(
+        &["run", "studies/mg4_bench.toml", "--seed", "-1"],
+        &[
+            "--seed",
+            "-1",
+            "a seed is a whole number from 0 to 2^64 − 1",
+        ],
+    );
 }
 
 #[test]
