@@ -149,7 +149,7 @@ pub fn compact(x: f64) -> String {
 /// (`100000000000000000000`, `0.000…01`): other text is kept as it is.
 pub fn compact_text(text: &str) -> String {
     match text.trim().parse::<f64>() {
-        Ok(x) if text.len() > 12 && !text.contains(['e', 'E']) => compact(x),
+        Ok(x) if text.len() > 24 && !text.contains(['e', 'E']) => compact(x),
         _ => text.to_string(),
     }
 }
@@ -357,6 +357,18 @@ fn atom(name: &str, in_denominator: bool) -> Option<(f64, Dims)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_are_echoed_compactly() {
+        assert_eq!(compact(1e-300), "1e-300");
+        assert_eq!(compact(1e20), "1e20");
+        assert_eq!(compact(0.05), "0.05");
+        assert_eq!(compact(-5.0), "-5");
+        assert_eq!(compact(0.0), "0");
+        assert_eq!(compact_text(&format!("{}", 1e-100)), "1e-100");
+        assert_eq!(compact_text("123456789012345"), "123456789012345");
+        assert_eq!(compact_text("\"5 deg\""), "\"5 deg\"");
+    }
 
     fn si(text: &str, kind: Kind) -> f64 {
         parse(text, kind).unwrap().si
