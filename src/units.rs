@@ -123,6 +123,37 @@ pub struct Quantity {
     pub unit: String,
 }
 
+/// A number as messages and labels print it: plain for everyday magnitudes
+/// (1e-3 to 1e6), scientific beyond (`{}` of an f64 would print 1e-300 as 300
+/// digits). The one formatter for every number gyrotol echoes back to the user.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compact(pub f64);
+
+impl fmt::Display for Compact {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&x.abs()) {
+            write!(f, "{x}")
+        } else {
+            write!(f, "{x:e}")
+        }
+    }
+}
+
+/// `Compact(x).to_string()`.
+pub fn compact(x: f64) -> String {
+    Compact(x).to_string()
+}
+
+/// A value as written, compacted where it is a plain number printed in full
+/// (`100000000000000000000`, `0.000…01`): other text is kept as it is.
+pub fn compact_text(text: &str) -> String {
+    match text.trim().parse::<f64>() {
+        Ok(x) if text.len() > 24 && !text.contains(['e', 'E']) => compact(x),
+        _ => text.to_string(),
+    }
+}
+
 /// Why a quantity was refused; the caller adds the file and key.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnitError {
@@ -326,6 +357,18 @@ fn atom(name: &str, in_denominator: bool) -> Option<(f64, Dims)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_are_echoed_compactly() {
+        assert_eq!(compact(1e-300), "1e-300");
+        assert_eq!(compact(1e20), "1e20");
+        assert_eq!(compact(0.05), "0.05");
+        assert_eq!(compact(-5.0), "-5");
+        assert_eq!(compact(0.0), "0");
+        assert_eq!(compact_text(&format!("{}", 1e-100)), "1e-100");
+        assert_eq!(compact_text("123456789012345"), "123456789012345");
+        assert_eq!(compact_text("\"5 deg\""), "\"5 deg\"");
+    }
 
     fn si(text: &str, kind: Kind) -> f64 {
         parse(text, kind).unwrap().si

@@ -98,9 +98,9 @@ impl Study {
             range_written,
             source,
         )?;
-        let grid = grid::grid(raw.grid.as_ref(), source)?;
-        let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let mut warnings = Vec::new();
+        let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
+        let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         gyro::resonance_warnings(&gyro, &grid, source, &mut warnings);
         let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
@@ -138,7 +138,7 @@ impl Study {
             &allocation,
             &sensitivity,
         )?;
-        Ok(Study {
+        let mut study = Study {
             source: source.name().to_string(),
             sha256: String::new(),
             name: raw.study.name,
@@ -157,7 +157,17 @@ impl Study {
             allocation,
             sensitivity,
             warnings,
-        })
+        };
+        let mut notes = Vec::new();
+        validate::notices(
+            raw.spec.is_some(),
+            raw.outputs.as_ref(),
+            &study,
+            source,
+            &mut notes,
+        );
+        study.warnings.extend(notes);
+        Ok(study)
     }
 }
 

@@ -8,7 +8,7 @@ use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::factors::Factor;
 use crate::model::metrics::Metric;
-use crate::units::Kind;
+use crate::units::{Compact, Kind};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -74,18 +74,22 @@ pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec
                 return Err(source.invalid(
                     Some(band.span()),
                     "spec.band",
-                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     "needs 0 < low ≤ high",
                 ));
             }
             // The headline covers the band; a band the grid does not cover
             // would report on less than the spec asks, so it is refused.
-            let span_text = format!("the grid spans {} to {} Hz", whole.0, whole.1);
+            let span_text = format!(
+                "the grid spans {} to {} Hz",
+                Compact(whole.0),
+                Compact(whole.1)
+            );
             if !grid.iter().any(|&f| f >= lo && f <= hi) {
                 return Err(source.invalid(
                     Some(band.span()),
                     "spec.band",
-                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     format!("holds no grid frequency ({span_text})"),
                 ));
             }
@@ -93,7 +97,7 @@ pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec
                 return Err(source.invalid(
                     Some(band.span()),
                     "spec.band",
-                    format!("[{lo} Hz, {hi} Hz]"),
+                    format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     format!(
                         "reaches beyond the grid ({span_text}); narrow the band \
                          or widen [grid] to cover it"
@@ -178,7 +182,7 @@ pub fn sampling(raw: &RawHeader, source: &Source) -> Result<Sampling> {
     };
     Ok(Sampling {
         samples,
-        seed: raw.seed.as_ref().map_or(DEFAULT_SEED, |s| *s.get_ref()),
+        seed: raw.seed.as_ref().map_or(DEFAULT_SEED, |s| s.get_ref().0),
         design: raw
             .design
             .as_ref()
@@ -324,6 +328,14 @@ pub fn allocation(
                         "allocation.factors",
                         format!("\"{}\"", f.get_ref()),
                         "is not a random factor of this study",
+                    ));
+                }
+                if out.contains(&factor) {
+                    return Err(source.invalid(
+                        Some(f.span()),
+                        "allocation.factors",
+                        format!("\"{}\"", f.get_ref()),
+                        "is named more than once; name each factor once",
                     ));
                 }
                 out.push(factor);

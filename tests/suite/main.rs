@@ -24,6 +24,7 @@ mod paper_approximations;
 mod plan_consistency;
 mod provenance;
 mod results_dir;
+mod review_fixes;
 mod review_limits;
 mod sampling_reference;
 mod sensitivity;
