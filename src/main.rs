@@ -18,7 +18,7 @@ mod cli;
 
 fn main() -> ExitCode {
     // Before any thread starts: std::env::set_var races with readers elsewhere.
-    quiet_window_system_probe();
+    device::quiet_window_system_probe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check { study } => check(&study),
@@ -47,33 +47,6 @@ fn hint(e: &anyhow::Error) -> &'static str {
     match e.downcast_ref::<Error>() {
         Some(Error::NoGpuAdapter) => "; use --backend cpu or auto",
         _ => "",
-    }
-}
-
-/// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every start when
-/// the variable is unset (headless machines, CI); a private directory quiets them.
-/// Call only while the process has one thread.
-fn quiet_window_system_probe() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
-        return;
-    }
-    // One directory per user, reused across runs.
-    let uid = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("Uid:"))
-                .and_then(|l| l.split_whitespace().nth(1).map(String::from))
-        })
-        .unwrap_or_else(|| "user".into());
-    let dir = std::env::temp_dir().join(format!("gyrotol-runtime-{uid}"));
-    if std::fs::create_dir_all(&dir).is_ok() {
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-        }
-        std::env::set_var("XDG_RUNTIME_DIR", &dir);
     }
 }
 
@@ -166,23 +139,8 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     }
     .apply(&study)?;
     warn(&study);
-    let random: Vec<&str> = study
-        .defects
-        .random()
-        .iter()
-        .map(|d| d.factor.key())
-        .collect();
-    if !random.is_empty() {
-        eprintln!(
-            "note: {} vary in the study; point uses their nominal values",
-            random.join(", ")
-        );
-    }
-    if !study.sweeps.is_empty() {
-        eprintln!(
-            "note: point evaluates the study's [defects] only; its {} [[sweep]] case(s) are not evaluated (use gyrotol run)",
-            study.sweeps.len()
-        );
+    for note in point::unused_inputs(&study) {
+        eprintln!("note: {note}");
     }
     let factors = study.defects.nominal(&study.gyro);
     gyrotol::output::test_hook::pause_at("point:evaluate");
@@ -190,14 +148,7 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
     point::check_finite(&rows)?;
     println!("{}", console::point_table(&rows, 12));
     if let Some(out) = &args.out {
-        gyrotol::output::files::check_out_file(out, args.force)?;
-        let provenance = gyrotol::analysis::provenance::Provenance::of(&study, None);
-        gyrotol::output::point::table(&rows)
-            .with_metadata(
-                gyrotol::analysis::provenance::PARQUET_KEY,
-                provenance.for_tables(),
-            )
-            .write(out)?;
+        gyrotol::run::write_point(&study, &rows, out, args.force)?;
         println!("wrote {} rows to {}", rows.len(), out.display());
     }
     Ok(())

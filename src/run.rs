@@ -196,3 +196,21 @@ fn progress_bar(study: &Study, options: &RunOptions) -> Progress {
     let total = monte_carlo::planned_samples(study, options.sampling);
     Progress::new(total, "monte carlo", options.quiet)
 }
+
+/// `point --out FILE`: the rows as parquet or CSV (by the extension), with the
+/// study's provenance in the parquet metadata.
+pub fn write_point(
+    study: &Study,
+    rows: &[point::PointRow],
+    out: &std::path::Path,
+    force: bool,
+) -> Result<()> {
+    crate::output::files::check_out_file(out, force)?;
+    let provenance = crate::analysis::provenance::Provenance::of(study, None);
+    crate::output::point::table(rows)
+        .with_metadata(
+            crate::analysis::provenance::PARQUET_KEY,
+            provenance.for_tables(),
+        )
+        .write(out)
+}

@@ -27,6 +27,31 @@ pub struct PointRow {
     pub drift_deg_h: f64,
 }
 
+/// What `point` leaves out of a study, for a note: the distributions (it takes
+/// their nominal values) and the sweep cases.
+pub fn unused_inputs(study: &crate::study::Study) -> Vec<String> {
+    let mut notes = Vec::new();
+    let random: Vec<&str> = study
+        .defects
+        .random()
+        .iter()
+        .map(|d| d.factor.key())
+        .collect();
+    if !random.is_empty() {
+        notes.push(format!(
+            "{} vary in the study; point uses their nominal values",
+            random.join(", ")
+        ));
+    }
+    if !study.sweeps.is_empty() {
+        notes.push(format!(
+            "point evaluates the study's [defects] only; its {} [[sweep]] case(s) are not evaluated (use gyrotol run)",
+            study.sweeps.len()
+        ));
+    }
+    notes
+}
+
 pub fn evaluate(gyro: &Gyro, bench: &Bench, factors: &Factors, grid: &[f64]) -> Vec<PointRow> {
     grid.iter()
         .map(|&f| {

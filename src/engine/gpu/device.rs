@@ -158,3 +158,30 @@ impl GpuContext {
         }
     }
 }
+
+/// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every start when
+/// the variable is unset (headless machines, CI); a private directory quiets them.
+/// Call only while the process has one thread.
+pub fn quiet_window_system_probe() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    // One directory per user, reused across runs.
+    let uid = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("Uid:"))
+                .and_then(|l| l.split_whitespace().nth(1).map(String::from))
+        })
+        .unwrap_or_else(|| "user".into());
+    let dir = std::env::temp_dir().join(format!("gyrotol-runtime-{uid}"));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
