@@ -2,32 +2,9 @@
 //! and nothing already written lost.
 
 use crate::common::*;
-use std::path::Path;
-
-fn study_file(dir: &Path, name: &str, body: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, body).unwrap();
-    path.display().to_string()
-}
 
 const HEAD: &str =
     "[study]\nname = \"t\"\nkind = \"sweep\"\n[[sweep]]\nfactor = \"phi\"\nvalues = [\"5 deg\"]\n";
-
-fn refused(args: &[&str], expect: &[&str]) {
-    let out = gyrotol(args);
-    assert_eq!(
-        out.code, 2,
-        "gyrotol {args:?} should exit 2; stderr:\n{}",
-        out.stderr
-    );
-    for e in expect {
-        assert!(
-            out.stderr.contains(e),
-            "gyrotol {args:?}: message lacks {e:?}:\n{}",
-            out.stderr
-        );
-    }
-}
 
 #[test]
 fn unknown_key() {

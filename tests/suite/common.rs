@@ -141,3 +141,46 @@ pub fn str_column(df: &polars::prelude::DataFrame, name: &str) -> Vec<String> {
         .map(|s| s.unwrap_or_default().to_string())
         .collect()
 }
+
+/// Write a study file into `dir`; its path, as the command line takes it.
+pub fn study_file(dir: &std::path::Path, name: &str, body: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, body).unwrap();
+    path.display().to_string()
+}
+
+/// `gyrotol args` must exit 2 with every one of `expect` in its message.
+pub fn refused(args: &[&str], expect: &[&str]) -> Output {
+    let out = gyrotol(args);
+    assert_eq!(
+        out.code, 2,
+        "gyrotol {args:?} should exit 2; stderr:\n{}",
+        out.stderr
+    );
+    for e in expect {
+        assert!(
+            out.stderr.contains(e),
+            "gyrotol {args:?}: message lacks {e:?}:\n{}",
+            out.stderr
+        );
+    }
+    out
+}
+
+/// `gyrotol args` must succeed with every one of `expect` on stderr (its warnings).
+pub fn warned(args: &[&str], expect: &[&str]) -> Output {
+    let out = gyrotol(args);
+    assert_eq!(
+        out.code, 0,
+        "gyrotol {args:?} should succeed:\n{}",
+        out.stderr
+    );
+    for e in expect {
+        assert!(
+            out.stderr.contains(e),
+            "gyrotol {args:?}: warning lacks {e:?}:\n{}",
+            out.stderr
+        );
+    }
+    out
+}

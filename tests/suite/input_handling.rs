@@ -6,29 +6,6 @@
 use crate::common::*;
 use std::path::Path;
 
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, body).unwrap();
-    path.display().to_string()
-}
-
-fn refused(args: &[&str], expect: &[&str]) -> Output {
-    let out = gyrotol(args);
-    assert_eq!(
-        out.code, 2,
-        "gyrotol {args:?} should exit 2; stderr:\n{}",
-        out.stderr
-    );
-    for e in expect {
-        assert!(
-            out.stderr.contains(e),
-            "gyrotol {args:?}: message lacks {e:?}:\n{}",
-            out.stderr
-        );
-    }
-    out
-}
-
 /// `line:column` (1-based) of the first `needle` in `text`.
 fn position(text: &str, needle: &str) -> String {
     let at = text
@@ -48,7 +25,7 @@ const PHI: &str = "[defects]\nphi = { tol = \"1 deg\", dist = \"normal\" }\n";
 // Class 5: `samples = "auto"` says whether it reached its target.
 
 fn auto_study(dir: &Path, half_width: &str) -> String {
-    write(
+    study_file(
         dir,
         "auto.toml",
         &format!(
@@ -181,7 +158,7 @@ fn check_refuses_what_run_refuses() {
         ),
     ];
     for (name, body, expect) in cases {
-        let f = write(&dir, name, &body);
+        let f = study_file(&dir, name, &body);
         let check = refused(&["check", &f], expect);
         let out = dir.join(format!("{name}.out"));
         let run = refused(&["run", &f, "--out", out.to_str().unwrap()], expect);
@@ -194,7 +171,7 @@ fn check_refuses_what_run_refuses() {
     }
     // The line of the key at fault.
     let body = format!("{MC}samples = 3e9\ndesign = \"lhs\"\n{PHI}");
-    let f = write(&dir, "lhs.toml", &body);
+    let f = study_file(&dir, "lhs.toml", &body);
     refused(
         &["check", &f],
         &[&format!("{f}:{}", position(&body, "3e9"))],
@@ -219,7 +196,7 @@ fn overrides_are_checked_as_the_keys_they_replace_and_blame_the_flag() {
         &["command line", "--samples", "5e9", "2^32"],
     );
     assert!(!o.stderr.contains("study.samples"), "{}", o.stderr);
-    let f = write(
+    let f = study_file(
         &dir,
         "big.toml",
         &format!("{MC}samples = 3e9\ndesign = \"sobol\"\n{PHI}"),
@@ -290,7 +267,7 @@ fn deserializer_refusals_name_the_key_and_value() {
     ];
     for (i, (head, section, value, key, message)) in cases.iter().enumerate() {
         let body = format!("{head}{section}");
-        let f = write(&dir, &format!("c{i}.toml"), &body);
+        let f = study_file(&dir, &format!("c{i}.toml"), &body);
         let at = body.rfind(value).unwrap();
         let line = body[..at].matches('\n').count() + 1;
         let column = at - body[..at].rfind('\n').map_or(0, |j| j + 1) + 1;
@@ -315,7 +292,7 @@ fn deserializer_refusals_name_the_key_and_value() {
     ];
     for (i, (line, value, key)) in header_cases.iter().enumerate() {
         let body = format!("{MC}{line}{PHI}");
-        let f = write(&dir, &format!("h{i}.toml"), &body);
+        let f = study_file(&dir, &format!("h{i}.toml"), &body);
         refused(&["check", &f], &[&f, &format!("`{key}`"), value]);
     }
     for (i, (section, key)) in [
@@ -332,7 +309,7 @@ fn deserializer_refusals_name_the_key_and_value() {
         let body = format!(
             "[study]\nname = \"t\"\nkind = \"allocate\"\n{PHI}[spec]\nmax_error = \"5 %\"\nprobability = 0.9\n{section}"
         );
-        let f = write(&dir, &format!("a{i}.toml"), &body);
+        let f = study_file(&dir, &format!("a{i}.toml"), &body);
         let o = gyrotol(&["check", &f]);
         assert_eq!(o.code, 2, "{body}\n{}", o.stderr);
         // `1e2.5` is not TOML at all: then the line is what can be named.
@@ -348,7 +325,7 @@ fn deserializer_refusals_name_the_key_and_value() {
 fn a_repeated_key_or_table_is_named() {
     let dir = scratch("duplicates");
     let body = format!("{SWEEP}[bench]\naxis = \"vertical\"\naxis = \"horizontal\"\n");
-    let f = write(&dir, "dup.toml", &body);
+    let f = study_file(&dir, "dup.toml", &body);
     let second = body.rfind("axis").unwrap();
     let line = body[..second].matches('\n').count() + 1;
     refused(
@@ -356,10 +333,10 @@ fn a_repeated_key_or_table_is_named() {
         &[&format!("{f}:{line}:1"), "`bench.axis`", "duplicate key"],
     );
     let body = format!("{SWEEP}[grid]\nhz = [10]\n[grid]\nhz = [20]\n");
-    let f = write(&dir, "dup-table.toml", &body);
+    let f = study_file(&dir, "dup-table.toml", &body);
     refused(&["check", &f], &["`grid`", "duplicate"]);
     let body = format!("{SWEEP}[defects]\nphi = \"1 deg\"\nphi = \"2 deg\"\n");
-    let f = write(&dir, "dup-factor.toml", &body);
+    let f = study_file(&dir, "dup-factor.toml", &body);
     refused(&["check", &f], &["`defects.phi`", "duplicate key"]);
 }
 
@@ -471,7 +448,7 @@ fn sections_a_study_kind_does_not_use_are_refused() {
         ),
     ];
     for (i, (body, key, kind)) in cases.iter().enumerate() {
-        let f = write(&dir, &format!("s{i}.toml"), body);
+        let f = study_file(&dir, &format!("s{i}.toml"), body);
         refused(
             &["check", &f],
             &[&f, &format!("`{key}`"), kind, "applies to"],
@@ -479,7 +456,7 @@ fn sections_a_study_kind_does_not_use_are_refused() {
     }
     // The line of the section's header.
     let body = format!("{SWEEP}{spec}");
-    let f = write(&dir, "at.toml", &body);
+    let f = study_file(&dir, "at.toml", &body);
     refused(
         &["check", &f],
         &[&format!("{f}:{}", position(&body, "[spec]"))],
@@ -508,14 +485,14 @@ fn plot_study(plot: &str) -> String {
 fn marks_off_the_grid_are_refused_and_between_points_are_said() {
     let dir = scratch("marks");
     for (i, mark) in ["nan", "-5", "0", "500", "100.5"].iter().enumerate() {
-        let f = write(
+        let f = study_file(
             &dir,
             &format!("m{i}.toml"),
             &plot_study(&format!("quantity = \"err_complex\"\nmark_hz = [{mark}]\n")),
         );
         refused(&["check", &f], &["plot[0].mark_hz[0]", "within the grid"]);
     }
-    let f = write(
+    let f = study_file(
         &dir,
         "between.toml",
         &plot_study("quantity = \"err_complex\"\nmark_hz = [30, 30.4]\n"),
@@ -537,14 +514,14 @@ fn marks_off_the_grid_are_refused_and_between_points_are_said() {
 fn log_y_on_a_quantity_that_can_be_negative_is_refused() {
     let dir = scratch("log-y");
     for q in ["err_magnitude", "err_phase_deg", "dynamic_error"] {
-        let f = write(
+        let f = study_file(
             &dir,
             &format!("{q}.toml"),
             &plot_study(&format!("quantity = \"{q}\"\nlog_y = true\n")),
         );
         refused(&["check", &f], &["plot[0].log_y", q, "negative"]);
     }
-    let f = write(
+    let f = study_file(
         &dir,
         "ok.toml",
         &plot_study("quantity = \"err_complex\"\nlog_y = true\n"),
@@ -556,7 +533,7 @@ fn log_y_on_a_quantity_that_can_be_negative_is_refused() {
 fn a_grid_of_one_frequency_repeated_is_refused() {
     let dir = scratch("grid-repeat");
     let body = format!("{SWEEP}[grid]\nstart = \"50 Hz\"\nstop = \"50 Hz\"\npoints = 10\n");
-    let f = write(&dir, "g.toml", &body);
+    let f = study_file(&dir, "g.toml", &body);
     refused(
         &["check", &f],
         &[
@@ -662,7 +639,7 @@ fn a_spec_band_beyond_the_grid_is_refused_with_the_grid_span() {
     let body = format!(
         "{MC}{PHI}[spec]\nmax_error = \"5 %\"\nband = [\"10 Hz\", \"200 Hz\"]\nprobability = 0.9\n"
     );
-    let f = write(&dir, "b.toml", &body);
+    let f = study_file(&dir, "b.toml", &body);
     // The default grid: 1 to 100 Hz in 1 Hz steps.
     let at = format!("{f}:{}", position(&body, "[\"10 Hz\""));
     for command in ["check", "run"] {
@@ -678,7 +655,7 @@ fn a_spec_band_beyond_the_grid_is_refused_with_the_grid_span() {
         );
     }
     // A band with no grid frequency is refused.
-    let f = write(
+    let f = study_file(
         &dir,
         "none.toml",
         &format!("{MC}{PHI}[spec]\nmax_error = \"5 %\"\nband = [\"150 Hz\", \"200 Hz\"]\nprobability = 0.9\n"),

@@ -7,46 +7,6 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-fn study_file(dir: &Path, name: &str, body: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, body).unwrap();
-    path.display().to_string()
-}
-
-fn refused(args: &[&str], expect: &[&str]) -> Output {
-    let out = gyrotol(args);
-    assert_eq!(
-        out.code, 2,
-        "gyrotol {args:?} should exit 2:\n{}",
-        out.stderr
-    );
-    for e in expect {
-        assert!(
-            out.stderr.contains(e),
-            "gyrotol {args:?}: message lacks {e:?}:\n{}",
-            out.stderr
-        );
-    }
-    out
-}
-
-fn warned(args: &[&str], expect: &[&str]) -> Output {
-    let out = gyrotol(args);
-    assert_eq!(
-        out.code, 0,
-        "gyrotol {args:?} should succeed:\n{}",
-        out.stderr
-    );
-    for e in expect {
-        assert!(
-            out.stderr.contains(e),
-            "gyrotol {args:?}: warning lacks {e:?}:\n{}",
-            out.stderr
-        );
-    }
-    out
-}
-
 const SWEEP: &str =
     "[study]\nname = \"t\"\nkind = \"sweep\"\n[[sweep]]\nname = \"c\"\nfactor = \"phi\"\nvalues = [\"5 deg\"]\n";
 

@@ -4,13 +4,6 @@
 //! limits other than the machine's (ulimit -v).
 
 use crate::common::*;
-use std::path::Path;
-
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, body).unwrap();
-    path.display().to_string()
-}
 
 const ALLOCATE: &str = "[study]\nname = \"t\"\nkind = \"allocate\"\nsamples = 2048\nbackend = \"cpu\"\n\
     [grid]\nstart = \"10 Hz\"\nstop = \"100 Hz\"\npoints = 5\n\
@@ -22,7 +15,7 @@ const ALLOCATE: &str = "[study]\nname = \"t\"\nkind = \"allocate\"\nsamples = 20
 #[test]
 fn allocated_tolerances_stay_within_the_ranges_of_validity_and_max_relax() {
     let dir = scratch("review-alloc-caps");
-    let f = write(&dir, "a.toml", ALLOCATE);
+    let f = study_file(&dir, "a.toml", ALLOCATE);
     let out = dir.join("out");
     let o = gyrotol(&["run", &f, "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(o.code, 0, "{}", o.stderr);
@@ -90,7 +83,7 @@ fn a_distribution_with_no_spread_is_refused() {
             }
             _ => ALLOCATE.replace("[allocation]", &format!("{written}\n[allocation]")),
         };
-        let f = write(&dir, "z.toml", &body);
+        let f = study_file(&dir, "z.toml", &body);
         let o = gyrotol(&["check", &f]);
         assert_eq!(o.code, 2, "{written}: {}", o.stderr);
         assert!(
@@ -106,7 +99,7 @@ fn too_few_search_samples_for_the_probability_are_refused() {
     let dir = scratch("review-few-samples");
     // n/(n + 1.96²) ≥ 0.9973 needs n ≥ 1419 (every sample passing).
     let body = ALLOCATE.replace("probability = 0.9\n", "probability = 0.9973\n");
-    let f = write(&dir, "s.toml", &body);
+    let f = study_file(&dir, "s.toml", &body);
     let o = gyrotol(&["check", &f]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
@@ -120,7 +113,7 @@ fn too_few_search_samples_for_the_probability_are_refused() {
 fn quantiles_above_the_histogram_are_null_not_its_ceiling() {
     let dir = scratch("review-ceiling");
     // Every factor across its whole range at 1 mHz: |e|/|W_y0| far above 1024.
-    let f = write(
+    let f = study_file(
         &dir,
         "x.toml",
         "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 4096\nbackend = \"cpu\"\n\
@@ -146,7 +139,7 @@ fn quantiles_above_the_histogram_are_null_not_its_ceiling() {
 #[test]
 fn the_address_space_limit_counts_as_memory() {
     let dir = scratch("review-ulimit");
-    let f = write(
+    let f = study_file(
         &dir,
         "g.toml",
         "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 4096\n\
@@ -192,7 +185,7 @@ fn the_address_space_limit_counts_as_memory() {
 fn a_sweep_too_large_for_memory_is_refused() {
     let dir = scratch("review-sweep-memory");
     let values = vec!["\"1 arcmin\""; 3000].join(", ");
-    let f = write(
+    let f = study_file(
         &dir,
         "s.toml",
         &format!(

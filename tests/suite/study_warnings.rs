@@ -4,11 +4,6 @@
 use crate::common::*;
 use std::path::Path;
 
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, body).unwrap();
-    path.display().to_string()
-}
 
 const MC: &str = "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 1000\n\
                   [defects]\nphi = { tol = \"5 arcmin\", dist = \"normal\" }\n";
@@ -53,7 +48,7 @@ fn warned(file: &str, expect: &[&str]) -> String {
 #[test]
 fn a_bare_number_above_one_for_a_fraction_is_refused_with_the_percent_hint() {
     let dir = scratch("fraction-bare");
-    let f = write(
+    let f = study_file(
         &dir,
         "f.toml",
         &format!("{MC}[spec]\nmax_error = 3\nprobability = 0.9\n"),
@@ -69,14 +64,14 @@ fn a_bare_number_above_one_for_a_fraction_is_refused_with_the_percent_hint() {
         ],
     );
     // The bench's cross-axis magnitude is a fraction too.
-    let f = write(
+    let f = study_file(
         &dir,
         "x.toml",
         &format!("{MC}[bench]\ncross_axis = {{ magnitude = 2 }}\n"),
     );
     refused_by_both(&dir, &f, &["`bench.cross_axis.magnitude` = 2", "\"200 %\""]);
     // A bare fraction at or below 1 is still a fraction.
-    let f = write(
+    let f = study_file(
         &dir,
         "ok.toml",
         &format!("{MC}[spec]\nmax_error = 0.05\nprobability = 0.9\n"),
@@ -87,7 +82,7 @@ fn a_bare_number_above_one_for_a_fraction_is_refused_with_the_percent_hint() {
 #[test]
 fn a_bench_amplitude_above_the_gyro_range_is_refused_naming_both() {
     let dir = scratch("amplitude-range");
-    let f = write(
+    let f = study_file(
         &dir,
         "a.toml",
         &format!("{MC}[bench]\namplitude = \"200 deg/s\"\n"),
@@ -101,7 +96,7 @@ fn a_bench_amplitude_above_the_gyro_range_is_refused_naming_both() {
             "measuring range",
         ],
     );
-    let f = write(
+    let f = study_file(
         &dir,
         "r.toml",
         &format!("{MC}[gyro]\nrange = \"20 deg/s\"\n"),
@@ -129,7 +124,7 @@ fn a_bench_amplitude_above_the_gyro_range_is_refused_naming_both() {
 fn a_lightly_damped_pole_warns_with_its_frequency_and_damping() {
     let dir = scratch("light-damping");
     // A tenth of the MG-4's gain leaves the nutation pole barely damped (ζ ≈ 0.006 at 170 Hz).
-    let f = write(
+    let f = study_file(
         &dir,
         "g.toml",
         &format!("{SWEEP}[gyro.loop]\ngain = \"20 1/s\"\n"),
@@ -147,7 +142,7 @@ fn a_lightly_damped_pole_warns_with_its_frequency_and_damping() {
     // The default grid stops at 100 Hz, below the pole: no spacing warning.
     assert!(!stderr.contains("grid spacing"), "{stderr}");
     // The MG-4 as it is (least damping ζ = 0.097) does not warn.
-    let f = write(&dir, "mg4.toml", SWEEP);
+    let f = study_file(&dir, "mg4.toml", SWEEP);
     let o = gyrotol(&["check", &f]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(!o.stderr.contains("warning"), "{}", o.stderr);
@@ -157,7 +152,7 @@ fn a_lightly_damped_pole_warns_with_its_frequency_and_damping() {
 fn a_grid_too_coarse_for_a_resonance_inside_it_warns_with_the_spacing_needed() {
     let dir = scratch("coarse-grid");
     // ζ = 0.0059 at 169.93 Hz: 2·ζ·f·sqrt(1/0.95² − 1) = 0.66 Hz; a 1 Hz grid misses it.
-    let f = write(
+    let f = study_file(
         &dir,
         "g.toml",
         &format!(
@@ -169,7 +164,7 @@ fn a_grid_too_coarse_for_a_resonance_inside_it_warns_with_the_spacing_needed() {
         &["grid spacing near 169.93 Hz is 1.0000 Hz; resolving the peak needs ≤ 0.662"],
     );
     // A grid fine enough there is quiet about spacing.
-    let f = write(
+    let f = study_file(
         &dir,
         "fine.toml",
         &format!(
@@ -179,7 +174,7 @@ fn a_grid_too_coarse_for_a_resonance_inside_it_warns_with_the_spacing_needed() {
     let stderr = warned(&f, &["lightly damped pole"]);
     assert!(!stderr.contains("grid spacing"), "{stderr}");
     // The MG-4's own resonance (ζ = 0.097) on a Monte Carlo grid of 10 points to 300 Hz.
-    let f = write(
+    let f = study_file(
         &dir,
         "mc.toml",
         &format!("{MC}[grid]\nstart = \"1 Hz\"\nstop = \"300 Hz\"\npoints = 10\n"),
@@ -192,7 +187,7 @@ fn a_grid_too_coarse_for_a_resonance_inside_it_warns_with_the_spacing_needed() {
 fn an_unstable_loop_names_the_keys_that_set_it_and_the_suspect_value() {
     let dir = scratch("unstable-keys");
     // H a hundred times too small: inside the range of validity, unstable, far from a DTG's.
-    let f = write(
+    let f = study_file(
         &dir,
         "h.toml",
         &format!("{MC}[gyro]\nangular_momentum = \"1.5e-5 N*m*s\"\n"),
@@ -210,7 +205,7 @@ fn an_unstable_loop_names_the_keys_that_set_it_and_the_suspect_value() {
         ],
     );
     // A loop gain too high for the MG-4 rotor: the keys are named, nothing called far.
-    let f = write(
+    let f = study_file(
         &dir,
         "k.toml",
         &format!("{MC}[gyro.loop]\ngain = \"800 1/s\"\n"),
@@ -229,7 +224,7 @@ fn an_unstable_loop_names_the_keys_that_set_it_and_the_suspect_value() {
 #[test]
 fn a_mark_between_grid_points_says_which_point_it_used() {
     let dir = scratch("mark-nearest");
-    let f = write(
+    let f = study_file(
         &dir,
         "m.toml",
         &format!(

@@ -65,17 +65,11 @@ fn refused_within(args: &[&str], expect: &[&str]) -> Output {
     out
 }
 
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, body).unwrap();
-    path.display().to_string()
-}
-
 const POINT: &str = "[study]\nname = \"t\"\nkind = \"point\"\n";
 
 /// `check` and `run` both refuse the study, promptly, naming `expect`.
 fn refused_study(dir: &Path, name: &str, body: &str, expect: &[&str]) {
-    let f = write(dir, name, body);
+    let f = study_file(dir, name, body);
     refused_within(&["check", &f], expect);
     let out = dir.join(format!("{name}.out"));
     refused_within(&["run", &f, "--out", &out.display().to_string()], expect);
@@ -159,7 +153,7 @@ fn each_value_within_range_passes_and_the_ranges_are_each_quantitys() {
         ("defects", "tau", "\"10 s\"", "-1 to 1 s"),
     ] {
         let name = format!("{key}.toml");
-        let f = write(
+        let f = study_file(
             &dir,
             &name,
             &format!("{POINT}[{section}]\n{key} = {value}\n"),
@@ -171,7 +165,7 @@ fn each_value_within_range_passes_and_the_ranges_are_each_quantitys() {
         );
     }
     // The boundaries themselves are valid, and give finite rows.
-    let f = write(
+    let f = study_file(
         &dir,
         "edges.toml",
         &format!(
@@ -194,7 +188,7 @@ fn absurd_units_are_refused_not_wrapped() {
     let dir = scratch("validity-units");
     // 64 factors of s^4: the time exponent used to wrap to 0 (dimensionless 5).
     let kappa = format!("5 {}", vec!["s^4"; 64].join("*"));
-    let f = write(
+    let f = study_file(
         &dir,
         "k.toml",
         &format!("{POINT}[bench]\nkappa = \"{kappa}\"\n"),
@@ -202,7 +196,7 @@ fn absurd_units_are_refused_not_wrapped() {
     refused_within(&["check", &f], &["bench.kappa", "at most 200"]);
     // 257 factors of rad: the angle exponent used to wrap to 1 (5 rad).
     let phi = format!("5 {}", vec!["rad"; 257].join("*"));
-    let f = write(
+    let f = study_file(
         &dir,
         "p.toml",
         &format!("{POINT}[defects]\nphi = \"{phi}\"\n"),
@@ -226,7 +220,7 @@ fn absurd_units_are_refused_not_wrapped() {
 #[test]
 fn a_lognormal_whose_draws_overflow_is_refused() {
     let dir = scratch("validity-lognormal");
-    let f = write(
+    let f = study_file(
         &dir,
         "ln.toml",
         "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 4096\n\
@@ -246,7 +240,7 @@ fn a_lognormal_whose_draws_overflow_is_refused() {
     assert!(!out.join("frequency_stats.parquet").exists());
     assert!(!out.join("summary.json").exists());
     // A normal's ±6.5σ reach beyond ±90° is refused the same way.
-    let f = write(
+    let f = study_file(
         &dir,
         "n.toml",
         "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 4096\n\
@@ -258,7 +252,7 @@ fn a_lognormal_whose_draws_overflow_is_refused() {
 #[test]
 fn grids_and_point_frequencies_outside_the_model_are_refused() {
     let dir = scratch("validity-grid");
-    let f = write(
+    let f = study_file(
         &dir,
         "g.toml",
         "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 4096\n\
@@ -290,7 +284,7 @@ fn sweeps_to_absurd_values_are_refused_before_any_file() {
     let dir = scratch("validity-sweep");
     let head = "[study]\nname = \"t\"\nkind = \"sweep\"\n";
     // `set = { d = "1e308 cm" }` hung while drawing and left 3 of 4 figures.
-    let f = write(
+    let f = study_file(
         &dir,
         "set.toml",
         &format!(
@@ -306,7 +300,7 @@ fn sweeps_to_absurd_values_are_refused_before_any_file() {
     let written = std::fs::read_dir(&out).map(|d| d.count()).unwrap_or(0);
     assert_eq!(written, 0, "files were written to {}", out.display());
     // A sweep to 1e30 Hz wrote NaN.
-    let f = write(
+    let f = study_file(
         &dir,
         "far.toml",
         &format!(
@@ -318,7 +312,7 @@ fn sweeps_to_absurd_values_are_refused_before_any_file() {
         &["check", &f],
         &["grid.stop", "1e30 Hz", "0.001 to 100000 Hz"],
     );
-    let f = write(
+    let f = study_file(
         &dir,
         "value.toml",
         &format!("{head}[[sweep]]\nfactor = \"phi\"\nvalues = [\"5 deg\", \"1e9 deg\"]\n"),
@@ -341,7 +335,7 @@ fn an_allocation_with_an_absurd_distance_is_refused() {
         "d = { dist = \"uniform\", min = \"0 mm\", max = \"1e30 mm\" }",
     );
     assert!(text.contains("1e30 mm"));
-    let f = write(&dir, "alloc.toml", &text);
+    let f = study_file(&dir, "alloc.toml", &text);
     let out = dir.join("out");
     refused_within(
         &["run", &f, "--out", &out.display().to_string()],
