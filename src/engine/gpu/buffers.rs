@@ -87,7 +87,8 @@ impl Bindings<'_> {
 }
 
 /// A bind group for a stage that writes only partial sums (sensitivity) or only
-/// the dump (dump_samples): the bindings it leaves alone get 16-byte placeholders.
+/// a dump stage (`dump_*`): the bindings it does not use get 16-byte buffers, since
+/// a bind group must bind every entry of the shared layout.
 pub fn bind_partial(
     ctx: &GpuContext,
     pipes: &Pipelines,
@@ -95,14 +96,14 @@ pub fn bind_partial(
     partials: Option<&wgpu::Buffer>,
     dump: Option<&wgpu::Buffer>,
 ) -> wgpu::BindGroup {
-    let placeholder = |name: &str| ctx.buffer(name, 16, STORAGE);
+    let unbound = |name: &str| ctx.buffer(name, 16, STORAGE);
     let (hist, counters, band, sums) = (
-        placeholder("hist"),
-        placeholder("counters"),
-        placeholder("band"),
-        placeholder("sums"),
+        unbound("hist"),
+        unbound("counters"),
+        unbound("band"),
+        unbound("sums"),
     );
-    let (unused_partials, unused_dump) = (placeholder("partials"), placeholder("dump"));
+    let (unused_partials, unused_dump) = (unbound("partials"), unbound("dump"));
     Bindings {
         dispatch,
         model,

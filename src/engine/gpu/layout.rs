@@ -10,7 +10,7 @@ pub const MAX_SAMPLES_PER_THREAD: u32 = 16;
 pub const MAX_FACTORS: usize = 16;
 /// Threads of the per-sample stages (evaluate, band_worst, sensitivity).
 pub const WORKGROUP: u32 = 256;
-/// Threads of the per-row and per-sample helper stages (reduce, dump_samples).
+/// Threads of the per-row and per-sample helper stages (reduce, the dump_* stages).
 pub const SMALL_WORKGROUP: u32 = 64;
 /// Histogram bins privatized per workgroup.
 pub const WINDOW: u32 = 2048;
