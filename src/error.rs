@@ -89,11 +89,7 @@ pub enum Error {
 
 /// A frequency for a message, "10 Hz" or "1e-300 Hz".
 pub fn format_hz(hz: f64) -> String {
-    if (1e-3..1e6).contains(&hz.abs()) {
-        format!("{hz} Hz")
-    } else {
-        format!("{hz:e} Hz")
-    }
+    format!("{} Hz", crate::units::Compact(hz))
 }
 
 impl Error {

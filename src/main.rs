@@ -52,7 +52,7 @@ fn hint(e: &anyhow::Error) -> &'static str {
 
 /// Say on stderr what the study asks that gyrotol does differently.
 fn warn(study: &Study) {
-    for w in &study.warnings {
+    for w in study.all_warnings() {
         eprintln!("warning: {w}");
     }
 }

@@ -197,15 +197,21 @@ fn progress_bar(study: &Study, options: &RunOptions) -> Progress {
     Progress::new(total, "monte carlo", options.quiet)
 }
 
-/// `point --out FILE`: the rows as parquet or CSV (by the extension), with the
-/// study's provenance in the parquet metadata.
+/// `point --out FILE`, after `files::check_out_file`: the rows as parquet or CSV
+/// (by the extension), with the study's provenance in the parquet metadata.
 pub fn write_point(
     study: &Study,
     rows: &[point::PointRow],
     out: &std::path::Path,
     force: bool,
 ) -> Result<()> {
-    crate::output::files::check_out_file(out, force)?;
+    // The path was checked before computing (files::check_out_file); only a file
+    // that appeared meanwhile is new.
+    if out.exists() && !force {
+        return Err(crate::Error::FileExists {
+            path: out.to_path_buf(),
+        });
+    }
     let provenance = crate::analysis::provenance::Provenance::of(study, None);
     crate::output::point::table(rows)
         .with_metadata(

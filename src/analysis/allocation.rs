@@ -122,7 +122,9 @@ impl<'a> YieldOracle<'a> {
             self.study.sampling.design,
             scales,
         )?;
-        let mut acc = Accumulators::try_new(plan.freqs.len())?;
+        // run::preflight has checked the memory of these accumulators once; the
+        // searches make hundreds of them, so they do not check it again.
+        let mut acc = Accumulators::new(plan.freqs.len());
         self.backend
             .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
         acc.check(&plan.freqs)?;

@@ -81,8 +81,5 @@ pub fn time(
 
 /// VmHWM of this process, MB (Linux).
 pub fn peak_memory_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+    crate::stats::memory::peak_bytes().map(|b| b as f64 / (1u64 << 20) as f64)
 }

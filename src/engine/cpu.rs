@@ -268,7 +268,6 @@ fn band_worst_pass(band: &[f64], threshold_square: f64, acc: &mut MetricAccumula
             acc.counts[bin_of_square(m2)] += 1;
             acc.pass += (m2 <= threshold_square) as u64;
             acc.max_square = acc.max_square.max(m2);
-            acc.non_finite += (!m2.is_finite()) as u64;
         }
         acc.sum.add(lanes_sum(&sum));
         acc.sum_sq.add(lanes_sum(&sum_sq));

@@ -264,18 +264,17 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     );
     out += &auto_line(s.auto.as_ref());
     out += "\n";
-    let mut order: Vec<usize> = (0..r.plan.freqs.len())
+    // Lowest yield first, then the highest p99.73: each key computed once per
+    // frequency, not once per comparison (a quantile walks the histogram).
+    let mut keyed: Vec<(f64, f64, usize)> = (0..r.plan.freqs.len())
         .filter(|&i| r.plan.in_band[i])
+        .map(|i| {
+            let a = &r.acc.frequencies[i];
+            (a.yield_interval().0, a.quantile(0.9973), i)
+        })
         .collect();
-    order.sort_by(|&a, &b| {
-        let ya = r.acc.frequencies[a].yield_interval().0;
-        let yb = r.acc.frequencies[b].yield_interval().0;
-        ya.total_cmp(&yb).then(
-            r.acc.frequencies[b]
-                .quantile(0.9973)
-                .total_cmp(&r.acc.frequencies[a].quantile(0.9973)),
-        )
-    });
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
+    let order: Vec<usize> = keyed.iter().map(|k| k.2).collect();
     let rows: Vec<Vec<String>> = order
         .iter()
         .take(5)

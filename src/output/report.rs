@@ -1,7 +1,7 @@
 //! Text for people: what a study will compute, and short result tables.
 
 use crate::model::loops::Loop;
-use crate::model::stability::{format_pole_hz, ClosedLoopPoles};
+use crate::model::stability::format_pole_hz;
 use crate::study::{Samples, Study, StudyKind};
 use std::fmt::Write;
 
@@ -71,8 +71,7 @@ pub fn describe(study: &Study) -> String {
         let _ = writeln!(s, "loop x     {}", describe_loop(&g.loop_x));
         let _ = writeln!(s, "loop y     {}", describe_loop(&g.loop_y));
     }
-    // Deterministic: study validation already solved the same polynomial.
-    let poles = ClosedLoopPoles::of(g).expect("a validated study's loop poles are solvable");
+    let poles = &study.poles;
     let listed: Vec<String> = poles
         .roots
         .iter()

@@ -107,7 +107,10 @@ impl MetricAccumulator {
     pub fn quantile_known(&self, q: f64) -> Option<f64> {
         match histogram::quantile_bin(&self.counts, q) {
             Some(histogram::OVERFLOW) => None,
-            _ => Some(self.quantile(q)),
+            bin => Some(
+                bin.map_or(f64::NAN, histogram::representative)
+                    .min(self.max()),
+            ),
         }
     }
 

@@ -68,19 +68,7 @@ pub fn representative(bin: usize) -> f64 {
 
 /// The q-quantile of the counted values (the ⌈qn⌉-th smallest), in m.
 pub fn quantile(counts: &[u64], q: f64) -> f64 {
-    let n: u64 = counts.iter().sum();
-    if n == 0 {
-        return f64::NAN;
-    }
-    let rank = ((q * n as f64).ceil() as u64).clamp(1, n);
-    let mut seen = 0;
-    for (bin, &c) in counts.iter().enumerate() {
-        seen += c;
-        if seen >= rank {
-            return representative(bin);
-        }
-    }
-    representative(OVERFLOW)
+    quantile_bin(counts, q).map_or(f64::NAN, representative)
 }
 
 /// The bin holding the q-quantile (the ⌈qn⌉-th smallest); None with no counts.

@@ -69,6 +69,14 @@ fn meminfo_available() -> Option<u64> {
     kib_field(&text, "MemAvailable:")
 }
 
+/// The most memory this process has held so far (VmHWM), bytes (Linux).
+pub fn peak_bytes() -> Option<u64> {
+    kib_field(
+        &std::fs::read_to_string("/proc/self/status").ok()?,
+        "VmHWM:",
+    )
+}
+
 /// A "Key:   123 kB" line of /proc, in bytes.
 fn kib_field(text: &str, key: &str) -> Option<u64> {
     let line = text.lines().find(|l| l.starts_with(key))?;

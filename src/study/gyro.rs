@@ -10,11 +10,13 @@ use crate::model::stability::{describe, ClosedLoopPoles};
 use crate::model::validity::{self, Validity};
 use crate::units::Kind;
 
-pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<Gyro> {
+/// The gyro with its closed-loop poles, solved once here for every later use.
+pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<(Gyro, ClosedLoopPoles)> {
     // The only preset so far; `preset` may be left out.
     let mut gyro = Gyro::mg4();
     let Some(raw) = raw else {
-        return Ok(gyro);
+        let poles = check_stability(&gyro, source)?;
+        return Ok((gyro, poles));
     };
     let within = |key: &str, q: &super::raw::Q, kind: Kind, range: &Validity| {
         source.si_within(key, q, kind, range)
@@ -58,13 +60,13 @@ pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<Gyro> {
         Some(l) => loop_from(l, &base, "gyro.loop_y", source)?,
         None => base,
     };
-    check_stability(&gyro, source)?;
-    Ok(gyro)
+    let poles = check_stability(&gyro, source)?;
+    Ok((gyro, poles))
 }
 
 /// Refuse a loop whose closed-loop poles are not all in the left half-plane, or
 /// cannot be computed.
-pub fn check_stability(gyro: &Gyro, source: &Source) -> Result<()> {
+pub fn check_stability(gyro: &Gyro, source: &Source) -> Result<ClosedLoopPoles> {
     let poles = ClosedLoopPoles::of(gyro).map_err(|e| {
         Error::invalid(
             source.name(),
@@ -78,7 +80,7 @@ pub fn check_stability(gyro: &Gyro, source: &Source) -> Result<()> {
     })?;
     let unstable = poles.unstable();
     if unstable.is_empty() {
-        return Ok(());
+        return Ok(poles);
     }
     let channel = if gyro.loop_x == gyro.loop_y {
         "x and y (equal loops)"
@@ -198,10 +200,12 @@ pub const PEAK_LOSS: f64 = 0.05;
 /// (δ/ζ)² ≤ 1/(1 − ε)² − 1, that is S ≤ S' = 2 ζ f_p sqrt(1/(1 − ε)² − 1),
 /// 0.66 ζ f_p for ε = 5 %. Poles with ζ ≥ 0.3 have peaks too broad to miss
 /// on any grid that samples their neighbourhood, and are left alone.
-pub fn resonance_warnings(gyro: &Gyro, grid: &[f64], source: &Source, warnings: &mut Vec<String>) {
-    let Ok(poles) = ClosedLoopPoles::of(gyro) else {
-        return;
-    };
+pub fn resonance_warnings(
+    poles: &ClosedLoopPoles,
+    grid: &[f64],
+    location: &str,
+    warnings: &mut Vec<String>,
+) {
     let mut seen: Vec<(f64, f64)> = Vec::new();
     for r in poles.roots.iter().filter(|r| r.im > 1e-9 * r.norm()) {
         let f_p = r.norm() / std::f64::consts::TAU;
@@ -217,7 +221,7 @@ pub fn resonance_warnings(gyro: &Gyro, grid: &[f64], source: &Source, warnings: 
             warnings.push(format!(
                 "{}: the closed loop has a lightly damped pole at {f_p:.2} Hz with damping \
                  ζ = {zeta:.4} (below {LIGHT_DAMPING}): the bench excites a sharp resonance there",
-                source.name()
+                location
             ));
         }
         if zeta >= 0.3 || grid.len() < 2 || f_p < grid[0] || f_p > grid[grid.len() - 1] {
@@ -231,7 +235,7 @@ pub fn resonance_warnings(gyro: &Gyro, grid: &[f64], source: &Source, warnings: 
                 "{}: grid spacing near {f_p:.2} Hz is {spacing:.4} Hz; resolving the peak \
                  needs ≤ {needed:.4} Hz (a closed-loop pole with ζ = {zeta:.4}: a coarser \
                  grid can miss more than {} % of the peak)",
-                source.name(),
+                location,
                 PEAK_LOSS * 100.0
             ));
         }

@@ -24,6 +24,7 @@ pub use sweep::{PlotSpec, SweepCase, SweepValue};
 use crate::error::{Error, Result};
 use crate::model::bench::Bench;
 use crate::model::gyro::Gyro;
+use crate::model::stability::ClosedLoopPoles;
 use std::path::Path;
 
 /// A validated study: every quantity in SI, every cross-check done.
@@ -48,11 +49,24 @@ pub struct Study {
     pub outputs: Outputs,
     pub allocation: AllocationSettings,
     pub sensitivity: SensitivitySettings,
-    /// What the study asks that gyrotol does differently, said on stderr.
+    /// The closed loop's poles, solved once by validation.
+    pub poles: ClosedLoopPoles,
+    /// Whether the file has a `[spec]` (else the default spec applies).
+    pub spec_given: bool,
+    /// What reading the file found worth a warning; [`Study::all_warnings`]
+    /// adds what depends on the study as overridden.
     pub warnings: Vec<String>,
 }
 
 impl Study {
+    /// Every warning: the file's own, then those that depend on the study as it
+    /// stands now (after `--freq`, `--samples` and the other overrides).
+    pub fn all_warnings(&self) -> Vec<String> {
+        let mut all = self.warnings.clone();
+        all.extend(validate::notices(self));
+        all
+    }
+
     /// Read and validate a study file.
     pub fn load(path: &Path) -> Result<Study> {
         let text = read::study_text(path)?;
@@ -83,7 +97,7 @@ impl Study {
 
     fn from_raw(raw: raw::RawStudy, source: &Source, stem: &str) -> Result<Study> {
         validate::sections(&raw, source)?;
-        let gyro = gyro::gyro(raw.gyro.as_ref(), source)?;
+        let (gyro, poles) = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
         let range_written = raw
@@ -101,7 +115,6 @@ impl Study {
         let mut warnings = Vec::new();
         let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
-        gyro::resonance_warnings(&gyro, &grid, source, &mut warnings);
         let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
@@ -138,7 +151,7 @@ impl Study {
             &allocation,
             &sensitivity,
         )?;
-        let mut study = Study {
+        let study = Study {
             source: source.name().to_string(),
             sha256: String::new(),
             name: raw.study.name,
@@ -156,17 +169,10 @@ impl Study {
             outputs,
             allocation,
             sensitivity,
+            poles,
+            spec_given: raw.spec.is_some(),
             warnings,
         };
-        let mut notes = Vec::new();
-        validate::notices(
-            raw.spec.is_some(),
-            raw.outputs.as_ref(),
-            &study,
-            source,
-            &mut notes,
-        );
-        study.warnings.extend(notes);
         Ok(study)
     }
 }

@@ -198,6 +198,8 @@ pub struct Outputs {
     pub dir: PathBuf,
     /// How many samples `samples.parquet` keeps.
     pub samples: u64,
+    /// Where `outputs.samples` was written (file:line:column), if it was.
+    pub samples_at: Option<String>,
 }
 
 pub fn outputs(raw: Option<&RawOutputs>, stem: &str, source: &Source) -> Result<Outputs> {
@@ -217,7 +219,14 @@ pub fn outputs(raw: Option<&RawOutputs>, stem: &str, source: &Source) -> Result<
         Some(s) => s.get_ref().0,
         None => 10_000,
     };
-    Ok(Outputs { dir, samples })
+    let samples_at = raw
+        .and_then(|r| r.samples.as_ref())
+        .map(|s| source.at(Some(s.span())));
+    Ok(Outputs {
+        dir,
+        samples,
+        samples_at,
+    })
 }
 
 #[derive(Debug, Clone, PartialEq)]

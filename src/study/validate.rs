@@ -4,9 +4,7 @@
 //! would) and `run` runs them again on its command-line overrides.
 
 use super::defects::Defects;
-use super::raw::{
-    DesignName, RawAllocation, RawHeader, RawOutputs, RawSensitivity, RawStudy, StudyKind,
-};
+use super::raw::{DesignName, RawAllocation, RawHeader, RawSensitivity, RawStudy, StudyKind};
 use super::settings::{AllocationSettings, Samples, Sampling, SensitivitySettings};
 use super::source::Source;
 use crate::error::{Error, Result};
@@ -197,42 +195,36 @@ pub fn random_factors(
     Ok(random.len())
 }
 
-/// What a study accepts but does differently from what it may seem to ask, for
-/// warnings: a Monte Carlo or allocate study without `[spec]` (the default spec),
-/// `outputs.samples` above the samples drawn, a cross-axis table narrower than
-/// the grid (held at its end values outside it).
-pub fn notices(
-    has_spec: bool,
-    outputs: Option<&RawOutputs>,
-    study: &super::Study,
-    source: &Source,
-    warnings: &mut Vec<String>,
-) {
+/// What a study asks that gyrotol does differently, as it stands after any
+/// command-line override (so a `--freq` or `--samples` is judged, not the file's):
+/// the default spec, kept samples beyond those drawn, a cross-axis table
+/// narrower than the grid, and the closed loop's resonances against the grid.
+pub fn notices(study: &super::Study) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let at = &study.source;
     let sampled = matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate);
-    if sampled && !has_spec {
+    if sampled && !study.spec_given {
         let s = &study.spec;
         warnings.push(format!(
-            "{}: no [spec]; the study uses the default spec: metric = \"{}\", \
+            "{at}: no [spec]; the study uses the default spec: metric = \"{}\", \
              max_error = {}, band = [{} Hz, {} Hz] (the whole grid), probability = {}",
-            source.name(),
-            format!("{:?}", s.metric).to_lowercase(),
+            s.metric.name(),
             Compact(s.max_error),
             Compact(s.band_hz.0),
             Compact(s.band_hz.1),
             s.probability
         ));
     }
-    if let (true, Samples::Fixed(n), Some(kept)) = (
+    if let (true, Samples::Fixed(n), Some(kept_at)) = (
         study.kind == StudyKind::MonteCarlo,
         study.sampling.samples,
-        outputs.and_then(|o| o.samples.as_ref()),
+        study.outputs.samples_at.as_deref(),
     ) {
-        if kept.get_ref().0 > n {
+        if study.outputs.samples > n {
             warnings.push(format!(
-                "{}: `outputs.samples` = {} is more than the {n} samples drawn; \
+                "{kept_at}: `outputs.samples` = {} is more than the {n} samples drawn; \
                  samples.parquet keeps all {n}",
-                source.at(Some(kept.span())),
-                kept.get_ref().0
+                study.outputs.samples
             ));
         }
     }
@@ -241,9 +233,8 @@ pub fn notices(
         let (g0, g1) = (study.grid[0], study.grid[study.grid.len() - 1]);
         if g0 < lo || g1 > hi {
             warnings.push(format!(
-                "{}: `bench.cross_axis.table_hz` spans {} to {} Hz, the grid {} to {} Hz; \
+                "{at}: `bench.cross_axis.table_hz` spans {} to {} Hz, the grid {} to {} Hz; \
                  outside the table the cross-axis coupling is held at its end values",
-                source.at(source.header("bench.cross_axis")),
                 Compact(lo),
                 Compact(hi),
                 Compact(g0),
@@ -251,6 +242,8 @@ pub fn notices(
             ));
         }
     }
+    super::gyro::resonance_warnings(&study.poles, &study.grid, at, &mut warnings);
+    warnings
 }
 
 /// The sections of a study file that hold sampling counts, for their spans.

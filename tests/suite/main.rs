@@ -30,5 +30,6 @@ mod sampling_reference;
 mod sensitivity;
 mod simd_paths;
 mod stability;
+mod study_warnings;
 mod validity;
 mod value_stability;

@@ -4,7 +4,6 @@
 use crate::common::*;
 use std::path::Path;
 
-
 const MC: &str = "[study]\nname = \"t\"\nkind = \"monte_carlo\"\nsamples = 1000\n\
                   [defects]\nphi = { tol = \"5 arcmin\", dist = \"normal\" }\n";
 const SWEEP: &str =
@@ -232,4 +231,27 @@ fn a_mark_between_grid_points_says_which_point_it_used() {
         ),
     );
     warned(&f, &["mark_hz[0]", "33 Hz", "nearest, 40 Hz"]);
+}
+
+#[test]
+fn resonance_warnings_judge_the_grid_the_command_line_gives() {
+    let dir = scratch("coarse-grid-override");
+    // The file's 1 Hz grid misses the 169.93 Hz peak (ζ = 0.0059, needs ≤ 0.662 Hz) ...
+    let f = study_file(
+        &dir,
+        "g.toml",
+        &format!(
+            "{SWEEP}[gyro.loop]\ngain = \"20 1/s\"\n[grid]\nstart = \"1 Hz\"\nstop = \"300 Hz\"\npoints = 300\n"
+        ),
+    );
+    // ... but `point --freq` replaces it with a 0.1 Hz grid about the peak: no spacing warning.
+    let o = gyrotol(&["point", &f, "--freq", "160:180:201"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stderr.contains("lightly damped pole"), "{}", o.stderr);
+    assert!(!o.stderr.contains("grid spacing"), "{}", o.stderr);
+    // And a coarse --freq over the MG-4's own resonance (ζ = 0.097 near 164 Hz) warns
+    // although the default grid (1 to 100 Hz) holds no pole.
+    let o = gyrotol(&["point", "--freq", "1:300:10"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stderr.contains("grid spacing near"), "{}", o.stderr);
 }
