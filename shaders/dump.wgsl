@@ -63,8 +63,8 @@ fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
     dump[i * stride + MAX_TERMS + 1u] = bitcast<u32>(s.tau);
 }
 
-// Plan::error and Metric::value at frequency `freq_first`, with the arithmetic
-// of `evaluate`: per sample, e (re, im), then the metric's value.
+// Plan::error and Metric::value at frequency `freq_first`, through evaluate's
+// own `sample_error`: per sample, e (re, im), then the metric's value.
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -74,13 +74,7 @@ fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     let index = absolute_index(i);
     let s = sample_coefficients(index.x, index.y);
     let f = freqs[dispatch.freq_first];
-    var e = vec2<f32>(0.0, 0.0);
-    for (var t = 0u; t < TERMS; t++) {
-        e = e + s.a[t] * f.basis[t];
-    }
-    if (model.per_sample_delay == 1u) {
-        e = with_reference(e, s.kappa, s.tau, f);
-    }
+    let e = sample_error(s.a, s.kappa, s.tau, f);
     let m = metric_value(e.x, e.y, f);
     dump[i * 3u] = bitcast<u32>(e.x);
     dump[i * 3u + 1u] = bitcast<u32>(e.y);

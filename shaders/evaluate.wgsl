@@ -42,6 +42,22 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> ve
     return vec2<f32>(nr, ni) / (1.0 + kappa);
 }
 
+// Plan::error: e = Σ a_t b_t(ν), then the reference ratio where τ is per
+// sample. The one copy of this arithmetic: evaluate, sensitivity and dump_error.
+fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, f_in: FrequencyParams) -> vec2<f32> {
+    // Function-local copies: WGSL indexes arrays by a runtime index through a variable.
+    var a = a_in;
+    var f = f_in;
+    var e = vec2<f32>(0.0, 0.0);
+    for (var t = 0u; t < TERMS; t++) {
+        e = e + a[t] * f.basis[t];
+    }
+    if (model.per_sample_delay == 1u) {
+        e = with_reference(e, kappa, tau, f);
+    }
+    return e;
+}
+
 @compute @workgroup_size(WORKGROUP)
 fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let tile = tile_index(wg);
@@ -84,13 +100,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
         for (var s = 0u; s < SAMPLES; s++) {
             let local = local_sample(tile, s, lid);
             if (local < dispatch.count) {
-                var e = vec2<f32>(0.0, 0.0);
-                for (var t = 0u; t < TERMS; t++) {
-                    e = e + coef[s][t] * f.basis[t];
-                }
-                if (model.per_sample_delay == 1u) {
-                    e = with_reference(e, kappa[s], tau[s], f);
-                }
+                let e = sample_error(coef[s], kappa[s], tau[s], f);
                 let m = metric_value(e.x, e.y, f);
                 let m2 = m.y;
                 sum = sum + vec2<f32>(m.x, m2);

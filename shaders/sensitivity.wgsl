@@ -81,13 +81,7 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
         var values: array<f32, MAX_MATRICES>;
         if (valid) {
             for (var x = 0u; x < m; x++) {
-                var e = vec2<f32>(0.0, 0.0);
-                for (var t = 0u; t < TERMS; t++) {
-                    e = e + coef[x][t] * f.basis[t];
-                }
-                if (model.per_sample_delay == 1u) {
-                    e = with_reference(e, kappa[x], tau[x], f);
-                }
+                let e = sample_error(coef[x], kappa[x], tau[x], f);
                 values[x] = abs(metric_value(e.x, e.y, f).x);
                 if (in_band) {
                     worst[x] = max(worst[x], values[x]);

@@ -21,6 +21,12 @@ pub fn is_temporary(name: &str) -> bool {
     temporary_pid(name).is_some()
 }
 
+/// Write a value as pretty JSON, through a temporary name.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::output(path, e))?;
+    write_atomically(path, |f| std::io::Write::write_all(f, text.as_bytes()))
+}
+
 /// Write through `f` to `path.tmp-PID`, then rename over `path`.
 pub fn write_atomically(
     path: &Path,

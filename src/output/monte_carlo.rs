@@ -1,7 +1,6 @@
 //! The files of a Monte Carlo study: frequency_stats.parquet, samples.parquet,
 //! summary.json.
 
-use super::files::write_atomically;
 use super::table::{Column, Table};
 use crate::analysis::monte_carlo::{McResult, Summary};
 use crate::analysis::provenance::PARQUET_KEY;
@@ -100,8 +99,7 @@ pub fn write_samples(
 
 /// Write `summary.json`.
 pub fn write_summary(path: &Path, summary: &Summary) -> Result<()> {
-    let text = serde_json::to_string_pretty(summary).map_err(|e| crate::Error::output(path, e))?;
-    write_atomically(path, |f| std::io::Write::write_all(f, text.as_bytes()))
+    super::files::write_json(path, summary)
 }
 
 /// Write the three files of a Monte Carlo run into `dir`; `kept` are the samples

@@ -1,7 +1,7 @@
 //! The files of an allocation study: the tolerance table, the indices by
 //! frequency, a JSON summary, and two charts.
 
-use super::files::{via_temp, write_atomically};
+use super::files::via_temp;
 use super::plots::{self, Figure, Panel, Series};
 use super::table::{Column, Table};
 use crate::analysis::allocate::AllocationSummary;
@@ -9,7 +9,7 @@ use crate::analysis::provenance::PARQUET_KEY;
 use crate::analysis::sensitivity::SensitivityResult;
 use crate::analysis::tolerance::ToleranceRow;
 use crate::engine::plan::Plan;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -35,11 +35,7 @@ pub fn write(
     by_frequency(plan, sens)
         .with_metadata(PARQUET_KEY, provenance)
         .write_parquet(&dir.join(FILES[1]))?;
-    let text =
-        serde_json::to_string_pretty(summary).map_err(|e| Error::output(dir.join(FILES[2]), e))?;
-    write_atomically(&dir.join(FILES[2]), |f| {
-        std::io::Write::write_all(f, text.as_bytes())
-    })?;
+    super::files::write_json(&dir.join(FILES[2]), summary)?;
     tornado(&dir.join(FILES[3]), rows, &summary.study)?;
     let series = plan
         .random

@@ -1,10 +1,11 @@
 //! `[[sweep]]` cases (one factor at a time, the paper's method) and `[[plot]]`s.
 
-use super::raw::{PlotQuantity, RawPlot, RawSweep};
+use super::defects::{refusal, Refusal};
+use super::raw::{PlotQuantity, RawPlot, RawSweep, Q};
 use super::source::Source;
 use crate::error::Result;
 use crate::model::factors::Factor;
-use crate::model::validity;
+use crate::sampling::distributions::Distribution;
 use crate::units::Compact;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +23,17 @@ pub struct SweepCase {
     pub factor: Factor,
     pub values: Vec<SweepValue>,
     pub set: Vec<(Factor, f64)>,
+}
+
+/// A value a sweep gives a factor obeys the rules every value of that factor
+/// obeys wherever it is written (`defects::refusal`): d ≥ 0, 1 + κ > 0, its range.
+fn obeys_factor_rules(factor: Factor, key: &str, q: &Q, si: f64, source: &Source) -> Result<()> {
+    match refusal(factor, &Distribution::constant(si)) {
+        None => Ok(()),
+        Some(Refusal::Distribution(reason) | Refusal::Value(reason)) => {
+            Err(source.invalid(Some(q.span()), key, q.get_ref(), reason))
+        }
+    }
 }
 
 pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
@@ -48,21 +60,7 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
         let mut values = Vec::new();
         for (j, q) in s.values.get_ref().iter().enumerate() {
             let v = source.quantity(&format!("{key}.values[{j}]"), q, factor.kind())?;
-            if factor == Factor::D && v.si < 0.0 {
-                return Err(source.invalid(
-                    Some(q.span()),
-                    &format!("{key}.values[{j}]"),
-                    q.get_ref(),
-                    "d is a distance and must not be negative",
-                ));
-            }
-            source.within(
-                Some(q.span()),
-                &format!("{key}.values[{j}]"),
-                q.get_ref(),
-                v.si,
-                validity::factor(factor),
-            )?;
+            obeys_factor_rules(factor, &format!("{key}.values[{j}]"), q, v.si, source)?;
             values.push(SweepValue {
                 si: v.si,
                 number: v.number,
@@ -88,21 +86,7 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
                 ));
             }
             let v = source.si(&format!("{key}.set.{k}"), q, f.kind())?;
-            if f == Factor::D && v < 0.0 {
-                return Err(source.invalid(
-                    Some(q.span()),
-                    &format!("{key}.set.{k}"),
-                    q.get_ref(),
-                    "d is a distance and must not be negative",
-                ));
-            }
-            source.within(
-                Some(q.span()),
-                &format!("{key}.set.{k}"),
-                q.get_ref(),
-                v,
-                validity::factor(f),
-            )?;
+            obeys_factor_rules(f, &format!("{key}.set.{k}"), q, v, source)?;
             set.push((f, v));
         }
         let name = s.name.clone().unwrap_or_else(|| factor.key().to_string());

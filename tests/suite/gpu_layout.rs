@@ -64,6 +64,12 @@ fn the_shaders_parse_and_validate() {
             "sensitivity"
         ]
     );
+    for dump in gyrotol::engine::gpu::pipelines::DUMP_ENTRIES {
+        assert!(
+            entries.contains(&dump),
+            "{dump} is listed but not in dump.wgsl"
+        );
+    }
     let names: Vec<&str> = STAGES.iter().map(|s| s.0).collect();
     assert_eq!(
         names,
