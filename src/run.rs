@@ -42,10 +42,11 @@ pub fn preflight(study: &Study) -> Result<()> {
     let frequencies = study.grid.len() as u64;
     let (needed, what) = match study.kind {
         StudyKind::MonteCarlo | StudyKind::Allocate => (
-            memory::run_bytes(study.grid.len()),
+            memory::run_bytes(study.grid.len() * study.specs.len()),
             format!(
-                "keeps a histogram of {} per frequency ({} copies at the peak)",
+                "keeps a histogram of {} per frequency and spec ({} spec(s), {} copies at the peak)",
                 memory::human_bytes(memory::BYTES_PER_FREQUENCY),
+                study.specs.len(),
                 memory::PEAK_COPIES
             ),
         ),
@@ -133,7 +134,8 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 bar.advance(k)
             })?;
             bar.finish();
-            let summary = Summary::of(study, &result);
+            let failures = crate::analysis::attribution::attribute(&result.plan, &result.acc);
+            let summary = Summary::of(study, &result, failures);
             let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
             mc_output::write(staged.path(), &result, &summary, kept)?;
             staged.publish()?;

@@ -2,7 +2,7 @@
 //! tolerances, the Sobol' indices, the linearized bounds and the three
 //! allocation searches, gathered into the tolerance table and its summary.
 
-use super::monte_carlo::{self, AutoOutcome, BandWorst, SamplingOverrides};
+use super::monte_carlo::{self, AutoOutcome, BandWorst, JointYield, SamplingOverrides, SpecSummary};
 use super::sensitivity::{self, SensitivityResult};
 use super::tolerance::{self, LinearizedComparison, ToleranceRow};
 use super::{allocation, linearized};
@@ -16,18 +16,19 @@ pub struct AllocationSummary {
     pub study: String,
     pub backend: String,
     pub adapter: String,
-    pub metric: String,
-    pub max_error: f64,
-    pub band_hz: [f64; 2],
     pub probability: f64,
-    /// The Monte Carlo run at the study's tolerances.
+    /// The Monte Carlo run at the study's tolerances: the first spec's
+    /// band-worst, the joint yield, and each spec's own.
     pub baseline: BandWorst,
+    pub baseline_joint: JointYield,
+    pub specs: Vec<SpecSummary>,
     pub baseline_samples: u64,
     /// With `samples = "auto"`: how the baseline run ended (see the Monte Carlo summary).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_auto: Option<AutoOutcome>,
     pub sensitivity_base_samples: u64,
-    pub linearized: LinearizedComparison,
+    /// The closed forms against the first complex spec; None without one.
+    pub linearized: Option<LinearizedComparison>,
     pub allocation: allocation::Allocation,
     pub table: Vec<ToleranceRow>,
     pub elapsed_s: f64,
@@ -60,7 +61,8 @@ pub fn run(
     say("sensitivity indices…");
     let sensitivity = sensitivity::run(study, backend, baseline.seed)?;
     let plan = Plan::new(study, 1, baseline.seed, baseline.design)?;
-    let lin = linearized::analyse(&plan, study.spec.probability);
+    let probability = study.probability();
+    let lin = linearized::analyse(&plan, probability);
     say("allocating tolerances…");
     let allocation = allocation::allocate(study, backend)?;
     let rows = tolerance::rows(&plan, &sensitivity, &lin, &allocation);
@@ -68,15 +70,16 @@ pub fn run(
         study: study.name.clone(),
         backend: baseline.backend.kind.clone(),
         adapter: baseline.backend.name.clone(),
-        metric: study.spec.metric.name().into(),
-        max_error: study.spec.max_error,
-        band_hz: [study.spec.band_hz.0, study.spec.band_hz.1],
-        probability: study.spec.probability,
-        baseline: BandWorst::of(&baseline.acc.band_worst),
+        probability,
+        baseline: BandWorst::of(&baseline.acc.specs[0].band_worst),
+        baseline_joint: JointYield::of(&baseline.acc),
+        specs: (0..plan.specs.len())
+            .map(|s| SpecSummary::of(&baseline.plan, &baseline.acc, s, probability))
+            .collect(),
         baseline_samples: baseline.samples,
         baseline_auto: baseline.auto,
         sensitivity_base_samples: sensitivity.base_samples,
-        linearized: tolerance::compare(&plan, &lin, &baseline, study.spec.probability),
+        linearized: tolerance::compare(&plan, &lin, &baseline, probability),
         allocation,
         table: rows.clone(),
         elapsed_s: started.elapsed().as_secs_f64(),

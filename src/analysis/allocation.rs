@@ -99,20 +99,25 @@ pub struct YieldOracle<'a> {
 
 impl<'a> YieldOracle<'a> {
     pub fn new(study: &Study, backend: &'a dyn Backend, samples: u64, seed: u64) -> Self {
+        // Only the frequencies some spec looks at decide a pass.
         let mut band = study.clone();
-        let (lo, hi) = study.spec.band_hz;
-        band.grid.retain(|&f| f >= lo && f <= hi);
+        let specs = study.specs.clone();
+        band.grid.retain(|&f| {
+            specs
+                .iter()
+                .any(|s| f >= s.band_hz.0 && f <= s.band_hz.1)
+        });
         YieldOracle {
             study: band,
             backend,
             samples,
             seed,
-            probability: study.spec.probability,
+            probability: study.probability(),
             calls: Cell::new(0),
         }
     }
 
-    /// (yield, lo, hi) of the band-worst metric at tolerance scales `scales`.
+    /// (yield, lo, hi) of the joint pass (every spec met) at tolerance scales `scales`.
     pub fn yield_at(&self, scales: &[f64]) -> Result<(f64, f64, f64)> {
         self.calls.set(self.calls.get() + 1);
         let plan = Plan::with_scales(
@@ -124,11 +129,11 @@ impl<'a> YieldOracle<'a> {
         )?;
         // run::preflight has checked the memory of these accumulators once; the
         // searches make hundreds of them, so they do not check it again.
-        let mut acc = Accumulators::new(plan.freqs.len());
+        let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
         self.backend
             .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
         acc.check(&plan.freqs)?;
-        Ok(acc.band_worst.yield_interval())
+        Ok(acc.joint.yield_interval())
     }
 
     pub fn passes(&self, scales: &[f64]) -> Result<bool> {

@@ -2,6 +2,7 @@
 
 pub mod allocate;
 pub mod allocation;
+pub mod attribution;
 pub mod linearized;
 pub mod monte_carlo;
 pub mod point;

@@ -100,7 +100,7 @@ pub fn run(
         Samples::Auto { max, .. } => max,
     };
     let plan = Plan::new(study, planned, seed, design)?;
-    let mut acc = Accumulators::try_new(plan.freqs.len())?;
+    let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
     let started = Instant::now();
     let (done, auto) = match samples {
         Samples::Fixed(n) => {
@@ -113,7 +113,7 @@ pub fn run(
             loop {
                 backend.evaluate(&plan, done..target, &mut acc, progress)?;
                 done = target;
-                let (_, lo, hi) = acc.band_worst.yield_interval();
+                let (_, lo, hi) = acc.joint.yield_interval();
                 let achieved = 0.5 * (hi - lo);
                 if achieved <= half_width || done >= max {
                     break (
@@ -175,6 +175,57 @@ impl BandWorst {
     }
 }
 
+/// One spec's part of a run: its own band-worst statistics and yield.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpecSummary {
+    pub name: String,
+    pub metric: String,
+    pub metric_unit: String,
+    pub band_hz: [f64; 2],
+    pub max_error: f64,
+    pub band_worst: BandWorst,
+    /// This spec alone is met: its yield's 95 % lower bound reaches the probability.
+    pub pass: bool,
+}
+
+impl SpecSummary {
+    pub fn of(plan: &Plan, acc: &Accumulators, s: usize, probability: f64) -> Self {
+        let spec = &plan.specs[s];
+        let band_worst = BandWorst::of(&acc.specs[s].band_worst);
+        SpecSummary {
+            name: spec.name.clone(),
+            metric: spec.metric.name().into(),
+            metric_unit: spec.metric.unit().into(),
+            band_hz: [spec.band_hz.0, spec.band_hz.1],
+            max_error: spec.max_error,
+            pass: band_worst.yield_lo >= probability,
+            band_worst,
+        }
+    }
+}
+
+/// The joint yield: P(every spec met), with its Wilson 95 % interval.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct JointYield {
+    #[serde(rename = "yield")]
+    pub yield_: f64,
+    pub yield_lo: f64,
+    pub yield_hi: f64,
+    pub failing: u64,
+}
+
+impl JointYield {
+    pub fn of(acc: &Accumulators) -> Self {
+        let (y, lo, hi) = acc.joint.yield_interval();
+        JointYield {
+            yield_: y,
+            yield_lo: lo,
+            yield_hi: hi,
+            failing: acc.joint.n - acc.joint.pass,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub study: String,
@@ -191,9 +242,16 @@ pub struct Summary {
     pub band_hz: [f64; 2],
     pub max_error: f64,
     pub probability: f64,
+    /// The first spec's band-worst statistics (`specs` holds every spec's).
     pub band_worst: BandWorst,
-    /// The spec is met: the headline yield's 95 % lower bound reaches the probability.
+    /// The headline: every spec met at once.
+    pub joint: JointYield,
+    /// Every spec is met jointly: the joint yield's 95 % lower bound reaches
+    /// the probability.
     pub pass: bool,
+    pub specs: Vec<SpecSummary>,
+    /// Which factor the failing samples fail through, per spec.
+    pub failures: super::attribution::Failures,
     /// With `samples = "auto"`: the target half-width, the one achieved, whether
     /// it was reached, and the samples drawn against `max_samples`.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -204,8 +262,13 @@ pub struct Summary {
 }
 
 impl Summary {
-    pub fn of(study: &Study, r: &McResult) -> Self {
-        let band_worst = BandWorst::of(&r.acc.band_worst);
+    pub fn of(study: &Study, r: &McResult, failures: super::attribution::Failures) -> Self {
+        let probability = study.probability();
+        let specs: Vec<SpecSummary> = (0..r.plan.specs.len())
+            .map(|s| SpecSummary::of(&r.plan, &r.acc, s, probability))
+            .collect();
+        let first = &specs[0];
+        let joint = JointYield::of(&r.acc);
         Summary {
             study: study.name.clone(),
             samples: r.samples,
@@ -216,13 +279,16 @@ impl Summary {
             design: r.design,
             elapsed_s: r.elapsed_s,
             evals_per_s: r.evals_per_s(),
-            metric: r.plan.metric.name().into(),
-            metric_unit: r.plan.metric.unit().into(),
-            band_hz: [r.plan.band_hz.0, r.plan.band_hz.1],
-            max_error: r.plan.max_error,
-            probability: study.spec.probability,
-            pass: band_worst.yield_lo >= study.spec.probability,
-            band_worst,
+            metric: first.metric.clone(),
+            metric_unit: first.metric_unit.clone(),
+            band_hz: first.band_hz,
+            max_error: first.max_error,
+            probability,
+            band_worst: first.band_worst.clone(),
+            pass: joint.yield_lo >= probability,
+            joint,
+            specs,
+            failures,
             auto: r.auto,
             gyrotol_version: env!("CARGO_PKG_VERSION").into(),
             provenance: Provenance::of(study, Some(r)),

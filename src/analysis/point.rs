@@ -6,12 +6,10 @@ use crate::model::bench::Bench;
 use crate::model::estimate::estimate_error;
 use crate::model::factors::Factors;
 use crate::model::gyro::Gyro;
-use crate::model::metrics::{complex_error, magnitude_error, phase_error_deg};
+pub use crate::model::metrics::DEG_PER_HOUR;
+use crate::model::metrics::{complex_error, drift_deg_h, magnitude_error, phase_error_deg};
 use crate::model::transfer::ClosedLoop;
 use crate::model::C64;
-
-/// rad/s → °/h.
-pub const DEG_PER_HOUR: f64 = 180.0 / std::f64::consts::PI * 3600.0;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointRow {
@@ -23,6 +21,8 @@ pub struct PointRow {
     pub err_complex: f64,
     pub err_magnitude: f64,
     pub err_phase_deg: f64,
+    /// |e|, per unit input rate (the `absolute` metric).
+    pub err_absolute: f64,
     /// |e_drift|·Ω0, °/h.
     pub drift_deg_h: f64,
 }
@@ -66,7 +66,8 @@ pub fn evaluate(gyro: &Gyro, bench: &Bench, factors: &Factors, grid: &[f64]) -> 
                 err_complex: complex_error(err.total, w),
                 err_magnitude: magnitude_error(err.total, w),
                 err_phase_deg: phase_error_deg(err.total, w),
-                drift_deg_h: err.drift.norm() * bench.amplitude * DEG_PER_HOUR,
+                err_absolute: err.total.norm(),
+                drift_deg_h: drift_deg_h(err.drift, bench.amplitude),
             }
         })
         .collect()
@@ -86,6 +87,7 @@ pub fn check_finite(rows: &[PointRow]) -> Result<()> {
             r.err_complex,
             r.err_magnitude,
             r.err_phase_deg,
+            r.err_absolute,
             r.drift_deg_h,
         ]
         .iter()

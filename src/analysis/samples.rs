@@ -18,17 +18,18 @@ pub struct SampleBatch {
     pub start: u64,
     /// Each factor the study names, with its value per sample (SI).
     pub values: Vec<(Factor, Vec<f64>)>,
-    /// The band-worst metric |m| per sample.
-    pub band_worst: Vec<f64>,
+    /// Per spec, the band-worst metric |m| per sample.
+    pub band_worst: Vec<Vec<f64>>,
+    len: usize,
 }
 
 impl SampleBatch {
     pub fn len(&self) -> usize {
-        self.band_worst.len()
+        self.len
     }
 
     pub fn is_empty(&self) -> bool {
-        self.band_worst.is_empty()
+        self.len == 0
     }
 }
 
@@ -38,7 +39,7 @@ pub fn batches(plan: &Plan, count: u64) -> Result<impl Iterator<Item = Result<Sa
     let block = 16 * TILE;
     let cpu = CpuBackend::new(None, Some(block as usize))?;
     // The evaluation adds into accumulators that nobody reads here; one set serves all blocks.
-    let mut scratch = Accumulators::try_new(plan.freqs.len())?;
+    let mut scratch = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
     let mut start = 0;
     Ok(std::iter::from_fn(move || {
         if start >= count && !(start == 0 && count == 0) {
@@ -59,11 +60,13 @@ fn batch(
     len: u64,
     block: u64,
 ) -> SampleBatch {
-    let mut band = Vec::with_capacity(len as usize);
+    let mut band = vec![Vec::with_capacity(len as usize); plan.specs.len()];
     let mut at = start;
     while at < start + len {
         let n = block.min(start + len - at) as usize;
-        band.extend(cpu.evaluate_block(plan, at, n, scratch));
+        for (all, part) in band.iter_mut().zip(cpu.evaluate_block(plan, at, n, scratch)) {
+            all.extend(part.iter().map(|m2| m2.sqrt()));
+        }
         at += n as u64;
     }
     let drawn: Vec<Vec<f64>> = (start..start + len).map(|i| plan.values(i)).collect();
@@ -81,6 +84,7 @@ fn batch(
     SampleBatch {
         start,
         values,
-        band_worst: band.iter().map(|m2| m2.sqrt()).collect(),
+        band_worst: band,
+        len: len as usize,
     }
 }

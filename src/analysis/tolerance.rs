@@ -53,9 +53,20 @@ pub struct LinearizedComparison {
     pub rss_frequency_hz: f64,
 }
 
+/// The spec the closed forms (relative |e|/|W_y0|) stand beside: the first
+/// complex one.
+pub fn linearized_spec(plan: &Plan) -> Option<usize> {
+    plan.specs
+        .iter()
+        .position(|s| s.metric == crate::model::metrics::Metric::Complex)
+}
+
+/// The frequency of the largest `v` in the band of the linearized spec (the
+/// first spec's band when none is complex).
 fn band_argmax(plan: &Plan, v: &[f64]) -> usize {
+    let band = &plan.specs[linearized_spec(plan).unwrap_or(0)].in_band;
     (0..plan.freqs.len())
-        .filter(|&k| plan.in_band[k])
+        .filter(|&k| band[k])
         .max_by(|&a, &b| v[a].total_cmp(&v[b]))
         .unwrap_or(0)
 }
@@ -65,17 +76,19 @@ pub fn compare(
     lin: &Linearized,
     mc: &McResult,
     probability: f64,
-) -> LinearizedComparison {
+) -> Option<LinearizedComparison> {
+    let s = linearized_spec(plan)?;
     let wk = band_argmax(plan, &lin.worst_case);
     let rk = band_argmax(plan, &lin.rss);
-    LinearizedComparison {
+    let band_worst = &mc.acc.specs[s].band_worst;
+    Some(LinearizedComparison {
         worst_case: lin.worst_case[wk],
-        monte_carlo_max: mc.acc.band_worst.max(),
+        monte_carlo_max: band_worst.max(),
         rss: lin.rss[rk],
-        monte_carlo_quantile: mc.acc.band_worst.quantile(probability),
+        monte_carlo_quantile: band_worst.quantile(probability),
         worst_case_frequency_hz: plan.freqs[wk],
         rss_frequency_hz: plan.freqs[rk],
-    }
+    })
 }
 
 pub fn rows(
@@ -86,8 +99,8 @@ pub fn rows(
 ) -> Vec<ToleranceRow> {
     let wk = band_argmax(plan, &lin.worst_case);
     let rk = band_argmax(plan, &lin.rss);
-    let total_st: f64 = sens
-        .band_worst
+    let headline = sens.headline();
+    let total_st: f64 = headline
         .iter()
         .map(|e| e.st.max(0.0))
         .filter(|x| x.is_finite())
@@ -96,7 +109,7 @@ pub fn rows(
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            let e = sens.band_worst[i];
+            let e = headline[i];
             let t0 = alloc.study_tolerance[i];
             let a = alloc.alone[i];
             let alone = a.reachable.then_some(a.scale * t0);

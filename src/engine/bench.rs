@@ -52,18 +52,18 @@ pub fn time(
     repeat: u32,
 ) -> Result<BenchReport> {
     let plan = Plan::new(study, samples, study.sampling.seed, study.sampling.design)?;
-    let mut warm = Accumulators::try_new(plan.freqs.len())?;
+    let mut warm = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
     backend.evaluate(&plan, 0..samples.min(4 * TILE), &mut warm, &|_| {})?;
     let mut repetitions = Vec::new();
     for _ in 0..repeat.max(1) {
-        let mut acc = Accumulators::try_new(plan.freqs.len())?;
+        let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
         let t = Instant::now();
         backend.evaluate(&plan, 0..samples, &mut acc, &|_| {})?;
         let seconds = t.elapsed().as_secs_f64();
         repetitions.push(Repetition {
             seconds,
             evaluations_per_s: plan.evaluations(samples) / seconds,
-            headline_yield: acc.band_worst.yield_interval().0,
+            headline_yield: acc.joint.yield_interval().0,
         });
     }
     Ok(BenchReport {

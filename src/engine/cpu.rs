@@ -6,6 +6,9 @@
 //! band-worst value of a sample is the maximum over tasks, which is exact. Sums are
 //! formed per tile in a fixed lane order and added to exact accumulators, so the
 //! result is bit-identical for any thread count and block size.
+//!
+//! Each spec is its own pass over the block (its metric from the same
+//! coefficients); a sample's joint pass/fail is the OR of the specs' failures.
 
 use super::plan::{Plan, MAX_TERMS};
 use super::{Backend, BackendInfo, TILE};
@@ -122,14 +125,14 @@ impl CpuBackend {
         self.simd
     }
 
-    /// Evaluate one block; returns the band-worst m² of each sample.
+    /// Evaluate one block; returns, per spec, the band-worst m² of each sample.
     pub fn evaluate_block(
         &self,
         plan: &Plan,
         start: u64,
         len: usize,
         acc: &mut Accumulators,
-    ) -> Vec<f64> {
+    ) -> Vec<Vec<f64>> {
         self.pool
             .install(|| evaluate_block(plan, start, len, acc, self.threads, self.simd))
     }
@@ -208,7 +211,7 @@ fn evaluate_block(
     acc: &mut Accumulators,
     threads: usize,
     simd: SimdLevel,
-) -> Vec<f64> {
+) -> Vec<Vec<f64>> {
     let rows: Vec<_> = (0..len as u64)
         .into_par_iter()
         .map(|i| plan.coefficients(&plan.factors(start + i)))
@@ -233,28 +236,40 @@ fn evaluate_block(
     };
     let freqs = plan.freqs.len();
     let chunk = freqs.div_ceil(threads * 4).max(1);
-    let band = acc
-        .frequencies
-        .par_chunks_mut(chunk)
-        .enumerate()
-        .map(|(c, accs)| {
-            let mut band = vec![0.0; len];
-            for (j, a) in accs.iter_mut().enumerate() {
-                frequency_pass(plan, c * chunk + j, &block, a, &mut band, simd);
-            }
-            band
-        })
-        .reduce(
-            || vec![0.0; len],
-            |mut x, y| {
-                for (a, b) in x.iter_mut().zip(y) {
-                    *a = a.max(b);
+    let mut bands = Vec::with_capacity(plan.specs.len());
+    let mut failed = vec![0u32; len];
+    for (s, spec) in plan.specs.iter().enumerate() {
+        let sa = &mut acc.specs[s];
+        let band = sa
+            .frequencies
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .map(|(c, accs)| {
+                let mut band = vec![0.0; len];
+                for (j, a) in accs.iter_mut().enumerate() {
+                    frequency_pass(plan, s, c * chunk + j, &block, a, &mut band, simd);
                 }
-                x
-            },
-        );
-    band_worst_pass(&band, plan.max_error * plan.max_error, &mut acc.band_worst);
-    band
+                band
+            })
+            .reduce(
+                || vec![0.0; len],
+                |mut x, y| {
+                    for (a, b) in x.iter_mut().zip(y) {
+                        *a = a.max(b);
+                    }
+                    x
+                },
+            );
+        let threshold = spec.threshold_square();
+        band_worst_pass(&band, threshold, &mut sa.band_worst);
+        for (f, &m2) in failed.iter_mut().zip(&band) {
+            // Not `m2 > threshold`: a NaN fails.
+            *f |= ((!(m2 <= threshold)) as u32) << s;
+        }
+        bands.push(band);
+    }
+    acc.joint.add(start, &failed);
+    bands
 }
 
 /// The band-worst values: |m| = √(max m²) per sample.
@@ -286,6 +301,7 @@ fn lanes_sum(s: &[f64; LANES]) -> f64 {
 struct Frequency {
     w: C64,
     w_abs: f64,
+    /// 1/|W_y0|² for the relative metrics; the spec's scale² otherwise.
     inv_w_square: f64,
     nu: f64,
     threshold_square: f64,
@@ -337,6 +353,7 @@ impl MetricKind for PhaseMetric {
 
 fn frequency_pass(
     plan: &Plan,
+    s: usize,
     fi: usize,
     block: &Block,
     acc: &mut MetricAccumulator,
@@ -344,15 +361,18 @@ fn frequency_pass(
     simd: SimdLevel,
 ) {
     let k = plan.terms.len();
-    let basis = &plan.basis[fi * k..(fi + 1) * k];
+    let spec = &plan.specs[s];
+    let basis = &plan.spec_basis(s)[fi * k..(fi + 1) * k];
     let f = Frequency {
         w: plan.w_y0[fi],
         w_abs: plan.w_y0[fi].norm(),
-        inv_w_square: plan.inv_w_y0_square[fi],
+        inv_w_square: plan.scale_square(s, fi),
         nu: std::f64::consts::TAU * plan.freqs[fi],
-        threshold_square: plan.max_error * plan.max_error,
+        threshold_square: spec.threshold_square(),
     };
-    let band = if plan.in_band[fi] { Some(band) } else { None };
+    let band = if spec.in_band[fi] { Some(band) } else { None };
+    // The drift terms are read before the reference ratio (MODEL.md §6).
+    let delay = plan.per_sample_delay && spec.metric != Metric::Drift;
     macro_rules! dispatch_k {
         ($m:ty, $d:expr) => {
             match k {
@@ -369,9 +389,14 @@ fn frequency_pass(
             }
         };
     }
-    match (plan.metric, plan.per_sample_delay) {
-        (Metric::Complex, false) => dispatch_k!(ComplexMetric, false),
-        (Metric::Complex, true) => dispatch_k!(ComplexMetric, true),
+    match (spec.metric, delay) {
+        // |e|² times a scale: 1/|W_y0|², 1, or the drift's (Ω0 in °/h)².
+        (Metric::Complex | Metric::Absolute | Metric::Drift, false) => {
+            dispatch_k!(ComplexMetric, false)
+        }
+        (Metric::Complex | Metric::Absolute | Metric::Drift, true) => {
+            dispatch_k!(ComplexMetric, true)
+        }
         (Metric::Magnitude, false) => dispatch_k!(MagnitudeMetric, false),
         (Metric::Magnitude, true) => dispatch_k!(MagnitudeMetric, true),
         (Metric::Phase, false) => dispatch_k!(PhaseMetric, false),

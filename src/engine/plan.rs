@@ -6,6 +6,11 @@
 //! into the basis (MODEL.md §7): e = r [(1+E) e₀ + E W_y0 − κ W_y0] with
 //! r = 1/(1+κ) and E = e^{jντ} − 1, so the terms are r (constant term), r β_k, and r κ. A random τ makes E differ
 //! per sample; then e₀ = Σ a_t b_t and the reference is applied per evaluation.
+//!
+//! Every spec of the study is evaluated from the same coefficients: the relative
+//! metrics and `absolute` from e, `drift` from the drift terms alone (β_3..β_6,
+//! `drift_basis`), which carry the reference ratio's r = 1/(1+κ) in the folded
+//! form; `drift_scale` undoes it, so the drift is |e_drift|·Ω0 as in MODEL.md §6.
 
 use crate::error::Result;
 use crate::model::basis::error_basis;
@@ -14,7 +19,7 @@ use crate::model::coefficients::{error_coefficients, TERMS};
 use crate::model::estimate::expj_minus_one;
 use crate::model::factors::{Factor, Factors};
 use crate::model::gyro::Gyro;
-use crate::model::metrics::Metric;
+use crate::model::metrics::{Metric, DEG_PER_HOUR};
 use crate::model::transfer::ClosedLoop;
 use crate::model::{angular_frequency, C64};
 use crate::sampling::design::Design;
@@ -62,6 +67,23 @@ pub fn scale_tolerance(factor: Factor, d: &Distribution, lambda: f64) -> Distrib
     }
 }
 
+/// A spec as the backends evaluate it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanSpec {
+    pub name: String,
+    pub metric: Metric,
+    pub max_error: f64,
+    pub band_hz: (f64, f64),
+    /// Per frequency of the plan's grid.
+    pub in_band: Vec<bool>,
+}
+
+impl PlanSpec {
+    pub fn threshold_square(&self) -> f64 {
+        self.max_error * self.max_error
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Plan {
     pub gyro: Gyro,
@@ -70,11 +92,15 @@ pub struct Plan {
     pub w_y0: Vec<C64>,
     /// 1/|W_y0|² per frequency.
     pub inv_w_y0_square: Vec<f64>,
-    pub in_band: Vec<bool>,
     pub terms: Vec<Term>,
     /// b_t(ν), frequency-major: basis[f * terms.len() + t].
     pub basis: Vec<C64>,
-    /// τ is random: the reference ratio is applied per evaluation.
+    /// The basis with every term but the drift terms β_3..β_6 zeroed.
+    pub drift_basis: Vec<C64>,
+    /// |Σ_drift a_t b_t| × drift_scale = |e_drift|·Ω0 in °/h.
+    pub drift_scale: f64,
+    /// The reference ratio is applied per evaluation: τ is random, or κ is
+    /// random and a drift spec needs the coefficients free of r = 1/(1+κ).
     pub per_sample_delay: bool,
     pub random: Vec<SampledFactor>,
     /// All factors at their constant values (random ones are overwritten per sample).
@@ -82,9 +108,7 @@ pub struct Plan {
     /// Every factor the study names, in order, with its constant value (for outputs).
     pub named: Vec<(Factor, Option<usize>, f64)>,
     pub design: Design,
-    pub metric: Metric,
-    pub max_error: f64,
-    pub band_hz: (f64, f64),
+    pub specs: Vec<PlanSpec>,
 }
 
 /// Per-sample quantities a backend needs: the coefficients, and κ, τ for the
@@ -143,7 +167,9 @@ impl Plan {
                         && d.distribution.center() != 0.0
                 })
         };
-        let per_sample_delay = is_random(Factor::Tau);
+        let drift_spec = study.specs.iter().any(|s| s.metric == Metric::Drift);
+        let per_sample_delay =
+            is_random(Factor::Tau) || (drift_spec && is_random(Factor::Kappa));
         let drift = nonzero(Factor::SigmaZ) || nonzero(Factor::SigmaQ) || nonzero(Factor::SigmaEta);
         let mut terms = Vec::new();
         let has_cross = !study.bench.cross_axis.is_none();
@@ -192,13 +218,38 @@ impl Plan {
             }
             w_y0.push(w);
         }
-        let spec = &study.spec;
+        let specs = study
+            .specs
+            .iter()
+            .map(|s| PlanSpec {
+                name: s.name.clone(),
+                metric: s.metric,
+                max_error: s.max_error,
+                band_hz: s.band_hz,
+                in_band: freqs
+                    .iter()
+                    .map(|&f| f >= s.band_hz.0 && f <= s.band_hz.1)
+                    .collect(),
+            })
+            .collect();
+        let is_drift = |t: &Term| matches!(t, Term::Beta(k) if (3..=6).contains(k));
+        let drift_basis = basis
+            .chunks(terms.len())
+            .flat_map(|b| {
+                b.iter()
+                    .zip(&terms)
+                    .map(|(&b, t)| if is_drift(t) { b } else { C64::new(0.0, 0.0) })
+            })
+            .collect();
+        let r_inverse = if per_sample_delay {
+            1.0
+        } else {
+            1.0 + constants.reference_gain_error
+        };
         Ok(Plan {
             inv_w_y0_square: w_y0.iter().map(|w| 1.0 / w.norm_sqr()).collect(),
-            in_band: freqs
-                .iter()
-                .map(|&f| f >= spec.band_hz.0 && f <= spec.band_hz.1)
-                .collect(),
+            drift_basis,
+            drift_scale: study.bench.amplitude * DEG_PER_HOUR * r_inverse,
             design: Design::new(design, seed, samples, random.len())?,
             gyro,
             bench: study.bench.clone(),
@@ -210,9 +261,7 @@ impl Plan {
             random,
             constants,
             named,
-            metric: spec.metric,
-            max_error: spec.max_error,
-            band_hz: spec.band_hz,
+            specs,
         })
     }
 
@@ -268,6 +317,38 @@ impl Plan {
         }
         let e = expj_minus_one(angular_frequency(self.freqs[freq_index]) * c.tau);
         ((e + 1.0) * e0 + (e - c.kappa) * self.w_y0[freq_index]) / (1.0 + c.kappa)
+    }
+
+    /// The basis spec `s` sums: the drift terms alone for a drift spec.
+    pub fn spec_basis(&self, s: usize) -> &[C64] {
+        match self.specs[s].metric {
+            Metric::Drift => &self.drift_basis,
+            _ => &self.basis,
+        }
+    }
+
+    /// What multiplies |e|² into the metric's m² (complex, absolute, drift).
+    pub fn scale_square(&self, s: usize, freq_index: usize) -> f64 {
+        match self.specs[s].metric {
+            Metric::Absolute => 1.0,
+            Metric::Drift => self.drift_scale * self.drift_scale,
+            _ => self.inv_w_y0_square[freq_index],
+        }
+    }
+
+    /// The value of spec `s`'s metric for one sample at one frequency (the
+    /// reference path of the kernels).
+    pub fn spec_value(&self, c: &SampleCoefficients, freq_index: usize, s: usize) -> f64 {
+        let w = self.w_y0[freq_index];
+        match self.specs[s].metric {
+            Metric::Drift => {
+                let k = self.terms.len();
+                let b = &self.drift_basis[freq_index * k..(freq_index + 1) * k];
+                let e: C64 = (0..k).map(|t| b[t] * c.a[t]).sum();
+                e.norm() * self.drift_scale
+            }
+            m => m.value(self.error(c, freq_index), C64::new(0.0, 0.0), w, 0.0),
+        }
     }
 
     /// Evaluations (sample × frequency) for `samples` samples.

@@ -55,9 +55,26 @@ impl SensitivityPlan {
         })
     }
 
-    /// Outputs: each frequency, then the band-worst.
+    /// Outputs: each spec's metric at each frequency (spec-major), then each
+    /// spec's band-worst, then the joint failure (1 when a spec fails, else 0).
     pub fn outputs(&self) -> usize {
-        self.plan.freqs.len() + 1
+        let s = self.plan.specs.len();
+        s * self.plan.freqs.len() + s + 1
+    }
+
+    /// The output of spec `s`'s metric at frequency `k`.
+    pub fn frequency_output(&self, s: usize, k: usize) -> usize {
+        s * self.plan.freqs.len() + k
+    }
+
+    /// The output of spec `s`'s band-worst metric.
+    pub fn band_worst_output(&self, s: usize) -> usize {
+        self.plan.specs.len() * self.plan.freqs.len() + s
+    }
+
+    /// The output of the joint failure.
+    pub fn joint_output(&self) -> usize {
+        self.outputs() - 1
     }
 
     pub fn new_sums(&self) -> SobolSums {
@@ -120,22 +137,27 @@ pub fn pick_and_freeze(
     }
 }
 
-/// The gyro model's outputs: |metric| at each frequency, then the band-worst.
+/// The gyro model's outputs (`SensitivityPlan::outputs`): per spec |metric| at
+/// each frequency, each spec's band-worst, the joint failure.
 pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSums) {
     let p = &sp.plan;
-    let f = p.freqs.len();
     let model = |j: u64, values: &mut [Vec<f64>]| {
         for (x, out) in values.iter_mut().enumerate() {
             let c = p.coefficients(&sp.factors_for(j, x));
-            let mut worst = 0.0f64;
-            for (k, slot) in out.iter_mut().take(f).enumerate() {
-                let v = p.metric.value(p.error(&c, k), p.w_y0[k]).abs();
-                if p.in_band[k] {
-                    worst = worst.max(v);
+            let mut failed = false;
+            for (s, spec) in p.specs.iter().enumerate() {
+                let mut worst = 0.0f64;
+                for k in 0..p.freqs.len() {
+                    let v = p.spec_value(&c, k, s).abs();
+                    if spec.in_band[k] {
+                        worst = worst.max(v);
+                    }
+                    out[sp.frequency_output(s, k)] = v;
                 }
-                *slot = v;
+                out[sp.band_worst_output(s)] = worst;
+                failed |= !(worst <= spec.max_error);
             }
-            out[f] = worst;
+            out[sp.joint_output()] = failed as u8 as f64;
         }
     };
     pick_and_freeze(sp.factors, sp.outputs(), range, sums, &model);

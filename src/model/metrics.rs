@@ -1,4 +1,5 @@
-//! Error metrics relative to the true |W_y0| (MODEL.md §6).
+//! Error metrics (MODEL.md §6): relative to the true |W_y0| (complex, magnitude,
+//! phase), or absolute, per unit input rate (absolute) and as a rate (drift).
 
 use super::C64;
 
@@ -12,6 +13,10 @@ pub enum Metric {
     Magnitude,
     /// arg(1 + e/W_y0) in degrees, signed.
     Phase,
+    /// |e|, per unit input rate: the cross-coupling left after compensation.
+    Absolute,
+    /// |e_drift|·Ω0 in °/h: the drift the defects add (the seed's Fig. 7).
+    Drift,
 }
 
 impl Metric {
@@ -20,23 +25,52 @@ impl Metric {
             Metric::Complex => "complex",
             Metric::Magnitude => "magnitude",
             Metric::Phase => "phase",
+            Metric::Absolute => "absolute",
+            Metric::Drift => "drift",
         }
     }
+
+    pub const ALL: [Metric; 5] = [
+        Metric::Complex,
+        Metric::Magnitude,
+        Metric::Phase,
+        Metric::Absolute,
+        Metric::Drift,
+    ];
 
     pub fn unit(self) -> &'static str {
         match self {
             Metric::Phase => "deg",
+            Metric::Drift => "deg/h",
             _ => "1",
         }
     }
 
-    pub fn value(self, e: C64, w_y0: C64) -> f64 {
+    /// Relative to |W_y0|, so it grows without bound as W_y0 → 0.
+    pub fn is_relative(self) -> bool {
+        matches!(self, Metric::Complex | Metric::Magnitude | Metric::Phase)
+    }
+
+    /// The metric of an estimate error `e` (with `e_drift`, its drift part) at a
+    /// frequency where the true dynamic error is `w_y0`, at bench amplitude
+    /// `amplitude` (rad/s).
+    pub fn value(self, e: C64, e_drift: C64, w_y0: C64, amplitude: f64) -> f64 {
         match self {
             Metric::Complex => complex_error(e, w_y0),
             Metric::Magnitude => magnitude_error(e, w_y0),
             Metric::Phase => phase_error_deg(e, w_y0),
+            Metric::Absolute => e.norm(),
+            Metric::Drift => drift_deg_h(e_drift, amplitude),
         }
     }
+}
+
+/// rad/s → °/h.
+pub const DEG_PER_HOUR: f64 = 180.0 / std::f64::consts::PI * 3600.0;
+
+/// The drift amplitude |e_drift|·Ω0 in °/h.
+pub fn drift_deg_h(e_drift: C64, amplitude: f64) -> f64 {
+    e_drift.norm() * amplitude * DEG_PER_HOUR
 }
 
 pub fn complex_error(e: C64, w_y0: C64) -> f64 {

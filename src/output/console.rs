@@ -3,6 +3,8 @@
 
 use super::report;
 use crate::analysis::allocate::AllocationReport;
+use crate::analysis::attribution::Failures;
+use crate::units::Compact;
 use crate::analysis::monte_carlo::{AutoOutcome, McResult, Summary};
 use crate::analysis::point::PointRow;
 use crate::analysis::report::RunReport;
@@ -66,20 +68,38 @@ pub fn index(v: f64, lo: f64, hi: f64) -> String {
 pub fn allocation_report(r: &AllocationReport) -> String {
     let s = &r.summary;
     let a = &s.allocation;
+    let specs: Vec<String> = s
+        .specs
+        .iter()
+        .map(|p| {
+            format!(
+                "{} ≤ {}{} over {}–{} Hz",
+                p.name,
+                Compact(p.max_error),
+                if p.metric_unit == "1" {
+                    String::new()
+                } else {
+                    format!(" {}", p.metric_unit)
+                },
+                Compact(p.band_hz[0]),
+                Compact(p.band_hz[1])
+            )
+        })
+        .collect();
     let mut out = format!(
-        "{}: spec {} error ≤ {} over {}–{} Hz with probability {} ({} backend, {})\n",
+        "{}: {} with probability {} ({} backend, {})\n",
         s.study,
-        s.metric,
-        s.max_error,
-        s.band_hz[0],
-        s.band_hz[1],
+        specs.join(" and "),
         s.probability,
         s.backend,
         s.adapter
     );
     out += &format!(
-        "at the study's tolerances: yield {:.5} [{:.5}, {:.5}] over {} samples\n",
-        s.baseline.yield_, s.baseline.yield_lo, s.baseline.yield_hi, s.baseline_samples
+        "at the study's tolerances: joint yield {:.5} [{:.5}, {:.5}] over {} samples\n",
+        s.baseline_joint.yield_,
+        s.baseline_joint.yield_lo,
+        s.baseline_joint.yield_hi,
+        s.baseline_samples
     );
     out += &auto_line(s.baseline_auto.as_ref());
     out += "\n";
@@ -174,7 +194,10 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         weights.join(", "),
         verdict(&a.verify_weighted)
     );
-    let l = &s.linearized;
+    let Some(l) = &s.linearized else {
+        out += "linearized: no complex spec to compare the closed forms with";
+        return out;
+    };
     out += &format!(
         "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo p{} {:.4} (×{:.2})",
         l.worst_case,
@@ -224,12 +247,6 @@ pub fn auto_warning(auto: Option<&AutoOutcome>) -> Option<String> {
 }
 
 pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
-    let b = &s.band_worst;
-    let unit = if s.metric_unit == "1" {
-        String::new()
-    } else {
-        format!(" {}", s.metric_unit)
-    };
     let mut out = format!(
         "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} [{}] ({:.3e} evaluations/s)\n\n",
         study.name,
@@ -243,43 +260,127 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         s.evals_per_s
     );
     out += &format!(
-        "headline: worst {} error over {}–{} Hz\n  yield P(error ≤ {}{unit}) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
-        s.metric,
-        s.band_hz[0],
-        s.band_hz[1],
-        s.max_error,
-        b.yield_,
-        b.yield_lo,
-        b.yield_hi,
+        "headline: {} — yield P(all met) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
+        if s.specs.len() == 1 {
+            "the spec met".to_string()
+        } else {
+            format!("all {} specs met at once", s.specs.len())
+        },
+        s.joint.yield_,
+        s.joint.yield_lo,
+        s.joint.yield_hi,
         s.probability,
         if s.pass { "PASS" } else { "FAIL" }
     );
-    out += &format!(
-        "  p50 {}  p95 {}  p99 {}  p99.73 {}  max {:.4}{unit}\n",
-        quantile_text(b.p50),
-        quantile_text(b.p95),
-        quantile_text(b.p99),
-        quantile_text(b.p99_73),
-        b.max
-    );
     out += &auto_line(s.auto.as_ref());
+    let spec_rows: Vec<Vec<String>> = s
+        .specs
+        .iter()
+        .map(|p| {
+            let b = &p.band_worst;
+            let unit = if p.metric_unit == "1" {
+                String::new()
+            } else {
+                format!(" {}", p.metric_unit)
+            };
+            vec![
+                p.name.clone(),
+                p.metric.clone(),
+                format!("{}–{}", Compact(p.band_hz[0]), Compact(p.band_hz[1])),
+                format!("{}{unit}", Compact(p.max_error)),
+                format!("{:.5}", b.yield_),
+                format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
+                quantile_text(b.p50),
+                quantile_text(b.p99_73),
+                format!("{:.4}", b.max),
+                if p.pass { "PASS" } else { "FAIL" }.into(),
+            ]
+        })
+        .collect();
+    out += "\neach spec alone: its band-worst metric, in its unit\n";
+    out += &report::table(
+        &[
+            "spec",
+            "metric",
+            "band Hz",
+            "max_error",
+            "yield",
+            "95 % interval",
+            "p50",
+            "p99.73",
+            "max",
+            "alone",
+        ],
+        &spec_rows,
+    );
     out += "\n";
-    // Lowest yield first, then the highest p99.73: each key computed once per
-    // frequency, not once per comparison (a quantile walks the histogram).
+    out += &failures_text(&s.failures);
+    let take = if r.plan.specs.len() == 1 { 5 } else { 3 };
+    for si in 0..r.plan.specs.len() {
+        out += &worst_frequencies(r, si, take);
+    }
+    out
+}
+
+/// "Of 1 204 failing samples, complex: 1 180 through phi, 24 through tau".
+pub fn failures_text(f: &Failures) -> String {
+    if f.failing == 0 {
+        return "no sample fails\n".into();
+    }
+    let mut out = format!("of {} failing samples", thousands(f.failing));
+    if f.attributed < f.failing {
+        out += &format!(" (the first {} attributed)", thousands(f.attributed));
+    }
+    out += ", the factor whose removal helps most at the sample's worst frequency:\n";
+    for spec in f.by_spec.iter().filter(|s| s.failing > 0) {
+        let causes: Vec<String> = spec
+            .causes
+            .iter()
+            .map(|c| format!("{} through {}", thousands(c.samples), c.cause))
+            .collect();
+        out += &format!(
+            "  {}: {} fail, {}\n",
+            spec.spec,
+            thousands(spec.failing),
+            causes.join(", ")
+        );
+    }
+    out
+}
+
+/// 1204 → "1 204".
+fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// The `take` frequencies of spec `si`'s band with the lowest yield (then the
+/// highest p99.73).
+fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
+    let spec = &r.plan.specs[si];
+    let freqs = &r.acc.specs[si].frequencies;
+    // Each key computed once per frequency, not once per comparison (a
+    // quantile walks the histogram).
     let mut keyed: Vec<(f64, f64, usize)> = (0..r.plan.freqs.len())
-        .filter(|&i| r.plan.in_band[i])
+        .filter(|&i| spec.in_band[i])
         .map(|i| {
-            let a = &r.acc.frequencies[i];
+            let a = &freqs[i];
             (a.yield_interval().0, a.quantile(0.9973), i)
         })
         .collect();
     keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
-    let order: Vec<usize> = keyed.iter().map(|k| k.2).collect();
-    let rows: Vec<Vec<String>> = order
+    let rows: Vec<Vec<String>> = keyed
         .iter()
-        .take(5)
-        .map(|&i| {
-            let a = &r.acc.frequencies[i];
+        .take(take)
+        .map(|&(_, _, i)| {
+            let a = &freqs[i];
             let (y, lo, hi) = a.yield_interval();
             vec![
                 format!("{:.2}", r.plan.freqs[i]),
@@ -291,7 +392,16 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
             ]
         })
         .collect();
-    out += "worst frequencies in the band\n";
+    let mut out = format!(
+        "\nworst frequencies in the band of {} ({}{})\n",
+        spec.name,
+        spec.metric.name(),
+        if spec.metric.unit() == "1" {
+            String::new()
+        } else {
+            format!(", {}", spec.metric.unit())
+        }
+    );
     out += &report::table(
         &["freq Hz", "p50", "p99.73", "max", "yield", "95 % interval"],
         &rows,
@@ -316,6 +426,7 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
                 format!("{:.4e}", r.err_complex),
                 format!("{:.4e}", r.err_magnitude),
                 format!("{:.4}", r.err_phase_deg),
+                format!("{:.4e}", r.err_absolute),
                 format!("{:.4}", r.drift_deg_h),
             ]
         })
@@ -327,6 +438,7 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
             "err_complex",
             "err_magnitude",
             "err_phase deg",
+            "err_absolute",
             "drift deg/h",
         ],
         &cells,

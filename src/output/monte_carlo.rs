@@ -21,28 +21,59 @@ pub const QUANTILES: [(&str, f64); 5] = [
     ("p99_73", 0.9973),
 ];
 
+/// One row per (spec, frequency), spec by spec in the study's order: the
+/// metric's statistics at that frequency, in the spec's unit (`metric_unit`).
 pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
+    let rows: Vec<(usize, usize, &MetricAccumulator)> = acc
+        .specs
+        .iter()
+        .enumerate()
+        .flat_map(|(s, a)| a.frequencies.iter().enumerate().map(move |(k, m)| (s, k, m)))
+        .collect();
     let per = |f: &dyn Fn(&MetricAccumulator) -> f64| {
-        Column::F64(acc.frequencies.iter().map(f).collect())
+        Column::F64(rows.iter().map(|(_, _, a)| f(a)).collect())
     };
-    let unit = plan.metric.unit();
+    let units: Vec<&str> = plan.specs.iter().map(|s| s.metric.unit()).collect();
+    // A column's unit where every spec shares it; else per row in metric_unit.
+    let unit = if units.iter().all(|u| *u == units[0]) {
+        units[0]
+    } else {
+        "metric_unit"
+    };
     let mut t = Table::new();
-    t.push("freq_hz", "Hz", Column::F64(plan.freqs.clone()))
-        .push(
-            "w_y0_abs",
-            "1",
-            Column::F64(plan.w_y0.iter().map(|w| w.norm()).collect()),
-        )
-        .push("mean", unit, per(&|a| a.mean()))
-        .push("std", unit, per(&|a| a.std()));
-    let known = |q: f64| {
-        Column::F64Opt(
-            acc.frequencies
-                .iter()
-                .map(|a| a.quantile_known(q))
-                .collect(),
-        )
-    };
+    t.push(
+        "spec",
+        "",
+        Column::Str(rows.iter().map(|(s, _, _)| plan.specs[*s].name.clone()).collect()),
+    )
+    .push(
+        "metric",
+        "",
+        Column::Str(rows.iter().map(|(s, _, _)| plan.specs[*s].metric.name().to_string()).collect()),
+    )
+    .push(
+        "metric_unit",
+        "",
+        Column::Str(rows.iter().map(|(s, _, _)| units[*s].to_string()).collect()),
+    )
+    .push(
+        "freq_hz",
+        "Hz",
+        Column::F64(rows.iter().map(|(_, k, _)| plan.freqs[*k]).collect()),
+    )
+    .push(
+        "in_band",
+        "",
+        Column::Bool(rows.iter().map(|(s, k, _)| plan.specs[*s].in_band[*k]).collect()),
+    )
+    .push(
+        "w_y0_abs",
+        "1",
+        Column::F64(rows.iter().map(|(_, k, _)| plan.w_y0[*k].norm()).collect()),
+    )
+    .push("mean", unit, per(&|a| a.mean()))
+    .push("std", unit, per(&|a| a.std()));
+    let known = |q: f64| Column::F64Opt(rows.iter().map(|(_, _, a)| a.quantile_known(q)).collect());
     for (name, q) in QUANTILES {
         t.push(name, unit, known(q));
     }
@@ -54,7 +85,9 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
 }
 
 /// One batch of samples as rows: the sample index, each factor's value in its SI
-/// unit, whether the band-worst metric meets max_error, and that metric.
+/// unit, whether the sample meets every spec (`pass`), and each spec's
+/// band-worst metric (`band_worst`; with several specs `band_worst_<spec>` and
+/// `pass_<spec>` for each).
 pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
     let mut t = Table::new();
     let rows = batch.start..batch.start + batch.len() as u64;
@@ -66,17 +99,35 @@ pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
             Column::F64(column.clone()),
         );
     }
-    let threshold = plan.max_error;
-    t.push(
-        "pass",
-        "",
-        Column::Bool(batch.band_worst.iter().map(|&w| w <= threshold).collect()),
-    );
-    t.push(
-        "band_worst",
-        plan.metric.unit(),
-        Column::F64(batch.band_worst.clone()),
-    );
+    let passes = |s: usize| -> Vec<bool> {
+        let threshold = plan.specs[s].max_error;
+        batch.band_worst[s].iter().map(|&w| w <= threshold).collect()
+    };
+    let joint: Vec<bool> = (0..batch.len())
+        .map(|i| {
+            plan.specs
+                .iter()
+                .zip(&batch.band_worst)
+                .all(|(s, w)| w[i] <= s.max_error)
+        })
+        .collect();
+    t.push("pass", "", Column::Bool(joint));
+    if plan.specs.len() == 1 {
+        t.push(
+            "band_worst",
+            plan.specs[0].metric.unit(),
+            Column::F64(batch.band_worst[0].clone()),
+        );
+    } else {
+        for (s, spec) in plan.specs.iter().enumerate() {
+            t.push(&format!("pass_{}", spec.name), "", Column::Bool(passes(s)));
+            t.push(
+                &format!("band_worst_{}", spec.name),
+                spec.metric.unit(),
+                Column::F64(batch.band_worst[s].clone()),
+            );
+        }
+    }
     t
 }
 

@@ -17,6 +17,7 @@ pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
         .push("err_complex", "1", col(|r| r.err_complex))
         .push("err_magnitude", "1", col(|r| r.err_magnitude))
         .push("err_phase_deg", "deg", col(|r| r.err_phase_deg))
+        .push("err_absolute", "1", col(|r| r.err_absolute))
         .push("drift_deg_h", "deg/h", col(|r| r.drift_deg_h));
 }
 

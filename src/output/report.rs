@@ -153,7 +153,6 @@ pub fn describe(study: &Study) -> String {
             );
         }
         StudyKind::MonteCarlo | StudyKind::Allocate => {
-            let spec = &study.spec;
             let samples = match study.sampling.samples {
                 Samples::Fixed(n) => format!("{n} samples"),
                 Samples::Auto { half_width, max } => {
@@ -167,15 +166,27 @@ pub fn describe(study: &Study) -> String {
                 study.sampling.seed,
                 study.defects.random().len()
             );
+            for spec in &study.specs {
+                let _ = writeln!(
+                    s,
+                    "spec       {}: {} error ≤ {} {} over {}–{} Hz",
+                    spec.name,
+                    spec.metric.name(),
+                    crate::units::Compact(spec.max_error),
+                    spec.metric.unit(),
+                    crate::units::Compact(spec.band_hz.0),
+                    crate::units::Compact(spec.band_hz.1),
+                );
+            }
             let _ = writeln!(
                 s,
-                "spec       {} error ≤ {} {} over {}–{} Hz with probability {}",
-                spec.metric.name(),
-                spec.max_error,
-                spec.metric.unit(),
-                spec.band_hz.0,
-                spec.band_hz.1,
-                spec.probability
+                "           {} with probability {}",
+                if study.specs.len() == 1 {
+                    "met"
+                } else {
+                    "all met at once"
+                },
+                study.probability()
             );
             if let Samples::Fixed(n) = study.sampling.samples {
                 let _ = writeln!(

@@ -46,7 +46,7 @@ pub fn write(
             points: plan
                 .freqs
                 .iter()
-                .zip(&sens.by_frequency)
+                .zip(&sens.by_frequency[0])
                 .map(|(&f, e)| (f, e[i].st))
                 .collect(),
         })
@@ -57,7 +57,12 @@ pub fn write(
             summary.study
         ),
         panels: vec![Panel {
-            caption: format!("complex error, {} base samples", sens.base_samples),
+            caption: format!(
+                "{} ({}), {} base samples",
+                plan.specs[0].name,
+                plan.specs[0].metric.name(),
+                sens.base_samples
+            ),
             x_label: "frequency f, Hz".into(),
             y_label: "ST (share of the variance, with interactions)".into(),
             series,
@@ -268,12 +273,14 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
     t
 }
 
-/// One row per (frequency, factor) with the indices and their intervals.
+/// One row per (spec, frequency, factor) with the indices and their intervals.
 pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
-    let (mut freq, mut factor) = (Vec::new(), Vec::new());
+    let (mut spec, mut freq, mut factor) = (Vec::new(), Vec::new(), Vec::new());
     let mut cols: [Vec<f64>; 6] = Default::default();
-    for (k, per) in sens.by_frequency.iter().enumerate() {
+    for (s, per_spec) in sens.by_frequency.iter().enumerate() {
+      for (k, per) in per_spec.iter().enumerate() {
         for (i, e) in per.iter().enumerate() {
+            spec.push(plan.specs[s].name.clone());
             freq.push(plan.freqs[k]);
             factor.push(plan.random[i].factor.key().to_string());
             for (c, v) in cols
@@ -283,9 +290,11 @@ pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
                 c.push(v);
             }
         }
+      }
     }
     let mut t = Table::new();
-    t.push("freq_hz", "Hz", Column::F64(freq))
+    t.push("spec", "", Column::Str(spec))
+        .push("freq_hz", "Hz", Column::F64(freq))
         .push("factor", "", Column::Str(factor));
     for (name, c) in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
         .iter()

@@ -120,80 +120,170 @@ impl MetricAccumulator {
     }
 }
 
-/// Everything a Monte Carlo run accumulates.
+/// One spec's accumulators: per frequency, and the band-worst per sample.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Accumulators {
+pub struct SpecAccumulators {
     pub frequencies: Vec<MetricAccumulator>,
-    /// The per-sample maximum of |m| over the band.
+    /// The per-sample maximum of |m| over the spec's band.
     pub band_worst: MetricAccumulator,
 }
 
+/// The most failing samples a run keeps (the smallest indices) for the
+/// attribution of failures.
+pub const FAILING_KEPT: usize = 1 << 17;
+
+/// The joint pass/fail: a sample passes when it meets every spec.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JointCount {
+    pub n: u64,
+    pub pass: u64,
+    /// The failing samples with the smallest indices (at most FAILING_KEPT), in
+    /// order, each with its mask of failed specs (bit s: spec s failed).
+    pub failing: Vec<(u64, u32)>,
+}
+
+impl JointCount {
+    /// Add samples `start..start + masks.len()`, `masks[i]` the specs sample
+    /// start + i fails.
+    pub fn add(&mut self, start: u64, masks: &[u32]) {
+        self.n += masks.len() as u64;
+        let mut failed = 0;
+        let last = self.failing.last().map(|f| f.0);
+        let full = self.failing.len() >= FAILING_KEPT;
+        for (i, &m) in masks.iter().enumerate() {
+            if m != 0 {
+                failed += 1;
+                let index = start + i as u64;
+                if !full || last.is_some_and(|l| index < l) {
+                    self.failing.push((index, m));
+                }
+            }
+        }
+        self.pass += masks.len() as u64 - failed;
+        self.keep_smallest();
+    }
+
+    pub fn merge(&mut self, other: &JointCount) {
+        self.n += other.n;
+        self.pass += other.pass;
+        self.failing.extend_from_slice(&other.failing);
+        self.keep_smallest();
+    }
+
+    /// Whatever order the parts came in, the same list: the smallest indices.
+    fn keep_smallest(&mut self) {
+        if self.failing.windows(2).any(|w| w[0].0 > w[1].0) {
+            self.failing.sort_unstable();
+        }
+        self.failing.truncate(FAILING_KEPT);
+    }
+
+    /// P(every spec met) with its Wilson 95 % interval.
+    pub fn yield_interval(&self) -> (f64, f64, f64) {
+        wilson(self.pass, self.n, Z95)
+    }
+}
+
+/// Everything a Monte Carlo run accumulates: per spec, and jointly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accumulators {
+    pub specs: Vec<SpecAccumulators>,
+    pub joint: JointCount,
+}
+
 impl Accumulators {
-    pub fn new(frequencies: usize) -> Self {
+    pub fn new(specs: usize, frequencies: usize) -> Self {
         Accumulators {
-            frequencies: vec![MetricAccumulator::new(); frequencies],
-            band_worst: MetricAccumulator::new(),
+            specs: vec![
+                SpecAccumulators {
+                    frequencies: vec![MetricAccumulator::new(); frequencies],
+                    band_worst: MetricAccumulator::new(),
+                };
+                specs
+            ],
+            joint: JointCount::default(),
         }
     }
 
     /// As `new`, but an error instead of an abort when the memory is not there.
-    pub fn try_new(frequencies: usize) -> crate::Result<Self> {
+    pub fn try_new(specs: usize, frequencies: usize) -> crate::Result<Self> {
+        let rows = (specs * frequencies) as u64;
         super::memory::check(
-            &format!("the histograms of {frequencies} frequencies"),
-            frequencies as u64 * super::memory::BYTES_PER_FREQUENCY,
+            &format!("the histograms of {frequencies} frequencies × {specs} spec(s)"),
+            rows * super::memory::BYTES_PER_FREQUENCY,
         )?;
-        Ok(Accumulators::new(frequencies))
+        Ok(Accumulators::new(specs, frequencies))
     }
 
     pub fn samples(&self) -> u64 {
-        self.band_worst.n
+        self.joint.n
     }
 
     pub fn merge(&mut self, other: &Accumulators) {
-        for (a, b) in self.frequencies.iter_mut().zip(&other.frequencies) {
-            a.merge(b);
+        for (a, b) in self.specs.iter_mut().zip(&other.specs) {
+            for (x, y) in a.frequencies.iter_mut().zip(&b.frequencies) {
+                x.merge(y);
+            }
+            a.band_worst.merge(&b.band_worst);
         }
-        self.band_worst.merge(&other.band_worst);
+        self.joint.merge(&other.joint);
     }
 
     /// Refuse to report a run in which a metric value was not finite or a sum
     /// overflowed: name the first such frequency (`freqs` in Hz) and how many.
     pub fn check(&self, freqs: &[f64]) -> Result<()> {
-        let bad: Vec<(usize, SumStatus)> = self
-            .frequencies
-            .iter()
-            .map(MetricAccumulator::status)
-            .enumerate()
-            .filter(|(_, s)| *s != SumStatus::Exact)
-            .collect();
-        let Some(&(first, status)) = bad
-            .iter()
-            .find(|(_, s)| *s == SumStatus::NonFinite)
-            .or(bad.first())
-        else {
-            return Ok(());
-        };
-        let a = &self.frequencies[first];
-        let freq = format_hz(freqs[first]);
-        if status == SumStatus::Overflow {
-            return Err(Error::SumOverflow { freq });
+        for (s, spec) in self.specs.iter().enumerate() {
+            check_frequencies(&spec.frequencies, freqs).map_err(|e| match e {
+                Error::NonFinite {
+                    samples,
+                    freq,
+                    elsewhere,
+                } if self.specs.len() > 1 => Error::NonFinite {
+                    samples,
+                    freq: format!("{freq} (spec {s})"),
+                    elsewhere,
+                },
+                e => e,
+            })?;
         }
-        let samples = if a.non_finite > 0 {
-            format!("{} of {} samples", a.non_finite, a.n)
-        } else {
-            format!("some of {} samples", a.n)
-        };
-        let others = bad.iter().filter(|(i, _)| *i != first).count();
-        Err(Error::NonFinite {
-            samples,
-            freq,
-            elsewhere: if others > 0 {
-                format!(" (and at {others} other frequencies)")
-            } else {
-                String::new()
-            },
-        })
+        Ok(())
     }
+}
+
+fn check_frequencies(frequencies: &[MetricAccumulator], freqs: &[f64]) -> Result<()> {
+    let bad: Vec<(usize, SumStatus)> = frequencies
+        .iter()
+        .map(MetricAccumulator::status)
+        .enumerate()
+        .filter(|(_, s)| *s != SumStatus::Exact)
+        .collect();
+    let Some(&(first, status)) = bad
+        .iter()
+        .find(|(_, s)| *s == SumStatus::NonFinite)
+        .or(bad.first())
+    else {
+        return Ok(());
+    };
+    let a = &frequencies[first];
+    let freq = format_hz(freqs[first]);
+    if status == SumStatus::Overflow {
+        return Err(Error::SumOverflow { freq });
+    }
+    let samples = if a.non_finite > 0 {
+        format!("{} of {} samples", a.non_finite, a.n)
+    } else {
+        format!("some of {} samples", a.n)
+    };
+    let others = bad.iter().filter(|(i, _)| *i != first).count();
+    Err(Error::NonFinite {
+        samples,
+        freq,
+        elsewhere: if others > 0 {
+            format!(" (and at {others} other frequencies)")
+        } else {
+            String::new()
+        },
+    })
 }
 
 #[cfg(test)]
@@ -202,24 +292,39 @@ mod tests {
 
     #[test]
     fn non_finite_values_and_overflowing_sums_fail_the_check() {
-        let mut acc = Accumulators::new(3);
-        acc.frequencies[0].add(0.5, 1.0);
-        acc.frequencies[1].add(f64::NAN, 1.0);
-        acc.frequencies[1].add(f64::INFINITY, 1.0);
-        acc.frequencies[1].add(0.1, 1.0);
-        acc.frequencies[2].add(f64::NAN, 1.0);
+        let mut acc = Accumulators::new(1, 3);
+        acc.specs[0].frequencies[0].add(0.5, 1.0);
+        acc.specs[0].frequencies[1].add(f64::NAN, 1.0);
+        acc.specs[0].frequencies[1].add(f64::INFINITY, 1.0);
+        acc.specs[0].frequencies[1].add(0.1, 1.0);
+        acc.specs[0].frequencies[2].add(f64::NAN, 1.0);
         let e = acc.check(&[1.0, 2.0, 3.0]).unwrap_err().to_string();
         assert!(
             e.contains("2 of 3 samples") && e.contains("at 2 Hz") && e.contains("1 other"),
             "{e}"
         );
-        let mut acc = Accumulators::new(1);
-        acc.frequencies[0].add(1e20, 1.0);
-        acc.frequencies[0].add(1e20, 1.0);
+        let mut acc = Accumulators::new(1, 1);
+        acc.specs[0].frequencies[0].add(1e20, 1.0);
+        acc.specs[0].frequencies[0].add(1e20, 1.0);
         let e = acc.check(&[7.0]).unwrap_err();
         assert!(matches!(e, Error::SumOverflow { .. }), "{e}");
-        let mut ok = Accumulators::new(1);
-        ok.frequencies[0].add(3.0, 1.0);
+        let mut ok = Accumulators::new(1, 1);
+        ok.specs[0].frequencies[0].add(3.0, 1.0);
         assert!(ok.check(&[1.0]).is_ok());
+    }
+
+    #[test]
+    fn the_joint_count_keeps_the_smallest_failing_indices_in_any_merge_order() {
+        let mut a = JointCount::default();
+        a.add(0, &[0, 1, 0, 2]);
+        let mut b = JointCount::default();
+        b.add(4, &[3, 0]);
+        let mut ab = a.clone();
+        ab.merge(&b);
+        let mut ba = b.clone();
+        ba.merge(&a);
+        assert_eq!(ab, ba);
+        assert_eq!((ab.n, ab.pass), (6, 3));
+        assert_eq!(ab.failing, vec![(1, 1), (3, 2), (4, 3)]);
     }
 }

@@ -23,10 +23,10 @@ pub const PEAK_COPIES: u64 = 3;
 /// computes and writes its table: measured at about 460 bytes.
 pub const BYTES_PER_ROW: u64 = 512;
 
-/// Memory the per-frequency accumulators of a run over `frequencies` need at
-/// their peak, bytes.
-pub fn run_bytes(frequencies: usize) -> u64 {
-    PEAK_COPIES * frequencies as u64 * BYTES_PER_FREQUENCY
+/// Memory the per-frequency accumulators of a run need at their peak, bytes;
+/// `rows` is frequencies × specs.
+pub fn run_bytes(rows: usize) -> u64 {
+    PEAK_COPIES * rows as u64 * BYTES_PER_FREQUENCY
 }
 
 /// Refuse what needs more than this share of the memory left: the rest is for

@@ -17,7 +17,9 @@ pub mod validate;
 
 pub use defects::{refusal, Defect, Defects, Refusal};
 pub use raw::{BackendName, DesignName, PlotQuantity, StudyKind};
-pub use settings::{AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec};
+pub use settings::{
+    AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec, MAX_SPECS,
+};
 pub use source::Source;
 pub use sweep::{PlotSpec, SweepCase, SweepValue};
 
@@ -43,7 +45,8 @@ pub struct Study {
     pub defects: Defects,
     pub sampling: Sampling,
     pub backend: BackendName,
-    pub spec: Spec,
+    /// `[spec]` or each `[[spec]]`, met jointly (the default spec when none).
+    pub specs: Vec<Spec>,
     pub sweeps: Vec<SweepCase>,
     pub plots: Vec<PlotSpec>,
     pub outputs: Outputs,
@@ -59,6 +62,18 @@ pub struct Study {
 }
 
 impl Study {
+    /// The probability every spec is met with, jointly.
+    pub fn probability(&self) -> f64 {
+        self.specs[0].probability
+    }
+
+    /// The union of the specs' bands: what the headline looks at.
+    pub fn band_union(&self) -> (f64, f64) {
+        self.specs.iter().fold((f64::INFINITY, 0.0), |(lo, hi), s| {
+            (lo.min(s.band_hz.0), hi.max(s.band_hz.1))
+        })
+    }
+
     /// Every warning: the file's own, then those that depend on the study as it
     /// stands now (after `--freq`, `--samples` and the other overrides).
     pub fn all_warnings(&self) -> Vec<String> {
@@ -115,7 +130,7 @@ impl Study {
         let mut warnings = Vec::new();
         let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
-        let spec = settings::spec(raw.spec.as_ref(), &grid, source)?;
+        let specs = settings::specs(raw.spec.as_ref(), &grid, bench.amplitude, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
@@ -127,7 +142,7 @@ impl Study {
             &mut warnings,
         )?;
         let allocation =
-            settings::allocation(raw.allocation.as_ref(), &defects, spec.probability, source)?;
+            settings::allocation(raw.allocation.as_ref(), &defects, specs[0].probability, source)?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(
@@ -163,7 +178,7 @@ impl Study {
             defects,
             sampling,
             backend: raw.study.backend.map(|b| *b.get_ref()).unwrap_or_default(),
-            spec,
+            specs,
             sweeps,
             plots,
             outputs,

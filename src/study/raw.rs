@@ -450,10 +450,46 @@ impl<'de> Deserialize<'de> for RawFactor {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSpec {
+    /// How outputs name this spec; the metric's name by default.
+    pub name: Option<Spanned<String>>,
     pub metric: Option<Metric>,
     pub max_error: Q,
     pub band: Option<Spanned<Vec<Q>>>,
-    pub probability: Spanned<f64>,
+    pub probability: Option<Spanned<f64>>,
+}
+
+/// `[spec]` (one table) or `[[spec]]` (an array of tables).
+#[derive(Debug)]
+pub struct RawSpecs {
+    pub list: Vec<RawSpec>,
+    /// Written as `[[spec]]`: keys are named `spec[i].…` in messages.
+    pub array: bool,
+}
+
+impl<'de> Deserialize<'de> for RawSpecs {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawSpecs;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a [spec] table or [[spec]] tables")
+            }
+            fn visit_map<M: MapAccess<'de>>(self, m: M) -> Result<RawSpecs, M::Error> {
+                RawSpec::deserialize(de::value::MapAccessDeserializer::new(m)).map(|s| RawSpecs {
+                    list: vec![s],
+                    array: false,
+                })
+            }
+            fn visit_seq<S: de::SeqAccess<'de>>(self, mut seq: S) -> Result<RawSpecs, S::Error> {
+                let mut list = Vec::new();
+                while let Some(s) = seq.next_element::<RawSpec>()? {
+                    list.push(s);
+                }
+                Ok(RawSpecs { list, array: true })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -476,6 +512,8 @@ pub enum PlotQuantity {
     ErrComplex,
     ErrMagnitude,
     ErrPhaseDeg,
+    /// |e|, per unit input rate.
+    ErrAbsolute,
     /// |e_drift|·Ω0 in °/h (Fig. 7).
     DriftDegH,
 }
@@ -537,7 +575,7 @@ pub struct RawStudy {
     pub bench: Option<RawBench>,
     pub grid: Option<RawGrid>,
     pub defects: Option<BTreeMap<String, Spanned<RawFactor>>>,
-    pub spec: Option<RawSpec>,
+    pub spec: Option<RawSpecs>,
     pub sweep: Option<Vec<RawSweep>>,
     pub plot: Option<Vec<RawPlot>>,
     pub outputs: Option<RawOutputs>,

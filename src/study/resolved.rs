@@ -80,13 +80,20 @@ impl Study {
             self.kind,
             super::StudyKind::MonteCarlo | super::StudyKind::Allocate
         ) {
-            out["spec"] = json!({
-                "metric": self.spec.metric.name(),
-                "max_error": self.spec.max_error,
-                "max_error_unit": self.spec.metric.unit(),
-                "band_hz": [self.spec.band_hz.0, self.spec.band_hz.1],
-                "probability": self.spec.probability,
-            });
+            out["specs"] = self
+                .specs
+                .iter()
+                .map(|s| {
+                    json!({
+                        "name": s.name,
+                        "metric": s.metric.name(),
+                        "max_error": s.max_error,
+                        "max_error_unit": s.metric.unit(),
+                        "band_hz": [s.band_hz.0, s.band_hz.1],
+                    })
+                })
+                .collect();
+            out["probability"] = json!(self.probability());
             out["sampling"] = json!({
                 "samples": samples,
                 "seed": s.seed,

@@ -2,78 +2,237 @@
 
 use super::defects::Defects;
 use super::raw::{
-    DesignName, RawAllocation, RawHeader, RawOutputs, RawSamples, RawSensitivity, RawSpec,
+    DesignName, RawAllocation, RawHeader, RawOutputs, RawQuantity, RawSamples, RawSensitivity,
+    RawSpec, RawSpecs,
 };
 use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::factors::Factor;
-use crate::model::metrics::Metric;
+use crate::model::metrics::{Metric, DEG_PER_HOUR};
 use crate::units::{Compact, Kind};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-/// What the measurement must achieve: metric ≤ max_error over the band, with probability.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The most specs a study may hold (the shaders keep one band-worst per spec).
+pub const MAX_SPECS: usize = 8;
+
+/// What the measurement must achieve: metric ≤ max_error over the band. A
+/// study's specs are met jointly, at one probability.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Spec {
+    /// How outputs name it: the `name` key, else the metric's name (made unique).
+    pub name: String,
     pub metric: Metric,
-    /// In the metric's unit: a fraction (complex, magnitude) or degrees (phase).
+    /// In the metric's unit: a fraction (complex, magnitude, absolute), degrees
+    /// (phase) or °/h (drift).
     pub max_error: f64,
     pub band_hz: (f64, f64),
     pub probability: f64,
 }
 
-pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec> {
-    let whole = (grid[0], grid[grid.len() - 1]);
-    let Some(raw) = raw else {
-        return Ok(Spec {
+impl Spec {
+    /// The spec a study without `[spec]` gets: 5 % complex over the whole grid.
+    pub fn default_for(grid: &[f64]) -> Spec {
+        Spec {
+            name: Metric::Complex.name().into(),
             metric: Metric::Complex,
             max_error: 0.05,
-            band_hz: whole,
+            band_hz: (grid[0], grid[grid.len() - 1]),
             probability: 0.9973,
-        });
+        }
+    }
+}
+
+/// The study's specs: `[spec]` or each `[[spec]]`, in order (the default spec
+/// when there is none). `amplitude` (rad/s) turns an absolute error given as a
+/// rate into a fraction of the input.
+pub fn specs(
+    raw: Option<&RawSpecs>,
+    grid: &[f64],
+    amplitude: f64,
+    source: &Source,
+) -> Result<Vec<Spec>> {
+    let Some(raw) = raw else {
+        return Ok(vec![Spec::default_for(grid)]);
     };
-    let metric = raw.metric.unwrap_or_default();
-    let max_error = match metric {
-        Metric::Phase => source
-            .si("spec.max_error", &raw.max_error, Kind::Angle)?
-            .to_degrees(),
-        _ => source.fraction("spec.max_error", &raw.max_error)?,
+    let at = |i: usize| {
+        if raw.array {
+            format!("spec[{i}]")
+        } else {
+            "spec".to_string()
+        }
     };
-    if !(max_error.is_finite() && max_error > 0.0) {
+    if raw.list.is_empty() {
+        return Err(source.invalid(source.header("spec"), "spec", "(none)", "give at least one [[spec]]"));
+    }
+    if raw.list.len() > MAX_SPECS {
         return Err(source.invalid(
-            Some(raw.max_error.span()),
-            "spec.max_error",
-            raw.max_error.get_ref(),
-            "must be positive",
+            source.header("spec"),
+            "spec",
+            format!("{} specs", raw.list.len()),
+            format!("a study holds at most {MAX_SPECS}"),
         ));
     }
-    let p = *raw.probability.get_ref();
+    // One probability for the joint requirement: given once or more, never two values.
+    let given: Vec<(usize, &toml::Spanned<f64>)> = raw
+        .list
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| s.probability.as_ref().map(|p| (i, p)))
+        .collect();
+    let Some(&(first_at, first)) = given.first() else {
+        return Err(source.invalid(
+            source.header("spec"),
+            &format!("{}.probability", at(0)),
+            "(missing)",
+            "give the probability the spec must be met with, e.g. probability = 0.9973",
+        ));
+    };
+    let p = *first.get_ref();
     if !(p > 0.0 && p < 1.0) {
         return Err(source.invalid(
-            Some(raw.probability.span()),
-            "spec.probability",
+            Some(first.span()),
+            &format!("{}.probability", at(first_at)),
             p,
             "must lie strictly between 0 and 1",
         ));
     }
+    if let Some((i, other)) = given.iter().find(|(_, q)| *q.get_ref() != p) {
+        return Err(source.invalid(
+            Some(other.span()),
+            &format!("{}.probability", at(*i)),
+            other.get_ref(),
+            format!(
+                "the specs are met jointly, at one probability: {}.probability is {p}; \
+                 give it once, or the same in every [[spec]]",
+                at(first_at)
+            ),
+        ));
+    }
+    let mut out: Vec<Spec> = Vec::new();
+    for (i, r) in raw.list.iter().enumerate() {
+        let spec = one_spec(r, &at(i), grid, amplitude, p, source)?;
+        if let Some(n) = &r.name {
+            if out.iter().any(|s| s.name == spec.name) {
+                return Err(source.invalid(
+                    Some(n.span()),
+                    &format!("{}.name", at(i)),
+                    format!("{:?}", n.get_ref()),
+                    "names another spec too; give each spec its own name",
+                ));
+            }
+        }
+        out.push(spec);
+    }
+    // Unnamed specs take their metric's name, numbered where it repeats.
+    for i in 0..out.len() {
+        if raw.list[i].name.is_none() {
+            let base = out[i].name.clone();
+            let mut name = base.clone();
+            let mut k = 2;
+            while out.iter().enumerate().any(|(j, s)| j != i && s.name == name) {
+                name = format!("{base}_{k}");
+                k += 1;
+            }
+            out[i].name = name;
+        }
+    }
+    Ok(out)
+}
+
+fn one_spec(
+    raw: &RawSpec,
+    at: &str,
+    grid: &[f64],
+    amplitude: f64,
+    probability: f64,
+    source: &Source,
+) -> Result<Spec> {
+    let whole = (grid[0], grid[grid.len() - 1]);
+    let metric = raw.metric.unwrap_or_default();
+    let key = format!("{at}.max_error");
+    let max_error = match metric {
+        Metric::Phase => source.si(&key, &raw.max_error, Kind::Angle)?.to_degrees(),
+        Metric::Drift => {
+            if let RawQuantity::Number(x) = raw.max_error.get_ref() {
+                return Err(source.invalid(
+                    Some(raw.max_error.span()),
+                    &key,
+                    Compact(*x),
+                    format!(
+                        "a drift needs a rate with its unit, such as \"{} deg/h\"",
+                        Compact(*x)
+                    ),
+                ));
+            }
+            source.si(&key, &raw.max_error, Kind::AngularRate)? * DEG_PER_HOUR
+        }
+        // An absolute error is a fraction of the input rate, or a rate at the bench amplitude.
+        Metric::Absolute => match raw.max_error.get_ref() {
+            RawQuantity::Text(t) if crate::units::parse(t, Kind::AngularRate).is_ok() => {
+                source.si(&key, &raw.max_error, Kind::AngularRate)? / amplitude
+            }
+            _ => source.fraction(&key, &raw.max_error).map_err(|e| match e {
+                Error::Invalid {
+                    location,
+                    key,
+                    value,
+                    reason,
+                } => Error::Invalid {
+                    location,
+                    key,
+                    value,
+                    reason: format!(
+                        "{reason}; or a rate at the bench amplitude, such as \"0.25 deg/s\""
+                    ),
+                },
+                other => other,
+            })?,
+        },
+        Metric::Complex | Metric::Magnitude => source.fraction(&key, &raw.max_error)?,
+    };
+    if !(max_error.is_finite() && max_error > 0.0) {
+        return Err(source.invalid(
+            Some(raw.max_error.span()),
+            &key,
+            raw.max_error.get_ref(),
+            "must be positive",
+        ));
+    }
+    let name = match &raw.name {
+        None => metric.name().to_string(),
+        Some(n) => {
+            let text = n.get_ref().trim();
+            if text.is_empty() || text.len() > 64 || text.chars().any(char::is_control) {
+                return Err(source.invalid(
+                    Some(n.span()),
+                    &format!("{at}.name"),
+                    format!("{:?}", n.get_ref()),
+                    "a spec's name is 1 to 64 printable characters",
+                ));
+            }
+            text.to_string()
+        }
+    };
     let band_hz = match &raw.band {
         None => whole,
         Some(band) => {
             let list = band.get_ref();
+            let key = format!("{at}.band");
             if list.len() != 2 {
                 return Err(source.invalid(
                     Some(band.span()),
-                    "spec.band",
+                    &key,
                     format!("{} values", list.len()),
                     "give two frequencies: [low, high]",
                 ));
             }
-            let lo = source.si("spec.band[0]", &list[0], Kind::Frequency)?;
-            let hi = source.si("spec.band[1]", &list[1], Kind::Frequency)?;
+            let lo = source.si(&format!("{key}[0]"), &list[0], Kind::Frequency)?;
+            let hi = source.si(&format!("{key}[1]"), &list[1], Kind::Frequency)?;
             if lo.is_nan() || lo <= 0.0 || hi < lo {
                 return Err(source.invalid(
                     Some(band.span()),
-                    "spec.band",
+                    &key,
                     format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     "needs 0 < low ≤ high",
                 ));
@@ -88,7 +247,7 @@ pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec
             if !grid.iter().any(|&f| f >= lo && f <= hi) {
                 return Err(source.invalid(
                     Some(band.span()),
-                    "spec.band",
+                    &key,
                     format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     format!("holds no grid frequency ({span_text})"),
                 ));
@@ -96,7 +255,7 @@ pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec
             if lo < whole.0 || hi > whole.1 {
                 return Err(source.invalid(
                     Some(band.span()),
-                    "spec.band",
+                    &key,
                     format!("[{} Hz, {} Hz]", Compact(lo), Compact(hi)),
                     format!(
                         "reaches beyond the grid ({span_text}); narrow the band \
@@ -108,10 +267,11 @@ pub fn spec(raw: Option<&RawSpec>, grid: &[f64], source: &Source) -> Result<Spec
         }
     };
     Ok(Spec {
+        name,
         metric,
         max_error,
         band_hz,
-        probability: p,
+        probability,
     })
 }
 

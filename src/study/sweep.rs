@@ -270,6 +270,7 @@ fn quantity_name(q: PlotQuantity) -> &'static str {
         PlotQuantity::ErrComplex => "err_complex",
         PlotQuantity::ErrMagnitude => "err_magnitude",
         PlotQuantity::ErrPhaseDeg => "err_phase_deg",
+        PlotQuantity::ErrAbsolute => "err_absolute",
         PlotQuantity::DriftDegH => "drift_deg_h",
     }
 }
@@ -338,6 +339,7 @@ fn default_title(q: PlotQuantity) -> String {
         PlotQuantity::ErrComplex => "Complex relative error |e| / |W_y0|",
         PlotQuantity::ErrMagnitude => "Magnitude error",
         PlotQuantity::ErrPhaseDeg => "Phase error",
+        PlotQuantity::ErrAbsolute => "Absolute error |e| per unit input rate",
         PlotQuantity::DriftDegH => "Drift amplitude |e_drift| Ω0",
     }
     .to_string()

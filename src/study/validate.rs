@@ -204,7 +204,7 @@ pub fn notices(study: &super::Study) -> Vec<String> {
     let at = &study.source;
     let sampled = matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate);
     if sampled && !study.spec_given {
-        let s = &study.spec;
+        let s = &study.specs[0];
         warnings.push(format!(
             "{at}: no [spec]; the study uses the default spec: metric = \"{}\", \
              max_error = {}, band = [{} Hz, {} Hz] (the whole grid), probability = {}",

@@ -65,7 +65,7 @@ struct Group {
 impl Group {
     /// The host accumulators of the group's frequencies.
     fn frequencies<'a>(&self, acc: &'a mut Accumulators) -> &'a mut [MetricAccumulator] {
-        &mut acc.frequencies[self.first as usize..(self.first + self.count) as usize]
+        &mut acc.specs[0].frequencies[self.first as usize..(self.first + self.count) as usize]
     }
 }
 
@@ -339,6 +339,10 @@ impl Backend for GpuBackend {
     ) -> Result<()> {
         if range.is_empty() {
             return Ok(());
+        }
+        // TODO(GPU-JOINT): several specs and the joint count on the GPU.
+        if plan.specs.len() > 1 {
+            return Err(Error::Gpu("several specs are not yet on the GPU".into()));
         }
         let cuts = EvaluationCuts::new(
             &self.ctx.limits,
@@ -624,7 +628,7 @@ impl GpuBackend {
                 add_counts(a, hist, counters, j);
             }
             if gi == 0 {
-                add_counts(&mut acc.band_worst, hist, counters, g.count as usize);
+                add_counts(&mut acc.specs[0].band_worst, hist, counters, g.count as usize);
             }
         }
         Ok(())
@@ -643,9 +647,9 @@ fn add_chunk_sums(groups: &[Group], data: &[Vec<u8>], count: u64, acc: &mut Accu
         }
         if gi == 0 {
             let bw = sums[g.count as usize];
-            acc.band_worst.sum.add(bw[0] as f64);
-            acc.band_worst.sum_sq.add(bw[1] as f64);
-            acc.band_worst.n += count;
+            acc.specs[0].band_worst.sum.add(bw[0] as f64);
+            acc.specs[0].band_worst.sum_sq.add(bw[1] as f64);
+            acc.specs[0].band_worst.n += count;
         }
     }
 }
@@ -666,8 +670,8 @@ fn add_counts(a: &mut MetricAccumulator, hist: &[u32], counters: &[u32], r: usiz
 /// First and last frequency index of the band (the grid is ascending); with no
 /// frequency in the band, an empty range (first > last), as the CPU sees it.
 fn band_range(plan: &Plan) -> (u32, u32) {
-    let first = plan.in_band.iter().position(|&b| b);
-    let last = plan.in_band.iter().rposition(|&b| b);
+    let first = plan.specs[0].in_band.iter().position(|&b| b);
+    let last = plan.specs[0].in_band.iter().rposition(|&b| b);
     match (first, last) {
         (Some(first), Some(last)) => (first as u32, last as u32),
         _ => (1, 0),

@@ -187,13 +187,19 @@ pub fn model(plan: &Plan) -> Result<Model> {
         design_samples: plan.design.samples.min(u32::MAX as u64) as u32,
         factor_count: plan.random.len() as u32,
         term_count: plan.terms.len() as u32,
-        metric: match plan.metric {
+        metric: match plan.specs[0].metric {
             Metric::Complex => MetricCode::COMPLEX,
             Metric::Magnitude => MetricCode::MAGNITUDE,
             Metric::Phase => MetricCode::PHASE,
+            m => {
+                return Err(Error::Gpu(format!(
+                    "the {} metric is not yet on the GPU",
+                    m.name()
+                )))
+            }
         },
         per_sample_delay: plan.per_sample_delay as u32,
-        threshold_square: (plan.max_error * plan.max_error) as f32,
+        threshold_square: plan.specs[0].threshold_square() as f32,
         gravity: STANDARD_GRAVITY as f32,
         pad0: 0,
         pad1: 0,
@@ -214,9 +220,9 @@ impl Default for FactorParams {
 pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
     let pilot = (2 * TILE).min(plan.design.samples.max(1));
     let cpu = CpuBackend::new(None, Some(pilot as usize))?;
-    let mut acc = Accumulators::try_new(plan.freqs.len())?;
+    let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
     cpu.evaluate_block(plan, 0, pilot as usize, &mut acc);
-    Ok(acc
+    Ok(acc.specs[0]
         .frequencies
         .iter()
         .map(|a| {

@@ -1,0 +1,175 @@
+//! Why the failing samples fail: for each failing sample and each spec it
+//! fails, the cause whose removal lowers that spec's metric the most at the
+//! sample's worst frequency in the band. A cause is a factor set to its ideal
+//! value (zero), or the bench's cross-axis motion or Earth rate switched off.
+//! Leave-one-out on the model (MODEL.md §6, in f64), so terms that act together
+//! (φ and the tilts share β_1, β_2) are told apart by the factor, not the term.
+
+use crate::engine::plan::Plan;
+use crate::model::bench::CrossAxis;
+use crate::model::estimate::estimate_error;
+use crate::model::factors::{Factor, Factors};
+use crate::model::transfer::ClosedLoop;
+use crate::stats::accumulator::{Accumulators, FAILING_KEPT};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// What the failing samples fail through.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Failures {
+    /// Samples that fail at least one spec.
+    pub failing: u64,
+    /// Of those, the ones attributed: the first FAILING_KEPT by index.
+    pub attributed: u64,
+    pub by_spec: Vec<SpecFailures>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SpecFailures {
+    pub spec: String,
+    /// Attributed samples that fail this spec.
+    pub failing: u64,
+    /// (cause, samples), most samples first; causes with none left out.
+    pub causes: Vec<Cause>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Cause {
+    /// A factor's key (`phi`, `d`, …), `cross_axis` or `earth_rate`.
+    pub cause: String,
+    pub samples: u64,
+}
+
+/// A way to take one contribution out of a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Removal {
+    Factor(Factor),
+    CrossAxis,
+    EarthRate,
+}
+
+impl Removal {
+    fn name(self) -> &'static str {
+        match self {
+            Removal::Factor(f) => f.key(),
+            Removal::CrossAxis => "cross_axis",
+            Removal::EarthRate => "earth_rate",
+        }
+    }
+}
+
+/// The causes a plan can have: every factor that is random or non-zero
+/// (ψ, a direction, only with d), the bench's cross-axis motion and Earth rate.
+fn removals(plan: &Plan) -> Vec<Removal> {
+    let mut out: Vec<Removal> = plan
+        .named
+        .iter()
+        .filter(|(f, dim, v)| *f != Factor::Psi && (dim.is_some() || *v != 0.0))
+        .map(|(f, _, _)| Removal::Factor(*f))
+        .collect();
+    if !plan.bench.cross_axis.is_none() {
+        out.push(Removal::CrossAxis);
+    }
+    if plan.bench.earth.is_some() {
+        out.push(Removal::EarthRate);
+    }
+    out
+}
+
+/// Attribute the failing samples a run kept.
+pub fn attribute(plan: &Plan, acc: &Accumulators) -> Failures {
+    let failing = acc.joint.n - acc.joint.pass;
+    let kept = &acc.joint.failing[..acc.joint.failing.len().min(FAILING_KEPT)];
+    let causes = removals(plan);
+    let loops: Vec<ClosedLoop> = plan
+        .freqs
+        .iter()
+        .map(|&f| ClosedLoop::at(&plan.gyro, f))
+        .collect();
+    // Per kept sample and spec: the index of its cause in `causes` (None: the spec passed).
+    let verdicts: Vec<Vec<Option<usize>>> = kept
+        .par_iter()
+        .map(|&(index, mask)| {
+            (0..plan.specs.len())
+                .map(|s| (mask >> s & 1 == 1).then(|| dominant(plan, &loops, &causes, index, s)))
+                .collect()
+        })
+        .collect();
+    let by_spec = plan
+        .specs
+        .iter()
+        .enumerate()
+        .map(|(s, spec)| {
+            let mut counts = vec![0u64; causes.len() + 1];
+            for v in &verdicts {
+                if let Some(c) = v[s] {
+                    counts[c] += 1;
+                }
+            }
+            let mut list: Vec<Cause> = counts
+                .iter()
+                .enumerate()
+                .filter(|(_, &n)| n > 0)
+                .map(|(c, &n)| Cause {
+                    cause: causes.get(c).map_or("none", |r| r.name()).to_string(),
+                    samples: n,
+                })
+                .collect();
+            list.sort_by(|a, b| b.samples.cmp(&a.samples).then(a.cause.cmp(&b.cause)));
+            SpecFailures {
+                spec: spec.name.clone(),
+                failing: counts.iter().sum(),
+                causes: list,
+            }
+        })
+        .collect();
+    Failures {
+        failing,
+        attributed: kept.len() as u64,
+        by_spec,
+    }
+}
+
+/// The cause whose removal lowers sample `index`'s metric of spec `s` most at
+/// its worst in-band frequency; `causes.len()` when no removal lowers it.
+fn dominant(
+    plan: &Plan,
+    loops: &[ClosedLoop],
+    causes: &[Removal],
+    index: u64,
+    s: usize,
+) -> usize {
+    let spec = &plan.specs[s];
+    let factors = plan.factors(index);
+    let coefficients = plan.coefficients(&factors);
+    let worst = (0..plan.freqs.len())
+        .filter(|&k| spec.in_band[k])
+        .max_by(|&a, &b| {
+            let va = plan.spec_value(&coefficients, a, s).abs();
+            let vb = plan.spec_value(&coefficients, b, s).abs();
+            va.total_cmp(&vb)
+        })
+        .expect("validation keeps a grid point in every band");
+    let metric = |bench: &crate::model::bench::Bench, f: &Factors| {
+        let freq = plan.freqs[worst];
+        let e = estimate_error(bench, f, &loops[worst], freq);
+        let w = loops[worst].dynamic_error();
+        spec.metric.value(e.total, e.drift, w, bench.amplitude).abs()
+    };
+    let base = metric(&plan.bench, &factors);
+    let mut best = (causes.len(), 0.0);
+    for (c, r) in causes.iter().enumerate() {
+        let mut bench = plan.bench.clone();
+        let mut f = factors;
+        match *r {
+            Removal::Factor(factor) => factor.apply(&mut f, 0.0, &plan.gyro),
+            Removal::CrossAxis => bench.cross_axis = CrossAxis::None,
+            Removal::EarthRate => bench.earth = None,
+        }
+        let drop = base - metric(&bench, &f);
+        if drop > best.1 {
+            best = (c, drop);
+        }
+    }
+    best.0
+}
