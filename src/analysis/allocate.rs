@@ -27,6 +27,11 @@ pub struct AllocationSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_auto: Option<AutoOutcome>,
     pub sensitivity_base_samples: u64,
+    /// What the table's S1 and ST are of: the band-worst metric (one spec) or
+    /// the joint failure (several).
+    pub sensitivity_of: String,
+    /// Each spec's band-worst indices, then the joint failure's.
+    pub sensitivity: Vec<OutputIndices>,
     /// The closed forms against the first complex spec; None without one.
     pub linearized: Option<LinearizedComparison>,
     pub allocation: allocation::Allocation,
@@ -34,6 +39,44 @@ pub struct AllocationSummary {
     pub elapsed_s: f64,
     /// The version, command line, study file and its SHA-256, the resolved study.
     pub provenance: super::provenance::Provenance,
+}
+
+/// The Sobol' indices of one output, factor by factor.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OutputIndices {
+    /// A spec's name, or "joint".
+    pub output: String,
+    pub factors: Vec<FactorIndices>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FactorIndices {
+    pub factor: String,
+    #[serde(flatten)]
+    pub indices: crate::stats::sobol_indices::SobolEstimate,
+}
+
+fn output_indices(plan: &Plan, sens: &SensitivityResult) -> Vec<OutputIndices> {
+    let of = |output: String, e: &[crate::stats::sobol_indices::SobolEstimate]| OutputIndices {
+        output,
+        factors: plan
+            .random
+            .iter()
+            .zip(e)
+            .map(|(r, e)| FactorIndices {
+                factor: r.factor.key().to_string(),
+                indices: *e,
+            })
+            .collect(),
+    };
+    let mut out: Vec<OutputIndices> = plan
+        .specs
+        .iter()
+        .zip(&sens.band_worst)
+        .map(|(s, e)| of(s.name.clone(), e))
+        .collect();
+    out.push(of("joint".into(), &sens.joint));
+    out
 }
 
 /// Everything an allocation study computes.
@@ -79,6 +122,8 @@ pub fn run(
         baseline_samples: baseline.samples,
         baseline_auto: baseline.auto,
         sensitivity_base_samples: sensitivity.base_samples,
+        sensitivity_of: sensitivity.headline_name().into(),
+        sensitivity: output_indices(&plan, &sensitivity),
         linearized: tolerance::compare(&plan, &lin, &baseline, probability),
         allocation,
         table: rows.clone(),

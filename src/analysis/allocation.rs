@@ -498,24 +498,34 @@ fn weighted(
         .filter(|&i| allocated[i])
         .map(|i| unit[i])
         .fold(f64::INFINITY, f64::min);
-    let shape = |t: f64| -> Vec<f64> {
+    // A factor the closed form sees no sensitivity to starts at its cap; where
+    // that fails (a spec the closed form does not cover, such as drift, binds
+    // it), it scales with t like the rest.
+    let shape = |t: f64, free_at_cap: bool| -> Vec<f64> {
         (0..n)
             .map(|i| {
                 if !allocated[i] {
                     1.0
                 } else if unit[i].is_finite() && reference.is_finite() {
                     (t * unit[i] / reference).min(cap[i])
-                } else {
+                } else if free_at_cap {
                     cap[i]
+                } else {
+                    t.min(cap[i])
                 }
             })
             .collect()
     };
-    let s = largest_passing(&|t: f64| oracle.passes(&shape(t)), rel, f64::INFINITY)?;
+    let mut free_at_cap = true;
+    let mut s = largest_passing(&|t: f64| oracle.passes(&shape(t, true)), rel, f64::INFINITY)?;
+    if !s.reachable {
+        free_at_cap = false;
+        s = largest_passing(&|t: f64| oracle.passes(&shape(t, false)), rel, f64::INFINITY)?;
+    }
     if !s.reachable {
         return Ok(vec![0.0; n]);
     }
-    let mut best = shape(s.scale);
+    let mut best = shape(s.scale, free_at_cap);
     let objective = |s: &[f64]| -> f64 { (0..n).map(|i| weights[i] * (s[i] * tol[i]).ln()).sum() };
     let mut best_value = objective(&best);
     for _ in 0..3 {

@@ -150,6 +150,7 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         ],
         &rows,
     );
+    out += &format!("\nS1, ST: of {}", s.sensitivity_of);
     let verdict = |v: &Option<crate::analysis::allocation::Verification>| match v {
         Some(v) => format!(
             "yield {:.5} [{:.5}, {:.5}] over {} new samples: {}",
@@ -194,6 +195,9 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         weights.join(", "),
         verdict(&a.verify_weighted)
     );
+    if s.specs.len() > 1 {
+        out += &spec_indices(r);
+    }
     let Some(l) = &s.linearized else {
         out += "linearized: no complex spec to compare the closed forms with";
         return out;
@@ -211,6 +215,32 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         l.rss / l.monte_carlo_quantile
     );
     out
+}
+
+/// Each spec's total index ST of its band-worst metric, factor by factor.
+fn spec_indices(r: &AllocationReport) -> String {
+    let s = &r.summary;
+    let mut header = vec!["factor".to_string()];
+    header.extend(s.sensitivity.iter().map(|o| format!("ST {}", o.output)));
+    let rows: Vec<Vec<String>> = r
+        .plan
+        .random
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let mut row = vec![f.factor.key().to_string()];
+            row.extend(s.sensitivity.iter().map(|o| {
+                let e = &o.factors[i].indices;
+                index(e.st, e.st_lo, e.st_hi)
+            }));
+            row
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    format!(
+        "\ntotal indices by spec (its band-worst metric) and of the joint failure\n{}\n",
+        report::table(&header, &rows)
+    )
 }
 
 /// How a `samples = "auto"` run ended, one line; empty for a fixed count.

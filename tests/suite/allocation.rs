@@ -93,7 +93,7 @@ fn allocation_study_writes_a_verified_table() {
         .collect();
     assert_eq!(
         names,
-        ["freq_hz", "factor", "s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
+        ["spec", "freq_hz", "factor", "s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
     );
     assert_eq!(by_freq.height(), 100 * 7);
     let summary: serde_json::Value =

@@ -32,7 +32,7 @@ fn main_study_writes_three_files_with_their_columns() {
     assert_eq!(
         names,
         [
-            "freq_hz", "w_y0_abs", "mean", "std", "p50", "p90", "p95", "p99", "p99_73", "max",
+            "spec", "metric", "metric_unit", "freq_hz", "in_band", "w_y0_abs", "mean", "std", "p50", "p90", "p95", "p99", "p99_73", "max",
             "yield", "yield_lo", "yield_hi"
         ]
     );

@@ -307,11 +307,11 @@ fn evaluates_to_finite_numbers(study: &Study) -> Result<(), String> {
     {
         let plan = Plan::new(study, 1024, 7, gyrotol::study::DesignName::Mc)
             .map_err(|e| format!("plan: {e}"))?;
-        let mut acc = Accumulators::new(plan.freqs.len());
+        let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
         let cpu = CpuBackend::new(Some(1), None).expect("one CPU thread");
         cpu.evaluate(&plan, 0..1024, &mut acc, &|_| {})
             .map_err(|e| format!("evaluation: {e}"))?;
-        let b = &acc.band_worst;
+        let b = &acc.specs[0].band_worst;
         let stats = [
             b.max(),
             b.mean(),

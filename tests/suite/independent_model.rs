@@ -21,6 +21,11 @@ fn phasor(v: V) -> Vector3<C64> {
 
 /// Ŵ_y·ρ − W_y0 from first principles, per unit Ω phasor.
 fn independent_error(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> C64 {
+    independent_error_and_drift(gyro, bench, f, freq).0
+}
+
+/// (Ŵ_y·ρ − W_y0, the drift part T_yx Ω_x^dr + T_yy Ω_y^dr), per unit Ω phasor.
+fn independent_error_and_drift(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> (C64, C64) {
     let cl = ClosedLoop::at(gyro, freq);
     let jnu = C64::new(0.0, std::f64::consts::TAU * freq);
     let r = Rotation3::from_axis_angle(&V::z_axis(), f.spin_axis_rotation)
@@ -50,13 +55,10 @@ fn independent_error(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> C64 
     let yz = f_nu.y * f0.z + f_nu.z * f0.y;
     let drift_x = f_nu.y * (sq / G) - f_nu.x * (sz / G) - xz * (se / (G * G));
     let drift_y = -f_nu.x * (sq / G) - f_nu.y * (sz / G) - yz * (se / (G * G));
-    let measured = cl.w_yx * rate.x
-        + cl.w_yy * rate.y
-        + cl.t_yx * drift_x
-        + cl.t_yy * drift_y
-        + bench.cross_axis.at(freq) * cl.w_yy;
+    let drift = cl.t_yx * drift_x + cl.t_yy * drift_y;
+    let measured = cl.w_yx * rate.x + cl.w_yy * rate.y + drift + bench.cross_axis.at(freq) * cl.w_yy;
     let rho = (jnu * f.reference_delay).exp() / (1.0 + f.reference_gain_error);
-    measured * rho - cl.w_yx
+    (measured * rho - cl.w_yx, drift)
 }
 
 fn combinations() -> Vec<(Bench, Factors)> {
@@ -131,6 +133,27 @@ fn point_matches_a_first_principles_computation() {
                 expected,
                 (row.e - expected).norm(),
                 tol
+            );
+        }
+    }
+}
+
+/// The `absolute` and `drift` metrics of point (and so of the kernels, held to
+/// point's model by plan_consistency) against first principles, every bench option.
+#[test]
+fn absolute_and_drift_match_a_first_principles_computation() {
+    let gyro = Gyro::mg4();
+    let grid = [0.3, 1.0, 7.5, 30.0, 41.15, 64.0, 100.0, 180.0];
+    let deg_per_hour = 180.0 / std::f64::consts::PI * 3600.0;
+    for (bench, factors) in combinations() {
+        for row in evaluate(&gyro, &bench, &factors, &grid) {
+            let (e, drift) = independent_error_and_drift(&gyro, &bench, &factors, row.freq_hz);
+            assert_rel("absolute", row.err_absolute, e.norm(), 1e-9);
+            assert_rel(
+                "drift",
+                row.drift_deg_h,
+                drift.norm() * bench.amplitude * deg_per_hour,
+                1e-9,
             );
         }
     }

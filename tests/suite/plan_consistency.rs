@@ -20,7 +20,11 @@ fn study(extra_defects: &str, bench: &str, metric: &str) -> Study {
          dz = {{ tol = \"0.4 um\", dist = \"uniform\" }}\nsigma_q = {{ dist = \"normal\", mean = \"2 deg/h/g\", sd = \"5 deg/h/g\" }}\n\
          eta = {{ dist = \"lognormal\", median = \"0.1 um/N\", sigma = 0.4 }}\n{extra_defects}\n\
          [spec]\nmetric = \"{metric}\"\nmax_error = \"{}\"\nprobability = 0.9\n",
-        if metric == "phase" { "1 deg" } else { "2 %" }
+        match metric {
+            "phase" => "1 deg",
+            "drift" => "2 deg/h",
+            _ => "2 %",
+        }
     );
     Study::parse(&text, "all.toml", "all").unwrap_or_else(|e| panic!("{e}"))
 }
@@ -65,33 +69,44 @@ fn plan_error_equals_the_model_estimate_error() {
     }
 }
 
+/// Every metric the kernels compute, against the model's direct estimate error
+/// (MODEL.md §6): e and e_drift from `estimate_error`, never from the plan.
 #[test]
-fn kernels_compute_each_metric_of_the_plan_error() {
+fn kernels_compute_each_metric_of_the_model_error() {
     let cpu = CpuBackend::new(Some(1), None).unwrap();
-    for metric in ["complex", "magnitude", "phase"] {
+    for m in Metric::ALL {
+        let metric = m.name();
         for extra in reference_defects() {
-            let s = study(extra, benches()[1], metric);
+            for bench in benches() {
+            let s = study(extra, bench, metric);
             let plan = Plan::new(&s, 1, 8, DesignName::Mc).unwrap();
-            let mut acc = Accumulators::new(plan.freqs.len());
+            let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
             cpu.evaluate(&plan, 0..1, &mut acc, &|_| {}).unwrap();
-            let c = plan.coefficients(&plan.factors(0));
-            let m = match metric {
-                "complex" => Metric::Complex,
-                "magnitude" => Metric::Magnitude,
-                _ => Metric::Phase,
-            };
-            for k in 0..plan.freqs.len() {
-                let expected = m.value(plan.error(&c, k), plan.w_y0[k]);
-                let a = &acc.frequencies[k];
+            let f = plan.factors(0);
+            for (k, &freq) in plan.freqs.iter().enumerate() {
+                let cl = ClosedLoop::at(&s.gyro, freq);
+                let direct = estimate_error(&s.bench, &f, &cl, freq);
+                let w = cl.dynamic_error();
+                let expected = match m {
+                    Metric::Complex => direct.total.norm() / w.norm(),
+                    Metric::Magnitude => (w + direct.total).norm() / w.norm() - 1.0,
+                    Metric::Phase => ((w + direct.total) / w).arg().to_degrees(),
+                    Metric::Absolute => direct.total.norm(),
+                    Metric::Drift => direct.drift.norm() * s.bench.amplitude * 180.0 / std::f64::consts::PI * 3600.0,
+                };
+                let a = &acc.specs[0].frequencies[k];
+                // The magnitude's direct form cancels; the others agree to rounding.
+                let tol = if m == Metric::Magnitude { 1e-9 } else { 1e-11 };
                 assert!(
-                    (a.max() - expected.abs()).abs() <= 1e-12 * expected.abs(),
-                    "{metric}: {} vs {expected}",
+                    (a.max() - expected.abs()).abs() <= tol * expected.abs().max(1e-300),
+                    "{metric} at {freq} Hz ({bench}, {extra}): {} vs {expected}",
                     a.max()
                 );
                 assert!(
-                    (a.mean() - expected).abs() <= 1e-12 * expected.abs(),
+                    (a.mean() - expected).abs() <= tol * expected.abs().max(1e-300),
                     "{metric}: signed mean"
                 );
+            }
             }
         }
     }

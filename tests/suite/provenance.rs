@@ -94,8 +94,9 @@ fn a_monte_carlo_run_records_where_it_came_from() {
         (10.0f64 / 60.0).to_radians() / 3.0,
         1e-12,
     );
-    assert_eq!(s["spec"]["band_hz"], serde_json::json!([10.0, 100.0]));
-    assert_eq!(s["spec"]["max_error"], 0.05);
+    assert_eq!(s["specs"][0]["band_hz"], serde_json::json!([10.0, 100.0]));
+    assert_eq!(s["specs"][0]["max_error"], 0.05);
+    assert_eq!(s["probability"], 0.9973);
     // samples = "auto": asked for and where it stopped.
     assert!(s["sampling"]["samples"]["auto"].is_object(), "{s}");
     let run = &p["sampling_run"];

@@ -133,7 +133,7 @@ fn quantiles_above_the_histogram_are_null_not_its_ceiling() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["band_worst"]["p50"].is_null(), "{summary}");
-    assert!(o.stdout.contains("p50 > 1024"), "{}", o.stdout);
+    assert!(o.stdout.contains("> 1024"), "{}", o.stdout);
 }
 
 #[test]

@@ -34,7 +34,7 @@ fn run(plan: &Plan, n: u64, level: SimdLevel) -> Accumulators {
         .with_simd(level)
         .unwrap();
     assert_eq!(cpu.simd(), level);
-    let mut acc = Accumulators::new(plan.freqs.len());
+    let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
     cpu.evaluate(plan, 0..n, &mut acc, &|_| {}).unwrap();
     acc
 }

@@ -355,7 +355,7 @@ fn a_non_finite_metric_fails_the_run_with_its_count_and_frequency() {
     )
     .unwrap();
     study.grid = vec![1e-300, 10.0];
-    study.spec.band_hz = (1e-300, 10.0);
+    study.specs[0].band_hz = (1e-300, 10.0);
     let cpu = CpuBackend::new(Some(2), None).unwrap();
     let overrides = SamplingOverrides {
         samples: Some(Samples::Fixed(4096)),
