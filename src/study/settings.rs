@@ -124,17 +124,25 @@ pub fn specs(
         }
         out.push(spec);
     }
-    // Unnamed specs take their metric's name, numbered where it repeats.
-    for i in 0..out.len() {
-        if raw.list[i].name.is_none() {
-            let base = out[i].name.clone();
+    // Unnamed specs take their metric's name, numbered in order where it repeats.
+    let mut taken: Vec<String> = raw
+        .list
+        .iter()
+        .zip(&out)
+        .filter(|(r, _)| r.name.is_some())
+        .map(|(_, s)| s.name.clone())
+        .collect();
+    for (r, spec) in raw.list.iter().zip(out.iter_mut()) {
+        if r.name.is_none() {
+            let base = spec.name.clone();
             let mut name = base.clone();
             let mut k = 2;
-            while out.iter().enumerate().any(|(j, s)| j != i && s.name == name) {
+            while taken.contains(&name) {
                 name = format!("{base}_{k}");
                 k += 1;
             }
-            out[i].name = name;
+            taken.push(name.clone());
+            spec.name = name;
         }
     }
     Ok(out)
@@ -202,13 +210,15 @@ fn one_spec(
     let name = match &raw.name {
         None => metric.name().to_string(),
         Some(n) => {
-            let text = n.get_ref().trim();
-            if text.is_empty() || text.len() > 64 || text.chars().any(char::is_control) {
+            let text = n.get_ref().as_str();
+            let ok = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+            // It names columns (`band_worst_<name>`): an identifier.
+            if text.is_empty() || text.len() > 64 || !text.chars().all(ok) {
                 return Err(source.invalid(
                     Some(n.span()),
                     &format!("{at}.name"),
                     format!("{:?}", n.get_ref()),
-                    "a spec's name is 1 to 64 printable characters",
+                    "a spec's name is 1 to 64 letters, digits, `_` or `-` (it names columns)",
                 ));
             }
             text.to_string()

@@ -29,6 +29,7 @@ mod review_limits;
 mod sampling_reference;
 mod sensitivity;
 mod simd_paths;
+mod specs;
 mod stability;
 mod study_warnings;
 mod validity;
