@@ -19,6 +19,7 @@ mod cli;
 fn main() -> ExitCode {
     // Before any thread starts: std::env::set_var races with readers elsewhere.
     device::quiet_window_system_probe();
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check { study } => check(&study),
@@ -39,6 +40,17 @@ fn main() -> ExitCode {
             };
             ExitCode::from(if user_error { 2 } else { 1 })
         }
+    }
+}
+
+/// `gyrotol run … | head` ends quietly when the reader goes, as Unix tools do,
+/// instead of panicking in println!. Results are published before anything is
+/// printed, and a run killed earlier leaves what the next run cleans up.
+fn quiet_on_closed_pipe() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: restoring a signal's default disposition, before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

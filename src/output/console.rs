@@ -289,13 +289,24 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         s.adapter.name,
         s.evals_per_s
     );
+    let met = match s.specs.as_slice() {
+        [one] => format!(
+            "{} ≤ {}{} over {}–{} Hz",
+            one.name,
+            Compact(one.max_error),
+            if one.metric_unit == "1" {
+                String::new()
+            } else {
+                format!(" {}", one.metric_unit)
+            },
+            Compact(one.band_hz[0]),
+            Compact(one.band_hz[1])
+        ),
+        many => format!("all {} specs met at once", many.len()),
+    };
     out += &format!(
-        "headline: {} — yield P(all met) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
-        if s.specs.len() == 1 {
-            "the spec met".to_string()
-        } else {
-            format!("all {} specs met at once", s.specs.len())
-        },
+        "headline: yield P({}) = {:.5}  [{:.5}, {:.5}] (95 %), required {}: {}\n",
+        met,
         s.joint.yield_,
         s.joint.yield_lo,
         s.joint.yield_hi,
@@ -327,7 +338,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
             ]
         })
         .collect();
-    out += "\neach spec alone: its band-worst metric, in its unit\n";
+    out += "\neach spec alone: its band-worst metric over its band, in its unit\n";
     out += &report::table(
         &[
             "spec",
@@ -343,7 +354,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         ],
         &spec_rows,
     );
-    out += "\n";
+    out += "\n\n";
     out += &failures_text(&s.failures);
     let take = if r.plan.specs.len() == 1 { 5 } else { 3 };
     for si in 0..r.plan.specs.len() {
@@ -422,16 +433,17 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
             ]
         })
         .collect();
-    let mut out = format!(
-        "\nworst frequencies in the band of {} ({}{})\n",
-        spec.name,
-        spec.metric.name(),
-        if spec.metric.unit() == "1" {
-            String::new()
-        } else {
-            format!(", {}", spec.metric.unit())
-        }
-    );
+    let unit = if spec.metric.unit() == "1" {
+        String::new()
+    } else {
+        format!(", {}", spec.metric.unit())
+    };
+    let what = if spec.name == spec.metric.name() {
+        format!("{}{unit}", spec.name)
+    } else {
+        format!("{}: {}{unit}", spec.name, spec.metric.name())
+    };
+    let mut out = format!("\nworst frequencies in the band of {what}\n");
     out += &report::table(
         &["freq Hz", "p50", "p99.73", "max", "yield", "95 % interval"],
         &rows,

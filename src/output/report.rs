@@ -169,11 +169,14 @@ pub fn describe(study: &Study) -> String {
             for spec in &study.specs {
                 let _ = writeln!(
                     s,
-                    "spec       {}: {} error ≤ {} {} over {}–{} Hz",
+                    "spec       {}: {} ≤ {}{} over {}–{} Hz",
                     spec.name,
                     spec.metric.name(),
                     crate::units::Compact(spec.max_error),
-                    spec.metric.unit(),
+                    match spec.metric.unit() {
+                        "1" => String::new(),
+                        u => format!(" {u}"),
+                    },
                     crate::units::Compact(spec.band_hz.0),
                     crate::units::Compact(spec.band_hz.1),
                 );
