@@ -18,5 +18,21 @@ pub fn error_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
     ]
 }
 
+/// The x output's basis B^x_1..B^x_8 (MODEL.md §9): x̂ = W_xx + Σ β_k B^x_k,
+/// with the same per-sample coefficients as the y output.
+pub fn x_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
+    let jnu = C64::new(0.0, angular_frequency(freq_hz));
+    [
+        cl.w_xx,
+        cl.w_xy,
+        jnu * cl.t_xx,
+        jnu * cl.t_xy,
+        cl.t_xx / jnu,
+        cl.t_xy / jnu,
+        cl.w_xx / jnu,
+        cl.w_xy / jnu,
+    ]
+}
+
 /// Indices of the drift terms (β_3..β_6): the part the seed's Fig. 7 plots.
 pub const DRIFT_TERMS: std::ops::Range<usize> = 2..6;

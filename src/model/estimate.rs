@@ -1,6 +1,6 @@
 //! The estimate error e = Ŵ_y − W_y0 of one combination at one frequency (§6, §7).
 
-use super::basis::{error_basis, DRIFT_TERMS};
+use super::basis::{error_basis, x_basis, DRIFT_TERMS};
 use super::bench::Bench;
 use super::coefficients::error_coefficients;
 use super::factors::Factors;
@@ -47,4 +47,20 @@ pub fn estimate_error(
         total: measured * (rho_minus_one + 1.0) + rho_minus_one * cl.dynamic_error(),
         drift,
     }
+}
+
+/// x̂(ν), the x output at ν divided by the bench reference (MODEL.md §9):
+/// ρ (W_xx + Σ β_k B^x_k + ε W_xy).
+pub fn estimate_x(bench: &Bench, factors: &Factors, cl: &ClosedLoop, freq_hz: f64) -> C64 {
+    let beta = error_coefficients(bench, factors);
+    let basis = x_basis(cl, freq_hz);
+    let measured: C64 = cl.w_xx
+        + (0..beta.len()).map(|k| basis[k] * beta[k]).sum::<C64>()
+        + bench.cross_axis.at(freq_hz) * cl.w_xy;
+    let rho_minus_one = reference_ratio_minus_one(
+        freq_hz,
+        factors.reference_gain_error,
+        factors.reference_delay,
+    );
+    measured * (rho_minus_one + 1.0)
 }

@@ -10,6 +10,7 @@ pub mod loops;
 pub mod metrics;
 pub mod orientation;
 pub mod polynomial;
+pub mod reduction;
 pub mod stability;
 pub mod transfer;
 pub mod validity;

@@ -1,4 +1,5 @@
-//! The six closed-loop transfer functions (MODEL.md §2) at one frequency.
+//! The closed-loop transfer functions (MODEL.md §2, and the x channel's drift
+//! responses of §9) at one frequency.
 
 use super::gyro::Gyro;
 use super::{angular_frequency, C64};
@@ -18,6 +19,10 @@ pub struct ClosedLoop {
     pub t_yx: C64,
     /// ω_y^meas ← Ω_y^dr.
     pub t_yy: C64,
+    /// ω_x^meas ← Ω_x^dr (MODEL.md §9).
+    pub t_xx: C64,
+    /// ω_x^meas ← Ω_y^dr (MODEL.md §9).
+    pub t_xy: C64,
 }
 
 impl ClosedLoop {
@@ -37,6 +42,8 @@ impl ClosedLoop {
             w_xy: -cross,
             t_yx: -ly * sb * sb / delta,
             t_yy: ly * (sb + lx) / delta,
+            t_xx: lx * (sb + ly) / delta,
+            t_xy: lx * sb * sb / delta,
         }
     }
 

@@ -26,6 +26,12 @@ fn independent_error(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> C64 
 
 /// (Ŵ_y·ρ − W_y0, the drift part T_yx Ω_x^dr + T_yy Ω_y^dr), per unit Ω phasor.
 fn independent_error_and_drift(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> (C64, C64) {
+    let (e, drift, _) = independent_outputs(gyro, bench, f, freq);
+    (e, drift)
+}
+
+/// (Ŵ_y·ρ − W_y0, the y drift part, x̂·ρ): both outputs from first principles.
+fn independent_outputs(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> (C64, C64, C64) {
     let cl = ClosedLoop::at(gyro, freq);
     let jnu = C64::new(0.0, std::f64::consts::TAU * freq);
     let r = Rotation3::from_axis_angle(&V::z_axis(), f.spin_axis_rotation)
@@ -56,9 +62,13 @@ fn independent_error_and_drift(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f6
     let drift_x = f_nu.y * (sq / G) - f_nu.x * (sz / G) - xz * (se / (G * G));
     let drift_y = -f_nu.x * (sq / G) - f_nu.y * (sz / G) - yz * (se / (G * G));
     let drift = cl.t_yx * drift_x + cl.t_yy * drift_y;
-    let measured = cl.w_yx * rate.x + cl.w_yy * rate.y + drift + bench.cross_axis.at(freq) * cl.w_yy;
+    let eps = bench.cross_axis.at(freq);
+    let measured = cl.w_yx * rate.x + cl.w_yy * rate.y + drift + eps * cl.w_yy;
+    // The x output: the same inputs through the x channel (the platform's
+    // cross-axis motion ε Ω about nominal y reaches x through W_xy).
+    let x = cl.w_xx * rate.x + cl.w_xy * rate.y + cl.t_xx * drift_x + cl.t_xy * drift_y + eps * cl.w_xy;
     let rho = (jnu * f.reference_delay).exp() / (1.0 + f.reference_gain_error);
-    (measured * rho - cl.w_yx, drift)
+    (measured * rho - cl.w_yx, drift, x * rho)
 }
 
 fn combinations() -> Vec<(Bench, Factors)> {
@@ -155,6 +165,38 @@ fn absolute_and_drift_match_a_first_principles_computation() {
                 drift.norm() * bench.amplitude * deg_per_hour,
                 1e-9,
             );
+        }
+    }
+}
+
+/// x̂ (MODEL.md §9) against first principles, every bench option, unequal loops too.
+#[test]
+fn the_x_output_matches_a_first_principles_computation() {
+    let grid = [0.3, 1.0, 7.5, 30.0, 41.15, 64.0, 100.0, 180.0];
+    let mut unequal = Gyro::mg4();
+    unequal.loop_y = gyrotol::model::loops::Loop::from_corners(
+        240.0,
+        &[],
+        &[
+            gyrotol::model::loops::Corner::Real { hz: 60.0 },
+            gyrotol::model::loops::Corner::Pair {
+                hz: 185.0,
+                damping: 0.5,
+            },
+        ],
+    );
+    for gyro in [Gyro::mg4(), unequal] {
+        for (bench, factors) in combinations() {
+            for &freq in &grid {
+                let cl = ClosedLoop::at(&gyro, freq);
+                let x = gyrotol::model::estimate::estimate_x(&bench, &factors, &cl, freq);
+                let (_, _, expected) = independent_outputs(&gyro, &bench, &factors, freq);
+                assert!(
+                    (x - expected).norm() <= 1e-12 * expected.norm(),
+                    "{:?} at {freq} Hz: {x} vs {expected}",
+                    bench.axis
+                );
+            }
         }
     }
 }

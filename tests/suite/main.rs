@@ -7,6 +7,7 @@
 #![allow(dead_code)]
 
 mod allocation;
+mod axis_corrected;
 mod cli_bad_input;
 mod cli_devices;
 mod cli_monte_carlo;
