@@ -1,5 +1,7 @@
-// The band-worst of src/engine/cpu.rs (`band_worst_pass`): each sample's largest
-// m² over the band, binned into the last row; then the per-chunk sums of every row.
+// The band-worst of src/engine/cpu.rs (`band_worst_pass`): per spec, each sample's
+// largest m² over the spec's band, binned into the last row of the spec's block,
+// and the sample's mask of failed specs (bit s when !(m² <= threshold²): a NaN
+// fails), for the joint count; then the per-chunk sums of every row.
 
 @compute @workgroup_size(WORKGROUP)
 fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
@@ -7,40 +9,54 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
     if (tile >= dispatch.tiles) {
         return;
     }
-    let row = dispatch.freq_count;
-    let rows = row + 1u;
-    if (lid == 0u) {
-        atomicStore(&wg_pass, 0u);
-        atomicStore(&wg_max, 0u);
+    let rows = model.spec_count * (dispatch.freq_count + 1u);
+    var failed: array<u32, MAX_SAMPLES>;
+    for (var sp = 0u; sp < model.spec_count; sp++) {
+        let spec = model.specs[sp];
+        let row = spec_row(sp, dispatch.freq_count);
+        if (lid == 0u) {
+            atomicStore(&wg_pass, 0u);
+            atomicStore(&wg_max, 0u);
+        }
+        workgroupBarrier();
+        var sum = vec2<f32>(0.0, 0.0);
+        var passed = 0u;
+        var max_square = 0.0;
+        for (var s = 0u; s < SAMPLES; s++) {
+            let local = local_sample(tile, s, lid);
+            if (local < dispatch.count) {
+                let m2 = bitcast<f32>(atomicExchange(&band[sp * dispatch.count + local], 0u));
+                let ok = m2 <= spec.threshold_square;
+                sum = sum + vec2<f32>(sqrt(m2), m2);
+                passed = passed + select(0u, 1u, ok);
+                failed[s] = failed[s] | select(1u << sp, 0u, ok);
+                max_square = max(max_square, m2);
+                atomicAdd(&hist[row * BINS + bin_of_square(m2)], 1u);
+            }
+        }
+        atomicAdd(&wg_pass, passed);
+        atomicMax(&wg_max, bitcast<u32>(max_square));
+        let total = workgroup_sum(vec4<f32>(sum, 0.0, 0.0), lid);
+        if (lid == 0u) {
+            partials[tile * rows + row] = total.xy;
+            atomicAdd(&counters[2u * row], atomicLoad(&wg_pass));
+            atomicMax(&counters[2u * row + 1u], atomicLoad(&wg_max));
+        }
+        workgroupBarrier();
     }
-    workgroupBarrier();
-    var sum = vec2<f32>(0.0, 0.0);
-    var passed = 0u;
-    var max_square = 0.0;
+    let masks = model.spec_count * dispatch.count;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
         if (local < dispatch.count) {
-            let m2 = bitcast<f32>(atomicExchange(&band[local], 0u));
-            sum = sum + vec2<f32>(sqrt(m2), m2);
-            passed = passed + select(0u, 1u, m2 <= model.threshold_square);
-            max_square = max(max_square, m2);
-            atomicAdd(&hist[row * BINS + bin_of_square(m2)], 1u);
+            atomicStore(&band[masks + local], failed[s]);
         }
-    }
-    atomicAdd(&wg_pass, passed);
-    atomicMax(&wg_max, bitcast<u32>(max_square));
-    let total = workgroup_sum(vec4<f32>(sum, 0.0, 0.0), lid);
-    if (lid == 0u) {
-        partials[tile * rows + row] = total.xy;
-        atomicAdd(&counters[2u * row], atomicLoad(&wg_pass));
-        atomicMax(&counters[2u * row + 1u], atomicLoad(&wg_max));
     }
 }
 
 // Σ over the chunk's tiles of each row's partial sums, compensated (Kahan).
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
-    let rows = dispatch.freq_count + 1u;
+    let rows = model.spec_count * (dispatch.freq_count + 1u);
     let row = id.x;
     if (row >= rows) {
         return;

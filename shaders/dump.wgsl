@@ -63,8 +63,9 @@ fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
     dump[i * stride + MAX_TERMS + 1u] = bitcast<u32>(s.tau);
 }
 
-// Plan::error and Metric::value at frequency `freq_first`, through evaluate's
-// own `sample_error`: per sample, e (re, im), then the metric's value.
+// Plan::error and Plan::spec_value for spec `dump_spec` at frequency
+// `freq_first`, through evaluate's own `sample_error`: per sample, e (re, im;
+// a drift spec's e_drift), then the spec's metric value.
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -73,9 +74,11 @@ fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let index = absolute_index(i);
     let s = sample_coefficients(index.x, index.y);
-    let f = freqs[dispatch.freq_first];
-    let e = sample_error(s.a, s.kappa, s.tau, f);
-    let m = metric_value(e.x, e.y, f);
+    let spec = dispatch.dump_spec;
+    let metric = model.specs[spec].metric;
+    let f = freqs[spec * model.frequencies + dispatch.freq_first];
+    let e = sample_error(s.a, s.kappa, s.tau, f, metric);
+    let m = metric_value(e.x, e.y, f, metric);
     dump[i * 3u] = bitcast<u32>(e.x);
     dump[i * 3u + 1u] = bitcast<u32>(e.y);
     dump[i * 3u + 2u] = bitcast<u32>(m.x);

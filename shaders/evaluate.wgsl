@@ -8,9 +8,11 @@
 
 var<workgroup> window_counts: array<atomic<u32>, WINDOW>;
 
-// (value, m²) of the metric from e (cpu.rs: ComplexMetric, MagnitudeMetric, PhaseMetric).
-fn metric_value(re: f32, im: f32, f: FrequencyParams) -> vec2<f32> {
-    switch model.metric {
+// (value, m²) of a spec's metric from e (cpu.rs: ComplexMetric, MagnitudeMetric,
+// PhaseMetric). Absolute and drift are the complex form: |e|² times the
+// frequency's inv_w_square, which the upload sets to 1 or the drift scale².
+fn metric_value(re: f32, im: f32, f: FrequencyParams, metric: u32) -> vec2<f32> {
+    switch metric {
         case METRIC_MAGNITUDE: {
             let wr = f.w.x;
             let wi = f.w.y;
@@ -24,7 +26,7 @@ fn metric_value(re: f32, im: f32, f: FrequencyParams) -> vec2<f32> {
             let v = atan2_accurate(zi, 1.0 + zr) * 57.29577951;
             return vec2<f32>(v, v * v);
         }
-        case METRIC_COMPLEX, default: {
+        case METRIC_COMPLEX, METRIC_ABSOLUTE, METRIC_DRIFT, default: {
             let m2 = (re * re + im * im) * f.inv_w_square;
             return vec2<f32>(sqrt(m2), m2);
         }
@@ -42,9 +44,11 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> ve
     return vec2<f32>(nr, ni) / (1.0 + kappa);
 }
 
-// Plan::error: e = Σ a_t b_t(ν), then the reference ratio where τ is per
-// sample. The one copy of this arithmetic: evaluate, sensitivity and dump_error.
-fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, f_in: FrequencyParams) -> vec2<f32> {
+// Plan::error: e = Σ a_t b_t(ν) with the spec's basis (f), then the reference
+// ratio where it is per sample, except for a drift spec, whose drift terms are
+// read before it (cpu.rs: frequency_pass). The one copy of this arithmetic:
+// evaluate, sensitivity and dump_error.
+fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, f_in: FrequencyParams, metric: u32) -> vec2<f32> {
     // Function-local copies: WGSL indexes arrays by a runtime index through a variable.
     var a = a_in;
     var f = f_in;
@@ -52,10 +56,15 @@ fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, f_in: Frequen
     for (var t = 0u; t < TERMS; t++) {
         e = e + a[t] * f.basis[t];
     }
-    if (model.per_sample_delay == 1u) {
+    if (model.per_sample_delay == 1u && metric != METRIC_DRIFT) {
         e = with_reference(e, kappa, tau, f);
     }
     return e;
+}
+
+// The histogram row of spec `spec`'s frequency j of the group (j = freq_count: its band-worst).
+fn spec_row(spec: u32, j: u32) -> u32 {
+    return spec * (dispatch.freq_count + 1u) + j;
 }
 
 @compute @workgroup_size(WORKGROUP)
@@ -79,7 +88,6 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             kappa[s] = sample.kappa;
             tau[s] = sample.tau;
         }
-        band_max[s] = 0.0;
     }
     for (var b = lid; b < WINDOW; b += WORKGROUP) {
         atomicStore(&window_counts[b], 0u);
@@ -89,57 +97,65 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
         atomicStore(&wg_max, 0u);
     }
     workgroupBarrier();
-    let rows = dispatch.freq_count + 1u;
-    for (var j = 0u; j < dispatch.freq_count; j++) {
-        let fi = dispatch.freq_first + j;
-        let f = freqs[fi];
-        let in_band = fi >= dispatch.band_first && fi <= dispatch.band_last;
-        var passed = 0u;
-        var max_square = 0.0;
-        var sum = vec2<f32>(0.0, 0.0);
+    let rows = model.spec_count * (dispatch.freq_count + 1u);
+    // Specs outermost: the coefficients stay in registers for all of them.
+    for (var sp = 0u; sp < model.spec_count; sp++) {
+        let spec = model.specs[sp];
+        for (var s = 0u; s < SAMPLES; s++) {
+            band_max[s] = 0.0;
+        }
+        for (var j = 0u; j < dispatch.freq_count; j++) {
+            let fi = dispatch.freq_first + j;
+            let f = freqs[sp * model.frequencies + fi];
+            let row = spec_row(sp, j);
+            let in_band = fi >= spec.band_first && fi <= spec.band_last;
+            var passed = 0u;
+            var max_square = 0.0;
+            var sum = vec2<f32>(0.0, 0.0);
+            for (var s = 0u; s < SAMPLES; s++) {
+                let local = local_sample(tile, s, lid);
+                if (local < dispatch.count) {
+                    let e = sample_error(coef[s], kappa[s], tau[s], f, spec.metric);
+                    let m = metric_value(e.x, e.y, f, spec.metric);
+                    let m2 = m.y;
+                    sum = sum + vec2<f32>(m.x, m2);
+                    max_square = max(max_square, m2);
+                    passed = passed + select(0u, 1u, m2 <= spec.threshold_square);
+                    if (in_band) {
+                        band_max[s] = max(band_max[s], m2);
+                    }
+                    let bin = bin_of_square(m2);
+                    let w = bin - f.window_lo;
+                    if (bin >= f.window_lo && w < WINDOW) {
+                        atomicAdd(&window_counts[w], 1u);
+                    } else {
+                        atomicAdd(&hist[row * BINS + bin], 1u);
+                    }
+                }
+            }
+            if (passed > 0u) {
+                atomicAdd(&wg_pass, passed);
+            }
+            atomicMax(&wg_max, bitcast<u32>(max_square));
+            let total = workgroup_sum(vec4<f32>(sum, 0.0, 0.0), lid);
+            for (var b = lid; b < WINDOW; b += WORKGROUP) {
+                let c = atomicExchange(&window_counts[b], 0u);
+                if (c > 0u) {
+                    atomicAdd(&hist[row * BINS + f.window_lo + b], c);
+                }
+            }
+            if (lid == 0u) {
+                partials[tile * rows + row] = total.xy;
+                atomicAdd(&counters[2u * row], atomicExchange(&wg_pass, 0u));
+                atomicMax(&counters[2u * row + 1u], atomicExchange(&wg_max, 0u));
+            }
+            workgroupBarrier();
+        }
         for (var s = 0u; s < SAMPLES; s++) {
             let local = local_sample(tile, s, lid);
-            if (local < dispatch.count) {
-                let e = sample_error(coef[s], kappa[s], tau[s], f);
-                let m = metric_value(e.x, e.y, f);
-                let m2 = m.y;
-                sum = sum + vec2<f32>(m.x, m2);
-                max_square = max(max_square, m2);
-                passed = passed + select(0u, 1u, m2 <= model.threshold_square);
-                if (in_band) {
-                    band_max[s] = max(band_max[s], m2);
-                }
-                let bin = bin_of_square(m2);
-                let w = bin - f.window_lo;
-                if (bin >= f.window_lo && w < WINDOW) {
-                    atomicAdd(&window_counts[w], 1u);
-                } else {
-                    atomicAdd(&hist[j * BINS + bin], 1u);
-                }
+            if (local < dispatch.count && band_max[s] > 0.0) {
+                atomicMax(&band[sp * dispatch.count + local], bitcast<u32>(band_max[s]));
             }
-        }
-        if (passed > 0u) {
-            atomicAdd(&wg_pass, passed);
-        }
-        atomicMax(&wg_max, bitcast<u32>(max_square));
-        let total = workgroup_sum(vec4<f32>(sum, 0.0, 0.0), lid);
-        for (var b = lid; b < WINDOW; b += WORKGROUP) {
-            let c = atomicExchange(&window_counts[b], 0u);
-            if (c > 0u) {
-                atomicAdd(&hist[j * BINS + f.window_lo + b], c);
-            }
-        }
-        if (lid == 0u) {
-            partials[tile * rows + j] = total.xy;
-            atomicAdd(&counters[2u * j], atomicExchange(&wg_pass, 0u));
-            atomicMax(&counters[2u * j + 1u], atomicExchange(&wg_max, 0u));
-        }
-        workgroupBarrier();
-    }
-    for (var s = 0u; s < SAMPLES; s++) {
-        let local = local_sample(tile, s, lid);
-        if (local < dispatch.count && band_max[s] > 0.0) {
-            atomicMax(&band[local], bitcast<u32>(band_max[s]));
         }
     }
 }

@@ -11,14 +11,14 @@ struct Dispatch {
     start_hi: u32,
     count: u32,           // samples in the chunk
     freq_first: u32,      // first frequency of the group
-    freq_count: u32,      // frequencies in the group; row freq_count is the band-worst
-    band_first: u32,      // absolute frequency indices of the band, inclusive
-    band_last: u32,
+    freq_count: u32,      // frequencies in the group; per spec, row freq_count is the band-worst
     tiles: u32,           // workgroup tiles of the chunk
     tiles_x: u32,         // tiles per row of the 2-D dispatch
     dump_count: u32,      // samples to dump (parity tests)
+    dump_spec: u32,       // the spec dump_error evaluates
     pad0: u32,
     pad1: u32,
+    pad2: u32,
 }
 
 // A random factor: which model slot it sets, its design dimension and distribution.
@@ -34,6 +34,18 @@ struct FactorParams {
     pad2: f32,
 }
 
+// A spec: its metric, threshold and band.
+struct SpecParams {
+    metric: u32,          // METRIC_COMPLEX .. METRIC_DRIFT
+    threshold_square: f32, // max_error²
+    band_first: u32,      // absolute frequency indices of the band, inclusive (first > last: empty)
+    band_last: u32,
+    max_error: f32,       // the sensitivity's joint failure compares |m| with it
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
 // Everything constant over a run.
 struct Model {
     constants: array<vec4<f32>, 3>,   // the MODEL_SLOTS slots at their constant values
@@ -46,17 +58,20 @@ struct Model {
     design_samples: u32,              // N, the LHS strata
     factor_count: u32,
     term_count: u32,
-    metric: u32,                      // METRIC_COMPLEX, METRIC_MAGNITUDE, METRIC_PHASE
+    spec_count: u32,
+    frequencies: u32,                 // F: freqs holds spec_count × F entries, spec-major
     per_sample_delay: u32,
-    threshold_square: f32,
     gravity: f32,
     pad0: u32,
     pad1: u32,
     factors: array<FactorParams, MAX_FACTORS>,
     directions: array<u32, SOBOL_WORDS>,     // Sobol' direction numbers, 32 per dimension
+    specs: array<SpecParams, MAX_SPECS>,
 }
 
-// One frequency: the folded basis, W_y0, and the privatized histogram window.
+// One (spec, frequency), at freqs[spec * F + frequency]: the spec's folded basis
+// (a drift spec's holds only the drift terms), W_y0, what multiplies |e|² into
+// m² (1/|W_y0|², 1 or the drift scale²), and the privatized histogram window.
 struct FrequencyParams {
     basis: array<vec2<f32>, MAX_TERMS>,
     w: vec2<f32>,
@@ -69,11 +84,14 @@ struct FrequencyParams {
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;
 @group(0) @binding(1) var<storage, read> model: Model;
 @group(0) @binding(2) var<storage, read> freqs: array<FrequencyParams>;
-// rows × BINS counts; rows = freq_count + 1, the last is the band-worst.
+// rows × BINS counts; rows = spec_count × (freq_count + 1), spec-major, the last
+// row of each spec's block its band-worst.
 @group(0) @binding(3) var<storage, read_write> hist: array<atomic<u32>>;
 // Per row: yield count, then the f32 bits of the largest m².
 @group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
-// Per sample of the chunk: f32 bits of its band-worst m².
+// Per spec and sample of the chunk (band[spec * count + sample]): f32 bits of the
+// sample's band-worst m²; then, at band[spec_count * count + sample], the
+// sample's mask of failed specs (bit s: spec s).
 @group(0) @binding(5) var<storage, read_write> band: array<atomic<u32>>;
 // Per (tile, row): Σ m and Σ m² of the tile.
 @group(0) @binding(6) var<storage, read_write> partials: array<vec2<f32>>;

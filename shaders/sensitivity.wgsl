@@ -1,7 +1,9 @@
-// The pick-and-freeze sums of src/engine/sensitivity.rs (`evaluate_cpu`,
-// `sample_terms`): one base sample per thread, the k + 2 matrices A, B, AB_i,
-// per frequency the sums of stats/sobol_indices.rs (`accumulate`) reduced per
-// workgroup tile; the band-worst output last.
+// The pick-and-freeze sums of src/engine/sensitivity.rs (`evaluate_cpu`):
+// one base sample per thread, the k + 2 matrices A, B, AB_i, and the outputs of
+// `SensitivityPlan::outputs`: per spec and frequency |m| (output s·F + k), per
+// spec its band-worst (S·F + s), then the joint failure (S·F + S: 1 when some
+// spec's band-worst |m| is not ≤ its max_error, else 0), each output's sums of
+// stats/sobol_indices.rs (`accumulate`) reduced per workgroup tile.
 
 // Quantity q of one sample: f_A, f_A², f_B, f_B², then f_B (f_ABi − f_A), (f_A − f_ABi)².
 fn sobol_quantity(q: u32, values: array<f32, MAX_MATRICES>, k: u32) -> f32 {
@@ -33,7 +35,7 @@ fn sobol_quantity(q: u32, values: array<f32, MAX_MATRICES>, k: u32) -> f32 {
 fn reduce_output(values: array<f32, MAX_MATRICES>, valid: bool, lid: u32, tile: u32, output: u32) {
     let k = model.factor_count;
     let pairs = 2u + k;
-    let outputs = dispatch.freq_count + 1u;
+    let outputs = model.spec_count * (model.frequencies + 1u) + 1u;
     for (var c = 0u; c < pairs; c += 2u) {
         var mine = vec4<f32>(0.0);
         if (valid) {
@@ -74,21 +76,36 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
             tau[x] = sample.tau;
         }
     }
-    for (var j = 0u; j < dispatch.freq_count; j++) {
-        let fi = dispatch.freq_first + j;
-        let f = freqs[fi];
-        let in_band = fi >= dispatch.band_first && fi <= dispatch.band_last;
-        var values: array<f32, MAX_MATRICES>;
-        if (valid) {
-            for (var x = 0u; x < m; x++) {
-                let e = sample_error(coef[x], kappa[x], tau[x], f);
-                values[x] = abs(metric_value(e.x, e.y, f).x);
-                if (in_band) {
-                    worst[x] = max(worst[x], values[x]);
+    let specs = model.spec_count;
+    let grid = model.frequencies;
+    var joint: array<f32, MAX_MATRICES>;
+    for (var sp = 0u; sp < specs; sp++) {
+        let spec = model.specs[sp];
+        for (var x = 0u; x < MAX_MATRICES; x++) {
+            worst[x] = 0.0;
+        }
+        for (var j = 0u; j < dispatch.freq_count; j++) {
+            let fi = dispatch.freq_first + j;
+            let f = freqs[sp * grid + fi];
+            let in_band = fi >= spec.band_first && fi <= spec.band_last;
+            var values: array<f32, MAX_MATRICES>;
+            if (valid) {
+                for (var x = 0u; x < m; x++) {
+                    let e = sample_error(coef[x], kappa[x], tau[x], f, spec.metric);
+                    values[x] = abs(metric_value(e.x, e.y, f, spec.metric).x);
+                    if (in_band) {
+                        worst[x] = max(worst[x], values[x]);
+                    }
                 }
             }
+            reduce_output(values, valid, lid, tile, sp * grid + fi);
         }
-        reduce_output(values, valid, lid, tile, j);
+        for (var x = 0u; x < m; x++) {
+            if (!(worst[x] <= spec.max_error)) {
+                joint[x] = 1.0;
+            }
+        }
+        reduce_output(worst, valid, lid, tile, specs * grid + sp);
     }
-    reduce_output(worst, valid, lid, tile, dispatch.freq_count);
+    reduce_output(joint, valid, lid, tile, specs * grid + specs);
 }

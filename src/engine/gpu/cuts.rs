@@ -29,28 +29,33 @@ pub struct EvaluationCuts {
 
 impl EvaluationCuts {
     /// `caps`: (samples per chunk, frequencies per group) at most, below the limits.
+    /// Each spec has its own rows (one per frequency of the group and its
+    /// band-worst) and its own band-worst value per sample.
     pub fn new(
         limits: &wgpu::Limits,
         adapter: &str,
-        freqs: u64,
+        (freqs, specs): (u64, u64),
         samples_per_thread: u32,
         caps: (u64, u64),
     ) -> Result<EvaluationCuts> {
         let per_tile = (WORKGROUP * samples_per_thread) as u64;
         let binding = binding_bytes(limits);
-        // Frequencies per group: rows × BINS counts must fit one binding.
-        let max_rows = binding / (BINS as u64 * 4);
+        let specs = specs.max(1);
+        // Frequencies per group: specs × (group + 1) rows of BINS counts must fit one binding.
+        let max_rows = binding / (BINS as u64 * 4) / specs;
         if max_rows < 2 {
             return Err(Error::Gpu(format!(
-                "{adapter}: storage bindings of {binding} bytes cannot hold one histogram"
+                "{adapter}: storage bindings of {binding} bytes cannot hold {} histograms",
+                2 * specs
             )));
         }
         let group_size = freqs.min(max_rows - 1).min(caps.1);
-        let rows_max = group_size + 1;
-        // Samples per chunk: the band buffer (4 B per sample) and the partial sums
-        // (8 B per tile and row) must fit one binding; tiles fit a 2-D dispatch.
+        let rows_max = specs * (group_size + 1);
+        // Samples per chunk: the band buffer (4 B per spec and sample, and the
+        // sample's failure mask) and the partial sums (8 B per tile and row) must
+        // fit one binding; tiles fit a 2-D dispatch.
         let per_dim = limits.max_compute_workgroups_per_dimension as u64;
-        let mut chunk = caps.0.min(binding / 4);
+        let mut chunk = caps.0.min(binding / (4 * (specs + 1)));
         chunk = chunk.min(binding / (8 * rows_max) * per_tile);
         chunk = chunk.min(per_dim * per_dim * per_tile);
         chunk = (chunk / per_tile).max(1) * per_tile;

@@ -19,6 +19,8 @@ pub const SOBOL_WORDS: usize = 2048;
 pub const MODEL_SLOTS: u32 = 10;
 /// Matrices A, B and AB_i of a sensitivity sample the shader holds at most.
 pub const MAX_MATRICES: u32 = 12;
+/// Specs the shaders hold at most (`Model::specs`): the study's own limit.
+pub const MAX_SPECS: usize = crate::study::MAX_SPECS;
 
 /// The model slot a factor's draw sets (`FactorParams::slot`).
 pub struct Slot;
@@ -62,12 +64,14 @@ impl TermKind {
     pub const KAPPA: u32 = 9;
 }
 
-/// The error metric (`Model::metric`).
+/// A spec's error metric (`SpecParams::metric`).
 pub struct MetricCode;
 impl MetricCode {
     pub const COMPLEX: u32 = 0;
     pub const MAGNITUDE: u32 = 1;
     pub const PHASE: u32 = 2;
+    pub const ABSOLUTE: u32 = 3;
+    pub const DRIFT: u32 = 4;
 }
 
 /// The sampling design (`Model::design`).
@@ -108,6 +112,7 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("MAX_SAMPLES", U32(MAX_SAMPLES_PER_THREAD)),
         ("MAX_FACTORS", U32(MAX_FACTORS as u32)),
         ("MAX_MATRICES", U32(MAX_MATRICES)),
+        ("MAX_SPECS", U32(MAX_SPECS as u32)),
         ("MODEL_SLOTS", U32(MODEL_SLOTS)),
         ("WORKGROUP", U32(WORKGROUP)),
         ("SMALL_WORKGROUP", U32(SMALL_WORKGROUP)),
@@ -140,6 +145,8 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("METRIC_COMPLEX", U32(MetricCode::COMPLEX)),
         ("METRIC_MAGNITUDE", U32(MetricCode::MAGNITUDE)),
         ("METRIC_PHASE", U32(MetricCode::PHASE)),
+        ("METRIC_ABSOLUTE", U32(MetricCode::ABSOLUTE)),
+        ("METRIC_DRIFT", U32(MetricCode::DRIFT)),
         ("DESIGN_MC", U32(DesignCode::MC)),
         ("DESIGN_LHS", U32(DesignCode::LHS)),
         ("DESIGN_SOBOL", U32(DesignCode::SOBOL)),
@@ -164,13 +171,14 @@ pub struct Dispatch {
     pub count: u32,
     pub freq_first: u32,
     pub freq_count: u32,
-    pub band_first: u32,
-    pub band_last: u32,
     pub tiles: u32,
     pub tiles_x: u32,
     pub dump_count: u32,
+    /// The spec whose error `dump_error` writes.
+    pub dump_spec: u32,
     pub pad0: u32,
     pub pad1: u32,
+    pub pad2: u32,
 }
 
 #[repr(C)]
@@ -201,14 +209,32 @@ pub struct Model {
     pub design_samples: u32,
     pub factor_count: u32,
     pub term_count: u32,
-    pub metric: u32,
+    pub spec_count: u32,
+    /// F, the plan's frequencies: `freqs` holds spec_count × F entries, spec-major.
+    pub frequencies: u32,
     pub per_sample_delay: u32,
-    pub threshold_square: f32,
     pub gravity: f32,
     pub pad0: u32,
     pub pad1: u32,
     pub factors: [FactorParams; MAX_FACTORS],
     pub directions: [u32; SOBOL_WORDS],
+    pub specs: [SpecParams; MAX_SPECS],
+}
+
+/// A spec: its metric, threshold and band (absolute frequency indices, inclusive;
+/// first > last when no frequency lies in it).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct SpecParams {
+    pub metric: u32,
+    pub threshold_square: f32,
+    pub band_first: u32,
+    pub band_last: u32,
+    /// max_error, for the sensitivity's joint failure (|m| against it).
+    pub max_error: f32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,
 }
 
 #[repr(C)]
@@ -247,13 +273,13 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             count,
             freq_first,
             freq_count,
-            band_first,
-            band_last,
             tiles,
             tiles_x,
             dump_count,
+            dump_spec,
             pad0,
-            pad1
+            pad1,
+            pad2
         }),
         layout!(FactorParams {
             slot,
@@ -277,14 +303,25 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             design_samples,
             factor_count,
             term_count,
-            metric,
+            spec_count,
+            frequencies,
             per_sample_delay,
-            threshold_square,
             gravity,
             pad0,
             pad1,
             factors,
-            directions
+            directions,
+            specs
+        }),
+        layout!(SpecParams {
+            metric,
+            threshold_square,
+            band_first,
+            band_last,
+            max_error,
+            pad0,
+            pad1,
+            pad2
         }),
         layout!(FrequencyParams {
             basis,

@@ -1,6 +1,11 @@
 //! The GPU backend: the WGSL stages of `shaders/` through wgpu, f32, sample for
 //! sample the CPU backend's draws. Only accumulators come back to the host:
-//! histogram counts, yield counts and maxima at the end, per-chunk sums per row.
+//! histogram counts, yield counts and maxima at the end, per-chunk sums per row,
+//! and per chunk each sample's mask of failed specs (for the joint count).
+//!
+//! Every spec is evaluated in the same dispatch from the same coefficients: a
+//! group's rows are one block of (frequencies + 1) rows per spec, spec-major, the
+//! last row of a block that spec's band-worst.
 //!
 //! Work is cut by the adapter's limits (`cuts`); the shaders guard every bound.
 //! The device comes from `device`, apart from the work, so tests pass their own.
@@ -51,6 +56,7 @@ pub struct GpuBackend {
 struct Group {
     first: u32,
     count: u32,
+    /// specs × (count + 1).
     rows: u64,
     dispatch: wgpu::Buffer,
     hist: wgpu::Buffer,
@@ -63,9 +69,14 @@ struct Group {
 }
 
 impl Group {
-    /// The host accumulators of the group's frequencies.
-    fn frequencies<'a>(&self, acc: &'a mut Accumulators) -> &'a mut [MetricAccumulator] {
-        &mut acc.specs[0].frequencies[self.first as usize..(self.first + self.count) as usize]
+    /// The host accumulators of spec `s`'s frequencies of the group.
+    fn frequencies<'a>(&self, acc: &'a mut Accumulators, s: usize) -> &'a mut [MetricAccumulator] {
+        &mut acc.specs[s].frequencies[self.first as usize..(self.first + self.count) as usize]
+    }
+
+    /// The row of spec `s`'s frequency j of the group (j = count: its band-worst).
+    fn row(&self, s: usize, j: usize) -> usize {
+        s * (self.count as usize + 1) + j
     }
 }
 
@@ -75,7 +86,9 @@ struct EvaluationBuffers {
     groups: Vec<Group>,
     _model: wgpu::Buffer,
     _freqs: wgpu::Buffer,
-    _band: wgpu::Buffer,
+    /// Per spec and sample the band-worst m², then per sample the failure mask.
+    band: wgpu::Buffer,
+    masks_read: wgpu::Buffer,
     _dump: wgpu::Buffer,
 }
 
@@ -177,9 +190,8 @@ impl GpuBackend {
         &self,
         plan: &Plan,
         entry: &str,
-        start: u64,
-        count: u32,
-        freq: usize,
+        (start, count): (u64, u32),
+        (spec, freq): (usize, usize),
         words: u64,
     ) -> Result<Vec<u32>> {
         let model = upload::model(plan)?;
@@ -192,12 +204,13 @@ impl GpuBackend {
             freq_first: freq as u32,
             freq_count: 1,
             dump_count: count,
+            dump_spec: spec as u32,
             ..bytemuck::Zeroable::zeroed()
         };
         let uniform = wgpu::BufferUsages::UNIFORM;
         let dispatch_buf = ctx.buffer_init("dispatch", bytemuck::bytes_of(&dispatch), uniform);
         let model_buf = ctx.buffer_init("model", bytemuck::bytes_of(&model), STORAGE);
-        let freqs = upload::frequencies(plan, &vec![0; plan.freqs.len()]);
+        let freqs = upload::frequencies(plan, &[]);
         let freq_buf = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
         let bytes = count as u64 * words * 4;
         let dump = ctx.buffer("dump", bytes, STORAGE | wgpu::BufferUsages::COPY_SRC);
@@ -217,7 +230,7 @@ impl GpuBackend {
     /// and random factor (sample-major), the 32-bit draw and (u, 1 − u, 2u − 1).
     pub fn dump_draws(&self, plan: &Plan, start: u64, count: u32) -> Result<Vec<StageDraw>> {
         let k = plan.random.len() as u64;
-        let words = self.dump_stage(plan, "dump_draws", start, count, 0, 4 * k)?;
+        let words = self.dump_stage(plan, "dump_draws", (start, count), (0, 0), 4 * k)?;
         Ok(words
             .chunks_exact(4)
             .map(|w| StageDraw {
@@ -233,7 +246,7 @@ impl GpuBackend {
     /// (sample-major), the factor's value after its inverse CDF.
     pub fn dump_values(&self, plan: &Plan, start: u64, count: u32) -> Result<Vec<f32>> {
         let k = plan.random.len() as u64;
-        let words = self.dump_stage(plan, "dump_values", start, count, 0, k)?;
+        let words = self.dump_stage(plan, "dump_values", (start, count), (0, 0), k)?;
         Ok(words.into_iter().map(f32::from_bits).collect())
     }
 
@@ -245,7 +258,8 @@ impl GpuBackend {
         count: u32,
     ) -> Result<Vec<StageCoefficients>> {
         let stride = MAX_TERMS as u64 + 2;
-        let words = self.dump_stage(plan, "dump_coefficients", start, count, 0, stride)?;
+        let words =
+            self.dump_stage(plan, "dump_coefficients", (start, count), (0, 0), stride)?;
         Ok(words
             .chunks_exact(stride as usize)
             .map(|w| {
@@ -262,8 +276,7 @@ impl GpuBackend {
             .collect())
     }
 
-    /// Stage `dump_error`, against `Plan::error` and `Metric::value` at frequency
-    /// `freq` (an index into the plan's grid): per sample, e and the metric's value.
+    /// Stage `dump_error` for the first spec (`dump_spec_error`).
     pub fn dump_error(
         &self,
         plan: &Plan,
@@ -271,13 +284,29 @@ impl GpuBackend {
         start: u64,
         count: u32,
     ) -> Result<Vec<StageError>> {
-        if freq >= plan.freqs.len() {
+        self.dump_spec_error(plan, 0, freq, start, count)
+    }
+
+    /// Stage `dump_error`, against `Plan::error` and `Plan::spec_value` for spec
+    /// `spec` at frequency `freq` (an index into the plan's grid): per sample, e
+    /// (a drift spec's: e_drift, the drift terms before the reference ratio) and
+    /// the spec's metric value.
+    pub fn dump_spec_error(
+        &self,
+        plan: &Plan,
+        spec: usize,
+        freq: usize,
+        start: u64,
+        count: u32,
+    ) -> Result<Vec<StageError>> {
+        if freq >= plan.freqs.len() || spec >= plan.specs.len() {
             return Err(Error::Gpu(format!(
-                "dump_error: frequency {freq} of {}",
-                plan.freqs.len()
+                "dump_error: frequency {freq} of {}, spec {spec} of {}",
+                plan.freqs.len(),
+                plan.specs.len()
             )));
         }
-        let words = self.dump_stage(plan, "dump_error", start, count, freq, 3)?;
+        let words = self.dump_stage(plan, "dump_error", (start, count), (spec, freq), 3)?;
         Ok(words
             .chunks_exact(3)
             .map(|w| StageError {
@@ -340,32 +369,29 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
-        // TODO(GPU-JOINT): several specs and the joint count on the GPU.
-        if plan.specs.len() > 1 {
-            return Err(Error::Gpu("several specs are not yet on the GPU".into()));
-        }
         let cuts = EvaluationCuts::new(
             &self.ctx.limits,
             &self.ctx.info.name,
-            plan.freqs.len() as u64,
+            (plan.freqs.len() as u64, plan.specs.len() as u64),
             Self::samples_per_thread(plan),
             (self.max_chunk, self.max_group),
         )?;
         let pipes = self.pipelines(plan)?;
         let run = self.evaluation_buffers(plan, &pipes, &cuts)?;
-        let band = band_range(plan);
+        let specs = plan.specs.len();
         let mut start = range.start;
         let mut since_flush = 0u64;
         while start < range.end {
             let count = cuts.chunk.min(range.end - start);
             let grid = TileGrid::new(count, cuts.per_tile, cuts.per_dim);
-            let sums = self.evaluation_chunk(&pipes, &run.groups, (start, count), band, grid)?;
-            add_chunk_sums(&run.groups, &sums, count, acc);
+            let (sums, masks) = self.evaluation_chunk(&pipes, &run, specs, (start, count), grid)?;
+            add_chunk_sums(&run.groups, &sums, specs, count, acc);
+            acc.joint.add(start, &masks);
             start += count;
             since_flush += count;
             progress(count);
             if since_flush + cuts.chunk > FLUSH_SAMPLES || start >= range.end {
-                self.flush(&run.groups, acc)?;
+                self.flush(&run.groups, specs, acc)?;
                 since_flush = 0;
             }
         }
@@ -385,7 +411,6 @@ struct SensitivityBuffers {
     tiles_max: u64,
     /// Bytes of one tile's partial sums: per output, the quantities in f32 pairs.
     tile_bytes: u64,
-    band: (u32, u32),
 }
 
 impl GpuBackend {
@@ -399,7 +424,7 @@ impl GpuBackend {
         let pipes = self.pipelines(plan)?;
         let scope = self.out_of_memory_scope();
         let model = ctx.buffer_init("model", bytemuck::bytes_of(&upload::model(plan)?), STORAGE);
-        let freqs = upload::frequencies(plan, &vec![0; plan.freqs.len()]);
+        let freqs = upload::frequencies(plan, &[]);
         let freqs = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
         let dispatch = ctx.dispatch_buffer();
         let bytes = tiles_max * tile_bytes;
@@ -423,7 +448,6 @@ impl GpuBackend {
             bind,
             tiles_max,
             tile_bytes,
-            band: band_range(plan),
         })
     }
 
@@ -442,7 +466,7 @@ impl GpuBackend {
             ctx.limits.max_compute_workgroups_per_dimension as u64,
         );
         let freqs = (0, sp.plan.freqs.len() as u32);
-        let d = Dispatch::chunk(start, count, freqs, run.band, grid);
+        let d = Dispatch::chunk(start, count, freqs, grid);
         ctx.queue
             .write_buffer(&run.dispatch, 0, bytemuck::bytes_of(&d));
         let mut enc = ctx.device.create_command_encoder(&Default::default());
@@ -498,13 +522,16 @@ impl GpuBackend {
         let model = ctx.buffer_init("model", bytemuck::bytes_of(&model), STORAGE);
         let freqs = upload::frequencies(plan, &windows);
         let freqs = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
-        let band = ctx.buffer("band", cuts.chunk * 4, STORAGE);
+        let specs = plan.specs.len() as u64;
+        let band_usage = STORAGE | wgpu::BufferUsages::COPY_SRC;
+        let band = ctx.buffer("band", (specs + 1) * cuts.chunk * 4, band_usage);
+        let masks_read = ctx.buffer("masks read", cuts.chunk * 4, READ_BACK);
         let dump = ctx.buffer("dump", 16, STORAGE);
         let shared = (&model, &freqs, &band, &dump);
         let groups = cuts
             .groups(plan.freqs.len() as u64)
             .into_iter()
-            .map(|(first, count)| self.group(pipes, shared, cuts.tiles_max, first, count))
+            .map(|g| self.group(pipes, shared, cuts.tiles_max, specs, g))
             .collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!(
@@ -517,23 +544,24 @@ impl GpuBackend {
             groups,
             _model: model,
             _freqs: freqs,
-            _band: band,
+            band,
+            masks_read,
             _dump: dump,
         })
     }
 
-    /// One frequency group's buffers: `count` rows and the band-worst row.
+    /// One frequency group's buffers: per spec, `count` rows and the band-worst row.
     fn group(
         &self,
         pipes: &Pipelines,
         (model, freqs, band, dump): (&wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer),
         tiles_max: u64,
-        first: u64,
-        count: u64,
+        specs: u64,
+        (first, count): (u64, u64),
     ) -> Group {
         let ctx = &self.ctx;
         let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
-        let rows = count + 1;
+        let rows = specs * (count + 1);
         let dispatch = ctx.dispatch_buffer();
         let hist = ctx.buffer("hist", rows * BINS as u64 * 4, STORAGE | copy);
         let counters = ctx.buffer("counters", rows * 8, STORAGE | copy);
@@ -567,18 +595,20 @@ impl GpuBackend {
     }
 
     /// Run one chunk, `(start, count)` samples, over every group: evaluate, the
-    /// band-worst row, the per-row reduction. Returns each group's row sums.
+    /// band-worst rows and failure masks, the per-row reduction. Returns each
+    /// group's row sums and each sample's mask of failed specs.
     fn evaluation_chunk(
         &self,
         pipes: &Pipelines,
-        groups: &[Group],
+        run: &EvaluationBuffers,
+        specs: usize,
         (start, count): (u64, u64),
-        band: (u32, u32),
         grid: TileGrid,
-    ) -> Result<Vec<Vec<u8>>> {
+    ) -> Result<(Vec<Vec<u8>>, Vec<u32>)> {
         let ctx = &self.ctx;
+        let groups = &run.groups;
         for g in groups {
-            let d = Dispatch::chunk(start, count, (g.first, g.count), band, grid);
+            let d = Dispatch::chunk(start, count, (g.first, g.count), grid);
             ctx.queue
                 .write_buffer(&g.dispatch, 0, bytemuck::bytes_of(&d));
         }
@@ -587,20 +617,27 @@ impl GpuBackend {
         for g in groups {
             Self::pass(&mut enc, &pipes.evaluate, &g.bind, workgroups);
         }
-        // The band-worst row belongs to the first group.
+        // The band-worst rows belong to the first group.
         Self::pass(&mut enc, &pipes.band_worst, &groups[0].bind, workgroups);
         for g in groups {
             let rows = ((g.rows as u32).div_ceil(SMALL_WORKGROUP), 1);
             Self::pass(&mut enc, &pipes.reduce, &g.bind, rows);
             enc.copy_buffer_to_buffer(&g.sums, 0, &g.sums_read, 0, g.rows * 8);
         }
+        // The masks follow the specs' band-worst values: band[specs × count + i].
+        let masks_at = specs as u64 * count * 4;
+        enc.copy_buffer_to_buffer(&run.band, masks_at, &run.masks_read, 0, count * 4);
         ctx.queue.submit([enc.finish()]);
-        let reads: Vec<&wgpu::Buffer> = groups.iter().map(|g| &g.sums_read).collect();
-        ctx.read_back(&reads)
+        let mut reads: Vec<&wgpu::Buffer> = groups.iter().map(|g| &g.sums_read).collect();
+        reads.push(&run.masks_read);
+        let mut data = ctx.read_back(&reads)?;
+        let masks = data.pop().unwrap_or_default();
+        let masks = bytemuck::cast_slice::<u8, u32>(&masks)[..count as usize].to_vec();
+        Ok((data, masks))
     }
 
     /// Add the GPU's counts and maxima to the host accumulators and clear them.
-    fn flush(&self, groups: &[Group], acc: &mut Accumulators) -> Result<()> {
+    fn flush(&self, groups: &[Group], specs: usize, acc: &mut Accumulators) -> Result<()> {
         let ctx = &self.ctx;
         let staging: Vec<(wgpu::Buffer, wgpu::Buffer)> = groups
             .iter()
@@ -624,32 +661,44 @@ impl GpuBackend {
         for (gi, g) in groups.iter().enumerate() {
             let hist: &[u32] = bytemuck::cast_slice(&data[2 * gi]);
             let counters: &[u32] = bytemuck::cast_slice(&data[2 * gi + 1]);
-            for (j, a) in g.frequencies(acc).iter_mut().enumerate() {
-                add_counts(a, hist, counters, j);
-            }
-            if gi == 0 {
-                add_counts(&mut acc.specs[0].band_worst, hist, counters, g.count as usize);
+            for s in 0..specs {
+                for (j, a) in g.frequencies(acc, s).iter_mut().enumerate() {
+                    add_counts(a, hist, counters, g.row(s, j));
+                }
+                if gi == 0 {
+                    let row = g.row(s, g.count as usize);
+                    add_counts(&mut acc.specs[s].band_worst, hist, counters, row);
+                }
             }
         }
         Ok(())
     }
 }
 
-/// Add a chunk's row sums to the host accumulators; the first group's last row
-/// is the band-worst.
-fn add_chunk_sums(groups: &[Group], data: &[Vec<u8>], count: u64, acc: &mut Accumulators) {
+/// Add a chunk's row sums to the host accumulators; the last row of each spec's
+/// block in the first group is that spec's band-worst.
+fn add_chunk_sums(
+    groups: &[Group],
+    data: &[Vec<u8>],
+    specs: usize,
+    count: u64,
+    acc: &mut Accumulators,
+) {
+    let add = |a: &mut MetricAccumulator, s: [f32; 2]| {
+        a.sum.add(s[0] as f64);
+        a.sum_sq.add(s[1] as f64);
+        a.n += count;
+    };
     for (gi, (g, bytes)) in groups.iter().zip(data).enumerate() {
         let sums: &[[f32; 2]] = bytemuck::cast_slice(&bytes[..(g.rows * 8) as usize]);
-        for (a, s) in g.frequencies(acc).iter_mut().zip(sums) {
-            a.sum.add(s[0] as f64);
-            a.sum_sq.add(s[1] as f64);
-            a.n += count;
-        }
-        if gi == 0 {
-            let bw = sums[g.count as usize];
-            acc.specs[0].band_worst.sum.add(bw[0] as f64);
-            acc.specs[0].band_worst.sum_sq.add(bw[1] as f64);
-            acc.specs[0].band_worst.n += count;
+        for s in 0..specs {
+            let block = &sums[g.row(s, 0)..g.row(s, g.count as usize)];
+            for (a, &row) in g.frequencies(acc, s).iter_mut().zip(block) {
+                add(a, row);
+            }
+            if gi == 0 {
+                add(&mut acc.specs[s].band_worst, sums[g.row(s, g.count as usize)]);
+            }
         }
     }
 }
@@ -667,39 +716,22 @@ fn add_counts(a: &mut MetricAccumulator, hist: &[u32], counters: &[u32], r: usiz
     }
 }
 
-/// First and last frequency index of the band (the grid is ascending); with no
-/// frequency in the band, an empty range (first > last), as the CPU sees it.
-fn band_range(plan: &Plan) -> (u32, u32) {
-    let first = plan.specs[0].in_band.iter().position(|&b| b);
-    let last = plan.specs[0].in_band.iter().rposition(|&b| b);
-    match (first, last) {
-        (Some(first), Some(last)) => (first as u32, last as u32),
-        _ => (1, 0),
-    }
-}
-
 impl Dispatch {
     /// A chunk of `count` samples from `start`, over frequencies `first..first + freqs`.
-    fn chunk(
-        start: u64,
-        count: u64,
-        freq: (u32, u32),
-        band: (u32, u32),
-        grid: TileGrid,
-    ) -> Dispatch {
+    fn chunk(start: u64, count: u64, freq: (u32, u32), grid: TileGrid) -> Dispatch {
         Dispatch {
             start_lo: start as u32,
             start_hi: (start >> 32) as u32,
             count: count as u32,
             freq_first: freq.0,
             freq_count: freq.1,
-            band_first: band.0,
-            band_last: band.1,
             tiles: grid.tiles as u32,
             tiles_x: grid.x as u32,
             dump_count: 0,
+            dump_spec: 0,
             pad0: 0,
             pad1: 0,
+            pad2: 0,
         }
     }
 }

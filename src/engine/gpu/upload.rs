@@ -1,9 +1,10 @@
 //! The plan in the shaders' f32 form (`layout`): the model, the random factors'
-//! distributions, the folded basis per frequency, and the histogram windows.
+//! distributions, the specs, the folded basis per spec and frequency, and the
+//! histogram windows.
 
 use super::layout::{
     AnchorCode, DesignCode, DistCode, FactorParams, FrequencyParams, MetricCode, Model, Slot,
-    TermKind, MAX_FACTORS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    SpecParams, TermKind, MAX_FACTORS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
@@ -17,6 +18,7 @@ use crate::stats::accumulator::Accumulators;
 use crate::stats::histogram::{bin_of_square, BINS, PER_OCTAVE};
 use crate::study::DesignName;
 use crate::units::STANDARD_GRAVITY;
+use bytemuck::Zeroable;
 use nalgebra::Vector3;
 
 /// The model slot a factor sets (shaders/coefficients.wgsl `sample_slots`).
@@ -155,11 +157,56 @@ fn sobol_directions(plan: &Plan) -> [u32; SOBOL_WORDS] {
     directions
 }
 
+/// The metric's code (shaders/evaluate.wgsl `metric_value`).
+pub fn metric_code(m: Metric) -> u32 {
+    match m {
+        Metric::Complex => MetricCode::COMPLEX,
+        Metric::Magnitude => MetricCode::MAGNITUDE,
+        Metric::Phase => MetricCode::PHASE,
+        Metric::Absolute => MetricCode::ABSOLUTE,
+        Metric::Drift => MetricCode::DRIFT,
+    }
+}
+
+/// First and last frequency index of spec `s`'s band (the grid is ascending);
+/// with no frequency in the band, an empty range (first > last), as the CPU sees it.
+pub fn band_range(plan: &Plan, s: usize) -> (u32, u32) {
+    let in_band = &plan.specs[s].in_band;
+    let first = in_band.iter().position(|&b| b);
+    let last = in_band.iter().rposition(|&b| b);
+    match (first, last) {
+        (Some(first), Some(last)) => (first as u32, last as u32),
+        _ => (1, 0),
+    }
+}
+
+fn spec_params(plan: &Plan) -> [SpecParams; MAX_SPECS] {
+    let mut specs = [SpecParams::zeroed(); MAX_SPECS];
+    for (s, (slot, spec)) in specs.iter_mut().zip(&plan.specs).enumerate() {
+        let (band_first, band_last) = band_range(plan, s);
+        *slot = SpecParams {
+            metric: metric_code(spec.metric),
+            threshold_square: spec.threshold_square() as f32,
+            band_first,
+            band_last,
+            max_error: spec.max_error as f32,
+            ..SpecParams::zeroed()
+        };
+    }
+    specs
+}
+
 pub fn model(plan: &Plan) -> Result<Model> {
     if plan.random.len() > MAX_FACTORS {
         return Err(Error::Gpu(format!(
             "{} random factors; the shaders hold {MAX_FACTORS}",
             plan.random.len()
+        )));
+    }
+    if plan.specs.is_empty() || plan.specs.len() > MAX_SPECS {
+        return Err(Error::Gpu(format!(
+            "{} specs; the shaders hold 1 to {MAX_SPECS}",
+            plan.specs.len()
         )));
     }
     let constants = slots(&plan.constants);
@@ -187,24 +234,15 @@ pub fn model(plan: &Plan) -> Result<Model> {
         design_samples: plan.design.samples.min(u32::MAX as u64) as u32,
         factor_count: plan.random.len() as u32,
         term_count: plan.terms.len() as u32,
-        metric: match plan.specs[0].metric {
-            Metric::Complex => MetricCode::COMPLEX,
-            Metric::Magnitude => MetricCode::MAGNITUDE,
-            Metric::Phase => MetricCode::PHASE,
-            m => {
-                return Err(Error::Gpu(format!(
-                    "the {} metric is not yet on the GPU",
-                    m.name()
-                )))
-            }
-        },
+        spec_count: plan.specs.len() as u32,
+        frequencies: plan.freqs.len() as u32,
         per_sample_delay: plan.per_sample_delay as u32,
-        threshold_square: plan.specs[0].threshold_square() as f32,
         gravity: STANDARD_GRAVITY as f32,
         pad0: 0,
         pad1: 0,
         factors,
         directions,
+        specs: spec_params(plan),
     })
 }
 
@@ -214,17 +252,19 @@ impl Default for FactorParams {
     }
 }
 
-/// Each frequency's window of privatized bins, placed from a CPU pilot: it ends
-/// two octaves of m² above the pilot's largest value and spans 16 octaves below.
-/// Any window gives the same counts; a good one keeps global atomics rare.
+/// Each (spec, frequency)'s window of privatized bins, spec-major as `freqs`,
+/// placed from a CPU pilot: it ends two octaves of m² above the pilot's largest
+/// value and spans 16 octaves below. Any window gives the same counts; a good
+/// one keeps global atomics rare.
 pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
     let pilot = (2 * TILE).min(plan.design.samples.max(1));
     let cpu = CpuBackend::new(None, Some(pilot as usize))?;
     let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
     cpu.evaluate_block(plan, 0, pilot as usize, &mut acc);
-    Ok(acc.specs[0]
-        .frequencies
+    Ok(acc
+        .specs
         .iter()
+        .flat_map(|s| &s.frequencies)
         .map(|a| {
             let top = bin_of_square(a.max_square) + 2 * PER_OCTAVE;
             (top + 1)
@@ -234,22 +274,27 @@ pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
         .collect())
 }
 
+/// The S × F (spec, frequency) parameters, spec-major: each spec's basis (a
+/// drift spec's holds only the drift terms) and its scale of |e|² into m².
+/// `windows`: one per entry (`windows`), or empty for none (all zero).
 pub fn frequencies(plan: &Plan, windows: &[u32]) -> Vec<FrequencyParams> {
     let k = plan.terms.len();
-    (0..plan.freqs.len())
-        .map(|i| {
+    let f = plan.freqs.len();
+    (0..plan.specs.len())
+        .flat_map(|s| (0..f).map(move |i| (s, i)))
+        .map(|(s, i)| {
             let mut basis = [[0f32; 2]; MAX_TERMS];
-            for (t, b) in plan.basis[i * k..(i + 1) * k].iter().enumerate() {
+            for (t, b) in plan.spec_basis(s)[i * k..(i + 1) * k].iter().enumerate() {
                 basis[t] = [b.re as f32, b.im as f32];
             }
             let w = plan.w_y0[i];
             FrequencyParams {
                 basis,
                 w: [w.re as f32, w.im as f32],
-                inv_w_square: plan.inv_w_y0_square[i] as f32,
+                inv_w_square: plan.scale_square(s, i) as f32,
                 w_abs: w.norm() as f32,
                 nu: (std::f64::consts::TAU * plan.freqs[i]) as f32,
-                window_lo: windows[i],
+                window_lo: windows.get(s * f + i).copied().unwrap_or(0),
             }
         })
         .collect()
