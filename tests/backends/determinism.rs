@@ -40,7 +40,7 @@ backend_tests! {
 fn evaluate(study: &Study, n: u64, threads: usize, block: usize) -> Accumulators {
     let plan = Plan::new(study, n, study.sampling.seed, study.sampling.design).unwrap();
     let cpu = CpuBackend::new(Some(threads), Some(block)).unwrap();
-    let mut acc = Accumulators::new(plan.freqs.len());
+    let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
     cpu.evaluate(&plan, 0..n, &mut acc, &|_| {}).unwrap();
     acc
 }
@@ -61,10 +61,10 @@ fn two_halves_merged_equal_the_whole_run(t: &Target) {
     let n = 6 * TILE + 5;
     let plan = Plan::new(&study, n, 9, study.sampling.design).unwrap();
     let backend = t.backend;
-    let mut whole = Accumulators::new(plan.freqs.len());
+    let mut whole = Accumulators::new(plan.specs.len(), plan.freqs.len());
     backend.evaluate(&plan, 0..n, &mut whole, &|_| {}).unwrap();
-    let mut first = Accumulators::new(plan.freqs.len());
-    let mut second = Accumulators::new(plan.freqs.len());
+    let mut first = Accumulators::new(plan.specs.len(), plan.freqs.len());
+    let mut second = Accumulators::new(plan.specs.len(), plan.freqs.len());
     backend
         .evaluate(&plan, 0..3 * TILE, &mut first, &|_| {})
         .unwrap();
@@ -77,7 +77,7 @@ fn two_halves_merged_equal_the_whole_run(t: &Target) {
     // differently. The CPU only: the GPU backend does not check this today (it
     // evaluates such a range); see the report of issue 9.
     if t.kind == crate::Kind::Cpu {
-        let mut other = Accumulators::new(plan.freqs.len());
+        let mut other = Accumulators::new(plan.specs.len(), plan.freqs.len());
         assert!(backend
             .evaluate(&plan, 100..200, &mut other, &|_| {})
             .is_err());
@@ -115,11 +115,13 @@ fn assert_same_across_chunkings(t: &Target, a: &Accumulators, b: &Accumulators, 
         assert!(a == b, "{what}: not bit-identical");
         return;
     }
-    let rows = a
-        .frequencies
-        .iter()
-        .zip(&b.frequencies)
-        .chain(std::iter::once((&a.band_worst, &b.band_worst)));
+    assert_eq!(a.joint, b.joint, "{what}: joint counts differ");
+    let rows = a.specs.iter().zip(&b.specs).flat_map(|(a, b)| {
+        a.frequencies
+            .iter()
+            .zip(&b.frequencies)
+            .chain(std::iter::once((&a.band_worst, &b.band_worst)))
+    });
     for (row, (x, y)) in rows.enumerate() {
         assert!(
             x.counts == y.counts && x.n == y.n && x.pass == y.pass && x.max_square == y.max_square,
@@ -139,7 +141,7 @@ fn assert_same_across_chunkings(t: &Target, a: &Accumulators, b: &Accumulators, 
 
 fn evaluate_on(backend: &dyn Backend, study: &Study, n: u64) -> Accumulators {
     let plan = Plan::new(study, n, study.sampling.seed, study.sampling.design).unwrap();
-    let mut acc = Accumulators::new(plan.freqs.len());
+    let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
     backend
         .evaluate(&plan, 0..n, &mut acc, &|_| {})
         .unwrap_or_else(|e| panic!("{e}"));

@@ -9,14 +9,17 @@
 //! | dump_draws: u, 1−u, 2u−1 | Design::draw (UnitDraw)          | 4e-7 relative: an integer rounded to f32 (2^-24) and one or two roundings more |
 //! | dump_values           | Plan::values (inverse CDFs)         | 1e-6 of max(|value|, the factor's tolerance): no f32 formula keeps relative precision near zero |
 //! | dump_coefficients     | Plan::coefficients(&Plan::factors)  | COEFFICIENT_TOL of the term's largest |a_t| over the samples: the f32 rotation and drift products, cancellation-free |
-//! | dump_error            | Plan::error, Metric::value          | ERROR_TOL of Σ|a_t b_t| (+|W_y0|) for e, METRIC_TOL of max(m, 1e-3) for m: a sum of f32 products of f32 basis values |
+//! | dump_error            | Plan::error, Plan::spec_value       | ERROR_TOL of Σ|a_t b_t| (+|W_y0|) for e, METRIC_TOL of max(m, 1e-3) for m: a sum of f32 products of f32 basis values |
 //!
 //! Every design and distribution (the parity study of gpu_parity.rs), the folded
-//! reference terms, a horizontal bench (β_5..β_8, cross-axis) and the per-sample delay, start indices 0, 1234 and past 2^32.
+//! reference terms, a horizontal bench (β_5..β_8, cross-axis) and the per-sample delay, start indices 0, 1234 and past 2^32;
+//! dump_error also for every spec of a four-spec study (complex, drift: e_drift
+//! before the reference ratio, absolute, phase).
 
-use crate::gpu_parity::{plan, study};
+use crate::gpu_parity::{plan, study, study_with_specs, SPECS};
 use crate::{backend_tests, Target};
 use gyrotol::engine::plan::{Plan, Term};
+use gyrotol::model::metrics::Metric;
 use gyrotol::model::C64;
 
 backend_tests! {
@@ -36,6 +39,11 @@ const ERROR_TOL: f64 = 5e-7;
 /// Of max(m, 1e-3) for the metric's value; seen: at most 1e-6 (sqrt and the
 /// division by |W| in f32 on top of e's rounding).
 const METRIC_TOL: f64 = 5e-6;
+/// A drift spec's e sums β_3..β_6 alone, whose f32 coefficients carry a rounding
+/// relative to the term's largest |a_t| over the samples (see COEFFICIENT_TOL),
+/// not to the sample's own, and nothing larger hides it: of Σ_t max|a_t| |b_t|.
+/// Seen on lavapipe: 3.5e-7 (coefficients), so 1e-6.
+const DRIFT_COEFFICIENT_TOL: f64 = 1e-6;
 const COUNT: u32 = 1500;
 
 /// The studies every stage is checked on: each design, then the reference terms
@@ -56,6 +64,24 @@ fn plans() -> Vec<(String, Plan)> {
         ),
     ));
     v.push(("horizontal bench".into(), horizontal()));
+    v.push((
+        "four specs, per-sample reference".into(),
+        plan(
+            &study_with_specs(
+                "mc",
+                "kappa = { tol = \"0.2 %\", dist = \"normal\" }\ntau = { dist = \"uniform\", min = \"0 ms\", max = \"0.2 ms\" }",
+                SPECS,
+            ),
+            5000,
+        ),
+    ));
+    v.push((
+        "four specs, folded reference".into(),
+        plan(
+            &study_with_specs("sobol", "kappa = \"0.1 %\"\ntau = \"0.05 ms\"", SPECS),
+            5000,
+        ),
+    ));
     v.push((
         "per-sample delay".into(),
         plan(
@@ -226,31 +252,77 @@ fn coefficients_match_plan_coefficients(t: &Target) {
     }
 }
 
+/// e of spec `s` as the kernels sum it: a drift spec's drift terms alone, before
+/// the reference ratio; any other spec's Plan::error.
+fn spec_error(p: &Plan, c: &gyrotol::engine::plan::SampleCoefficients, fi: usize, s: usize) -> C64 {
+    if p.specs[s].metric == Metric::Drift {
+        let k = p.terms.len();
+        let b = &p.drift_basis[fi * k..(fi + 1) * k];
+        (0..k).map(|t| b[t] * c.a[t]).sum()
+    } else {
+        p.error(c, fi)
+    }
+}
+
 fn error_matches_plan_error(t: &Target) {
     for (name, p) in plans() {
         let freqs = [0, p.freqs.len() / 3, p.freqs.len() - 1];
-        for fi in freqs {
+        for (s, fi) in (0..p.specs.len()).flat_map(|s| freqs.map(|fi| (s, fi))) {
             let start = 1234u64;
-            let got = t.gpu().dump_error(&p, fi, start, COUNT).unwrap();
+            let got = t.gpu().dump_spec_error(&p, s, fi, start, COUNT).unwrap();
             let w = p.w_y0[fi].norm();
+            let drift = p.specs[s].metric == Metric::Drift;
+            let k = p.terms.len();
+            let basis = p.spec_basis(s);
+            let coefficients: Vec<_> = (0..COUNT as u64)
+                .map(|i| p.coefficients(&p.factors(start + i)))
+                .collect();
+            let coefficient_scale: f64 = if drift {
+                (0..k)
+                    .map(|t| {
+                        let largest = coefficients
+                            .iter()
+                            .map(|c| c.a[t].abs())
+                            .fold(0.0, f64::max);
+                        largest * basis[fi * k + t].norm()
+                    })
+                    .sum()
+            } else {
+                0.0
+            };
             let mut bad = Vec::new();
             for (i, g) in got.iter().enumerate() {
                 let index = start + i as u64;
-                let c = p.coefficients(&p.factors(index));
-                let e = p.error(&c, fi);
-                let m = p.metric.value(e, p.w_y0[fi]);
+                let c = coefficients[i];
+                let e = spec_error(&p, &c, fi, s);
+                let m = p.spec_value(&c, fi, s);
                 let de = (e - C64::new(g.re as f64, g.im as f64)).norm();
                 // f32 rounding is relative to the terms summed, not to their sum.
-                let k = p.terms.len();
-                let mut scale: f64 = (0..k).map(|t| (p.basis[fi * k + t] * c.a[t]).norm()).sum();
-                if p.per_sample_delay {
+                let mut scale: f64 = (0..k).map(|t| (basis[fi * k + t] * c.a[t]).norm()).sum();
+                if p.per_sample_delay && !drift {
                     scale += w;
                 }
+                let e_tol = ERROR_TOL * scale + DRIFT_COEFFICIENT_TOL * coefficient_scale;
+                // The metric: its own rounding, relative (to 1e-3 at least), plus
+                // e's rounding carried through (|Δe|/|W_y0|, in degrees for the
+                // phase: it shows with a per-sample delay, whose reference ratio
+                // cancels terms of |W_y0|'s size); for a drift and an absolute
+                // error, relative plus e's tolerance once scaled.
+                let m_tol = if p.specs[s].metric.is_relative() {
+                    let unit = if p.specs[s].metric == Metric::Phase {
+                        180.0 / std::f64::consts::PI
+                    } else {
+                        1.0
+                    };
+                    METRIC_TOL * m.abs().max(1e-3) + de / w * unit
+                } else {
+                    METRIC_TOL * m.abs() + e_tol * p.scale_square(s, fi).sqrt()
+                };
                 let dm = (m - g.metric as f64).abs();
-                if de > ERROR_TOL * scale || dm > METRIC_TOL * m.abs().max(1e-3) {
+                if de > e_tol || dm > m_tol {
                     bad.push(format!(
-                        "{name} {} Hz sample {index}: e cpu {e:.9e} gpu ({:.9e}, {:.9e}) |diff| {de:.2e} (tol {:.2e}); m cpu {m:.9e} gpu {:.9e}",
-                        p.freqs[fi], g.re, g.im, ERROR_TOL * scale, g.metric
+                        "{name} spec {} {} Hz sample {index}: e cpu {e:.9e} gpu ({:.9e}, {:.9e}) |diff| {de:.2e} (tol {e_tol:.2e}); m cpu {m:.9e} gpu {:.9e} |diff| {dm:.2e} (tol {m_tol:.2e})",
+                        p.specs[s].name, p.freqs[fi], g.re, g.im, g.metric
                     ));
                 }
             }

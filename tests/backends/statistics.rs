@@ -146,7 +146,7 @@ fn sobol_run_matches_the_closed_forms(t: &Target) {
     // Quantiles: the histogram reports bin centres (≤ 0.2 %), and the stratified
     // draws put each rank within one of N strata.
     for (i, &f) in GRID.iter().enumerate() {
-        let acc = &r.acc.frequencies[i];
+        let acc = &r.acc.specs[0].frequencies[i];
         let m = |p: f64| metric(f, p);
         for q in [0.5, 0.9, 0.99, 0.9973] {
             let exact = quantile(&m, q);
@@ -175,7 +175,7 @@ fn sobol_run_matches_the_closed_forms(t: &Target) {
             1e-3,
         );
     }
-    let bw = &r.acc.band_worst;
+    let bw = &r.acc.specs[0].band_worst;
     for q in [0.5, 0.95, 0.9973] {
         assert_rel(
             &format!("band-worst p{q}"),
@@ -196,7 +196,7 @@ fn plain_monte_carlo_is_within_its_sampling_error(t: &Target) {
     let n = 100_000u64;
     let r = run(t, "mc", n);
     for (i, &f) in GRID.iter().enumerate() {
-        let acc = &r.acc.frequencies[i];
+        let acc = &r.acc.specs[0].frequencies[i];
         let m = |p: f64| metric(f, p);
         let exact = cdf(&m, MAX_ERROR);
         let (y, _, _) = acc.yield_interval();
@@ -226,14 +226,14 @@ fn latin_hypercube_run_matches_the_closed_forms(t: &Target) {
     let r = run(t, "lhs", n);
     for (i, &f) in GRID.iter().enumerate() {
         let m = |p: f64| metric(f, p);
-        let (y, _, _) = r.acc.frequencies[i].yield_interval();
+        let (y, _, _) = r.acc.specs[0].frequencies[i].yield_interval();
         assert!(
             (y - cdf(&m, MAX_ERROR)).abs() <= 2.0 / n as f64 + yield_slack(t),
             "{f} Hz"
         );
         assert_rel(
             &format!("p90 at {f} Hz"),
-            r.acc.frequencies[i].quantile(0.9),
+            r.acc.specs[0].frequencies[i].quantile(0.9),
             quantile(&m, 0.9),
             quantile_tol(t),
         );
@@ -251,11 +251,11 @@ fn auto_sampling_stops_at_the_target_half_width(t: &Target) {
         design: Some(DesignName::Mc),
     };
     let r = monte_carlo::run(&s, t.backend, overrides, &|_| {}).unwrap_or_else(|e| panic!("{e}"));
-    let (_, lo, hi) = r.acc.band_worst.yield_interval();
+    let (_, lo, hi) = r.acc.specs[0].band_worst.yield_interval();
     assert!(0.5 * (hi - lo) <= 2e-3, "half-width {}", 0.5 * (hi - lo));
     assert!(r.samples < 1 << 22, "stopped early: {}", r.samples);
     // The round before was not yet precise enough: n/2 samples give a wider interval.
-    let y = r.acc.band_worst.yield_interval().0;
+    let y = r.acc.specs[0].band_worst.yield_interval().0;
     let half_before = 1.96 * (y * (1.0 - y) / (r.samples / 2) as f64).sqrt();
     assert!(half_before > 2e-3 * 0.95, "{half_before}");
 }

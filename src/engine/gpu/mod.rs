@@ -258,8 +258,7 @@ impl GpuBackend {
         count: u32,
     ) -> Result<Vec<StageCoefficients>> {
         let stride = MAX_TERMS as u64 + 2;
-        let words =
-            self.dump_stage(plan, "dump_coefficients", (start, count), (0, 0), stride)?;
+        let words = self.dump_stage(plan, "dump_coefficients", (start, count), (0, 0), stride)?;
         Ok(words
             .chunks_exact(stride as usize)
             .map(|w| {
@@ -697,7 +696,10 @@ fn add_chunk_sums(
                 add(a, row);
             }
             if gi == 0 {
-                add(&mut acc.specs[s].band_worst, sums[g.row(s, g.count as usize)]);
+                add(
+                    &mut acc.specs[s].band_worst,
+                    sums[g.row(s, g.count as usize)],
+                );
             }
         }
     }
