@@ -36,6 +36,7 @@ backend_tests! {
         the_main_study_gives_the_same_headline_on_both_backends,
         parity_for_several_specs_and_the_joint_count,
         parity_for_several_specs_across_chunks_and_groups,
+        a_run_with_several_specs_gives_the_same_joint_yield_on_both_backends,
     ],
 }
 
@@ -466,5 +467,46 @@ fn the_main_study_gives_the_same_headline_on_both_backends(t: &Target) {
             (a / b - 1.0).abs() < 0.008,
             "{key}: cpu {a} gpu {b} (one bin is 0.39 %)"
         );
+    }
+}
+
+/// Through `monte_carlo::run`, as `gyrotol run` drives a backend: the joint yield
+/// and each spec's headline yield agree to the parity tolerance.
+fn a_run_with_several_specs_gives_the_same_joint_yield_on_both_backends(t: &Target) {
+    use gyrotol::analysis::monte_carlo::{self, SamplingOverrides};
+    use gyrotol::study::Samples;
+    let gpu = t.gpu();
+    let cpu = CpuBackend::new(None, None).unwrap();
+    let s = study_with_specs(
+        "sobol",
+        "kappa = { tol = \"0.2 %\", dist = \"uniform\" }",
+        SPECS,
+    );
+    let overrides = SamplingOverrides {
+        samples: Some(Samples::Fixed(1 << 15)),
+        seed: Some(11),
+        design: None,
+    };
+    let run = |b: &dyn Backend| {
+        monte_carlo::run(&s, b, overrides, &|_| {}).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let (a, b) = (run(&cpu), run(gpu));
+    assert_eq!(a.acc.joint.n, 1 << 15);
+    assert_eq!(a.acc.joint.n, b.acc.joint.n);
+    let (ya, yb) = (
+        a.acc.joint.yield_interval().0,
+        b.acc.joint.yield_interval().0,
+    );
+    assert!((ya - yb).abs() <= 1e-4, "joint yield cpu {ya} gpu {yb}");
+    assert!(
+        ya > 0.05 && ya < 0.95,
+        "a joint yield that tells specs apart: {ya}"
+    );
+    for (sa, sb) in a.acc.specs.iter().zip(&b.acc.specs) {
+        let (ya, yb) = (
+            sa.band_worst.yield_interval().0,
+            sb.band_worst.yield_interval().0,
+        );
+        assert!((ya - yb).abs() <= 1e-4, "spec yield cpu {ya} gpu {yb}");
     }
 }
