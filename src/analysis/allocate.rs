@@ -2,7 +2,9 @@
 //! tolerances, the Sobol' indices, the linearized bounds and the three
 //! allocation searches, gathered into the tolerance table and its summary.
 
-use super::monte_carlo::{self, AutoOutcome, BandWorst, JointYield, SamplingOverrides, SpecSummary};
+use super::monte_carlo::{
+    self, AutoOutcome, BandWorst, JointYield, SamplingOverrides, SpecSummary,
+};
 use super::sensitivity::{self, SensitivityResult};
 use super::tolerance::{self, LinearizedComparison, ToleranceRow};
 use super::{allocation, linearized};

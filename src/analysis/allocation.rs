@@ -102,11 +102,8 @@ impl<'a> YieldOracle<'a> {
         // Only the frequencies some spec looks at decide a pass.
         let mut band = study.clone();
         let specs = study.specs.clone();
-        band.grid.retain(|&f| {
-            specs
-                .iter()
-                .any(|s| f >= s.band_hz.0 && f <= s.band_hz.1)
-        });
+        band.grid
+            .retain(|&f| specs.iter().any(|s| f >= s.band_hz.0 && f <= s.band_hz.1));
         YieldOracle {
             study: band,
             backend,
@@ -520,7 +517,11 @@ fn weighted(
     let mut s = largest_passing(&|t: f64| oracle.passes(&shape(t, true)), rel, f64::INFINITY)?;
     if !s.reachable {
         free_at_cap = false;
-        s = largest_passing(&|t: f64| oracle.passes(&shape(t, false)), rel, f64::INFINITY)?;
+        s = largest_passing(
+            &|t: f64| oracle.passes(&shape(t, false)),
+            rel,
+            f64::INFINITY,
+        )?;
     }
     if !s.reachable {
         return Ok(vec![0.0; n]);

@@ -132,13 +132,7 @@ pub fn attribute(plan: &Plan, acc: &Accumulators) -> Failures {
 
 /// The cause whose removal lowers sample `index`'s metric of spec `s` most at
 /// its worst in-band frequency; `causes.len()` when no removal lowers it.
-fn dominant(
-    plan: &Plan,
-    loops: &[ClosedLoop],
-    causes: &[Removal],
-    index: u64,
-    s: usize,
-) -> usize {
+fn dominant(plan: &Plan, loops: &[ClosedLoop], causes: &[Removal], index: u64, s: usize) -> usize {
     let spec = &plan.specs[s];
     let factors = plan.factors(index);
     let coefficients = plan.coefficients(&factors);
@@ -154,7 +148,9 @@ fn dominant(
         let freq = plan.freqs[worst];
         let e = estimate_error(bench, f, &loops[worst], freq);
         let w = loops[worst].dynamic_error();
-        spec.metric.value(e.total, e.drift, w, bench.amplitude).abs()
+        spec.metric
+            .value(e.total, e.drift, w, bench.amplitude)
+            .abs()
     };
     let base = metric(&plan.bench, &factors);
     let mut best = (causes.len(), 0.0);

@@ -64,7 +64,10 @@ fn batch(
     let mut at = start;
     while at < start + len {
         let n = block.min(start + len - at) as usize;
-        for (all, part) in band.iter_mut().zip(cpu.evaluate_block(plan, at, n, scratch)) {
+        for (all, part) in band
+            .iter_mut()
+            .zip(cpu.evaluate_block(plan, at, n, scratch))
+        {
             all.extend(part.iter().map(|m2| m2.sqrt()));
         }
         at += n as u64;

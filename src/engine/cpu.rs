@@ -263,8 +263,8 @@ fn evaluate_block(
         let threshold = spec.threshold_square();
         band_worst_pass(&band, threshold, &mut sa.band_worst);
         for (f, &m2) in failed.iter_mut().zip(&band) {
-            // Not `m2 > threshold`: a NaN fails.
-            *f |= ((!(m2 <= threshold)) as u32) << s;
+            // A NaN fails.
+            *f |= ((m2 > threshold || m2.is_nan()) as u32) << s;
         }
         bands.push(band);
     }

@@ -168,8 +168,7 @@ impl Plan {
                 })
         };
         let drift_spec = study.specs.iter().any(|s| s.metric == Metric::Drift);
-        let per_sample_delay =
-            is_random(Factor::Tau) || (drift_spec && is_random(Factor::Kappa));
+        let per_sample_delay = is_random(Factor::Tau) || (drift_spec && is_random(Factor::Kappa));
         let drift = nonzero(Factor::SigmaZ) || nonzero(Factor::SigmaQ) || nonzero(Factor::SigmaEta);
         let mut terms = Vec::new();
         let has_cross = !study.bench.cross_axis.is_none();

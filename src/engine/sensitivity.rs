@@ -155,7 +155,7 @@ pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSum
                     out[sp.frequency_output(s, k)] = v;
                 }
                 out[sp.band_worst_output(s)] = worst;
-                failed |= !(worst <= spec.max_error);
+                failed |= worst > spec.max_error || worst.is_nan();
             }
             out[sp.joint_output()] = failed as u8 as f64;
         }

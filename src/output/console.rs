@@ -4,7 +4,6 @@
 use super::report;
 use crate::analysis::allocate::AllocationReport;
 use crate::analysis::attribution::Failures;
-use crate::units::Compact;
 use crate::analysis::monte_carlo::{AutoOutcome, McResult, Summary};
 use crate::analysis::point::PointRow;
 use crate::analysis::report::RunReport;
@@ -13,6 +12,7 @@ use crate::engine::bench::BenchReport;
 use crate::engine::gpu::device::AdapterSummary;
 use crate::model::factors::Factor;
 use crate::study::Study;
+use crate::units::Compact;
 
 /// The report of a finished run, ending with the files it wrote.
 pub fn render(study: &Study, run: &RunReport) -> String {
@@ -394,7 +394,7 @@ fn thousands(n: u64) -> String {
     let digits = n.to_string();
     let mut out = String::new();
     for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
             out.push(' ');
         }
         out.push(c);

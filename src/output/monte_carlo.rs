@@ -28,7 +28,12 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
         .specs
         .iter()
         .enumerate()
-        .flat_map(|(s, a)| a.frequencies.iter().enumerate().map(move |(k, m)| (s, k, m)))
+        .flat_map(|(s, a)| {
+            a.frequencies
+                .iter()
+                .enumerate()
+                .map(move |(k, m)| (s, k, m))
+        })
         .collect();
     let per = |f: &dyn Fn(&MetricAccumulator) -> f64| {
         Column::F64(rows.iter().map(|(_, _, a)| f(a)).collect())
@@ -44,12 +49,20 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
     t.push(
         "spec",
         "",
-        Column::Str(rows.iter().map(|(s, _, _)| plan.specs[*s].name.clone()).collect()),
+        Column::Str(
+            rows.iter()
+                .map(|(s, _, _)| plan.specs[*s].name.clone())
+                .collect(),
+        ),
     )
     .push(
         "metric",
         "",
-        Column::Str(rows.iter().map(|(s, _, _)| plan.specs[*s].metric.name().to_string()).collect()),
+        Column::Str(
+            rows.iter()
+                .map(|(s, _, _)| plan.specs[*s].metric.name().to_string())
+                .collect(),
+        ),
     )
     .push(
         "metric_unit",
@@ -64,7 +77,11 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
     .push(
         "in_band",
         "",
-        Column::Bool(rows.iter().map(|(s, k, _)| plan.specs[*s].in_band[*k]).collect()),
+        Column::Bool(
+            rows.iter()
+                .map(|(s, k, _)| plan.specs[*s].in_band[*k])
+                .collect(),
+        ),
     )
     .push(
         "w_y0_abs",
@@ -101,7 +118,10 @@ pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
     }
     let passes = |s: usize| -> Vec<bool> {
         let threshold = plan.specs[s].max_error;
-        batch.band_worst[s].iter().map(|&w| w <= threshold).collect()
+        batch.band_worst[s]
+            .iter()
+            .map(|&w| w <= threshold)
+            .collect()
     };
     let joint: Vec<bool> = (0..batch.len())
         .map(|i| {

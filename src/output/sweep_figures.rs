@@ -58,7 +58,9 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
                     ("(|W_y0 + e| − |W_y0|) / |W_y0|", |r| r.err_magnitude)
                 }
                 PlotQuantity::ErrPhaseDeg => ("arg(1 + e / W_y0), deg", |r| r.err_phase_deg),
-                PlotQuantity::ErrAbsolute => ("|e|, fraction of the input rate", |r| r.err_absolute),
+                PlotQuantity::ErrAbsolute => {
+                    ("|e|, fraction of the input rate", |r| r.err_absolute)
+                }
                 _ => ("drift amplitude |e_drift| Ω0, deg/h", |r| r.drift_deg_h),
             };
             let series = lines

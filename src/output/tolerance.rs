@@ -278,19 +278,19 @@ pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
     let (mut spec, mut freq, mut factor) = (Vec::new(), Vec::new(), Vec::new());
     let mut cols: [Vec<f64>; 6] = Default::default();
     for (s, per_spec) in sens.by_frequency.iter().enumerate() {
-      for (k, per) in per_spec.iter().enumerate() {
-        for (i, e) in per.iter().enumerate() {
-            spec.push(plan.specs[s].name.clone());
-            freq.push(plan.freqs[k]);
-            factor.push(plan.random[i].factor.key().to_string());
-            for (c, v) in cols
-                .iter_mut()
-                .zip([e.s1, e.s1_lo, e.s1_hi, e.st, e.st_lo, e.st_hi])
-            {
-                c.push(v);
+        for (k, per) in per_spec.iter().enumerate() {
+            for (i, e) in per.iter().enumerate() {
+                spec.push(plan.specs[s].name.clone());
+                freq.push(plan.freqs[k]);
+                factor.push(plan.random[i].factor.key().to_string());
+                for (c, v) in cols
+                    .iter_mut()
+                    .zip([e.s1, e.s1_lo, e.s1_hi, e.st, e.st_lo, e.st_hi])
+                {
+                    c.push(v);
+                }
             }
         }
-      }
     }
     let mut t = Table::new();
     t.push("spec", "", Column::Str(spec))

@@ -141,8 +141,12 @@ impl Study {
             source,
             &mut warnings,
         )?;
-        let allocation =
-            settings::allocation(raw.allocation.as_ref(), &defects, specs[0].probability, source)?;
+        let allocation = settings::allocation(
+            raw.allocation.as_ref(),
+            &defects,
+            specs[0].probability,
+            source,
+        )?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(

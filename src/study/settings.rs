@@ -63,7 +63,12 @@ pub fn specs(
         }
     };
     if raw.list.is_empty() {
-        return Err(source.invalid(source.header("spec"), "spec", "(none)", "give at least one [[spec]]"));
+        return Err(source.invalid(
+            source.header("spec"),
+            "spec",
+            "(none)",
+            "give at least one [[spec]]",
+        ));
     }
     if raw.list.len() > MAX_SPECS {
         return Err(source.invalid(

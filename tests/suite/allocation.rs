@@ -68,10 +68,9 @@ fn allocation_study_writes_a_verified_table() {
     }
     let contribution = f64_column(&t, "contribution_pct");
     assert!((contribution.iter().sum::<f64>() - 100.0).abs() < 1e-6);
-    assert!(
-        contribution[0] > 99.0,
-        "phi dominates, as the seed concludes: {contribution:?}"
-    );
+    // With the drift spec beside the complex one, the failures at the study's
+    // tolerances come through the offset and the gyro's pendulosity, not φ.
+    assert!(contribution[1] > 20.0, "d drives the drift: {contribution:?}");
     let verified = t
         .column("verified")
         .unwrap()
@@ -82,9 +81,12 @@ fn allocation_study_writes_a_verified_table() {
     assert!(verified, "every allocated set verified");
     let lo = f64_column(&t, "verified_yield_lo");
     assert!(lo.iter().all(|&x| x >= 0.9973), "{lo:?}");
-    // φ's allowance: about 10 arcmin (3σ) with the rest at their study values.
-    let phi_alone = f64_column(&t, "max_tolerance_alone")[0].to_degrees() * 60.0;
+    // φ's allowance: about 10 arcmin (3σ) with the rest at their study values;
+    // the drift spec bounds the offset d at a few millimetres.
+    let alone = f64_column(&t, "max_tolerance_alone");
+    let phi_alone = alone[0].to_degrees() * 60.0;
     assert!(phi_alone > 8.0 && phi_alone < 12.0, "{phi_alone} arcmin");
+    assert!(alone[1] > 4e-3 && alone[1] < 7e-3, "d alone {} m", alone[1]);
     let by_freq = read_parquet(&dir.join("sensitivity_by_frequency.parquet"));
     let names: Vec<String> = by_freq
         .get_column_names()
@@ -95,10 +97,23 @@ fn allocation_study_writes_a_verified_table() {
         names,
         ["spec", "freq_hz", "factor", "s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
     );
-    assert_eq!(by_freq.height(), 100 * 7);
+    assert_eq!(by_freq.height(), 2 * 100 * 7);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("allocation.json")).unwrap())
             .unwrap();
+    // Each spec's band-worst indices: φ is the complex spec's whole budget (the
+    // seed's conclusion); the drift's is the offset and the gyro's Δz and q.
+    let st = |output: usize, factor: usize| {
+        summary["sensitivity"][output]["factors"][factor]["st"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(summary["sensitivity"][0]["output"], "complex");
+    assert_eq!(summary["sensitivity"][1]["output"], "drift");
+    assert_eq!(summary["sensitivity"][2]["output"], "joint");
+    assert!(st(0, 0) > 0.95, "phi in complex: {}", st(0, 0));
+    assert!(st(1, 0) < 1e-3 && st(1, 1) > 0.3 && st(1, 4) > 0.2);
+    assert_eq!(summary["specs"].as_array().unwrap().len(), 2);
     for key in ["verify_joint", "verify_weighted"] {
         assert_eq!(summary["allocation"][key]["verified"], true, "{key}");
         assert!(summary["allocation"][key]["yield_lo"].as_f64().unwrap() >= 0.9973);

@@ -32,8 +32,23 @@ fn main_study_writes_three_files_with_their_columns() {
     assert_eq!(
         names,
         [
-            "spec", "metric", "metric_unit", "freq_hz", "in_band", "w_y0_abs", "mean", "std", "p50", "p90", "p95", "p99", "p99_73", "max",
-            "yield", "yield_lo", "yield_hi"
+            "spec",
+            "metric",
+            "metric_unit",
+            "freq_hz",
+            "in_band",
+            "w_y0_abs",
+            "mean",
+            "std",
+            "p50",
+            "p90",
+            "p95",
+            "p99",
+            "p99_73",
+            "max",
+            "yield",
+            "yield_lo",
+            "yield_hi"
         ]
     );
     assert_eq!(stats.height(), 1000);

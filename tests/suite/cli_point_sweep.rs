@@ -57,8 +57,18 @@ fn point_gives_the_fig5_error_and_writes_every_column() {
     // The absolute error is |e| itself: |e|/|W_y0| times |W_y0|.
     let w30 = (rows[0][col("w_y0_re")].powi(2) + rows[0][col("w_y0_im")].powi(2)).sqrt();
     let e30 = (rows[0][col("e_re")].powi(2) + rows[0][col("e_im")].powi(2)).sqrt();
-    assert_rel("err_absolute at 30 Hz", rows[0][col("err_absolute")], e30, 1e-12);
-    assert_rel("err_absolute / |W_y0|", rows[0][col("err_absolute")] / w30, 0.4329, 1e-3);
+    assert_rel(
+        "err_absolute at 30 Hz",
+        rows[0][col("err_absolute")],
+        e30,
+        1e-12,
+    );
+    assert_rel(
+        "err_absolute / |W_y0|",
+        rows[0][col("err_absolute")] / w30,
+        0.4329,
+        1e-3,
+    );
     assert!(o.stdout.contains("err_complex"), "{}", o.stdout);
 }
 

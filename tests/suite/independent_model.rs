@@ -66,7 +66,8 @@ fn independent_outputs(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> (C
     let measured = cl.w_yx * rate.x + cl.w_yy * rate.y + drift + eps * cl.w_yy;
     // The x output: the same inputs through the x channel (the platform's
     // cross-axis motion ε Ω about nominal y reaches x through W_xy).
-    let x = cl.w_xx * rate.x + cl.w_xy * rate.y + cl.t_xx * drift_x + cl.t_xy * drift_y + eps * cl.w_xy;
+    let x =
+        cl.w_xx * rate.x + cl.w_xy * rate.y + cl.t_xx * drift_x + cl.t_xy * drift_y + eps * cl.w_xy;
     let rho = (jnu * f.reference_delay).exp() / (1.0 + f.reference_gain_error);
     (measured * rho - cl.w_yx, drift, x * rho)
 }

@@ -78,35 +78,38 @@ fn kernels_compute_each_metric_of_the_model_error() {
         let metric = m.name();
         for extra in reference_defects() {
             for bench in benches() {
-            let s = study(extra, bench, metric);
-            let plan = Plan::new(&s, 1, 8, DesignName::Mc).unwrap();
-            let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
-            cpu.evaluate(&plan, 0..1, &mut acc, &|_| {}).unwrap();
-            let f = plan.factors(0);
-            for (k, &freq) in plan.freqs.iter().enumerate() {
-                let cl = ClosedLoop::at(&s.gyro, freq);
-                let direct = estimate_error(&s.bench, &f, &cl, freq);
-                let w = cl.dynamic_error();
-                let expected = match m {
-                    Metric::Complex => direct.total.norm() / w.norm(),
-                    Metric::Magnitude => (w + direct.total).norm() / w.norm() - 1.0,
-                    Metric::Phase => ((w + direct.total) / w).arg().to_degrees(),
-                    Metric::Absolute => direct.total.norm(),
-                    Metric::Drift => direct.drift.norm() * s.bench.amplitude * 180.0 / std::f64::consts::PI * 3600.0,
-                };
-                let a = &acc.specs[0].frequencies[k];
-                // The magnitude's direct form cancels; the others agree to rounding.
-                let tol = if m == Metric::Magnitude { 1e-9 } else { 1e-11 };
-                assert!(
-                    (a.max() - expected.abs()).abs() <= tol * expected.abs().max(1e-300),
-                    "{metric} at {freq} Hz ({bench}, {extra}): {} vs {expected}",
-                    a.max()
-                );
-                assert!(
-                    (a.mean() - expected).abs() <= tol * expected.abs().max(1e-300),
-                    "{metric}: signed mean"
-                );
-            }
+                let s = study(extra, bench, metric);
+                let plan = Plan::new(&s, 1, 8, DesignName::Mc).unwrap();
+                let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
+                cpu.evaluate(&plan, 0..1, &mut acc, &|_| {}).unwrap();
+                let f = plan.factors(0);
+                for (k, &freq) in plan.freqs.iter().enumerate() {
+                    let cl = ClosedLoop::at(&s.gyro, freq);
+                    let direct = estimate_error(&s.bench, &f, &cl, freq);
+                    let w = cl.dynamic_error();
+                    let expected = match m {
+                        Metric::Complex => direct.total.norm() / w.norm(),
+                        Metric::Magnitude => (w + direct.total).norm() / w.norm() - 1.0,
+                        Metric::Phase => ((w + direct.total) / w).arg().to_degrees(),
+                        Metric::Absolute => direct.total.norm(),
+                        Metric::Drift => {
+                            direct.drift.norm() * s.bench.amplitude * 180.0 / std::f64::consts::PI
+                                * 3600.0
+                        }
+                    };
+                    let a = &acc.specs[0].frequencies[k];
+                    // The magnitude's direct form cancels; the others agree to rounding.
+                    let tol = if m == Metric::Magnitude { 1e-9 } else { 1e-11 };
+                    assert!(
+                        (a.max() - expected.abs()).abs() <= tol * expected.abs().max(1e-300),
+                        "{metric} at {freq} Hz ({bench}, {extra}): {} vs {expected}",
+                        a.max()
+                    );
+                    assert!(
+                        (a.mean() - expected).abs() <= tol * expected.abs().max(1e-300),
+                        "{metric}: signed mean"
+                    );
+                }
             }
         }
     }

@@ -28,7 +28,14 @@ fn the_fig7_case_as_a_monte_carlo_gives_the_pinned_drift() {
     let dir = scratch("spec-fig7");
     let study = study_file(&dir, "fig7.toml", &fig7_study("6 deg/h"));
     let out = dir.join("out");
-    let o = gyrotol(&["run", &study, "--backend", "cpu", "--out", out.to_str().unwrap()]);
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let s = summary(&out);
     let b = &s["specs"][0]["band_worst"];
@@ -43,7 +50,9 @@ fn the_fig7_case_as_a_monte_carlo_gives_the_pinned_drift() {
     let stats = read_parquet(&out.join("frequency_stats.parquet"));
     let max = f64_column(&stats, "max");
     let freq = f64_column(&stats, "freq_hz");
-    let worst = (0..max.len()).max_by(|&a, &b| max[a].total_cmp(&max[b])).unwrap();
+    let worst = (0..max.len())
+        .max_by(|&a, &b| max[a].total_cmp(&max[b]))
+        .unwrap();
     assert_eq!(freq[worst], 100.0);
 }
 
@@ -54,7 +63,14 @@ fn drift_failures_are_attributed_to_the_offset() {
     let dir = scratch("spec-fig7-fail");
     let study = study_file(&dir, "fig7.toml", &fig7_study("5 deg/h"));
     let out = dir.join("out");
-    let o = gyrotol(&["run", &study, "--backend", "cpu", "--out", out.to_str().unwrap()]);
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let s = summary(&out);
     assert_eq!(s["joint"]["yield"], 0.0);
@@ -97,7 +113,14 @@ fn the_joint_pass_is_every_spec_passing_sample_by_sample() {
     let dir = scratch("spec-joint");
     let study = study_file(&dir, "two.toml", TWO_SPECS);
     let out = dir.join("out");
-    let o = gyrotol(&["run", &study, "--backend", "cpu", "--out", out.to_str().unwrap()]);
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let s = summary(&out);
     let names = ["complex", "drift_hi", "absolute"];
@@ -105,7 +128,12 @@ fn the_joint_pass_is_every_spec_passing_sample_by_sample() {
         assert_eq!(s["specs"][i]["name"], *n);
     }
     // 0.25 °/s at the 50 °/s bench amplitude.
-    assert_rel("absolute max_error", s["specs"][2]["max_error"].as_f64().unwrap(), 0.005, 1e-12);
+    assert_rel(
+        "absolute max_error",
+        s["specs"][2]["max_error"].as_f64().unwrap(),
+        0.005,
+        1e-12,
+    );
     assert_eq!(s["specs"][1]["band_hz"], serde_json::json!([50.0, 100.0]));
     let samples = read_parquet(&out.join("samples.parquet"));
     assert_eq!(samples.height(), 8192);
@@ -130,15 +158,26 @@ fn the_joint_pass_is_every_spec_passing_sample_by_sample() {
     }
     assert_eq!(joint, all);
     let passing = all.iter().filter(|&&p| p).count();
-    assert_rel("joint yield", s["joint"]["yield"].as_f64().unwrap(), passing as f64 / 8192.0, 1e-12);
-    assert_eq!(s["failures"]["failing"].as_u64().unwrap(), 8192 - passing as u64);
+    assert_rel(
+        "joint yield",
+        s["joint"]["yield"].as_f64().unwrap(),
+        passing as f64 / 8192.0,
+        1e-12,
+    );
+    assert_eq!(
+        s["failures"]["failing"].as_u64().unwrap(),
+        8192 - passing as u64
+    );
     // Some fail and some pass, so the joint is neither spec alone.
     assert!(passing > 0 && passing < 8192, "{passing}");
     // frequency_stats: one block of rows per spec, in the study's order.
     let stats = read_parquet(&out.join("frequency_stats.parquet"));
     assert_eq!(stats.height(), 300);
     let spec = str_column(&stats, "spec");
-    assert_eq!((spec[0].as_str(), spec[100].as_str(), spec[299].as_str()), ("complex", "drift_hi", "absolute"));
+    assert_eq!(
+        (spec[0].as_str(), spec[100].as_str(), spec[299].as_str()),
+        ("complex", "drift_hi", "absolute")
+    );
     let in_band = bools(&stats, "in_band");
     assert_eq!(in_band[100..200].iter().filter(|&&b| b).count(), 51);
     for n in names {
