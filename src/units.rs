@@ -140,6 +140,23 @@ impl fmt::Display for Compact {
     }
 }
 
+/// A derived value for people: `Compact` of `x` rounded to 6 significant
+/// digits, so that 3 °/h through a unit conversion reads 3, not 3.0000000000000004.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rounded(pub f64);
+
+impl fmt::Display for Rounded {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let rounded = if x.is_finite() && x != 0.0 {
+            format!("{x:.5e}").parse().unwrap_or(x)
+        } else {
+            x
+        };
+        Compact(rounded).fmt(f)
+    }
+}
+
 /// `Compact(x).to_string()`.
 pub fn compact(x: f64) -> String {
     Compact(x).to_string()

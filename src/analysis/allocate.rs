@@ -29,8 +29,7 @@ pub struct AllocationSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_auto: Option<AutoOutcome>,
     pub sensitivity_base_samples: u64,
-    /// What the table's S1 and ST are of: the band-worst metric (one spec) or
-    /// the joint failure (several).
+    /// What the table's S1 and ST are of (each row's `indices_of` names the spec).
     pub sensitivity_of: String,
     /// Each spec's band-worst indices, then the joint failure's.
     pub sensitivity: Vec<OutputIndices>,
@@ -124,7 +123,11 @@ pub fn run(
         baseline_samples: baseline.samples,
         baseline_auto: baseline.auto,
         sensitivity_base_samples: sensitivity.base_samples,
-        sensitivity_of: sensitivity.headline_name().into(),
+        sensitivity_of: if plan.specs.len() == 1 {
+            "the band-worst metric".into()
+        } else {
+            "each factor's band-worst metric in the spec where its total index is largest".into()
+        },
         sensitivity: output_indices(&plan, &sensitivity),
         linearized: tolerance::compare(&plan, &lin, &baseline, probability),
         allocation,

@@ -1,9 +1,13 @@
 //! Why the failing samples fail: for each failing sample and each spec it
 //! fails, the cause whose removal lowers that spec's metric the most at the
-//! sample's worst frequency in the band. A cause is a factor set to its ideal
-//! value (zero), or the bench's cross-axis motion or Earth rate switched off.
-//! Leave-one-out on the model (MODEL.md §6, in f64), so terms that act together
-//! (φ and the tilts share β_1, β_2) are told apart by the factor, not the term.
+//! sample's worst frequency in the band. A random factor is removed by setting
+//! it to its nominal value (what its tolerance is about: the deviation the
+//! engineer can tighten), the bench's cross-axis motion and Earth rate by
+//! switching them off. A constant factor is a cause only when none of those
+//! lowers the metric: a drift is a product of the offset d and the gyro's Δz,
+//! q, η, and zeroing a fixed d would always remove it whatever varies.
+//! Leave-one-out on the model (MODEL.md §6, in f64), so factors that share a
+//! term (φ and the tilts in β_1, β_2) are told apart.
 
 use crate::engine::plan::Plan;
 use crate::model::bench::CrossAxis;
@@ -43,7 +47,12 @@ pub struct Cause {
 /// A way to take one contribution out of a sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Removal {
-    Factor(Factor),
+    /// The factor at `to`: its nominal value if random, else zero.
+    Factor {
+        factor: Factor,
+        to: f64,
+        random: bool,
+    },
     CrossAxis,
     EarthRate,
 }
@@ -51,7 +60,7 @@ enum Removal {
 impl Removal {
     fn name(self) -> &'static str {
         match self {
-            Removal::Factor(f) => f.key(),
+            Removal::Factor { factor, .. } => factor.key(),
             Removal::CrossAxis => "cross_axis",
             Removal::EarthRate => "earth_rate",
         }
@@ -65,7 +74,18 @@ fn removals(plan: &Plan) -> Vec<Removal> {
         .named
         .iter()
         .filter(|(f, dim, v)| *f != Factor::Psi && (dim.is_some() || *v != 0.0))
-        .map(|(f, _, _)| Removal::Factor(*f))
+        .map(|&(factor, dim, _)| match dim {
+            Some(d) => Removal::Factor {
+                factor,
+                to: plan.random[d].distribution.center(),
+                random: true,
+            },
+            None => Removal::Factor {
+                factor,
+                to: 0.0,
+                random: false,
+            },
+        })
         .collect();
     if !plan.bench.cross_axis.is_none() {
         out.push(Removal::CrossAxis);
@@ -153,19 +173,26 @@ fn dominant(plan: &Plan, loops: &[ClosedLoop], causes: &[Removal], index: u64, s
             .abs()
     };
     let base = metric(&plan.bench, &factors);
-    let mut best = (causes.len(), 0.0);
-    for (c, r) in causes.iter().enumerate() {
+    let drop = |r: Removal| {
         let mut bench = plan.bench.clone();
         let mut f = factors;
-        match *r {
-            Removal::Factor(factor) => factor.apply(&mut f, 0.0, &plan.gyro),
+        match r {
+            Removal::Factor { factor, to, .. } => factor.apply(&mut f, to, &plan.gyro),
             Removal::CrossAxis => bench.cross_axis = CrossAxis::None,
             Removal::EarthRate => bench.earth = None,
         }
-        let drop = base - metric(&bench, &f);
-        if drop > best.1 {
-            best = (c, drop);
-        }
-    }
-    best.0
+        base - metric(&bench, &f)
+    };
+    let largest = |constants: bool| {
+        causes
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| matches!(r, Removal::Factor { random: false, .. }) == constants)
+            .map(|(c, &r)| (c, drop(r)))
+            .filter(|&(_, d)| d > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    };
+    largest(false)
+        .or_else(|| largest(true))
+        .map_or(causes.len(), |(c, _)| c)
 }

@@ -75,22 +75,34 @@ pub fn estimate(
 }
 
 impl SensitivityResult {
-    /// The indices the tolerance table shows: of the band-worst metric with one
-    /// spec, of the joint failure with several.
-    pub fn headline(&self) -> &[SobolEstimate] {
-        if self.band_worst.len() == 1 {
-            &self.band_worst[0]
-        } else {
-            &self.joint
-        }
+    /// The indices the tolerance table shows, factor by factor, with the spec
+    /// they are of: each spec's band-worst metric, the spec where the factor's
+    /// total index is largest (with one spec, that spec). The joint failure's
+    /// indices are beside them in `joint`; an indicator that rarely changes
+    /// makes them noisy, and undefined when no sample fails.
+    pub fn headline(&self) -> Vec<(usize, SobolEstimate)> {
+        let factors = self.band_worst.first().map_or(0, Vec::len);
+        (0..factors)
+            .map(|i| {
+                (0..self.band_worst.len())
+                    .map(|s| (s, defined(self.band_worst[s][i])))
+                    .max_by(|a, b| a.1.st.total_cmp(&b.1.st).then(b.0.cmp(&a.0)))
+                    .expect("a study has at least one spec")
+            })
+            .collect()
     }
+}
 
-    /// What `headline` is of, for labels.
-    pub fn headline_name(&self) -> &'static str {
-        if self.band_worst.len() == 1 {
-            "the band-worst metric"
-        } else {
-            "the joint failure (any spec failed)"
-        }
+/// An output that never varies has no variance to share: every index is 0
+/// (the estimators give 0/0 there).
+pub fn defined(e: SobolEstimate) -> SobolEstimate {
+    let fix = |x: f64| if x.is_finite() { x } else { 0.0 };
+    SobolEstimate {
+        s1: fix(e.s1),
+        s1_lo: fix(e.s1_lo),
+        s1_hi: fix(e.s1_hi),
+        st: fix(e.st),
+        st_lo: fix(e.st_lo),
+        st_hi: fix(e.st_hi),
     }
 }

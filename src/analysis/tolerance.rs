@@ -20,9 +20,14 @@ pub struct ToleranceRow {
     pub st: f64,
     pub st_lo: f64,
     pub st_hi: f64,
+    /// The spec whose band-worst metric S1 and ST are of: where the factor's
+    /// total index is largest.
+    pub indices_of: String,
     pub contribution_pct: f64,
-    pub worst_case_share: f64,
-    pub rss_share: f64,
+    /// Shares of the closed forms, which cover the relative error of the first
+    /// complex spec; None without one.
+    pub worst_case_share: Option<f64>,
+    pub rss_share: Option<f64>,
     /// The largest tolerance alone; None when the spec fails even at 1e-4×.
     pub max_tolerance_alone: Option<f64>,
     /// false: the spec set no limit up to `max_tolerance_alone`, where the search
@@ -100,8 +105,10 @@ pub fn rows(
     let wk = band_argmax(plan, &lin.worst_case);
     let rk = band_argmax(plan, &lin.rss);
     let headline = sens.headline();
+    let linear = linearized_spec(plan).is_some();
     let total_st: f64 = headline
         .iter()
+        .map(|(_, e)| e)
         .map(|e| e.st.max(0.0))
         .filter(|x| x.is_finite())
         .sum();
@@ -109,7 +116,7 @@ pub fn rows(
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            let e = headline[i];
+            let (of, e) = headline[i];
             let t0 = alloc.study_tolerance[i];
             let a = alloc.alone[i];
             let alone = a.reachable.then_some(a.scale * t0);
@@ -130,8 +137,9 @@ pub fn rows(
                 } else {
                     0.0
                 },
-                worst_case_share: lin.worst_case_share[wk][i],
-                rss_share: lin.rss_share[rk][i],
+                indices_of: plan.specs[of].name.clone(),
+                worst_case_share: linear.then(|| lin.worst_case_share[wk][i]),
+                rss_share: linear.then(|| lin.rss_share[rk][i]),
                 max_tolerance_alone: alone,
                 alone_bounded: a.bounded,
                 alone_conservatism: alloc.alone_conservatism[i],

@@ -75,7 +75,7 @@ pub fn allocation_report(r: &AllocationReport) -> String {
             format!(
                 "{} ≤ {}{} over {}–{} Hz",
                 p.name,
-                Compact(p.max_error),
+                crate::units::Rounded(p.max_error),
                 if p.metric_unit == "1" {
                     String::new()
                 } else {
@@ -120,8 +120,9 @@ pub fn allocation_report(r: &AllocationReport) -> String {
                 show(row.study_tolerance, scale),
                 index(row.st, row.st_lo, row.st_hi),
                 format!("{:.1}", row.contribution_pct),
-                format!("{:.2}", row.worst_case_share),
-                format!("{:.2}", row.rss_share),
+                row.worst_case_share
+                    .map_or("-".into(), |v| format!("{v:.2}")),
+                row.rss_share.map_or("-".into(), |v| format!("{v:.2}")),
                 limit(row.max_tolerance_alone, row.alone_bounded, scale),
                 row.alone_conservatism
                     .map_or("-".into(), |c| format!("{:.1}", 100.0 * c)),
@@ -151,6 +152,14 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         &rows,
     );
     out += &format!("\nS1, ST: of {}", s.sensitivity_of);
+    if s.specs.len() > 1 {
+        let of: Vec<String> = r
+            .rows
+            .iter()
+            .map(|row| format!("{} {}", row.factor, row.indices_of))
+            .collect();
+        out += &format!(" ({})", of.join(", "));
+    }
     let verdict = |v: &Option<crate::analysis::allocation::Verification>| match v {
         Some(v) => format!(
             "yield {:.5} [{:.5}, {:.5}] over {} new samples: {}",
@@ -231,14 +240,19 @@ fn spec_indices(r: &AllocationReport) -> String {
             let mut row = vec![f.factor.key().to_string()];
             row.extend(s.sensitivity.iter().map(|o| {
                 let e = &o.factors[i].indices;
-                index(e.st, e.st_lo, e.st_hi)
+                if e.st.is_finite() {
+                    index(e.st, e.st_lo, e.st_hi)
+                } else {
+                    "undefined".into()
+                }
             }));
             row
         })
         .collect();
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     format!(
-        "\ntotal indices by spec (its band-worst metric) and of the joint failure\n{}\n",
+        "\ntotal indices by spec (its band-worst metric) and of the joint failure \
+         (undefined where no sample fails; noisy where few do)\n{}\n",
         report::table(&header, &rows)
     )
 }
@@ -293,7 +307,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         [one] => format!(
             "{} ≤ {}{} over {}–{} Hz",
             one.name,
-            Compact(one.max_error),
+            crate::units::Rounded(one.max_error),
             if one.metric_unit == "1" {
                 String::new()
             } else {
@@ -328,7 +342,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
                 p.name.clone(),
                 p.metric.clone(),
                 format!("{}–{}", Compact(p.band_hz[0]), Compact(p.band_hz[1])),
-                format!("{}{unit}", Compact(p.max_error)),
+                format!("{}{unit}", crate::units::Rounded(p.max_error)),
                 format!("{:.5}", b.yield_),
                 format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
                 quantile_text(b.p50),

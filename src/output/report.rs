@@ -172,7 +172,7 @@ pub fn describe(study: &Study) -> String {
                     "spec       {}: {} ≤ {}{} over {}–{} Hz",
                     spec.name,
                     spec.metric.name(),
-                    crate::units::Compact(spec.max_error),
+                    crate::units::Rounded(spec.max_error),
                     match spec.metric.unit() {
                         "1" => String::new(),
                         u => format!(" {u}"),

@@ -247,9 +247,14 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
     .push("st", "1", f(|r| r.st))
     .push("st_lo", "1", f(|r| r.st_lo))
     .push("st_hi", "1", f(|r| r.st_hi))
+    .push(
+        "indices_of",
+        "",
+        Column::Str(rows.iter().map(|r| r.indices_of.clone()).collect()),
+    )
     .push("contribution_pct", "%", f(|r| r.contribution_pct))
-    .push("worst_case_share", "1", f(|r| r.worst_case_share))
-    .push("rss_share", "1", f(|r| r.rss_share))
+    .push("worst_case_share", "1", opt(|r| r.worst_case_share))
+    .push("rss_share", "1", opt(|r| r.rss_share))
     .push(
         "max_tolerance_alone",
         "unit",

@@ -35,6 +35,7 @@ fn allocation_study_writes_a_verified_table() {
             "st",
             "st_lo",
             "st_hi",
+            "indices_of",
             "contribution_pct",
             "worst_case_share",
             "rss_share",
@@ -70,7 +71,10 @@ fn allocation_study_writes_a_verified_table() {
     assert!((contribution.iter().sum::<f64>() - 100.0).abs() < 1e-6);
     // With the drift spec beside the complex one, the failures at the study's
     // tolerances come through the offset and the gyro's pendulosity, not φ.
-    assert!(contribution[1] > 20.0, "d drives the drift: {contribution:?}");
+    assert!(
+        contribution[1] > 20.0,
+        "d drives the drift: {contribution:?}"
+    );
     let verified = t
         .column("verified")
         .unwrap()
@@ -158,5 +162,49 @@ fn bad_allocation_settings_are_refused() {
             "{to}: {}",
             o.stderr
         );
+    }
+}
+
+/// Two specs no sample fails at the study's tolerances: the joint failure has
+/// no variance, so the table's indices are each factor's band-worst ones (the
+/// spec named in `indices_of`), never NaN, and without a complex spec the
+/// closed-form shares are null.
+#[test]
+fn an_allocation_without_failures_or_complex_spec_has_no_nan() {
+    let dir = scratch("alloc-no-fail");
+    let study = study_file(
+        &dir,
+        "al.toml",
+        "[study]\nname = \"al\"\nkind = \"allocate\"\nsamples = 8192\nseed = 5\ndesign = \"sobol\"\n\
+         [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 60\n\
+         [defects]\nd = { dist = \"uniform\", min = \"0 mm\", max = \"3 mm\" }\n\
+         dz = { tol = \"0.37 um\", dist = \"normal\" }\nq = { tol = \"0.37 um\", dist = \"normal\" }\n\
+         alpha1 = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [[spec]]\nname = \"drift-h\"\nmetric = \"drift\"\nmax_error = \"2 deg/h\"\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.99\n\
+         [[spec]]\nname = \"abs\"\nmetric = \"absolute\"\nmax_error = \"0.25 deg/s\"\n\
+         [allocation]\nfactors = [\"d\", \"dz\"]\nsamples = 4000\nverify_samples = 20000\n\
+         [sensitivity]\nsamples = 1024\nbootstrap = 50\n",
+    );
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(!o.stdout.contains("NaN"), "{}", o.stdout);
+    let t = read_parquet(&out.join("tolerance_table.parquet"));
+    for col in ["s1", "st", "contribution_pct"] {
+        let v = f64_column(&t, col);
+        assert!(v.iter().all(|x| x.is_finite()), "{col}: {v:?}");
+    }
+    assert!((f64_column(&t, "contribution_pct").iter().sum::<f64>() - 100.0).abs() < 1e-6);
+    assert_eq!(str_column(&t, "indices_of")[0], "drift-h");
+    for col in ["worst_case_share", "rss_share"] {
+        assert_eq!(t.column(col).unwrap().null_count(), 4, "{col}");
     }
 }

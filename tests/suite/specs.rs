@@ -58,8 +58,9 @@ fn the_fig7_case_as_a_monte_carlo_gives_the_pinned_drift() {
 
 #[test]
 fn drift_failures_are_attributed_to_the_offset() {
-    // At 5 °/h every sample fails; removing d removes the tangential
-    // acceleration every drift term of a vertical bench comes from.
+    // At 5 °/h every sample fails. Only κ varies, and it does not move the
+    // drift, so the constant factors are the causes: removing d removes the
+    // tangential acceleration every drift term of a vertical bench comes from.
     let dir = scratch("spec-fig7-fail");
     let study = study_file(&dir, "fig7.toml", &fig7_study("5 deg/h"));
     let out = dir.join("out");
@@ -84,6 +85,37 @@ fn drift_failures_are_attributed_to_the_offset() {
         "{}",
         o.stdout
     );
+}
+
+#[test]
+fn a_fixed_offset_is_not_blamed_for_what_a_varying_factor_does() {
+    // d is fixed at 5 mm; only the pendulosity Δz varies the drift: the
+    // failures are Δz's, though zeroing d would remove the drift too.
+    let dir = scratch("spec-attr-dz");
+    let study = study_file(
+        &dir,
+        "a.toml",
+        "[study]\nname = \"a\"\nkind = \"monte_carlo\"\nsamples = 4096\ndesign = \"mc\"\n\
+         [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 100\n\
+         [defects]\nd = \"5 mm\"\ndz = { tol = \"1.5 um\", dist = \"normal\" }\n\
+         [spec]\nmetric = \"drift\"\nmax_error = \"2 deg/h\"\nprobability = 0.99\n",
+    );
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let s = summary(&out);
+    let failing = s["failures"]["failing"].as_u64().unwrap();
+    assert!(failing > 100, "{failing}");
+    let causes = &s["failures"]["by_spec"][0]["causes"];
+    assert_eq!(causes[0]["cause"], "dz", "{causes}");
+    assert_eq!(causes[0]["samples"].as_u64().unwrap(), failing);
 }
 
 const TWO_SPECS: &str = "[study]\nname = \"two\"\nkind = \"monte_carlo\"\nsamples = 8192\nseed = 5\n\
