@@ -13,7 +13,7 @@
 //! form; `drift_scale` undoes it, so the drift is |e_drift|·Ω0 as in MODEL.md §6.
 
 use crate::error::Result;
-use crate::model::basis::error_basis;
+use crate::model::basis::{error_basis, x_basis};
 use crate::model::bench::{Axis, Bench};
 use crate::model::coefficients::{error_coefficients, TERMS};
 use crate::model::estimate::expj_minus_one;
@@ -24,6 +24,7 @@ use crate::model::transfer::ClosedLoop;
 use crate::model::{angular_frequency, C64};
 use crate::sampling::design::Design;
 use crate::sampling::distributions::Distribution;
+use crate::study::reduction::Reduction;
 use crate::study::{DesignName, Study};
 
 /// The most terms a plan can have: the constant term, β_1..β_8 and κ.
@@ -109,6 +110,64 @@ pub struct Plan {
     pub named: Vec<(Factor, Option<usize>, f64)>,
     pub design: Design,
     pub specs: Vec<PlanSpec>,
+    /// The axis-corrected reduction's inputs; None for the direct estimate.
+    pub correction: Option<Correction>,
+}
+
+/// One output (y or x) at one frequency, folded like `Plan::basis`: the terms'
+/// basis and the true response W (W_y0 for y, W_xx for x).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoldedOutput {
+    pub basis: Vec<C64>,
+    pub w: C64,
+}
+
+/// What the axis-corrected reduction (MODEL.md §9) needs beyond the direct one.
+/// The x output is x̂ = W_xx + e_x with e_x = Σ a_t b^x_t, folded with the
+/// reference as e is (W_xx in place of W_y0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Correction {
+    /// b^x_t(ν), frequency-major like `Plan::basis`.
+    pub x_basis: Vec<C64>,
+    /// The x basis with all but the drift terms zeroed.
+    pub x_drift_basis: Vec<C64>,
+    pub w_xx: Vec<C64>,
+    pub calibration_hz: Vec<f64>,
+    /// (y, x) at each calibration frequency.
+    pub calibration: Vec<(FoldedOutput, FoldedOutput)>,
+}
+
+/// Both outputs at `f`, folded over `terms`; `delay` is the constant reference
+/// delay folded into the basis (None: the reference is applied per evaluation).
+fn folded(
+    gyro: &Gyro,
+    bench: &Bench,
+    terms: &[Term],
+    delay: Option<f64>,
+    f: f64,
+) -> (FoldedOutput, FoldedOutput) {
+    let cl = ClosedLoop::at(gyro, f);
+    let e_tau = match delay {
+        None => C64::new(0.0, 0.0),
+        Some(tau) => expj_minus_one(angular_frequency(f) * tau),
+    };
+    let one_plus = e_tau + 1.0;
+    let eps = bench.cross_axis.at(f);
+    let output = |b: [C64; crate::model::coefficients::TERMS], w: C64, cross: C64| FoldedOutput {
+        basis: terms
+            .iter()
+            .map(|t| match *t {
+                Term::Constant => one_plus * cross + e_tau * w,
+                Term::Beta(k) => one_plus * b[k - 1],
+                Term::Kappa => -w,
+            })
+            .collect(),
+        w,
+    };
+    (
+        output(error_basis(&cl, f), cl.dynamic_error(), eps * cl.w_yy),
+        output(x_basis(&cl, f), cl.w_xx, eps * cl.w_xy),
+    )
 }
 
 /// Per-sample quantities a backend needs: the coefficients, and κ, τ for the
@@ -118,6 +177,8 @@ pub struct SampleCoefficients {
     pub a: [f64; MAX_TERMS],
     pub kappa: f64,
     pub tau: f64,
+    /// φ̂ of the axis-corrected reduction (0 for the direct one).
+    pub phi_hat: f64,
 }
 
 impl Plan {
@@ -195,28 +256,41 @@ impl Plan {
             terms.push(Term::Beta(1));
         }
         let freqs = study.grid.clone();
+        let delay = (!per_sample_delay).then_some(constants.reference_delay);
+        let fold = |f: f64| folded(&gyro, &study.bench, &terms, delay, f);
         let mut basis = Vec::with_capacity(freqs.len() * terms.len());
         let mut w_y0 = Vec::with_capacity(freqs.len());
         for &f in &freqs {
-            let cl = ClosedLoop::at(&gyro, f);
-            let b = error_basis(&cl, f);
-            let w = cl.dynamic_error();
-            let cross = study.bench.cross_axis.at(f) * cl.w_yy;
-            let e_tau = if per_sample_delay {
-                C64::new(0.0, 0.0)
-            } else {
-                expj_minus_one(angular_frequency(f) * constants.reference_delay)
-            };
-            let one_plus = e_tau + 1.0;
-            for t in &terms {
-                basis.push(match *t {
-                    Term::Constant => one_plus * cross + e_tau * w,
-                    Term::Beta(k) => one_plus * b[k - 1],
-                    Term::Kappa => -w,
-                });
-            }
-            w_y0.push(w);
+            let y = fold(f).0;
+            basis.extend(y.basis);
+            w_y0.push(y.w);
         }
+        let is_drift = |t: &Term| matches!(t, Term::Beta(k) if (3..=6).contains(k));
+        let drift_only = |b: &[C64]| -> Vec<C64> {
+            b.chunks(terms.len())
+                .flat_map(|b| {
+                    b.iter()
+                        .zip(&terms)
+                        .map(|(&b, t)| if is_drift(t) { b } else { C64::new(0.0, 0.0) })
+                })
+                .collect()
+        };
+        let correction = match &study.reduction {
+            Reduction::Direct => None,
+            Reduction::AxisCorrected { calibration_hz } => {
+                let x: Vec<FoldedOutput> = freqs.iter().map(|&f| fold(f).1).collect();
+                let x_basis: Vec<C64> = x.iter().flat_map(|o| o.basis.clone()).collect();
+                let cal: Vec<(FoldedOutput, FoldedOutput)> =
+                    calibration_hz.iter().map(|&f| fold(f)).collect();
+                Some(Correction {
+                    x_drift_basis: drift_only(&x_basis),
+                    x_basis,
+                    w_xx: x.iter().map(|o| o.w).collect(),
+                    calibration_hz: calibration_hz.clone(),
+                    calibration: cal,
+                })
+            }
+        };
         let specs = study
             .specs
             .iter()
@@ -231,15 +305,7 @@ impl Plan {
                     .collect(),
             })
             .collect();
-        let is_drift = |t: &Term| matches!(t, Term::Beta(k) if (3..=6).contains(k));
-        let drift_basis = basis
-            .chunks(terms.len())
-            .flat_map(|b| {
-                b.iter()
-                    .zip(&terms)
-                    .map(|(&b, t)| if is_drift(t) { b } else { C64::new(0.0, 0.0) })
-            })
-            .collect();
+        let drift_basis = drift_only(&basis);
         let r_inverse = if per_sample_delay {
             1.0
         } else {
@@ -261,6 +327,7 @@ impl Plan {
             constants,
             named,
             specs,
+            correction,
         })
     }
 
@@ -298,24 +365,69 @@ impl Plan {
                 Term::Kappa => r * kappa,
             };
         }
-        SampleCoefficients {
+        let mut c = SampleCoefficients {
             a,
             kappa,
             tau: factors.reference_delay,
+            phi_hat: 0.0,
+        };
+        if let Some(corr) = &self.correction {
+            c.phi_hat = self.phi_hat(corr, &c);
         }
+        c
     }
 
-    /// e for one sample at one frequency, straight from the plan (reference path
-    /// for tests; the kernels compute the same in batches).
-    pub fn error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
-        let k = self.terms.len();
-        let b = &self.basis[freq_index * k..(freq_index + 1) * k];
-        let e0: C64 = (0..k).map(|t| b[t] * c.a[t]).sum();
+    /// φ̂ = atan2(−Σ Re ŷ, Σ Re x̂) over the calibration frequencies (MODEL.md §9).
+    fn phi_hat(&self, corr: &Correction, c: &SampleCoefficients) -> f64 {
+        let (mut y, mut x) = (0.0, 0.0);
+        for (&f, (yc, xc)) in corr.calibration_hz.iter().zip(&corr.calibration) {
+            y += (yc.w + self.output_error(c, &yc.basis, yc.w, f)).re;
+            x += (xc.w + self.output_error(c, &xc.basis, xc.w, f)).re;
+        }
+        (-y).atan2(x)
+    }
+
+    /// An output's error Σ a_t b_t for `basis` at frequency `freq_hz`, then the
+    /// reference ratio where it is per sample (`w`: that output's true response).
+    fn output_error(&self, c: &SampleCoefficients, basis: &[C64], w: C64, freq_hz: f64) -> C64 {
+        let e0: C64 = basis.iter().zip(&c.a).map(|(b, a)| b * *a).sum();
         if !self.per_sample_delay {
             return e0;
         }
-        let e = expj_minus_one(angular_frequency(self.freqs[freq_index]) * c.tau);
-        ((e + 1.0) * e0 + (e - c.kappa) * self.w_y0[freq_index]) / (1.0 + c.kappa)
+        let e = expj_minus_one(angular_frequency(freq_hz) * c.tau);
+        ((e + 1.0) * e0 + (e - c.kappa) * w) / (1.0 + c.kappa)
+    }
+
+    fn at<'a>(&self, basis: &'a [C64], freq_index: usize) -> &'a [C64] {
+        let k = self.terms.len();
+        &basis[freq_index * k..(freq_index + 1) * k]
+    }
+
+    /// e = ŷ − W_y0 of the direct estimate, one sample at one frequency.
+    pub fn direct_error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
+        let f = self.freqs[freq_index];
+        self.output_error(c, self.at(&self.basis, freq_index), self.w_y0[freq_index], f)
+    }
+
+    /// x̂ − W_xx, the x output's error (axis-corrected plans only).
+    pub fn x_error(&self, corr: &Correction, c: &SampleCoefficients, freq_index: usize) -> C64 {
+        let f = self.freqs[freq_index];
+        self.output_error(c, self.at(&corr.x_basis, freq_index), corr.w_xx[freq_index], f)
+    }
+
+    /// The error of the study's estimate, one sample at one frequency, straight
+    /// from the plan (reference path for tests; the kernels compute the same in
+    /// batches): e, or with the axis-corrected reduction
+    /// e^c = e cos φ̂ − 2 sin²(φ̂/2) W_y0 + x̂ sin φ̂.
+    pub fn error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
+        let e = self.direct_error(c, freq_index);
+        match &self.correction {
+            None => e,
+            Some(corr) => {
+                let x = corr.w_xx[freq_index] + self.x_error(corr, c, freq_index);
+                crate::model::reduction::corrected_error(e, x, self.w_y0[freq_index], c.phi_hat)
+            }
+        }
     }
 
     /// The basis spec `s` sums: the drift terms alone for a drift spec.
@@ -341,9 +453,18 @@ impl Plan {
         let w = self.w_y0[freq_index];
         match self.specs[s].metric {
             Metric::Drift => {
-                let k = self.terms.len();
-                let b = &self.drift_basis[freq_index * k..(freq_index + 1) * k];
-                let e: C64 = (0..k).map(|t| b[t] * c.a[t]).sum();
+                let sum = |basis: &[C64]| -> C64 {
+                    let b = self.at(basis, freq_index);
+                    b.iter().zip(&c.a).map(|(b, a)| b * *a).sum()
+                };
+                // The drift of the corrected estimate turns with the outputs.
+                let e = match &self.correction {
+                    None => sum(&self.drift_basis),
+                    Some(corr) => {
+                        let (s, co) = c.phi_hat.sin_cos();
+                        sum(&self.drift_basis) * co + sum(&corr.x_drift_basis) * s
+                    }
+                };
                 e.norm() * self.drift_scale
             }
             m => m.value(self.error(c, freq_index), C64::new(0.0, 0.0), w, 0.0),

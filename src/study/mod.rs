@@ -9,6 +9,7 @@ mod gyro;
 mod locate;
 pub mod raw;
 pub mod read;
+pub mod reduction;
 mod resolved;
 mod settings;
 pub mod source;
@@ -47,6 +48,8 @@ pub struct Study {
     pub backend: BackendName,
     /// `[spec]` or each `[[spec]]`, met jointly (the default spec when none).
     pub specs: Vec<Spec>,
+    /// How the bench record becomes the estimate.
+    pub reduction: reduction::Reduction,
     pub sweeps: Vec<SweepCase>,
     pub plots: Vec<PlotSpec>,
     pub outputs: Outputs,
@@ -131,6 +134,7 @@ impl Study {
         let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let specs = settings::specs(raw.spec.as_ref(), &grid, bench.amplitude, source)?;
+        let reduction = reduction::reduction(raw.reduction.as_ref(), &grid, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
         let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
@@ -183,6 +187,7 @@ impl Study {
             sampling,
             backend: raw.study.backend.map(|b| *b.get_ref()).unwrap_or_default(),
             specs,
+            reduction,
             sweeps,
             plots,
             outputs,

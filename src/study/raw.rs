@@ -581,4 +581,26 @@ pub struct RawStudy {
     pub outputs: Option<RawOutputs>,
     pub allocation: Option<RawAllocation>,
     pub sensitivity: Option<RawSensitivity>,
+    pub reduction: Option<RawReduction>,
+}
+
+/// `[reduction]`: how the bench record becomes the estimate (MODEL.md §6, §9).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawReduction {
+    pub method: Option<Spanned<ReductionMethod>>,
+    /// Calibration frequencies of the axis-corrected reduction.
+    pub calibration: Option<Spanned<Vec<Q>>>,
+    /// Or the grid points within a band.
+    pub calibration_band: Option<Spanned<Vec<Q>>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReductionMethod {
+    /// The paper's estimate Ŵ_y = ŷ.
+    #[default]
+    Direct,
+    /// φ̂ from the calibration frequencies, then the outputs turned back by it.
+    AxisCorrected,
 }
