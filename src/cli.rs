@@ -79,6 +79,12 @@ pub struct PointArgs {
     /// Frequencies: START:STOP:POINTS (Hz, linear; add :log for log spacing) or a list 10,20,40.
     #[arg(long, allow_hyphen_values = true)]
     pub freq: Option<String>,
+    /// Data reduction: direct (the paper's estimate) or axis_corrected.
+    #[arg(long)]
+    pub reduction: Option<String>,
+    /// Calibration frequencies of the axis-corrected reduction, e.g. 1Hz or 0.5Hz,1Hz.
+    #[arg(long)]
+    pub calibration: Option<String>,
     /// Write every row to FILE.parquet or FILE.csv.
     #[arg(long)]
     pub out: Option<PathBuf>,

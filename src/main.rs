@@ -148,16 +148,28 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
             .collect(),
         amplitude: args.amplitude.as_deref(),
         freq: args.freq.as_deref(),
+        reduction: args.reduction.as_deref(),
+        calibration: args.calibration.as_deref(),
     }
     .apply(&study)?;
     warn(&study);
     for note in point::unused_inputs(&study) {
         eprintln!("note: {note}");
     }
-    let factors = study.defects.nominal(&study.gyro);
     gyrotol::output::test_hook::pause_at("point:evaluate");
-    let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+    let rows = point::of_study(&study);
     point::check_finite(&rows)?;
+    if let Some(phi) = point::phi_hat(
+        &study.gyro,
+        &study.bench,
+        &study.defects.nominal(&study.gyro),
+        study.reduction.calibration(),
+    ) {
+        println!(
+            "{}",
+            console::phi_hat_line(phi, study.reduction.calibration())
+        );
+    }
     println!("{}", console::point_table(&rows, 12));
     if let Some(out) = &args.out {
         gyrotol::run::write_point(&study, &rows, out, args.force)?;

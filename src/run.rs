@@ -97,8 +97,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
         StudyKind::Point => {
             let files = vec!["point.parquet".to_string()];
             let staged = begin(&dir, &files, options)?;
-            let factors = study.defects.nominal(&study.gyro);
-            let rows = point::evaluate(&study.gyro, &study.bench, &factors, &study.grid);
+            let rows = point::of_study(study);
             point::check_finite(&rows)?;
             crate::output::point::table(&rows)
                 .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())

@@ -3,11 +3,12 @@
 
 use crate::error::{format_hz, Error, Result};
 use crate::model::bench::Bench;
-use crate::model::estimate::estimate_error;
+use crate::model::estimate::estimate_x;
 use crate::model::factors::Factors;
 use crate::model::gyro::Gyro;
 pub use crate::model::metrics::DEG_PER_HOUR;
 use crate::model::metrics::{complex_error, drift_deg_h, magnitude_error, phase_error_deg};
+use crate::model::reduction::{phi_hat_of, reduced_error};
 use crate::model::transfer::ClosedLoop;
 use crate::model::C64;
 
@@ -16,7 +17,10 @@ pub struct PointRow {
     pub freq_hz: f64,
     pub w_xx: C64,
     pub w_y0: C64,
-    /// e, the estimate error per unit input rate.
+    /// x̂, the x output at ν over the bench reference (MODEL.md §9).
+    pub x: C64,
+    /// e, the error of the estimate per unit input rate, under the study's
+    /// reduction (the direct ŷ − W_y0, or the axis-corrected e^c).
     pub e: C64,
     pub err_complex: f64,
     pub err_magnitude: f64,
@@ -52,16 +56,42 @@ pub fn unused_inputs(study: &crate::study::Study) -> Vec<String> {
     notes
 }
 
+/// The rows of the direct estimate.
 pub fn evaluate(gyro: &Gyro, bench: &Bench, factors: &Factors, grid: &[f64]) -> Vec<PointRow> {
+    evaluate_reduced(gyro, bench, factors, grid, &[])
+}
+
+/// φ̂ of a combination under a reduction: None for the direct one (no
+/// calibration frequencies).
+pub fn phi_hat(
+    gyro: &Gyro,
+    bench: &Bench,
+    factors: &Factors,
+    calibration_hz: &[f64],
+) -> Option<f64> {
+    (!calibration_hz.is_empty()).then(|| phi_hat_of(gyro, bench, factors, calibration_hz))
+}
+
+/// The rows of the estimate under a reduction: the direct one for an empty
+/// `calibration_hz`, else the axis-corrected one calibrated there.
+pub fn evaluate_reduced(
+    gyro: &Gyro,
+    bench: &Bench,
+    factors: &Factors,
+    grid: &[f64],
+    calibration_hz: &[f64],
+) -> Vec<PointRow> {
+    let phi = phi_hat(gyro, bench, factors, calibration_hz);
     grid.iter()
         .map(|&f| {
             let cl = ClosedLoop::at(gyro, f);
-            let err = estimate_error(bench, factors, &cl, f);
+            let err = reduced_error(bench, factors, &cl, f, phi);
             let w = cl.dynamic_error();
             PointRow {
                 freq_hz: f,
                 w_xx: cl.w_xx,
                 w_y0: w,
+                x: estimate_x(bench, factors, &cl, f),
                 e: err.total,
                 err_complex: complex_error(err.total, w),
                 err_magnitude: magnitude_error(err.total, w),
@@ -82,6 +112,8 @@ pub fn check_finite(rows: &[PointRow]) -> Result<()> {
             r.w_xx.im,
             r.w_y0.re,
             r.w_y0.im,
+            r.x.re,
+            r.x.im,
             r.e.re,
             r.e.im,
             r.err_complex,
@@ -127,4 +159,16 @@ mod tests {
         let e = check_finite(&bad).unwrap_err().to_string();
         assert!(e.contains("at 20 Hz") && e.contains("1 other"), "{e}");
     }
+}
+
+/// The rows of a study's one combination (its nominal factors), under its reduction.
+pub fn of_study(study: &crate::study::Study) -> Vec<PointRow> {
+    let factors = study.defects.nominal(&study.gyro);
+    evaluate_reduced(
+        &study.gyro,
+        &study.bench,
+        &factors,
+        &study.grid,
+        study.reduction.calibration(),
+    )
 }

@@ -1,7 +1,7 @@
 //! The paper's method: each case varies one factor over a list of values, the
 //! others held at their `[defects]` values (and the case's `set`).
 
-use super::point::{evaluate, PointRow};
+use super::point::{evaluate_reduced, PointRow};
 use crate::model::factors::Factors;
 use crate::study::{Study, SweepCase};
 
@@ -46,7 +46,13 @@ pub fn run(study: &Study) -> Vec<SweepLine> {
                 factor: case.factor.key(),
                 value: v.number,
                 value_unit: v.unit.clone(),
-                rows: evaluate(&study.gyro, &study.bench, &factors, &study.grid),
+                rows: evaluate_reduced(
+                    &study.gyro,
+                    &study.bench,
+                    &factors,
+                    &study.grid,
+                    study.reduction.calibration(),
+                ),
             });
         }
     }

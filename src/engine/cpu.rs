@@ -202,6 +202,10 @@ struct Block<'a> {
     coefficients: &'a [f64],
     kappa: &'a [f64],
     tau: &'a [f64],
+    /// cos φ̂, sin φ̂ and 2 sin²(φ̂/2) per sample (axis-corrected plans only).
+    cos_phi: &'a [f64],
+    sin_phi: &'a [f64],
+    vers_phi: &'a [f64],
 }
 
 fn evaluate_block(
@@ -228,11 +232,24 @@ fn evaluate_block(
     } else {
         (Vec::new(), Vec::new())
     };
+    let (mut cos_phi, mut sin_phi, mut vers_phi) = (Vec::new(), Vec::new(), Vec::new());
+    if plan.correction.is_some() {
+        for r in &rows {
+            let (s, c) = r.phi_hat.sin_cos();
+            let h = (0.5 * r.phi_hat).sin();
+            cos_phi.push(c);
+            sin_phi.push(s);
+            vers_phi.push(2.0 * h * h);
+        }
+    }
     let block = Block {
         len,
         coefficients: &coefficients,
         kappa: &kappa,
         tau: &tau,
+        cos_phi: &cos_phi,
+        sin_phi: &sin_phi,
+        vers_phi: &vers_phi,
     };
     let freqs = plan.freqs.len();
     let chunk = freqs.div_ceil(threads * 4).max(1);
@@ -305,6 +322,12 @@ struct Frequency {
     inv_w_square: f64,
     nu: f64,
     threshold_square: f64,
+    /// W_xx: the x output's reference term (axis-corrected plans).
+    w_x: C64,
+    /// The W_y0 and W_xx of e^c = e cos φ̂ − vers φ̂ W_y0 + (W_xx + e_x) sin φ̂;
+    /// zero for a drift spec, whose drift part turns without them.
+    w_turn_y: C64,
+    w_turn_x: C64,
 }
 
 /// How a metric value and its square follow from e, lane by lane.
@@ -362,30 +385,51 @@ fn frequency_pass(
 ) {
     let k = plan.terms.len();
     let spec = &plan.specs[s];
-    let basis = &plan.spec_basis(s)[fi * k..(fi + 1) * k];
+    let drift = spec.metric == Metric::Drift;
+    let zero = C64::new(0.0, 0.0);
+    let y = &plan.spec_basis(s)[fi * k..(fi + 1) * k];
+    let (x, w_x) = match &plan.correction {
+        None => (&[][..], zero),
+        Some(c) => {
+            let xb = if drift { &c.x_drift_basis } else { &c.x_basis };
+            (&xb[fi * k..(fi + 1) * k], c.w_xx[fi])
+        }
+    };
+    let basis = Bases { y, x };
     let f = Frequency {
         w: plan.w_y0[fi],
         w_abs: plan.w_y0[fi].norm(),
         inv_w_square: plan.scale_square(s, fi),
         nu: std::f64::consts::TAU * plan.freqs[fi],
         threshold_square: spec.threshold_square(),
+        w_x,
+        w_turn_y: if drift { zero } else { plan.w_y0[fi] },
+        w_turn_x: if drift { zero } else { w_x },
     };
+    let corrected = plan.correction.is_some();
     let band = if spec.in_band[fi] { Some(band) } else { None };
     // The drift terms are read before the reference ratio (MODEL.md §6).
     let delay = plan.per_sample_delay && spec.metric != Metric::Drift;
     macro_rules! dispatch_k {
         ($m:ty, $d:expr) => {
+            if corrected {
+                dispatch_k!($m, $d, true)
+            } else {
+                dispatch_k!($m, $d, false)
+            }
+        };
+        ($m:ty, $d:expr, $c:expr) => {
             match k {
-                1 => run::<1, $m, $d>(simd, basis, &f, block, acc, band),
-                2 => run::<2, $m, $d>(simd, basis, &f, block, acc, band),
-                3 => run::<3, $m, $d>(simd, basis, &f, block, acc, band),
-                4 => run::<4, $m, $d>(simd, basis, &f, block, acc, band),
-                5 => run::<5, $m, $d>(simd, basis, &f, block, acc, band),
-                6 => run::<6, $m, $d>(simd, basis, &f, block, acc, band),
-                7 => run::<7, $m, $d>(simd, basis, &f, block, acc, band),
-                8 => run::<8, $m, $d>(simd, basis, &f, block, acc, band),
-                9 => run::<9, $m, $d>(simd, basis, &f, block, acc, band),
-                _ => run::<MAX_TERMS, $m, $d>(simd, basis, &f, block, acc, band),
+                1 => run::<1, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                2 => run::<2, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                3 => run::<3, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                4 => run::<4, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                5 => run::<5, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                6 => run::<6, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                7 => run::<7, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                8 => run::<8, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                9 => run::<9, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                _ => run::<MAX_TERMS, $m, $d, $c>(simd, &basis, &f, block, acc, band),
             }
         };
     }
@@ -405,9 +449,9 @@ fn frequency_pass(
 }
 
 /// Run the kernel compiled for `simd`; all variants compute the same bits.
-fn run<const K: usize, M: MetricKind, const DELAY: bool>(
+fn run<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
     simd: SimdLevel,
-    basis: &[C64],
+    basis: &Bases,
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
@@ -417,36 +461,36 @@ fn run<const K: usize, M: MetricKind, const DELAY: bool>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: a CpuBackend holds only a level whose `supported` detected at run
         // time every feature run_avx512 enables (avx512f, avx512dq, avx512vl, avx2).
-        SimdLevel::Avx512 => unsafe { run_avx512::<K, M, DELAY>(basis, f, block, acc, band) },
+        SimdLevel::Avx512 => unsafe { run_avx512::<K, M, DELAY, CORR>(basis, f, block, acc, band) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above, avx2 was detected at run time.
-        SimdLevel::Avx2 => unsafe { run_avx2::<K, M, DELAY>(basis, f, block, acc, band) },
-        _ => kernel::<K, M, DELAY>(basis, f, block, acc, band),
+        SimdLevel::Avx2 => unsafe { run_avx2::<K, M, DELAY, CORR>(basis, f, block, acc, band) },
+        _ => kernel::<K, M, DELAY, CORR>(basis, f, block, acc, band),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
-unsafe fn run_avx512<const K: usize, M: MetricKind, const DELAY: bool>(
-    basis: &[C64],
+unsafe fn run_avx512<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
+    basis: &Bases,
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
     band: Option<&mut [f64]>,
 ) {
-    kernel::<K, M, DELAY>(basis, f, block, acc, band)
+    kernel::<K, M, DELAY, CORR>(basis, f, block, acc, band)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run_avx2<const K: usize, M: MetricKind, const DELAY: bool>(
-    basis: &[C64],
+unsafe fn run_avx2<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
+    basis: &Bases,
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
     band: Option<&mut [f64]>,
 ) {
-    kernel::<K, M, DELAY>(basis, f, block, acc, band)
+    kernel::<K, M, DELAY, CORR>(basis, f, block, acc, band)
 }
 
 /// LANES consecutive values of a column from `i` (the caller keeps i + LANES ≤ len).
@@ -455,16 +499,46 @@ fn lanes(column: &[f64], i: usize) -> [f64; LANES] {
     <[f64; LANES]>::try_from(&column[i..i + LANES]).expect("a slice of LANES values")
 }
 
-/// e at LANES samples from `i`: Σ_t a_t b_t in term order, then the per-sample
-/// reference ratio if τ varies.
+/// The bases of one frequency: the y output's, and the x output's for an
+/// axis-corrected plan (else empty).
+struct Bases<'a> {
+    y: &'a [C64],
+    x: &'a [C64],
+}
+
+/// The bases as arrays of real and imaginary parts, for the lanes.
+struct Parts<const K: usize> {
+    yr: [f64; K],
+    yi: [f64; K],
+    xr: [f64; K],
+    xi: [f64; K],
+}
+
+impl<const K: usize> Parts<K> {
+    fn of(b: &Bases, corrected: bool) -> Self {
+        let x = |t: usize| {
+            if corrected {
+                b.x[t]
+            } else {
+                C64::new(0.0, 0.0)
+            }
+        };
+        Parts {
+            yr: std::array::from_fn(|t| b.y[t].re),
+            yi: std::array::from_fn(|t| b.y[t].im),
+            xr: std::array::from_fn(|t| x(t).re),
+            xi: std::array::from_fn(|t| x(t).im),
+        }
+    }
+}
+
+/// Σ_t a_t b_t in term order at LANES samples from `i`.
 #[inline(always)]
-fn errors<const K: usize, const DELAY: bool>(
+fn basis_sum<const K: usize>(
     cols: &[&[f64]; K],
     br: &[f64; K],
     bi: &[f64; K],
     i: usize,
-    f: &Frequency,
-    block: &Block,
 ) -> ([f64; LANES], [f64; LANES]) {
     let mut re = [0.0; LANES];
     let mut im = [0.0; LANES];
@@ -475,44 +549,111 @@ fn errors<const K: usize, const DELAY: bool>(
             im[l] += a[l] * bi[t];
         }
     }
+    (re, im)
+}
+
+/// The error of the study's estimate at LANES samples from `i`: e = Σ a_t b_t,
+/// the per-sample reference ratio if τ varies, and with the axis-corrected
+/// reduction e^c = e cos φ̂ − vers φ̂ W_y0 + (W_xx + e_x) sin φ̂ (Plan::error).
+#[inline(always)]
+fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
+    cols: &[&[f64]; K],
+    b: &Parts<K>,
+    i: usize,
+    f: &Frequency,
+    block: &Block,
+) -> ([f64; LANES], [f64; LANES]) {
+    let (mut re, mut im) = basis_sum(cols, &b.yr, &b.yi, i);
     if DELAY {
         for l in 0..LANES {
-            (re[l], im[l]) = with_reference(re[l], im[l], block.kappa[i + l], block.tau[i + l], f);
+            (re[l], im[l]) = with_reference(
+                re[l],
+                im[l],
+                block.kappa[i + l],
+                block.tau[i + l],
+                f.nu,
+                f.w,
+            );
+        }
+    }
+    if CORR {
+        let (mut xr, mut xi) = basis_sum(cols, &b.xr, &b.xi, i);
+        if DELAY {
+            for l in 0..LANES {
+                (xr[l], xi[l]) = with_reference(
+                    xr[l],
+                    xi[l],
+                    block.kappa[i + l],
+                    block.tau[i + l],
+                    f.nu,
+                    f.w_x,
+                );
+            }
+        }
+        for l in 0..LANES {
+            (re[l], im[l]) = turned(re[l], im[l], xr[l], xi[l], i + l, f, block);
         }
     }
     (re, im)
 }
 
-/// ((1 + E) e₀ + (E − κ) W) / (1 + κ) with E = e^{jντ} − 1 (MODEL.md §7).
+/// e^c from e and e_x at sample `i` (model::reduction::corrected_error's order).
 #[inline(always)]
-fn with_reference(re: f64, im: f64, kappa: f64, tau: f64, f: &Frequency) -> (f64, f64) {
-    let x = f.nu * tau;
-    let h = (0.5 * x).sin();
-    let (er, ei) = (-2.0 * h * h, x.sin());
-    let nr = (1.0 + er) * re - ei * im + (er - kappa) * f.w.re - ei * f.w.im;
-    let ni = (1.0 + er) * im + ei * re + (er - kappa) * f.w.im + ei * f.w.re;
-    (nr / (1.0 + kappa), ni / (1.0 + kappa))
-}
-
-/// e at one sample (the tail of a tile), in the same term order.
-#[inline(always)]
-fn error_at<const K: usize, const DELAY: bool>(
-    cols: &[&[f64]; K],
-    br: &[f64; K],
-    bi: &[f64; K],
+fn turned(
+    re: f64,
+    im: f64,
+    xr: f64,
+    xi: f64,
     i: usize,
     f: &Frequency,
     block: &Block,
 ) -> (f64, f64) {
-    let mut re = 0.0;
-    let mut im = 0.0;
-    for t in 0..K {
-        let a = cols[t][i];
-        re += a * br[t];
-        im += a * bi[t];
-    }
+    let (c, s, v) = (block.cos_phi[i], block.sin_phi[i], block.vers_phi[i]);
+    (
+        re * c - f.w_turn_y.re * v + (f.w_turn_x.re + xr) * s,
+        im * c - f.w_turn_y.im * v + (f.w_turn_x.im + xi) * s,
+    )
+}
+
+/// ((1 + E) e₀ + (E − κ) W) / (1 + κ) with E = e^{jντ} − 1 (MODEL.md §7).
+#[inline(always)]
+fn with_reference(re: f64, im: f64, kappa: f64, tau: f64, nu: f64, w: C64) -> (f64, f64) {
+    let x = nu * tau;
+    let h = (0.5 * x).sin();
+    let (er, ei) = (-2.0 * h * h, x.sin());
+    let nr = (1.0 + er) * re - ei * im + (er - kappa) * w.re - ei * w.im;
+    let ni = (1.0 + er) * im + ei * re + (er - kappa) * w.im + ei * w.re;
+    (nr / (1.0 + kappa), ni / (1.0 + kappa))
+}
+
+/// The same at one sample (the tail of a tile), in the same order.
+#[inline(always)]
+fn error_at<const K: usize, const DELAY: bool, const CORR: bool>(
+    cols: &[&[f64]; K],
+    b: &Parts<K>,
+    i: usize,
+    f: &Frequency,
+    block: &Block,
+) -> (f64, f64) {
+    let sum = |br: &[f64; K], bi: &[f64; K]| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for t in 0..K {
+            let a = cols[t][i];
+            re += a * br[t];
+            im += a * bi[t];
+        }
+        (re, im)
+    };
+    let (mut re, mut im) = sum(&b.yr, &b.yi);
     if DELAY {
-        return with_reference(re, im, block.kappa[i], block.tau[i], f);
+        (re, im) = with_reference(re, im, block.kappa[i], block.tau[i], f.nu, f.w);
+    }
+    if CORR {
+        let (mut xr, mut xi) = sum(&b.xr, &b.xi);
+        if DELAY {
+            (xr, xi) = with_reference(xr, xi, block.kappa[i], block.tau[i], f.nu, f.w_x);
+        }
+        (re, im) = turned(re, im, xr, xi, i, f, block);
     }
     (re, im)
 }
@@ -521,25 +662,24 @@ fn error_at<const K: usize, const DELAY: bool>(
 /// sum came out non-finite, recomputed so that the hot loop carries no counter.
 #[cold]
 #[inline(never)]
-fn count_non_finite<const K: usize, M: MetricKind, const DELAY: bool>(
+fn count_non_finite<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
     cols: &[&[f64]; K],
-    br: &[f64; K],
-    bi: &[f64; K],
+    b: &Parts<K>,
     range: std::ops::Range<usize>,
     f: &Frequency,
     block: &Block,
 ) -> u64 {
     range
         .filter(|&i| {
-            let (re, im) = error_at::<K, DELAY>(cols, br, bi, i, f, block);
+            let (re, im) = error_at::<K, DELAY, CORR>(cols, b, i, f, block);
             !M::eval(&[re; LANES], &[im; LANES], f).1[0].is_finite()
         })
         .count() as u64
 }
 
 #[inline(always)]
-fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
-    basis: &[C64],
+fn kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
+    basis: &Bases,
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
@@ -547,8 +687,7 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
 ) {
     let len = block.len;
     let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
-    let br: [f64; K] = std::array::from_fn(|t| basis[t].re);
-    let bi: [f64; K] = std::array::from_fn(|t| basis[t].im);
+    let parts = Parts::<K>::of(basis, CORR);
     let counts = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice())
         .expect("an accumulator holds BINS counts");
     // Lane-wise counters and maxima keep the loop in vector registers.
@@ -563,7 +702,7 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
         let mut sum_sq = [0.0; LANES];
         let mut i = tile_start;
         while i + LANES <= tile_end {
-            let (re, im) = errors::<K, DELAY>(&cols, &br, &bi, i, f, block);
+            let (re, im) = errors::<K, DELAY, CORR>(&cols, &parts, i, f, block);
             let (value, m2) = M::eval(&re, &im, f);
             for l in 0..LANES {
                 sum[l] += value[l];
@@ -592,7 +731,7 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
             counts[b as usize] += 1;
         }
         while i < tile_end {
-            let (re, im) = error_at::<K, DELAY>(&cols, &br, &bi, i, f, block);
+            let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, f, block);
             let (value, m2) = M::eval(&[re; LANES], &[im; LANES], f);
             let (value, m2) = (value[0], m2[0]);
             let lane = (i - tile_start) % LANES;
@@ -613,8 +752,13 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool>(
         // One check per tile: a NaN or ∞ anywhere in it makes the tile sum non-finite.
         let tile_sum_sq = lanes_sum(&sum_sq);
         if !tile_sum_sq.is_finite() {
-            acc.non_finite +=
-                count_non_finite::<K, M, DELAY>(&cols, &br, &bi, tile_start..tile_end, f, block);
+            acc.non_finite += count_non_finite::<K, M, DELAY, CORR>(
+                &cols,
+                &parts,
+                tile_start..tile_end,
+                f,
+                block,
+            );
         }
         acc.sum.add(lanes_sum(&sum));
         acc.sum_sq.add(tile_sum_sq);

@@ -406,13 +406,23 @@ impl Plan {
     /// e = ŷ − W_y0 of the direct estimate, one sample at one frequency.
     pub fn direct_error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
         let f = self.freqs[freq_index];
-        self.output_error(c, self.at(&self.basis, freq_index), self.w_y0[freq_index], f)
+        self.output_error(
+            c,
+            self.at(&self.basis, freq_index),
+            self.w_y0[freq_index],
+            f,
+        )
     }
 
     /// x̂ − W_xx, the x output's error (axis-corrected plans only).
     pub fn x_error(&self, corr: &Correction, c: &SampleCoefficients, freq_index: usize) -> C64 {
         let f = self.freqs[freq_index];
-        self.output_error(c, self.at(&corr.x_basis, freq_index), corr.w_xx[freq_index], f)
+        self.output_error(
+            c,
+            self.at(&corr.x_basis, freq_index),
+            corr.w_xx[freq_index],
+            f,
+        )
     }
 
     /// The error of the study's estimate, one sample at one frequency, straight

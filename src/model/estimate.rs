@@ -52,15 +52,21 @@ pub fn estimate_error(
 /// x̂(ν), the x output at ν divided by the bench reference (MODEL.md §9):
 /// ρ (W_xx + Σ β_k B^x_k + ε W_xy).
 pub fn estimate_x(bench: &Bench, factors: &Factors, cl: &ClosedLoop, freq_hz: f64) -> C64 {
+    x_output(bench, factors, cl, freq_hz).0
+}
+
+/// (x̂, its drift part Σ_{k=3..6} β_k B^x_k per unit input rate).
+pub fn x_output(bench: &Bench, factors: &Factors, cl: &ClosedLoop, freq_hz: f64) -> (C64, C64) {
     let beta = error_coefficients(bench, factors);
     let basis = x_basis(cl, freq_hz);
-    let measured: C64 = cl.w_xx
-        + (0..beta.len()).map(|k| basis[k] * beta[k]).sum::<C64>()
-        + bench.cross_axis.at(freq_hz) * cl.w_xy;
+    let term = |k: usize| basis[k] * beta[k];
+    let drift: C64 = DRIFT_TERMS.map(term).sum();
+    let measured: C64 =
+        cl.w_xx + (0..beta.len()).map(term).sum::<C64>() + bench.cross_axis.at(freq_hz) * cl.w_xy;
     let rho_minus_one = reference_ratio_minus_one(
         freq_hz,
         factors.reference_gain_error,
         factors.reference_delay,
     );
-    measured * (rho_minus_one + 1.0)
+    (measured * (rho_minus_one + 1.0), drift)
 }

@@ -465,6 +465,19 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
     out
 }
 
+/// The case rotation the axis-corrected reduction estimates, for people.
+pub fn phi_hat_line(phi_hat: f64, calibration_hz: &[f64]) -> String {
+    let at: Vec<String> = calibration_hz
+        .iter()
+        .map(|f| format!("{} Hz", Compact(*f)))
+        .collect();
+    format!(
+        "axis-corrected reduction: φ̂ = {:.4} arcmin from the outputs at {}",
+        phi_hat.to_degrees() * 60.0,
+        at.join(", ")
+    )
+}
+
 pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
     let step = rows.len().div_ceil(max_rows).max(1);
     let mut picked: Vec<&PointRow> = rows.iter().step_by(step).collect();

@@ -12,6 +12,8 @@ pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
         .push("w_xx_im", "1", col(|r| r.w_xx.im))
         .push("w_y0_re", "1", col(|r| r.w_y0.re))
         .push("w_y0_im", "1", col(|r| r.w_y0.im))
+        .push("x_re", "1", col(|r| r.x.re))
+        .push("x_im", "1", col(|r| r.x.im))
         .push("e_re", "1", col(|r| r.e.re))
         .push("e_im", "1", col(|r| r.e.im))
         .push("err_complex", "1", col(|r| r.err_complex))

@@ -6,6 +6,7 @@
 use super::defects::{refusal, Refusal};
 use super::grid;
 use super::raw::{BackendName, DesignName, StudyKind};
+use super::reduction::{Reduction, MAX_CALIBRATION};
 use super::settings::{Samples, Sampling};
 use super::validate::{self, Blame, Origin, Setting};
 use super::Study;
@@ -276,6 +277,8 @@ pub struct PointFlags<'a> {
     pub factors: Vec<(Factor, &'static str, &'a str)>,
     pub amplitude: Option<&'a str>,
     pub freq: Option<&'a str>,
+    pub reduction: Option<&'a str>,
+    pub calibration: Option<&'a str>,
 }
 
 impl PointFlags<'_> {
@@ -328,6 +331,64 @@ impl PointFlags<'_> {
                     .push(format!("command line: `--freq` = {text}: {note}"));
             }
         }
+        out.reduction = self.reduction(&out.reduction)?;
         Ok(out)
+    }
+
+    /// `--reduction` and `--calibration` over the study's `[reduction]`.
+    fn reduction(&self, study: &Reduction) -> Result<Reduction> {
+        let calibration = match self.calibration {
+            None => None,
+            Some(text) => Some(
+                text.split(',')
+                    .map(|f| {
+                        let q = units::parse(f.trim(), Kind::Frequency)
+                            .map_err(|e| refuse("--calibration", text, e.to_string()))?;
+                        validity::FREQUENCY
+                            .check(q.si)
+                            .map_err(|reason| refuse("--calibration", text, reason))
+                    })
+                    .collect::<Result<Vec<f64>>>()?,
+            ),
+        };
+        if calibration
+            .as_ref()
+            .is_some_and(|c| c.len() > MAX_CALIBRATION)
+        {
+            return Err(refuse(
+                "--calibration",
+                self.calibration.unwrap_or_default(),
+                format!("give 1 to {MAX_CALIBRATION} frequencies"),
+            ));
+        }
+        match (self.reduction, calibration) {
+            (Some("direct"), Some(_)) => Err(refuse(
+                "--calibration",
+                self.calibration.unwrap_or_default(),
+                "calibration frequencies belong to --reduction axis_corrected",
+            )),
+            (Some("direct"), None) => Ok(Reduction::Direct),
+            (Some("axis_corrected"), Some(c)) => Ok(Reduction::AxisCorrected { calibration_hz: c }),
+            (Some("axis_corrected"), None) => match study {
+                Reduction::AxisCorrected { .. } => Ok(study.clone()),
+                Reduction::Direct => Err(refuse(
+                    "--reduction",
+                    "axis_corrected",
+                    "needs --calibration, e.g. --calibration 1Hz",
+                )),
+            },
+            (Some(other), _) => Err(refuse("--reduction", other, "is direct or axis_corrected")),
+            (None, Some(c)) => match study {
+                Reduction::AxisCorrected { .. } => {
+                    Ok(Reduction::AxisCorrected { calibration_hz: c })
+                }
+                Reduction::Direct => Err(refuse(
+                    "--calibration",
+                    self.calibration.unwrap_or_default(),
+                    "belongs to --reduction axis_corrected",
+                )),
+            },
+            (None, None) => Ok(study.clone()),
+        }
     }
 }

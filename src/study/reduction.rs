@@ -40,7 +40,11 @@ pub fn reduction(raw: Option<&RawReduction>, grid: &[f64], source: &Source) -> R
     let Some(raw) = raw else {
         return Ok(Reduction::Direct);
     };
-    let method = raw.method.as_ref().map(|m| *m.get_ref()).unwrap_or_default();
+    let method = raw
+        .method
+        .as_ref()
+        .map(|m| *m.get_ref())
+        .unwrap_or_default();
     let given = [
         ("reduction.calibration", raw.calibration.as_ref()),
         ("reduction.calibration_band", raw.calibration_band.as_ref()),
@@ -110,7 +114,11 @@ pub fn reduction(raw: Option<&RawReduction>, grid: &[f64], source: &Source) -> R
             }
             let lo = source.si(&format!("{key}[0]"), &list[0], Kind::Frequency)?;
             let hi = source.si(&format!("{key}[1]"), &list[1], Kind::Frequency)?;
-            let inside: Vec<f64> = grid.iter().copied().filter(|&f| f >= lo && f <= hi).collect();
+            let inside: Vec<f64> = grid
+                .iter()
+                .copied()
+                .filter(|&f| f >= lo && f <= hi)
+                .collect();
             if !(lo > 0.0 && hi >= lo) || inside.is_empty() || inside.len() > MAX_CALIBRATION {
                 return Err(source.invalid(
                     Some(band.span()),

@@ -197,6 +197,12 @@ fn spec_params(plan: &Plan) -> [SpecParams; MAX_SPECS] {
 }
 
 pub fn model(plan: &Plan) -> Result<Model> {
+    // TODO(GPU-REDUCTION): the axis-corrected reduction on the GPU.
+    if plan.correction.is_some() {
+        return Err(Error::Gpu(
+            "the axis-corrected reduction is not yet on the GPU".into(),
+        ));
+    }
     if plan.random.len() > MAX_FACTORS {
         return Err(Error::Gpu(format!(
             "{} random factors; the shaders hold {MAX_FACTORS}",
