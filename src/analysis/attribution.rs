@@ -9,10 +9,11 @@
 //! Leave-one-out on the model (MODEL.md §6, in f64), so factors that share a
 //! term (φ and the tilts in β_1, β_2) are told apart.
 
+use super::point;
 use crate::engine::plan::Plan;
 use crate::model::bench::CrossAxis;
-use crate::model::estimate::estimate_error;
 use crate::model::factors::{Factor, Factors};
+use crate::model::reduction::reduced_error;
 use crate::model::transfer::ClosedLoop;
 use crate::stats::accumulator::{Accumulators, FAILING_KEPT};
 use rayon::prelude::*;
@@ -164,9 +165,15 @@ fn dominant(plan: &Plan, loops: &[ClosedLoop], causes: &[Removal], index: u64, s
             va.total_cmp(&vb)
         })
         .expect("validation keeps a grid point in every band");
+    // Under the axis-corrected reduction φ̂ is estimated again without the cause.
+    let calibration = plan
+        .correction
+        .as_ref()
+        .map_or(&[][..], |c| c.calibration_hz.as_slice());
     let metric = |bench: &crate::model::bench::Bench, f: &Factors| {
         let freq = plan.freqs[worst];
-        let e = estimate_error(bench, f, &loops[worst], freq);
+        let phi = point::phi_hat(&plan.gyro, bench, f, calibration);
+        let e = reduced_error(bench, f, &loops[worst], freq, phi);
         let w = loops[worst].dynamic_error();
         spec.metric
             .value(e.total, e.drift, w, bench.amplitude)

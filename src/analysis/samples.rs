@@ -20,6 +20,8 @@ pub struct SampleBatch {
     pub values: Vec<(Factor, Vec<f64>)>,
     /// Per spec, the band-worst metric |m| per sample.
     pub band_worst: Vec<Vec<f64>>,
+    /// φ̂ per sample, rad, with the axis-corrected reduction.
+    pub phi_hat: Option<Vec<f64>>,
     len: usize,
 }
 
@@ -88,6 +90,11 @@ fn batch(
         start,
         values,
         band_worst: band,
+        phi_hat: plan.correction.as_ref().map(|_| {
+            (start..start + len)
+                .map(|i| plan.coefficients(&plan.factors(i)).phi_hat)
+                .collect()
+        }),
         len: len as usize,
     }
 }

@@ -131,6 +131,9 @@ pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
                 .all(|(s, w)| w[i] <= s.max_error)
         })
         .collect();
+    if let Some(phi) = &batch.phi_hat {
+        t.push("phi_hat", "rad", Column::F64(phi.clone()));
+    }
     t.push("pass", "", Column::Bool(joint));
     if plan.specs.len() == 1 {
         t.push(

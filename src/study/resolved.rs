@@ -75,6 +75,10 @@ impl Study {
             },
             "grid": grid_json(&self.grid),
             "defects": defects,
+            "reduction": {
+                "method": self.reduction.name(),
+                "calibration_hz": self.reduction.calibration(),
+            },
         });
         if matches!(
             self.kind,

@@ -41,3 +41,119 @@ fn the_corrected_error_is_the_closed_form_and_independent_of_phi() {
         }
     }
 }
+
+#[test]
+fn point_with_the_axis_corrected_reduction_gives_the_closed_form() {
+    let dir = scratch("ac-point");
+    let out = dir.join("p.csv");
+    let o = gyrotol(&[
+        "point",
+        "--phi",
+        "5deg",
+        "--reduction",
+        "axis_corrected",
+        "--calibration",
+        "1Hz",
+        "--freq",
+        "10,40",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("φ̂ ="), "{}", o.stdout);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let gyro = mg4();
+    let cal = ClosedLoop::at(&gyro, 1.0);
+    let delta = (cal.w_yx.re / cal.w_xx.re).atan();
+    for (line, f) in lines.zip([10.0, 40.0]) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let cl = ClosedLoop::at(&gyro, f);
+        let closed = cl.w_yx * (delta.cos() - 1.0) - cl.w_xx * delta.sin();
+        assert_rel(
+            "err_complex",
+            v[col("err_complex")],
+            closed.norm() / cl.w_yx.norm(),
+            1e-6,
+        );
+        // x̂ with only φ: W_xx cos φ − W_xy sin φ.
+        let x = cl.w_xx * deg(5.0).cos() - cl.w_xy * deg(5.0).sin();
+        assert_rel("x_re", v[col("x_re")], x.re, 1e-9);
+    }
+}
+
+fn reduction_study(section: &str) -> String {
+    format!(
+        "[study]\nname = \"r\"\nkind = \"monte_carlo\"\nsamples = 1024\n\
+         [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 100\n\
+         [defects]\nphi = {{ tol = \"1 deg\", dist = \"normal\" }}\n[reduction]\n{section}"
+    )
+}
+
+#[test]
+fn bad_reductions_are_refused_with_the_key() {
+    let dir = scratch("ac-refusals");
+    for (section, expect) in [
+        (
+            "calibration = [\"1 Hz\"]\n",
+            vec!["reduction.calibration", "belong to method = \"axis_corrected\""],
+        ),
+        (
+            "method = \"axis_corrected\"\n",
+            vec!["reduction.calibration", "needs calibration frequencies"],
+        ),
+        (
+            "method = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\ncalibration_band = [\"1 Hz\", \"2 Hz\"]\n",
+            vec!["reduction.calibration_band", "not both"],
+        ),
+        (
+            "method = \"axis_corrected\"\ncalibration_band = [\"1.2 Hz\", \"1.5 Hz\"]\n",
+            vec!["reduction.calibration_band", "grid points", "holds 0"],
+        ),
+        (
+            "method = \"axis_corrected\"\ncalibration = [\"0 Hz\"]\n",
+            vec!["reduction.calibration[0]", "0 Hz"],
+        ),
+        (
+            "method = \"axis_corrected\"\ncalibration = []\n",
+            vec!["reduction.calibration", "1 to 64"],
+        ),
+        ("method = \"rotated\"\n", vec!["reduction.method", "rotated"]),
+    ] {
+        let study = study_file(&dir, "r.toml", &reduction_study(section));
+        refused(&["check", &study], &expect);
+    }
+    for (args, expect) in [
+        (
+            vec!["--reduction", "rotated"],
+            vec!["--reduction", "direct or axis_corrected"],
+        ),
+        (
+            vec!["--calibration", "1Hz"],
+            vec!["--calibration", "axis_corrected"],
+        ),
+        (
+            vec!["--reduction", "axis_corrected"],
+            vec!["--reduction", "--calibration 1Hz"],
+        ),
+        (
+            vec!["--reduction", "axis_corrected", "--calibration", "1Hz,-2Hz"],
+            vec!["--calibration", "1Hz,-2Hz"],
+        ),
+    ] {
+        let mut all = vec!["point"];
+        all.extend(args);
+        refused(&all, &expect);
+    }
+}
+
+#[test]
+fn a_calibration_band_takes_the_grid_points_inside_it() {
+    let text = reduction_study(
+        "method = \"axis_corrected\"\ncalibration_band = [\"0.9 Hz\", \"3.5 Hz\"]\n",
+    );
+    let s = gyrotol::Study::parse(&text, "r.toml", "r").unwrap();
+    assert_eq!(s.reduction.calibration(), &[1.0, 2.0, 3.0]);
+}

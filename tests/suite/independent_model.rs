@@ -227,3 +227,95 @@ fn earth_rate_is_about_1_2_deg_per_hour_at_1_hz_in_moscow() {
     );
     assert!((drift_deg_h - 1.2).abs() < 0.1, "{drift_deg_h} deg/h");
 }
+
+/// A Monte Carlo run with the axis-corrected reduction and every factor random
+/// (horizontal axis, Earth rate, cross-axis motion, κ and τ): each kept
+/// sample's φ̂ and band-worst complex error against first principles from its
+/// factor values in samples.parquet: φ̂ = atan2(−Σ Re ŷ, Σ Re x̂) over the
+/// calibration frequencies, Ŵ^c = ŷ cos φ̂ + x̂ sin φ̂.
+#[test]
+fn an_axis_corrected_run_matches_first_principles_sample_by_sample() {
+    use gyrotol::model::factors::Factor;
+    let dir = scratch("axis-corrected-independent");
+    let grid = [5.0, 20.0, 41.15, 100.0];
+    let calibration = [0.5, 1.0];
+    let study = study_file(
+        &dir,
+        "ac.toml",
+        "[study]\nname = \"ac\"\nkind = \"monte_carlo\"\nsamples = 1024\ndesign = \"mc\"\n\
+         [bench]\naxis = \"horizontal\"\nup = \"spin\"\nlatitude = \"55.75 deg\"\nazimuth = \"20 deg\"\n\
+         cross_axis = { magnitude = 1e-3, phase = \"30 deg\" }\n\
+         [grid]\nhz = [5, 20, 41.15, 100]\n\
+         [defects]\nphi = { tol = \"8 deg\", dist = \"normal\" }\n\
+         d = { dist = \"uniform\", min = \"0 mm\", max = \"5 mm\" }\n\
+         psi = { dist = \"uniform\", min = \"0 deg\", max = \"360 deg\" }\n\
+         alpha1 = { tol = \"20 arcmin\", dist = \"normal\" }\nalpha2 = { tol = \"20 arcmin\", dist = \"uniform\" }\n\
+         dz = { tol = \"0.4 um\", dist = \"normal\" }\nq = { tol = \"0.4 um\", dist = \"normal\" }\n\
+         eta = { tol = \"0.2 um/N\", dist = \"normal\" }\n\
+         kappa = { tol = \"0.5 %\", dist = \"normal\" }\ntau = { dist = \"uniform\", min = \"0 ms\", max = \"0.2 ms\" }\n\
+         [spec]\nmax_error = \"5 %\"\nband = [\"20 Hz\", \"100 Hz\"]\nprobability = 0.9\n\
+         [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"0.5 Hz\", \"1 Hz\"]\n\
+         [outputs]\nsamples = 64\n",
+    );
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let df = read_parquet(&out.join("samples.parquet"));
+    let gyro = Gyro::mg4();
+    let bench = Bench {
+        axis: Axis::Horizontal { up: Up::SpinAxis },
+        amplitude: deg(50.0),
+        cross_axis: CrossAxis::Constant(C64::from_polar(1e-3, deg(30.0))),
+        earth: Some(EarthRate {
+            latitude: deg(55.75),
+            azimuth: deg(20.0),
+        }),
+    };
+    let keys = [
+        "phi", "d", "psi", "alpha1", "alpha2", "dz", "q", "eta", "kappa", "tau",
+    ];
+    let columns: Vec<Vec<f64>> = keys.iter().map(|k| f64_column(&df, k)).collect();
+    let phi_hat = f64_column(&df, "phi_hat");
+    let band_worst = f64_column(&df, "band_worst");
+    for i in 0..64 {
+        let mut f = Factors::default();
+        for (k, col) in keys.iter().zip(&columns) {
+            Factor::from_key(k).unwrap().apply(&mut f, col[i], &gyro);
+        }
+        let outputs = |freq: f64| {
+            let (e, _, x) = independent_outputs(&gyro, &bench, &f, freq);
+            (ClosedLoop::at(&gyro, freq).w_yx + e, x)
+        };
+        let (y, x) = calibration.iter().fold((0.0, 0.0), |(y, x), &fc| {
+            let (yc, xc) = outputs(fc);
+            (y + yc.re, x + xc.re)
+        });
+        let expected_phi = (-y).atan2(x);
+        assert!(
+            (phi_hat[i] - expected_phi).abs() < 1e-12,
+            "sample {i}: φ̂ {} vs {expected_phi}",
+            phi_hat[i]
+        );
+        let worst = grid[1..]
+            .iter()
+            .map(|&freq| {
+                let (y, x) = outputs(freq);
+                let w = ClosedLoop::at(&gyro, freq).w_yx;
+                (y * expected_phi.cos() + x * expected_phi.sin() - w).norm() / w.norm()
+            })
+            .fold(0.0, f64::max);
+        assert_rel(
+            &format!("sample {i} band-worst"),
+            band_worst[i],
+            worst,
+            1e-9,
+        );
+    }
+}
