@@ -3,7 +3,7 @@
 
 use super::point::{evaluate_reduced, PointRow};
 use crate::model::factors::Factors;
-use crate::study::{Study, SweepCase};
+use crate::study::{Study, SweepCase, Swept};
 
 /// One line of a sweep: a case at one value of its factor.
 #[derive(Debug, Clone)]
@@ -32,7 +32,9 @@ pub fn case_factors(study: &Study, case: &SweepCase, value_si: f64) -> Factors {
     for &(factor, v) in &case.set {
         factor.apply(&mut f, v, &study.gyro);
     }
-    case.factor.apply(&mut f, value_si, &study.gyro);
+    if let Swept::Factor(factor) = case.factor {
+        factor.apply(&mut f, value_si, &study.gyro);
+    }
     f
 }
 
@@ -41,6 +43,11 @@ pub fn run(study: &Study) -> Vec<SweepLine> {
     for case in &study.sweeps {
         for v in &case.values {
             let factors = case_factors(study, case, v.si);
+            // A calibration sweep reduces each line with its own frequency.
+            let calibration = match case.factor {
+                Swept::Calibration => vec![v.si],
+                Swept::Factor(_) => study.reduction.calibration().to_vec(),
+            };
             lines.push(SweepLine {
                 case: case.name.clone(),
                 factor: case.factor.key(),
@@ -51,7 +58,7 @@ pub fn run(study: &Study) -> Vec<SweepLine> {
                     &study.bench,
                     &factors,
                     &study.grid,
-                    study.reduction.calibration(),
+                    &calibration,
                 ),
             });
         }

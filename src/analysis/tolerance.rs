@@ -59,8 +59,12 @@ pub struct LinearizedComparison {
 }
 
 /// The spec the closed forms (relative |e|/|W_y0|) stand beside: the first
-/// complex one.
+/// complex one. None under the axis-corrected reduction, whose error is not
+/// the linear Σ β_k B_k the worst-case bound sums.
 pub fn linearized_spec(plan: &Plan) -> Option<usize> {
+    if plan.correction.is_some() {
+        return None;
+    }
     plan.specs
         .iter()
         .position(|s| s.metric == crate::model::metrics::Metric::Complex)

@@ -208,7 +208,11 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         out += &spec_indices(r);
     }
     let Some(l) = &s.linearized else {
-        out += "linearized: no complex spec to compare the closed forms with";
+        out += if r.plan.correction.is_some() {
+            "linearized: the closed forms cover the direct reduction only"
+        } else {
+            "linearized: no complex spec to compare the closed forms with"
+        };
         return out;
     };
     out += &format!(

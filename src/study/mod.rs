@@ -22,7 +22,7 @@ pub use settings::{
     AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec, MAX_SPECS,
 };
 pub use source::Source;
-pub use sweep::{PlotSpec, SweepCase, SweepValue};
+pub use sweep::{PlotSpec, SweepCase, SweepValue, Swept};
 
 use crate::error::{Error, Result};
 use crate::model::bench::Bench;

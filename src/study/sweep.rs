@@ -16,11 +16,35 @@ pub struct SweepValue {
     pub unit: String,
 }
 
+/// What a sweep case varies: a factor, or the calibration frequency of the
+/// axis-corrected reduction (each value its one calibration frequency).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Swept {
+    Factor(Factor),
+    Calibration,
+}
+
+impl Swept {
+    pub fn key(self) -> &'static str {
+        match self {
+            Swept::Factor(f) => f.key(),
+            Swept::Calibration => "calibration",
+        }
+    }
+
+    fn kind(self) -> crate::units::Kind {
+        match self {
+            Swept::Factor(f) => f.kind(),
+            Swept::Calibration => crate::units::Kind::Frequency,
+        }
+    }
+}
+
 /// One factor over a list of values, with other factors as in `[defects]` plus `set`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepCase {
     pub name: String,
-    pub factor: Factor,
+    pub factor: Swept,
     pub values: Vec<SweepValue>,
     pub set: Vec<(Factor, f64)>,
 }
@@ -40,15 +64,22 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
     let mut cases: Vec<SweepCase> = Vec::new();
     for (i, s) in raw.iter().enumerate() {
         let key = format!("sweep[{i}]");
-        let factor = Factor::from_key(s.factor.get_ref()).ok_or_else(|| {
-            let accepted: Vec<&str> = Factor::ALL.iter().map(|f| f.key()).collect();
-            source.invalid(
-                Some(s.factor.span()),
-                &format!("{key}.factor"),
-                format!("\"{}\"", s.factor.get_ref()),
-                format!("unknown factor (accepted: {})", accepted.join(", ")),
-            )
-        })?;
+        let factor = match s.factor.get_ref().as_str() {
+            "calibration" => Swept::Calibration,
+            name => Swept::Factor(Factor::from_key(name).ok_or_else(|| {
+                let accepted: Vec<&str> = Factor::ALL.iter().map(|f| f.key()).collect();
+                source.invalid(
+                    Some(s.factor.span()),
+                    &format!("{key}.factor"),
+                    format!("\"{}\"", s.factor.get_ref()),
+                    format!(
+                        "unknown factor (accepted: {}, or calibration for the \
+                         axis-corrected reduction's calibration frequency)",
+                        accepted.join(", ")
+                    ),
+                )
+            })?),
+        };
         if s.values.get_ref().is_empty() {
             return Err(source.invalid(
                 Some(s.values.span()),
@@ -59,8 +90,20 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
         }
         let mut values = Vec::new();
         for (j, q) in s.values.get_ref().iter().enumerate() {
-            let v = source.quantity(&format!("{key}.values[{j}]"), q, factor.kind())?;
-            obeys_factor_rules(factor, &format!("{key}.values[{j}]"), q, v.si, source)?;
+            let at = format!("{key}.values[{j}]");
+            let v = source.quantity(&at, q, factor.kind())?;
+            match factor {
+                Swept::Factor(f) => obeys_factor_rules(f, &at, q, v.si, source)?,
+                Swept::Calibration => {
+                    source.within(
+                        Some(q.span()),
+                        &at,
+                        q.get_ref(),
+                        v.si,
+                        &crate::model::validity::FREQUENCY,
+                    )?;
+                }
+            }
             values.push(SweepValue {
                 si: v.si,
                 number: v.number,
@@ -77,7 +120,9 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
                     "unknown factor",
                 )
             })?;
-            if f == factor || Some(f) == factor.alternative() {
+            if Swept::Factor(f) == factor
+                || matches!(factor, Swept::Factor(g) if Some(f) == g.alternative())
+            {
                 return Err(source.invalid(
                     Some(q.span()),
                     &format!("{key}.set.{k}"),

@@ -157,3 +157,35 @@ fn a_calibration_band_takes_the_grid_points_inside_it() {
     let s = gyrotol::Study::parse(&text, "r.toml", "r").unwrap();
     assert_eq!(s.reduction.calibration(), &[1.0, 2.0, 3.0]);
 }
+
+/// The calibration sweep study: each line's residual is the closed form at its
+/// calibration frequency, and it grows with that frequency.
+#[test]
+fn the_calibration_sweep_gives_the_closed_form_residual() {
+    let dir = scratch("ac-sweep");
+    let o = gyrotol(&[
+        "run",
+        "studies/calibration_sweep.toml",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let df = read_parquet(&dir.join("sweep.parquet"));
+    let value = f64_column(&df, "value");
+    let freq = f64_column(&df, "freq_hz");
+    let err = f64_column(&df, "err_complex");
+    let gyro = mg4();
+    let mut at_50 = Vec::new();
+    for i in 0..df.height() {
+        let cal = ClosedLoop::at(&gyro, value[i]);
+        let delta = (cal.w_yx.re / cal.w_xx.re).atan();
+        let cl = ClosedLoop::at(&gyro, freq[i]);
+        let closed = cl.w_yx * (delta.cos() - 1.0) - cl.w_xx * delta.sin();
+        assert_rel("residual", err[i], closed.norm() / cl.w_yx.norm(), 1e-6);
+        if freq[i] == 50.0 {
+            at_50.push(err[i]);
+        }
+    }
+    assert_eq!(at_50.len(), 5);
+    assert!(at_50.windows(2).all(|w| w[0] < w[1]), "{at_50:?}");
+}
