@@ -307,6 +307,17 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         s.adapter.name,
         s.evals_per_s
     );
+    if let Some(c) = &r.plan.correction {
+        let at: Vec<String> = c
+            .calibration_hz
+            .iter()
+            .map(|f| format!("{} Hz", Compact(*f)))
+            .collect();
+        out += &format!(
+            "reduction: axis-corrected, φ̂ per sample from the outputs at {}\n\n",
+            at.join(", ")
+        );
+    }
     let met = match s.specs.as_slice() {
         [one] => format!(
             "{} ≤ {}{} over {}–{} Hz",

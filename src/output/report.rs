@@ -110,6 +110,17 @@ pub fn describe(study: &Study) -> String {
         grid[0],
         grid[grid.len() - 1]
     );
+    if let crate::study::reduction::Reduction::AxisCorrected { calibration_hz } = &study.reduction {
+        let at: Vec<String> = calibration_hz
+            .iter()
+            .map(|f| format!("{} Hz", crate::units::Compact(*f)))
+            .collect();
+        let _ = writeln!(
+            s,
+            "reduction  axis-corrected: φ̂ per sample from the outputs at {}",
+            at.join(", ")
+        );
+    }
     if study.defects.list.is_empty() {
         let _ = writeln!(s, "defects    none (a perfect installation)");
     }
