@@ -5,6 +5,7 @@ struct Sample {
     a: array<f32, MAX_TERMS>,  // coefficients of the plan's terms
     kappa: f32,
     tau: f32,
+    phi_hat: f32,              // φ̂ of the axis-corrected reduction (0 for the direct one)
 }
 
 fn model_constant(slot: u32) -> f32 {
@@ -107,5 +108,43 @@ fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
     }
     out.kappa = kappa;
     out.tau = x[SLOT_TAU];
+    if (model.calibration_count > 0u) {
+        out.phi_hat = phi_hat(out.a, kappa, out.tau);
+    }
     return out;
+}
+
+// Plan::phi_hat: φ̂ = atan2(−Σ Re ŷ, Σ Re x̂) over the calibration frequencies
+// (MODEL.md §9), each output W + Σ a_t b_t with the reference ratio where it is
+// per sample (with that output's own W: W_y0 for y, W_xx for x).
+fn phi_hat(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32) -> f32 {
+    var a = a_in;
+    var y = 0.0;
+    var x = 0.0;
+    for (var c = 0u; c < model.calibration_count; c++) {
+        var ey = vec2<f32>(0.0, 0.0);
+        var ex = vec2<f32>(0.0, 0.0);
+        for (var t = 0u; t < TERMS; t++) {
+            ey = ey + a[t] * model.calibration[c].y_basis[t];
+            ex = ex + a[t] * model.calibration[c].x_basis[t];
+        }
+        let nu = model.calibration[c].nu;
+        let wy = model.calibration[c].w_y;
+        let wx = model.calibration[c].w_x;
+        if (model.per_sample_delay == 1u) {
+            ey = with_reference(ey, kappa, tau, nu, wy);
+            ex = with_reference(ex, kappa, tau, nu, wx);
+        }
+        y = y + (wy.x + ey.x);
+        x = x + (wx.x + ex.x);
+    }
+    return atan2_accurate(-y, x);
+}
+
+// (cos φ̂, sin φ̂, 2 sin²(φ̂/2)): what e^c turns by (cpu.rs: the cos_phi,
+// sin_phi and vers_phi columns); vers from the half angle, cancellation-free.
+fn reduction_turn(phi_hat: f32) -> vec3<f32> {
+    let sc = sin_cos(phi_hat);
+    let h = sin_cos(0.5 * phi_hat).x;
+    return vec3<f32>(sc.y, sc.x, 2.0 * h * h);
 }

@@ -42,7 +42,7 @@ fn dump_values(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 // Plan::coefficients: per sample, MAX_TERMS coefficients a_t (those past the
-// plan's terms zero), then κ and τ.
+// plan's terms zero), then κ, τ and φ̂ (0 for the direct reduction).
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -51,7 +51,7 @@ fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let index = absolute_index(i);
     let s = sample_coefficients(index.x, index.y);
-    let stride = MAX_TERMS + 2u;
+    let stride = MAX_TERMS + 3u;
     for (var t = 0u; t < MAX_TERMS; t++) {
         var a = 0.0;
         if (t < model.term_count) {
@@ -61,11 +61,13 @@ fn dump_coefficients(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     dump[i * stride + MAX_TERMS] = bitcast<u32>(s.kappa);
     dump[i * stride + MAX_TERMS + 1u] = bitcast<u32>(s.tau);
+    dump[i * stride + MAX_TERMS + 2u] = bitcast<u32>(s.phi_hat);
 }
 
 // Plan::error and Plan::spec_value for spec `dump_spec` at frequency
 // `freq_first`, through evaluate's own `sample_error`: per sample, e (re, im;
-// a drift spec's e_drift), then the spec's metric value.
+// a drift spec's e_drift; e^c with the axis-corrected reduction), then the
+// spec's metric value.
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -77,7 +79,7 @@ fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     let spec = dispatch.dump_spec;
     let metric = model.specs[spec].metric;
     let f = freqs[spec * model.frequencies + dispatch.freq_first];
-    let e = sample_error(s.a, s.kappa, s.tau, f, metric);
+    let e = sample_error(s.a, s.kappa, s.tau, reduction_turn(s.phi_hat), f, metric);
     let m = metric_value(e.x, e.y, f, metric);
     dump[i * 3u] = bitcast<u32>(e.x);
     dump[i * 3u + 1u] = bitcast<u32>(e.y);

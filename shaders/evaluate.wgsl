@@ -33,31 +33,53 @@ fn metric_value(re: f32, im: f32, f: FrequencyParams, metric: u32) -> vec2<f32> 
     }
 }
 
-// ((1 + E) e₀ + (E − κ) W) / (1 + κ), E = e^{jντ} − 1 (cpu.rs: with_reference).
-fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, f: FrequencyParams) -> vec2<f32> {
-    let x = f.nu * tau;
+// ((1 + E) e₀ + (E − κ) W) / (1 + κ), E = e^{jντ} − 1 (cpu.rs: with_reference),
+// for the output whose true response is `w`.
+fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, nu: f32, w: vec2<f32>) -> vec2<f32> {
+    let x = nu * tau;
     let h = sin_cos(0.5 * x).x;
     let er = -2.0 * h * h;
     let ei = sin_cos(x).x;
-    let nr = (1.0 + er) * e0.x - ei * e0.y + (er - kappa) * f.w.x - ei * f.w.y;
-    let ni = (1.0 + er) * e0.y + ei * e0.x + (er - kappa) * f.w.y + ei * f.w.x;
+    let nr = (1.0 + er) * e0.x - ei * e0.y + (er - kappa) * w.x - ei * w.y;
+    let ni = (1.0 + er) * e0.y + ei * e0.x + (er - kappa) * w.y + ei * w.x;
     return vec2<f32>(nr, ni) / (1.0 + kappa);
 }
 
 // Plan::error: e = Σ a_t b_t(ν) with the spec's basis (f), then the reference
 // ratio where it is per sample, except for a drift spec, whose drift terms are
-// read before it (cpu.rs: frequency_pass). The one copy of this arithmetic:
+// read before it (cpu.rs: frequency_pass). With the axis-corrected reduction
+// (MODEL.md §9) e_x = Σ a_t b^x_t the same way (W_xx in the reference), then
+// e^c = e cos φ̂ − vers φ̂ W_y0 + (W_xx + e_x) sin φ̂, `turn` = (cos φ̂, sin φ̂,
+// vers φ̂) (reduction_turn); a drift spec turns its drift parts alone, without
+// W_y0 and W_xx (cpu.rs: errors, turned). The one copy of this arithmetic:
 // evaluate, sensitivity and dump_error.
-fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, f_in: FrequencyParams, metric: u32) -> vec2<f32> {
+fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, turn: vec3<f32>, f_in: FrequencyParams, metric: u32) -> vec2<f32> {
     // Function-local copies: WGSL indexes arrays by a runtime index through a variable.
     var a = a_in;
     var f = f_in;
+    let delay = model.per_sample_delay == 1u && metric != METRIC_DRIFT;
     var e = vec2<f32>(0.0, 0.0);
     for (var t = 0u; t < TERMS; t++) {
         e = e + a[t] * f.basis[t];
     }
-    if (model.per_sample_delay == 1u && metric != METRIC_DRIFT) {
-        e = with_reference(e, kappa, tau, f);
+    if (delay) {
+        e = with_reference(e, kappa, tau, f.nu, f.w);
+    }
+    if (model.calibration_count > 0u) {
+        var x = vec2<f32>(0.0, 0.0);
+        for (var t = 0u; t < TERMS; t++) {
+            x = x + a[t] * f.x_basis[t];
+        }
+        if (delay) {
+            x = with_reference(x, kappa, tau, f.nu, f.w_x);
+        }
+        var wy = f.w;
+        var wx = f.w_x;
+        if (metric == METRIC_DRIFT) {
+            wy = vec2<f32>(0.0, 0.0);
+            wx = vec2<f32>(0.0, 0.0);
+        }
+        e = e * turn.x - wy * turn.z + (wx + x) * turn.y;
     }
     return e;
 }
@@ -76,6 +98,8 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
     var coef: array<array<f32, MAX_TERMS>, MAX_SAMPLES>;
     var kappa: array<f32, MAX_SAMPLES>;
     var tau: array<f32, MAX_SAMPLES>;
+    // (cos φ̂, sin φ̂, vers φ̂) per sample, φ̂ from its coefficients before any frequency.
+    var turn: array<vec3<f32>, MAX_SAMPLES>;
     var band_max: array<f32, MAX_SAMPLES>;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
@@ -87,6 +111,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             }
             kappa[s] = sample.kappa;
             tau[s] = sample.tau;
+            turn[s] = reduction_turn(sample.phi_hat);
         }
     }
     for (var b = lid; b < WINDOW; b += WORKGROUP) {
@@ -115,7 +140,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             for (var s = 0u; s < SAMPLES; s++) {
                 let local = local_sample(tile, s, lid);
                 if (local < dispatch.count) {
-                    let e = sample_error(coef[s], kappa[s], tau[s], f, spec.metric);
+                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], f, spec.metric);
                     let m = metric_value(e.x, e.y, f, spec.metric);
                     let m2 = m.y;
                     sum = sum + vec2<f32>(m.x, m2);

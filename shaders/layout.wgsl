@@ -62,16 +62,30 @@ struct Model {
     frequencies: u32,                 // F: freqs holds spec_count × F entries, spec-major
     per_sample_delay: u32,
     gravity: f32,
-    pad0: u32,
+    calibration_count: u32,           // calibration frequencies of the axis-corrected reduction; 0: direct
     pad1: u32,
     factors: array<FactorParams, MAX_FACTORS>,
     directions: array<u32, SOBOL_WORDS>,     // Sobol' direction numbers, 32 per dimension
     specs: array<SpecParams, MAX_SPECS>,
+    calibration: array<CalibrationParams, MAX_CALIBRATION>,
+}
+
+// One calibration frequency of the axis-corrected reduction (MODEL.md §9): both
+// outputs' folded bases, W_y0 and W_xx, and ν = 2πf.
+struct CalibrationParams {
+    y_basis: array<vec2<f32>, MAX_TERMS>,
+    x_basis: array<vec2<f32>, MAX_TERMS>,
+    w_y: vec2<f32>,
+    w_x: vec2<f32>,
+    nu: f32,
+    pad0: u32,
 }
 
 // One (spec, frequency), at freqs[spec * F + frequency]: the spec's folded basis
 // (a drift spec's holds only the drift terms), W_y0, what multiplies |e|² into
-// m² (1/|W_y0|², 1 or the drift scale²), and the privatized histogram window.
+// m² (1/|W_y0|², 1 or the drift scale²), the privatized histogram window; for
+// the axis-corrected reduction the x output's basis (a drift spec's: its drift
+// terms) and W_xx (zero for the direct one).
 struct FrequencyParams {
     basis: array<vec2<f32>, MAX_TERMS>,
     w: vec2<f32>,
@@ -79,6 +93,8 @@ struct FrequencyParams {
     w_abs: f32,
     nu: f32,
     window_lo: u32,
+    x_basis: array<vec2<f32>, MAX_TERMS>,
+    w_x: vec2<f32>,
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;

@@ -64,6 +64,8 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     var coef: array<array<f32, MAX_TERMS>, MAX_MATRICES>;
     var kappa: array<f32, MAX_MATRICES>;
     var tau: array<f32, MAX_MATRICES>;
+    // (cos φ̂, sin φ̂, vers φ̂) per matrix row (reduction_turn).
+    var turn: array<vec3<f32>, MAX_MATRICES>;
     var worst: array<f32, MAX_MATRICES>;
     if (valid) {
         let index = absolute_index(local);
@@ -74,6 +76,7 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
             }
             kappa[x] = sample.kappa;
             tau[x] = sample.tau;
+            turn[x] = reduction_turn(sample.phi_hat);
         }
     }
     let specs = model.spec_count;
@@ -91,7 +94,7 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
             var values: array<f32, MAX_MATRICES>;
             if (valid) {
                 for (var x = 0u; x < m; x++) {
-                    let e = sample_error(coef[x], kappa[x], tau[x], f, spec.metric);
+                    let e = sample_error(coef[x], kappa[x], tau[x], turn[x], f, spec.metric);
                     values[x] = abs(metric_value(e.x, e.y, f, spec.metric).x);
                     if (in_band) {
                         worst[x] = max(worst[x], values[x]);

@@ -21,6 +21,8 @@ pub const MODEL_SLOTS: u32 = 10;
 pub const MAX_MATRICES: u32 = 12;
 /// Specs the shaders hold at most (`Model::specs`): the study's own limit.
 pub const MAX_SPECS: usize = crate::study::MAX_SPECS;
+/// Calibration frequencies of the axis-corrected reduction (`Model::calibration`).
+pub const MAX_CALIBRATION: usize = crate::study::reduction::MAX_CALIBRATION;
 
 /// The model slot a factor's draw sets (`FactorParams::slot`).
 pub struct Slot;
@@ -113,6 +115,7 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("MAX_FACTORS", U32(MAX_FACTORS as u32)),
         ("MAX_MATRICES", U32(MAX_MATRICES)),
         ("MAX_SPECS", U32(MAX_SPECS as u32)),
+        ("MAX_CALIBRATION", U32(MAX_CALIBRATION as u32)),
         ("MODEL_SLOTS", U32(MODEL_SLOTS)),
         ("WORKGROUP", U32(WORKGROUP)),
         ("SMALL_WORKGROUP", U32(SMALL_WORKGROUP)),
@@ -214,11 +217,27 @@ pub struct Model {
     pub frequencies: u32,
     pub per_sample_delay: u32,
     pub gravity: f32,
-    pub pad0: u32,
+    /// Calibration frequencies of the axis-corrected reduction; 0: the direct one.
+    pub calibration_count: u32,
     pub pad1: u32,
     pub factors: [FactorParams; MAX_FACTORS],
     pub directions: [u32; SOBOL_WORDS],
     pub specs: [SpecParams; MAX_SPECS],
+    pub calibration: [CalibrationParams; MAX_CALIBRATION],
+}
+
+/// One calibration frequency of the axis-corrected reduction (MODEL.md §9),
+/// folded like `FrequencyParams::basis`: both outputs' bases, their true
+/// responses W_y0 and W_xx, and ν = 2πf.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct CalibrationParams {
+    pub y_basis: [[f32; 2]; MAX_TERMS],
+    pub x_basis: [[f32; 2]; MAX_TERMS],
+    pub w_y: [f32; 2],
+    pub w_x: [f32; 2],
+    pub nu: f32,
+    pub pad0: u32,
 }
 
 /// A spec: its metric, threshold and band (absolute frequency indices, inclusive;
@@ -246,6 +265,11 @@ pub struct FrequencyParams {
     pub w_abs: f32,
     pub nu: f32,
     pub window_lo: u32,
+    /// The x output's basis (a drift spec's: its drift terms), axis-corrected
+    /// plans only (else zero).
+    pub x_basis: [[f32; 2]; MAX_TERMS],
+    /// W_xx.
+    pub w_x: [f32; 2],
 }
 
 /// Size and field offsets of a shared struct, for the layout test.
@@ -307,11 +331,20 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             frequencies,
             per_sample_delay,
             gravity,
-            pad0,
+            calibration_count,
             pad1,
             factors,
             directions,
-            specs
+            specs,
+            calibration
+        }),
+        layout!(CalibrationParams {
+            y_basis,
+            x_basis,
+            w_y,
+            w_x,
+            nu,
+            pad0
         }),
         layout!(SpecParams {
             metric,
@@ -329,7 +362,9 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             inv_w_square,
             w_abs,
             nu,
-            window_lo
+            window_lo,
+            x_basis,
+            w_x
         }),
     ]
 }

@@ -172,6 +172,8 @@ pub struct StageCoefficients {
     pub a: [f32; MAX_TERMS],
     pub kappa: f32,
     pub tau: f32,
+    /// φ̂ of the axis-corrected reduction (SampleCoefficients::phi_hat; 0 for the direct one).
+    pub phi_hat: f32,
 }
 
 /// One sample's error at one frequency from the GPU stage `dump_error` (Plan::error).
@@ -250,14 +252,15 @@ impl GpuBackend {
         Ok(words.into_iter().map(f32::from_bits).collect())
     }
 
-    /// Stage `dump_coefficients`, against `Plan::coefficients(&Plan::factors(i))`.
+    /// Stage `dump_coefficients`, against `Plan::coefficients(&Plan::factors(i))`:
+    /// the coefficients, κ, τ and φ̂.
     pub fn dump_coefficients(
         &self,
         plan: &Plan,
         start: u64,
         count: u32,
     ) -> Result<Vec<StageCoefficients>> {
-        let stride = MAX_TERMS as u64 + 2;
+        let stride = MAX_TERMS as u64 + 3;
         let words = self.dump_stage(plan, "dump_coefficients", (start, count), (0, 0), stride)?;
         Ok(words
             .chunks_exact(stride as usize)
@@ -270,6 +273,7 @@ impl GpuBackend {
                     a,
                     kappa: f32::from_bits(w[MAX_TERMS]),
                     tau: f32::from_bits(w[MAX_TERMS + 1]),
+                    phi_hat: f32::from_bits(w[MAX_TERMS + 2]),
                 }
             })
             .collect())

@@ -3,8 +3,9 @@
 //! histogram windows.
 
 use super::layout::{
-    AnchorCode, DesignCode, DistCode, FactorParams, FrequencyParams, MetricCode, Model, Slot,
-    SpecParams, TermKind, MAX_FACTORS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams,
+    MetricCode, Model, Slot, SpecParams, TermKind, MAX_CALIBRATION, MAX_FACTORS, MAX_SPECS,
+    MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
@@ -12,6 +13,7 @@ use crate::engine::TILE;
 use crate::error::{Error, Result};
 use crate::model::factors::{Factor, Factors};
 use crate::model::metrics::Metric;
+use crate::model::C64;
 use crate::sampling::distributions::{Anchor, Distribution};
 use crate::sampling::sobol;
 use crate::stats::accumulator::Accumulators;
@@ -196,13 +198,49 @@ fn spec_params(plan: &Plan) -> [SpecParams; MAX_SPECS] {
     specs
 }
 
-pub fn model(plan: &Plan) -> Result<Model> {
-    // TODO(GPU-REDUCTION): the axis-corrected reduction on the GPU.
-    if plan.correction.is_some() {
-        return Err(Error::Gpu(
-            "the axis-corrected reduction is not yet on the GPU".into(),
-        ));
+/// A folded basis in f32, padded to MAX_TERMS.
+fn basis_f32(b: &[C64]) -> [[f32; 2]; MAX_TERMS] {
+    let mut out = [[0f32; 2]; MAX_TERMS];
+    for (slot, b) in out.iter_mut().zip(b) {
+        *slot = [b.re as f32, b.im as f32];
     }
+    out
+}
+
+fn c32(w: C64) -> [f32; 2] {
+    [w.re as f32, w.im as f32]
+}
+
+/// The calibration frequencies of the axis-corrected reduction (none for the
+/// direct one): both outputs' folded bases, W_y0, W_xx and ν.
+fn calibration(plan: &Plan) -> Result<(u32, [CalibrationParams; MAX_CALIBRATION])> {
+    let mut out = [CalibrationParams::zeroed(); MAX_CALIBRATION];
+    let Some(corr) = &plan.correction else {
+        return Ok((0, out));
+    };
+    if corr.calibration.is_empty() || corr.calibration.len() > MAX_CALIBRATION {
+        return Err(Error::Gpu(format!(
+            "{} calibration frequencies; the shaders hold 1 to {MAX_CALIBRATION}",
+            corr.calibration.len()
+        )));
+    }
+    for (slot, (&f, (y, x))) in out
+        .iter_mut()
+        .zip(corr.calibration_hz.iter().zip(&corr.calibration))
+    {
+        *slot = CalibrationParams {
+            y_basis: basis_f32(&y.basis),
+            x_basis: basis_f32(&x.basis),
+            w_y: c32(y.w),
+            w_x: c32(x.w),
+            nu: (std::f64::consts::TAU * f) as f32,
+            pad0: 0,
+        };
+    }
+    Ok((corr.calibration.len() as u32, out))
+}
+
+pub fn model(plan: &Plan) -> Result<Model> {
     if plan.random.len() > MAX_FACTORS {
         return Err(Error::Gpu(format!(
             "{} random factors; the shaders hold {MAX_FACTORS}",
@@ -219,6 +257,7 @@ pub fn model(plan: &Plan) -> Result<Model> {
     let terms = term_kinds(plan);
     let factors = factor_params(plan);
     let directions = sobol_directions(plan);
+    let (calibration_count, calibration) = calibration(plan)?;
     let e = Vector3::x();
     let up = plan.bench.up();
     Ok(Model {
@@ -244,11 +283,12 @@ pub fn model(plan: &Plan) -> Result<Model> {
         frequencies: plan.freqs.len() as u32,
         per_sample_delay: plan.per_sample_delay as u32,
         gravity: STANDARD_GRAVITY as f32,
-        pad0: 0,
+        calibration_count,
         pad1: 0,
         factors,
         directions,
         specs: spec_params(plan),
+        calibration,
     })
 }
 
@@ -281,7 +321,8 @@ pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
 }
 
 /// The S × F (spec, frequency) parameters, spec-major: each spec's basis (a
-/// drift spec's holds only the drift terms) and its scale of |e|² into m².
+/// drift spec's holds only the drift terms) and its scale of |e|² into m²; for
+/// the axis-corrected reduction the x basis (a drift spec's x_drift_basis) and W_xx.
 /// `windows`: one per entry (`windows`), or empty for none (all zero).
 pub fn frequencies(plan: &Plan, windows: &[u32]) -> Vec<FrequencyParams> {
     let k = plan.terms.len();
@@ -289,18 +330,26 @@ pub fn frequencies(plan: &Plan, windows: &[u32]) -> Vec<FrequencyParams> {
     (0..plan.specs.len())
         .flat_map(|s| (0..f).map(move |i| (s, i)))
         .map(|(s, i)| {
-            let mut basis = [[0f32; 2]; MAX_TERMS];
-            for (t, b) in plan.spec_basis(s)[i * k..(i + 1) * k].iter().enumerate() {
-                basis[t] = [b.re as f32, b.im as f32];
-            }
             let w = plan.w_y0[i];
+            let (x_basis, w_x) = match &plan.correction {
+                None => ([[0f32; 2]; MAX_TERMS], [0f32; 2]),
+                Some(c) => {
+                    let xb = match plan.specs[s].metric {
+                        Metric::Drift => &c.x_drift_basis,
+                        _ => &c.x_basis,
+                    };
+                    (basis_f32(&xb[i * k..(i + 1) * k]), c32(c.w_xx[i]))
+                }
+            };
             FrequencyParams {
-                basis,
-                w: [w.re as f32, w.im as f32],
+                basis: basis_f32(&plan.spec_basis(s)[i * k..(i + 1) * k]),
+                w: c32(w),
                 inv_w_square: plan.scale_square(s, i) as f32,
                 w_abs: w.norm() as f32,
                 nu: (std::f64::consts::TAU * plan.freqs[i]) as f32,
                 window_lo: windows.get(s * f + i).copied().unwrap_or(0),
+                x_basis,
+                w_x,
             }
         })
         .collect()
