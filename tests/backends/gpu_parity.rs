@@ -94,6 +94,25 @@ fn gpu_run(gpu: &GpuBackend, plan: &Plan, range: Range<u64>) -> Accumulators {
 /// may disagree: the f32 metric's m² is within about 1e-6 of the f64 one.
 const NEAR: f64 = 1e-4;
 
+/// What `check_parity_within` holds a GPU run to: `near`, the relative closeness
+/// of m² to a bin edge or threshold under which f32 may disagree with f64 (also
+/// the mean's and maximum's relative tolerance); `quantile_bins`, how many bins
+/// a quantile may move.
+#[derive(Debug, Clone, Copy)]
+pub struct ParityTolerance {
+    pub near: f64,
+    pub quantile_bins: usize,
+}
+
+impl Default for ParityTolerance {
+    fn default() -> Self {
+        ParityTolerance {
+            near: NEAR,
+            quantile_bins: 1,
+        }
+    }
+}
+
 /// Where f32 may legitimately disagree with f64, from the f64 reference.
 struct Near {
     /// [spec][frequency; the band-worst last]: samples within NEAR of a bin edge.
@@ -104,7 +123,7 @@ struct Near {
     joint: std::collections::HashSet<u64>,
 }
 
-fn near_counts(plan: &Plan, range: Range<u64>) -> Near {
+fn near_counts(plan: &Plan, range: Range<u64>, near_rel: f64) -> Near {
     let f = plan.freqs.len();
     let specs = plan.specs.len();
     let mut near = Near {
@@ -116,7 +135,7 @@ fn near_counts(plan: &Plan, range: Range<u64>) -> Near {
         let c = plan.coefficients(&plan.factors(i));
         for (s, spec) in plan.specs.iter().enumerate() {
             let t2 = spec.threshold_square();
-            let close = |m2: f64| (m2 - t2).abs() <= NEAR * t2;
+            let close = |m2: f64| (m2 - t2).abs() <= near_rel * t2;
             let mut worst = 0.0f64;
             for k in 0..f {
                 let v = plan.spec_value(&c, k, s);
@@ -124,10 +143,10 @@ fn near_counts(plan: &Plan, range: Range<u64>) -> Near {
                 if spec.in_band[k] {
                     worst = worst.max(m2);
                 }
-                near.edges[s][k] += near_edge(m2, NEAR) as u64;
+                near.edges[s][k] += near_edge(m2, near_rel) as u64;
                 near.threshold[s][k] += close(m2) as u64;
             }
-            near.edges[s][f] += near_edge(worst, NEAR) as u64;
+            near.edges[s][f] += near_edge(worst, near_rel) as u64;
             near.threshold[s][f] += close(worst) as u64;
             if close(worst) {
                 near.joint.insert(i);
@@ -155,6 +174,7 @@ fn compare(
     cpu: &MetricAccumulator,
     gpu: &MetricAccumulator,
     (allowed_moves, allowed_pass): (u64, u64),
+    tol: ParityTolerance,
     dev: &mut Deviations,
     failures: &mut Vec<String>,
 ) {
@@ -185,9 +205,10 @@ fn compare(
         if a != 0.0 {
             dev.quantile_rel = dev.quantile_rel.max((a - b).abs() / a.abs());
         }
-        if bins > 1 {
+        if bins > tol.quantile_bins {
             failures.push(format!(
-                "{what}: p{q} cpu {a:.6e} gpu {b:.6e}, {bins} bins apart (tolerance 1)"
+                "{what}: p{q} cpu {a:.6e} gpu {b:.6e}, {bins} bins apart (tolerance {})",
+                tol.quantile_bins
             ));
         }
     }
@@ -211,14 +232,14 @@ fn compare(
         dev.mean_row = format!("{what}: mean {:.3e} std {:.3e}", cpu.mean(), cpu.std());
     }
     dev.max_rel = dev.max_rel.max(rel(cpu.max(), gpu.max()));
-    if mean_rel > 1e-4 {
+    if mean_rel > tol.near {
         failures.push(format!(
             "{what}: mean cpu {:.8e} gpu {:.8e}",
             cpu.mean(),
             gpu.mean()
         ));
     }
-    if rel(cpu.max(), gpu.max()) > 1e-4 {
+    if rel(cpu.max(), gpu.max()) > tol.near {
         failures.push(format!(
             "{what}: max cpu {:.8e} gpu {:.8e}",
             cpu.max(),
@@ -228,9 +249,14 @@ fn compare(
 }
 
 fn check_parity(gpu: &GpuBackend, plan: &Plan, range: Range<u64>) {
+    check_parity_within(gpu, plan, range, ParityTolerance::default());
+}
+
+/// GPU against CPU on `plan` over `range`, held to `tol`.
+pub fn check_parity_within(gpu: &GpuBackend, plan: &Plan, range: Range<u64>, tol: ParityTolerance) {
     let cpu = cpu_run(plan, range.clone());
     let gpu_acc = gpu_run(gpu, plan, range.clone());
-    let near = near_counts(plan, range.clone());
+    let near = near_counts(plan, range.clone(), tol.near);
     let mut failures = Vec::new();
     let mut dev = Deviations::default();
     let f = plan.freqs.len();
@@ -242,6 +268,7 @@ fn check_parity(gpu: &GpuBackend, plan: &Plan, range: Range<u64>) {
                 a,
                 b,
                 (near.edges[s][k], near.threshold[s][k]),
+                tol,
                 &mut dev,
                 &mut failures,
             );
@@ -251,6 +278,7 @@ fn check_parity(gpu: &GpuBackend, plan: &Plan, range: Range<u64>) {
             &a.band_worst,
             &b.band_worst,
             (near.edges[s][f], near.threshold[s][f]),
+            tol,
             &mut dev,
             &mut failures,
         );

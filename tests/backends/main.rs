@@ -20,6 +20,7 @@ mod common;
 mod allocation;
 mod determinism;
 mod gpu_parity;
+mod reduction;
 mod sensitivity;
 mod stages;
 mod statistics;
@@ -162,6 +163,7 @@ fn trials() -> Vec<Trial> {
         allocation::cases(),
         stages::cases(),
         gpu_parity::cases(),
+        reduction::cases(),
     ]
     .into_iter()
     .flatten();

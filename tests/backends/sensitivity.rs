@@ -20,7 +20,7 @@ backend_tests! {
     gpu_only: [cpu_and_gpu_indices_agree_within_their_intervals, two_specs_and_the_joint_output_agree],
 }
 
-fn small_study_text() -> &'static str {
+pub fn small_study_text() -> &'static str {
     "[study]\nname = \"s\"\nkind = \"allocate\"\ndesign = \"sobol\"\n[grid]\nstart = \"5 Hz\"\nstop = \"100 Hz\"\npoints = 20\n\
                 [defects]\nphi = { tol = \"20 arcmin\", dist = \"uniform\" }\nd = { dist = \"uniform\", min = \"0 mm\", max = \"10 mm\" }\n\
                 alpha1 = { tol = \"3 deg\", dist = \"normal\" }\nsigma_z = { tol = \"3000 deg/h/g\", dist = \"normal\" }\n\
@@ -63,7 +63,17 @@ fn outputs(r: &SensitivityResult) -> Vec<&Vec<SobolEstimate>> {
 /// CPU and GPU sums of the same plan, estimated; returns the disagreements
 /// (each estimate within the other backend's bootstrap interval) and the largest
 /// |S1| and |ST| differences outside the joint output and of the joint output.
-fn cpu_against_gpu(t: &Target, sp: &SensitivityPlan, n: u64) -> (Vec<String>, [f64; 2], [f64; 2]) {
+pub fn cpu_against_gpu(t: &Target, sp: &SensitivityPlan, n: u64) -> (Vec<String>, [f64; 2], [f64; 2]) {
+    cpu_against_gpu_within(t, sp, n, 1e-9)
+}
+
+/// The same, an estimate "within" an interval to `slack` (absolute, in index units).
+pub fn cpu_against_gpu_within(
+    t: &Target,
+    sp: &SensitivityPlan,
+    n: u64,
+    slack: f64,
+) -> (Vec<String>, [f64; 2], [f64; 2]) {
     let gpu = t.gpu();
     let cpu = gyrotol::engine::cpu::CpuBackend::new(None, None).unwrap();
     let mut a = sp.new_sums();
@@ -97,7 +107,7 @@ fn cpu_against_gpu(t: &Target, sp: &SensitivityPlan, n: u64) -> (Vec<String>, [f
             if (c.s1 - g.s1).is_nan() || (c.st - g.st).is_nan() {
                 dev[0] = f64::INFINITY;
             }
-            let within = |x: f64, lo: f64, hi: f64| x >= lo - 1e-9 && x <= hi + 1e-9;
+            let within = |x: f64, lo: f64, hi: f64| x >= lo - slack && x <= hi + slack;
             if !(within(g.s1, c.s1_lo, c.s1_hi)
                 && within(g.st, c.st_lo, c.st_hi)
                 && within(c.st, g.st_lo, g.st_hi))
@@ -113,7 +123,7 @@ fn cpu_against_gpu(t: &Target, sp: &SensitivityPlan, n: u64) -> (Vec<String>, [f
     (bad, outputs_dev, joint_dev)
 }
 
-fn report(bad: &[String]) {
+pub fn report(bad: &[String]) {
     assert!(
         bad.is_empty(),
         "{} disagreements, first:\n{}",
