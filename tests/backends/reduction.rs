@@ -92,8 +92,14 @@ const KAPPA_TAU: &str = "kappa = { tol = \"0.2 %\", dist = \"normal\" }\ntau = {
 fn reduction_specs(complex: &str, absolute: &str, phase: &str) -> String {
     SPECS
         .replace("max_error = \"3 %\"", &format!("max_error = \"{complex}\""))
-        .replace("max_error = \"0.3 %\"", &format!("max_error = \"{absolute}\""))
-        .replace("max_error = \"1.2 deg\"", &format!("max_error = \"{phase}\""))
+        .replace(
+            "max_error = \"0.3 %\"",
+            &format!("max_error = \"{absolute}\""),
+        )
+        .replace(
+            "max_error = \"1.2 deg\"",
+            &format!("max_error = \"{phase}\""),
+        )
 }
 
 /// The main study on a horizontal bench (β_5..β_8, cross-axis motion) with φ
@@ -123,7 +129,10 @@ fn phi_plans() -> Vec<(String, Plan)> {
     vec![
         (
             "mc, phi 10 deg, kappa".into(),
-            plan(&corrected_study("mc", "10 deg", false, KAPPA, CAL_1HZ, SPECS), 5000),
+            plan(
+                &corrected_study("mc", "10 deg", false, KAPPA, CAL_1HZ, SPECS),
+                5000,
+            ),
         ),
         (
             "sobol, phi 10 deg, kappa and random tau, band".into(),
@@ -134,11 +143,17 @@ fn phi_plans() -> Vec<(String, Plan)> {
         ),
         (
             "lhs, phi 10 arcmin".into(),
-            plan(&corrected_study("lhs", "10 arcmin", false, "", CAL_1HZ, SPECS), 5000),
+            plan(
+                &corrected_study("lhs", "10 arcmin", false, "", CAL_1HZ, SPECS),
+                5000,
+            ),
         ),
         (
             "horizontal bench".into(),
-            plan(&horizontal("metric = \"complex\"\nmax_error = \"5 %\""), 5000),
+            plan(
+                &horizontal("metric = \"complex\"\nmax_error = \"5 %\""),
+                5000,
+            ),
         ),
     ]
 }
@@ -252,7 +267,12 @@ fn corrected_error_matches_plan_error_against_phi(t: &Target) {
         let mut rows = Vec::new();
         let k = p.terms.len();
         let largest: Vec<f64> = (0..k)
-            .map(|t| coefficients.iter().map(|c| c.a[t].abs()).fold(0.0, f64::max))
+            .map(|t| {
+                coefficients
+                    .iter()
+                    .map(|c| c.a[t].abs())
+                    .fold(0.0, f64::max)
+            })
             .collect();
         for s in 0..p.specs.len() {
             let drift = p.specs[s].metric == Metric::Drift;
@@ -378,7 +398,10 @@ fn corrected_statistics_match_for_each_spec(t: &Target) {
         ),
     ] {
         let specs = reduction_specs(specs[0], specs[1], specs[2]);
-        let p = plan(&corrected_study(design, phi, false, extra, cal, &specs), 12_007);
+        let p = plan(
+            &corrected_study(design, phi, false, extra, cal, &specs),
+            12_007,
+        );
         eprintln!("corrected statistics, {design}, phi {phi}:");
         check_parity_within(gpu, &p, 0..12_007, corrected_tolerance(phi_deg));
     }

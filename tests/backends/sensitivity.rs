@@ -63,7 +63,11 @@ fn outputs(r: &SensitivityResult) -> Vec<&Vec<SobolEstimate>> {
 /// CPU and GPU sums of the same plan, estimated; returns the disagreements
 /// (each estimate within the other backend's bootstrap interval) and the largest
 /// |S1| and |ST| differences outside the joint output and of the joint output.
-pub fn cpu_against_gpu(t: &Target, sp: &SensitivityPlan, n: u64) -> (Vec<String>, [f64; 2], [f64; 2]) {
+pub fn cpu_against_gpu(
+    t: &Target,
+    sp: &SensitivityPlan,
+    n: u64,
+) -> (Vec<String>, [f64; 2], [f64; 2]) {
     cpu_against_gpu_within(t, sp, n, 1e-9)
 }
 

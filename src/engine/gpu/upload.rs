@@ -3,9 +3,9 @@
 //! histogram windows.
 
 use super::layout::{
-    AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams,
-    MetricCode, Model, Slot, SpecParams, TermKind, MAX_CALIBRATION, MAX_FACTORS, MAX_SPECS,
-    MAX_TERMS, SOBOL_WORDS, WINDOW,
+    AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, MetricCode,
+    Model, Slot, SpecParams, TermKind, MAX_CALIBRATION, MAX_FACTORS, MAX_SPECS, MAX_TERMS,
+    SOBOL_WORDS, WINDOW,
 };
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
