@@ -140,6 +140,18 @@ pub fn check_finite(rows: &[PointRow]) -> Result<()> {
     }
 }
 
+/// The rows of a study's one combination (its nominal factors), under its reduction.
+pub fn of_study(study: &crate::study::Study) -> Vec<PointRow> {
+    let factors = study.defects.nominal(&study.gyro);
+    evaluate_reduced(
+        &study.gyro,
+        &study.bench,
+        &factors,
+        &study.grid,
+        study.reduction.calibration(),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -159,16 +171,4 @@ mod tests {
         let e = check_finite(&bad).unwrap_err().to_string();
         assert!(e.contains("at 20 Hz") && e.contains("1 other"), "{e}");
     }
-}
-
-/// The rows of a study's one combination (its nominal factors), under its reduction.
-pub fn of_study(study: &crate::study::Study) -> Vec<PointRow> {
-    let factors = study.defects.nominal(&study.gyro);
-    evaluate_reduced(
-        &study.gyro,
-        &study.bench,
-        &factors,
-        &study.grid,
-        study.reduction.calibration(),
-    )
 }

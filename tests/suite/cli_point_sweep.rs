@@ -35,6 +35,8 @@ fn point_gives_the_fig5_error_and_writes_every_column() {
             "w_xx_im",
             "w_y0_re",
             "w_y0_im",
+            "x_re",
+            "x_im",
             "e_re",
             "e_im",
             "err_complex",
