@@ -46,6 +46,57 @@ impl ClosedLoopPoles {
     }
 }
 
+/// Whether every root of the gyro's characteristic polynomial has a negative
+/// real part, by the Routh array in f64 (MODEL.md §10): no roots, no
+/// iteration, a few dozen operations, so that it can be asked per sample.
+pub fn is_stable(gyro: &Gyro) -> bool {
+    routh_hurwitz(&characteristic_polynomial(gyro))
+}
+
+/// The Routh–Hurwitz test of a real polynomial: true when all its roots lie in
+/// the open left half-plane. A zero (or non-finite) entry in the first column
+/// means a root on or near the imaginary axis: not asymptotically stable.
+pub fn routh_hurwitz(p: &Polynomial) -> bool {
+    let c = p.coefficients();
+    let n = p.degree();
+    if n == 0 {
+        return c[0] != 0.0;
+    }
+    let lead = c[n];
+    // Rows of the array, highest power first; the sign of the leading
+    // coefficient is divided out.
+    let row = |start: usize| -> Vec<f64> {
+        (0..=n)
+            .rev()
+            .skip(start)
+            .step_by(2)
+            .map(|k| c[k] / lead)
+            .collect()
+    };
+    let (mut upper, mut lower) = (row(0), row(1));
+    if upper.iter().chain(&lower).any(|x| !x.is_finite()) {
+        return false;
+    }
+    for _ in 0..n {
+        let pivot = lower.first().copied().unwrap_or(0.0);
+        if !(pivot > 0.0) || !pivot.is_finite() {
+            return false;
+        }
+        let next: Vec<f64> = (0..upper.len().saturating_sub(1))
+            .map(|i| {
+                let a = upper.get(i + 1).copied().unwrap_or(0.0);
+                let b = lower.get(i + 1).copied().unwrap_or(0.0);
+                (pivot * a - upper[0] * b) / pivot
+            })
+            .collect();
+        if next.is_empty() {
+            return true;
+        }
+        upper = std::mem::replace(&mut lower, next);
+    }
+    true
+}
+
 /// den_x den_y Δ with l = k num/den, k = K/ω_n, all in s̄.
 fn characteristic_polynomial(gyro: &Gyro) -> Polynomial {
     let wn = gyro.nutation_rate();

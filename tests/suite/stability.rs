@@ -84,3 +84,70 @@ fn the_mg4_loop_written_three_ways_is_accepted() {
         assert!((study.gyro.loop_x.shaping(s) - expected).norm() < 1e-12, "{section}");
     }
 }
+
+/// The Routh–Hurwitz test (MODEL.md §10, for per-sample stability) agrees with
+/// the eigenvalue roots on random MG-4-form loops, stable and unstable, away
+/// from the boundary; and on polynomials whose roots are known.
+#[test]
+fn the_routh_array_agrees_with_the_roots() {
+    use gyrotol::model::loops::Loop;
+    use gyrotol::model::polynomial::Polynomial;
+    use gyrotol::model::stability::{is_stable, routh_hurwitz, ClosedLoopPoles};
+    // (s + 1)(s + 2)(s² + 0.2 s + 4): stable; (s − 0.1)(s + 3): not; s² + 1: on the axis.
+    let stable = Polynomial::new(vec![1.0, 1.0])
+        .mul(&Polynomial::new(vec![2.0, 1.0]))
+        .mul(&Polynomial::new(vec![4.0, 0.2, 1.0]));
+    assert!(routh_hurwitz(&stable));
+    assert!(!routh_hurwitz(&Polynomial::new(vec![-0.3, 2.9, 1.0])));
+    assert!(!routh_hurwitz(&Polynomial::new(vec![1.0, 0.0, 1.0])));
+    // A deterministic spread of loops around the MG-4's (gain 20–1500 s⁻¹,
+    // lag 10–400 Hz, filter 60–600 Hz, damping 0.05–1.5), both channels.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut unit = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut stable_seen, mut unstable_seen) = (0, 0);
+    for _ in 0..2000 {
+        let mut g = Gyro::mg4();
+        let mut draw = |u: &mut dyn FnMut() -> f64| {
+            Loop::lag_filter(
+                20.0 * 75f64.powf(u()),
+                10.0 * 40f64.powf(u()),
+                60.0 * 10f64.powf(u()),
+                0.05 + 1.45 * u(),
+            )
+        };
+        g.loop_x = draw(&mut unit);
+        g.loop_y = if unit() < 0.5 {
+            g.loop_x.clone()
+        } else {
+            draw(&mut unit)
+        };
+        let poles = ClosedLoopPoles::of(&g).unwrap();
+        // Away from the boundary: the largest real part is not within 1e-6 of the poles' scale.
+        let scale = poles.roots.iter().map(|r| r.norm()).fold(0.0, f64::max);
+        if poles.slowest_decay().abs() < 1e-6 * scale {
+            continue;
+        }
+        let by_roots = poles.unstable().is_empty();
+        assert_eq!(
+            is_stable(&g),
+            by_roots,
+            "slowest decay {}",
+            poles.slowest_decay()
+        );
+        if by_roots {
+            stable_seen += 1;
+        } else {
+            unstable_seen += 1;
+        }
+    }
+    assert!(
+        stable_seen > 100 && unstable_seen > 100,
+        "{stable_seen} stable, {unstable_seen} unstable"
+    );
+    assert!(is_stable(&Gyro::mg4()));
+}
