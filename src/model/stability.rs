@@ -79,7 +79,7 @@ pub fn routh_hurwitz(p: &Polynomial) -> bool {
     }
     for _ in 0..n {
         let pivot = lower.first().copied().unwrap_or(0.0);
-        if !(pivot > 0.0) || !pivot.is_finite() {
+        if pivot <= 0.0 || !pivot.is_finite() {
             return false;
         }
         let next: Vec<f64> = (0..upper.len().saturating_sub(1))
