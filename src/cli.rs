@@ -83,7 +83,7 @@ pub struct PointArgs {
     #[arg(long)]
     pub reduction: Option<String>,
     /// Calibration frequencies of the axis-corrected reduction, e.g. 1Hz or 0.5Hz,1Hz.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub calibration: Option<String>,
     /// Write every row to FILE.parquet or FILE.csv.
     #[arg(long)]

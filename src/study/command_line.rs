@@ -331,12 +331,16 @@ impl PointFlags<'_> {
                     .push(format!("command line: `--freq` = {text}: {note}"));
             }
         }
-        out.reduction = self.reduction(&out.reduction)?;
+        out.reduction = self.reduction(&out.reduction, &out.gyro)?;
         Ok(out)
     }
 
     /// `--reduction` and `--calibration` over the study's `[reduction]`.
-    fn reduction(&self, study: &Reduction) -> Result<Reduction> {
+    fn reduction(
+        &self,
+        study: &Reduction,
+        study_gyro: &crate::model::gyro::Gyro,
+    ) -> Result<Reduction> {
         let calibration = match self.calibration {
             None => None,
             Some(text) => Some(
@@ -351,6 +355,16 @@ impl PointFlags<'_> {
                     .collect::<Result<Vec<f64>>>()?,
             ),
         };
+        if let Some(reason) = calibration
+            .as_ref()
+            .and_then(|c| super::reduction::calibration_refusal(study_gyro, c))
+        {
+            return Err(refuse(
+                "--calibration",
+                self.calibration.unwrap_or_default(),
+                reason,
+            ));
+        }
         if calibration
             .as_ref()
             .is_some_and(|c| c.len() > MAX_CALIBRATION)

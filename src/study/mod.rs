@@ -134,10 +134,29 @@ impl Study {
         let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
         let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
         let specs = settings::specs(raw.spec.as_ref(), &grid, bench.amplitude, source)?;
-        let reduction = reduction::reduction(raw.reduction.as_ref(), &grid, source)?;
+        let reduction = reduction::reduction(raw.reduction.as_ref(), &grid, &gyro, source)?;
         let sampling = settings::sampling(&raw.study, source)?;
         let outputs = settings::outputs(raw.outputs.as_ref(), stem, source)?;
-        let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), source)?;
+        let sweeps = sweep::sweeps(raw.sweep.as_deref().unwrap_or(&[]), &gyro, source)?;
+        // A calibration sweep reduces its lines with the axis-corrected
+        // reduction: it contradicts a study that asks for the direct one.
+        let direct_asked = raw
+            .reduction
+            .as_ref()
+            .and_then(|r| r.method.as_ref())
+            .is_some_and(|m| *m.get_ref() == raw::ReductionMethod::Direct);
+        if let (true, Some(i)) = (
+            direct_asked,
+            sweeps.iter().position(|c| c.factor == Swept::Calibration),
+        ) {
+            return Err(Error::invalid(
+                source.name(),
+                format!("sweep[{i}].factor"),
+                "\"calibration\"",
+                "a calibration sweep uses the axis-corrected reduction, but \
+                 [reduction] asks for method = \"direct\"; remove one of them",
+            ));
+        }
         let plots = sweep::plots(
             raw.plot.as_deref().unwrap_or(&[]),
             &sweeps,

@@ -4,6 +4,8 @@
 use super::raw::{RawReduction, ReductionMethod};
 use super::source::Source;
 use crate::error::Result;
+use crate::model::gyro::Gyro;
+use crate::model::transfer::ClosedLoop;
 use crate::model::validity;
 use crate::units::{Compact, Kind};
 
@@ -36,7 +38,33 @@ impl Reduction {
     }
 }
 
-pub fn reduction(raw: Option<&RawReduction>, grid: &[f64], source: &Source) -> Result<Reduction> {
+/// Why a set of calibration frequencies cannot estimate φ: the x output must be
+/// in phase with the input there (Σ Re W_xx at least half of Σ |W_xx|), or
+/// φ̂ = atan2(−Σ Re ŷ, Σ Re x̂) turns the wrong way (or is rounding noise,
+/// where Re W_xx and Re W_y0 both vanish). None when they can.
+pub fn calibration_refusal(gyro: &Gyro, calibration_hz: &[f64]) -> Option<String> {
+    let (re, abs) = calibration_hz.iter().fold((0.0, 0.0), |(re, abs), &f| {
+        let w = ClosedLoop::at(gyro, f).w_xx;
+        (re + w.re, abs + w.norm())
+    });
+    (!(re >= 0.5 * abs)).then(|| {
+        format!(
+            "the x output is not in phase with the input there (Σ Re W_xx = {:.3} of \
+             Σ |W_xx| = {:.3}; the main response lags by more than 60°), so φ̂ cannot \
+             be read from it; calibrate at a low frequency, well below the loop's \
+             bandwidth (the MG-4: 0.2 to 5 Hz)",
+            crate::units::Rounded(re),
+            crate::units::Rounded(abs)
+        )
+    })
+}
+
+pub fn reduction(
+    raw: Option<&RawReduction>,
+    grid: &[f64],
+    gyro: &Gyro,
+    source: &Source,
+) -> Result<Reduction> {
     let Some(raw) = raw else {
         return Ok(Reduction::Direct);
     };
@@ -134,5 +162,82 @@ pub fn reduction(raw: Option<&RawReduction>, grid: &[f64], source: &Source) -> R
             inside
         }
     };
+    if let Some(reason) = calibration_refusal(gyro, &calibration_hz) {
+        let (key, span) = match (&raw.calibration, &raw.calibration_band) {
+            (Some(l), _) => ("reduction.calibration", Some(l.span())),
+            (_, Some(b)) => ("reduction.calibration_band", Some(b.span())),
+            _ => ("reduction.calibration", None),
+        };
+        let hz: Vec<String> = calibration_hz
+            .iter()
+            .map(|f| format!("{} Hz", Compact(*f)))
+            .collect();
+        return Err(source.invalid(span, key, format!("[{}]", hz.join(", ")), reason));
+    }
     Ok(Reduction::AxisCorrected { calibration_hz })
+}
+
+/// The residual the axis-corrected reduction leaves whatever the mounting
+/// (MODEL.md §9's closed form, W_y0 (cos δ − 1) − W_xx sin δ), relative to
+/// |W_y0|: (its largest value over the grid, at which frequency).
+pub fn closed_form_residual(gyro: &Gyro, calibration_hz: &[f64], grid: &[f64]) -> (f64, f64) {
+    let (y, x) = calibration_hz.iter().fold((0.0, 0.0), |(y, x), &f| {
+        let cl = ClosedLoop::at(gyro, f);
+        (y + cl.w_yx.re, x + cl.w_xx.re)
+    });
+    let delta = y.atan2(x);
+    grid.iter()
+        .map(|&f| {
+            let cl = ClosedLoop::at(gyro, f);
+            let r = cl.w_yx * (delta.cos() - 1.0) - cl.w_xx * delta.sin();
+            (r.norm() / cl.w_yx.norm(), f)
+        })
+        .fold(
+            (0.0, grid[0]),
+            |best, r| if r.0 > best.0 { r } else { best },
+        )
+}
+
+/// A warning when the calibration frequencies leave a residual above 1 % of
+/// W_y0 somewhere the study looks (its specs' bands, or a point's or sweep's
+/// grid): the reduction still runs, but its floor may eat the spec.
+pub fn residual_warning(study: &super::Study) -> Option<String> {
+    let Reduction::AxisCorrected { calibration_hz } = &study.reduction else {
+        return None;
+    };
+    // Where the study looks: its specs' bands when it has specs, else the grid.
+    let sampled = matches!(
+        study.kind,
+        super::StudyKind::MonteCarlo | super::StudyKind::Allocate
+    );
+    let looked_at: Vec<f64> = study
+        .grid
+        .iter()
+        .copied()
+        .filter(|&f| {
+            !sampled
+                || study
+                    .specs
+                    .iter()
+                    .any(|s| f >= s.band_hz.0 && f <= s.band_hz.1)
+        })
+        .collect();
+    if looked_at.is_empty() {
+        return None;
+    }
+    let (worst, at) = closed_form_residual(&study.gyro, calibration_hz, &looked_at);
+    (worst > 0.01).then(|| {
+        format!(
+            "the axis-corrected reduction calibrated at {} Hz leaves a residual of {:.2} % \
+             of W_y0 at {} Hz whatever the mounting (MODEL.md §9); a lower calibration \
+             frequency leaves less",
+            calibration_hz
+                .iter()
+                .map(|f| Compact(*f).to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            100.0 * worst,
+            Compact(at)
+        )
+    })
 }

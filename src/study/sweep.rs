@@ -60,7 +60,11 @@ fn obeys_factor_rules(factor: Factor, key: &str, q: &Q, si: f64, source: &Source
     }
 }
 
-pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
+pub fn sweeps(
+    raw: &[RawSweep],
+    gyro: &crate::model::gyro::Gyro,
+    source: &Source,
+) -> Result<Vec<SweepCase>> {
     let mut cases: Vec<SweepCase> = Vec::new();
     for (i, s) in raw.iter().enumerate() {
         let key = format!("sweep[{i}]");
@@ -102,6 +106,9 @@ pub fn sweeps(raw: &[RawSweep], source: &Source) -> Result<Vec<SweepCase>> {
                         v.si,
                         &crate::model::validity::FREQUENCY,
                     )?;
+                    if let Some(reason) = super::reduction::calibration_refusal(gyro, &[v.si]) {
+                        return Err(source.invalid(Some(q.span()), &at, q.get_ref(), reason));
+                    }
                 }
             }
             values.push(SweepValue {

@@ -243,6 +243,9 @@ pub fn notices(study: &super::Study) -> Vec<String> {
         }
     }
     super::gyro::resonance_warnings(&study.poles, &study.grid, at, &mut warnings);
+    if let Some(w) = super::reduction::residual_warning(study) {
+        warnings.push(format!("{at}: {w}"));
+    }
     warnings
 }
 

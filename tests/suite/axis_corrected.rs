@@ -121,6 +121,10 @@ fn bad_reductions_are_refused_with_the_key() {
             vec!["reduction.calibration", "1 to 64"],
         ),
         ("method = \"rotated\"\n", vec!["reduction.method", "rotated"]),
+        (
+            "method = \"axis_corrected\"\ncalibration = [\"150 Hz\"]\n",
+            vec!["reduction.calibration", "[150 Hz]", "not in phase with the input"],
+        ),
     ] {
         let study = study_file(&dir, "r.toml", &reduction_study(section));
         refused(&["check", &study], &expect);
@@ -141,6 +145,10 @@ fn bad_reductions_are_refused_with_the_key() {
         (
             vec!["--reduction", "axis_corrected", "--calibration", "1Hz,-2Hz"],
             vec!["--calibration", "1Hz,-2Hz"],
+        ),
+        (
+            vec!["--reduction", "axis_corrected", "--calibration", "30Hz"],
+            vec!["--calibration", "30Hz", "not in phase"],
         ),
     ] {
         let mut all = vec!["point"];
@@ -188,4 +196,63 @@ fn the_calibration_sweep_gives_the_closed_form_residual() {
     }
     assert_eq!(at_50.len(), 5);
     assert!(at_50.windows(2).all(|w| w[0] < w[1]), "{at_50:?}");
+}
+
+#[test]
+fn calibration_sweeps_and_residual_floors_are_checked() {
+    let dir = scratch("ac-sweep-checks");
+    let sweep = |reduction: &str, values: &str| {
+        format!(
+            "[study]\nname = \"c\"\nkind = \"sweep\"\n[defects]\nphi = \"5 deg\"\n{reduction}\
+             [[sweep]]\nfactor = \"calibration\"\nvalues = [{values}]\n"
+        )
+    };
+    let study = study_file(&dir, "a.toml", &sweep("", "\"1 Hz\", \"150 Hz\""));
+    refused(
+        &["check", &study],
+        &["sweep[0].values[1]", "150 Hz", "not in phase"],
+    );
+    let study = study_file(
+        &dir,
+        "b.toml",
+        &sweep("[reduction]\nmethod = \"direct\"\n", "\"1 Hz\""),
+    );
+    refused(&["check", &study], &["sweep[0].factor", "\"direct\""]);
+    // Calibrating at 10 Hz leaves 58 % of W_y0 at 10 Hz (the closed form).
+    let gyro = mg4();
+    let cal = ClosedLoop::at(&gyro, 10.0);
+    let delta = (cal.w_yx.re / cal.w_xx.re).atan();
+    let closed = (cal.w_yx * (delta.cos() - 1.0) - cal.w_xx * delta.sin()).norm() / cal.w_yx.norm();
+    let o = warned(
+        &[
+            "point",
+            "--phi",
+            "1deg",
+            "--reduction",
+            "axis_corrected",
+            "--calibration",
+            "10Hz",
+            "--freq",
+            "10,40",
+        ],
+        &[
+            "calibrated at 10 Hz leaves a residual of",
+            "at 10 Hz whatever the mounting",
+        ],
+    );
+    assert!(
+        o.stderr.contains(&format!("{:.2} %", 100.0 * closed)),
+        "{}",
+        o.stderr
+    );
+    let quiet = gyrotol(&[
+        "point",
+        "--reduction",
+        "axis_corrected",
+        "--calibration",
+        "1Hz",
+        "--freq",
+        "10,40",
+    ]);
+    assert!(!quiet.stderr.contains("residual"), "{}", quiet.stderr);
 }

@@ -112,7 +112,7 @@ fn the_routh_array_agrees_with_the_roots() {
     let (mut stable_seen, mut unstable_seen) = (0, 0);
     for _ in 0..2000 {
         let mut g = Gyro::mg4();
-        let mut draw = |u: &mut dyn FnMut() -> f64| {
+        let draw = |u: &mut dyn FnMut() -> f64| {
             Loop::lag_filter(
                 20.0 * 75f64.powf(u()),
                 10.0 * 40f64.powf(u()),
