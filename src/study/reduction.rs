@@ -47,7 +47,7 @@ pub fn calibration_refusal(gyro: &Gyro, calibration_hz: &[f64]) -> Option<String
         let w = ClosedLoop::at(gyro, f).w_xx;
         (re + w.re, abs + w.norm())
     });
-    (!(re >= 0.5 * abs)).then(|| {
+    (re < 0.5 * abs || re.is_nan()).then(|| {
         format!(
             "the x output is not in phase with the input there (Σ Re W_xx = {:.3} of \
              Σ |W_xx| = {:.3}; the main response lags by more than 60°), so φ̂ cannot \
