@@ -103,7 +103,18 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())
                 .write_parquet(&staged.path().join("point.parquet"))?;
             staged.publish()?;
-            Ok(RunReport::Point { dir, files, rows })
+            let phi_hat = point::phi_hat(
+                &study.gyro,
+                &study.bench,
+                &study.defects.nominal(&study.gyro),
+                study.reduction.calibration(),
+            );
+            Ok(RunReport::Point {
+                dir,
+                files,
+                rows,
+                phi_hat,
+            })
         }
         StudyKind::Sweep => {
             let mut files = vec!["sweep.parquet".to_string()];

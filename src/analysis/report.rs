@@ -13,6 +13,8 @@ pub enum RunReport {
         dir: PathBuf,
         files: Vec<String>,
         rows: Vec<PointRow>,
+        /// φ̂ under the axis-corrected reduction.
+        phi_hat: Option<f64>,
     },
     Sweep {
         dir: PathBuf,

@@ -17,7 +17,17 @@ use crate::units::Compact;
 /// The report of a finished run, ending with the files it wrote.
 pub fn render(study: &Study, run: &RunReport) -> String {
     let (body, dir, files) = match run {
-        RunReport::Point { dir, files, rows } => (point_table(rows, 12), dir, files),
+        RunReport::Point {
+            dir,
+            files,
+            rows,
+            phi_hat,
+        } => {
+            let phi = phi_hat.map_or(String::new(), |p| {
+                phi_hat_line(p, study.reduction.calibration()) + "\n"
+            });
+            (phi + &point_table(rows, 12), dir, files)
+        }
         RunReport::Sweep { dir, files, lines } => (sweep_table(lines), dir, files),
         RunReport::Allocate { dir, files, report } => (allocation_report(report), dir, files),
         RunReport::MonteCarlo {
