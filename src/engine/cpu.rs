@@ -563,32 +563,21 @@ fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
     f: &Frequency,
     block: &Block,
 ) -> ([f64; LANES], [f64; LANES]) {
+    // The reference ratio at each lane, with the output's own true response w.
+    let reference = |re: &mut [f64; LANES], im: &mut [f64; LANES], w: C64| {
+        for l in 0..LANES {
+            let (k, t) = (block.kappa[i + l], block.tau[i + l]);
+            (re[l], im[l]) = with_reference(re[l], im[l], k, t, f.nu, w);
+        }
+    };
     let (mut re, mut im) = basis_sum(cols, &b.yr, &b.yi, i);
     if DELAY {
-        for l in 0..LANES {
-            (re[l], im[l]) = with_reference(
-                re[l],
-                im[l],
-                block.kappa[i + l],
-                block.tau[i + l],
-                f.nu,
-                f.w,
-            );
-        }
+        reference(&mut re, &mut im, f.w);
     }
     if CORR {
         let (mut xr, mut xi) = basis_sum(cols, &b.xr, &b.xi, i);
         if DELAY {
-            for l in 0..LANES {
-                (xr[l], xi[l]) = with_reference(
-                    xr[l],
-                    xi[l],
-                    block.kappa[i + l],
-                    block.tau[i + l],
-                    f.nu,
-                    f.w_x,
-                );
-            }
+            reference(&mut xr, &mut xi, f.w_x);
         }
         for l in 0..LANES {
             (re[l], im[l]) = turned(re[l], im[l], xr[l], xi[l], i + l, f, block);

@@ -4,7 +4,7 @@
 use super::report;
 use crate::analysis::allocate::AllocationReport;
 use crate::analysis::attribution::Failures;
-use crate::analysis::monte_carlo::{AutoOutcome, McResult, Summary};
+use crate::analysis::monte_carlo::{AutoOutcome, McResult, SpecSummary, Summary};
 use crate::analysis::point::PointRow;
 use crate::analysis::report::RunReport;
 use crate::analysis::sweep::SweepLine;
@@ -78,24 +78,7 @@ pub fn index(v: f64, lo: f64, hi: f64) -> String {
 pub fn allocation_report(r: &AllocationReport) -> String {
     let s = &r.summary;
     let a = &s.allocation;
-    let specs: Vec<String> = s
-        .specs
-        .iter()
-        .map(|p| {
-            format!(
-                "{} ≤ {}{} over {}–{} Hz",
-                p.name,
-                crate::units::Rounded(p.max_error),
-                if p.metric_unit == "1" {
-                    String::new()
-                } else {
-                    format!(" {}", p.metric_unit)
-                },
-                Compact(p.band_hz[0]),
-                Compact(p.band_hz[1])
-            )
-        })
-        .collect();
+    let specs: Vec<String> = s.specs.iter().map(spec_text).collect();
     let mut out = format!(
         "{}: {} with probability {} ({} backend, {})\n",
         s.study,
@@ -271,6 +254,27 @@ fn spec_indices(r: &AllocationReport) -> String {
     )
 }
 
+/// "drift ≤ 2 deg/h over 10–100 Hz".
+fn spec_text(p: &SpecSummary) -> String {
+    format!(
+        "{} ≤ {}{} over {}–{} Hz",
+        p.name,
+        crate::units::Rounded(p.max_error),
+        unit_suffix(&p.metric_unit),
+        Compact(p.band_hz[0]),
+        Compact(p.band_hz[1])
+    )
+}
+
+/// " deg/h" after a value, nothing for a plain fraction.
+fn unit_suffix(unit: &str) -> String {
+    if unit == "1" {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
+}
+
 /// How a `samples = "auto"` run ended, one line; empty for a fixed count.
 pub fn auto_line(auto: Option<&AutoOutcome>) -> String {
     match auto {
@@ -329,18 +333,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         );
     }
     let met = match s.specs.as_slice() {
-        [one] => format!(
-            "{} ≤ {}{} over {}–{} Hz",
-            one.name,
-            crate::units::Rounded(one.max_error),
-            if one.metric_unit == "1" {
-                String::new()
-            } else {
-                format!(" {}", one.metric_unit)
-            },
-            Compact(one.band_hz[0]),
-            Compact(one.band_hz[1])
-        ),
+        [one] => spec_text(one),
         many => format!("all {} specs met at once", many.len()),
     };
     out += &format!(
@@ -358,11 +351,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         .iter()
         .map(|p| {
             let b = &p.band_worst;
-            let unit = if p.metric_unit == "1" {
-                String::new()
-            } else {
-                format!(" {}", p.metric_unit)
-            };
+            let unit = unit_suffix(&p.metric_unit);
             vec![
                 p.name.clone(),
                 p.metric.clone(),

@@ -116,6 +116,20 @@ pub fn gyrotol(args: &[&str]) -> Output {
     o
 }
 
+/// `gyrotol run STUDY --backend cpu --out OUT`, which must succeed.
+pub fn run_on_cpu(study: &str, out: &std::path::Path) -> Output {
+    let o = gyrotol(&[
+        "run",
+        study,
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "gyrotol run {study}: {}", o.stderr);
+    o
+}
+
 /// Read a parquet file into a polars DataFrame.
 pub fn read_parquet(path: &std::path::Path) -> polars::prelude::DataFrame {
     use polars::prelude::*;

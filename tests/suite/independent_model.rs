@@ -258,15 +258,7 @@ fn an_axis_corrected_run_matches_first_principles_sample_by_sample() {
          [outputs]\nsamples = 64\n",
     );
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "run",
-        &study,
-        "--backend",
-        "cpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
+    run_on_cpu(&study, &out);
     let df = read_parquet(&out.join("samples.parquet"));
     let gyro = Gyro::mg4();
     let bench = Bench {

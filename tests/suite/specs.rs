@@ -28,15 +28,7 @@ fn the_fig7_case_as_a_monte_carlo_gives_the_pinned_drift() {
     let dir = scratch("spec-fig7");
     let study = study_file(&dir, "fig7.toml", &fig7_study("6 deg/h"));
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "run",
-        &study,
-        "--backend",
-        "cpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
+    run_on_cpu(&study, &out);
     let s = summary(&out);
     let b = &s["specs"][0]["band_worst"];
     assert_eq!(s["specs"][0]["metric"], "drift");
@@ -64,15 +56,7 @@ fn drift_failures_are_attributed_to_the_offset() {
     let dir = scratch("spec-fig7-fail");
     let study = study_file(&dir, "fig7.toml", &fig7_study("5 deg/h"));
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "run",
-        &study,
-        "--backend",
-        "cpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
+    let o = run_on_cpu(&study, &out);
     let s = summary(&out);
     assert_eq!(s["joint"]["yield"], 0.0);
     assert_eq!(s["failures"]["failing"], 2048);
@@ -101,15 +85,7 @@ fn a_fixed_offset_is_not_blamed_for_what_a_varying_factor_does() {
          [spec]\nmetric = \"drift\"\nmax_error = \"2 deg/h\"\nprobability = 0.99\n",
     );
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "run",
-        &study,
-        "--backend",
-        "cpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
+    run_on_cpu(&study, &out);
     let s = summary(&out);
     let failing = s["failures"]["failing"].as_u64().unwrap();
     assert!(failing > 100, "{failing}");
@@ -145,15 +121,7 @@ fn the_joint_pass_is_every_spec_passing_sample_by_sample() {
     let dir = scratch("spec-joint");
     let study = study_file(&dir, "two.toml", TWO_SPECS);
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "run",
-        &study,
-        "--backend",
-        "cpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
+    let o = run_on_cpu(&study, &out);
     let s = summary(&out);
     let names = ["complex", "drift_hi", "absolute"];
     for (i, n) in names.iter().enumerate() {
