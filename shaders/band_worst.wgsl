@@ -27,7 +27,8 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
             if (local < dispatch.count) {
                 let m2 = bitcast<f32>(atomicExchange(&band[sp * dispatch.count + local], 0u));
                 let ok = m2 <= spec.threshold_square;
-                sum = sum + vec2<f32>(sqrt(m2), m2);
+                let d = sqrt(m2) - spec.band_shift;
+                sum = sum + vec2<f32>(d, d * d);
                 passed = passed + select(0u, 1u, ok);
                 failed[s] = failed[s] | select(1u << sp, 0u, ok);
                 max_square = max(max_square, m2);

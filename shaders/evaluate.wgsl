@@ -143,7 +143,8 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
                     let e = sample_error(coef[s], kappa[s], tau[s], turn[s], f, spec.metric);
                     let m = metric_value(e.x, e.y, f, spec.metric);
                     let m2 = m.y;
-                    sum = sum + vec2<f32>(m.x, m2);
+                    let d = m.x - f.shift;
+                    sum = sum + vec2<f32>(d, d * d);
                     max_square = max(max_square, m2);
                     passed = passed + select(0u, 1u, m2 <= spec.threshold_square);
                     if (in_band) {

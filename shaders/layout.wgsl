@@ -41,7 +41,7 @@ struct SpecParams {
     band_first: u32,      // absolute frequency indices of the band, inclusive (first > last: empty)
     band_last: u32,
     max_error: f32,       // the sensitivity's joint failure compares |m| with it
-    pad0: u32,
+    band_shift: f32,      // the band-worst row's sums are of m − band_shift (FrequencyParams.shift)
     pad1: u32,
     pad2: u32,
 }
@@ -95,6 +95,8 @@ struct FrequencyParams {
     window_lo: u32,
     x_basis: array<vec2<f32>, MAX_TERMS>,
     w_x: vec2<f32>,
+    shift: f32,           // the row's tile sums are of m − shift and its square (layout.rs)
+    pad0: f32,
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;

@@ -239,6 +239,18 @@ fn compare(
             gpu.mean()
         ));
     }
+    // The GPU's f32 sums are about each row's pilot mean, so the spread keeps
+    // its digits even when it is far below the mean (the corrected reduction's
+    // floor): the std agrees to the values' own f32 error.
+    let std_scale = cpu.mean().abs().max(cpu.std());
+    if (cpu.std() - gpu.std()).abs() > 4.0 * tol.near * std_scale {
+        failures.push(format!(
+            "{what}: std cpu {:.8e} gpu {:.8e} (mean {:.3e})",
+            cpu.std(),
+            gpu.std(),
+            cpu.mean()
+        ));
+    }
     if rel(cpu.max(), gpu.max()) > tol.near {
         failures.push(format!(
             "{what}: max cpu {:.8e} gpu {:.8e}",

@@ -251,7 +251,8 @@ pub struct SpecParams {
     pub band_last: u32,
     /// max_error, for the sensitivity's joint failure (|m| against it).
     pub max_error: f32,
-    pub pad0: u32,
+    /// What the band-worst row's f32 sums are taken about (`FrequencyParams::shift`).
+    pub band_shift: f32,
     pub pad1: u32,
     pub pad2: u32,
 }
@@ -270,6 +271,11 @@ pub struct FrequencyParams {
     pub x_basis: [[f32; 2]; MAX_TERMS],
     /// W_xx.
     pub w_x: [f32; 2],
+    /// The tile sums are of m − shift and (m − shift)² (the host adds the
+    /// shift back in f64): about the pilot's mean, so that f32 keeps the
+    /// spread of a metric whose spread is far below its mean.
+    pub shift: f32,
+    pub pad0: f32,
 }
 
 /// Size and field offsets of a shared struct, for the layout test.
@@ -352,7 +358,7 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             band_first,
             band_last,
             max_error,
-            pad0,
+            band_shift,
             pad1,
             pad2
         }),
@@ -364,7 +370,9 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             nu,
             window_lo,
             x_basis,
-            w_x
+            w_x,
+            shift,
+            pad0
         }),
     ]
 }

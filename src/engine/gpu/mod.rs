@@ -84,6 +84,10 @@ impl Group {
 /// that they live as long as the groups' bind groups that name them.
 struct EvaluationBuffers {
     groups: Vec<Group>,
+    /// What each row's f32 sums are taken about (S × F, spec-major; per spec
+    /// for the band-worst rows): added back on the host.
+    shifts: Vec<f32>,
+    band_shifts: Vec<f32>,
     _model: wgpu::Buffer,
     _freqs: wgpu::Buffer,
     /// Per spec and sample the band-worst m², then per sample the failure mask.
@@ -212,7 +216,7 @@ impl GpuBackend {
         let uniform = wgpu::BufferUsages::UNIFORM;
         let dispatch_buf = ctx.buffer_init("dispatch", bytemuck::bytes_of(&dispatch), uniform);
         let model_buf = ctx.buffer_init("model", bytemuck::bytes_of(&model), STORAGE);
-        let freqs = upload::frequencies(plan, &[]);
+        let freqs = upload::frequencies(plan, None);
         let freq_buf = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
         let bytes = count as u64 * words * 4;
         let dump = ctx.buffer("dump", bytes, STORAGE | wgpu::BufferUsages::COPY_SRC);
@@ -388,7 +392,7 @@ impl Backend for GpuBackend {
             let count = cuts.chunk.min(range.end - start);
             let grid = TileGrid::new(count, cuts.per_tile, cuts.per_dim);
             let (sums, masks) = self.evaluation_chunk(&pipes, &run, specs, (start, count), grid)?;
-            add_chunk_sums(&run.groups, &sums, specs, count, acc);
+            add_chunk_sums(&run, &sums, specs, count, acc);
             acc.joint.add(start, &masks);
             start += count;
             since_flush += count;
@@ -427,7 +431,7 @@ impl GpuBackend {
         let pipes = self.pipelines(plan)?;
         let scope = self.out_of_memory_scope();
         let model = ctx.buffer_init("model", bytemuck::bytes_of(&upload::model(plan)?), STORAGE);
-        let freqs = upload::frequencies(plan, &[]);
+        let freqs = upload::frequencies(plan, None);
         let freqs = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
         let dispatch = ctx.dispatch_buffer();
         let bytes = tiles_max * tile_bytes;
@@ -520,10 +524,13 @@ impl GpuBackend {
     ) -> Result<EvaluationBuffers> {
         let ctx = &self.ctx;
         let scope = self.out_of_memory_scope();
-        let model = upload::model(plan)?;
-        let windows = upload::windows(plan)?;
+        let mut model = upload::model(plan)?;
+        let pilot = upload::pilot(plan)?;
+        for (spec, &shift) in model.specs.iter_mut().zip(&pilot.band_shifts) {
+            spec.band_shift = shift;
+        }
         let model = ctx.buffer_init("model", bytemuck::bytes_of(&model), STORAGE);
-        let freqs = upload::frequencies(plan, &windows);
+        let freqs = upload::frequencies(plan, Some(&pilot));
         let freqs = ctx.buffer_init("freqs", bytemuck::cast_slice(&freqs), STORAGE);
         let specs = plan.specs.len() as u64;
         let band_usage = STORAGE | wgpu::BufferUsages::COPY_SRC;
@@ -545,6 +552,8 @@ impl GpuBackend {
         ctx.check()?;
         Ok(EvaluationBuffers {
             groups,
+            shifts: pilot.shifts,
+            band_shifts: pilot.band_shifts,
             _model: model,
             _freqs: freqs,
             band,
@@ -681,28 +690,38 @@ impl GpuBackend {
 /// Add a chunk's row sums to the host accumulators; the last row of each spec's
 /// block in the first group is that spec's band-worst.
 fn add_chunk_sums(
-    groups: &[Group],
+    run: &EvaluationBuffers,
     data: &[Vec<u8>],
     specs: usize,
     count: u64,
     acc: &mut Accumulators,
 ) {
-    let add = |a: &mut MetricAccumulator, s: [f32; 2]| {
-        a.sum.add(s[0] as f64);
-        a.sum_sq.add(s[1] as f64);
+    // The rows hold Σ(m − c) and Σ(m − c)²: Σm = Σ(m − c) + n c and
+    // Σm² = Σ(m − c)² + 2c Σ(m − c) + n c², each piece added exactly.
+    let add = |a: &mut MetricAccumulator, s: [f32; 2], shift: f32| {
+        let (d, d2, c, n) = (s[0] as f64, s[1] as f64, shift as f64, count as f64);
+        a.sum.add(d);
+        a.sum.add(n * c);
+        a.sum_sq.add(d2);
+        a.sum_sq.add(2.0 * c * d);
+        a.sum_sq.add(n * c * c);
         a.n += count;
     };
-    for (gi, (g, bytes)) in groups.iter().zip(data).enumerate() {
+    let f = acc.specs.first().map_or(0, |s| s.frequencies.len());
+    for (gi, (g, bytes)) in run.groups.iter().zip(data).enumerate() {
         let sums: &[[f32; 2]] = bytemuck::cast_slice(&bytes[..(g.rows * 8) as usize]);
         for s in 0..specs {
             let block = &sums[g.row(s, 0)..g.row(s, g.count as usize)];
-            for (a, &row) in g.frequencies(acc, s).iter_mut().zip(block) {
-                add(a, row);
+            let first = s * f + g.first as usize;
+            let shifts = &run.shifts[first..first + g.count as usize];
+            for ((a, &row), &c) in g.frequencies(acc, s).iter_mut().zip(block).zip(shifts) {
+                add(a, row, c);
             }
             if gi == 0 {
                 add(
                     &mut acc.specs[s].band_worst,
                     sums[g.row(s, g.count as usize)],
+                    run.band_shifts[s],
                 );
             }
         }

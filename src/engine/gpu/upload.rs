@@ -298,33 +298,53 @@ impl Default for FactorParams {
     }
 }
 
-/// Each (spec, frequency)'s window of privatized bins, spec-major as `freqs`,
-/// placed from a CPU pilot: it ends two octaves of m² above the pilot's largest
-/// value and spans 16 octaves below. Any window gives the same counts; a good
-/// one keeps global atomics rare.
-pub fn windows(plan: &Plan) -> Result<Vec<u32>> {
+/// What a CPU pilot of the first samples tells the GPU run: each (spec,
+/// frequency)'s window of privatized bins, placed to end two octaves of m²
+/// above the pilot's largest value and span 16 octaves below (any window gives
+/// the same counts; a good one keeps global atomics rare), and the shifts the
+/// f32 tile sums are taken about: each row's pilot mean, as f32.
+pub struct Pilot {
+    /// S × F, spec-major.
+    pub windows: Vec<u32>,
+    pub shifts: Vec<f32>,
+    /// Per spec, for its band-worst row.
+    pub band_shifts: Vec<f32>,
+}
+
+pub fn pilot(plan: &Plan) -> Result<Pilot> {
     let pilot = (2 * TILE).min(plan.design.samples.max(1));
     let cpu = CpuBackend::new(None, Some(pilot as usize))?;
     let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
     cpu.evaluate_block(plan, 0, pilot as usize, &mut acc);
-    Ok(acc
-        .specs
-        .iter()
-        .flat_map(|s| &s.frequencies)
-        .map(|a| {
-            let top = bin_of_square(a.max_square) + 2 * PER_OCTAVE;
-            (top + 1)
-                .saturating_sub(WINDOW as usize)
-                .min(BINS - WINDOW as usize) as u32
-        })
-        .collect())
+    // A mean that is not finite (a pilot of unfinished values) shifts by nothing.
+    let shift = |a: &crate::stats::accumulator::MetricAccumulator| {
+        let m = a.mean() as f32;
+        if m.is_finite() {
+            m
+        } else {
+            0.0
+        }
+    };
+    let rows = || acc.specs.iter().flat_map(|s| &s.frequencies);
+    Ok(Pilot {
+        windows: rows()
+            .map(|a| {
+                let top = bin_of_square(a.max_square) + 2 * PER_OCTAVE;
+                (top + 1)
+                    .saturating_sub(WINDOW as usize)
+                    .min(BINS - WINDOW as usize) as u32
+            })
+            .collect(),
+        shifts: rows().map(shift).collect(),
+        band_shifts: acc.specs.iter().map(|s| shift(&s.band_worst)).collect(),
+    })
 }
 
 /// The S × F (spec, frequency) parameters, spec-major: each spec's basis (a
 /// drift spec's holds only the drift terms) and its scale of |e|² into m²; for
 /// the axis-corrected reduction the x basis (a drift spec's x_drift_basis) and W_xx.
-/// `windows`: one per entry (`windows`), or empty for none (all zero).
-pub fn frequencies(plan: &Plan, windows: &[u32]) -> Vec<FrequencyParams> {
+/// `pilot`: the windows and shifts of an evaluation run (None: all zero).
+pub fn frequencies(plan: &Plan, pilot: Option<&Pilot>) -> Vec<FrequencyParams> {
     let k = plan.terms.len();
     let f = plan.freqs.len();
     (0..plan.specs.len())
@@ -347,9 +367,11 @@ pub fn frequencies(plan: &Plan, windows: &[u32]) -> Vec<FrequencyParams> {
                 inv_w_square: plan.scale_square(s, i) as f32,
                 w_abs: w.norm() as f32,
                 nu: (std::f64::consts::TAU * plan.freqs[i]) as f32,
-                window_lo: windows.get(s * f + i).copied().unwrap_or(0),
+                window_lo: pilot.map_or(0, |p| p.windows[s * f + i]),
                 x_basis,
                 w_x,
+                shift: pilot.map_or(0.0, |p| p.shifts[s * f + i]),
+                pad0: 0.0,
             }
         })
         .collect()
