@@ -27,6 +27,8 @@ pub struct PointRow {
     pub err_phase_deg: f64,
     /// |e|, per unit input rate (the `absolute` metric).
     pub err_absolute: f64,
+    /// φ̂ of the axis-corrected reduction, rad (None for the direct one).
+    pub phi_hat: Option<f64>,
     /// |e_drift|·Ω0, °/h.
     pub drift_deg_h: f64,
 }
@@ -88,6 +90,7 @@ pub fn evaluate_reduced(
             let err = reduced_error(bench, factors, &cl, f, phi);
             let w = cl.dynamic_error();
             PointRow {
+                phi_hat: phi,
                 freq_hz: f,
                 w_xx: cl.w_xx,
                 w_y0: w,

@@ -20,7 +20,12 @@ pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
         .push("err_magnitude", "1", col(|r| r.err_magnitude))
         .push("err_phase_deg", "deg", col(|r| r.err_phase_deg))
         .push("err_absolute", "1", col(|r| r.err_absolute))
-        .push("drift_deg_h", "deg/h", col(|r| r.drift_deg_h));
+        .push("drift_deg_h", "deg/h", col(|r| r.drift_deg_h))
+        .push(
+            "phi_hat",
+            "rad",
+            Column::F64Opt(rows.iter().map(|r| r.phi_hat).collect()),
+        );
 }
 
 pub fn table(rows: &[PointRow]) -> Table {

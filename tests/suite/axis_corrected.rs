@@ -78,6 +78,10 @@ fn point_with_the_axis_corrected_reduction_gives_the_closed_form() {
             closed.norm() / cl.w_yx.norm(),
             1e-6,
         );
+        assert!(
+            (v[col("phi_hat")] - (deg(5.0) - delta)).abs() < 1e-12,
+            "φ̂ column"
+        );
         // x̂ with only φ: W_xx cos φ − W_xy sin φ.
         let x = cl.w_xx * deg(5.0).cos() - cl.w_xy * deg(5.0).sin();
         assert_rel("x_re", v[col("x_re")], x.re, 1e-9);

@@ -7,7 +7,18 @@ fn csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     let rows = lines
-        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        // An empty field is a null (phi_hat under the direct reduction).
+        .map(|l| {
+            l.split(',')
+                .map(|c| {
+                    if c.is_empty() {
+                        f64::NAN
+                    } else {
+                        c.parse().unwrap()
+                    }
+                })
+                .collect()
+        })
         .collect();
     (header, rows)
 }
@@ -43,7 +54,8 @@ fn point_gives_the_fig5_error_and_writes_every_column() {
             "err_magnitude",
             "err_phase_deg",
             "err_absolute",
-            "drift_deg_h"
+            "drift_deg_h",
+            "phi_hat"
         ]
     );
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
@@ -57,6 +69,10 @@ fn point_gives_the_fig5_error_and_writes_every_column() {
     let w40 = (rows[1][col("w_y0_re")].powi(2) + rows[1][col("w_y0_im")].powi(2)).sqrt();
     assert_rel("|W_y0| at 40 Hz", w40, 0.2649, 1e-3);
     // The absolute error is |e| itself: |e|/|W_y0| times |W_y0|.
+    assert!(
+        rows[0][col("phi_hat")].is_nan(),
+        "the direct reduction has no φ̂"
+    );
     let w30 = (rows[0][col("w_y0_re")].powi(2) + rows[0][col("w_y0_im")].powi(2)).sqrt();
     let e30 = (rows[0][col("e_re")].powi(2) + rows[0][col("e_im")].powi(2)).sqrt();
     assert_rel(
