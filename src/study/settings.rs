@@ -118,7 +118,10 @@ pub fn specs(
     for (i, r) in raw.list.iter().enumerate() {
         let spec = one_spec(r, &at(i), grid, amplitude, p, source)?;
         if let Some(n) = &r.name {
-            if out.iter().any(|s| s.name == spec.name) {
+            // Against the names given before it: unnamed specs are numbered
+            // around the given names afterwards.
+            let given = out.iter().zip(&raw.list).filter(|(_, r)| r.name.is_some());
+            if given.map(|(s, _)| s).any(|s| s.name == spec.name) {
                 return Err(source.invalid(
                     Some(n.span()),
                     &format!("{}.name", at(i)),

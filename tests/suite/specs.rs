@@ -260,4 +260,12 @@ fn unnamed_specs_of_one_metric_are_numbered() {
     let names: Vec<&str> = s.specs.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["complex", "complex_2"]);
     assert_eq!(s.probability(), 0.9);
+    // A name given later takes the metric's name; the unnamed spec is numbered.
+    let text = spec_study(
+        "[[spec]]\nmax_error = \"5 %\"\nprobability = 0.9\n\
+         [[spec]]\nname = \"complex\"\nmetric = \"phase\"\nmax_error = \"1 deg\"\n",
+    );
+    let s = gyrotol::Study::parse(&text, "s.toml", "s").unwrap();
+    let names: Vec<&str> = s.specs.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["complex_2", "complex"]);
 }
