@@ -460,6 +460,23 @@ impl Plan {
     /// The value of spec `s`'s metric for one sample at one frequency (the
     /// reference path of the kernels).
     pub fn spec_value(&self, c: &SampleCoefficients, freq_index: usize, s: usize) -> f64 {
+        let e = match self.specs[s].metric {
+            Metric::Drift => C64::new(0.0, 0.0),
+            _ => self.error(c, freq_index),
+        };
+        self.spec_value_of(e, c, freq_index, s)
+    }
+
+    /// As `spec_value`, with the sample's error `e` at that frequency already
+    /// computed (`Plan::error`; a drift spec reads its own terms instead), so
+    /// that several specs share one evaluation.
+    pub fn spec_value_of(
+        &self,
+        e: C64,
+        c: &SampleCoefficients,
+        freq_index: usize,
+        s: usize,
+    ) -> f64 {
         let w = self.w_y0[freq_index];
         match self.specs[s].metric {
             Metric::Drift => {
@@ -477,7 +494,7 @@ impl Plan {
                 };
                 e.norm() * self.drift_scale
             }
-            m => m.value(self.error(c, freq_index), C64::new(0.0, 0.0), w, 0.0),
+            m => m.value(e, C64::new(0.0, 0.0), w, 0.0),
         }
     }
 

@@ -144,18 +144,22 @@ pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSum
     let model = |j: u64, values: &mut [Vec<f64>]| {
         for (x, out) in values.iter_mut().enumerate() {
             let c = p.coefficients(&sp.factors_for(j, x));
-            let mut failed = false;
-            for (s, spec) in p.specs.iter().enumerate() {
-                let mut worst = 0.0f64;
-                for k in 0..p.freqs.len() {
-                    let v = p.spec_value(&c, k, s).abs();
+            let mut worst = [0.0f64; crate::study::MAX_SPECS];
+            for k in 0..p.freqs.len() {
+                // One evaluation of e serves every spec at this frequency.
+                let e = p.error(&c, k);
+                for (s, spec) in p.specs.iter().enumerate() {
+                    let v = p.spec_value_of(e, &c, k, s).abs();
                     if spec.in_band[k] {
-                        worst = worst.max(v);
+                        worst[s] = worst[s].max(v);
                     }
                     out[sp.frequency_output(s, k)] = v;
                 }
-                out[sp.band_worst_output(s)] = worst;
-                failed |= worst > spec.max_error || worst.is_nan();
+            }
+            let mut failed = false;
+            for (s, spec) in p.specs.iter().enumerate() {
+                out[sp.band_worst_output(s)] = worst[s];
+                failed |= worst[s] > spec.max_error || worst[s].is_nan();
             }
             out[sp.joint_output()] = failed as u8 as f64;
         }

@@ -34,15 +34,10 @@ backend_tests! {
 /// Of max(|φ̂|, 1e-3 rad): the f32 sums of the calibration outputs and
 /// atan2_accurate.
 const PHI_TOL: f64 = 2e-6;
-/// f32 rounding of e^c relative to the terms it sums (as stages.rs ERROR_TOL).
-const ERROR_TOL: f64 = 5e-7;
-/// Of max(m, 1e-3) for the metric's own rounding (as stages.rs METRIC_TOL).
-const METRIC_TOL: f64 = 5e-6;
-/// A drift spec's drift coefficients carry an f32 rounding relative to the
-/// term's largest |a_t| over the samples, not to the sample's own (as stages.rs
-/// DRIFT_COEFFICIENT_TOL): of Σ_t max|a_t| (|b_t| |cos φ̂| + |b^x_t| |sin φ̂|).
-const DRIFT_COEFFICIENT_TOL: f64 = 1e-6;
-const COUNT: u32 = 1500;
+// The f32 tolerances of the stage dumps, the same here: e^c's rounding relative
+// to the terms it sums (y and x), the metric's own, and a drift spec's of
+// Σ_t max|a_t| (|b_t| |cos φ̂| + |b^x_t| |sin φ̂|).
+use crate::stages::{COUNT, DRIFT_COEFFICIENT_TOL, ERROR_TOL, METRIC_TOL};
 
 /// The parity study's factors with φ uniform over ±`phi` (or constant at
 /// `phi` when `constant`), the axis-corrected reduction with `reduction` (TOML

@@ -35,16 +35,16 @@ backend_tests! {
 /// Of each term's largest |a_t|; seen on lavapipe: at most 3.5e-7.
 const COEFFICIENT_TOL: f64 = 2e-6;
 /// Of Σ_t |a_t b_t| (+ |W_y0| with a per-sample delay), the terms e sums.
-const ERROR_TOL: f64 = 5e-7;
+pub const ERROR_TOL: f64 = 5e-7;
 /// Of max(m, 1e-3) for the metric's value; seen: at most 1e-6 (sqrt and the
 /// division by |W| in f32 on top of e's rounding).
-const METRIC_TOL: f64 = 5e-6;
+pub const METRIC_TOL: f64 = 5e-6;
 /// A drift spec's e sums β_3..β_6 alone, whose f32 coefficients carry a rounding
 /// relative to the term's largest |a_t| over the samples (see COEFFICIENT_TOL),
 /// not to the sample's own, and nothing larger hides it: of Σ_t max|a_t| |b_t|.
 /// Seen on lavapipe: 3.5e-7 (coefficients), so 1e-6.
-const DRIFT_COEFFICIENT_TOL: f64 = 1e-6;
-const COUNT: u32 = 1500;
+pub const DRIFT_COEFFICIENT_TOL: f64 = 1e-6;
+pub const COUNT: u32 = 1500;
 
 /// The studies every stage is checked on: each design, then the reference terms
 /// folded into the basis (random κ, constant τ), then a per-sample delay.
