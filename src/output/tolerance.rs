@@ -57,12 +57,16 @@ pub fn write(
             summary.study
         ),
         panels: vec![Panel {
-            caption: format!(
-                "{} ({}), {} base samples",
-                plan.specs[0].name,
-                plan.specs[0].metric.name(),
-                sens.base_samples
-            ),
+            caption: {
+                let spec = &plan.specs[0];
+                let metric = spec.metric.name();
+                let what = if spec.name == metric {
+                    format!("{metric} error")
+                } else {
+                    format!("{} ({metric})", spec.name)
+                };
+                format!("{what}, {} base samples", sens.base_samples)
+            },
             x_label: "frequency f, Hz".into(),
             y_label: "ST (share of the variance, with interactions)".into(),
             series,
@@ -105,7 +109,11 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
         let mut builder = ChartBuilder::on(&root);
         builder
             .caption(
-                format!("Contributions to the band-worst error — {study}"),
+                if rows.iter().all(|r| r.indices_of == rows[0].indices_of) {
+                    format!("Contributions to the band-worst error — {study}")
+                } else {
+                    format!("Contributions to each spec's band-worst error — {study}")
+                },
                 ("sans-serif", 24),
             )
             .margin(20)
