@@ -315,7 +315,9 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
             settings
                 .factors
                 .as_ref()
-                .is_none_or(|list| list.contains(&r.factor))
+                // The engineer cannot tighten the lot: its factors are only
+                // reported unless the study names them.
+                .map_or(r.factor.lot().is_none(), |list| list.contains(&r.factor))
         })
         .collect();
     let rel = settings.rel_tol;

@@ -13,6 +13,7 @@ use super::point;
 use crate::engine::plan::Plan;
 use crate::model::bench::CrossAxis;
 use crate::model::factors::{Factor, Factors};
+use crate::model::gyro::Gyro;
 use crate::model::reduction::reduced_error;
 use crate::model::transfer::ClosedLoop;
 use crate::stats::accumulator::{Accumulators, FAILING_KEPT};
@@ -152,16 +153,48 @@ pub fn attribute(plan: &Plan, acc: &Accumulators) -> Failures {
 }
 
 /// The cause whose removal lowers sample `index`'s metric of spec `s` most at
-/// its worst in-band frequency; `causes.len()` when no removal lowers it.
+/// its worst in-band frequency; `causes.len()` when no removal lowers it. In a
+/// lot, a gyro parameter is removed by setting it to its nominal value in the
+/// sample's gyro; an unstable sample is blamed on the first lot parameter whose
+/// nominal value makes its loop stable.
 fn dominant(plan: &Plan, loops: &[ClosedLoop], causes: &[Removal], index: u64, s: usize) -> usize {
     let spec = &plan.specs[s];
-    let factors = plan.factors(index);
-    let coefficients = plan.coefficients(&factors);
+    let values = plan.values(index);
+    let sample = plan.sample_of(&values);
+    let gyro = sample.gyro.clone().unwrap_or_else(|| plan.gyro.clone());
+    let factors = plan.factors_of(&values, &gyro);
+    // The sample's values with one random factor back at its nominal value.
+    let without = |factor: Factor, to: f64| -> (Gyro, Factors) {
+        let mut v = values.clone();
+        for (slot, r) in v.iter_mut().zip(&plan.random) {
+            if r.factor == factor {
+                *slot = to;
+            }
+        }
+        let g = plan.gyro_of(&v);
+        let f = plan.factors_of(&v, &g);
+        (g, f)
+    };
+    if !sample.stable {
+        return causes
+            .iter()
+            .position(|r| match *r {
+                Removal::Factor {
+                    factor,
+                    to,
+                    random: true,
+                } if factor.lot().is_some() => {
+                    crate::model::stability::is_stable(&without(factor, to).0)
+                }
+                _ => false,
+            })
+            .unwrap_or(causes.len());
+    }
     let worst = (0..plan.freqs.len())
         .filter(|&k| spec.in_band[k])
         .max_by(|&a, &b| {
-            let va = plan.spec_value(&coefficients, a, s).abs();
-            let vb = plan.spec_value(&coefficients, b, s).abs();
+            let va = plan.sample_spec_value(&sample, a, s).abs();
+            let vb = plan.sample_spec_value(&sample, b, s).abs();
             va.total_cmp(&vb)
         })
         .expect("validation keeps a grid point in every band");
@@ -170,25 +203,34 @@ fn dominant(plan: &Plan, loops: &[ClosedLoop], causes: &[Removal], index: u64, s
         .correction
         .as_ref()
         .map_or(&[][..], |c| c.calibration_hz.as_slice());
-    let metric = |bench: &crate::model::bench::Bench, f: &Factors| {
+    let metric = |bench: &crate::model::bench::Bench, f: &Factors, g: &Gyro| {
         let freq = plan.freqs[worst];
-        let phi = point::phi_hat(&plan.gyro, bench, f, calibration);
-        let e = reduced_error(bench, f, &loops[worst], freq, phi);
-        let w = loops[worst].dynamic_error();
+        let phi = point::phi_hat(g, bench, f, calibration);
+        let cl = if plan.per_sample_gyro {
+            ClosedLoop::at(g, freq)
+        } else {
+            loops[worst]
+        };
+        let e = reduced_error(bench, f, &cl, freq, phi);
         spec.metric
-            .value(e.total, e.drift, w, bench.amplitude)
+            .value(e.total, e.drift, cl.dynamic_error(), bench.amplitude)
             .abs()
     };
-    let base = metric(&plan.bench, &factors);
+    let base = metric(&plan.bench, &factors, &gyro);
     let drop = |r: Removal| {
         let mut bench = plan.bench.clone();
-        let mut f = factors;
+        let (mut g, mut f) = (gyro.clone(), factors);
         match r {
-            Removal::Factor { factor, to, .. } => factor.apply(&mut f, to, &plan.gyro),
+            Removal::Factor {
+                factor,
+                to,
+                random: true,
+            } => (g, f) = without(factor, to),
+            Removal::Factor { factor, to, .. } => factor.apply(&mut f, to, &g),
             Removal::CrossAxis => bench.cross_axis = CrossAxis::None,
             Removal::EarthRate => bench.earth = None,
         }
-        base - metric(&bench, &f)
+        base - metric(&bench, &f, &g)
     };
     let largest = |constants: bool| {
         causes

@@ -226,6 +226,35 @@ impl JointYield {
     }
 }
 
+/// The lot's part of a run (MODEL.md §10).
+#[derive(Debug, Clone, Serialize)]
+pub struct LotSummary {
+    /// The gyro parameters that vary, by key.
+    pub parameters: Vec<String>,
+    /// Samples whose closed loop is unstable: they fail every spec and are left
+    /// out of the quantiles, means and maxima.
+    pub unstable: u64,
+    pub unstable_fraction: f64,
+}
+
+impl LotSummary {
+    pub fn of(plan: &Plan, acc: &Accumulators) -> Option<Self> {
+        if !plan.per_sample_gyro {
+            return None;
+        }
+        let n = acc.joint.n.max(1);
+        Some(LotSummary {
+            parameters: plan
+                .random
+                .iter()
+                .filter_map(|r| r.factor.lot().map(|p| p.key().to_string()))
+                .collect(),
+            unstable: acc.joint.unstable,
+            unstable_fraction: acc.joint.unstable as f64 / n as f64,
+        })
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub study: String,
@@ -256,6 +285,9 @@ pub struct Summary {
     /// it was reached, and the samples drawn against `max_samples`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub auto: Option<AutoOutcome>,
+    /// A production lot: which gyro parameters vary, and how many samples had
+    /// an unstable loop (null without a lot).
+    pub lot: Option<LotSummary>,
     pub gyrotol_version: String,
     /// The version, command line, study file and its SHA-256, the resolved study.
     pub provenance: Provenance,
@@ -290,6 +322,7 @@ impl Summary {
             specs,
             failures,
             auto: r.auto,
+            lot: LotSummary::of(&r.plan, &r.acc),
             gyrotol_version: env!("CARGO_PKG_VERSION").into(),
             provenance: Provenance::of(study, Some(r)),
         }

@@ -92,7 +92,7 @@ fn batch(
         band_worst: band,
         phi_hat: plan.correction.as_ref().map(|_| {
             (start..start + len)
-                .map(|i| plan.coefficients(&plan.factors(i)).phi_hat)
+                .map(|i| plan.sample(i).coefficients.phi_hat)
                 .collect()
         }),
         len: len as usize,

@@ -198,6 +198,9 @@ fn cpu_name() -> String {
 /// Per-block inputs of the frequency passes, structure of arrays.
 struct Block<'a> {
     len: usize,
+    /// Lot plans: each sample's gyro and whether its loop is stable (else empty).
+    gyros: &'a [crate::model::gyro::Gyro],
+    stable: &'a [bool],
     /// coefficients[t * len + i]
     coefficients: &'a [f64],
     kappa: &'a [f64],
@@ -216,10 +219,26 @@ fn evaluate_block(
     threads: usize,
     simd: SimdLevel,
 ) -> Vec<Vec<f64>> {
-    let rows: Vec<_> = (0..len as u64)
+    let samples: Vec<_> = (0..len as u64)
         .into_par_iter()
-        .map(|i| plan.coefficients(&plan.factors(start + i)))
+        .map(|i| plan.sample(start + i))
         .collect();
+    let (gyros, stable): (Vec<_>, Vec<bool>) = if plan.per_sample_gyro {
+        samples
+            .iter()
+            .map(|s| {
+                let g = s
+                    .gyro
+                    .clone()
+                    .expect("a lot plan gives each sample its gyro");
+                (g, s.stable)
+            })
+            .unzip()
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let unstable = stable.iter().filter(|&&s| !s).count() as u64;
+    let rows: Vec<_> = samples.into_iter().map(|s| s.coefficients).collect();
     let k = plan.terms.len();
     let mut coefficients = vec![0.0; k * len];
     for (i, row) in rows.iter().enumerate() {
@@ -244,6 +263,8 @@ fn evaluate_block(
     }
     let block = Block {
         len,
+        gyros: &gyros,
+        stable: &stable,
         coefficients: &coefficients,
         kappa: &kappa,
         tau: &tau,
@@ -278,23 +299,38 @@ fn evaluate_block(
                 },
             );
         let threshold = spec.threshold_square();
-        band_worst_pass(&band, threshold, &mut sa.band_worst);
-        for (f, &m2) in failed.iter_mut().zip(&band) {
-            // A NaN fails.
-            *f |= ((m2 > threshold || m2.is_nan()) as u32) << s;
+        band_worst_pass(&band, &stable, threshold, &mut sa.band_worst);
+        sa.band_worst.unstable += unstable;
+        for (i, (f, &m2)) in failed.iter_mut().zip(&band).enumerate() {
+            // A NaN fails, and so does an unstable sample.
+            let unstable = stable.get(i).is_some_and(|&s| !s);
+            *f |= ((m2 > threshold || m2.is_nan() || unstable) as u32) << s;
         }
         bands.push(band);
     }
     acc.joint.add(start, &failed);
+    acc.joint.unstable += unstable;
     bands
 }
 
-/// The band-worst values: |m| = √(max m²) per sample.
-fn band_worst_pass(band: &[f64], threshold_square: f64, acc: &mut MetricAccumulator) {
-    for tile in band.chunks(TILE as usize) {
+/// The band-worst values: |m| = √(max m²) per sample; unstable samples of a
+/// lot (`stable[i]` false; empty: all stable) are left out.
+fn band_worst_pass(
+    band: &[f64],
+    stable: &[bool],
+    threshold_square: f64,
+    acc: &mut MetricAccumulator,
+) {
+    let tile_len = TILE as usize;
+    for (t, tile) in band.chunks(tile_len).enumerate() {
         let mut sum = [0.0; LANES];
         let mut sum_sq = [0.0; LANES];
+        let mut n = 0;
         for (i, &m2) in tile.iter().enumerate() {
+            if stable.get(t * tile_len + i).is_some_and(|&s| !s) {
+                continue;
+            }
+            n += 1;
             sum[i % LANES] += m2.sqrt();
             sum_sq[i % LANES] += m2;
             acc.counts[bin_of_square(m2)] += 1;
@@ -303,7 +339,7 @@ fn band_worst_pass(band: &[f64], threshold_square: f64, acc: &mut MetricAccumula
         }
         acc.sum.add(lanes_sum(&sum));
         acc.sum_sq.add(lanes_sum(&sum_sq));
-        acc.n += tile.len() as u64;
+        acc.n += n;
     }
 }
 
@@ -374,6 +410,36 @@ impl MetricKind for PhaseMetric {
     }
 }
 
+/// What the kernel needs of frequency `fi` for spec `s`, for a gyro whose
+/// responses there are `w_y0` and `w_xx` (the nominal one's or a lot sample's).
+fn frequency(
+    plan: &Plan,
+    s: usize,
+    fi: usize,
+    w_y0: C64,
+    w_xx: C64,
+    inv_w_square: f64,
+) -> Frequency {
+    let spec = &plan.specs[s];
+    let drift = spec.metric == Metric::Drift;
+    let zero = C64::new(0.0, 0.0);
+    let w_x = if plan.correction.is_some() {
+        w_xx
+    } else {
+        zero
+    };
+    Frequency {
+        w: w_y0,
+        w_abs: w_y0.norm(),
+        inv_w_square,
+        nu: std::f64::consts::TAU * plan.freqs[fi],
+        threshold_square: spec.threshold_square(),
+        w_x,
+        w_turn_y: if drift { zero } else { w_y0 },
+        w_turn_x: if drift { zero } else { w_x },
+    }
+}
+
 fn frequency_pass(
     plan: &Plan,
     s: usize,
@@ -388,7 +454,7 @@ fn frequency_pass(
     let drift = spec.metric == Metric::Drift;
     let zero = C64::new(0.0, 0.0);
     let y = &plan.spec_basis(s)[fi * k..(fi + 1) * k];
-    let (x, w_x) = match &plan.correction {
+    let (x, w_xx) = match &plan.correction {
         None => (&[][..], zero),
         Some(c) => {
             let xb = if drift { &c.x_drift_basis } else { &c.x_basis };
@@ -396,40 +462,33 @@ fn frequency_pass(
         }
     };
     let basis = Bases { y, x };
-    let f = Frequency {
-        w: plan.w_y0[fi],
-        w_abs: plan.w_y0[fi].norm(),
-        inv_w_square: plan.scale_square(s, fi),
-        nu: std::f64::consts::TAU * plan.freqs[fi],
-        threshold_square: spec.threshold_square(),
-        w_x,
-        w_turn_y: if drift { zero } else { plan.w_y0[fi] },
-        w_turn_x: if drift { zero } else { w_x },
-    };
+    let f = frequency(plan, s, fi, plan.w_y0[fi], w_xx, plan.scale_square(s, fi));
     let corrected = plan.correction.is_some();
     let band = if spec.in_band[fi] { Some(band) } else { None };
     // The drift terms are read before the reference ratio (MODEL.md §6).
     let delay = plan.per_sample_delay && spec.metric != Metric::Drift;
+    let lot = plan.per_sample_gyro;
     macro_rules! dispatch_k {
         ($m:ty, $d:expr) => {
-            if corrected {
-                dispatch_k!($m, $d, true)
-            } else {
-                dispatch_k!($m, $d, false)
+            match (corrected, lot) {
+                (false, false) => dispatch_k!($m, $d, false, run, (simd, &basis, &f, block, acc, band)),
+                (true, false) => dispatch_k!($m, $d, true, run, (simd, &basis, &f, block, acc, band)),
+                (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, acc, band)),
+                (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, acc, band)),
             }
         };
-        ($m:ty, $d:expr, $c:expr) => {
+        ($m:ty, $d:expr, $c:expr, $run:ident, ($($arg:expr),*)) => {
             match k {
-                1 => run::<1, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                2 => run::<2, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                3 => run::<3, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                4 => run::<4, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                5 => run::<5, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                6 => run::<6, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                7 => run::<7, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                8 => run::<8, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                9 => run::<9, $m, $d, $c>(simd, &basis, &f, block, acc, band),
-                _ => run::<MAX_TERMS, $m, $d, $c>(simd, &basis, &f, block, acc, band),
+                1 => $run::<1, $m, $d, $c>($($arg),*),
+                2 => $run::<2, $m, $d, $c>($($arg),*),
+                3 => $run::<3, $m, $d, $c>($($arg),*),
+                4 => $run::<4, $m, $d, $c>($($arg),*),
+                5 => $run::<5, $m, $d, $c>($($arg),*),
+                6 => $run::<6, $m, $d, $c>($($arg),*),
+                7 => $run::<7, $m, $d, $c>($($arg),*),
+                8 => $run::<8, $m, $d, $c>($($arg),*),
+                9 => $run::<9, $m, $d, $c>($($arg),*),
+                _ => $run::<MAX_TERMS, $m, $d, $c>($($arg),*),
             }
         };
     }
@@ -446,6 +505,82 @@ fn frequency_pass(
         (Metric::Phase, false) => dispatch_k!(PhaseMetric, false),
         (Metric::Phase, true) => dispatch_k!(PhaseMetric, true),
     }
+}
+
+/// A lot's pass at one frequency (MODEL.md §10): each sample's bases from its
+/// own gyro (`Plan::basis_at`), then `kernel`'s arithmetic one sample at a
+/// time with its sums in the same lanes, so that a lot of identical gyros
+/// gives `kernel`'s bits. Unstable samples are left out, counted in `unstable`.
+fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
+    plan: &Plan,
+    s: usize,
+    fi: usize,
+    block: &Block,
+    acc: &mut MetricAccumulator,
+    mut band: Option<&mut [f64]>,
+) {
+    let len = block.len;
+    let drift = plan.specs[s].metric == Metric::Drift;
+    let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
+    let counts = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice())
+        .expect("an accumulator holds BINS counts");
+    let mut pass = [0u64; LANES];
+    let mut max_square = [acc.max_square; LANES];
+    let tile = TILE as usize;
+    let mut tile_start = 0;
+    let mut measured = 0;
+    while tile_start < len {
+        let tile_end = (tile_start + tile).min(len);
+        let mut sum = [0.0; LANES];
+        let mut sum_sq = [0.0; LANES];
+        for i in tile_start..tile_end {
+            if !block.stable[i] {
+                acc.unstable += 1;
+                continue;
+            }
+            measured += 1;
+            let fb = plan.basis_at(Some(&block.gyros[i]), fi);
+            let (y, x) = if drift {
+                (plan.drift_only(&fb.y), plan.drift_only(&fb.x))
+            } else {
+                (fb.y, fb.x)
+            };
+            let f = frequency(
+                plan,
+                s,
+                fi,
+                fb.w_y0,
+                fb.w_xx,
+                plan.scale_square_for(s, fb.w_y0),
+            );
+            let parts = Parts::<K>::of(&Bases { y: &y, x: &x }, CORR);
+            let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, &f, block);
+            let (value, m2) = M::eval(&[re; LANES], &[im; LANES], &f);
+            let (value, m2) = (value[0], m2[0]);
+            let lane = (i - tile_start) % LANES;
+            sum[lane] += value;
+            sum_sq[lane] += m2;
+            max_square[lane] = if m2 > max_square[lane] {
+                m2
+            } else {
+                max_square[lane]
+            };
+            pass[lane] += (m2 <= f.threshold_square) as u64;
+            if let Some(band) = band.as_deref_mut() {
+                band[i] = band[i].max(m2);
+            }
+            counts[bin_of_square(m2)] += 1;
+            acc.non_finite += (!m2.is_finite()) as u64;
+        }
+        acc.sum.add(lanes_sum(&sum));
+        acc.sum_sq.add(lanes_sum(&sum_sq));
+        tile_start = tile_end;
+    }
+    acc.n += measured;
+    acc.pass += pass.iter().sum::<u64>();
+    acc.max_square = max_square
+        .iter()
+        .fold(acc.max_square, |m, &x| if x > m { x } else { m });
 }
 
 /// Run the kernel compiled for `simd`; all variants compute the same bits.

@@ -112,6 +112,11 @@ pub struct Plan {
     pub specs: Vec<PlanSpec>,
     /// The axis-corrected reduction's inputs; None for the direct estimate.
     pub correction: Option<Correction>,
+    /// Each sample has its own gyro (a lot, MODEL.md §10): the bases are
+    /// computed per sample and frequency instead of read from the tables.
+    pub per_sample_gyro: bool,
+    /// The constant reference delay folded into the bases (None: per sample).
+    pub folded_delay: Option<f64>,
 }
 
 /// One output (y or x) at one frequency, folded like `Plan::basis`: the terms'
@@ -137,15 +142,30 @@ pub struct Correction {
     pub calibration: Vec<(FoldedOutput, FoldedOutput)>,
 }
 
+/// Both outputs of one gyro at one frequency, folded over a plan's terms (the
+/// first `terms.len()` entries; the rest are zero): the nominal gyro's, read
+/// from the plan's tables, or a lot sample's, computed from its own gyro.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrequencyBasis {
+    pub y: [C64; MAX_TERMS],
+    /// W_y0, the y output's true response.
+    pub w_y0: C64,
+    pub x: [C64; MAX_TERMS],
+    /// W_xx, the x output's true response.
+    pub w_xx: C64,
+}
+
 /// Both outputs at `f`, folded over `terms`; `delay` is the constant reference
 /// delay folded into the basis (None: the reference is applied per evaluation).
-fn folded(
+/// The one computation of the basis, for the plan's tables and for each lot
+/// sample alike, so that a lot of identical gyros gives the same bits.
+pub fn folded(
     gyro: &Gyro,
     bench: &Bench,
     terms: &[Term],
     delay: Option<f64>,
     f: f64,
-) -> (FoldedOutput, FoldedOutput) {
+) -> FrequencyBasis {
     let cl = ClosedLoop::at(gyro, f);
     let e_tau = match delay {
         None => C64::new(0.0, 0.0),
@@ -153,21 +173,51 @@ fn folded(
     };
     let one_plus = e_tau + 1.0;
     let eps = bench.cross_axis.at(f);
-    let output = |b: [C64; crate::model::coefficients::TERMS], w: C64, cross: C64| FoldedOutput {
-        basis: terms
-            .iter()
-            .map(|t| match *t {
+    let output = |b: [C64; crate::model::coefficients::TERMS], w: C64, cross: C64| {
+        let mut out = [C64::new(0.0, 0.0); MAX_TERMS];
+        for (slot, t) in out.iter_mut().zip(terms) {
+            *slot = match *t {
                 Term::Constant => one_plus * cross + e_tau * w,
                 Term::Beta(k) => one_plus * b[k - 1],
                 Term::Kappa => -w,
-            })
-            .collect(),
-        w,
+            };
+        }
+        out
     };
-    (
-        output(error_basis(&cl, f), cl.dynamic_error(), eps * cl.w_yy),
-        output(x_basis(&cl, f), cl.w_xx, eps * cl.w_xy),
-    )
+    let w_y0 = cl.dynamic_error();
+    FrequencyBasis {
+        y: output(error_basis(&cl, f), w_y0, eps * cl.w_yy),
+        w_y0,
+        x: output(x_basis(&cl, f), cl.w_xx, eps * cl.w_xy),
+        w_xx: cl.w_xx,
+    }
+}
+
+impl FrequencyBasis {
+    fn outputs(&self, k: usize) -> (FoldedOutput, FoldedOutput) {
+        (
+            FoldedOutput {
+                basis: self.y[..k].to_vec(),
+                w: self.w_y0,
+            },
+            FoldedOutput {
+                basis: self.x[..k].to_vec(),
+                w: self.w_xx,
+            },
+        )
+    }
+}
+
+/// One sample as the backends evaluate it: its coefficients, and in a lot
+/// plan its own gyro and whether that gyro's loop is stable.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    pub coefficients: SampleCoefficients,
+    /// None: the plan's nominal gyro.
+    pub gyro: Option<Gyro>,
+    /// An unstable sample is not a measurement: it fails every spec and is
+    /// counted apart (MODEL.md §10).
+    pub stable: bool,
 }
 
 /// Per-sample quantities a backend needs: the coefficients, and κ, τ for the
@@ -257,7 +307,8 @@ impl Plan {
         }
         let freqs = study.grid.clone();
         let delay = (!per_sample_delay).then_some(constants.reference_delay);
-        let fold = |f: f64| folded(&gyro, &study.bench, &terms, delay, f);
+        let k = terms.len();
+        let fold = |f: f64| folded(&gyro, &study.bench, &terms, delay, f).outputs(k);
         let mut basis = Vec::with_capacity(freqs.len() * terms.len());
         let mut w_y0 = Vec::with_capacity(freqs.len());
         for &f in &freqs {
@@ -311,6 +362,7 @@ impl Plan {
         } else {
             1.0 + constants.reference_gain_error
         };
+        let per_sample_gyro = random.iter().any(|r| r.factor.lot().is_some());
         Ok(Plan {
             inv_w_y0_square: w_y0.iter().map(|w| 1.0 / w.norm_sqr()).collect(),
             drift_basis,
@@ -328,7 +380,106 @@ impl Plan {
             named,
             specs,
             correction,
+            per_sample_gyro,
+            folded_delay: delay,
         })
+    }
+
+    /// The same plan with every sample's bases computed from its own gyro, as
+    /// if a gyro parameter varied (tests: with none varying, the same bits).
+    pub fn with_per_sample_gyro(mut self) -> Plan {
+        self.per_sample_gyro = true;
+        self
+    }
+
+    /// A sample's gyro from its random factors' values (lot plans).
+    pub fn gyro_of(&self, values: &[f64]) -> Gyro {
+        let mut g = self.gyro.clone();
+        for (r, &v) in self.random.iter().zip(values) {
+            if let Some(p) = r.factor.lot() {
+                p.apply(&mut g, v);
+            }
+        }
+        g
+    }
+
+    /// The model's factors from the random factors' values, for `gyro`: drift
+    /// sensitivities given as Δz, q, η follow its m and H (MODEL.md §10).
+    pub fn factors_of(&self, values: &[f64], gyro: &Gyro) -> Factors {
+        let mut f = self.constants;
+        if self.per_sample_gyro {
+            for &(factor, dim, v) in &self.named {
+                if dim.is_none() && matches!(factor, Factor::Dz | Factor::Q | Factor::Eta) {
+                    factor.apply(&mut f, v, gyro);
+                }
+            }
+        }
+        for (r, &v) in self.random.iter().zip(values) {
+            r.factor.apply(&mut f, v, gyro);
+        }
+        f
+    }
+
+    /// A sample from its random factors' values.
+    pub fn sample_of(&self, values: &[f64]) -> Sample {
+        if !self.per_sample_gyro {
+            return Sample {
+                coefficients: self.coefficients(&self.factors_of(values, &self.gyro)),
+                gyro: None,
+                stable: true,
+            };
+        }
+        let gyro = self.gyro_of(values);
+        let factors = self.factors_of(values, &gyro);
+        Sample {
+            coefficients: self.coefficients_for(&factors, Some(&gyro)),
+            stable: crate::model::stability::is_stable(&gyro),
+            gyro: Some(gyro),
+        }
+    }
+
+    /// Sample `index` of the plan's design.
+    pub fn sample(&self, index: u64) -> Sample {
+        self.sample_of(&self.values(index))
+    }
+
+    /// Both outputs' bases at frequency `freq_index`: the tables' for the
+    /// nominal gyro (None), or computed for a sample's own gyro.
+    pub fn basis_at(&self, gyro: Option<&Gyro>, freq_index: usize) -> FrequencyBasis {
+        if let Some(g) = gyro {
+            return folded(
+                g,
+                &self.bench,
+                &self.terms,
+                self.folded_delay,
+                self.freqs[freq_index],
+            );
+        }
+        let zero = C64::new(0.0, 0.0);
+        let mut fb = FrequencyBasis {
+            y: [zero; MAX_TERMS],
+            w_y0: self.w_y0[freq_index],
+            x: [zero; MAX_TERMS],
+            w_xx: zero,
+        };
+        let k = self.terms.len();
+        fb.y[..k].copy_from_slice(self.at(&self.basis, freq_index));
+        if let Some(c) = &self.correction {
+            fb.x[..k].copy_from_slice(self.at(&c.x_basis, freq_index));
+            fb.w_xx = c.w_xx[freq_index];
+        }
+        fb
+    }
+
+    /// The basis with every term but the drift terms β_3..β_6 zeroed.
+    pub fn drift_only(&self, b: &[C64; MAX_TERMS]) -> [C64; MAX_TERMS] {
+        let mut out = [C64::new(0.0, 0.0); MAX_TERMS];
+        for ((o, b), t) in out.iter_mut().zip(b).zip(&self.terms) {
+            if matches!(t, Term::Beta(k) if (3..=6).contains(k)) {
+                *o = *b;
+            }
+        }
+        out
     }
 
     /// The random factors' values for a sample, each in its own SI unit.
@@ -339,17 +490,23 @@ impl Plan {
             .collect()
     }
 
-    /// The model's factors for a sample.
+    /// The model's factors for a sample (for its own gyro in a lot).
     pub fn factors(&self, index: u64) -> Factors {
-        let mut f = self.constants;
-        for r in &self.random {
-            let v = r.distribution.quantile(&self.design.draw(index, r.dim));
-            r.factor.apply(&mut f, v, &self.gyro);
+        let v = self.values(index);
+        if self.per_sample_gyro {
+            self.factors_of(&v, &self.gyro_of(&v))
+        } else {
+            self.factors_of(&v, &self.gyro)
         }
-        f
     }
 
     pub fn coefficients(&self, factors: &Factors) -> SampleCoefficients {
+        self.coefficients_for(factors, None)
+    }
+
+    /// The coefficients, with φ̂ calibrated on `gyro`'s outputs (None: the
+    /// nominal gyro's).
+    pub fn coefficients_for(&self, factors: &Factors, gyro: Option<&Gyro>) -> SampleCoefficients {
         let beta = error_coefficients(&self.bench, factors);
         let kappa = factors.reference_gain_error;
         let r = if self.per_sample_delay {
@@ -372,17 +529,27 @@ impl Plan {
             phi_hat: 0.0,
         };
         if let Some(corr) = &self.correction {
-            c.phi_hat = self.phi_hat(corr, &c);
+            c.phi_hat = self.phi_hat(corr, &c, gyro);
         }
         c
     }
 
     /// φ̂ = atan2(−Σ Re ŷ, Σ Re x̂) over the calibration frequencies (MODEL.md §9).
-    fn phi_hat(&self, corr: &Correction, c: &SampleCoefficients) -> f64 {
+    fn phi_hat(&self, corr: &Correction, c: &SampleCoefficients, gyro: Option<&Gyro>) -> f64 {
         let (mut y, mut x) = (0.0, 0.0);
+        let k = self.terms.len();
         for (&f, (yc, xc)) in corr.calibration_hz.iter().zip(&corr.calibration) {
-            y += (yc.w + self.output_error(c, &yc.basis, yc.w, f)).re;
-            x += (xc.w + self.output_error(c, &xc.basis, xc.w, f)).re;
+            match gyro {
+                None => {
+                    y += (yc.w + self.output_error(c, &yc.basis, yc.w, f)).re;
+                    x += (xc.w + self.output_error(c, &xc.basis, xc.w, f)).re;
+                }
+                Some(g) => {
+                    let fb = folded(g, &self.bench, &self.terms, self.folded_delay, f);
+                    y += (fb.w_y0 + self.output_error(c, &fb.y[..k], fb.w_y0, f)).re;
+                    x += (fb.w_xx + self.output_error(c, &fb.x[..k], fb.w_xx, f)).re;
+                }
+            }
         }
         (-y).atan2(x)
     }
@@ -403,39 +570,24 @@ impl Plan {
         &basis[freq_index * k..(freq_index + 1) * k]
     }
 
-    /// e = ŷ − W_y0 of the direct estimate, one sample at one frequency.
-    pub fn direct_error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
-        let f = self.freqs[freq_index];
-        self.output_error(
-            c,
-            self.at(&self.basis, freq_index),
-            self.w_y0[freq_index],
-            f,
-        )
-    }
-
-    /// x̂ − W_xx, the x output's error (axis-corrected plans only).
-    pub fn x_error(&self, corr: &Correction, c: &SampleCoefficients, freq_index: usize) -> C64 {
-        let f = self.freqs[freq_index];
-        self.output_error(
-            c,
-            self.at(&corr.x_basis, freq_index),
-            corr.w_xx[freq_index],
-            f,
-        )
-    }
-
     /// The error of the study's estimate, one sample at one frequency, straight
     /// from the plan (reference path for tests; the kernels compute the same in
     /// batches): e, or with the axis-corrected reduction
     /// e^c = e cos φ̂ − 2 sin²(φ̂/2) W_y0 + x̂ sin φ̂.
     pub fn error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
-        let e = self.direct_error(c, freq_index);
+        self.error_in(c, &self.basis_at(None, freq_index), freq_index)
+    }
+
+    /// As `error`, with the bases of the sample's gyro (`basis_at`).
+    pub fn error_in(&self, c: &SampleCoefficients, fb: &FrequencyBasis, freq_index: usize) -> C64 {
+        let f = self.freqs[freq_index];
+        let k = self.terms.len();
+        let e = self.output_error(c, &fb.y[..k], fb.w_y0, f);
         match &self.correction {
             None => e,
-            Some(corr) => {
-                let x = corr.w_xx[freq_index] + self.x_error(corr, c, freq_index);
-                crate::model::reduction::corrected_error(e, x, self.w_y0[freq_index], c.phi_hat)
+            Some(_) => {
+                let x = fb.w_xx + self.output_error(c, &fb.x[..k], fb.w_xx, f);
+                crate::model::reduction::corrected_error(e, x, fb.w_y0, c.phi_hat)
             }
         }
     }
@@ -448,11 +600,20 @@ impl Plan {
         }
     }
 
-    /// What multiplies |e|² into the metric's m² (complex, absolute, drift).
-    pub fn scale_square(&self, s: usize, freq_index: usize) -> f64 {
+    /// What multiplies |e|² into the metric's m² (complex, absolute, drift),
+    /// for a gyro whose W_y0 at this frequency is `w_y0`.
+    pub fn scale_square_for(&self, s: usize, w_y0: C64) -> f64 {
         match self.specs[s].metric {
             Metric::Absolute => 1.0,
             Metric::Drift => self.drift_scale * self.drift_scale,
+            _ => 1.0 / w_y0.norm_sqr(),
+        }
+    }
+
+    /// `scale_square_for` the nominal gyro, from the tables.
+    pub fn scale_square(&self, s: usize, freq_index: usize) -> f64 {
+        match self.specs[s].metric {
+            Metric::Absolute | Metric::Drift => self.scale_square_for(s, self.w_y0[freq_index]),
             _ => self.inv_w_y0_square[freq_index],
         }
     }
@@ -460,11 +621,12 @@ impl Plan {
     /// The value of spec `s`'s metric for one sample at one frequency (the
     /// reference path of the kernels).
     pub fn spec_value(&self, c: &SampleCoefficients, freq_index: usize, s: usize) -> f64 {
+        let fb = self.basis_at(None, freq_index);
         let e = match self.specs[s].metric {
             Metric::Drift => C64::new(0.0, 0.0),
-            _ => self.error(c, freq_index),
+            _ => self.error_in(c, &fb, freq_index),
         };
-        self.spec_value_of(e, c, freq_index, s)
+        self.spec_value_in(e, c, &fb, s)
     }
 
     /// As `spec_value`, with the sample's error `e` at that frequency already
@@ -477,25 +639,47 @@ impl Plan {
         freq_index: usize,
         s: usize,
     ) -> f64 {
-        let w = self.w_y0[freq_index];
+        self.spec_value_in(e, c, &self.basis_at(None, freq_index), s)
+    }
+
+    /// As `spec_value_of`, with the bases of the sample's gyro; every metric is
+    /// relative to that gyro's own W_y0 (MODEL.md §10).
+    pub fn spec_value_in(
+        &self,
+        e: C64,
+        c: &SampleCoefficients,
+        fb: &FrequencyBasis,
+        s: usize,
+    ) -> f64 {
         match self.specs[s].metric {
             Metric::Drift => {
-                let sum = |basis: &[C64]| -> C64 {
-                    let b = self.at(basis, freq_index);
+                let sum = |basis: &[C64; MAX_TERMS]| -> C64 {
+                    let b = &self.drift_only(basis)[..self.terms.len()];
                     b.iter().zip(&c.a).map(|(b, a)| b * *a).sum()
                 };
                 // The drift of the corrected estimate turns with the outputs.
                 let e = match &self.correction {
-                    None => sum(&self.drift_basis),
-                    Some(corr) => {
+                    None => sum(&fb.y),
+                    Some(_) => {
                         let (s, co) = c.phi_hat.sin_cos();
-                        sum(&self.drift_basis) * co + sum(&corr.x_drift_basis) * s
+                        sum(&fb.y) * co + sum(&fb.x) * s
                     }
                 };
                 e.norm() * self.drift_scale
             }
-            m => m.value(e, C64::new(0.0, 0.0), w, 0.0),
+            m => m.value(e, C64::new(0.0, 0.0), fb.w_y0, 0.0),
         }
+    }
+
+    /// The metric of spec `s` for a sample: its error from its own bases.
+    pub fn sample_spec_value(&self, sample: &Sample, freq_index: usize, s: usize) -> f64 {
+        let fb = self.basis_at(sample.gyro.as_ref(), freq_index);
+        let c = &sample.coefficients;
+        let e = match self.specs[s].metric {
+            Metric::Drift => C64::new(0.0, 0.0),
+            _ => self.error_in(c, &fb, freq_index),
+        };
+        self.spec_value_in(e, c, &fb, s)
     }
 
     /// Evaluations (sample × frequency) for `samples` samples.

@@ -81,19 +81,27 @@ impl SensitivityPlan {
         SobolSums::new(self.factors, self.outputs(), self.batches)
     }
 
-    pub fn factors_for(&self, index: u64, matrix: usize) -> Factors {
+    /// The random factors' values of base sample `index` in `matrix`.
+    pub fn values_for(&self, index: u64, matrix: usize) -> Vec<f64> {
         let p = &self.plan;
-        let mut f = p.constants;
-        for (i, r) in p.random.iter().enumerate() {
-            let dim = if from_b(matrix, i) {
-                self.factors + i
-            } else {
-                i
-            };
-            let v = r.distribution.quantile(&p.design.draw(index, dim));
-            r.factor.apply(&mut f, v, &p.gyro);
-        }
-        f
+        p.random
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let dim = if from_b(matrix, i) {
+                    self.factors + i
+                } else {
+                    i
+                };
+                r.distribution.quantile(&p.design.draw(index, dim))
+            })
+            .collect()
+    }
+
+    /// The model's factors of base sample `index` in `matrix` (nominal gyro).
+    pub fn factors_for(&self, index: u64, matrix: usize) -> Factors {
+        self.plan
+            .factors_of(&self.values_for(index, matrix), &self.plan.gyro)
     }
 }
 
@@ -143,20 +151,24 @@ pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSum
     let p = &sp.plan;
     let model = |j: u64, values: &mut [Vec<f64>]| {
         for (x, out) in values.iter_mut().enumerate() {
-            let c = p.coefficients(&sp.factors_for(j, x));
+            // A lot sample's metrics come from its own gyro; an unstable one's
+            // are its (unphysical) frequency response, and it fails jointly.
+            let sample = p.sample_of(&sp.values_for(j, x));
+            let c = &sample.coefficients;
             let mut worst = [0.0f64; crate::study::MAX_SPECS];
             for k in 0..p.freqs.len() {
                 // One evaluation of e serves every spec at this frequency.
-                let e = p.error(&c, k);
+                let fb = p.basis_at(sample.gyro.as_ref(), k);
+                let e = p.error_in(c, &fb, k);
                 for (s, spec) in p.specs.iter().enumerate() {
-                    let v = p.spec_value_of(e, &c, k, s).abs();
+                    let v = p.spec_value_in(e, c, &fb, s).abs();
                     if spec.in_band[k] {
                         worst[s] = worst[s].max(v);
                     }
                     out[sp.frequency_output(s, k)] = v;
                 }
             }
-            let mut failed = false;
+            let mut failed = !sample.stable;
             for (s, spec) in p.specs.iter().enumerate() {
                 out[sp.band_worst_output(s)] = worst[s];
                 failed |= worst[s] > spec.max_error || worst[s].is_nan();

@@ -2,6 +2,7 @@
 //! the gyro's own imperfections, in the SI form the model uses.
 
 use super::gyro::Gyro;
+use super::lot::LotParameter;
 use crate::units::Kind;
 
 /// One combination of factor values. Δz, q, η enter as drift sensitivities.
@@ -45,9 +46,13 @@ pub enum Factor {
     SigmaQ,
     Eta,
     SigmaEta,
+    /// A gyro parameter spread across a production lot (MODEL.md §10): it sets
+    /// the sample's gyro, not its installation (`LotParameter::apply`).
+    Lot(LotParameter),
 }
 
 impl Factor {
+    /// The factors `[defects]` takes (the lot's are given in `[gyro]`).
     pub const ALL: [Factor; 13] = [
         Factor::Phi,
         Factor::D,
@@ -80,11 +85,26 @@ impl Factor {
             Factor::SigmaQ => "sigma_q",
             Factor::Eta => "eta",
             Factor::SigmaEta => "sigma_eta",
+            Factor::Lot(p) => p.key(),
         }
     }
 
+    /// A `[defects]` factor by its key.
     pub fn from_key(key: &str) -> Option<Factor> {
         Factor::ALL.into_iter().find(|f| f.key() == key)
+    }
+
+    /// Any factor by its key, lot parameters included (`[allocation] factors`).
+    pub fn from_any_key(key: &str) -> Option<Factor> {
+        Factor::from_key(key).or_else(|| LotParameter::from_key(key).map(Factor::Lot))
+    }
+
+    /// The lot parameter, for a factor of the gyro itself.
+    pub fn lot(self) -> Option<LotParameter> {
+        match self {
+            Factor::Lot(p) => Some(p),
+            _ => None,
+        }
     }
 
     pub fn kind(self) -> Kind {
@@ -96,6 +116,7 @@ impl Factor {
             Factor::SigmaZ | Factor::SigmaQ => Kind::DriftPerG,
             Factor::Eta => Kind::Compliance,
             Factor::SigmaEta => Kind::DriftPerG2,
+            Factor::Lot(p) => p.kind(),
         }
     }
 
@@ -122,7 +143,8 @@ impl Factor {
         }
     }
 
-    /// Set this factor in `factors` from its SI value.
+    /// Set this factor in `factors` from its SI value (a lot parameter sets
+    /// nothing there: it is applied to the sample's gyro).
     pub fn apply(self, factors: &mut Factors, value: f64, gyro: &Gyro) {
         let v = value * self.model_scale(gyro);
         match self {
@@ -136,6 +158,7 @@ impl Factor {
             Factor::Dz | Factor::SigmaZ => factors.sigma_z = v,
             Factor::Q | Factor::SigmaQ => factors.sigma_q = v,
             Factor::Eta | Factor::SigmaEta => factors.sigma_eta = v,
+            Factor::Lot(_) => {}
         }
     }
 }

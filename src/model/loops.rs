@@ -30,6 +30,9 @@ pub struct Loop {
     pub gain: f64,
     pub numerator: Polynomial,
     pub denominator: Polynomial,
+    /// The zeros and poles it was built from (None for a rational w(s)), so
+    /// that a lot can spread them (model::lot).
+    pub corners: Option<(Vec<Corner>, Vec<Corner>)>,
 }
 
 impl Loop {
@@ -64,6 +67,7 @@ impl Loop {
             gain,
             numerator: product(zeros),
             denominator: product(poles),
+            corners: Some((zeros.to_vec(), poles.to_vec())),
         }
     }
 
@@ -73,6 +77,7 @@ impl Loop {
             gain,
             numerator: Polynomial::new(numerator),
             denominator: Polynomial::new(denominator),
+            corners: None,
         }
     }
 

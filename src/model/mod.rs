@@ -7,6 +7,7 @@ pub mod estimate;
 pub mod factors;
 pub mod gyro;
 pub mod loops;
+pub mod lot;
 pub mod metrics;
 pub mod orientation;
 pub mod polynomial;

@@ -279,6 +279,7 @@ pub fn factor(f: Factor) -> &'static Validity {
         Factor::SigmaZ | Factor::SigmaQ => &DRIFT_PER_G,
         Factor::Eta => &COMPLIANCE,
         Factor::SigmaEta => &DRIFT_PER_G2,
+        Factor::Lot(p) => p.validity(),
     }
 }
 

@@ -63,6 +63,20 @@ pub fn display_unit(factor: Factor) -> (&'static str, f64) {
         Factor::SigmaEta => ("deg/h/g^2", deg_h),
         Factor::Kappa => ("%", 100.0),
         Factor::Tau => ("ms", 1e3),
+        Factor::Lot(p) => {
+            use crate::model::lot::{CornerPart, LotParameter as L};
+            match p {
+                L::AngularMomentum => ("cN*cm*s", 1e4),
+                L::Inertia => ("cN*cm*s^2", 1e4),
+                L::RotorMass => ("g", 1e3),
+                L::Gain(_) => ("1/s", 1.0),
+                L::Lag(_) | L::Filter(_) => ("Hz", 1.0),
+                L::Zero(.., CornerPart::Frequency) | L::Pole(.., CornerPart::Frequency) => {
+                    ("Hz", 1.0)
+                }
+                L::FilterDamping(_) | L::Zero(..) | L::Pole(..) => ("1", 1.0),
+            }
+        }
     }
 }
 
@@ -346,6 +360,9 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         if s.pass { "PASS" } else { "FAIL" }
     );
     out += &auto_line(s.auto.as_ref());
+    if let Some(lot) = &s.lot {
+        out += &lot_line(lot, s.samples);
+    }
     let spec_rows: Vec<Vec<String>> = s
         .specs
         .iter()
@@ -389,6 +406,22 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         out += &worst_frequencies(r, si, take);
     }
     out
+}
+
+/// What the lot's spread did to the loops: every sample stable, or how many
+/// were not (and so failed).
+fn lot_line(lot: &crate::analysis::monte_carlo::LotSummary, samples: u64) -> String {
+    let what = format!("lot: {} vary", lot.parameters.join(", "));
+    if lot.unstable == 0 {
+        return format!("{what}; every sample's closed loop is stable\n");
+    }
+    format!(
+        "{what}; {} of {} samples ({:.3} %) have an unstable closed loop: they fail \
+         every spec and are left out of the quantiles\n",
+        thousands(lot.unstable),
+        thousands(samples),
+        lot.unstable_fraction * 100.0
+    )
 }
 
 /// "Of 1 204 failing samples, complex: 1 180 through phi, 24 through tau".

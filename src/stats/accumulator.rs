@@ -22,6 +22,9 @@ pub struct MetricAccumulator {
     /// Values that came out NaN or infinite, where the backend counts them (the
     /// exact sums flag them in any case).
     pub non_finite: u64,
+    /// Lot samples whose loop was unstable: not measurements, so left out of
+    /// every statistic but the yield, which counts them as failing (MODEL.md §10).
+    pub unstable: u64,
 }
 
 impl Default for MetricAccumulator {
@@ -40,6 +43,7 @@ impl MetricAccumulator {
             sum_sq: ExactSum::new(),
             max_square: 0.0,
             non_finite: 0,
+            unstable: 0,
         }
     }
 
@@ -65,6 +69,7 @@ impl MetricAccumulator {
         self.sum_sq.merge(&other.sum_sq);
         self.max_square = self.max_square.max(other.max_square);
         self.non_finite += other.non_finite;
+        self.unstable += other.unstable;
     }
 
     /// Whether every value was finite and every sum exact.
@@ -114,9 +119,9 @@ impl MetricAccumulator {
         }
     }
 
-    /// P(|m| ≤ max_error) with its Wilson 95 % interval.
+    /// P(|m| ≤ max_error) with its Wilson 95 % interval; unstable samples fail.
     pub fn yield_interval(&self) -> (f64, f64, f64) {
-        wilson(self.pass, self.n, Z95)
+        wilson(self.pass, self.n + self.unstable, Z95)
     }
 }
 
@@ -137,6 +142,8 @@ pub const FAILING_KEPT: usize = 1 << 17;
 pub struct JointCount {
     pub n: u64,
     pub pass: u64,
+    /// Samples whose loop was unstable (they fail every spec; lot studies).
+    pub unstable: u64,
     /// The failing samples with the smallest indices (at most FAILING_KEPT), in
     /// order, each with its mask of failed specs (bit s: spec s failed).
     pub failing: Vec<(u64, u32)>,
@@ -166,6 +173,7 @@ impl JointCount {
     pub fn merge(&mut self, other: &JointCount) {
         self.n += other.n;
         self.pass += other.pass;
+        self.unstable += other.unstable;
         self.failing.extend_from_slice(&other.failing);
         self.keep_smallest();
     }

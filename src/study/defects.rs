@@ -9,6 +9,7 @@ use crate::model::validity;
 use crate::sampling::distributions::{
     Distribution, DistributionError, LogNormal, Normal, Triangular, TruncatedNormal, Uniform,
 };
+use crate::units::Kind;
 
 use std::collections::BTreeMap;
 use toml::Spanned;
@@ -72,6 +73,18 @@ pub fn defects(
     let mut out = Defects::default();
     for (key, value) in raw.into_iter().flatten() {
         let Some(factor) = Factor::from_key(key) else {
+            if let Some(p) = crate::model::lot::LotParameter::from_key(key) {
+                return Err(source.invalid(
+                    Some(value.span()),
+                    &format!("defects.{key}"),
+                    "…",
+                    format!(
+                        "is a parameter of the gyro, not of its installation: give it \
+                         (or its spread across a lot) as {}",
+                        p.study_key()
+                    ),
+                ));
+            }
             let accepted: Vec<&str> = Factor::ALL.iter().map(|f| f.key()).collect();
             return Err(source.invalid(
                 Some(value.span()),
@@ -101,7 +114,7 @@ pub fn defects(
                 (Distribution::constant(v), q.to_string())
             }
             RawFactor::Distribution(d) => (
-                distribution(d, factor, &full_key, value.span(), source)?,
+                distribution(d, factor, &full_key, value.span(), source, None)?,
                 describe_raw(d),
             ),
         };
@@ -224,7 +237,7 @@ pub(super) fn support(d: &Distribution) -> (f64, f64) {
     }
 }
 
-fn describe_raw(d: &RawDistribution) -> String {
+pub(super) fn describe_raw(d: &RawDistribution) -> String {
     let mut parts = Vec::new();
     let name = d.dist.map(|n| n.key().to_string()).unwrap_or_default();
     if !name.is_empty() {
@@ -252,18 +265,43 @@ fn describe_raw(d: &RawDistribution) -> String {
     format!("{{ {} }}", parts.join(", "))
 }
 
-fn distribution(
+/// A factor's distribution from its table. `lot_nominal`, for a gyro
+/// parameter, is the value the tolerance form is centred on when `nominal` is
+/// not given, and lets `tol` and `sd` be written relative, as "5 %" of the
+/// nominal value (`tol`) or of the mean (`sd`).
+pub(super) fn distribution(
     d: &RawDistribution,
     factor: Factor,
     key: &str,
     span: std::ops::Range<usize>,
     source: &Source,
+    lot_nominal: Option<f64>,
 ) -> Result<Distribution> {
     let kind = factor.kind();
-    let get = |name: &str, q: &Option<Q>| -> Result<Option<f64>> {
+    let plain = |name: &str, q: &Option<Q>| -> Result<Option<f64>> {
         q.as_ref()
             .map(|q| source.si(&format!("{key}.{name}"), q, kind))
             .transpose()
+    };
+    let get = |name: &str, q: &Option<Q>| -> Result<Option<f64>> {
+        let relative = match (q.as_ref().map(|q| q.get_ref()), lot_nominal) {
+            (Some(RawQuantity::Text(t)), Some(default))
+                if (name == "tol" || name == "sd") && t.trim_end().ends_with('%') =>
+            {
+                Some(match name {
+                    "sd" => plain("mean", &d.mean)?.unwrap_or(default),
+                    _ => plain("nominal", &d.nominal)?.unwrap_or(default),
+                })
+            }
+            _ => None,
+        };
+        match (relative, q) {
+            (Some(base), Some(q)) => {
+                let fraction = source.si(&format!("{key}.{name}"), q, Kind::Dimensionless)?;
+                Ok(Some(fraction * base.abs()))
+            }
+            _ => plain(name, q),
+        }
     };
     let present: Vec<&str> = [
         ("value", d.value.is_some()),
@@ -367,12 +405,12 @@ fn distribution(
             get("value", &d.value)?,
         )?)),
         DistName::Uniform if tolerance_form => {
-            let nominal = get("nominal", &d.nominal)?.unwrap_or(0.0);
+            let nominal = get("nominal", &d.nominal)?.unwrap_or(lot_nominal.unwrap_or(0.0));
             Uniform::tolerance(nominal, need("tol", get("tol", &d.tol)?)?)
                 .map(Distribution::Uniform)
         }
         DistName::Normal if tolerance_form => {
-            let nominal = get("nominal", &d.nominal)?.unwrap_or(0.0);
+            let nominal = get("nominal", &d.nominal)?.unwrap_or(lot_nominal.unwrap_or(0.0));
             Normal::tolerance(nominal, need("tol", get("tol", &d.tol)?)?).map(Distribution::Normal)
         }
         DistName::Uniform => Uniform::new(

@@ -1,42 +1,70 @@
 //! `[gyro]`, `[gyro.loop]`, `[gyro.loop_x]`, `[gyro.loop_y]`.
 
-use super::raw::{CoefficientOrder, RawCorner, RawGyro, RawLoop, RawQuantity};
+use super::defects::Defect;
+use super::lot::lot_value;
+use super::raw::{CoefficientOrder, RawCorner, RawFactor, RawGyro, RawLoop, RawQuantity};
 use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::gyro::Gyro;
 use crate::model::loops::{Corner, Loop};
+use crate::model::lot::{Channel, CornerPart, LotParameter};
 use crate::model::polynomial::Polynomial;
 use crate::model::stability::{describe, ClosedLoopPoles};
 use crate::model::validity::{self, Validity};
 use crate::units::Kind;
 
-/// The gyro with its closed-loop poles, solved once here for every later use.
-pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<(Gyro, ClosedLoopPoles)> {
+/// The gyro with its closed-loop poles, solved once here for every later use,
+/// and the gyro parameters that vary across a lot (nominal values in the gyro).
+pub fn gyro(
+    raw: Option<&RawGyro>,
+    source: &Source,
+) -> Result<(Gyro, ClosedLoopPoles, Vec<Defect>)> {
     // The only preset so far; `preset` may be left out.
     let mut gyro = Gyro::mg4();
+    let mut lot = Vec::new();
     let Some(raw) = raw else {
         let poles = check_stability(&gyro, source)?;
-        return Ok((gyro, poles));
+        return Ok((gyro, poles, lot));
     };
-    let within = |key: &str, q: &super::raw::Q, kind: Kind, range: &Validity| {
-        source.si_within(key, q, kind, range)
-    };
-    if let Some(q) = &raw.angular_momentum {
-        gyro.angular_momentum = within(
-            "gyro.angular_momentum",
-            q,
+    let rotor = [
+        (
+            &raw.angular_momentum,
+            LotParameter::AngularMomentum,
             Kind::AngularMomentum,
             &validity::ANGULAR_MOMENTUM,
+        ),
+        (
+            &raw.inertia,
+            LotParameter::Inertia,
+            Kind::MomentOfInertia,
+            &validity::INERTIA,
+        ),
+        (
+            &raw.rotor_mass,
+            LotParameter::RotorMass,
+            Kind::Mass,
+            &validity::ROTOR_MASS,
+        ),
+    ];
+    for (written, parameter, kind, range) in rotor {
+        let Some(w) = written else { continue };
+        let key = parameter.study_key();
+        let base = parameter
+            .value(&gyro)
+            .expect("H, A and m always have a value");
+        let v = lot_value(
+            w,
+            parameter,
+            &key,
+            base,
+            source,
+            |q| source.si_within(&key, q, kind, range),
+            &mut lot,
         )?;
-    }
-    if let Some(q) = &raw.inertia {
-        gyro.inertia = within("gyro.inertia", q, Kind::MomentOfInertia, &validity::INERTIA)?;
-    }
-    if let Some(q) = &raw.rotor_mass {
-        gyro.rotor_mass = within("gyro.rotor_mass", q, Kind::Mass, &validity::ROTOR_MASS)?;
+        parameter.apply(&mut gyro, v);
     }
     if let Some(q) = &raw.range {
-        gyro.range = within("gyro.range", q, Kind::AngularRate, &validity::RATE_RANGE)?;
+        gyro.range = source.si_within("gyro.range", q, Kind::AngularRate, &validity::RATE_RANGE)?;
     }
     let nutation_hz = gyro.nutation_rate() / std::f64::consts::TAU;
     if !validity::NUTATION_FREQUENCY.contains(nutation_hz) {
@@ -49,19 +77,55 @@ pub fn gyro(raw: Option<&RawGyro>, source: &Source) -> Result<(Gyro, ClosedLoopP
         ));
     }
     let base = match &raw.loop_both {
-        Some(l) => loop_from(l, &gyro.loop_x, "gyro.loop", source)?,
+        Some(l) => loop_from(l, &gyro.loop_x, Channel::Both, source, &mut lot)?,
         None => gyro.loop_x.clone(),
     };
     gyro.loop_x = match &raw.loop_x {
-        Some(l) => loop_from(l, &base, "gyro.loop_x", source)?,
+        Some(l) => loop_from(l, &base, Channel::X, source, &mut lot)?,
         None => base.clone(),
     };
     gyro.loop_y = match &raw.loop_y {
-        Some(l) => loop_from(l, &base, "gyro.loop_y", source)?,
+        Some(l) => loop_from(l, &base, Channel::Y, source, &mut lot)?,
         None => base,
     };
+    check_lot_loops(&gyro, &lot, source)?;
     let poles = check_stability(&gyro, source)?;
-    Ok((gyro, poles))
+    Ok((gyro, poles, lot))
+}
+
+/// A parameter spread in `[gyro.loop]` is one draw for both channels: both
+/// loops must have it, with the same nominal value, and neither channel may
+/// spread it again.
+fn check_lot_loops(gyro: &Gyro, lot: &[Defect], source: &Source) -> Result<()> {
+    for d in lot {
+        let Some(p) = d.factor.lot() else { continue };
+        let key = p.study_key();
+        if p.value(gyro).is_none() {
+            return Err(Error::invalid(
+                source.name(),
+                &key,
+                &d.written,
+                "is spread across the lot for both channels, but the x and y loops differ \
+                 in it (one of [gyro.loop_x], [gyro.loop_y] sets it or replaces w(s)): \
+                 spread it in [gyro.loop_x] and [gyro.loop_y] instead",
+            ));
+        }
+        for other in lot {
+            let Some(q) = other.factor.lot() else {
+                continue;
+            };
+            if q != p && q.key().strip_suffix("_x").or(q.key().strip_suffix("_y")) == Some(p.key())
+            {
+                return Err(Error::invalid(
+                    source.name(),
+                    &q.study_key(),
+                    &other.written,
+                    format!("is spread, and so is {key} for both channels: spread it in one place"),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuse a loop whose closed-loop poles are not all in the left half-plane, or
@@ -244,10 +308,26 @@ pub fn resonance_warnings(
 
 /// A loop section on top of `base`: `gain` alone changes the gain; the lag/filter
 /// keys edit the MG-4 form; `numerator`/`denominator` or `zeros`/`poles` replace w(s).
-fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Result<Loop> {
+/// Gain and corners given as distributions are added to `lot`.
+fn loop_from(
+    raw: &RawLoop,
+    base: &Loop,
+    channel: Channel,
+    source: &Source,
+    lot: &mut Vec<Defect>,
+) -> Result<Loop> {
+    let section = channel.section();
     let key = |k: &str| format!("{section}.{k}");
     let gain = match &raw.gain {
-        Some(q) => source.si_within(&key("gain"), q, Kind::LoopGain, &validity::LOOP_GAIN)?,
+        Some(w) => lot_value(
+            w,
+            LotParameter::Gain(channel),
+            &key("gain"),
+            base.gain,
+            source,
+            |q| source.si_within(&key("gain"), q, Kind::LoopGain, &validity::LOOP_GAIN),
+            lot,
+        )?,
         None => base.gain,
     };
     let rational = raw.numerator.is_some() || raw.denominator.is_some();
@@ -278,19 +358,30 @@ fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Resu
         ));
     }
     if corners {
-        let parse =
-            |list: &Option<toml::Spanned<Vec<RawCorner>>>, name: &str| -> Result<Vec<Corner>> {
-                list.as_ref()
-                    .map(|l| {
-                        l.get_ref()
-                            .iter()
-                            .map(|c| corner(c, &key(name), l.span(), source))
-                            .collect()
-                    })
-                    .unwrap_or_else(|| Ok(Vec::new()))
+        let parse = |list: &Option<toml::Spanned<Vec<RawCorner>>>,
+                     name: &str,
+                     lot: &mut Vec<Defect>|
+         -> Result<Vec<Corner>> {
+            let Some(l) = list else {
+                return Ok(Vec::new());
             };
-        let zeros = parse(&raw.zeros, "zeros")?;
-        let poles = parse(&raw.poles, "poles")?;
+            l.get_ref()
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let at = CornerAt {
+                        key: format!("{}[{i}]", key(name)),
+                        list: l.span(),
+                        channel,
+                        zero: name == "zeros",
+                        index: i as u8 + 1,
+                    };
+                    corner(c, &at, source, lot)
+                })
+                .collect()
+        };
+        let zeros = parse(&raw.zeros, "zeros", lot)?;
+        let poles = parse(&raw.poles, "poles", lot)?;
         for (name, list, corners) in [("zeros", &raw.zeros, &zeros), ("poles", &raw.poles, &poles)]
         {
             let degree: usize = corners
@@ -305,23 +396,57 @@ fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Resu
         return Ok(Loop::from_corners(gain, &zeros, &poles));
     }
     if lag_filter {
-        // Start from the MG-4 corners; each key edits one of them.
-        let mut lag = 56.0;
-        let mut filter = 190.0;
-        let mut damping = 0.47;
-        if let Some(q) = &raw.lag {
-            lag = corner_hz(q, &key("lag"), source)?;
+        // Start from the MG-4 corners, or the base loop's where it has that form;
+        // each key edits one of them.
+        let base_value = |p: LotParameter, mg4: f64| {
+            let mut g = Gyro::mg4();
+            g.loop_x = base.clone();
+            g.loop_y = base.clone();
+            if base.corners.as_ref().is_some_and(|(z, p)| {
+                z.is_empty() && matches!(p.as_slice(), [Corner::Real { .. }, Corner::Pair { .. }])
+            }) {
+                p.value(&g).unwrap_or(mg4)
+            } else {
+                mg4
+            }
+        };
+        let mut lag = base_value(LotParameter::Lag(channel), 56.0);
+        let mut filter = base_value(LotParameter::Filter(channel), 190.0);
+        let mut damping = base_value(LotParameter::FilterDamping(channel), 0.47);
+        if let Some(w) = &raw.lag {
+            let k = key("lag");
+            lag = lot_value(
+                w,
+                LotParameter::Lag(channel),
+                &k,
+                lag,
+                source,
+                |q| corner_hz(q, &k, source),
+                lot,
+            )?;
         }
-        if let Some(q) = &raw.filter {
-            filter = corner_hz(q, &key("filter"), source)?;
+        if let Some(w) = &raw.filter {
+            let k = key("filter");
+            filter = lot_value(
+                w,
+                LotParameter::Filter(channel),
+                &k,
+                filter,
+                source,
+                |q| corner_hz(q, &k, source),
+                lot,
+            )?;
         }
-        if let Some(d) = &raw.filter_damping {
-            damping = source.within(
-                Some(d.span()),
-                &key("filter_damping"),
-                d.get_ref(),
-                *d.get_ref(),
-                &validity::LOOP_DAMPING,
+        if let Some(w) = &raw.filter_damping {
+            let k = key("filter_damping");
+            damping = lot_value(
+                w,
+                LotParameter::FilterDamping(channel),
+                &k,
+                damping,
+                source,
+                |q| damping_value(q, &k, source),
+                lot,
             )?;
         }
         return Ok(Loop::lag_filter(gain, lag, filter, damping));
@@ -330,6 +455,15 @@ fn loop_from(raw: &RawLoop, base: &Loop, section: &str, source: &Source) -> Resu
         gain,
         ..base.clone()
     })
+}
+
+/// A damping ratio: a bare number within the loop's damping range.
+fn damping_value(q: &super::raw::Q, key: &str, source: &Source) -> Result<f64> {
+    let v = match q.get_ref() {
+        RawQuantity::Number(x) => *x,
+        RawQuantity::Text(_) => source.si(key, q, Kind::Dimensionless)?,
+    };
+    source.within(Some(q.span()), key, q.get_ref(), v, &validity::LOOP_DAMPING)
 }
 
 fn rational_loop(raw: &RawLoop, gain: f64, section: &str, source: &Source) -> Result<Loop> {
@@ -396,6 +530,7 @@ fn rational_loop(raw: &RawLoop, gain: f64, section: &str, source: &Source) -> Re
         gain,
         numerator,
         denominator,
+        corners: None,
     })
 }
 
@@ -463,33 +598,90 @@ fn corner_hz(q: &super::raw::Q, key: &str, source: &Source) -> Result<f64> {
     source.within(Some(q.span()), key, q.get_ref(), hz, &validity::LOOP_CORNER)
 }
 
-fn corner(
-    c: &RawCorner,
-    key: &str,
+/// Where a corner of the zeros/poles form stands: its key, the list's span,
+/// and the lot parameters its frequency and damping would be.
+struct CornerAt {
+    key: String,
     list: std::ops::Range<usize>,
-    source: &Source,
-) -> Result<Corner> {
+    channel: Channel,
+    zero: bool,
+    index: u8,
+}
+
+impl CornerAt {
+    fn parameter(&self, part: CornerPart) -> LotParameter {
+        if self.zero {
+            LotParameter::Zero(self.channel, self.index, part)
+        } else {
+            LotParameter::Pole(self.channel, self.index, part)
+        }
+    }
+}
+
+fn corner(c: &RawCorner, at: &CornerAt, source: &Source, lot: &mut Vec<Defect>) -> Result<Corner> {
+    let key = &at.key;
     match c {
         RawCorner::Real(q) => {
             let hz = match q {
                 RawQuantity::Text(t) => {
                     crate::units::parse(t, Kind::Frequency)
-                        .map_err(|e| source.invalid(Some(list.clone()), key, q, e.to_string()))?
+                        .map_err(|e| source.invalid(Some(at.list.clone()), key, q, e.to_string()))?
                         .si
                 }
                 RawQuantity::Number(x) => *x,
             };
-            let hz = source.within(Some(list), key, q, hz, &validity::LOOP_CORNER)?;
+            let hz = source.within(Some(at.list.clone()), key, q, hz, &validity::LOOP_CORNER)?;
             Ok(Corner::Real { hz })
         }
-        RawCorner::Pair { freq, damping } => {
-            let hz = corner_hz(freq, key, source)?;
-            let d = source.within(
-                Some(damping.span()),
-                key,
-                damping.get_ref(),
-                *damping.get_ref(),
-                &validity::LOOP_DAMPING,
+        RawCorner::Table { freq, damping } => {
+            let fk = format!("{key}.freq");
+            let written_nominal = match freq.get_ref() {
+                RawFactor::Distribution(d) => {
+                    d.nominal.is_some() || d.mean.is_some() || d.median.is_some()
+                }
+                RawFactor::Value(_) => true,
+            };
+            if !written_nominal
+                && matches!(freq.get_ref(), RawFactor::Distribution(d) if d.tol.is_some())
+            {
+                return Err(source.invalid(
+                    Some(freq.span()),
+                    &format!("{fk}.nominal"),
+                    "(missing)",
+                    "a corner's tolerance needs the corner it is about: add nominal = \"56 Hz\"",
+                ));
+            }
+            let hz = lot_value(
+                freq,
+                at.parameter(CornerPart::Frequency),
+                &fk,
+                0.0,
+                source,
+                |q| corner_hz(q, &fk, source),
+                lot,
+            )?;
+            let Some(damping) = damping else {
+                return Ok(Corner::Real { hz });
+            };
+            let dk = format!("{key}.damping");
+            if let RawFactor::Distribution(d) = damping.get_ref() {
+                if d.tol.is_some() && d.nominal.is_none() {
+                    return Err(source.invalid(
+                        Some(damping.span()),
+                        &format!("{dk}.nominal"),
+                        "(missing)",
+                        "a damping's tolerance needs the damping it is about: add nominal = 0.47",
+                    ));
+                }
+            }
+            let d = lot_value(
+                damping,
+                at.parameter(CornerPart::Damping),
+                &dk,
+                0.0,
+                source,
+                |q| damping_value(q, &dk, source),
+                lot,
             )?;
             Ok(Corner::Pair { hz, damping: d })
         }

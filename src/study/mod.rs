@@ -7,6 +7,7 @@ mod defects;
 pub mod grid;
 mod gyro;
 mod locate;
+mod lot;
 pub mod raw;
 pub mod read;
 pub mod reduction;
@@ -115,7 +116,7 @@ impl Study {
 
     fn from_raw(raw: raw::RawStudy, source: &Source, stem: &str) -> Result<Study> {
         validate::sections(&raw, source)?;
-        let (gyro, poles) = gyro::gyro(raw.gyro.as_ref(), source)?;
+        let (gyro, poles, lot) = gyro::gyro(raw.gyro.as_ref(), source)?;
         let raw_bench = raw.bench.unwrap_or_default();
         let bench = bench::bench(&raw_bench, source)?;
         let range_written = raw
@@ -132,7 +133,10 @@ impl Study {
         )?;
         let mut warnings = Vec::new();
         let grid = grid::grid(raw.grid.as_ref(), source, &mut warnings)?;
-        let defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
+        let mut defects = defects::defects(raw.defects.as_ref(), &raw_bench, source)?;
+        for d in lot {
+            defects.set(d.factor, d.distribution, d.written);
+        }
         let specs = settings::specs(raw.spec.as_ref(), &grid, bench.amplitude, source)?;
         let reduction = reduction::reduction(raw.reduction.as_ref(), &grid, &gyro, source)?;
         let sampling = settings::sampling(&raw.study, source)?;

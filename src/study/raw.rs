@@ -234,9 +234,10 @@ pub enum PresetName {
 #[serde(deny_unknown_fields)]
 pub struct RawGyro {
     pub preset: Option<PresetName>,
-    pub angular_momentum: Option<Q>,
-    pub inertia: Option<Q>,
-    pub rotor_mass: Option<Q>,
+    /// H, A and m: values, or distributions across a lot (MODEL.md §10).
+    pub angular_momentum: Option<Spanned<RawFactor>>,
+    pub inertia: Option<Spanned<RawFactor>>,
+    pub rotor_mass: Option<Spanned<RawFactor>>,
     pub range: Option<Q>,
     #[serde(rename = "loop")]
     pub loop_both: Option<RawLoop>,
@@ -251,11 +252,16 @@ pub enum CoefficientOrder {
     Descending,
 }
 
-/// A zero or pole: `56` or `"56 Hz"` (real), or `{ freq = "190 Hz", damping = 0.47 }`.
+/// A zero or pole: `56` or `"56 Hz"` (real), or `{ freq = "190 Hz", damping = 0.47 }`
+/// (a pair; without damping, a real corner). In the table form freq and damping
+/// may each be a distribution across a lot.
 #[derive(Debug, Clone)]
 pub enum RawCorner {
     Real(RawQuantity),
-    Pair { freq: Q, damping: Spanned<f64> },
+    Table {
+        freq: Spanned<RawFactor>,
+        damping: Option<Spanned<RawFactor>>,
+    },
 }
 
 impl<'de> Deserialize<'de> for RawCorner {
@@ -281,12 +287,12 @@ impl<'de> Deserialize<'de> for RawCorner {
             fn visit_map<M: MapAccess<'de>>(self, m: M) -> Result<RawCorner, M::Error> {
                 #[derive(Deserialize)]
                 #[serde(deny_unknown_fields)]
-                struct Pair {
-                    freq: Q,
-                    damping: Spanned<f64>,
+                struct Table {
+                    freq: Spanned<RawFactor>,
+                    damping: Option<Spanned<RawFactor>>,
                 }
-                let p = Pair::deserialize(de::value::MapAccessDeserializer::new(m))?;
-                Ok(RawCorner::Pair {
+                let p = Table::deserialize(de::value::MapAccessDeserializer::new(m))?;
+                Ok(RawCorner::Table {
                     freq: p.freq,
                     damping: p.damping,
                 })
@@ -299,12 +305,12 @@ impl<'de> Deserialize<'de> for RawCorner {
 #[derive(Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RawLoop {
-    /// K, s⁻¹.
-    pub gain: Option<Q>,
+    /// K, s⁻¹. It and the corners may be distributions across a lot.
+    pub gain: Option<Spanned<RawFactor>>,
     /// The MG-4 form: lag corner, filter corner and damping.
-    pub lag: Option<Q>,
-    pub filter: Option<Q>,
-    pub filter_damping: Option<Spanned<f64>>,
+    pub lag: Option<Spanned<RawFactor>>,
+    pub filter: Option<Spanned<RawFactor>>,
+    pub filter_damping: Option<Spanned<RawFactor>>,
     /// A rational w(s): coefficients in s, SI, in the stated order.
     pub numerator: Option<Spanned<Vec<f64>>>,
     pub denominator: Option<Spanned<Vec<f64>>>,
@@ -394,7 +400,7 @@ impl DistName {
 }
 
 /// A factor's distribution as written; which keys are needed depends on `dist`.
-#[derive(Debug, Deserialize, Default)]
+#[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RawDistribution {
     pub dist: Option<DistName>,
@@ -411,7 +417,7 @@ pub struct RawDistribution {
 }
 
 /// A `[defects]` entry: a value, or a distribution table.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub enum RawFactor {
     Value(RawQuantity),
     Distribution(Box<RawDistribution>),

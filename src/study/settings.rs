@@ -498,7 +498,7 @@ pub fn allocation(
         Some(list) => {
             let mut out = Vec::new();
             for f in list {
-                let Some(factor) = Factor::from_key(f.get_ref()) else {
+                let Some(factor) = Factor::from_any_key(f.get_ref()) else {
                     return Err(source.invalid(
                         Some(f.span()),
                         "allocation.factors",

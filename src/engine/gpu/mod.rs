@@ -347,6 +347,7 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
+        refuse_lot(&sp.plan)?;
         sensitivity::check_start(&range)?;
         if sensitivity::matrices(sp.factors) > MAX_MATRICES as usize {
             return Err(Error::Gpu(format!(
@@ -376,6 +377,7 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
+        refuse_lot(plan)?;
         let cuts = EvaluationCuts::new(
             &self.ctx.limits,
             &self.ctx.info.name,
@@ -759,4 +761,15 @@ impl Dispatch {
             pad2: 0,
         }
     }
+}
+
+/// Lot plans (per-sample gyros) are not yet evaluated by the shaders.
+fn refuse_lot(plan: &Plan) -> Result<()> {
+    if plan.per_sample_gyro {
+        return Err(Error::Unsupported(
+            "the GPU backend does not evaluate per-sample gyros (a lot) yet; use --backend cpu"
+                .into(),
+        ));
+    }
+    Ok(())
 }

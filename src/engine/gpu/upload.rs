@@ -36,6 +36,7 @@ pub fn slot(factor: Factor) -> u32 {
         Factor::Dz | Factor::SigmaZ => Slot::SIGMA_Z,
         Factor::Q | Factor::SigmaQ => Slot::SIGMA_Q,
         Factor::Eta | Factor::SigmaEta => Slot::SIGMA_ETA,
+        Factor::Lot(_) => unreachable!("the GPU backend refuses lot plans before upload"),
     }
 }
 
