@@ -24,7 +24,7 @@ pub enum Command {
     Point(Box<PointArgs>),
     /// Run a study and write its files.
     Run(RunArgs),
-    /// Time a backend on the main study's shape (1000 frequencies, seven random factors).
+    /// Time a backend on the main study's shape (1000 frequencies, seven random factors), or another.
     Bench(BenchArgs),
     /// List the GPU adapters wgpu sees and which one each backend choice would use.
     Devices,
@@ -126,8 +126,11 @@ pub struct RunArgs {
 #[derive(Args)]
 pub struct BenchArgs {
     /// Study to time (default: the built-in copy of studies/mg4_bench.toml).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "shape")]
     pub study: Option<PathBuf>,
+    /// A built-in shape: main, two_specs, axis_corrected or lot (BENCHMARKS.md).
+    #[arg(long, allow_hyphen_values = true)]
+    pub shape: Option<String>,
     /// Samples per timed run.
     #[arg(long, default_value = "1048576", allow_hyphen_values = true)]
     pub samples: String,

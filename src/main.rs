@@ -179,13 +179,22 @@ fn point_command(args: PointArgs) -> anyhow::Result<()> {
 }
 
 fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
-    let study = match &args.study {
-        Some(p) => Study::load(p)?,
-        None => Study::parse(
-            bench::MAIN_STUDY,
-            "studies/mg4_bench.toml (built in)",
-            "mg4_bench",
-        )?,
+    let study = match (&args.study, &args.shape) {
+        (Some(p), _) => Study::load(p)?,
+        (None, shape) => {
+            let name = shape.as_deref().unwrap_or("main");
+            let Some((path, text)) = bench::shape(name) else {
+                let names: Vec<&str> = bench::SHAPES.iter().map(|s| s.0).collect();
+                return Err(Error::invalid(
+                    command_line::LOCATION,
+                    "--shape",
+                    name,
+                    format!("no such shape (built in: {})", names.join(", ")),
+                )
+                .into());
+            };
+            Study::parse(text, &format!("{path} (built in)"), name)?
+        }
     };
     let samples = match command_line::samples(&args.samples, &study.sampling)? {
         Samples::Fixed(n) => n,

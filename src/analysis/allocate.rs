@@ -25,6 +25,9 @@ pub struct AllocationSummary {
     pub baseline_joint: JointYield,
     pub specs: Vec<SpecSummary>,
     pub baseline_samples: u64,
+    /// A production lot: its varying parameters and unstable samples in the
+    /// baseline run (null without a lot).
+    pub baseline_lot: Option<super::monte_carlo::LotSummary>,
     /// With `samples = "auto"`: how the baseline run ended (see the Monte Carlo summary).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_auto: Option<AutoOutcome>,
@@ -121,6 +124,7 @@ pub fn run(
             .map(|s| SpecSummary::of(&baseline.plan, &baseline.acc, s, probability))
             .collect(),
         baseline_samples: baseline.samples,
+        baseline_lot: super::monte_carlo::LotSummary::of(&baseline.plan, &baseline.acc),
         baseline_auto: baseline.auto,
         sensitivity_base_samples: sensitivity.base_samples,
         sensitivity_of: if plan.specs.len() == 1 {

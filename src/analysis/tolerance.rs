@@ -43,6 +43,11 @@ pub struct ToleranceRow {
     pub verified_yield: Option<f64>,
     pub verified_yield_lo: Option<f64>,
     pub verified: bool,
+    /// The joint and weighted allocations may change this tolerance (lot
+    /// factors and the gyro's own are held at the study's by default).
+    pub allocated: bool,
+    /// A gyro parameter spread across the lot (MODEL.md §10).
+    pub lot: bool,
 }
 
 /// How the linearized answers compare with the Monte Carlo one over the band.
@@ -142,8 +147,10 @@ pub fn rows(
                     0.0
                 },
                 indices_of: plan.specs[of].name.clone(),
-                worst_case_share: linear.then(|| lin.worst_case_share[wk][i]),
-                rss_share: linear.then(|| lin.rss_share[rk][i]),
+                // The closed forms are of the nominal gyro: blind to a lot's spread.
+                worst_case_share: (linear && r.factor.lot().is_none())
+                    .then(|| lin.worst_case_share[wk][i]),
+                rss_share: (linear && r.factor.lot().is_none()).then(|| lin.rss_share[rk][i]),
                 max_tolerance_alone: alone,
                 alone_bounded: a.bounded,
                 alone_conservatism: alloc.alone_conservatism[i],
@@ -156,6 +163,8 @@ pub fn rows(
                 verified_yield: v.map(|v| v.yield_),
                 verified_yield_lo: v.map(|v| v.yield_lo),
                 verified: v.is_some_and(|v| v.verified),
+                allocated: alloc.allocated[i],
+                lot: r.factor.lot().is_some(),
             }
         })
         .collect()

@@ -12,6 +12,35 @@ use std::time::Instant;
 /// The main study, built in so that the bench runs from any directory.
 pub const MAIN_STUDY: &str = include_str!("../../studies/mg4_bench.toml");
 
+/// The shapes `gyrotol bench --shape` times, built in: (name, where the study
+/// lives in the repository, its text).
+pub const SHAPES: [(&str, &str, &str); 4] = [
+    ("main", "studies/mg4_bench.toml", MAIN_STUDY),
+    (
+        "two_specs",
+        "tests/bench/two_specs.toml",
+        include_str!("../../tests/bench/two_specs.toml"),
+    ),
+    (
+        "axis_corrected",
+        "tests/bench/axis_corrected.toml",
+        include_str!("../../tests/bench/axis_corrected.toml"),
+    ),
+    (
+        "lot",
+        "tests/bench/lot.toml",
+        include_str!("../../tests/bench/lot.toml"),
+    ),
+];
+
+/// A built-in shape by name: (its file in the repository, its text).
+pub fn shape(name: &str) -> Option<(&'static str, &'static str)> {
+    SHAPES
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|&(_, path, text)| (path, text))
+}
+
 /// One timed repetition.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Repetition {

@@ -10,7 +10,7 @@
 //! Each spec is its own pass over the block (its metric from the same
 //! coefficients); a sample's joint pass/fail is the OR of the specs' failures.
 
-use super::plan::{Plan, MAX_TERMS};
+use super::plan::{FrequencyBasis, Plan, MAX_TERMS};
 use super::{Backend, BackendInfo, TILE};
 use crate::error::{Error, Result};
 use crate::model::metrics::Metric;
@@ -274,43 +274,90 @@ fn evaluate_block(
     };
     let freqs = plan.freqs.len();
     let chunk = freqs.div_ceil(threads * 4).max(1);
-    let mut bands = Vec::with_capacity(plan.specs.len());
-    let mut failed = vec![0u32; len];
-    for (s, spec) in plan.specs.iter().enumerate() {
-        let sa = &mut acc.specs[s];
-        let band = sa
-            .frequencies
-            .par_chunks_mut(chunk)
-            .enumerate()
-            .map(|(c, accs)| {
-                let mut band = vec![0.0; len];
-                for (j, a) in accs.iter_mut().enumerate() {
-                    frequency_pass(plan, s, c * chunk + j, &block, a, &mut band, simd);
-                }
-                band
+    let bands: Vec<Vec<f64>> = if plan.per_sample_gyro {
+        lot_bands(plan, &block, acc, chunk)
+    } else {
+        (0..plan.specs.len())
+            .map(|s| {
+                acc.specs[s]
+                    .frequencies
+                    .par_chunks_mut(chunk)
+                    .enumerate()
+                    .map(|(c, accs)| {
+                        let mut band = vec![0.0; len];
+                        for (j, a) in accs.iter_mut().enumerate() {
+                            frequency_pass(plan, s, c * chunk + j, &block, &[], a, &mut band, simd);
+                        }
+                        band
+                    })
+                    .reduce(|| vec![0.0; len], band_max)
             })
-            .reduce(
-                || vec![0.0; len],
-                |mut x, y| {
-                    for (a, b) in x.iter_mut().zip(y) {
-                        *a = a.max(b);
-                    }
-                    x
-                },
-            );
+            .collect()
+    };
+    let mut failed = vec![0u32; len];
+    for (s, (spec, band)) in plan.specs.iter().zip(&bands).enumerate() {
+        let sa = &mut acc.specs[s];
         let threshold = spec.threshold_square();
-        band_worst_pass(&band, &stable, threshold, &mut sa.band_worst);
+        band_worst_pass(band, &stable, threshold, &mut sa.band_worst);
         sa.band_worst.unstable += unstable;
-        for (i, (f, &m2)) in failed.iter_mut().zip(&band).enumerate() {
+        for (i, (f, &m2)) in failed.iter_mut().zip(band).enumerate() {
             // A NaN fails, and so does an unstable sample.
             let unstable = stable.get(i).is_some_and(|&s| !s);
             *f |= ((m2 > threshold || m2.is_nan() || unstable) as u32) << s;
         }
-        bands.push(band);
     }
     acc.joint.add(start, &failed);
     acc.joint.unstable += unstable;
     bands
+}
+
+/// The per-sample maximum of two bands.
+fn band_max(mut x: Vec<f64>, y: Vec<f64>) -> Vec<f64> {
+    for (a, b) in x.iter_mut().zip(y) {
+        *a = a.max(b);
+    }
+    x
+}
+
+/// A lot's frequency passes: per task a run of frequencies, each sample's
+/// bases computed once per frequency for every spec. Returns each spec's band.
+fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -> Vec<Vec<f64>> {
+    let len = block.len;
+    let specs = plan.specs.len();
+    // Per run of frequencies, every spec's accumulators of those frequencies.
+    let mut runs: Vec<Vec<&mut [MetricAccumulator]>> = Vec::new();
+    for sa in acc.specs.iter_mut() {
+        for (c, part) in sa.frequencies.chunks_mut(chunk).enumerate() {
+            if runs.len() <= c {
+                runs.push(Vec::with_capacity(specs));
+            }
+            runs[c].push(part);
+        }
+    }
+    let zero = plan.basis_at(None, 0);
+    runs.into_par_iter()
+        .enumerate()
+        .map(|(c, mut accs)| {
+            let mut bands = vec![vec![0.0; len]; specs];
+            let mut bases = vec![zero; len];
+            for j in 0..accs[0].len() {
+                let fi = c * chunk + j;
+                for (i, b) in bases.iter_mut().enumerate() {
+                    if block.stable[i] {
+                        plan.basis_into(&block.gyros[i], fi, b);
+                    }
+                }
+                for (s, band) in bands.iter_mut().enumerate() {
+                    let a = &mut accs[s][j];
+                    frequency_pass(plan, s, fi, block, &bases, a, band, SimdLevel::Portable);
+                }
+            }
+            bands
+        })
+        .reduce(
+            || vec![vec![0.0; len]; specs],
+            |x, y| x.into_iter().zip(y).map(|(a, b)| band_max(a, b)).collect(),
+        )
 }
 
 /// The band-worst values: |m| = √(max m²) per sample; unstable samples of a
@@ -430,7 +477,12 @@ fn frequency(
     };
     Frequency {
         w: w_y0,
-        w_abs: w_y0.norm(),
+        // Only the magnitude metric reads |W_y0| (a square root per evaluation in a lot).
+        w_abs: if spec.metric == Metric::Magnitude {
+            w_y0.norm()
+        } else {
+            0.0
+        },
         inv_w_square,
         nu: std::f64::consts::TAU * plan.freqs[fi],
         threshold_square: spec.threshold_square(),
@@ -440,11 +492,15 @@ fn frequency(
     }
 }
 
+/// One spec at one frequency over the block; `bases`: a lot's per-sample
+/// bases at this frequency (empty: the plan's tables).
+#[allow(clippy::too_many_arguments)]
 fn frequency_pass(
     plan: &Plan,
     s: usize,
     fi: usize,
     block: &Block,
+    bases: &[FrequencyBasis],
     acc: &mut MetricAccumulator,
     band: &mut [f64],
     simd: SimdLevel,
@@ -473,8 +529,8 @@ fn frequency_pass(
             match (corrected, lot) {
                 (false, false) => dispatch_k!($m, $d, false, run, (simd, &basis, &f, block, acc, band)),
                 (true, false) => dispatch_k!($m, $d, true, run, (simd, &basis, &f, block, acc, band)),
-                (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, acc, band)),
-                (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, acc, band)),
+                (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, bases, acc, band)),
+                (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, bases, acc, band)),
             }
         };
         ($m:ty, $d:expr, $c:expr, $run:ident, ($($arg:expr),*)) => {
@@ -508,7 +564,7 @@ fn frequency_pass(
 }
 
 /// A lot's pass at one frequency (MODEL.md §10): each sample's bases from its
-/// own gyro (`Plan::basis_at`), then `kernel`'s arithmetic one sample at a
+/// own gyro (`Plan::basis_at`, in `bases`), then `kernel`'s arithmetic one sample at a
 /// time with its sums in the same lanes, so that a lot of identical gyros
 /// gives `kernel`'s bits. Unstable samples are left out, counted in `unstable`.
 fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
@@ -516,6 +572,7 @@ fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool
     s: usize,
     fi: usize,
     block: &Block,
+    bases: &[FrequencyBasis],
     acc: &mut MetricAccumulator,
     mut band: Option<&mut [f64]>,
 ) {
@@ -539,11 +596,13 @@ fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool
                 continue;
             }
             measured += 1;
-            let fb = plan.basis_at(Some(&block.gyros[i]), fi);
-            let (y, x) = if drift {
-                (plan.drift_only(&fb.y), plan.drift_only(&fb.x))
+            let fb = &bases[i];
+            // Borrowed, not copied: a basis is 352 bytes, per evaluation.
+            let parts = if drift {
+                let (y, x) = (plan.drift_only(&fb.y), plan.drift_only(&fb.x));
+                Parts::<K>::of(&Bases { y: &y, x: &x }, CORR)
             } else {
-                (fb.y, fb.x)
+                Parts::<K>::of(&Bases { y: &fb.y, x: &fb.x }, CORR)
             };
             let f = frequency(
                 plan,
@@ -553,7 +612,6 @@ fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool
                 fb.w_xx,
                 plan.scale_square_for(s, fb.w_y0),
             );
-            let parts = Parts::<K>::of(&Bases { y: &y, x: &x }, CORR);
             let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, &f, block);
             let (value, m2) = M::eval(&[re; LANES], &[im; LANES], &f);
             let (value, m2) = (value[0], m2[0]);

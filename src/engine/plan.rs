@@ -156,8 +156,8 @@ pub struct FrequencyBasis {
 }
 
 /// Both outputs at `f`, folded over `terms`; `delay` is the constant reference
-/// delay folded into the basis (None: the reference is applied per evaluation).
-/// The one computation of the basis, for the plan's tables and for each lot
+/// delay folded into the basis (None: the reference is applied per evaluation);
+/// the x output only `with_x` (the axis-corrected reduction). The one computation of the basis, for the plan's tables and for each lot
 /// sample alike, so that a lot of identical gyros gives the same bits.
 pub fn folded(
     gyro: &Gyro,
@@ -165,16 +165,42 @@ pub fn folded(
     terms: &[Term],
     delay: Option<f64>,
     f: f64,
+    with_x: bool,
 ) -> FrequencyBasis {
+    let zero = C64::new(0.0, 0.0);
+    let mut out = FrequencyBasis {
+        y: [zero; MAX_TERMS],
+        w_y0: zero,
+        x: [zero; MAX_TERMS],
+        w_xx: zero,
+    };
+    folded_into(&mut out, gyro, bench, terms, delay, f, with_x);
+    out
+}
+
+/// `folded`, written into `out` (a lot fills one per sample and frequency; the
+/// entries past `terms.len()`, and x without `with_x`, are left as they were).
+pub fn folded_into(
+    out: &mut FrequencyBasis,
+    gyro: &Gyro,
+    bench: &Bench,
+    terms: &[Term],
+    delay: Option<f64>,
+    f: f64,
+    with_x: bool,
+) {
     let cl = ClosedLoop::at(gyro, f);
+    // No delay folds to exactly zero: skip the sine (a lot calls this per evaluation).
     let e_tau = match delay {
-        None => C64::new(0.0, 0.0),
-        Some(tau) => expj_minus_one(angular_frequency(f) * tau),
+        Some(tau) if tau != 0.0 => expj_minus_one(angular_frequency(f) * tau),
+        _ => C64::new(0.0, 0.0),
     };
     let one_plus = e_tau + 1.0;
     let eps = bench.cross_axis.at(f);
-    let output = |b: [C64; crate::model::coefficients::TERMS], w: C64, cross: C64| {
-        let mut out = [C64::new(0.0, 0.0); MAX_TERMS];
+    let output = |out: &mut [C64; MAX_TERMS],
+                  b: [C64; crate::model::coefficients::TERMS],
+                  w: C64,
+                  cross: C64| {
         for (slot, t) in out.iter_mut().zip(terms) {
             *slot = match *t {
                 Term::Constant => one_plus * cross + e_tau * w,
@@ -182,15 +208,13 @@ pub fn folded(
                 Term::Kappa => -w,
             };
         }
-        out
     };
-    let w_y0 = cl.dynamic_error();
-    FrequencyBasis {
-        y: output(error_basis(&cl, f), w_y0, eps * cl.w_yy),
-        w_y0,
-        x: output(x_basis(&cl, f), cl.w_xx, eps * cl.w_xy),
-        w_xx: cl.w_xx,
+    out.w_y0 = cl.dynamic_error();
+    output(&mut out.y, error_basis(&cl, f), out.w_y0, eps * cl.w_yy);
+    if with_x {
+        output(&mut out.x, x_basis(&cl, f), cl.w_xx, eps * cl.w_xy);
     }
+    out.w_xx = cl.w_xx;
 }
 
 impl FrequencyBasis {
@@ -308,7 +332,8 @@ impl Plan {
         let freqs = study.grid.clone();
         let delay = (!per_sample_delay).then_some(constants.reference_delay);
         let k = terms.len();
-        let fold = |f: f64| folded(&gyro, &study.bench, &terms, delay, f).outputs(k);
+        let corrected = study.reduction != Reduction::Direct;
+        let fold = |f: f64| folded(&gyro, &study.bench, &terms, delay, f, corrected).outputs(k);
         let mut basis = Vec::with_capacity(freqs.len() * terms.len());
         let mut w_y0 = Vec::with_capacity(freqs.len());
         for &f in &freqs {
@@ -453,6 +478,7 @@ impl Plan {
                 &self.terms,
                 self.folded_delay,
                 self.freqs[freq_index],
+                self.correction.is_some(),
             );
         }
         let zero = C64::new(0.0, 0.0);
@@ -469,6 +495,19 @@ impl Plan {
             fb.w_xx = c.w_xx[freq_index];
         }
         fb
+    }
+
+    /// `basis_at(Some(gyro), freq_index)` written into `out`.
+    pub fn basis_into(&self, gyro: &Gyro, freq_index: usize, out: &mut FrequencyBasis) {
+        folded_into(
+            out,
+            gyro,
+            &self.bench,
+            &self.terms,
+            self.folded_delay,
+            self.freqs[freq_index],
+            self.correction.is_some(),
+        );
     }
 
     /// The basis with every term but the drift terms β_3..β_6 zeroed.
@@ -545,7 +584,7 @@ impl Plan {
                     x += (xc.w + self.output_error(c, &xc.basis, xc.w, f)).re;
                 }
                 Some(g) => {
-                    let fb = folded(g, &self.bench, &self.terms, self.folded_delay, f);
+                    let fb = folded(g, &self.bench, &self.terms, self.folded_delay, f, true);
                     y += (fb.w_y0 + self.output_error(c, &fb.y[..k], fb.w_y0, f)).re;
                     x += (fb.w_xx + self.output_error(c, &fb.x[..k], fb.w_xx, f)).re;
                 }

@@ -5,32 +5,39 @@ use super::transfer::ClosedLoop;
 use super::{angular_frequency, C64};
 
 pub fn error_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
-    let jnu = C64::new(0.0, angular_frequency(freq_hz));
+    let nu = angular_frequency(freq_hz);
+    let jnu = C64::new(0.0, nu);
     [
         cl.w_yx,
         cl.w_yy,
         jnu * cl.t_yx,
         jnu * cl.t_yy,
-        cl.t_yx / jnu,
-        cl.t_yy / jnu,
-        cl.w_yx / jnu,
-        cl.w_yy / jnu,
+        over_jnu(cl.t_yx, nu),
+        over_jnu(cl.t_yy, nu),
+        over_jnu(cl.w_yx, nu),
+        over_jnu(cl.w_yy, nu),
     ]
+}
+
+/// z/(jν) = −j z/ν, without a complex division.
+fn over_jnu(z: C64, nu: f64) -> C64 {
+    C64::new(z.im / nu, -z.re / nu)
 }
 
 /// The x output's basis B^x_1..B^x_8 (MODEL.md §9): x̂ = W_xx + Σ β_k B^x_k,
 /// with the same per-sample coefficients as the y output.
 pub fn x_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
-    let jnu = C64::new(0.0, angular_frequency(freq_hz));
+    let nu = angular_frequency(freq_hz);
+    let jnu = C64::new(0.0, nu);
     [
         cl.w_xx,
         cl.w_xy,
         jnu * cl.t_xx,
         jnu * cl.t_xy,
-        cl.t_xx / jnu,
-        cl.t_xy / jnu,
-        cl.w_xx / jnu,
-        cl.w_xy / jnu,
+        over_jnu(cl.t_xx, nu),
+        over_jnu(cl.t_xy, nu),
+        over_jnu(cl.w_xx, nu),
+        over_jnu(cl.w_xy, nu),
     ]
 }
 

@@ -31,19 +31,28 @@ impl ClosedLoop {
         let s = C64::new(0.0, angular_frequency(freq_hz));
         let sb = s / wn;
         let lx = gyro.loop_x.normalized(s, wn);
-        let ly = gyro.loop_y.normalized(s, wn);
+        // Equal loops (the default, and a lot's shared [gyro.loop]) are evaluated once.
+        let (x, y) = (&gyro.loop_x, &gyro.loop_y);
+        let ly = if x.gain == y.gain && x.numerator == y.numerator && x.denominator == y.denominator
+        {
+            lx
+        } else {
+            y.normalized(s, wn)
+        };
         let rotor = sb * (sb * sb + 1.0);
         let delta = sb * rotor + sb * (lx + ly) + lx * ly;
-        let cross = sb * lx * ly / delta;
+        // One division: a lot evaluates this per sample and frequency.
+        let inv = delta.inv();
+        let cross = sb * lx * ly * inv;
         ClosedLoop {
-            w_xx: lx * (rotor + ly) / delta,
+            w_xx: lx * (rotor + ly) * inv,
             w_yx: cross,
-            w_yy: ly * (rotor + lx) / delta,
+            w_yy: ly * (rotor + lx) * inv,
             w_xy: -cross,
-            t_yx: -ly * sb * sb / delta,
-            t_yy: ly * (sb + lx) / delta,
-            t_xx: lx * (sb + ly) / delta,
-            t_xy: lx * sb * sb / delta,
+            t_yx: -ly * sb * sb * inv,
+            t_yy: ly * (sb + lx) * inv,
+            t_xx: lx * (sb + ly) * inv,
+            t_xy: lx * sb * sb * inv,
         }
     }
 

@@ -67,7 +67,7 @@ pub fn display_unit(factor: Factor) -> (&'static str, f64) {
             use crate::model::lot::{CornerPart, LotParameter as L};
             match p {
                 L::AngularMomentum => ("cN*cm*s", 1e4),
-                L::Inertia => ("cN*cm*s^2", 1e4),
+                L::Inertia => ("g*cm^2", 1e7),
                 L::RotorMass => ("g", 1e3),
                 L::Gain(_) => ("1/s", 1.0),
                 L::Lag(_) | L::Filter(_) => ("Hz", 1.0),
@@ -109,6 +109,9 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         s.baseline_samples
     );
     out += &auto_line(s.baseline_auto.as_ref());
+    if let Some(lot) = &s.baseline_lot {
+        out += &lot_line(lot, s.baseline_samples);
+    }
     out += "\n";
     let show = |v: f64, scale: f64| format!("{:.3}", v * scale);
     let limit = |v: Option<f64>, bounded: bool, scale: f64| match v {

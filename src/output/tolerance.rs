@@ -248,6 +248,16 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
         "",
         Column::Str(rows.iter().map(|r| r.distribution.clone()).collect()),
     )
+    .push(
+        "allocated",
+        "",
+        Column::Bool(rows.iter().map(|r| r.allocated).collect()),
+    )
+    .push(
+        "lot",
+        "",
+        Column::Bool(rows.iter().map(|r| r.lot).collect()),
+    )
     .push("study_tolerance", "unit", f(|r| r.study_tolerance))
     .push("s1", "1", f(|r| r.s1))
     .push("s1_lo", "1", f(|r| r.s1_lo))

@@ -28,6 +28,8 @@ fn allocation_study_writes_a_verified_table() {
             "factor",
             "unit",
             "distribution",
+            "allocated",
+            "lot",
             "study_tolerance",
             "s1",
             "s1_lo",

@@ -20,6 +20,7 @@ mod gpu_layout;
 mod identities;
 mod independent_model;
 mod input_handling;
+mod lot;
 mod memory;
 mod paper_approximations;
 mod plan_consistency;
