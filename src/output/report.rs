@@ -121,9 +121,17 @@ pub fn describe(study: &Study) -> String {
             at.join(", ")
         );
     }
-    if study.defects.list.is_empty() {
+    if study.defects.list.iter().all(|d| d.factor.lot().is_some()) {
         let _ = writeln!(s, "defects    none (a perfect installation)");
     }
+    let width = study
+        .defects
+        .list
+        .iter()
+        .map(|d| d.factor.key().len())
+        .max()
+        .unwrap_or(0)
+        .max(10);
     for d in &study.defects.list {
         let random = if d.distribution.is_random() {
             "random  "
@@ -132,11 +140,19 @@ pub fn describe(study: &Study) -> String {
         };
         let _ = writeln!(
             s,
-            "defect     {:<10} {random} {} [SI: {} {}]",
+            "{:<10} {:<width$} {random} {} [SI: {} {}]",
+            if d.factor.lot().is_some() { "lot" } else { "defect" },
             d.factor.key(),
             d.written,
             d.distribution.describe(),
             d.factor.kind().si_unit()
+        );
+    }
+    if study.defects.list.iter().any(|d| d.factor.lot().is_some()) {
+        let _ = writeln!(
+            s,
+            "lot        each sample's gyro from these draws; its closed loop checked by Routh–Hurwitz \
+             (unstable samples fail every spec)"
         );
     }
     match study.kind {
