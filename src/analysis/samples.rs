@@ -22,6 +22,9 @@ pub struct SampleBatch {
     pub band_worst: Vec<Vec<f64>>,
     /// φ̂ per sample, rad, with the axis-corrected reduction.
     pub phi_hat: Option<Vec<f64>>,
+    /// In a lot, whether each sample's closed loop is stable (an unstable one
+    /// has no band-worst metric and fails every spec).
+    pub stable: Option<Vec<bool>>,
     len: usize,
 }
 
@@ -90,6 +93,11 @@ fn batch(
         start,
         values,
         band_worst: band,
+        stable: plan.per_sample_gyro.then(|| {
+            (start..start + len)
+                .map(|i| plan.sample(i).stable)
+                .collect()
+        }),
         phi_hat: plan.correction.as_ref().map(|_| {
             (start..start + len)
                 .map(|i| plan.sample(i).coefficients.phi_hat)

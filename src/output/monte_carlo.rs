@@ -116,38 +116,52 @@ pub fn samples_table(plan: &Plan, batch: &SampleBatch) -> Table {
             Column::F64(column.clone()),
         );
     }
+    let stable = |i: usize| batch.stable.as_ref().is_none_or(|st| st[i]);
     let passes = |s: usize| -> Vec<bool> {
         let threshold = plan.specs[s].max_error;
         batch.band_worst[s]
             .iter()
-            .map(|&w| w <= threshold)
+            .enumerate()
+            .map(|(i, &w)| stable(i) && w <= threshold)
             .collect()
     };
     let joint: Vec<bool> = (0..batch.len())
         .map(|i| {
-            plan.specs
-                .iter()
-                .zip(&batch.band_worst)
-                .all(|(s, w)| w[i] <= s.max_error)
+            stable(i)
+                && plan
+                    .specs
+                    .iter()
+                    .zip(&batch.band_worst)
+                    .all(|(s, w)| w[i] <= s.max_error)
         })
         .collect();
+    // An unstable sample of a lot has no band-worst metric: null.
+    let worst = |s: usize| match &batch.stable {
+        None => Column::F64(batch.band_worst[s].clone()),
+        Some(st) => Column::F64Opt(
+            batch.band_worst[s]
+                .iter()
+                .zip(st)
+                .map(|(&w, &ok)| ok.then_some(w))
+                .collect(),
+        ),
+    };
     if let Some(phi) = &batch.phi_hat {
         t.push("phi_hat", "rad", Column::F64(phi.clone()));
     }
+    if let Some(st) = &batch.stable {
+        t.push("stable", "", Column::Bool(st.clone()));
+    }
     t.push("pass", "", Column::Bool(joint));
     if plan.specs.len() == 1 {
-        t.push(
-            "band_worst",
-            plan.specs[0].metric.unit(),
-            Column::F64(batch.band_worst[0].clone()),
-        );
+        t.push("band_worst", plan.specs[0].metric.unit(), worst(0));
     } else {
         for (s, spec) in plan.specs.iter().enumerate() {
             t.push(&format!("pass_{}", spec.name), "", Column::Bool(passes(s)));
             t.push(
                 &format!("band_worst_{}", spec.name),
                 spec.metric.unit(),
-                Column::F64(batch.band_worst[s].clone()),
+                worst(s),
             );
         }
     }

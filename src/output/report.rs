@@ -141,7 +141,11 @@ pub fn describe(study: &Study) -> String {
         let _ = writeln!(
             s,
             "{:<10} {:<width$} {random} {} [SI: {} {}]",
-            if d.factor.lot().is_some() { "lot" } else { "defect" },
+            if d.factor.lot().is_some() {
+                "lot"
+            } else {
+                "defect"
+            },
             d.factor.key(),
             d.written,
             d.distribution.describe(),
