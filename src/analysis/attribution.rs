@@ -79,7 +79,11 @@ fn removals(plan: &Plan) -> Vec<Removal> {
         .map(|&(factor, dim, _)| match dim {
             Some(d) => Removal::Factor {
                 factor,
-                to: plan.random[d].distribution.center(),
+                // A lot parameter's nominal value is the nominal gyro's.
+                to: factor
+                    .lot()
+                    .and_then(|p| p.value(&plan.gyro))
+                    .unwrap_or_else(|| plan.random[d].distribution.center()),
                 random: true,
             },
             None => Removal::Factor {

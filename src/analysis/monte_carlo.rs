@@ -152,7 +152,8 @@ pub struct BandWorst {
     pub p95: Option<f64>,
     pub p99: Option<f64>,
     pub p99_73: Option<f64>,
-    pub max: f64,
+    /// None when no sample was measured (every sample of a lot unstable).
+    pub max: Option<f64>,
     #[serde(rename = "yield")]
     pub yield_: f64,
     pub yield_lo: f64,
@@ -167,7 +168,7 @@ impl BandWorst {
             p95: a.quantile_known(0.95),
             p99: a.quantile_known(0.99),
             p99_73: a.quantile_known(0.9973),
-            max: a.max(),
+            max: (a.n > 0).then(|| a.max()),
             yield_: y,
             yield_lo: lo,
             yield_hi: hi,

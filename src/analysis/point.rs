@@ -45,8 +45,11 @@ pub fn unused_inputs(study: &crate::study::Study) -> Vec<String> {
         .collect();
     if !random.is_empty() {
         notes.push(format!(
-            "{} vary in the study; point uses their nominal values",
-            random.join(", ")
+            "{} {} in the study; point uses {} nominal value{}",
+            random.join(", "),
+            if random.len() == 1 { "varies" } else { "vary" },
+            if random.len() == 1 { "its" } else { "their" },
+            if random.len() == 1 { "" } else { "s" }
         ));
     }
     if !study.sweeps.is_empty() {

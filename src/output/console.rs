@@ -110,7 +110,7 @@ pub fn allocation_report(r: &AllocationReport) -> String {
     );
     out += &auto_line(s.baseline_auto.as_ref());
     if let Some(lot) = &s.baseline_lot {
-        out += &lot_line(lot, s.baseline_samples);
+        out += &lot_line(lot, s.baseline_samples, s.probability);
     }
     out += "\n";
     let show = |v: f64, scale: f64| format!("{:.3}", v * scale);
@@ -364,7 +364,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     );
     out += &auto_line(s.auto.as_ref());
     if let Some(lot) = &s.lot {
-        out += &lot_line(lot, s.samples);
+        out += &lot_line(lot, s.samples, s.probability);
     }
     let spec_rows: Vec<Vec<String>> = s
         .specs
@@ -381,7 +381,7 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
                 format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
                 quantile_text(b.p50),
                 quantile_text(b.p99_73),
-                format!("{:.4}", b.max),
+                b.max.map_or("—".into(), |m| format!("{m:.4}")),
                 if p.pass { "PASS" } else { "FAIL" }.into(),
             ]
         })
@@ -413,18 +413,35 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
 
 /// What the lot's spread did to the loops: every sample stable, or how many
 /// were not (and so failed).
-fn lot_line(lot: &crate::analysis::monte_carlo::LotSummary, samples: u64) -> String {
-    let what = format!("lot: {} vary", lot.parameters.join(", "));
+fn lot_line(
+    lot: &crate::analysis::monte_carlo::LotSummary,
+    samples: u64,
+    probability: f64,
+) -> String {
+    let verb = if lot.parameters.len() == 1 {
+        "varies"
+    } else {
+        "vary"
+    };
+    let what = format!("lot: {} {verb}", lot.parameters.join(", "));
     if lot.unstable == 0 {
         return format!("{what}; every sample's closed loop is stable\n");
     }
-    format!(
+    let mut out = format!(
         "{what}; {} of {} samples ({:.3} %) have an unstable closed loop: they fail \
          every spec and are left out of the quantiles\n",
         thousands(lot.unstable),
         thousands(samples),
         lot.unstable_fraction * 100.0
-    )
+    );
+    if lot.unstable_fraction > 1.0 - probability {
+        out += &format!(
+            "  the unstable units alone keep every yield below {:.5}, under the required {probability}: \
+             no installation tolerance can meet the spec; narrow the lot's spread or change its loop\n",
+            1.0 - lot.unstable_fraction
+        );
+    }
+    out
 }
 
 /// "Of 1 204 failing samples, complex: 1 180 through phi, 24 through tau".

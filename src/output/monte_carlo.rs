@@ -38,6 +38,14 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
     let per = |f: &dyn Fn(&MetricAccumulator) -> f64| {
         Column::F64(rows.iter().map(|(_, _, a)| f(a)).collect())
     };
+    // Null where nothing was measured (every sample of a lot unstable).
+    let measured = |f: &dyn Fn(&MetricAccumulator) -> f64| {
+        Column::F64Opt(
+            rows.iter()
+                .map(|(_, _, a)| (a.n > 0).then(|| f(a)))
+                .collect(),
+        )
+    };
     let units: Vec<&str> = plan.specs.iter().map(|s| s.metric.unit()).collect();
     // A column's unit where every spec shares it; else per row in metric_unit.
     let unit = if units.iter().all(|u| *u == units[0]) {
@@ -88,13 +96,13 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
         "1",
         Column::F64(rows.iter().map(|(_, k, _)| plan.w_y0[*k].norm()).collect()),
     )
-    .push("mean", unit, per(&|a| a.mean()))
-    .push("std", unit, per(&|a| a.std()));
+    .push("mean", unit, measured(&|a| a.mean()))
+    .push("std", unit, measured(&|a| a.std()));
     let known = |q: f64| Column::F64Opt(rows.iter().map(|(_, _, a)| a.quantile_known(q)).collect());
     for (name, q) in QUANTILES {
         t.push(name, unit, known(q));
     }
-    t.push("max", unit, per(&|a| a.max()))
+    t.push("max", unit, measured(&|a| a.max()))
         .push("yield", "1", per(&|a| a.yield_interval().0))
         .push("yield_lo", "1", per(&|a| a.yield_interval().1))
         .push("yield_hi", "1", per(&|a| a.yield_interval().2));

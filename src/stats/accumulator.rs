@@ -109,7 +109,11 @@ impl MetricAccumulator {
 
     /// The quantile where the histogram resolves it; None when it lies above the
     /// histogram's ceiling (|m| > 1024), where only "more than 1024" is known.
+    /// None too when no value was measured (every sample of a lot unstable).
     pub fn quantile_known(&self, q: f64) -> Option<f64> {
+        if self.n == 0 {
+            return None;
+        }
         match histogram::quantile_bin(&self.counts, q) {
             Some(histogram::OVERFLOW) => None,
             bin => Some(

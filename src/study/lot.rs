@@ -45,7 +45,12 @@ pub(super) fn lot_value(
             "has no spread: give the value alone, or the distribution a width",
         ));
     }
-    let nominal = dist.center();
+    // The nominal gyro: the distribution's centre (a lognormal's median, not
+    // the 0 a [defects] lognormal is centred on).
+    let nominal = match &dist {
+        crate::sampling::distributions::Distribution::LogNormal(l) => l.median(),
+        d => d.center(),
+    };
     if dist.is_random() {
         lot.push(Defect {
             factor,

@@ -438,7 +438,7 @@ pub fn allocation(
     let mut weights = BTreeMap::new();
     for (key, w) in raw.weights.iter().flatten() {
         let k = format!("allocation.weights.{key}");
-        let Some(factor) = Factor::from_key(key) else {
+        let Some(factor) = Factor::from_any_key(key) else {
             return Err(source.invalid(
                 Some(w.span()),
                 &k,

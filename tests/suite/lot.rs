@@ -353,6 +353,12 @@ fn lot_parameters_are_written_like_defects() {
         gyrotol::model::loops::Loop::lag_filter(219.0, 60.0, 190.0, 0.47)
     );
 
+    // A lognormal's nominal is its median.
+    let s = study(&format!(
+        "{base}[gyro.loop]\ngain = {{ dist = \"lognormal\", median = \"219 1/s\", sigma = 0.05 }}\n"
+    ));
+    assert_eq!(s.gyro.loop_x.gain, 219.0);
+
     let refused = |body: &str, needles: &[&str]| {
         let e = Study::parse(&format!("{base}{body}"), "lot.toml", "lot")
             .err()
@@ -434,4 +440,84 @@ fn lot_factors_are_reported_not_allocated_by_default() {
             .unwrap();
         assert_eq!(allocated, gain_allocated, "{name}");
     }
+}
+
+/// On the command line: the unstable count is printed and in summary.json,
+/// and samples.parquet marks each unstable sample, with no band-worst metric
+/// and no pass; the count over all samples equals the eigenvalue check's.
+#[test]
+fn a_run_reports_the_unstable_samples_everywhere() {
+    let dir = scratch("lot-unstable-cli");
+    let study = study_file(
+        &dir,
+        "wide.toml",
+        "[study]\nname = \"wide\"\nkind = \"monte_carlo\"\nsamples = 2048\n[grid]\nhz = [10, 50, 100]\n\
+         [gyro.loop]\ngain = { dist = \"uniform\", min = \"200 1/s\", max = \"520 1/s\" }\n\
+         [defects]\nphi = { tol = \"5 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmetric = \"complex\"\nmax_error = \"50 %\"\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.9\n\
+         [outputs]\nsamples = 2048\n",
+    );
+    let out = dir.join("out");
+    let o = run_on_cpu(&study, &out);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let unstable = summary["lot"]["unstable"].as_u64().unwrap();
+    assert!(unstable > 100, "{unstable}");
+    assert!(
+        o.stdout.contains(&format!("{unstable} of 2 048 samples"))
+            || o.stdout
+                .contains(&format!("{} of 2 048 samples", thousands_of(unstable))),
+        "{}",
+        o.stdout
+    );
+    let df = read_parquet(&out.join("samples.parquet"));
+    let stable: Vec<bool> = df
+        .column("stable")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .map(|b| b.unwrap())
+        .collect();
+    let pass: Vec<bool> = df
+        .column("pass")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .map(|b| b.unwrap())
+        .collect();
+    let worst = df.column("band_worst").unwrap().f64().unwrap().clone();
+    let gains = f64_column(&df, "gain");
+    let mut by_roots = 0;
+    for i in 0..2048 {
+        let mut g = mg4();
+        g.loop_x.gain = gains[i];
+        g.loop_y.gain = gains[i];
+        let unstable_by_roots = !ClosedLoopPoles::of(&g).unwrap().unstable().is_empty();
+        by_roots += unstable_by_roots as u64;
+        assert_eq!(
+            stable[i], !unstable_by_roots,
+            "sample {i}, gain {}",
+            gains[i]
+        );
+        if !stable[i] {
+            assert!(!pass[i] && worst.get(i).is_none(), "sample {i}");
+        } else {
+            assert!(worst.get(i).is_some_and(|w| w.is_finite()), "sample {i}");
+        }
+    }
+    assert_eq!(by_roots, unstable);
+}
+
+fn thousands_of(n: u64) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
 }
