@@ -11,6 +11,20 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
     }
     let rows = model.spec_count * (dispatch.freq_count + 1u);
     var failed: array<u32, MAX_SAMPLES>;
+    let masks = model.spec_count * dispatch.count;
+    // Lot plans: evaluate flagged each unstable sample; it fails every spec and
+    // is left out of the band-worst rows (cpu.rs: band_worst_pass).
+    var live: array<bool, MAX_SAMPLES>;
+    for (var s = 0u; s < SAMPLES; s++) {
+        let local = local_sample(tile, s, lid);
+        live[s] = local < dispatch.count;
+        if (LOT == 1u && local < dispatch.count) {
+            if ((atomicLoad(&band[masks + local]) & UNSTABLE_BIT) != 0u) {
+                live[s] = false;
+                failed[s] = UNSTABLE_BIT | ((1u << model.spec_count) - 1u);
+            }
+        }
+    }
     for (var sp = 0u; sp < model.spec_count; sp++) {
         let spec = model.specs[sp];
         let row = spec_row(sp, dispatch.freq_count);
@@ -24,7 +38,7 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
         var max_square = 0.0;
         for (var s = 0u; s < SAMPLES; s++) {
             let local = local_sample(tile, s, lid);
-            if (local < dispatch.count) {
+            if (live[s]) {
                 let m2 = bitcast<f32>(atomicExchange(&band[sp * dispatch.count + local], 0u));
                 let ok = m2 <= spec.threshold_square;
                 let d = sqrt(m2) - spec.band_shift;
@@ -45,7 +59,6 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
         }
         workgroupBarrier();
     }
-    let masks = model.spec_count * dispatch.count;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
         if (local < dispatch.count) {

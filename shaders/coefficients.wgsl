@@ -39,6 +39,10 @@ fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, MODEL_S
     }
     for (var i = 0u; i < model.factor_count; i++) {
         let f = model.factors[i];
+        // A lot parameter sets the sample's gyro (lot.wgsl `lot_gyro`), no slot.
+        if (f.slot >= MODEL_SLOTS) {
+            continue;
+        }
         var u: UnitDraw;
         if (matrix == 1u || matrix == 2u + i) {
             u = design_draw(index_lo, index_hi, model.factor_count + f.dim, f.dim_key_b);
@@ -55,7 +59,23 @@ fn sample_coefficients(index_lo: u32, index_hi: u32) -> Sample {
 }
 
 fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
-    let x = sample_slots(index_lo, index_hi, matrix);
+    var g: LotGyro;
+    if (LOT == 1u) {
+        g = lot_gyro(index_lo, index_hi, matrix);
+    }
+    return coefficients_for(index_lo, index_hi, matrix, g);
+}
+
+// The coefficients of a sample whose gyro is `gyro` (lot plans; ignored otherwise):
+// σ_z, σ_q, σ_η given as Δz, q, η follow its m and H (Plan::factors_of), and φ̂ is
+// calibrated on its own outputs (Plan::coefficients_for).
+fn coefficients_for(index_lo: u32, index_hi: u32, matrix: u32, gyro: LotGyro) -> Sample {
+    var x = sample_slots(index_lo, index_hi, matrix);
+    if (LOT == 1u) {
+        x[SLOT_SIGMA_Z] = x[SLOT_SIGMA_Z] * gyro.drift.x;
+        x[SLOT_SIGMA_Q] = x[SLOT_SIGMA_Q] * gyro.drift.y;
+        x[SLOT_SIGMA_ETA] = x[SLOT_SIGMA_ETA] * gyro.drift.z;
+    }
     let phi = x[SLOT_PHI];
     let d = x[SLOT_OFFSET];
     let psi = x[SLOT_OFFSET_AZIMUTH];
@@ -109,7 +129,11 @@ fn matrix_coefficients(index_lo: u32, index_hi: u32, matrix: u32) -> Sample {
     out.kappa = kappa;
     out.tau = x[SLOT_TAU];
     if (model.calibration_count > 0u) {
-        out.phi_hat = phi_hat(out.a, kappa, out.tau);
+        if (LOT == 1u) {
+            out.phi_hat = phi_hat_lot(out.a, kappa, out.tau, gyro);
+        } else {
+            out.phi_hat = phi_hat(out.a, kappa, out.tau);
+        }
     }
     return out;
 }

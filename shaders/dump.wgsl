@@ -75,13 +75,54 @@ fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let index = absolute_index(i);
-    let s = sample_coefficients(index.x, index.y);
     let spec = dispatch.dump_spec;
     let metric = model.specs[spec].metric;
-    let f = freqs[spec * model.frequencies + dispatch.freq_first];
+    var f = freqs[spec * model.frequencies + dispatch.freq_first];
+    var s: Sample;
+    if (LOT == 1u) {
+        let g = lot_gyro(index.x, index.y, PLAIN);
+        s = coefficients_for(index.x, index.y, PLAIN, g);
+        f = lot_frequency(f, g, metric);
+    } else {
+        s = sample_coefficients(index.x, index.y);
+    }
     let e = sample_error(s.a, s.kappa, s.tau, reduction_turn(s.phi_hat), f, metric);
     let m = metric_value(e.x, e.y, f, metric);
     dump[i * 3u] = bitcast<u32>(e.x);
     dump[i * 3u + 1u] = bitcast<u32>(e.y);
     dump[i * 3u + 2u] = bitcast<u32>(m.x);
+}
+
+// Plan::basis_at and model::stability::is_stable for a lot sample at frequency
+// `freq_first`, spec `dump_spec`'s folding: per sample, the stability (1 or 0),
+// W_y0, W_xx, then the y basis and the x basis, MAX_TERMS each (re, im).
+@compute @workgroup_size(SMALL_WORKGROUP)
+fn dump_lot(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= dispatch.dump_count) {
+        return;
+    }
+    let index = absolute_index(i);
+    let spec = dispatch.dump_spec;
+    let g = lot_gyro(index.x, index.y, PLAIN);
+    var f = lot_frequency(freqs[spec * model.frequencies + dispatch.freq_first], g, model.specs[spec].metric);
+    let stride = 5u + 4u * MAX_TERMS;
+    let at = i * stride;
+    dump[at] = g.stable;
+    dump[at + 1u] = bitcast<u32>(f.w.x);
+    dump[at + 2u] = bitcast<u32>(f.w.y);
+    dump[at + 3u] = bitcast<u32>(f.w_x.x);
+    dump[at + 4u] = bitcast<u32>(f.w_x.y);
+    for (var t = 0u; t < MAX_TERMS; t++) {
+        var y = vec2<f32>(0.0, 0.0);
+        var x = vec2<f32>(0.0, 0.0);
+        if (t < TERMS) {
+            y = f.basis[t];
+            x = f.x_basis[t];
+        }
+        dump[at + 5u + 2u * t] = bitcast<u32>(y.x);
+        dump[at + 6u + 2u * t] = bitcast<u32>(y.y);
+        dump[at + 5u + 2u * MAX_TERMS + 2u * t] = bitcast<u32>(x.x);
+        dump[at + 6u + 2u * MAX_TERMS + 2u * t] = bitcast<u32>(x.y);
+    }
 }

@@ -101,11 +101,24 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
     // (cos φ̂, sin φ̂, vers φ̂) per sample, φ̂ from its coefficients before any frequency.
     var turn: array<vec3<f32>, MAX_SAMPLES>;
     var band_max: array<f32, MAX_SAMPLES>;
+    // Lot plans: each sample's gyro; an unstable one is left out of every row
+    // and flagged in its failure mask for band_worst (UNSTABLE_BIT).
+    var gyro: array<LotGyro, MAX_SAMPLES>;
+    var live: array<bool, MAX_SAMPLES>;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
+        live[s] = local < dispatch.count;
         if (local < dispatch.count) {
             let index = absolute_index(local);
-            let sample = sample_coefficients(index.x, index.y);
+            var sample: Sample;
+            if (LOT == 1u) {
+                gyro[s] = lot_gyro(index.x, index.y, PLAIN);
+                sample = coefficients_for(index.x, index.y, PLAIN, gyro[s]);
+                live[s] = gyro[s].stable == 1u;
+                atomicStore(&band[model.spec_count * dispatch.count + local], select(UNSTABLE_BIT, 0u, live[s]));
+            } else {
+                sample = sample_coefficients(index.x, index.y);
+            }
             for (var t = 0u; t < TERMS; t++) {
                 coef[s][t] = sample.a[t];
             }
@@ -138,10 +151,13 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
             var max_square = 0.0;
             var sum = vec2<f32>(0.0, 0.0);
             for (var s = 0u; s < SAMPLES; s++) {
-                let local = local_sample(tile, s, lid);
-                if (local < dispatch.count) {
-                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], f, spec.metric);
-                    let m = metric_value(e.x, e.y, f, spec.metric);
+                if (live[s]) {
+                    var fs = f;
+                    if (LOT == 1u) {
+                        fs = lot_frequency(f, gyro[s], spec.metric);
+                    }
+                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], fs, spec.metric);
+                    let m = metric_value(e.x, e.y, fs, spec.metric);
                     let m2 = m.y;
                     let d = m.x - f.shift;
                     sum = sum + vec2<f32>(d, d * d);

@@ -68,6 +68,46 @@ struct Model {
     directions: array<u32, SOBOL_WORDS>,     // Sobol' direction numbers, 32 per dimension
     specs: array<SpecParams, MAX_SPECS>,
     calibration: array<CalibrationParams, MAX_CALIBRATION>,
+    lot: LotParams,                   // the lot's gyro parameters (lot plans; zero otherwise)
+}
+
+// A corner of a loop's w(s) that a lot varies: loop (0 x, 1 y), zero or pole,
+// real or pair, the factors that set ω and ζ (LOT_NONE: nominal), nominal ω (rad/s), ζ.
+struct LotCorner {
+    loop_index: u32,
+    zero: u32,
+    pair: u32,
+    freq_factor: u32,
+    damping_factor: u32,
+    omega: f32,
+    damping: f32,
+    pad0: u32,
+}
+
+// A lot's gyro (layout.rs LotParams): the factors that set H, A, m and the
+// gains (LOT_NONE: nominal), the nominal values, whether σ_z, σ_q, σ_η come from
+// the physical Δz, q, η, each loop's fixed num and den in s̄ of the nominal gyro
+// (num_x, den_x, num_y, den_y; ascending powers) and the varied corners.
+struct LotParams {
+    h_factor: u32,
+    a_factor: u32,
+    m_factor: u32,
+    gain_x_factor: u32,
+    gain_y_factor: u32,
+    corner_count: u32,
+    physical_z: u32,
+    physical_q: u32,
+    physical_eta: u32,
+    h0: f32,
+    a0: f32,
+    m0: f32,
+    k0_x: f32,
+    k0_y: f32,
+    pad0: u32,
+    pad1: u32,
+    degrees: array<u32, 4>,
+    fixed: array<array<f32, LOOP_POLY>, 4>,
+    corners: array<LotCorner, MAX_LOT_CORNERS>,
 }
 
 // One calibration frequency of the axis-corrected reduction (MODEL.md §9): both
@@ -79,6 +119,9 @@ struct CalibrationParams {
     w_x: vec2<f32>,
     nu: f32,
     pad0: u32,
+    eps: vec2<f32>,       // ε(f), the cross-axis coupling
+    w_loop_x: vec2<f32>,  // the nominal gyro's w_x(jν), w_y(jν) (lot samples' bases)
+    w_loop_y: vec2<f32>,
 }
 
 // One (spec, frequency), at freqs[spec * F + frequency]: the spec's folded basis
@@ -97,6 +140,9 @@ struct FrequencyParams {
     w_x: vec2<f32>,
     shift: f32,           // the row's tile sums are of m − shift and its square (layout.rs)
     pad0: f32,
+    eps: vec2<f32>,       // ε(f), the cross-axis coupling
+    w_loop_x: vec2<f32>,  // the nominal gyro's w_x(jν), w_y(jν) (lot samples' bases)
+    w_loop_y: vec2<f32>,
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;

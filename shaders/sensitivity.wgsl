@@ -67,10 +67,23 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     // (cos φ̂, sin φ̂, vers φ̂) per matrix row (reduction_turn).
     var turn: array<vec3<f32>, MAX_MATRICES>;
     var worst: array<f32, MAX_MATRICES>;
+    // Lot plans: each matrix row's own gyro (sensitivity.rs: evaluate_cpu); an
+    // unstable one's outputs are its frequency response, and it fails jointly.
+    var gyro: array<LotGyro, MAX_MATRICES>;
+    var joint: array<f32, MAX_MATRICES>;
     if (valid) {
         let index = absolute_index(local);
         for (var x = 0u; x < m; x++) {
-            let sample = matrix_coefficients(index.x, index.y, x);
+            var sample: Sample;
+            if (LOT == 1u) {
+                gyro[x] = lot_gyro(index.x, index.y, x);
+                sample = coefficients_for(index.x, index.y, x, gyro[x]);
+                if (gyro[x].stable == 0u) {
+                    joint[x] = 1.0;
+                }
+            } else {
+                sample = matrix_coefficients(index.x, index.y, x);
+            }
             for (var t = 0u; t < TERMS; t++) {
                 coef[x][t] = sample.a[t];
             }
@@ -81,7 +94,6 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     }
     let specs = model.spec_count;
     let grid = model.frequencies;
-    var joint: array<f32, MAX_MATRICES>;
     for (var sp = 0u; sp < specs; sp++) {
         let spec = model.specs[sp];
         for (var x = 0u; x < MAX_MATRICES; x++) {
@@ -94,8 +106,12 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
             var values: array<f32, MAX_MATRICES>;
             if (valid) {
                 for (var x = 0u; x < m; x++) {
-                    let e = sample_error(coef[x], kappa[x], tau[x], turn[x], f, spec.metric);
-                    values[x] = abs(metric_value(e.x, e.y, f, spec.metric).x);
+                    var fs = f;
+                    if (LOT == 1u) {
+                        fs = lot_frequency(f, gyro[x], spec.metric);
+                    }
+                    let e = sample_error(coef[x], kappa[x], tau[x], turn[x], fs, spec.metric);
+                    values[x] = abs(metric_value(e.x, e.y, fs, spec.metric).x);
                     if (in_band) {
                         worst[x] = max(worst[x], values[x]);
                     }

@@ -13,7 +13,7 @@ pub enum Corner {
 }
 
 impl Corner {
-    fn factor(&self) -> Polynomial {
+    pub fn factor(&self) -> Polynomial {
         match *self {
             Corner::Real { hz } => Polynomial::new(vec![1.0, 1.0 / angular_frequency(hz)]),
             Corner::Pair { hz, damping } => {

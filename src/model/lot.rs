@@ -189,7 +189,7 @@ impl LotParameter {
         }
     }
 
-    fn channels(c: Channel) -> &'static [Channel] {
+    pub fn channels(c: Channel) -> &'static [Channel] {
         match c {
             Channel::Both => &[Channel::X, Channel::Y],
             Channel::X => &[Channel::X],
@@ -198,7 +198,7 @@ impl LotParameter {
     }
 
     /// The corner of w(s) it sets: (zero?, index from 0, part).
-    fn corner(self) -> Option<(bool, usize, CornerPart)> {
+    pub fn corner(self) -> Option<(bool, usize, CornerPart)> {
         match self {
             LotParameter::Lag(_) => Some((false, 0, CornerPart::Frequency)),
             LotParameter::Filter(_) => Some((false, 1, CornerPart::Frequency)),
@@ -209,7 +209,7 @@ impl LotParameter {
         }
     }
 
-    fn channel(self) -> Option<Channel> {
+    pub fn channel(self) -> Option<Channel> {
         match self {
             LotParameter::Gain(c)
             | LotParameter::Lag(c)

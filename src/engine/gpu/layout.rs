@@ -23,6 +23,19 @@ pub const MAX_MATRICES: u32 = 12;
 pub const MAX_SPECS: usize = crate::study::MAX_SPECS;
 /// Calibration frequencies of the axis-corrected reduction (`Model::calibration`).
 pub const MAX_CALIBRATION: usize = crate::study::reduction::MAX_CALIBRATION;
+/// Varied corners of a lot's loops the shaders hold (`LotParams::corners`).
+pub const MAX_LOT_CORNERS: usize = 8;
+/// Coefficients of one loop's fixed numerator or denominator (`LotParams::fixed`).
+pub const LOOP_POLY: usize = 16;
+/// Coefficients of the characteristic polynomial den_x·den_y·Δ the Routh test holds.
+pub const LOT_POLY: usize = 2 * LOOP_POLY;
+/// No random factor sets this lot quantity: its nominal value (`LotParams`).
+pub const LOT_NONE: u32 = u32::MAX;
+/// The bit of a sample's failure mask that says its loop is unstable (lot plans):
+/// set by `evaluate`, read by `band_worst`, stripped on the host.
+pub const UNSTABLE_BIT: u32 = 1 << 31;
+const _: () = assert!(MAX_SPECS < 31);
+const _: () = assert!(LOOP_POLY > crate::model::validity::MAX_LOOP_DEGREE);
 
 /// The model slot a factor's draw sets (`FactorParams::slot`).
 pub struct Slot;
@@ -37,6 +50,8 @@ impl Slot {
     pub const SIGMA_Z: u32 = 7;
     pub const SIGMA_Q: u32 = 8;
     pub const SIGMA_ETA: u32 = 9;
+    /// A lot parameter: it sets the sample's gyro (`LotParams`), no model slot.
+    pub const LOT: u32 = 100;
 }
 
 /// A random factor's distribution (`FactorParams::dist`).
@@ -117,6 +132,12 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("MAX_SPECS", U32(MAX_SPECS as u32)),
         ("MAX_CALIBRATION", U32(MAX_CALIBRATION as u32)),
         ("MODEL_SLOTS", U32(MODEL_SLOTS)),
+        ("MAX_LOT_CORNERS", U32(MAX_LOT_CORNERS as u32)),
+        ("LOOP_POLY", U32(LOOP_POLY as u32)),
+        ("LOT_POLY", U32(LOT_POLY as u32)),
+        ("LOT_NONE", U32(LOT_NONE)),
+        ("UNSTABLE_BIT", U32(UNSTABLE_BIT)),
+        ("SLOT_LOT", U32(Slot::LOT)),
         ("WORKGROUP", U32(WORKGROUP)),
         ("SMALL_WORKGROUP", U32(SMALL_WORKGROUP)),
         ("WINDOW", U32(WINDOW)),
@@ -224,6 +245,55 @@ pub struct Model {
     pub directions: [u32; SOBOL_WORDS],
     pub specs: [SpecParams; MAX_SPECS],
     pub calibration: [CalibrationParams; MAX_CALIBRATION],
+    /// The lot's gyro parameters (lot plans; zero otherwise).
+    pub lot: LotParams,
+}
+
+/// One corner of a loop's w(s) that a lot varies (MODEL.md §10): which loop,
+/// a zero or a pole, a real corner or a pair, the random factors that set its
+/// frequency and damping (LOT_NONE: nominal), and its nominal ω (rad/s) and ζ.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct LotCorner {
+    pub loop_index: u32,
+    pub zero: u32,
+    pub pair: u32,
+    pub freq_factor: u32,
+    pub damping_factor: u32,
+    pub omega: f32,
+    pub damping: f32,
+    pub pad0: u32,
+}
+
+/// A lot's gyro: the random factors that set H, A, m and each loop's gain
+/// (LOT_NONE: nominal), their nominal values, whether σ_z, σ_q, σ_η come from
+/// the physical Δz, q, η (so follow the sample's m and H), each loop's fixed
+/// numerator and denominator (the corners the lot does not vary, or the whole
+/// rational w) in s̄ = s/ω_n of the nominal gyro, ascending powers, and the
+/// varied corners.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct LotParams {
+    pub h_factor: u32,
+    pub a_factor: u32,
+    pub m_factor: u32,
+    pub gain_x_factor: u32,
+    pub gain_y_factor: u32,
+    pub corner_count: u32,
+    pub physical_z: u32,
+    pub physical_q: u32,
+    pub physical_eta: u32,
+    pub h0: f32,
+    pub a0: f32,
+    pub m0: f32,
+    pub k0_x: f32,
+    pub k0_y: f32,
+    pub pad0: u32,
+    pub pad1: u32,
+    /// Degrees of num_x, den_x, num_y, den_y (`fixed`).
+    pub degrees: [u32; 4],
+    pub fixed: [[f32; LOOP_POLY]; 4],
+    pub corners: [LotCorner; MAX_LOT_CORNERS],
 }
 
 /// One calibration frequency of the axis-corrected reduction (MODEL.md §9),
@@ -238,6 +308,11 @@ pub struct CalibrationParams {
     pub w_x: [f32; 2],
     pub nu: f32,
     pub pad0: u32,
+    /// ε(f), the bench's cross-axis coupling, and the nominal gyro's w_x(jν),
+    /// w_y(jν): what a lot sample's bases are computed from.
+    pub eps: [f32; 2],
+    pub w_loop_x: [f32; 2],
+    pub w_loop_y: [f32; 2],
 }
 
 /// A spec: its metric, threshold and band (absolute frequency indices, inclusive;
@@ -276,6 +351,10 @@ pub struct FrequencyParams {
     /// spread of a metric whose spread is far below its mean.
     pub shift: f32,
     pub pad0: f32,
+    /// As `CalibrationParams`: ε(f), w_x(jν) and w_y(jν) of the nominal gyro.
+    pub eps: [f32; 2],
+    pub w_loop_x: [f32; 2],
+    pub w_loop_y: [f32; 2],
 }
 
 /// Size and field offsets of a shared struct, for the layout test.
@@ -342,7 +421,39 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             factors,
             directions,
             specs,
-            calibration
+            calibration,
+            lot
+        }),
+        layout!(LotCorner {
+            loop_index,
+            zero,
+            pair,
+            freq_factor,
+            damping_factor,
+            omega,
+            damping,
+            pad0
+        }),
+        layout!(LotParams {
+            h_factor,
+            a_factor,
+            m_factor,
+            gain_x_factor,
+            gain_y_factor,
+            corner_count,
+            physical_z,
+            physical_q,
+            physical_eta,
+            h0,
+            a0,
+            m0,
+            k0_x,
+            k0_y,
+            pad0,
+            pad1,
+            degrees,
+            fixed,
+            corners
         }),
         layout!(CalibrationParams {
             y_basis,
@@ -350,7 +461,10 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             w_y,
             w_x,
             nu,
-            pad0
+            pad0,
+            eps,
+            w_loop_x,
+            w_loop_y
         }),
         layout!(SpecParams {
             metric,
@@ -372,7 +486,10 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             x_basis,
             w_x,
             shift,
-            pad0
+            pad0,
+            eps,
+            w_loop_x,
+            w_loop_y
         }),
     ]
 }

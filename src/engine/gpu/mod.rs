@@ -28,7 +28,7 @@ use crate::stats::sobol_indices::{self, quantities, SobolSums};
 use buffers::{bind_partial, Bindings, READ_BACK, STORAGE};
 use cuts::{EvaluationCuts, TileGrid};
 use device::{lock, GpuContext};
-use layout::{Dispatch, MAX_MATRICES, SMALL_WORKGROUP, WORKGROUP};
+use layout::{Dispatch, MAX_MATRICES, SMALL_WORKGROUP, UNSTABLE_BIT, WORKGROUP};
 use pipelines::Pipelines;
 use std::collections::HashMap;
 use std::ops::Range;
@@ -45,8 +45,8 @@ const FLUSH_SAMPLES: u64 = 1 << 31;
 
 pub struct GpuBackend {
     ctx: GpuContext,
-    /// Compiled pipelines by (terms, samples per thread).
-    pipelines: Mutex<HashMap<(u32, u32), Arc<Pipelines>>>,
+    /// Compiled pipelines by (terms, samples per thread, lot).
+    pipelines: Mutex<HashMap<(u32, u32, bool), Arc<Pipelines>>>,
     /// Caps below the limits-derived sizes, for tests that must span several chunks or groups.
     max_chunk: u64,
     max_group: u64,
@@ -123,18 +123,25 @@ impl GpuBackend {
     }
 
     fn pipelines(&self, plan: &Plan) -> Result<Arc<Pipelines>> {
-        let key = (plan.terms.len() as u32, Self::samples_per_thread(plan));
+        let key = (
+            plan.terms.len() as u32,
+            Self::samples_per_thread(plan),
+            plan.per_sample_gyro,
+        );
         if let Some(p) = lock(&self.pipelines).get(&key) {
             return Ok(p.clone());
         }
-        let p = Arc::new(Pipelines::new(&self.ctx, key.0, key.1)?);
+        let p = Arc::new(Pipelines::new(&self.ctx, key.0, key.1, key.2)?);
         lock(&self.pipelines).insert(key, p.clone());
         Ok(p)
     }
 
-    /// Samples per thread: fewer when many terms would crowd the registers.
+    /// Samples per thread: fewer when many terms would crowd the registers,
+    /// and for a lot, whose per-sample gyros and transfer functions do.
     fn samples_per_thread(plan: &Plan) -> u32 {
-        if plan.terms.len() <= 6 {
+        if plan.per_sample_gyro {
+            2
+        } else if plan.terms.len() <= 6 {
             8
         } else {
             4
@@ -325,6 +332,49 @@ impl GpuBackend {
     }
 }
 
+/// One lot sample at one frequency from the GPU stage `dump_lot`
+/// (Plan::basis_at with the sample's gyro, model::stability::is_stable).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageLot {
+    pub stable: bool,
+    pub w_y0: [f32; 2],
+    pub w_xx: [f32; 2],
+    /// The plan's terms' folded bases (spec `spec`'s: a drift spec's drift terms).
+    pub y: [[f32; 2]; MAX_TERMS],
+    pub x: [[f32; 2]; MAX_TERMS],
+}
+
+impl GpuBackend {
+    /// Stage `dump_lot` of a lot plan: per sample, its stability, W_y0, W_xx
+    /// and both outputs' folded bases at frequency `freq`, folded for spec `spec`.
+    pub fn dump_lot(
+        &self,
+        plan: &Plan,
+        (spec, freq): (usize, usize),
+        start: u64,
+        count: u32,
+    ) -> Result<Vec<StageLot>> {
+        if !plan.per_sample_gyro || freq >= plan.freqs.len() || spec >= plan.specs.len() {
+            return Err(Error::Gpu(
+                "dump_lot: a lot plan, a frequency and a spec of it".into(),
+            ));
+        }
+        let stride = 5 + 4 * MAX_TERMS;
+        let words = self.dump_stage(plan, "dump_lot", (start, count), (spec, freq), stride as u64)?;
+        let c = |w: &[u32], i: usize| [f32::from_bits(w[i]), f32::from_bits(w[i + 1])];
+        Ok(words
+            .chunks_exact(stride)
+            .map(|w| StageLot {
+                stable: w[0] == 1,
+                w_y0: c(w, 1),
+                w_xx: c(w, 3),
+                y: std::array::from_fn(|t| c(w, 5 + 2 * t)),
+                x: std::array::from_fn(|t| c(w, 5 + 2 * MAX_TERMS + 2 * t)),
+            })
+            .collect())
+    }
+}
+
 impl Backend for GpuBackend {
     fn info(&self) -> BackendInfo {
         let i = &self.ctx.info;
@@ -347,7 +397,6 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
-        refuse_lot(&sp.plan)?;
         sensitivity::check_start(&range)?;
         if sensitivity::matrices(sp.factors) > MAX_MATRICES as usize {
             return Err(Error::Gpu(format!(
@@ -377,7 +426,6 @@ impl Backend for GpuBackend {
         if range.is_empty() {
             return Ok(());
         }
-        refuse_lot(plan)?;
         let cuts = EvaluationCuts::new(
             &self.ctx.limits,
             &self.ctx.info.name,
@@ -393,8 +441,10 @@ impl Backend for GpuBackend {
         while start < range.end {
             let count = cuts.chunk.min(range.end - start);
             let grid = TileGrid::new(count, cuts.per_tile, cuts.per_dim);
-            let (sums, masks) = self.evaluation_chunk(&pipes, &run, specs, (start, count), grid)?;
-            add_chunk_sums(&run, &sums, specs, count, acc);
+            let (sums, mut masks) =
+                self.evaluation_chunk(&pipes, &run, specs, (start, count), grid)?;
+            let unstable = strip_unstable(&mut masks, specs);
+            add_chunk_sums(&run, &sums, specs, (count, unstable), acc);
             acc.joint.add(start, &masks);
             start += count;
             since_flush += count;
@@ -691,13 +741,30 @@ impl GpuBackend {
 
 /// Add a chunk's row sums to the host accumulators; the last row of each spec's
 /// block in the first group is that spec's band-worst.
+/// Count the samples `band_worst` flagged unstable (UNSTABLE_BIT, lot plans)
+/// and leave each one's mask with every spec's bit, as the CPU sets it.
+fn strip_unstable(masks: &mut [u32], specs: usize) -> u64 {
+    let mut unstable = 0;
+    for m in masks.iter_mut() {
+        if *m & UNSTABLE_BIT != 0 {
+            unstable += 1;
+            *m = (1u32 << specs) - 1;
+        }
+    }
+    unstable
+}
+
+/// `count` samples of which `unstable` were left out of every row (lot plans):
+/// each row's n counts the others, its `unstable` those.
 fn add_chunk_sums(
     run: &EvaluationBuffers,
     data: &[Vec<u8>],
     specs: usize,
-    count: u64,
+    (chunk, unstable): (u64, u64),
     acc: &mut Accumulators,
 ) {
+    let count = chunk - unstable;
+    acc.joint.unstable += unstable;
     // The rows hold Σ(m − c) and Σ(m − c)²: Σm = Σ(m − c) + n c and
     // Σm² = Σ(m − c)² + 2c Σ(m − c) + n c², each piece added exactly.
     let add = |a: &mut MetricAccumulator, s: [f32; 2], shift: f32| {
@@ -708,6 +775,7 @@ fn add_chunk_sums(
         a.sum_sq.add(2.0 * c * d);
         a.sum_sq.add(n * c * c);
         a.n += count;
+        a.unstable += unstable;
     };
     let f = acc.specs.first().map_or(0, |s| s.frequencies.len());
     for (gi, (g, bytes)) in run.groups.iter().zip(data).enumerate() {
@@ -761,15 +829,4 @@ impl Dispatch {
             pad2: 0,
         }
     }
-}
-
-/// Lot plans (per-sample gyros) are not yet evaluated by the shaders.
-fn refuse_lot(plan: &Plan) -> Result<()> {
-    if plan.per_sample_gyro {
-        return Err(Error::Unsupported(
-            "the GPU backend does not evaluate per-sample gyros (a lot) yet; use --backend cpu"
-                .into(),
-        ));
-    }
-    Ok(())
 }

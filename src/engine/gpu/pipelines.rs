@@ -5,7 +5,7 @@ use super::layout::wgsl_prelude;
 use crate::error::{Error, Result};
 
 /// The stages, in dependency order; each is named after the CPU code it mirrors.
-pub const STAGES: [(&str, &str); 10] = [
+pub const STAGES: [(&str, &str); 11] = [
     ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
     ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("math.wgsl", include_str!("../../../shaders/math.wgsl")),
@@ -18,6 +18,7 @@ pub const STAGES: [(&str, &str); 10] = [
         "distributions.wgsl",
         include_str!("../../../shaders/distributions.wgsl"),
     ),
+    ("lot.wgsl", include_str!("../../../shaders/lot.wgsl")),
     (
         "coefficients.wgsl",
         include_str!("../../../shaders/coefficients.wgsl"),
@@ -39,11 +40,12 @@ pub const STAGES: [(&str, &str); 10] = [
 pub const DUMP_STAGE: &str = include_str!("../../../shaders/dump.wgsl");
 
 /// The entry points of `dump.wgsl`, one per stage, for the stage-level parity tests.
-pub const DUMP_ENTRIES: [&str; 4] = [
+pub const DUMP_ENTRIES: [&str; 5] = [
     "dump_draws",
     "dump_values",
     "dump_coefficients",
     "dump_error",
+    "dump_lot",
 ];
 
 /// The whole module: the constants shared with Rust, every stage, then the
@@ -71,6 +73,8 @@ pub struct Pipelines {
     pipeline_layout: wgpu::PipelineLayout,
     terms: u32,
     samples: u32,
+    /// Compiled for a lot plan (the LOT override): per-sample gyros.
+    lot: bool,
 }
 
 fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
@@ -110,8 +114,9 @@ fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
 }
 
 impl Pipelines {
-    /// Compile for a plan's number of terms and samples per thread.
-    pub fn new(ctx: &GpuContext, terms: u32, samples: u32) -> Result<Pipelines> {
+    /// Compile for a plan's number of terms and samples per thread, and for
+    /// per-sample gyros (`lot`, a lot plan) or the nominal one.
+    pub fn new(ctx: &GpuContext, terms: u32, samples: u32, lot: bool) -> Result<Pipelines> {
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -125,7 +130,7 @@ impl Pipelines {
             immediate_size: 0,
         });
         let pipeline =
-            |name: &str| compile(device, &module, &pipeline_layout, terms, samples, name);
+            |name: &str| compile(device, &module, &pipeline_layout, (terms, samples, lot), name);
         let pipelines = Pipelines {
             evaluate: pipeline("evaluate"),
             band_worst: pipeline("band_worst"),
@@ -136,6 +141,7 @@ impl Pipelines {
             pipeline_layout: pipeline_layout.clone(),
             terms,
             samples,
+            lot,
         };
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!(
@@ -154,8 +160,7 @@ impl Pipelines {
             &ctx.device,
             &self.module,
             &self.pipeline_layout,
-            self.terms,
-            self.samples,
+            (self.terms, self.samples, self.lot),
             name,
         );
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -173,11 +178,14 @@ fn compile(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     layout: &wgpu::PipelineLayout,
-    terms: u32,
-    samples: u32,
+    (terms, samples, lot): (u32, u32, bool),
     name: &str,
 ) -> wgpu::ComputePipeline {
-    let constants = [("TERMS", terms as f64), ("SAMPLES", samples as f64)];
+    let constants = [
+        ("TERMS", terms as f64),
+        ("SAMPLES", samples as f64),
+        ("LOT", lot as u32 as f64),
+    ];
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(name),
         layout: Some(layout),

@@ -3,10 +3,13 @@
 //! histogram windows.
 
 use super::layout::{
-    AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, MetricCode,
-    Model, Slot, SpecParams, TermKind, MAX_CALIBRATION, MAX_FACTORS, MAX_SPECS, MAX_TERMS,
-    SOBOL_WORDS, WINDOW,
+    AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, LotCorner,
+    LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE,
+    MAX_CALIBRATION, MAX_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
+use crate::model::lot::{Channel, CornerPart, LotParameter};
+use crate::model::loops::{Corner, Loop};
+use crate::model::polynomial::Polynomial;
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
 use crate::engine::TILE;
@@ -36,7 +39,7 @@ pub fn slot(factor: Factor) -> u32 {
         Factor::Dz | Factor::SigmaZ => Slot::SIGMA_Z,
         Factor::Q | Factor::SigmaQ => Slot::SIGMA_Q,
         Factor::Eta | Factor::SigmaEta => Slot::SIGMA_ETA,
-        Factor::Lot(_) => unreachable!("the GPU backend refuses lot plans before upload"),
+        Factor::Lot(_) => Slot::LOT,
     }
 }
 
@@ -236,6 +239,9 @@ fn calibration(plan: &Plan) -> Result<(u32, [CalibrationParams; MAX_CALIBRATION]
             w_x: c32(x.w),
             nu: (std::f64::consts::TAU * f) as f32,
             pad0: 0,
+            eps: c32(plan.bench.cross_axis.at(f)),
+            w_loop_x: c32(loop_response(&plan.gyro.loop_x, f)),
+            w_loop_y: c32(loop_response(&plan.gyro.loop_y, f)),
         };
     }
     Ok((corr.calibration.len() as u32, out))
@@ -290,7 +296,176 @@ pub fn model(plan: &Plan) -> Result<Model> {
         directions,
         specs: spec_params(plan),
         calibration,
+        lot: lot_params(plan)?,
     })
+}
+
+/// The nominal gyro's w(jν) of a loop at `f` Hz.
+fn loop_response(l: &Loop, f: f64) -> C64 {
+    l.shaping(C64::new(0.0, std::f64::consts::TAU * f))
+}
+
+/// The lot's gyro in the shaders' form (`LotParams`): which random factor sets
+/// each of H, A, m and the gains (the last one named, as `Plan::gyro_of`
+/// applies them in order), the varied corners, and each loop's fixed part.
+pub fn lot_params(plan: &Plan) -> Result<LotParams> {
+    let g = &plan.gyro;
+    let mut lp = LotParams::zeroed();
+    lp.h_factor = LOT_NONE;
+    lp.a_factor = LOT_NONE;
+    lp.m_factor = LOT_NONE;
+    lp.gain_x_factor = LOT_NONE;
+    lp.gain_y_factor = LOT_NONE;
+    lp.h0 = g.angular_momentum as f32;
+    lp.a0 = g.inertia as f32;
+    lp.m0 = g.rotor_mass as f32;
+    lp.k0_x = g.loop_x.gain as f32;
+    lp.k0_y = g.loop_y.gain as f32;
+    // (loop, zero, index) of each varied corner, with its entry.
+    let mut corners: Vec<((usize, bool, usize), LotCorner)> = Vec::new();
+    let loop_of = |c: Channel| -> (usize, &Loop) {
+        match c {
+            Channel::Y => (1, &g.loop_y),
+            _ => (0, &g.loop_x),
+        }
+    };
+    for (i, r) in plan.random.iter().enumerate() {
+        let Some(p) = r.factor.lot() else { continue };
+        let i = i as u32;
+        match p {
+            LotParameter::AngularMomentum => lp.h_factor = i,
+            LotParameter::Inertia => lp.a_factor = i,
+            LotParameter::RotorMass => lp.m_factor = i,
+            LotParameter::Gain(c) => {
+                for &ch in LotParameter::channels(c) {
+                    match loop_of(ch).0 {
+                        0 => lp.gain_x_factor = i,
+                        _ => lp.gain_y_factor = i,
+                    }
+                }
+            }
+            _ => {
+                let (zero, index, part) = p.corner().expect("a loop corner parameter");
+                let channel = p.channel().expect("a loop parameter has a channel");
+                for &ch in LotParameter::channels(channel) {
+                    let (li, l) = loop_of(ch);
+                    let key = (li, zero, index);
+                    let at = match corners.iter().position(|(k, _)| *k == key) {
+                        Some(at) => at,
+                        None => {
+                            let (zeros, poles) = l.corners.as_ref().ok_or_else(|| {
+                                Error::Gpu(format!("{}: the loop has no corners", p.study_key()))
+                            })?;
+                            let list = if zero { zeros } else { poles };
+                            let (hz, damping, pair) = match list.get(index) {
+                                Some(Corner::Real { hz }) => (*hz, 0.0, 0),
+                                Some(Corner::Pair { hz, damping }) => (*hz, *damping, 1),
+                                None => {
+                                    return Err(Error::Gpu(format!(
+                                        "{}: the loop has no such corner",
+                                        p.study_key()
+                                    )))
+                                }
+                            };
+                            corners.push((
+                                key,
+                                LotCorner {
+                                    loop_index: li as u32,
+                                    zero: zero as u32,
+                                    pair,
+                                    freq_factor: LOT_NONE,
+                                    damping_factor: LOT_NONE,
+                                    omega: crate::model::angular_frequency(hz) as f32,
+                                    damping: damping as f32,
+                                    pad0: 0,
+                                },
+                            ));
+                            corners.len() - 1
+                        }
+                    };
+                    match part {
+                        CornerPart::Frequency => corners[at].1.freq_factor = i,
+                        CornerPart::Damping => corners[at].1.damping_factor = i,
+                    }
+                }
+            }
+        }
+    }
+    if corners.len() > MAX_LOT_CORNERS {
+        return Err(Error::Gpu(format!(
+            "{} varied loop corners; the shaders hold {MAX_LOT_CORNERS}",
+            corners.len()
+        )));
+    }
+    lp.corner_count = corners.len() as u32;
+    for (slot, (_, c)) in lp.corners.iter_mut().zip(&corners) {
+        *slot = *c;
+    }
+    // σ_z, σ_q, σ_η follow the sample's m and H when their last source (the
+    // last random factor that sets them, else a constant) is Δz, q or η.
+    let physical = |physical: Factor, sigma: Factor| -> u32 {
+        let is = |f: Factor| f == physical || f == sigma;
+        let source = plan
+            .random
+            .iter()
+            .rev()
+            .map(|r| r.factor)
+            .find(|&f| is(f))
+            .or_else(|| {
+                plan.named
+                    .iter()
+                    .rev()
+                    .map(|n| n.0)
+                    .find(|&f| is(f))
+            });
+        (plan.per_sample_gyro && source == Some(physical)) as u32
+    };
+    lp.physical_z = physical(Factor::Dz, Factor::SigmaZ);
+    lp.physical_q = physical(Factor::Q, Factor::SigmaQ);
+    lp.physical_eta = physical(Factor::Eta, Factor::SigmaEta);
+    let wn = g.nutation_rate();
+    for (li, l) in [&g.loop_x, &g.loop_y].into_iter().enumerate() {
+        let (num, den) = fixed_parts(l, li, &corners, wn);
+        for (k, p) in [num, den].iter().enumerate() {
+            let c = p.coefficients();
+            if c.len() > LOOP_POLY {
+                return Err(Error::Gpu(format!(
+                    "a loop of degree {}; the shaders hold {}",
+                    c.len() - 1,
+                    LOOP_POLY - 1
+                )));
+            }
+            lp.degrees[2 * li + k] = p.degree() as u32;
+            for (slot, &x) in lp.fixed[2 * li + k].iter_mut().zip(c) {
+                *slot = x as f32;
+            }
+        }
+    }
+    Ok(lp)
+}
+
+/// A loop's numerator and denominator without the corners the lot varies, in
+/// s̄ = s/ω_n of the nominal gyro (a rational loop: the whole w).
+fn fixed_parts(
+    l: &Loop,
+    li: usize,
+    varied: &[((usize, bool, usize), LotCorner)],
+    wn: f64,
+) -> (Polynomial, Polynomial) {
+    let Some((zeros, poles)) = &l.corners else {
+        return (
+            l.numerator.in_scaled_variable(wn),
+            l.denominator.in_scaled_variable(wn),
+        );
+    };
+    let product = |list: &[Corner], zero: bool| {
+        list.iter()
+            .enumerate()
+            .filter(|(i, _)| !varied.iter().any(|(k, _)| *k == (li, zero, *i)))
+            .fold(Polynomial::constant(1.0), |p, (_, c)| p.mul(&c.factor()))
+            .in_scaled_variable(wn)
+    };
+    (product(zeros, true), product(poles, false))
 }
 
 impl Default for FactorParams {
@@ -373,6 +548,9 @@ pub fn frequencies(plan: &Plan, pilot: Option<&Pilot>) -> Vec<FrequencyParams> {
                 w_x,
                 shift: pilot.map_or(0.0, |p| p.shifts[s * f + i]),
                 pad0: 0.0,
+                eps: c32(plan.bench.cross_axis.at(plan.freqs[i])),
+                w_loop_x: c32(loop_response(&plan.gyro.loop_x, plan.freqs[i])),
+                w_loop_y: c32(loop_response(&plan.gyro.loop_y, plan.freqs[i])),
             }
         })
         .collect()
