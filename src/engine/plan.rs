@@ -565,6 +565,17 @@ impl Plan {
         ((e + 1.0) * e0 + (e - c.kappa) * w) / (1.0 + c.kappa)
     }
 
+    /// x̂ − W_xx, the nominal gyro's x output error (axis-corrected plans only).
+    pub fn x_error(&self, corr: &Correction, c: &SampleCoefficients, freq_index: usize) -> C64 {
+        let f = self.freqs[freq_index];
+        self.output_error(
+            c,
+            self.at(&corr.x_basis, freq_index),
+            corr.w_xx[freq_index],
+            f,
+        )
+    }
+
     fn at<'a>(&self, basis: &'a [C64], freq_index: usize) -> &'a [C64] {
         let k = self.terms.len();
         &basis[freq_index * k..(freq_index + 1) * k]

@@ -132,13 +132,17 @@ fn near_counts(plan: &Plan, range: Range<u64>, near_rel: f64) -> Near {
         joint: Default::default(),
     };
     for i in range {
-        let c = plan.coefficients(&plan.factors(i));
+        // A lot sample with its own gyro; an unstable one is in no row.
+        let sample = plan.sample(i);
+        if !sample.stable {
+            continue;
+        }
         for (s, spec) in plan.specs.iter().enumerate() {
             let t2 = spec.threshold_square();
             let close = |m2: f64| (m2 - t2).abs() <= near_rel * t2;
             let mut worst = 0.0f64;
             for k in 0..f {
-                let v = plan.spec_value(&c, k, s);
+                let v = plan.sample_spec_value(&sample, k, s);
                 let m2 = v * v;
                 if spec.in_band[k] {
                     worst = worst.max(m2);
@@ -179,6 +183,7 @@ fn compare(
     failures: &mut Vec<String>,
 ) {
     assert_eq!(cpu.n, gpu.n, "{what}: sample counts");
+    assert_eq!(cpu.unstable, gpu.unstable, "{what}: unstable samples");
     let moved: u64 = cpu
         .counts
         .iter()
@@ -300,6 +305,7 @@ pub fn check_parity_within(gpu: &GpuBackend, plan: &Plan, range: Range<u64>, tol
     let (jc, jg) = (&cpu.joint, &gpu_acc.joint);
     assert_eq!(jc.n, range.end - range.start, "joint n on the CPU");
     assert_eq!(jc.n, jg.n, "joint n");
+    assert_eq!(jc.unstable, jg.unstable, "joint unstable");
     let allowed = near.joint.len() as u64;
     let joint_pass = jc.pass.abs_diff(jg.pass);
     if joint_pass > allowed {

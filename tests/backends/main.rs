@@ -20,6 +20,7 @@ mod common;
 mod allocation;
 mod determinism;
 mod gpu_parity;
+mod lot;
 mod reduction;
 mod sensitivity;
 mod stages;
@@ -164,6 +165,7 @@ fn trials() -> Vec<Trial> {
         stages::cases(),
         gpu_parity::cases(),
         reduction::cases(),
+        lot::cases(),
     ]
     .into_iter()
     .flatten();

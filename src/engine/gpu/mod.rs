@@ -360,7 +360,13 @@ impl GpuBackend {
             ));
         }
         let stride = 5 + 4 * MAX_TERMS;
-        let words = self.dump_stage(plan, "dump_lot", (start, count), (spec, freq), stride as u64)?;
+        let words = self.dump_stage(
+            plan,
+            "dump_lot",
+            (start, count),
+            (spec, freq),
+            stride as u64,
+        )?;
         let c = |w: &[u32], i: usize| [f32::from_bits(w[i]), f32::from_bits(w[i + 1])];
         Ok(words
             .chunks_exact(stride)

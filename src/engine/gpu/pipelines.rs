@@ -129,8 +129,15 @@ impl Pipelines {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline =
-            |name: &str| compile(device, &module, &pipeline_layout, (terms, samples, lot), name);
+        let pipeline = |name: &str| {
+            compile(
+                device,
+                &module,
+                &pipeline_layout,
+                (terms, samples, lot),
+                name,
+            )
+        };
         let pipelines = Pipelines {
             evaluate: pipeline("evaluate"),
             band_worst: pipeline("band_worst"),

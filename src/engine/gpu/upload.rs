@@ -4,18 +4,18 @@
 
 use super::layout::{
     AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, LotCorner,
-    LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE,
-    MAX_CALIBRATION, MAX_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE, MAX_CALIBRATION,
+    MAX_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
-use crate::model::lot::{Channel, CornerPart, LotParameter};
-use crate::model::loops::{Corner, Loop};
-use crate::model::polynomial::Polynomial;
 use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
 use crate::engine::TILE;
 use crate::error::{Error, Result};
 use crate::model::factors::{Factor, Factors};
+use crate::model::loops::{Corner, Loop};
+use crate::model::lot::{Channel, CornerPart, LotParameter};
 use crate::model::metrics::Metric;
+use crate::model::polynomial::Polynomial;
 use crate::model::C64;
 use crate::sampling::distributions::{Anchor, Distribution};
 use crate::sampling::sobol;
@@ -411,13 +411,7 @@ pub fn lot_params(plan: &Plan) -> Result<LotParams> {
             .rev()
             .map(|r| r.factor)
             .find(|&f| is(f))
-            .or_else(|| {
-                plan.named
-                    .iter()
-                    .rev()
-                    .map(|n| n.0)
-                    .find(|&f| is(f))
-            });
+            .or_else(|| plan.named.iter().rev().map(|n| n.0).find(|&f| is(f)));
         (plan.per_sample_gyro && source == Some(physical)) as u32
     };
     lp.physical_z = physical(Factor::Dz, Factor::SigmaZ);
