@@ -256,7 +256,7 @@ fn deserializer_refusals_name_the_key_and_value() {
         (SWEEP, "[grid]\nhz = [10, \"20\"]\n", "\"20\"", "grid.hz[1]", "invalid type"),
         (MC, "[outputs]\nsamples = { n = 1 }\n", "{ n = 1 }", "outputs.samples", "invalid type"),
         (SWEEP, "[bench]\naxis = \"sideways\"\n", "\"sideways\"", "bench.axis", "unknown variant"),
-        (SWEEP, "[gyro.loop]\nfilter_damping = \"x\"\n", "\"x\"", "gyro.loop.filter_damping", "invalid type"),
+        (SWEEP, "[gyro.loop]\nfilter_damping = \"x\"\n", "\"x\"", "gyro.loop.filter_damping", "does not start with a number"),
         (SWEEP, "[bench]\ncross_axis = { magnitude = 1e-3, phase = [1] }\n", "[1]", "bench.cross_axis.phase", "invalid type"),
         (MC, "[defects]\nphi = { dist = \"gaussian\", tol = \"1 deg\" }\n", "\"gaussian\"", "defects.phi.dist", "unknown variant"),
         (MC, "[defects]\nphi = { dist = \"lognormal\", median = \"1 deg\", sigma = \"x\" }\n", "\"x\"", "defects.phi.sigma", "invalid type"),
