@@ -118,7 +118,7 @@ fn check_lot_loops(gyro: &Gyro, lot: &[Defect], source: &Source) -> Result<()> {
             {
                 return Err(Error::invalid(
                     source.name(),
-                    &q.study_key(),
+                    q.study_key(),
                     &other.written,
                     format!("is spread, and so is {key} for both channels: spread it in one place"),
                 ));
