@@ -90,6 +90,21 @@ fn the_shaders_parse_and_validate() {
     );
 }
 
+/// The module of plans without a lot (lot.wgsl replaced by its stub) parses
+/// and validates too.
+#[test]
+fn the_module_without_a_lot_validates() {
+    let src = gyrotol::engine::gpu::pipelines::source_for(false);
+    let m = naga::front::wgsl::parse_str(&src)
+        .unwrap_or_else(|e| panic!("WGSL does not parse:\n{}", e.emit_to_string(&src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&m)
+    .unwrap_or_else(|e| panic!("WGSL does not validate: {e:?}"));
+}
+
 #[test]
 fn shared_constants_come_from_rust_with_rust_values() {
     let m = module();

@@ -48,11 +48,26 @@ pub const DUMP_ENTRIES: [&str; 5] = [
     "dump_lot",
 ];
 
+/// lot.wgsl's names without its work, for plans without a lot.
+pub const LOT_STUB: &str = include_str!("../../../shaders/lot_stub.wgsl");
+
 /// The whole module: the constants shared with Rust, every stage, then the
 /// dump entry points.
 pub fn source() -> String {
+    source_for(true)
+}
+
+/// The module a pipeline compiles: for a plan without a lot (`lot` false),
+/// lot.wgsl replaced by `LOT_STUB`, so that the nominal pipelines compile
+/// no per-sample transfer functions or Routh test (all behind LOT == 1).
+pub fn source_for(lot: bool) -> String {
     let mut s = wgsl_prelude();
     for (name, text) in STAGES {
+        let (name, text) = if name == "lot.wgsl" && !lot {
+            ("lot_stub.wgsl", LOT_STUB)
+        } else {
+            (name, text)
+        };
         s.push_str(&format!("// ---- {name}\n"));
         s.push_str(text);
         s.push('\n');
@@ -121,7 +136,7 @@ impl Pipelines {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("gyrotol"),
-            source: wgpu::ShaderSource::Wgsl(source().into()),
+            source: wgpu::ShaderSource::Wgsl(source_for(lot).into()),
         });
         let layout = bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
