@@ -33,6 +33,7 @@ backend_tests! {
         lot_parity_for_a_zeros_and_poles_loop,
         lot_parity_for_the_axis_corrected_reduction,
         lot_stability_across_the_gain_boundary,
+        lot_parity_across_chunks_and_frequency_groups,
         lot_sobol_sums_match,
     ],
 }
@@ -321,6 +322,27 @@ fn lot_stability_across_the_gain_boundary(t: &Target) {
     }
     if gpu_unstable == cpu_unstable {
         check_parity_within(gpu, &p, 0..n, lot_tolerance());
+    }
+}
+
+/// Unstable samples in several chunks and frequency groups: each group's
+/// evaluate flags them, the first group's band_worst reads the flags.
+fn lot_parity_across_chunks_and_frequency_groups(t: &Target) {
+    let gpu = gyrotol::engine::gpu::GpuBackend::new(t.gpu().context().clone())
+        .with_max_chunk(4096)
+        .with_max_group(7);
+    let n = 3 * 4096 + 555;
+    let p = lot_plan(&lot_study("mc", UNSTABLE, "", SPECS), n);
+    let unstable = (0..n).filter(|&i| !p.sample(i).stable).count() as u64;
+    let near = (0..n).filter(|&i| near_the_boundary(&p, i)).count();
+    assert!(unstable > 0);
+    eprintln!("chunks and groups: {unstable} unstable of {n}, {near} near the boundary");
+    let mut b = Accumulators::new(p.specs.len(), p.freqs.len());
+    gpu.evaluate(&p, 0..n, &mut b, &|_| {}).unwrap();
+    if b.joint.unstable == unstable {
+        check_parity_within(&gpu, &p, 0..n, lot_tolerance());
+    } else {
+        assert!(b.joint.unstable.abs_diff(unstable) <= near as u64);
     }
 }
 
