@@ -34,6 +34,7 @@ backend_tests! {
         lot_parity_for_the_axis_corrected_reduction,
         lot_stability_across_the_gain_boundary,
         lot_parity_across_chunks_and_frequency_groups,
+        a_lot_of_identical_gyros_matches_the_cpu,
         lot_sobol_sums_match,
     ],
 }
@@ -344,6 +345,30 @@ fn lot_parity_across_chunks_and_frequency_groups(t: &Target) {
     } else {
         assert!(b.joint.unstable.abs_diff(unstable) <= near as u64);
     }
+}
+
+/// A plan without lot factors run through the lot path (`with_per_sample_gyro`):
+/// every sample the nominal gyro, computed per sample on both backends, on a
+/// horizontal bench with the cross-axis term and a constant delay folded in.
+fn a_lot_of_identical_gyros_matches_the_cpu(t: &Target) {
+    let gpu = t.gpu();
+    let s = crate::gpu_parity::study_with_specs(
+        "mc",
+        "kappa = { tol = \"0.2 %\", dist = \"uniform\" }\ntau = \"0.05 ms\"",
+        crate::gpu_parity::SPECS,
+    );
+    let p = plan(&s, 6000).with_per_sample_gyro();
+    check_parity_within(gpu, &p, 0..6000, lot_tolerance());
+    let mut text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/studies/mg4_bench.toml"
+    ))
+    .unwrap();
+    text = text.replace("axis = \"vertical\"", "axis = \"horizontal\"\nup = \"y\"\nlatitude = \"55.75 deg\"\ncross_axis = { magnitude = 1e-3, phase = \"20 deg\" }");
+    text = text.replace("points = 1000             # 0.1 Hz steps", "points = 40");
+    let s = Study::parse(&text, "h.toml", "h").unwrap_or_else(|e| panic!("{e}"));
+    let p = plan(&s, 6000).with_per_sample_gyro();
+    check_parity_within(gpu, &p, 0..6000, lot_tolerance());
 }
 
 /// The Sobol' sums of a lot: each matrix row's sample with its own gyro; an
