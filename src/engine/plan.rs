@@ -465,7 +465,14 @@ impl Plan {
 
     /// Sample `index` of the plan's design.
     pub fn sample(&self, index: u64) -> Sample {
-        self.sample_of(&self.values(index))
+        if self.per_sample_gyro {
+            return self.sample_of(&self.values(index));
+        }
+        Sample {
+            coefficients: self.coefficients(&self.factors(index)),
+            gyro: None,
+            stable: true,
+        }
     }
 
     /// Both outputs' bases at frequency `freq_index`: the tables' for the
@@ -531,12 +538,17 @@ impl Plan {
 
     /// The model's factors for a sample (for its own gyro in a lot).
     pub fn factors(&self, index: u64) -> Factors {
-        let v = self.values(index);
         if self.per_sample_gyro {
-            self.factors_of(&v, &self.gyro_of(&v))
-        } else {
-            self.factors_of(&v, &self.gyro)
+            let v = self.values(index);
+            return self.factors_of(&v, &self.gyro_of(&v));
         }
+        // Without a lot, no vector of values per sample (the main shape's hot path).
+        let mut f = self.constants;
+        for r in &self.random {
+            let v = r.distribution.quantile(&self.design.draw(index, r.dim));
+            r.factor.apply(&mut f, v, &self.gyro);
+        }
+        f
     }
 
     pub fn coefficients(&self, factors: &Factors) -> SampleCoefficients {
