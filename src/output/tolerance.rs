@@ -103,6 +103,12 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     } else {
         0.0
     };
+    let longest = rows
+        .iter()
+        .map(|r| r.factor.chars().count())
+        .max()
+        .unwrap_or(0);
+    let label_area = (30 + 9 * longest as u32).max(110);
     let draw = |tmp: &Path| -> std::result::Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(tmp, (1000, 140 + 70 * n as u32)).into_drawing_area();
         root.fill(&WHITE)?;
@@ -118,7 +124,8 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
             )
             .margin(20)
             .x_label_area_size(50)
-            .y_label_area_size(110);
+            // Wide enough for the longest factor key (a lot's `angular_momentum`).
+            .y_label_area_size(label_area);
         let st_color = RGBColor(200, 60, 60);
         let s1_color = RGBColor(60, 90, 200);
         let clamp = |x: f64| if x.is_finite() { x.max(floor) } else { floor };
