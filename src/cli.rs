@@ -22,8 +22,10 @@ pub enum Command {
     Check { study: PathBuf },
     /// Evaluate one combination of factors across a frequency grid.
     Point(Box<PointArgs>),
-    /// Run a study and write its files.
+    /// Run a study and write its files (or one shard's part file).
     Run(RunArgs),
+    /// Merge the part files of a sharded run into the files one run writes.
+    Merge(MergeArgs),
     /// Time a backend on the main study's shape (1000 frequencies, seven random factors), or another.
     Bench(BenchArgs),
     /// List the GPU adapters wgpu sees and which one each backend choice would use.
@@ -121,6 +123,27 @@ pub struct RunArgs {
     /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
     #[arg(long, allow_hyphen_values = true)]
     pub backend: Option<String>,
+    /// Evaluate shard K of N (K from 0) of a monte_carlo study and write its part
+    /// file into --out; `gyrotol merge` writes the tables.
+    #[arg(long, allow_hyphen_values = true)]
+    pub shard: Option<String>,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// Directories holding the part files of one sharded run.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where the merged run's files go.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overwrite results already in the output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Merge parts evaluated on different backends (they agree statistically,
+    /// not bit for bit).
+    #[arg(long)]
+    pub mixed_backends: bool,
 }
 
 #[derive(Args)]

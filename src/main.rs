@@ -1,7 +1,7 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
 use clap::Parser;
-use cli::{BenchArgs, Cli, Command, PointArgs, RunArgs};
+use cli::{BenchArgs, Cli, Command, MergeArgs, PointArgs, RunArgs};
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
 use gyrotol::engine::{bench, select};
@@ -25,6 +25,7 @@ fn main() -> ExitCode {
         Command::Check { study } => check(&study),
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
+        Command::Merge(args) => merge_command(args),
         Command::Bench(args) => bench_command(args),
         Command::Devices => devices_command(),
     };
@@ -98,6 +99,17 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         threads: applied.threads,
         backend: None,
     };
+    if let Some(text) = &args.shard {
+        let shard = command_line::shard(text)?;
+        let path = gyrotol::run::run_shard(&study, &options, shard)?;
+        println!(
+            "shard {}/{}: wrote {}; `gyrotol merge` writes the tables once every shard is done",
+            shard.0,
+            shard.1,
+            path.display()
+        );
+        return Ok(());
+    }
     let report = gyrotol::run::run(&study, &options)?;
     // `--backend auto` may pick a GPU, which has no use for --threads.
     let ran_on = match &report {
@@ -219,6 +231,21 @@ fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
     let backend = select::backend(command_line::backend(&args.backend)?, threads)?;
     let report = bench::time(&study, backend.as_ref(), samples, args.repeat)?;
     println!("{}", console::bench_report(&report));
+    Ok(())
+}
+
+fn merge_command(args: MergeArgs) -> anyhow::Result<()> {
+    let options = RunOptions {
+        out_dir: Some(args.out),
+        force: args.force,
+        quiet: true,
+        ..RunOptions::default()
+    };
+    let (study, report) = gyrotol::run::merge(&args.dirs, &options, args.mixed_backends)?;
+    for w in console::warnings(&report) {
+        eprintln!("warning: {w}");
+    }
+    println!("{}", console::render(&study, &report));
     Ok(())
 }
 

@@ -232,3 +232,111 @@ pub fn write_point(
         )
         .write(out)
 }
+
+/// `run --shard K/N`: evaluate shard `k` of `n` of a Monte Carlo study and write
+/// its part file into the output directory (no tables: `merge` writes them).
+pub fn run_shard(study: &Study, options: &RunOptions, (k, n): (u64, u64)) -> Result<PathBuf> {
+    preflight(study)?;
+    if study.kind != StudyKind::MonteCarlo {
+        return Err(crate::error::Error::invalid(
+            "command line",
+            "--shard",
+            format!("{k}/{n}"),
+            format!(
+                "shards a monte_carlo study; this one is kind = \"{}\"",
+                study.kind.name()
+            ),
+        ));
+    }
+    let dir = options
+        .out_dir
+        .clone()
+        .unwrap_or_else(|| study.outputs.dir.clone());
+    let path = dir.join(crate::analysis::shard::file_name(k, n));
+    if path.exists() && !options.force {
+        return Err(crate::error::Error::FileExists { path });
+    }
+    let backend = select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
+    let bar = progress_bar(study, options);
+    let (_, range, acc, elapsed_s) =
+        monte_carlo::shard(study, backend.as_ref(), options.sampling, (k, n), &|s| {
+            bar.advance(s)
+        })?;
+    bar.finish();
+    let (samples, seed, design) = (
+        options.sampling.samples.unwrap_or(study.sampling.samples),
+        options.sampling.seed.unwrap_or(study.sampling.seed),
+        options.sampling.design.unwrap_or(study.sampling.design),
+    );
+    let crate::study::Samples::Fixed(samples) = samples else {
+        unreachable!("monte_carlo::shard refuses samples = \"auto\"")
+    };
+    let header = crate::analysis::shard::PartHeader {
+        format: crate::analysis::shard::FORMAT,
+        gyrotol_version: env!("CARGO_PKG_VERSION").into(),
+        study: study.name.clone(),
+        study_path: study.source.clone(),
+        study_text: study.text.clone(),
+        study_hash: crate::study::sha256_hex(study.resolved().to_string().as_bytes()),
+        seed,
+        design,
+        samples,
+        shard: k,
+        shards: n,
+        range: [range.start, range.end],
+        backend: backend.info(),
+        elapsed_s,
+        payload_sha256: String::new(),
+        payload_bytes: 0,
+    };
+    crate::analysis::shard::write(&dir, &header, &acc)
+}
+
+/// `merge DIR... --out FINAL`: the parts of a sharded run, checked and merged,
+/// written as the files one run writes.
+pub fn merge(
+    dirs: &[PathBuf],
+    options: &RunOptions,
+    mixed_backends: bool,
+) -> Result<(Study, RunReport)> {
+    use crate::analysis::shard;
+    let mut parts = Vec::new();
+    for path in shard::find(dirs)? {
+        let (h, acc) = shard::read(&path)?;
+        parts.push((path, h, acc));
+    }
+    let merged = shard::merge(parts, mixed_backends)?;
+    let h = &merged.first;
+    let mut study = Study::parse(&h.study_text, &h.study_path, &stem_of(&h.study_path))?;
+    study.sampling.samples = crate::study::Samples::Fixed(h.samples);
+    study.sampling.seed = h.seed;
+    study.sampling.design = h.design;
+    let dir = options
+        .out_dir
+        .clone()
+        .unwrap_or_else(|| study.outputs.dir.clone());
+    let files: Vec<String> = mc_output::FILES.iter().map(|s| s.to_string()).collect();
+    let staged = begin(&dir, &files, options)?;
+    let result = monte_carlo::merged(&study, merged)?;
+    let failures = crate::analysis::attribution::attribute(&result.plan, &result.acc);
+    let summary = Summary::of(&study, &result, failures);
+    let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
+    mc_output::write(staged.path(), &result, &summary, kept)?;
+    staged.publish()?;
+    let report = RunReport::MonteCarlo {
+        dir,
+        files,
+        result: Box::new(result),
+        summary: Box::new(summary),
+    };
+    Ok((study, report))
+}
+
+/// A study file's stem, as `Study::load` names its default output directory.
+fn stem_of(path: &str) -> String {
+    std::path::Path::new(path)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("study")
+        .to_string()
+}

@@ -10,5 +10,6 @@ pub mod provenance;
 pub mod report;
 pub mod samples;
 pub mod sensitivity;
+pub mod shard;
 pub mod sweep;
 pub mod tolerance;

@@ -62,12 +62,8 @@ pub fn planned_samples(study: &Study, overrides: SamplingOverrides) -> Option<u6
 /// The first round of an automatic run; each round doubles the total.
 const AUTO_FIRST: u64 = 64 * TILE;
 
-pub fn run(
-    study: &Study,
-    backend: &dyn Backend,
-    overrides: SamplingOverrides,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<McResult> {
+/// The sampling a run uses (the study's, overridden), checked as the study's own.
+fn sampling(study: &Study, overrides: SamplingOverrides) -> Result<(Samples, u64, DesignName)> {
     let samples = overrides.samples.unwrap_or(study.sampling.samples);
     let seed = overrides.seed.unwrap_or(study.sampling.seed);
     let design = overrides.design.unwrap_or(study.sampling.design);
@@ -95,6 +91,69 @@ pub fn run(
             fallback: &origin,
         },
     )?;
+    Ok((samples, seed, design))
+}
+
+/// Shard `k` of `n` of a fixed-count run (`run --shard`): its plan (over the
+/// whole run's N), its range of samples, their accumulators and how long they took.
+pub fn shard(
+    study: &Study,
+    backend: &dyn Backend,
+    overrides: SamplingOverrides,
+    (k, n): (u64, u64),
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(Plan, std::ops::Range<u64>, Accumulators, f64)> {
+    let (samples, seed, design) = sampling(study, overrides)?;
+    let Samples::Fixed(total) = samples else {
+        return Err(crate::error::Error::invalid(
+            "command line",
+            "--shard",
+            format!("{k}/{n}"),
+            "a sharded run needs a fixed number of samples, not samples = \"auto\" \
+             (give --samples N)",
+        ));
+    };
+    if let Some(why) = super::shard::refusal(k, n, total) {
+        return Err(crate::error::Error::invalid(
+            "command line",
+            "--shard",
+            format!("{k}/{n}"),
+            why,
+        ));
+    }
+    let plan = Plan::new(study, total, seed, design)?;
+    let range = super::shard::range(k, n, total);
+    let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
+    let started = Instant::now();
+    backend.evaluate(&plan, range.clone(), &mut acc, progress)?;
+    Ok((plan, range, acc, started.elapsed().as_secs_f64()))
+}
+
+/// The run the merged parts of `run --shard` make: the result one run of the
+/// whole range gives, timing aside.
+pub fn merged(study: &Study, m: super::shard::Merged) -> Result<McResult> {
+    let h = &m.first;
+    let plan = Plan::new(study, h.samples, h.seed, h.design)?;
+    m.acc.check(&plan.freqs)?;
+    Ok(McResult {
+        backend: m.backend,
+        plan,
+        acc: m.acc,
+        samples: h.samples,
+        seed: h.seed,
+        design: h.design,
+        elapsed_s: m.elapsed_s.max(1e-9),
+        auto: None,
+    })
+}
+
+pub fn run(
+    study: &Study,
+    backend: &dyn Backend,
+    overrides: SamplingOverrides,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<McResult> {
+    let (samples, seed, design) = sampling(study, overrides)?;
     let planned = match samples {
         Samples::Fixed(n) => n,
         Samples::Auto { max, .. } => max,

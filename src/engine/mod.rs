@@ -19,7 +19,7 @@ use std::ops::Range;
 pub const TILE: u64 = 1024;
 
 /// What ran the evaluation, for summaries.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct BackendInfo {
     /// "cpu" or "gpu".
     pub kind: String,

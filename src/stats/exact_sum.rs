@@ -87,6 +87,20 @@ impl ExactSum {
         self.limbs = sum;
     }
 
+    /// The exact state, for a state file: the limbs and the two flags.
+    pub fn to_parts(&self) -> ([u64; 4], bool, bool) {
+        (self.limbs, self.non_finite, self.overflowed)
+    }
+
+    /// The sum `to_parts` gave.
+    pub fn from_parts(limbs: [u64; 4], non_finite: bool, overflowed: bool) -> Self {
+        ExactSum {
+            limbs,
+            non_finite,
+            overflowed,
+        }
+    }
+
     pub fn status(&self) -> SumStatus {
         if self.non_finite {
             SumStatus::NonFinite

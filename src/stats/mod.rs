@@ -6,3 +6,4 @@ pub mod histogram;
 pub mod interval;
 pub mod memory;
 pub mod sobol_indices;
+pub mod state;

@@ -79,6 +79,35 @@ pub fn max_threads() -> usize {
     (4 * cores).clamp(64, 1024)
 }
 
+/// `--shard K/N`: shard K (from 0) of N, both whole numbers. Whether N shards
+/// fit the run's samples is checked with them (`analysis::shard::refusal`).
+pub fn shard(text: &str) -> Result<(u64, u64)> {
+    let parsed = text
+        .split_once('/')
+        .and_then(|(k, n)| Some((k.trim().parse::<u64>().ok()?, n.trim().parse::<u64>().ok()?)));
+    match parsed {
+        Some((k, n)) if n == 0 => Err(refuse(
+            "--shard",
+            text,
+            format!("N, the number of shards, must be at least 1 (K/N = {k}/{n})"),
+        )),
+        Some((k, n)) if k >= n => Err(refuse(
+            "--shard",
+            text,
+            format!(
+                "K counts from 0, so it must be below N = {n}: shards 0/{n} to {}/{n}",
+                n - 1
+            ),
+        )),
+        Some(kn) => Ok(kn),
+        None => Err(refuse(
+            "--shard",
+            text,
+            "is K/N, shard K (from 0) of N, for example 0/4",
+        )),
+    }
+}
+
 /// `--threads`: 1 to [`max_threads`].
 pub fn threads(n: usize) -> Result<usize> {
     let limit = max_threads();

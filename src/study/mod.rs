@@ -37,6 +37,8 @@ pub struct Study {
     pub source: String,
     /// SHA-256 of the study text, lowercase hex: which file a result came from.
     pub sha256: String,
+    /// The study file as read: a shard's part carries it to `merge`.
+    pub text: String,
     pub name: String,
     pub description: Option<String>,
     pub kind: StudyKind,
@@ -102,6 +104,7 @@ impl Study {
         let raw: raw::RawStudy = toml::from_str(text).map_err(|e| syntax(&source, text, &e))?;
         let mut study = Study::from_raw(raw, &source, stem)?;
         study.sha256 = sha256_hex(text.as_bytes());
+        study.text = text.to_string();
         Ok(study)
     }
 
@@ -200,6 +203,7 @@ impl Study {
         let study = Study {
             source: source.name().to_string(),
             sha256: String::new(),
+            text: String::new(),
             name: raw.study.name,
             description: raw.study.description,
             kind: raw.study.kind,

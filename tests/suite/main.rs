@@ -30,6 +30,7 @@ mod review_fixes;
 mod review_limits;
 mod sampling_reference;
 mod sensitivity;
+mod shards;
 mod simd_paths;
 mod specs;
 mod stability;

@@ -1,0 +1,186 @@
+//! `run --shard K/N` and `merge`: the merged tables are the bits one run
+//! writes; parts that do not belong together, or are damaged, are refused
+//! naming the part, and nothing in `--out` is touched.
+
+use crate::common::*;
+
+const STUDY: &str = "[study]\nname = \"shards\"\nkind = \"monte_carlo\"\nsamples = 5000\nseed = 3\ndesign = \"sobol\"\n\
+    [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 50\n\
+    [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\nd = { dist = \"uniform\", min = \"0 mm\", max = \"5 mm\" }\n\
+    dz = { tol = \"0.37 um\", dist = \"normal\" }\n\
+    [[spec]]\nmetric = \"complex\"\nmax_error = \"2 %\"\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.99\n\
+    [[spec]]\nmetric = \"drift\"\nmax_error = \"1 deg/h\"\nband = [\"10 Hz\", \"100 Hz\"]\n\
+    [outputs]\nsamples = 3000\n";
+
+fn shard(study: &str, k: u64, n: u64, out: &std::path::Path) -> Output {
+    gyrotol(&[
+        "run",
+        study,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--shard",
+        &format!("{k}/{n}"),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn merged_shards_give_the_tables_of_one_run() {
+    let dir = scratch("shards-merge");
+    let study = study_file(&dir, "s.toml", STUDY);
+    let single = dir.join("single");
+    run_on_cpu(&study, &single);
+    let parts = dir.join("parts");
+    for k in [2, 0, 1] {
+        let o = shard(&study, k, 3, &parts);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+    }
+    let merged = dir.join("merged");
+    let o = gyrotol(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("headline"), "{}", o.stdout);
+    for f in ["frequency_stats.parquet", "samples.parquet"] {
+        assert!(
+            std::fs::read(single.join(f)).unwrap() == std::fs::read(merged.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    let (mut a, mut b) = (
+        json(&single.join("summary.json")),
+        json(&merged.join("summary.json")),
+    );
+    for v in [&mut a, &mut b] {
+        let m = v.as_object_mut().unwrap();
+        m.remove("elapsed_s");
+        m.remove("evals_per_s");
+        m["provenance"]
+            .as_object_mut()
+            .unwrap()
+            .remove("command_line");
+    }
+    assert_eq!(a, b);
+}
+
+#[test]
+fn bad_shards_and_parts_are_refused_naming_them() {
+    let dir = scratch("shards-bad");
+    let study = study_file(&dir, "s.toml", STUDY);
+    for (spec, needle) in [
+        ("3/3", "below N = 3"),
+        ("0/0", "at least 1"),
+        ("x", "K/N"),
+        ("0/1000", "at most"),
+    ] {
+        let o = gyrotol(&[
+            "run",
+            &study,
+            "--shard",
+            spec,
+            "--out",
+            dir.join("p").to_str().unwrap(),
+        ]);
+        assert_eq!(o.code, 2, "{spec}: {}", o.stderr);
+        assert!(
+            o.stderr.contains("--shard") && o.stderr.contains(needle),
+            "{spec}: {}",
+            o.stderr
+        );
+    }
+    let parts = dir.join("parts");
+    for k in 0..3 {
+        assert_eq!(shard(&study, k, 3, &parts).code, 0);
+    }
+    // An output directory with results in it, which no refused merge may touch.
+    let out = dir.join("out");
+    run_on_cpu(&study, &out);
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    let merge = |dirs: &[&std::path::Path]| {
+        let mut args = vec!["merge".to_string()];
+        args.extend(dirs.iter().map(|d| d.to_str().unwrap().to_string()));
+        args.extend([
+            "--out".into(),
+            out.to_str().unwrap().into(),
+            "--force".into(),
+        ]);
+        gyrotol(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>())
+    };
+    let refused = |o: Output, needles: &[&str]| {
+        assert_eq!(o.code, 2, "{}", o.stderr);
+        for n in needles {
+            assert!(o.stderr.contains(n), "lacks {n}: {}", o.stderr);
+        }
+        assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    };
+    // A missing shard.
+    let two = dir.join("two");
+    std::fs::create_dir_all(&two).unwrap();
+    for k in [0, 2] {
+        let f = format!("part-{k}-of-3.gyropart");
+        std::fs::copy(parts.join(&f), two.join(&f)).unwrap();
+    }
+    refused(merge(&[&two]), &["1/3", "missing"]);
+    // A shard given twice.
+    refused(merge(&[&parts, &two]), &["part-0-of-3.gyropart", "twice"]);
+    // A part of another run (another seed).
+    let other = dir.join("other");
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--seed",
+        "4",
+        "--shard",
+        "1/3",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let mixed = dir.join("mixed");
+    std::fs::create_dir_all(&mixed).unwrap();
+    for (from, k) in [(&parts, 0), (&other, 1), (&parts, 2)] {
+        let f = format!("part-{k}-of-3.gyropart");
+        std::fs::copy(from.join(&f), mixed.join(&f)).unwrap();
+    }
+    refused(merge(&[&mixed]), &["part-1-of-3.gyropart", "seed"]);
+    // A corrupted and a truncated part.
+    let bytes = std::fs::read(parts.join("part-1-of-3.gyropart")).unwrap();
+    let damaged = dir.join("damaged");
+    std::fs::create_dir_all(&damaged).unwrap();
+    for k in [0, 2] {
+        let f = format!("part-{k}-of-3.gyropart");
+        std::fs::copy(parts.join(&f), damaged.join(&f)).unwrap();
+    }
+    let mut flipped = bytes.clone();
+    let last = flipped.len() - 20;
+    flipped[last] ^= 0x40;
+    std::fs::write(damaged.join("part-1-of-3.gyropart"), &flipped).unwrap();
+    refused(merge(&[&damaged]), &["part-1-of-3.gyropart", "corrupted"]);
+    std::fs::write(
+        damaged.join("part-1-of-3.gyropart"),
+        &bytes[..bytes.len() / 2],
+    )
+    .unwrap();
+    refused(merge(&[&damaged]), &["part-1-of-3.gyropart", "truncated"]);
+    std::fs::write(damaged.join("part-1-of-3.gyropart"), b"not a part").unwrap();
+    refused(
+        merge(&[&damaged]),
+        &["part-1-of-3.gyropart", "not a gyrotol part file"],
+    );
+    // An empty directory.
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    refused(merge(&[&empty]), &["no part"]);
+}
