@@ -24,25 +24,30 @@ pub const MAGIC: &[u8; 8] = b"GYROPART";
 /// The layout of part files this gyrotol reads and writes.
 pub const FORMAT: u32 = 1;
 
-/// The samples of shard `k` of `n` over `samples`: whole tiles, contiguous,
-/// the tiles shared out as evenly as they go.
+/// The unit shards are cut in: the CPU's tile, and the GPU's largest (256
+/// threads × 8 samples), so that every backend sums the same samples in each
+/// of its tiles whether the run is sharded or not, and the bits agree.
+pub const GRANULE: u64 = 2 * TILE;
+
+/// The samples of shard `k` of `n` over `samples`: whole granules, contiguous,
+/// shared out as evenly as they go.
 pub fn range(k: u64, n: u64, samples: u64) -> Range<u64> {
-    let tiles = samples.div_ceil(TILE);
-    let start = (k * tiles / n) * TILE;
-    let end = (((k + 1) * tiles / n) * TILE).min(samples);
+    let granules = samples.div_ceil(GRANULE);
+    let start = (k * granules / n) * GRANULE;
+    let end = (((k + 1) * granules / n) * GRANULE).min(samples);
     start.min(samples)..end
 }
 
 /// Why `--shard K/N` cannot split `samples`: None when it can.
 pub fn refusal(k: u64, n: u64, samples: u64) -> Option<String> {
-    let tiles = samples.div_ceil(TILE);
+    let tiles = samples.div_ceil(GRANULE);
     if n == 0 {
         Some("N, the number of shards, must be at least 1".into())
     } else if k >= n {
         Some(format!("K counts from 0, so it must be below N = {n}"))
     } else if n > tiles {
         Some(format!(
-            "{samples} samples make {tiles} tile(s) of {TILE}, and each shard needs at least one: \
+            "{samples} samples make {tiles} block(s) of {GRANULE}, and each shard needs at least one: \
              use at most {tiles} shards"
         ))
     } else {
@@ -358,12 +363,12 @@ mod tests {
     #[test]
     fn shards_cover_the_samples_in_whole_tiles() {
         for samples in [TILE, 3 * TILE + 5, 1000 * TILE, 7 * TILE] {
-            for n in 1..=samples.div_ceil(TILE).min(9) {
+            for n in 1..=samples.div_ceil(GRANULE).min(9) {
                 let mut next = 0;
                 for k in 0..n {
                     let r = range(k, n, samples);
                     assert_eq!(r.start, next);
-                    assert!(r.start.is_multiple_of(TILE) && r.end > r.start);
+                    assert!(r.start.is_multiple_of(GRANULE) && r.end > r.start);
                     next = r.end;
                 }
                 assert_eq!(next, samples);
@@ -371,7 +376,7 @@ mod tests {
         }
         assert!(refusal(3, 3, 1000).is_some());
         assert!(refusal(0, 0, 1000).is_some());
-        assert!(refusal(0, 5, TILE * 4).is_some());
-        assert!(refusal(3, 4, TILE * 4).is_none());
+        assert!(refusal(0, 5, GRANULE * 4).is_some());
+        assert!(refusal(3, 4, GRANULE * 4).is_none());
     }
 }
