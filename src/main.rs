@@ -98,6 +98,8 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         sampling: Default::default(),
         threads: applied.threads,
         backend: None,
+        checkpoint: command_line::checkpoint(&args.checkpoint)?,
+        resume: args.resume,
     };
     if let Some(text) = &args.shard {
         let shard = command_line::shard(text)?;

@@ -31,6 +31,120 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Overrides study.backend.
     pub backend: Option<BackendName>,
+    /// Save a Monte Carlo run's accumulators this often (None: never).
+    pub checkpoint: Option<std::time::Duration>,
+    /// Continue from the checkpoint a killed run left.
+    pub resume: bool,
+}
+
+/// Where a run into `dir` keeps its checkpoint: beside it, as its lock is,
+/// `PARENT/.NAME.gyrotol-checkpoint`.
+pub fn checkpoint_path(dir: &std::path::Path) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "results".into());
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    parent.join(format!(".{name}.gyrotol-checkpoint"))
+}
+
+/// What a part file or a checkpoint says of the run it belongs to.
+fn part_header(
+    study: &Study,
+    options: &RunOptions,
+    backend: crate::engine::BackendInfo,
+) -> crate::analysis::shard::PartHeader {
+    let samples = match options.sampling.samples.unwrap_or(study.sampling.samples) {
+        crate::study::Samples::Fixed(n) => n,
+        crate::study::Samples::Auto { max, .. } => max,
+    };
+    crate::analysis::shard::PartHeader {
+        format: crate::analysis::shard::FORMAT,
+        gyrotol_version: env!("CARGO_PKG_VERSION").into(),
+        study: study.name.clone(),
+        study_path: study.source.clone(),
+        study_text: study.text.clone(),
+        study_hash: crate::study::sha256_hex(study.resolved().to_string().as_bytes()),
+        seed: options.sampling.seed.unwrap_or(study.sampling.seed),
+        design: options.sampling.design.unwrap_or(study.sampling.design),
+        samples,
+        shard: 0,
+        shards: 1,
+        range: [0, 0],
+        backend,
+        elapsed_s: 0.0,
+        round_target: None,
+        payload_sha256: String::new(),
+        payload_bytes: 0,
+    }
+}
+
+/// The checkpoint of a Monte Carlo run into `dir`, with what `--resume` found.
+fn checkpoint_of(
+    study: &Study,
+    options: &RunOptions,
+    dir: &std::path::Path,
+    backend: crate::engine::BackendInfo,
+) -> Result<Option<monte_carlo::Checkpoint>> {
+    let path = checkpoint_path(dir);
+    let header = part_header(study, options, backend);
+    let resume = if options.resume {
+        if !path.exists() {
+            return Err(crate::error::Error::invalid(
+                "command line",
+                "--resume",
+                path.display().to_string(),
+                "there is no checkpoint to resume from (a run saves one every --checkpoint \
+                 interval, and removes it when it finishes)",
+            ));
+        }
+        let (h, acc) = crate::analysis::shard::read(&path)?;
+        let same = h.study_hash == header.study_hash
+            && h.seed == header.seed
+            && h.design == header.design
+            && h.samples == header.samples
+            && h.backend.kind == header.backend.kind;
+        if !same {
+            return Err(crate::error::Error::invalid(
+                path.display().to_string(),
+                "checkpoint",
+                &h.study,
+                format!(
+                    "is of another run (its study, seed {}, design {:?}, {} samples or {} backend \
+                     differ from this one's: seed {}, design {:?}, {} samples, {} backend); run \
+                     without --resume to start over",
+                    h.seed,
+                    h.design,
+                    h.samples,
+                    h.backend.kind,
+                    header.seed,
+                    header.design,
+                    header.samples,
+                    header.backend.kind
+                ),
+            ));
+        }
+        Some((acc, h.range[1], h.round_target))
+    } else {
+        None
+    };
+    Ok(options.checkpoint.map(|interval| monte_carlo::Checkpoint {
+        path,
+        interval,
+        // The CPU's sums are exact whatever the chunks; the GPU's chunks
+        // are its largest dispatch (2^22 samples), so that a run within
+        // one is the single call it was without checkpoints.
+        chunk: if header.backend.kind == "gpu" {
+            1 << 22
+        } else {
+            1 << 20
+        },
+        header,
+        resume,
+    }))
 }
 
 pub use crate::analysis::report::RunReport;
@@ -139,16 +253,25 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             let staged = begin(&dir, &files, options)?;
+            let checkpoint = checkpoint_of(study, options, &dir, backend.info())?;
             let bar = progress_bar(study, options);
-            let result = monte_carlo::run(study, backend.as_ref(), options.sampling, &|k| {
-                bar.advance(k)
-            })?;
+            let result = monte_carlo::run_saving(
+                study,
+                backend.as_ref(),
+                options.sampling,
+                &|k| bar.advance(k),
+                checkpoint.as_ref(),
+            )?;
             bar.finish();
             let failures = crate::analysis::attribution::attribute(&result.plan, &result.acc);
             let summary = Summary::of(study, &result, failures);
             let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
             mc_output::write(staged.path(), &result, &summary, kept)?;
             staged.publish()?;
+            if let Some(c) = &checkpoint {
+                // The results are out: the checkpoint has served.
+                let _ = std::fs::remove_file(&c.path);
+            }
             Ok(RunReport::MonteCarlo {
                 dir,
                 files,
@@ -263,32 +386,12 @@ pub fn run_shard(study: &Study, options: &RunOptions, (k, n): (u64, u64)) -> Res
             bar.advance(s)
         })?;
     bar.finish();
-    let (samples, seed, design) = (
-        options.sampling.samples.unwrap_or(study.sampling.samples),
-        options.sampling.seed.unwrap_or(study.sampling.seed),
-        options.sampling.design.unwrap_or(study.sampling.design),
-    );
-    let crate::study::Samples::Fixed(samples) = samples else {
-        unreachable!("monte_carlo::shard refuses samples = \"auto\"")
-    };
-    let header = crate::analysis::shard::PartHeader {
-        format: crate::analysis::shard::FORMAT,
-        gyrotol_version: env!("CARGO_PKG_VERSION").into(),
-        study: study.name.clone(),
-        study_path: study.source.clone(),
-        study_text: study.text.clone(),
-        study_hash: crate::study::sha256_hex(study.resolved().to_string().as_bytes()),
-        seed,
-        design,
-        samples,
-        shard: k,
-        shards: n,
-        range: [range.start, range.end],
-        backend: backend.info(),
-        elapsed_s,
-        payload_sha256: String::new(),
-        payload_bytes: 0,
-    };
+    // monte_carlo::shard refused samples = "auto": the header's N is the run's.
+    let mut header = part_header(study, options, backend.info());
+    header.shard = k;
+    header.shards = n;
+    header.range = [range.start, range.end];
+    header.elapsed_s = elapsed_s;
     crate::analysis::shard::write(&dir, &header, &acc)
 }
 

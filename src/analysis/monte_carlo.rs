@@ -153,38 +153,105 @@ pub fn run(
     overrides: SamplingOverrides,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<McResult> {
+    run_saving(study, backend, overrides, progress, None)
+}
+
+/// Where and how often a long run saves its accumulators (`run --checkpoint`),
+/// and the state it resumes from (`run --resume`).
+pub struct Checkpoint {
+    pub path: std::path::PathBuf,
+    pub interval: std::time::Duration,
+    /// Samples per evaluation call between saves: fixed per backend (not
+    /// timed), so that a run's chunks, and so its bits, are the same every
+    /// time and a resumed run starts on one of them.
+    pub chunk: u64,
+    /// What every save says of the run (study, seed, design, N, backend).
+    pub header: super::shard::PartHeader,
+    /// The accumulators saved, the samples they hold, and the round of a
+    /// `samples = "auto"` run they were in.
+    pub resume: Option<(Accumulators, u64, Option<u64>)>,
+}
+
+/// Evaluate `range` into `acc`; with a checkpoint, in its fixed chunks (whole
+/// granules), saving after a chunk whenever the interval has passed.
+fn evaluate(
+    backend: &dyn Backend,
+    plan: &Plan,
+    range: std::ops::Range<u64>,
+    acc: &mut Accumulators,
+    progress: &(dyn Fn(u64) + Sync),
+    saving: Option<(&Checkpoint, &mut Instant, Option<u64>)>,
+) -> Result<()> {
+    let Some((cp, last, round)) = saving else {
+        return backend.evaluate(plan, range, acc, progress);
+    };
+    let mut at = range.start;
+    while at < range.end {
+        // Up to the next multiple of the chunk: the boundaries do not depend on
+        // where a resumed run started.
+        let next = ((at / cp.chunk) + 1) * cp.chunk;
+        let len = next.min(range.end) - at;
+        backend.evaluate(plan, at..at + len, acc, progress)?;
+        at += len;
+        if last.elapsed() >= cp.interval && at < range.end {
+            let mut h = cp.header.clone();
+            h.range = [0, at];
+            h.round_target = round;
+            super::shard::write_to(&cp.path, &h, acc)?;
+            *last = Instant::now();
+        }
+    }
+    Ok(())
+}
+
+/// `run` that saves checkpoints and resumes from one.
+pub fn run_saving(
+    study: &Study,
+    backend: &dyn Backend,
+    overrides: SamplingOverrides,
+    progress: &(dyn Fn(u64) + Sync),
+    checkpoint: Option<&Checkpoint>,
+) -> Result<McResult> {
     let (samples, seed, design) = sampling(study, overrides)?;
     let planned = match samples {
         Samples::Fixed(n) => n,
         Samples::Auto { max, .. } => max,
     };
     let plan = Plan::new(study, planned, seed, design)?;
-    let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
+    let (mut acc, mut done, resumed_round) = match checkpoint.and_then(|c| c.resume.clone()) {
+        Some((acc, done, round)) => (acc, done, round),
+        None => (
+            Accumulators::try_new(plan.specs.len(), plan.freqs.len())?,
+            0,
+            None,
+        ),
+    };
+    progress(done);
+    let mut last = Instant::now();
     let started = Instant::now();
-    let (done, auto) = match samples {
+    let auto = match samples {
         Samples::Fixed(n) => {
-            backend.evaluate(&plan, 0..n, &mut acc, progress)?;
-            (n, None)
+            let saving = checkpoint.map(|c| (c, &mut last, None));
+            evaluate(backend, &plan, done..n, &mut acc, progress, saving)?;
+            done = n;
+            None
         }
         Samples::Auto { half_width, max } => {
-            let mut done = 0;
-            let mut target = AUTO_FIRST.min(max);
+            let mut target = resumed_round.unwrap_or(AUTO_FIRST.min(max)).max(done);
             loop {
-                backend.evaluate(&plan, done..target, &mut acc, progress)?;
+                let saving = checkpoint.map(|c| (c, &mut last, Some(target)));
+                evaluate(backend, &plan, done..target, &mut acc, progress, saving)?;
                 done = target;
                 let (_, lo, hi) = acc.joint.yield_interval();
                 let achieved = 0.5 * (hi - lo);
                 if achieved <= half_width || done >= max {
-                    break (
-                        done,
-                        Some(AutoOutcome {
-                            target_half_width: half_width,
-                            achieved_half_width: achieved,
-                            reached: achieved <= half_width,
-                            samples: done,
-                            max_samples: max,
-                        }),
-                    );
+                    break Some(AutoOutcome {
+                        target_half_width: half_width,
+                        achieved_half_width: achieved,
+                        reached: achieved <= half_width,
+                        samples: done,
+                        max_samples: max,
+                    });
                 }
                 target = (2 * done).min(max);
             }

@@ -77,6 +77,9 @@ pub struct PartHeader {
     pub range: [u64; 2],
     pub backend: BackendInfo,
     pub elapsed_s: f64,
+    /// A checkpoint of `samples = "auto"`: the round it was in (None otherwise).
+    #[serde(default)]
+    pub round_target: Option<u64>,
     /// SHA-256 and length of the accumulators that follow the header.
     pub payload_sha256: String,
     pub payload_bytes: u64,
@@ -90,13 +93,24 @@ pub fn file_name(k: u64, n: u64) -> String {
 /// Write a part: to a temporary name, synced, then renamed, so that a part
 /// file is whole or absent.
 pub fn write(dir: &Path, header: &PartHeader, acc: &Accumulators) -> Result<PathBuf> {
+    let path = dir.join(file_name(header.shard, header.shards));
+    write_to(&path, header, acc)?;
+    Ok(path)
+}
+
+/// A part file (or a checkpoint, which has the same layout) at `path`.
+pub fn write_to(path: &Path, header: &PartHeader, acc: &Accumulators) -> Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
     let payload = state::encode(acc);
     let mut header = header.clone();
     header.payload_sha256 = sha256_hex(&payload);
     header.payload_bytes = payload.len() as u64;
     let json = serde_json::to_vec(&header).expect("a part header serializes");
-    let path = dir.join(file_name(header.shard, header.shards));
-    let tmp = dir.join(format!(".{}.tmp", file_name(header.shard, header.shards)));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp"));
     let fail = |e: std::io::Error| Error::Output {
         path: tmp.clone(),
         message: e.to_string(),
@@ -112,8 +126,8 @@ pub fn write(dir: &Path, header: &PartHeader, acc: &Accumulators) -> Result<Path
     f.write_all(&json).map_err(fail)?;
     f.write_all(&payload).map_err(fail)?;
     f.sync_all().map_err(fail)?;
-    std::fs::rename(&tmp, &path).map_err(fail)?;
-    Ok(path)
+    std::fs::rename(&tmp, path).map_err(fail)?;
+    Ok(())
 }
 
 /// A part file read back and checked on its own: magic, format, version and

@@ -108,6 +108,20 @@ pub fn shard(text: &str) -> Result<(u64, u64)> {
     }
 }
 
+/// `--checkpoint`: an interval of at least 0.1 s and at most a day, or `off`.
+pub fn checkpoint(text: &str) -> Result<Option<std::time::Duration>> {
+    if text.trim() == "off" {
+        return Ok(None);
+    }
+    let why = "is an interval such as 60s, 300s or 0.5s (0.1 s to 1 day), or off";
+    let q = crate::units::parse(text, crate::units::Kind::Time)
+        .map_err(|e| refuse("--checkpoint", text, format!("{why}: {e}")))?;
+    if !(q.si >= 0.1 && q.si <= 86400.0) {
+        return Err(refuse("--checkpoint", text, why.to_string()));
+    }
+    Ok(Some(std::time::Duration::from_secs_f64(q.si)))
+}
+
 /// `--threads`: 1 to [`max_threads`].
 pub fn threads(n: usize) -> Result<usize> {
     let limit = max_threads();

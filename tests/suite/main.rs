@@ -8,6 +8,7 @@
 
 mod allocation;
 mod axis_corrected;
+mod checkpoints;
 mod cli_bad_input;
 mod cli_devices;
 mod cli_monte_carlo;
