@@ -103,6 +103,15 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
     };
     if let Some(text) = &args.shard {
         let shard = command_line::shard(text)?;
+        if args.resume {
+            return Err(Error::invalid(
+                command_line::LOCATION,
+                "--resume",
+                "(given)",
+                "a shard is rerun whole, not resumed: drop --resume",
+            )
+            .into());
+        }
         let path = gyrotol::run::run_shard(&study, &options, shard)?;
         println!(
             "shard {}/{}: wrote {}; `gyrotol merge` writes the tables once every shard is done",

@@ -203,6 +203,17 @@ pub fn preflight(study: &Study) -> Result<()> {
 
 pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
     preflight(study)?;
+    if options.resume && study.kind != StudyKind::MonteCarlo {
+        return Err(crate::error::Error::invalid(
+            "command line",
+            "--resume",
+            "(given)",
+            format!(
+                "resumes a monte_carlo run; this study is kind = \"{}\"",
+                study.kind.name()
+            ),
+        ));
+    }
     let dir = options
         .out_dir
         .clone()
