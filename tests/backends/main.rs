@@ -18,6 +18,7 @@
 mod common;
 
 mod allocation;
+mod cluster;
 mod determinism;
 mod gpu_parity;
 mod lot;
@@ -208,6 +209,21 @@ fn trials() -> Vec<Trial> {
             )),
         }
     }
+    // The Slurm test: ignored without a cluster, unless GYROTOL_REQUIRE_SLURM=1.
+    let slurm_ignored = !cluster::available() && !cluster::require();
+    if slurm_ignored {
+        eprintln!("no Slurm cluster: cluster:: tests are ignored (set GYROTOL_REQUIRE_SLURM=1 to fail instead)");
+    }
+    out.push(
+        Trial::test(
+            "cluster::slurm_array_and_merge_match_an_unsharded_run",
+            || {
+                cluster::slurm_array_and_merge_match_an_unsharded_run();
+                Ok(())
+            },
+        )
+        .with_ignored_flag(slurm_ignored),
+    );
     out
 }
 
