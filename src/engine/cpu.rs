@@ -360,6 +360,29 @@ fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -
         )
 }
 
+/// One sample's value into the lane sums of its tile and the lane counters,
+/// in `kernel`'s order (the scalar tail and the lot path share it).
+struct Lanes<'a> {
+    sum: &'a mut [f64; LANES],
+    sum_sq: &'a mut [f64; LANES],
+    max_square: &'a mut [f64; LANES],
+    pass: &'a mut [u64; LANES],
+}
+
+impl Lanes<'_> {
+    #[inline(always)]
+    fn add(&mut self, lane: usize, value: f64, m2: f64, threshold_square: f64) {
+        self.sum[lane] += value;
+        self.sum_sq[lane] += m2;
+        self.max_square[lane] = if m2 > self.max_square[lane] {
+            m2
+        } else {
+            self.max_square[lane]
+        };
+        self.pass[lane] += (m2 <= threshold_square) as u64;
+    }
+}
+
 /// The band-worst values: |m| = √(max m²) per sample; unstable samples of a
 /// lot (`stable[i]` false; empty: all stable) are left out.
 fn band_worst_pass(
@@ -615,15 +638,13 @@ fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool
             let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, &f, block);
             let (value, m2) = M::eval(&[re; LANES], &[im; LANES], &f);
             let (value, m2) = (value[0], m2[0]);
-            let lane = (i - tile_start) % LANES;
-            sum[lane] += value;
-            sum_sq[lane] += m2;
-            max_square[lane] = if m2 > max_square[lane] {
-                m2
-            } else {
-                max_square[lane]
+            let mut lanes = Lanes {
+                sum: &mut sum,
+                sum_sq: &mut sum_sq,
+                max_square: &mut max_square,
+                pass: &mut pass,
             };
-            pass[lane] += (m2 <= f.threshold_square) as u64;
+            lanes.add((i - tile_start) % LANES, value, m2, f.threshold_square);
             if let Some(band) = band.as_deref_mut() {
                 band[i] = band[i].max(m2);
             }
@@ -916,15 +937,13 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
             let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, f, block);
             let (value, m2) = M::eval(&[re; LANES], &[im; LANES], f);
             let (value, m2) = (value[0], m2[0]);
-            let lane = (i - tile_start) % LANES;
-            sum[lane] += value;
-            sum_sq[lane] += m2;
-            max_square[lane] = if m2 > max_square[lane] {
-                m2
-            } else {
-                max_square[lane]
+            let mut lanes = Lanes {
+                sum: &mut sum,
+                sum_sq: &mut sum_sq,
+                max_square: &mut max_square,
+                pass: &mut pass,
             };
-            pass[lane] += (m2 <= f.threshold_square) as u64;
+            lanes.add((i - tile_start) % LANES, value, m2, f.threshold_square);
             if let Some(band) = band.as_deref_mut() {
                 band[i] = band[i].max(m2);
             }

@@ -157,8 +157,8 @@ pub struct FrequencyBasis {
 
 /// Both outputs at `f`, folded over `terms`; `delay` is the constant reference
 /// delay folded into the basis (None: the reference is applied per evaluation);
-/// the x output only `with_x` (the axis-corrected reduction). The one computation of the basis, for the plan's tables and for each lot
-/// sample alike, so that a lot of identical gyros gives the same bits.
+/// the x output only `with_x` (the axis-corrected reduction). The one computation
+/// of the basis, for the plan's tables and for each lot sample alike, so that a lot of identical gyros gives the same bits.
 pub fn folded(
     gyro: &Gyro,
     bench: &Bench,
@@ -167,13 +167,7 @@ pub fn folded(
     f: f64,
     with_x: bool,
 ) -> FrequencyBasis {
-    let zero = C64::new(0.0, 0.0);
-    let mut out = FrequencyBasis {
-        y: [zero; MAX_TERMS],
-        w_y0: zero,
-        x: [zero; MAX_TERMS],
-        w_xx: zero,
-    };
+    let mut out = FrequencyBasis::ZERO;
     folded_into(&mut out, gyro, bench, terms, delay, f, with_x);
     out
 }
@@ -218,6 +212,13 @@ pub fn folded_into(
 }
 
 impl FrequencyBasis {
+    pub const ZERO: FrequencyBasis = FrequencyBasis {
+        y: [C64::new(0.0, 0.0); MAX_TERMS],
+        w_y0: C64::new(0.0, 0.0),
+        x: [C64::new(0.0, 0.0); MAX_TERMS],
+        w_xx: C64::new(0.0, 0.0),
+    };
+
     fn outputs(&self, k: usize) -> (FoldedOutput, FoldedOutput) {
         (
             FoldedOutput {
@@ -488,12 +489,9 @@ impl Plan {
                 self.correction.is_some(),
             );
         }
-        let zero = C64::new(0.0, 0.0);
         let mut fb = FrequencyBasis {
-            y: [zero; MAX_TERMS],
             w_y0: self.w_y0[freq_index],
-            x: [zero; MAX_TERMS],
-            w_xx: zero,
+            ..FrequencyBasis::ZERO
         };
         let k = self.terms.len();
         fb.y[..k].copy_from_slice(self.at(&self.basis, freq_index));

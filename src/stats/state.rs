@@ -161,6 +161,9 @@ pub fn decode(bytes: &[u8]) -> Result<Accumulators, DecodeError> {
         )));
     }
     let specs = r.count("specs", crate::study::MAX_SPECS as u64)?;
+    if specs == 0 {
+        return Err(DecodeError("no spec".into()));
+    }
     let freqs = r.count("frequencies", MAX_ROWS)?;
     let mut out = Accumulators {
         specs: Vec::with_capacity(specs),

@@ -410,45 +410,28 @@ fn loop_from(
                 mg4
             }
         };
-        let mut lag = base_value(LotParameter::Lag(channel), 56.0);
-        let mut filter = base_value(LotParameter::Filter(channel), 190.0);
-        let mut damping = base_value(LotParameter::FilterDamping(channel), 0.47);
-        if let Some(w) = &raw.lag {
-            let k = key("lag");
-            lag = lot_value(
-                w,
-                LotParameter::Lag(channel),
-                &k,
-                lag,
-                source,
-                |q| corner_hz(q, &k, source),
-                lot,
-            )?;
-        }
-        if let Some(w) = &raw.filter {
-            let k = key("filter");
-            filter = lot_value(
-                w,
-                LotParameter::Filter(channel),
-                &k,
-                filter,
-                source,
-                |q| corner_hz(q, &k, source),
-                lot,
-            )?;
-        }
-        if let Some(w) = &raw.filter_damping {
-            let k = key("filter_damping");
-            damping = lot_value(
-                w,
+        // (key, parameter, MG-4 value, how a plain value reads) for each corner.
+        type Read = fn(&super::raw::Q, &str, &Source) -> Result<f64>;
+        let corners: [(&str, LotParameter, f64, Read); 3] = [
+            ("lag", LotParameter::Lag(channel), 56.0, corner_hz),
+            ("filter", LotParameter::Filter(channel), 190.0, corner_hz),
+            (
+                "filter_damping",
                 LotParameter::FilterDamping(channel),
-                &k,
-                damping,
-                source,
-                |q| damping_value(q, &k, source),
-                lot,
-            )?;
+                0.47,
+                damping_value,
+            ),
+        ];
+        let written = [&raw.lag, &raw.filter, &raw.filter_damping];
+        let mut values = [0.0; 3];
+        for ((v, (name, p, mg4, read)), w) in values.iter_mut().zip(corners).zip(written) {
+            *v = base_value(p, mg4);
+            if let Some(w) = w {
+                let k = key(name);
+                *v = lot_value(w, p, &k, *v, source, |q| read(q, &k, source), lot)?;
+            }
         }
+        let [lag, filter, damping] = values;
         return Ok(Loop::lag_filter(gain, lag, filter, damping));
     }
     Ok(Loop {
