@@ -1,7 +1,7 @@
 // The band-worst of src/engine/cpu.rs (`band_worst_pass`): per spec, each sample's
 // largest m² over the spec's band, binned into the last row of the spec's block,
 // and the sample's mask of failed specs (bit s when !(m² <= threshold²): a NaN
-// fails), for the joint count; then the per-chunk sums of every row.
+// fails), for the joint count; then the per-block sums of every row.
 
 @compute @workgroup_size(WORKGROUP)
 fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
@@ -67,7 +67,10 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
     }
 }
 
-// Σ over the chunk's tiles of each row's partial sums, compensated (Kahan).
+// Σ of each row's partial sums over the chunk's tiles in block id.y of SPAN
+// absolute samples (a tile belongs to the block its first sample is in),
+// compensated (Kahan). Blocks, not chunks, so that any cut at multiples of
+// SPAN sums the same tiles together (gpu/mod.rs: `blocks`).
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
     let rows = model.spec_count * (dispatch.freq_count + 1u);
@@ -75,13 +78,21 @@ fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
     if (row >= rows) {
         return;
     }
+    let per_tile = WORKGROUP * SAMPLES;
+    let offset = dispatch.start_lo & (SPAN - 1u);
+    let block = id.y;
+    // Chunk-local samples [lo, hi) of the block; its tiles those starting there.
+    let lo = max(block * SPAN, offset) - offset;
+    let hi = (block + 1u) * SPAN - offset;
+    let first = (lo + per_tile - 1u) / per_tile;
+    let end = min((hi + per_tile - 1u) / per_tile, dispatch.tiles);
     var total = vec2<f32>(0.0, 0.0);
     var carry = vec2<f32>(0.0, 0.0);
-    for (var t = 0u; t < dispatch.tiles; t++) {
+    for (var t = first; t < end; t++) {
         let y = partials[t * rows + row] - carry;
         let next = total + y;
         carry = (next - total) - y;
         total = next;
     }
-    sums[row] = total;
+    sums[block * rows + row] = total;
 }

@@ -134,9 +134,9 @@ fn checkpoint_of(
     Ok(options.checkpoint.map(|interval| monte_carlo::Checkpoint {
         path,
         interval,
-        // The CPU's sums are exact whatever the chunks; the GPU's chunks
-        // are its largest dispatch (2^22 samples), so that a run within
-        // one is the single call it was without checkpoints.
+        // Both backends give the same bits for any chunks that are multiples
+        // of engine::SPAN; on the GPU they are its largest dispatch (2^22
+        // samples), so that saving costs it no extra submissions.
         chunk: if header.backend.kind == "gpu" {
             1 << 22
         } else {

@@ -8,7 +8,7 @@
 //! header as JSON, then the accumulators (`stats::state`). The header carries
 //! the payload's SHA-256, the format version and the study's text.
 
-use crate::engine::{BackendInfo, TILE};
+use crate::engine::{BackendInfo, SPAN};
 use crate::error::{Error, Result};
 use crate::stats::accumulator::Accumulators;
 use crate::stats::state;
@@ -24,10 +24,10 @@ pub const MAGIC: &[u8; 8] = b"GYROPART";
 /// The layout of part files this gyrotol reads and writes.
 pub const FORMAT: u32 = 1;
 
-/// The unit shards are cut in: the CPU's tile, and the GPU's largest (256
-/// threads × 8 samples), so that every backend sums the same samples in each
-/// of its tiles whether the run is sharded or not, and the bits agree.
-pub const GRANULE: u64 = 2 * TILE;
+/// The unit shards are cut in: the GPU's block of row sums (a multiple of the
+/// CPU's tile), so that every backend sums the same samples together whether
+/// the run is sharded or not, and the bits agree.
+pub const GRANULE: u64 = SPAN;
 
 /// The samples of shard `k` of `n` over `samples`: whole granules, contiguous,
 /// shared out as evenly as they go.
@@ -373,6 +373,7 @@ pub fn find(dirs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::TILE;
 
     #[test]
     fn shards_cover_the_samples_in_whole_tiles() {

@@ -18,6 +18,13 @@ use std::ops::Range;
 /// backend start on a tile boundary.
 pub const TILE: u64 = 1024;
 
+/// Samples per block of the GPU's f32 row sums: each block of absolute sample
+/// indices is summed on its own and added on the host exactly, so that ranges
+/// cut at multiples of it (shards, checkpoint chunks, the GPU's own chunks)
+/// give the same bits as one range. A power of two, a multiple of every GPU
+/// tile (at most 256 threads × 16 samples).
+pub const SPAN: u64 = 64 * TILE;
+
 /// What ran the evaluation, for summaries.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct BackendInfo {

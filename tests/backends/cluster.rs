@@ -28,7 +28,7 @@ pub fn slurm_array_and_merge_match_an_unsharded_run() {
     let study = study_file(
         &dir,
         "s.toml",
-        "[study]\nname = \"slurm\"\nkind = \"monte_carlo\"\nsamples = 7000\nseed = 11\ndesign = \"sobol\"\n\
+        "[study]\nname = \"slurm\"\nkind = \"monte_carlo\"\nsamples = 200000\nseed = 11\ndesign = \"sobol\"\n\
          [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 40\n\
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\nd = { dist = \"uniform\", min = \"0 mm\", max = \"5 mm\" }\n\
          dz = { tol = \"0.37 um\", dist = \"normal\" }\n\

@@ -4,19 +4,21 @@
 //! On every backend: two halves merged equal the whole run, and the per-sample
 //! delay path repeats. The CPU is bit for bit in everything, for any thread
 //! count, block size or split on tile boundaries. The GPU is bit for bit for the
-//! same chunking (the same run twice). Across chunkings (two halves, or other
-//! chunk and frequency-group sizes) its histogram counts, yield counts, sample
-//! counts and maxima stay bit-identical, but Σm and Σm² do not: the reduce stage
-//! adds a chunk's tile partials in f32 before they reach the exact f64 sums, so
-//! they are held to 1e-6 relative there (f32 unit roundoff 6e-8 over a
-//! reduction tree of at most a few thousand tiles). The GPU has no thread
-//! count or block size; its analogue, chunk and group sizes, is tested GPU-only.
+//! same chunking (the same run twice) and for any cut at multiples of SPAN
+//! (shards, checkpoint chunks, its own chunk sizes): its reduce stage sums each
+//! block of SPAN absolute samples on its own, and the host adds the blocks
+//! exactly. Cut elsewhere (a tile boundary inside a block), its histogram
+//! counts, yield counts, sample counts and maxima stay bit-identical, but Σm and
+//! Σm² do not: that block's tiles were added in f32 in two groups, so they are
+//! held to 1e-6 relative there (f32 unit roundoff 6e-8 over a reduction of at
+//! most 64 tiles). The GPU has no thread count or block size; its analogue,
+//! chunk and group sizes, is tested GPU-only.
 
 use crate::{backend_tests, Target};
 use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::engine::gpu::GpuBackend;
 use gyrotol::engine::plan::Plan;
-use gyrotol::engine::{Backend, TILE};
+use gyrotol::engine::{Backend, SPAN, TILE};
 use gyrotol::stats::accumulator::Accumulators;
 use gyrotol::Study;
 
@@ -32,7 +34,7 @@ backend_tests! {
     each: [two_halves_merged_equal_the_whole_run, the_per_sample_delay_path_is_deterministic_too],
     // Thread count and block size exist on the CPU backend only.
     cpu_only: [thread_count_and_block_size_do_not_change_a_bit],
-    gpu_only: [chunk_and_group_sizes_do_not_change_a_bit],
+    gpu_only: [chunk_and_group_sizes_do_not_change_a_bit, cuts_at_multiples_of_the_span_change_no_bit],
 }
 
 /// N not a multiple of the lanes, the tile or the block, and a random delay to
@@ -74,14 +76,11 @@ fn two_halves_merged_equal_the_whole_run(t: &Target) {
     first.merge(&second);
     assert_same_across_chunkings(t, &first, &whole, "two halves");
     // A range that does not start on a tile is refused, not silently summed
-    // differently. The CPU only: the GPU backend does not check this today (it
-    // evaluates such a range); see the report of issue 9.
-    if t.kind == crate::Kind::Cpu {
-        let mut other = Accumulators::new(plan.specs.len(), plan.freqs.len());
-        assert!(backend
-            .evaluate(&plan, 100..200, &mut other, &|_| {})
-            .is_err());
-    }
+    // differently.
+    let mut other = Accumulators::new(plan.specs.len(), plan.freqs.len());
+    assert!(backend
+        .evaluate(&plan, 100..200, &mut other, &|_| {})
+        .is_err());
 }
 
 fn the_per_sample_delay_path_is_deterministic_too(t: &Target) {
@@ -169,5 +168,64 @@ fn chunk_and_group_sizes_do_not_change_a_bit(t: &Target) {
             acc == evaluate_on(&gpu, &study, n),
             "chunk {chunk}, group {group} repeated"
         );
+    }
+}
+
+/// `study` over `ranges` (consecutive, from 0) on `backend`, merged.
+fn evaluate_cut(
+    backend: &dyn Backend,
+    study: &Study,
+    ranges: &[std::ops::Range<u64>],
+) -> Accumulators {
+    let n = ranges.last().map_or(0, |r| r.end);
+    let plan = Plan::new(study, n, study.sampling.seed, study.sampling.design).unwrap();
+    let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
+    for r in ranges {
+        let mut part = Accumulators::new(plan.specs.len(), plan.freqs.len());
+        backend
+            .evaluate(&plan, r.clone(), &mut part, &|_| {})
+            .unwrap_or_else(|e| panic!("{e}"));
+        acc.merge(&part);
+    }
+    acc
+}
+
+/// What shards, checkpoint chunks and the GPU's own chunk size cut a run at:
+/// multiples of SPAN. Every bit, Σm and Σm² too, as on the CPU; on the main
+/// shape and on a lot (whose unstable samples are counted per block).
+fn cuts_at_multiples_of_the_span_change_no_bit(t: &Target) {
+    let main = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/studies/mg4_bench.toml"
+    ))
+    .unwrap()
+    .replace("points = 1000", "points = 40");
+    let lot = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/bench/lot.toml"))
+        .unwrap()
+        .replace("points = 1000", "points = 40");
+    let ctx = t.gpu().context().clone();
+    for (name, text, n) in [
+        ("main", main, 3 * SPAN + 4133),
+        ("lot", lot, 2 * SPAN + 4133),
+    ] {
+        let study = Study::parse(&text, &format!("{name}.toml"), name).unwrap();
+        let whole = evaluate_cut(t.backend, &study, &[0..n]);
+        assert!(whole.samples() == n, "{name}: {} samples", whole.samples());
+        let shards = [0..SPAN, SPAN..2 * SPAN, 2 * SPAN..n];
+        let cut = evaluate_cut(t.backend, &study, &shards);
+        assert!(
+            cut == whole,
+            "{name}: cut at SPAN multiples differs from one range"
+        );
+        for (chunk, group) in [(SPAN, 1000), (2 * SPAN, 7)] {
+            let gpu = GpuBackend::new(ctx.clone())
+                .with_max_chunk(chunk)
+                .with_max_group(group);
+            let acc = evaluate_cut(&gpu, &study, &[0..n]);
+            assert!(
+                acc == whole,
+                "{name}: chunk {chunk}, group {group} differ from one range"
+            );
+        }
     }
 }

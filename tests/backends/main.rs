@@ -24,6 +24,7 @@ mod gpu_parity;
 mod lot;
 mod reduction;
 mod sensitivity;
+mod shards;
 mod stages;
 mod statistics;
 
@@ -167,6 +168,7 @@ fn trials() -> Vec<Trial> {
         gpu_parity::cases(),
         reduction::cases(),
         lot::cases(),
+        shards::cases(),
     ]
     .into_iter()
     .flatten();

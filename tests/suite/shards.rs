@@ -4,7 +4,7 @@
 
 use crate::common::*;
 
-const STUDY: &str = "[study]\nname = \"shards\"\nkind = \"monte_carlo\"\nsamples = 5000\nseed = 3\ndesign = \"sobol\"\n\
+const STUDY: &str = "[study]\nname = \"shards\"\nkind = \"monte_carlo\"\nsamples = 200000\nseed = 3\ndesign = \"sobol\"\n\
     [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 50\n\
     [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\nd = { dist = \"uniform\", min = \"0 mm\", max = \"5 mm\" }\n\
     dz = { tol = \"0.37 um\", dist = \"normal\" }\n\

@@ -4,6 +4,7 @@
 //! the workgroups allowed per dimension.
 
 use super::layout::WORKGROUP;
+use crate::engine::SPAN;
 use crate::error::{Error, Result};
 use crate::stats::histogram::BINS;
 
@@ -59,6 +60,11 @@ impl EvaluationCuts {
         chunk = chunk.min(binding / (8 * rows_max) * per_tile);
         chunk = chunk.min(per_dim * per_dim * per_tile);
         chunk = (chunk / per_tile).max(1) * per_tile;
+        // Whole blocks of the row sums where it holds one, so that a range cut
+        // at multiples of SPAN is chunked at them too (mod.rs: `blocks`).
+        if chunk >= SPAN {
+            chunk -= chunk % SPAN;
+        }
         Ok(EvaluationCuts {
             per_tile,
             group_size,

@@ -140,6 +140,7 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("SLOT_LOT", U32(Slot::LOT)),
         ("WORKGROUP", U32(WORKGROUP)),
         ("SMALL_WORKGROUP", U32(SMALL_WORKGROUP)),
+        ("SPAN", U32(crate::engine::SPAN as u32)),
         ("WINDOW", U32(WINDOW)),
         ("SOBOL_WORDS", U32(SOBOL_WORDS as u32)),
         ("BINS", U32(histogram::BINS as u32)),

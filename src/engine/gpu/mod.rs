@@ -20,7 +20,7 @@ pub mod upload;
 
 use super::plan::{Plan, MAX_TERMS};
 use super::sensitivity::{self, SensitivityPlan};
-use super::{Backend, BackendInfo};
+use super::{Backend, BackendInfo, SPAN};
 use crate::error::{Error, Result};
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::stats::histogram::BINS;
@@ -63,6 +63,7 @@ struct Group {
     counters: wgpu::Buffer,
     /// Per-tile partial sums; per group, since every group's pass runs before any reduction.
     _partials: wgpu::Buffer,
+    /// Per block of SPAN samples (`blocks`), each row's sums.
     sums: wgpu::Buffer,
     sums_read: wgpu::Buffer,
     bind: wgpu::BindGroup,
@@ -429,6 +430,13 @@ impl Backend for GpuBackend {
         acc: &mut Accumulators,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<()> {
+        if !range.start.is_multiple_of(super::TILE) {
+            return Err(Error::Unsupported(format!(
+                "sample ranges start on a multiple of {} (got {}); split runs at tile boundaries",
+                super::TILE,
+                range.start
+            )));
+        }
         if range.is_empty() {
             return Ok(());
         }
@@ -447,10 +455,11 @@ impl Backend for GpuBackend {
         while start < range.end {
             let count = cuts.chunk.min(range.end - start);
             let grid = TileGrid::new(count, cuts.per_tile, cuts.per_dim);
+            let blocks = blocks(start, count, cuts.per_tile);
             let (sums, mut masks) =
-                self.evaluation_chunk(&pipes, &run, specs, (start, count), grid)?;
-            let unstable = strip_unstable(&mut masks, specs);
-            add_chunk_sums(&run, &sums, specs, (count, unstable), acc);
+                self.evaluation_chunk(&pipes, &run, specs, (start, count), (grid, blocks))?;
+            add_chunk_sums(&run, &sums, specs, (blocks, &masks), acc);
+            strip_unstable(&mut masks, specs);
             acc.joint.add(start, &masks);
             start += count;
             since_flush += count;
@@ -599,7 +608,7 @@ impl GpuBackend {
         let groups = cuts
             .groups(plan.freqs.len() as u64)
             .into_iter()
-            .map(|g| self.group(pipes, shared, cuts.tiles_max, specs, g))
+            .map(|g| self.group(pipes, shared, (cuts.tiles_max, cuts.per_tile), specs, g))
             .collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!(
@@ -625,7 +634,7 @@ impl GpuBackend {
         &self,
         pipes: &Pipelines,
         (model, freqs, band, dump): (&wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer),
-        tiles_max: u64,
+        (tiles_max, per_tile): (u64, u64),
         specs: u64,
         (first, count): (u64, u64),
     ) -> Group {
@@ -636,8 +645,10 @@ impl GpuBackend {
         let hist = ctx.buffer("hist", rows * BINS as u64 * 4, STORAGE | copy);
         let counters = ctx.buffer("counters", rows * 8, STORAGE | copy);
         let partials = ctx.buffer("partials", tiles_max * rows * 8, STORAGE);
-        let sums = ctx.buffer("sums", rows * 8, STORAGE | copy);
-        let sums_read = ctx.buffer("sums read", rows * 8, READ_BACK);
+        // A chunk of whole tiles starting anywhere spans at most this many blocks.
+        let blocks_max = tiles_max * per_tile / SPAN + 2;
+        let sums = ctx.buffer("sums", blocks_max * rows * 8, STORAGE | copy);
+        let sums_read = ctx.buffer("sums read", blocks_max * rows * 8, READ_BACK);
         let bind = Bindings {
             dispatch: &dispatch,
             model,
@@ -665,15 +676,16 @@ impl GpuBackend {
     }
 
     /// Run one chunk, `(start, count)` samples, over every group: evaluate, the
-    /// band-worst rows and failure masks, the per-row reduction. Returns each
-    /// group's row sums and each sample's mask of failed specs.
+    /// band-worst rows and failure masks, the per-row reduction of each of its
+    /// `blocks`. Returns each group's row sums, block-major, and each sample's
+    /// mask of failed specs.
     fn evaluation_chunk(
         &self,
         pipes: &Pipelines,
         run: &EvaluationBuffers,
         specs: usize,
         (start, count): (u64, u64),
-        grid: TileGrid,
+        (grid, blocks): (TileGrid, usize),
     ) -> Result<(Vec<Vec<u8>>, Vec<u32>)> {
         let ctx = &self.ctx;
         let groups = &run.groups;
@@ -690,9 +702,10 @@ impl GpuBackend {
         // The band-worst rows belong to the first group.
         Self::pass(&mut enc, &pipes.band_worst, &groups[0].bind, workgroups);
         for g in groups {
-            let rows = ((g.rows as u32).div_ceil(SMALL_WORKGROUP), 1);
+            let rows = ((g.rows as u32).div_ceil(SMALL_WORKGROUP), blocks as u32);
             Self::pass(&mut enc, &pipes.reduce, &g.bind, rows);
-            enc.copy_buffer_to_buffer(&g.sums, 0, &g.sums_read, 0, g.rows * 8);
+            let bytes = blocks as u64 * g.rows * 8;
+            enc.copy_buffer_to_buffer(&g.sums, 0, &g.sums_read, 0, bytes);
         }
         // The masks follow the specs' band-worst values: band[specs × count + i].
         let masks_at = specs as u64 * count * 4;
@@ -745,60 +758,87 @@ impl GpuBackend {
     }
 }
 
-/// Add a chunk's row sums to the host accumulators; the last row of each spec's
-/// block in the first group is that spec's band-worst.
-/// Count the samples `band_worst` flagged unstable (UNSTABLE_BIT, lot plans)
-/// and leave each one's mask with every spec's bit, as the CPU sets it.
-fn strip_unstable(masks: &mut [u32], specs: usize) -> u64 {
-    let mut unstable = 0;
+/// The blocks of SPAN absolute samples that a chunk of `count` samples from
+/// `start` spans, as the `reduce` stage cuts them: a tile belongs to the block
+/// its first sample is in.
+fn blocks(start: u64, count: u64, per_tile: u64) -> usize {
+    let last_tile = count.div_ceil(per_tile).max(1) - 1;
+    ((start % SPAN + last_tile * per_tile) / SPAN + 1) as usize
+}
+
+/// Leave each unstable sample's mask (UNSTABLE_BIT, lot plans) with every
+/// spec's bit, as the CPU sets it.
+fn strip_unstable(masks: &mut [u32], specs: usize) {
     for m in masks.iter_mut() {
         if *m & UNSTABLE_BIT != 0 {
-            unstable += 1;
             *m = (1u32 << specs) - 1;
         }
     }
-    unstable
 }
 
-/// `count` samples of which `unstable` were left out of every row (lot plans):
-/// each row's n counts the others, its `unstable` those.
+/// Add a chunk's row sums, block by block, to the host accumulators; the last
+/// row of each spec's block in the first group is that spec's band-worst. The
+/// samples `band_worst` flagged unstable in `masks` (lot plans) were left out
+/// of every row: each row's n counts the others, its `unstable` those.
+///
+/// The rows hold Σ(m − c) and Σ(m − c)²: Σm = Σ(m − c) + n c and
+/// Σm² = Σ(m − c)² + 2c Σ(m − c) + n c². Every term is exact in f64 (n c² as a
+/// product and its error), so the exact sums do not depend on how the samples
+/// were cut into chunks, only on the blocks' f32 sums.
 fn add_chunk_sums(
     run: &EvaluationBuffers,
     data: &[Vec<u8>],
     specs: usize,
-    (chunk, unstable): (u64, u64),
+    (blocks, masks): (usize, &[u32]),
     acc: &mut Accumulators,
 ) {
-    let count = chunk - unstable;
+    let unstable = masks.iter().filter(|&&m| m & UNSTABLE_BIT != 0).count() as u64;
+    for b in 0..blocks {
+        each_row(run, data, specs, b, acc, &mut |a, [d, d2], c| {
+            let (d, d2, c) = (d as f64, d2 as f64, c as f64);
+            a.sum.add(d);
+            a.sum_sq.add(d2);
+            a.sum_sq.add(2.0 * c * d);
+        });
+    }
+    let n = masks.len() as u64 - unstable;
     acc.joint.unstable += unstable;
-    // The rows hold Σ(m − c) and Σ(m − c)²: Σm = Σ(m − c) + n c and
-    // Σm² = Σ(m − c)² + 2c Σ(m − c) + n c², each piece added exactly.
-    let add = |a: &mut MetricAccumulator, s: [f32; 2], shift: f32| {
-        let (d, d2, c, n) = (s[0] as f64, s[1] as f64, shift as f64, count as f64);
-        a.sum.add(d);
-        a.sum.add(n * c);
-        a.sum_sq.add(d2);
-        a.sum_sq.add(2.0 * c * d);
-        a.sum_sq.add(n * c * c);
-        a.n += count;
+    // Any block's rows name each row's shift: the first one's.
+    each_row(run, data, specs, 0, acc, &mut |a, _, c| {
+        let (c, nf) = (c as f64, n as f64);
+        let (c2, nc2) = (c * c, nf * (c * c));
+        a.sum.add(nf * c);
+        a.sum_sq.add(nc2);
+        a.sum_sq.add(nf.mul_add(c2, -nc2));
+        a.n += n;
         a.unstable += unstable;
-    };
-    let f = acc.specs.first().map_or(0, |s| s.frequencies.len());
+    });
+}
+
+/// `f(accumulator, block b's sums of its row, the row's shift)` for every row
+/// of every group: each spec's frequencies, and in the first group its band-worst.
+fn each_row(
+    run: &EvaluationBuffers,
+    data: &[Vec<u8>],
+    specs: usize,
+    b: usize,
+    acc: &mut Accumulators,
+    f: &mut dyn FnMut(&mut MetricAccumulator, [f32; 2], f32),
+) {
+    let freqs = acc.specs.first().map_or(0, |s| s.frequencies.len());
     for (gi, (g, bytes)) in run.groups.iter().zip(data).enumerate() {
-        let sums: &[[f32; 2]] = bytemuck::cast_slice(&bytes[..(g.rows * 8) as usize]);
+        let rows = g.rows as usize;
+        let block: &[[f32; 2]] = bytemuck::cast_slice(&bytes[b * rows * 8..(b + 1) * rows * 8]);
         for s in 0..specs {
-            let block = &sums[g.row(s, 0)..g.row(s, g.count as usize)];
-            let first = s * f + g.first as usize;
+            let first = s * freqs + g.first as usize;
             let shifts = &run.shifts[first..first + g.count as usize];
-            for ((a, &row), &c) in g.frequencies(acc, s).iter_mut().zip(block).zip(shifts) {
-                add(a, row, c);
+            let row = &block[g.row(s, 0)..g.row(s, g.count as usize)];
+            for ((a, &sums), &c) in g.frequencies(acc, s).iter_mut().zip(row).zip(shifts) {
+                f(a, sums, c);
             }
             if gi == 0 {
-                add(
-                    &mut acc.specs[s].band_worst,
-                    sums[g.row(s, g.count as usize)],
-                    run.band_shifts[s],
-                );
+                let band = block[g.row(s, g.count as usize)];
+                f(&mut acc.specs[s].band_worst, band, run.band_shifts[s]);
             }
         }
     }
