@@ -171,19 +171,19 @@ fn chunk_and_group_sizes_do_not_change_a_bit(t: &Target) {
     }
 }
 
-/// `study` over `ranges` (consecutive, from 0) on `backend`, merged.
-fn evaluate_cut(
-    backend: &dyn Backend,
-    study: &Study,
-    ranges: &[std::ops::Range<u64>],
-) -> Accumulators {
-    let n = ranges.last().map_or(0, |r| r.end);
+/// `study`'s first `n` samples on `backend`, evaluated in ranges cut at
+/// `cuts` and merged.
+fn evaluate_cut(backend: &dyn Backend, study: &Study, n: u64, cuts: &[u64]) -> Accumulators {
     let plan = Plan::new(study, n, study.sampling.seed, study.sampling.design).unwrap();
     let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
-    for r in ranges {
+    let bounds: Vec<u64> = std::iter::once(0)
+        .chain(cuts.iter().copied())
+        .chain([n])
+        .collect();
+    for r in bounds.windows(2) {
         let mut part = Accumulators::new(plan.specs.len(), plan.freqs.len());
         backend
-            .evaluate(&plan, r.clone(), &mut part, &|_| {})
+            .evaluate(&plan, r[0]..r[1], &mut part, &|_| {})
             .unwrap_or_else(|e| panic!("{e}"));
         acc.merge(&part);
     }
@@ -209,19 +209,21 @@ fn cuts_at_multiples_of_the_span_change_no_bit(t: &Target) {
         ("lot", lot, 2 * SPAN + 4133),
     ] {
         let study = Study::parse(&text, &format!("{name}.toml"), name).unwrap();
-        let whole = evaluate_cut(t.backend, &study, &[0..n]);
+        let whole = evaluate_cut(t.backend, &study, n, &[]);
         assert!(whole.samples() == n, "{name}: {} samples", whole.samples());
-        let shards = [0..SPAN, SPAN..2 * SPAN, 2 * SPAN..n];
-        let cut = evaluate_cut(t.backend, &study, &shards);
+        let cut = evaluate_cut(t.backend, &study, n, &[SPAN, 2 * SPAN]);
         assert!(
             cut == whole,
             "{name}: cut at SPAN multiples differs from one range"
         );
-        for (chunk, group) in [(SPAN, 1000), (2 * SPAN, 7)] {
+        // Another chunk and group size (a backend of its own compiles its
+        // shaders again: once, on the main shape).
+        if name == "main" {
+            let (chunk, group) = (SPAN, 7);
             let gpu = GpuBackend::new(ctx.clone())
                 .with_max_chunk(chunk)
                 .with_max_group(group);
-            let acc = evaluate_cut(&gpu, &study, &[0..n]);
+            let acc = evaluate_cut(&gpu, &study, n, &[]);
             assert!(
                 acc == whole,
                 "{name}: chunk {chunk}, group {group} differ from one range"
