@@ -26,6 +26,8 @@ pub enum Command {
     Run(RunArgs),
     /// Merge the part files of a sharded run into the files one run writes.
     Merge(MergeArgs),
+    /// Compare two Monte Carlo runs of studies with the same grid and specs.
+    Compare(CompareArgs),
     /// Time a backend on the main study's shape (1000 frequencies, seven random factors), or another.
     Bench(BenchArgs),
     /// List the GPU adapters wgpu sees and which one each backend choice would use.
@@ -150,6 +152,18 @@ pub struct MergeArgs {
     /// not bit for bit).
     #[arg(long)]
     pub mixed_backends: bool,
+}
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// The output directory of the first run (A).
+    pub run_a: PathBuf,
+    /// The output directory of the second run (B).
+    pub run_b: PathBuf,
+    /// Where compare.parquet, compare.png and compare.html go (default:
+    /// compare-A-vs-B beside A).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Args)]

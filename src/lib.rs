@@ -3,6 +3,7 @@
 //! within spec. See `MODEL.md` for the physics and `README.md` for the tool.
 
 pub mod analysis;
+pub mod compare;
 pub mod engine;
 pub mod error;
 pub mod model;

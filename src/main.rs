@@ -1,7 +1,7 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
 use clap::Parser;
-use cli::{BenchArgs, Cli, Command, MergeArgs, PointArgs, RunArgs};
+use cli::{BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, RunArgs};
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
 use gyrotol::engine::{bench, select};
@@ -26,6 +26,7 @@ fn main() -> ExitCode {
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
         Command::Merge(args) => merge_command(args),
+        Command::Compare(args) => compare_command(args),
         Command::Bench(args) => bench_command(args),
         Command::Devices => devices_command(),
     };
@@ -53,6 +54,30 @@ fn quiet_on_closed_pipe() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+}
+
+fn compare_command(args: CompareArgs) -> anyhow::Result<()> {
+    use gyrotol::compare;
+    let a = compare::load(&args.run_a)?;
+    let b = compare::load(&args.run_b)?;
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "run".into())
+    };
+    let out = args.out.unwrap_or_else(|| {
+        let parent = args.run_a.parent().unwrap_or(Path::new("."));
+        parent.join(format!(
+            "compare-{}-vs-{}",
+            name(&args.run_a),
+            name(&args.run_b)
+        ))
+    });
+    let c = compare::compare(a, b)?;
+    let files = compare::write(&out, &c)?;
+    print!("{}", c.text());
+    println!("wrote {} into {}", files.join(", "), out.display());
+    Ok(())
 }
 
 /// What the user can do about an engine error, in the CLI's flag names.

@@ -1,7 +1,7 @@
 //! Running a study: stage the output directory, compute, write its files, publish.
 
 use crate::analysis::allocate;
-use crate::analysis::monte_carlo::{self, SamplingOverrides, Summary};
+use crate::analysis::monte_carlo::{self, McResult, SamplingOverrides, Summary};
 use crate::analysis::point;
 use crate::analysis::provenance::{Provenance, PARQUET_KEY};
 use crate::analysis::samples;
@@ -13,10 +13,10 @@ use crate::output::progress::Progress;
 use crate::output::publish::Staged;
 use crate::output::test_hook;
 use crate::output::tolerance as tolerance_output;
-use crate::output::{plots, sweep_figures};
+use crate::output::{html, plots, sweep_figures};
 use crate::stats::memory;
 use crate::study::{BackendName, Study, StudyKind};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -92,6 +92,15 @@ fn checkpoint_of(
     let path = checkpoint_path(dir);
     let header = part_header(study, options, backend);
     let resume = if options.resume {
+        if options.checkpoint.is_none() {
+            return Err(crate::error::Error::invalid(
+                "command line",
+                "--checkpoint",
+                "off",
+                "cannot go with --resume: a resumed run continues saving checkpoints \
+                 (give an interval, or leave --checkpoint out)",
+            ));
+        }
         if !path.exists() {
             return Err(crate::error::Error::invalid(
                 "command line",
@@ -101,7 +110,29 @@ fn checkpoint_of(
                  interval, and removes it when it finishes)",
             ));
         }
-        let (h, acc) = crate::analysis::shard::read(&path)?;
+        let (h, acc) = crate::analysis::shard::read(&path, "checkpoint")?;
+        // A checkpoint holds the samples [0, k) of an unsharded run, k on a tile.
+        let whole = h.shards == 1
+            && h.shard == 0
+            && h.range[0] == 0
+            && h.range[1] <= h.samples
+            && h.range[1].is_multiple_of(crate::engine::TILE)
+            && acc.same_shape(&crate::stats::accumulator::Accumulators::new(
+                study.specs.len(),
+                study.grid.len(),
+            ));
+        if !whole {
+            return Err(crate::error::Error::invalid(
+                path.display().to_string(),
+                "checkpoint",
+                format!(
+                    "samples {}..{} of shard {}/{}",
+                    h.range[0], h.range[1], h.shard, h.shards
+                ),
+                "is not a checkpoint of a whole run (a part file copied over it, or altered); \
+                 run without --resume to start over",
+            ));
+        }
         let same = h.study_hash == header.study_hash
             && h.seed == header.seed
             && h.design == header.design
@@ -220,13 +251,19 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
         .unwrap_or_else(|| study.outputs.dir.clone());
     match study.kind {
         StudyKind::Point => {
-            let files = vec!["point.parquet".to_string()];
+            let files = vec!["point.parquet".to_string(), html::FILE.to_string()];
             let staged = begin(&dir, &files, options)?;
             let rows = point::of_study(study);
             point::check_finite(&rows)?;
             crate::output::point::table(&rows)
                 .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())
                 .write_parquet(&staged.path().join("point.parquet"))?;
+            html::write(
+                staged.path(),
+                study,
+                &html::Content::Point { rows: &rows },
+                &[],
+            )?;
             staged.publish()?;
             let phi_hat = point::phi_hat(
                 &study.gyro,
@@ -244,6 +281,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
         StudyKind::Sweep => {
             let mut files = vec!["sweep.parquet".to_string()];
             files.extend(study.plots.iter().map(|p| p.file.clone()));
+            files.push(html::FILE.to_string());
             let staged = begin(&dir, &files, options)?;
             let out = staged.path();
             let lines = sweep::run(study);
@@ -254,13 +292,26 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())
                 .write_parquet(&out.join("sweep.parquet"))?;
             for plot in &study.plots {
-                plots::draw(&out.join(&plot.file), &sweep_figures::figure(plot, &lines))?;
+                let figure = sweep_figures::figure(plot, &lines);
+                for note in figure.panels.iter().flat_map(|p| &p.notes) {
+                    if note.contains("between grid points") {
+                        eprintln!("warning: {}: {note}", plot.file);
+                    }
+                }
+                plots::draw(&out.join(&plot.file), &figure)?;
             }
+            let figures: Vec<String> = study.plots.iter().map(|p| p.file.clone()).collect();
+            html::write(
+                out,
+                study,
+                &html::Content::Sweep { lines: &lines },
+                &figures,
+            )?;
             staged.publish()?;
             Ok(RunReport::Sweep { dir, files, lines })
         }
         StudyKind::MonteCarlo => {
-            let files: Vec<String> = mc_output::FILES.iter().map(|s| s.to_string()).collect();
+            let files = with_report(&mc_output::FILES);
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             let staged = begin(&dir, &files, options)?;
@@ -278,6 +329,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let summary = Summary::of(study, &result, failures);
             let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
             mc_output::write(staged.path(), &result, &summary, kept)?;
+            monte_carlo_page(staged.path(), study, &result, &summary)?;
             staged.publish()?;
             if let Some(c) = &checkpoint {
                 // The results are out: the checkpoint has served.
@@ -293,6 +345,8 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
         StudyKind::Allocate => {
             let files: Vec<String> = tolerance_output::FILES
                 .iter()
+                .chain(&crate::output::mc_figures::FILES)
+                .chain([&html::FILE])
                 .map(|s| s.to_string())
                 .collect();
             let backend =
@@ -318,6 +372,24 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 &report.sensitivity,
                 &report.rows,
                 &report.summary,
+            )?;
+            mc_output::write_figures(
+                staged.path(),
+                &report.baseline,
+                report.summary.probability,
+                &report.summary.study,
+            )?;
+            let figures: Vec<String> = tolerance_output::FILES
+                .iter()
+                .chain(&crate::output::mc_figures::FILES)
+                .filter(|f| f.ends_with(".png"))
+                .map(|s| s.to_string())
+                .collect();
+            html::write(
+                staged.path(),
+                study,
+                &html::Content::Allocate { report: &report },
+                &figures,
             )?;
             staged.publish()?;
             Ok(RunReport::Allocate {
@@ -386,6 +458,14 @@ pub fn run_shard(study: &Study, options: &RunOptions, (k, n): (u64, u64)) -> Res
         .out_dir
         .clone()
         .unwrap_or_else(|| study.outputs.dir.clone());
+    if dir.exists() && !dir.is_dir() {
+        return Err(crate::error::Error::invalid(
+            "command line",
+            "--out",
+            dir.display().to_string(),
+            "is a file, not a directory: a shard writes its part file into a directory",
+        ));
+    }
     let path = dir.join(crate::analysis::shard::file_name(k, n));
     if path.exists() && !options.force {
         return Err(crate::error::Error::FileExists { path });
@@ -414,14 +494,27 @@ pub fn merge(
     mixed_backends: bool,
 ) -> Result<(Study, RunReport)> {
     use crate::analysis::shard;
-    let mut parts = Vec::new();
-    for path in shard::find(dirs)? {
-        let (h, acc) = shard::read(&path)?;
-        parts.push((path, h, acc));
-    }
-    let merged = shard::merge(parts, mixed_backends)?;
+    let merged = shard::merge(&shard::find(dirs)?, mixed_backends)?;
     let h = &merged.first;
-    let mut study = Study::parse(&h.study_text, &h.study_path, &stem_of(&h.study_path))?;
+    let part = merged.first_path.display().to_string();
+    // The text the parts carry, checked against the hash they were run with.
+    let mut study =
+        Study::parse(&h.study_text, &h.study_path, &stem_of(&h.study_path)).map_err(|e| {
+            crate::error::Error::invalid(
+                &part,
+                "study_text",
+                "(the study it carries)",
+                format!("does not parse: {e}"),
+            )
+        })?;
+    if crate::study::sha256_hex(study.resolved().to_string().as_bytes()) != h.study_hash {
+        return Err(crate::error::Error::invalid(
+            &part,
+            "study_text",
+            "(the study it carries)",
+            "does not match the study hash the shards were run with: the part was altered",
+        ));
+    }
     study.sampling.samples = crate::study::Samples::Fixed(h.samples);
     study.sampling.seed = h.seed;
     study.sampling.design = h.design;
@@ -429,13 +522,14 @@ pub fn merge(
         .out_dir
         .clone()
         .unwrap_or_else(|| study.outputs.dir.clone());
-    let files: Vec<String> = mc_output::FILES.iter().map(|s| s.to_string()).collect();
+    let files = with_report(&mc_output::FILES);
     let staged = begin(&dir, &files, options)?;
     let result = monte_carlo::merged(&study, merged)?;
     let failures = crate::analysis::attribution::attribute(&result.plan, &result.acc);
     let summary = Summary::of(&study, &result, failures);
     let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
     mc_output::write(staged.path(), &result, &summary, kept)?;
+    monte_carlo_page(staged.path(), &study, &result, &summary)?;
     staged.publish()?;
     let report = RunReport::MonteCarlo {
         dir,
@@ -444,6 +538,25 @@ pub fn merge(
         summary: Box::new(summary),
     };
     Ok((study, report))
+}
+
+/// `files` and `report.html`.
+fn with_report(files: &[&str]) -> Vec<String> {
+    files
+        .iter()
+        .chain([&html::FILE])
+        .map(|s| s.to_string())
+        .collect()
+}
+
+/// `report.html` of a Monte Carlo run, with its figures.
+fn monte_carlo_page(dir: &Path, study: &Study, result: &McResult, summary: &Summary) -> Result<()> {
+    let figures: Vec<String> = crate::output::mc_figures::FILES
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let content = html::Content::MonteCarlo { result, summary };
+    html::write(dir, study, &content, &figures)
 }
 
 /// A study file's stem, as `Study::load` names its default output directory.

@@ -90,6 +90,8 @@ pub struct AllocationReport {
     pub sensitivity: SensitivityResult,
     pub rows: Vec<ToleranceRow>,
     pub summary: AllocationSummary,
+    /// The Monte Carlo run at the study's tolerances, for its figures.
+    pub baseline: monte_carlo::McResult,
 }
 
 /// Run an allocation study: the Monte Carlo run at the study's tolerances (its
@@ -144,5 +146,6 @@ pub fn run(
         sensitivity,
         rows,
         summary,
+        baseline,
     })
 }

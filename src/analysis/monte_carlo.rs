@@ -134,6 +134,17 @@ pub fn shard(
 pub fn merged(study: &Study, m: super::shard::Merged) -> Result<McResult> {
     let h = &m.first;
     let plan = Plan::new(study, h.samples, h.seed, h.design)?;
+    if !m
+        .acc
+        .same_shape(&Accumulators::new(plan.specs.len(), plan.freqs.len()))
+    {
+        return Err(crate::error::Error::invalid(
+            m.first_path.display().to_string(),
+            "part",
+            "(accumulators)",
+            "holds accumulators of another shape than its study's specs and frequencies",
+        ));
+    }
     m.acc.check(&plan.freqs)?;
     Ok(McResult {
         backend: m.backend,

@@ -14,6 +14,7 @@ use crate::stats::accumulator::Accumulators;
 use crate::stats::state;
 use crate::study::{sha256_hex, DesignName};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -21,8 +22,11 @@ use std::path::{Path, PathBuf};
 /// The first bytes of every part file.
 pub const MAGIC: &[u8; 8] = b"GYROPART";
 
-/// The layout of part files this gyrotol reads and writes.
-pub const FORMAT: u32 = 1;
+/// The layout of part files this gyrotol reads and writes: MAGIC, the header's
+/// length (u64, little-endian), the header (JSON), the accumulators, and the
+/// SHA-256 of everything before it (so that no byte of the header or the
+/// accumulators can change unnoticed).
+pub const FORMAT: u32 = 2;
 
 /// The unit shards are cut in: the GPU's block of row sums (a multiple of the
 /// CPU's tile), so that every backend sums the same samples together whether
@@ -98,7 +102,9 @@ pub fn write(dir: &Path, header: &PartHeader, acc: &Accumulators) -> Result<Path
     Ok(path)
 }
 
-/// A part file (or a checkpoint, which has the same layout) at `path`.
+/// A part file (or a checkpoint, which has the same layout) at `path`: to a
+/// temporary name of this process, synced, renamed, and the directory synced,
+/// so that a part is whole or absent, after a crash too.
 pub fn write_to(path: &Path, header: &PartHeader, acc: &Accumulators) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let payload = state::encode(acc);
@@ -110,7 +116,7 @@ pub fn write_to(path: &Path, header: &PartHeader, acc: &Accumulators) -> Result<
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp"));
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let fail = |e: std::io::Error| Error::Output {
         path: tmp.clone(),
         message: e.to_string(),
@@ -119,21 +125,33 @@ pub fn write_to(path: &Path, header: &PartHeader, acc: &Accumulators) -> Result<
         path: dir.to_path_buf(),
         message: e.to_string(),
     })?;
-    let mut f = std::fs::File::create(&tmp).map_err(fail)?;
-    f.write_all(MAGIC).map_err(fail)?;
-    f.write_all(&(json.len() as u64).to_le_bytes())
-        .map_err(fail)?;
-    f.write_all(&json).map_err(fail)?;
-    f.write_all(&payload).map_err(fail)?;
-    f.sync_all().map_err(fail)?;
-    std::fs::rename(&tmp, path).map_err(fail)?;
+    let mut bytes = Vec::with_capacity(16 + json.len() + payload.len() + 32);
+    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&json);
+    bytes.extend_from_slice(&payload);
+    let digest = Sha256::digest(&bytes);
+    bytes.extend_from_slice(&digest);
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        // The rename itself reaches the disk with the directory.
+        std::fs::File::open(dir)?.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(fail(e));
+    }
     Ok(())
 }
 
-/// A part file read back and checked on its own: magic, format, version and
-/// checksum. The error names the file.
-pub fn read(path: &Path) -> Result<(PartHeader, Accumulators)> {
-    let refuse = |why: String| Error::invalid(path.display().to_string(), "part", "(file)", why);
+/// A part file's header, checked on its own: magic, format, version, the
+/// file's checksum, and a shard and range that fit its N. The error names
+/// the file; `what` is "part" or "checkpoint".
+pub fn read_header(path: &Path, what: &str) -> Result<(PartHeader, Vec<u8>)> {
+    let refuse = |why: String| Error::invalid(path.display().to_string(), what, "(file)", why);
     let bytes = std::fs::read(path).map_err(|e| refuse(format!("cannot be read: {e}")))?;
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
         return Err(refuse(
@@ -155,29 +173,59 @@ pub fn read(path: &Path) -> Result<(PartHeader, Accumulators)> {
         .unwrap_or("?");
     if format != Some(FORMAT as u64) || version != env!("CARGO_PKG_VERSION") {
         return Err(refuse(format!(
-            "was written by gyrotol {version} (part format {}); this is gyrotol {} (format {FORMAT}): \
-             rerun the shard with this version",
+            "was written by gyrotol {version} (part format {}); this is gyrotol {} (format {FORMAT}), \
+             which reads only its own: run it again with this version",
             format.map_or("?".into(), |f| f.to_string()),
             env!("CARGO_PKG_VERSION")
         )));
     }
+    if bytes.len() < header_end + 32
+        || Sha256::digest(&bytes[..bytes.len() - 32])[..] != bytes[bytes.len() - 32..]
+    {
+        return Err(refuse(
+            "is truncated or corrupted: its bytes do not match their checksum".into(),
+        ));
+    }
     let header: PartHeader =
         serde_json::from_value(header).map_err(|e| refuse(format!("has a damaged header: {e}")))?;
-    let payload = &bytes[header_end..];
-    if payload.len() as u64 != header.payload_bytes {
+    if let Some(why) = refusal(header.shard, header.shards, header.samples) {
         return Err(refuse(format!(
-            "is truncated or padded: {} bytes of accumulators where its header says {}",
-            payload.len(),
-            header.payload_bytes
+            "says it is shard {} of {} of {} samples: {why}",
+            header.shard, header.shards, header.samples
         )));
     }
-    if sha256_hex(payload) != header.payload_sha256 {
+    if range(header.shard, header.shards, header.samples) != (header.range[0]..header.range[1])
+        && what == "part"
+    {
+        return Err(refuse(format!(
+            "says it holds samples {}..{}, which is not shard {} of {}'s range",
+            header.range[0], header.range[1], header.shard, header.shards
+        )));
+    }
+    let payload = bytes[header_end..bytes.len() - 32].to_vec();
+    if payload.len() as u64 != header.payload_bytes || sha256_hex(&payload) != header.payload_sha256
+    {
         return Err(refuse(
             "is corrupted: its accumulators do not match their checksum".into(),
         ));
     }
+    Ok((header, payload))
+}
+
+/// A part file read back and checked on its own (`read_header`), with its
+/// accumulators, which must hold the samples of its range.
+pub fn read(path: &Path, what: &str) -> Result<(PartHeader, Accumulators)> {
+    let (header, payload) = read_header(path, what)?;
+    let refuse = |why: String| Error::invalid(path.display().to_string(), what, "(file)", why);
     let acc =
-        state::decode(payload).map_err(|e| refuse(format!("has damaged accumulators: {e}")))?;
+        state::decode(&payload).map_err(|e| refuse(format!("has damaged accumulators: {e}")))?;
+    let samples = header.range[1].saturating_sub(header.range[0]);
+    if acc.joint.n != samples {
+        return Err(refuse(format!(
+            "holds {} samples where its header says {samples} ({}..{})",
+            acc.joint.n, header.range[0], header.range[1]
+        )));
+    }
     Ok((header, acc))
 }
 
@@ -185,17 +233,22 @@ pub fn read(path: &Path) -> Result<(PartHeader, Accumulators)> {
 /// exactly once, merged in shard order.
 pub struct Merged {
     pub first: PartHeader,
+    /// The file `first` was read from, for messages.
+    pub first_path: PathBuf,
     pub acc: Accumulators,
     /// The evaluation time of all parts together.
     pub elapsed_s: f64,
     pub backend: BackendInfo,
 }
 
-pub fn merge(
-    parts: Vec<(PathBuf, PartHeader, Accumulators)>,
-    mixed_backends: bool,
-) -> Result<Merged> {
-    let Some((first_path, first, _)) = parts.first().cloned() else {
+pub fn merge(paths: &[PathBuf], mixed_backends: bool) -> Result<Merged> {
+    // The headers first, each file read and dropped: only the running sum and
+    // one part's accumulators are held at once.
+    let mut parts = Vec::new();
+    for path in paths {
+        parts.push((path.clone(), read_header(path, "part")?.0));
+    }
+    let Some((first_path, first)) = parts.first().cloned() else {
         return Err(Error::invalid(
             "merge",
             "DIR",
@@ -204,7 +257,7 @@ pub fn merge(
         ));
     };
     let name = |p: &Path| p.display().to_string();
-    for (path, h, _) in &parts {
+    for (path, h) in &parts {
         let differs = |what: &str, a: String, b: String| {
             Error::invalid(
                 name(path),
@@ -262,18 +315,10 @@ pub fn merge(
                 ),
             ));
         }
-        if range(h.shard, h.shards, h.samples) != (h.range[0]..h.range[1]) {
-            return Err(Error::invalid(
-                name(path),
-                "range",
-                format!("{}..{}", h.range[0], h.range[1]),
-                format!("is not shard {} of {}'s range", h.shard, h.shards),
-            ));
-        }
     }
     let n = first.shards;
     let mut by_shard: Vec<Option<usize>> = vec![None; n as usize];
-    for (i, (path, h, _)) in parts.iter().enumerate() {
+    for (i, (path, h)) in parts.iter().enumerate() {
         if let Some(j) = by_shard[h.shard as usize] {
             return Err(Error::invalid(
                 name(path),
@@ -302,29 +347,42 @@ pub fn merge(
             ),
         ));
     }
-    let mut acc = Accumulators::new(
-        parts[0].2.specs.len(),
-        parts[0].2.specs[0].frequencies.len(),
-    );
+    let mut acc: Option<Accumulators> = None;
     let mut elapsed_s = 0.0;
     let kinds: std::collections::BTreeSet<&str> =
         parts.iter().map(|p| p.1.backend.kind.as_str()).collect();
     for i in by_shard.into_iter().flatten() {
-        let (path, h, part) = &parts[i];
-        if part.specs.len() != acc.specs.len()
-            || part.specs[0].frequencies.len() != acc.specs[0].frequencies.len()
-            || part.joint.n != h.range[1] - h.range[0]
-        {
+        let (path, h) = &parts[i];
+        let (again, part) = read(path, "part")?;
+        if &again != h {
+            return Err(Error::invalid(
+                name(path),
+                "part",
+                "(file)",
+                "changed while it was being merged",
+            ));
+        }
+        let total = acc.get_or_insert_with(|| {
+            Accumulators::new(
+                part.specs.len(),
+                part.specs.first().map_or(0, |s| s.frequencies.len()),
+            )
+        });
+        if !total.same_shape(&part) {
             return Err(Error::invalid(
                 name(path),
                 "part",
                 "(accumulators)",
-                "does not hold the accumulators its header describes",
+                format!(
+                    "holds accumulators of another shape than {}'s (specs or frequencies differ)",
+                    name(&first_path)
+                ),
             ));
         }
-        acc.merge(part);
+        total.merge(&part);
         elapsed_s += h.elapsed_s;
     }
+    let acc = acc.expect("a run has at least one shard");
     let backend = if kinds.len() == 1 {
         first.backend.clone()
     } else {
@@ -337,6 +395,7 @@ pub fn merge(
     };
     Ok(Merged {
         first,
+        first_path,
         acc,
         elapsed_s,
         backend,
@@ -367,6 +426,9 @@ pub fn find(dirs: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     out.sort();
+    // The same file found twice (a directory given twice) is one part.
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| p.clone())));
     Ok(out)
 }
 

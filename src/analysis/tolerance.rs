@@ -14,6 +14,11 @@ pub struct ToleranceRow {
     pub unit: String,
     pub distribution: String,
     pub study_tolerance: f64,
+    /// What the tolerances of the row are: "±" (half-width), "3σ" or "max".
+    pub tolerance_kind: String,
+    /// Some bootstrap interval of S1 or ST leaves [0, 1] (estimator noise:
+    /// printed clipped).
+    pub interval_outside_unit: bool,
     pub s1: f64,
     pub s1_lo: f64,
     pub s1_hi: f64,
@@ -135,6 +140,10 @@ pub fn rows(
                 unit: r.factor.kind().si_unit().to_string(),
                 distribution: r.distribution.name().to_string(),
                 study_tolerance: t0,
+                tolerance_kind: crate::engine::plan::tolerance_kind(r.factor, &r.distribution)
+                    .to_string(),
+                interval_outside_unit: [e.s1_lo, e.st_lo].iter().any(|&v| v < 0.0)
+                    || [e.s1_hi, e.st_hi].iter().any(|&v| v > 1.0),
                 s1: e.s1,
                 s1_lo: e.s1_lo,
                 s1_hi: e.s1_hi,

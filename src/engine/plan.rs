@@ -59,6 +59,18 @@ pub fn tolerance(factor: Factor, d: &Distribution) -> f64 {
     }
 }
 
+/// What `tolerance` is of the distribution: "max" for a distance (its upper
+/// bound), "±" for a half-width (uniform, triangular), "3σ" (normal,
+/// truncated normal, lognormal); "" for a constant.
+pub fn tolerance_kind(factor: Factor, d: &Distribution) -> &'static str {
+    match (factor, d) {
+        (_, Distribution::Constant(_)) => "",
+        (Factor::D, _) => "max",
+        (_, Distribution::Uniform(_) | Distribution::Triangular(_)) => "±",
+        _ => "3σ",
+    }
+}
+
 /// The distribution with its tolerance multiplied by λ: about the nominal value,
 /// or from zero for a distance, so that d stays non-negative.
 pub fn scale_tolerance(factor: Factor, d: &Distribution, lambda: f64) -> Distribution {

@@ -1,6 +1,7 @@
 //! What the console shows people after a run: the headline, the short tables,
 //! the allocation, each from the result structs (files are for programs).
 
+use super::numbers::sig;
 use super::report;
 use crate::analysis::allocate::AllocationReport;
 use crate::analysis::attribution::Failures;
@@ -89,6 +90,72 @@ pub fn index(v: f64, lo: f64, hi: f64) -> String {
     }
 }
 
+/// A Sobol' index as the printed table shows it: its interval clipped to
+/// [0, 1] (the bootstrap may leave it), and "< X" (X its upper bound) when the
+/// interval reaches 0, where the estimate cannot be told from noise.
+pub fn printed_index(v: f64, lo: f64, hi: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    let (lo, hi) = (lo.clamp(0.0, 1.0), hi.clamp(0.0, 1.0));
+    if lo <= 0.0 {
+        return format!("< {}", sig(hi.max(1e-12), 1));
+    }
+    format!(
+        "{} [{}, {}]",
+        sig(v.clamp(0.0, 1.0), 2),
+        sig(lo, 2),
+        sig(hi, 2)
+    )
+}
+
+/// The printed tolerance table: per factor, its kind, the study's tolerance,
+/// ST, its share, and each allocation (alone with its verification, joint,
+/// weighted), in the unit people use for it.
+pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
+    // Three significant figures: the model does not know a tolerance better.
+    let show = |v: f64, scale: f64| sig(v * scale, 3);
+    let limit = |v: Option<f64>, bounded: bool, scale: f64| match v {
+        None => "unreachable".to_string(),
+        Some(v) if !bounded => format!("> {}", show(v, scale)),
+        Some(v) => show(v, scale),
+    };
+    let rows: Vec<Vec<String>> = r
+        .rows
+        .iter()
+        .zip(&r.plan.random)
+        .map(|(row, f)| {
+            let (unit, scale) = display_unit(f.factor);
+            vec![
+                format!("{} [{unit}]", row.factor),
+                row.tolerance_kind.clone(),
+                show(row.study_tolerance, scale),
+                printed_index(row.st, row.st_lo, row.st_hi),
+                sig(row.contribution_pct, 2),
+                limit(row.max_tolerance_alone, row.alone_bounded, scale),
+                match row.verified_yield_lo {
+                    None => "-".into(),
+                    Some(lo) => format!("{lo:.4}{}", if row.verified { " ok" } else { " NO" }),
+                },
+                limit(row.tolerance_joint, true, scale),
+                limit(row.tolerance_weighted, true, scale),
+            ]
+        })
+        .collect();
+    let headers = vec![
+        "factor",
+        "kind",
+        "study",
+        "ST [95 %]",
+        "share %",
+        "alone",
+        "alone: yield lo",
+        "joint",
+        "weighted",
+    ];
+    (headers, rows)
+}
+
 pub fn allocation_report(r: &AllocationReport) -> String {
     let s = &r.summary;
     let a = &s.allocation;
@@ -113,54 +180,12 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         out += &lot_line(lot, s.baseline_samples, s.probability);
     }
     out += "\n";
-    let show = |v: f64, scale: f64| format!("{:.3}", v * scale);
-    let limit = |v: Option<f64>, bounded: bool, scale: f64| match v {
-        None => "unreachable".to_string(),
-        Some(v) if !bounded => format!("> {:.3}", v * scale),
-        Some(v) => show(v, scale),
-    };
-    let rows: Vec<Vec<String>> = r
-        .rows
-        .iter()
-        .zip(&r.plan.random)
-        .map(|(row, f)| {
-            let (unit, scale) = display_unit(f.factor);
-            vec![
-                format!("{} [{unit}]", row.factor),
-                show(row.study_tolerance, scale),
-                index(row.st, row.st_lo, row.st_hi),
-                format!("{:.1}", row.contribution_pct),
-                row.worst_case_share
-                    .map_or("-".into(), |v| format!("{v:.2}")),
-                row.rss_share.map_or("-".into(), |v| format!("{v:.2}")),
-                limit(row.max_tolerance_alone, row.alone_bounded, scale),
-                row.alone_conservatism
-                    .map_or("-".into(), |c| format!("{:.1}", 100.0 * c)),
-                limit(row.tolerance_joint, true, scale),
-                limit(row.tolerance_weighted, true, scale),
-                match row.verified_yield_lo {
-                    None => "-".into(),
-                    Some(lo) => format!("{lo:.4}{}", if row.verified { " ok" } else { " NO" }),
-                },
-            ]
-        })
-        .collect();
-    out += &report::table(
-        &[
-            "factor",
-            "study tol",
-            "ST [95 %]",
-            "contrib %",
-            "wc share",
-            "rss share",
-            "alone",
-            "alone -%",
-            "joint",
-            "weighted",
-            "verified lo",
-        ],
-        &rows,
-    );
+    let (headers, rows) = tolerance_cells(r);
+    out += &report::table(&headers, &rows);
+    out += "\nkind: what every tolerance of the row is: ± a half-width, 3σ, or the max of a distance; \
+            alone: each factor's largest tolerance with the others at the study's, \
+            verified on new samples (its 95 % lower yield bound); \
+            \"> X\": the spec sets no limit up to X, the end of the model's range of validity";
     out += &format!("\nS1, ST: of {}", s.sensitivity_of);
     if s.specs.len() > 1 {
         let of: Vec<String> = r
@@ -185,14 +210,10 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         ),
         None => "not reachable".into(),
     };
+    out += "\n";
     out += &format!(
-        "\n\nalone -%: how far each alone limit lies below the one at which the yield's point \
-         estimate meets the spec ({} samples), the conservatism of its 95 % bound",
-        a.refine_samples
-    );
-    out += &format!(
-        "\njoint: every allocated tolerance × {:.3}{}; {}\n",
-        a.joint.scale,
+        "\njoint: every allocated tolerance × {}{}; {}\n",
+        sig(a.joint.scale, 3),
         if a.joint.bounded {
             ""
         } else {
@@ -325,6 +346,43 @@ pub fn auto_warning(auto: Option<&AutoOutcome>) -> Option<String> {
     })
 }
 
+/// The table of each spec alone: its band-worst metric over its band.
+pub fn spec_cells(s: &Summary) -> (Vec<&'static str>, Vec<Vec<String>>) {
+    let spec_rows: Vec<Vec<String>> = s
+        .specs
+        .iter()
+        .map(|p| {
+            let b = &p.band_worst;
+            let unit = unit_suffix(&p.metric_unit);
+            vec![
+                p.name.clone(),
+                p.metric.clone(),
+                format!("{}–{}", Compact(p.band_hz[0]), Compact(p.band_hz[1])),
+                format!("{}{unit}", crate::units::Rounded(p.max_error)),
+                format!("{:.5}", b.yield_),
+                format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
+                quantile_text(b.p50),
+                quantile_text(b.p99_73),
+                b.max.map_or("—".into(), |m| format!("{m:.4}")),
+                if p.pass { "PASS" } else { "FAIL" }.into(),
+            ]
+        })
+        .collect();
+    let headers = vec![
+        "spec",
+        "metric",
+        "band Hz",
+        "max_error",
+        "yield",
+        "95 % interval",
+        "p50",
+        "p99.73",
+        "max",
+        "alone",
+    ];
+    (headers, spec_rows)
+}
+
 pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     let mut out = format!(
         "{}: {} samples ({}, seed {}), {} frequencies, {:.1} s on {} [{}] ({:.3e} evaluations/s)\n\n",
@@ -366,42 +424,9 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     if let Some(lot) = &s.lot {
         out += &lot_line(lot, s.samples, s.probability);
     }
-    let spec_rows: Vec<Vec<String>> = s
-        .specs
-        .iter()
-        .map(|p| {
-            let b = &p.band_worst;
-            let unit = unit_suffix(&p.metric_unit);
-            vec![
-                p.name.clone(),
-                p.metric.clone(),
-                format!("{}–{}", Compact(p.band_hz[0]), Compact(p.band_hz[1])),
-                format!("{}{unit}", crate::units::Rounded(p.max_error)),
-                format!("{:.5}", b.yield_),
-                format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
-                quantile_text(b.p50),
-                quantile_text(b.p99_73),
-                b.max.map_or("—".into(), |m| format!("{m:.4}")),
-                if p.pass { "PASS" } else { "FAIL" }.into(),
-            ]
-        })
-        .collect();
+    let (headers, spec_rows) = spec_cells(s);
     out += "\neach spec alone: its band-worst metric over its band, in its unit\n";
-    out += &report::table(
-        &[
-            "spec",
-            "metric",
-            "band Hz",
-            "max_error",
-            "yield",
-            "95 % interval",
-            "p50",
-            "p99.73",
-            "max",
-            "alone",
-        ],
-        &spec_rows,
-    );
+    out += &report::table(&headers, &spec_rows);
     out += "\n\n";
     out += &failures_text(&s.failures);
     let take = if r.plan.specs.len() == 1 { 5 } else { 3 };
@@ -557,7 +582,7 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
         .iter()
         .map(|r| {
             vec![
-                format!("{}", r.freq_hz),
+                super::numbers::plain(r.freq_hz),
                 format!("{:.4}", r.w_y0.norm()),
                 format!("{:.4e}", r.err_complex),
                 format!("{:.4e}", r.err_magnitude),

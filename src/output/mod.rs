@@ -5,8 +5,11 @@
 
 pub mod console;
 pub mod files;
+pub mod html;
 pub mod interrupt;
+pub mod mc_figures;
 pub mod monte_carlo;
+pub mod numbers;
 pub mod plots;
 pub mod point;
 pub mod progress;
@@ -16,4 +19,5 @@ pub mod sweep;
 pub mod sweep_figures;
 pub mod table;
 pub mod test_hook;
+pub mod ticks;
 pub mod tolerance;

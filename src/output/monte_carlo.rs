@@ -10,7 +10,14 @@ use crate::error::Result;
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use std::path::Path;
 
-pub const FILES: [&str; 3] = ["frequency_stats.parquet", "samples.parquet", "summary.json"];
+pub const FILES: [&str; 6] = [
+    "frequency_stats.parquet",
+    "samples.parquet",
+    "summary.json",
+    super::mc_figures::FILES[0],
+    super::mc_figures::FILES[1],
+    super::mc_figures::FILES[2],
+];
 
 /// The quantiles every table reports.
 pub const QUANTILES: [(&str, f64); 5] = [
@@ -211,5 +218,15 @@ pub fn write(
         .with_metadata(PARQUET_KEY, provenance.clone())
         .write_parquet(&dir.join(FILES[0]))?;
     write_samples(&dir.join(FILES[1]), &r.plan, kept, &provenance)?;
-    write_summary(&dir.join(FILES[2]), summary)
+    write_summary(&dir.join(FILES[2]), summary)?;
+    write_figures(dir, r, summary.probability, &summary.study)
+}
+
+/// The figures of a run (`mc_figures`), into `dir`.
+pub fn write_figures(dir: &Path, r: &McResult, probability: f64, study: &str) -> Result<()> {
+    let figures = super::mc_figures::figures(&r.plan, &r.acc, probability, study);
+    for (name, figure) in super::mc_figures::FILES.iter().zip(&figures) {
+        super::plots::draw(&dir.join(name), figure)?;
+    }
+    Ok(())
 }

@@ -1,7 +1,13 @@
-//! PNG charts with plotters: axes with units, a legend, values marked where asked.
+//! PNG charts with plotters, in one style for every figure: lines told apart by
+//! colour (Okabe–Ito, safe for colour-blind readers) and dash, ticks a person
+//! reads (1-2-5 steps, 1-2-5 decades on log axes), units on the axes, shaded
+//! bands and reference levels, and the legend and notes in a strip below the
+//! plot, where they cannot cover data.
 
 use super::files::via_temp;
+use super::ticks::{self, Ticks};
 use crate::error::Result;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
@@ -17,13 +23,114 @@ pub fn register_font() {
     });
 }
 
-#[derive(Debug, Clone)]
+/// Okabe & Ito's palette, yellow last (it is faint on white).
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(86, 180, 233),  // sky blue
+    RGBColor(0, 0, 0),       // black
+    RGBColor(240, 228, 66),  // yellow
+];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dash {
+    Solid,
+    Dashed,
+    Dotted,
+    LongDash,
+}
+
+impl Dash {
+    /// (dash, gap) in pixels; None for a solid line.
+    fn pattern(self) -> Option<(i32, i32)> {
+        match self {
+            Dash::Solid => None,
+            Dash::Dashed => Some((9, 5)),
+            Dash::Dotted => Some((2, 4)),
+            Dash::LongDash => Some((18, 6)),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Style {
+    /// Index into PALETTE.
+    pub colour: usize,
+    pub dash: Dash,
+    pub width: u32,
+}
+
+impl Style {
+    /// The n-th line of a panel: seven colours and four dashes cycle together,
+    /// so 28 lines differ in both, and two lines that coincide still show both
+    /// (a dashed one over a solid one).
+    pub fn nth(n: usize) -> Style {
+        const DASHES: [Dash; 4] = [Dash::Solid, Dash::Dashed, Dash::Dotted, Dash::LongDash];
+        Style {
+            colour: n % 7,
+            dash: DASHES[n % 4],
+            width: 2,
+        }
+    }
+
+    fn colour(&self) -> RGBColor {
+        PALETTE[self.colour % PALETTE.len()]
+    }
+}
+
+#[derive(Debug, Clone, Default)]
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
+    /// None: the series' place in the panel picks it (`Style::nth`).
+    pub style: Option<Style>,
 }
 
+impl Series {
+    pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: label.into(),
+            points,
+            style: None,
+        }
+    }
+
+    pub fn styled(mut self, style: Style) -> Series {
+        self.style = Some(style);
+        self
+    }
+}
+
+/// A region between two curves (an interval), filled in a light colour.
 #[derive(Debug, Clone)]
+pub struct Band {
+    pub label: String,
+    pub lower: Vec<(f64, f64)>,
+    pub upper: Vec<(f64, f64)>,
+    pub colour: usize,
+}
+
+/// A reference value drawn across the plot: a spec's level, a probability.
+#[derive(Debug, Clone)]
+pub struct Level {
+    pub label: String,
+    pub value: f64,
+    /// At an x value (a vertical line) rather than a y value.
+    pub vertical: bool,
+}
+
+/// A shaded span of x, such as a spec's band.
+#[derive(Debug, Clone)]
+pub struct Shade {
+    pub label: String,
+    pub from: f64,
+    pub to: f64,
+}
+
+#[derive(Debug, Clone, Default)]
 pub struct Panel {
     pub caption: String,
     pub x_label: String,
@@ -31,8 +138,13 @@ pub struct Panel {
     pub series: Vec<Series>,
     pub log_x: bool,
     pub log_y: bool,
-    /// Lines of text drawn in the upper left corner.
+    /// Lines of text below the legend.
     pub notes: Vec<String>,
+    pub bands: Vec<Band>,
+    pub levels: Vec<Level>,
+    pub shade: Option<Shade>,
+    /// The y range to show, where the data's own would mislead (a yield near 1).
+    pub y_range: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone)]
@@ -42,7 +154,11 @@ pub struct Figure {
 }
 
 const WIDTH: u32 = 1000;
-const PANEL_HEIGHT: u32 = 600;
+const PANEL_HEIGHT: u32 = 560;
+/// Legend and note lines, in pixels, and the width of a character of their font.
+const LINE: u32 = 22;
+const CHAR: f64 = 8.4;
+const FONT_SIZE: u32 = 16;
 
 /// Draw `figure` to `path` (PNG), via a temporary file.
 pub fn draw(path: &Path, figure: &Figure) -> Result<()> {
@@ -55,9 +171,14 @@ pub fn draw(path: &Path, figure: &Figure) -> Result<()> {
     for why in blank_panels(figure) {
         eprintln!("warning: {name}: {why}");
     }
-    let height = PANEL_HEIGHT * figure.panels.len().max(1) as u32 + 50;
+    let heights: Vec<u32> = figure
+        .panels
+        .iter()
+        .map(|p| PANEL_HEIGHT + strip_height(p))
+        .collect();
+    let height = heights.iter().sum::<u32>().max(PANEL_HEIGHT) + 50;
     // The encoder picks PNG from the extension, so the temporary name ends in .png.
-    via_temp(path, ".png", |tmp| render(tmp, figure, height))
+    via_temp(path, ".png", |tmp| render(tmp, figure, height, &heights))
 }
 
 /// Why a panel of `figure` draws no line: every value zero (or none positive) on
@@ -92,24 +213,24 @@ fn render(
     tmp: &Path,
     figure: &Figure,
     height: u32,
+    heights: &[u32],
 ) -> std::result::Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::new(tmp, (WIDTH, height)).into_drawing_area();
     root.fill(&WHITE)?;
-    let root = root.titled(&figure.title, ("sans-serif", 26))?;
-    let areas = root.split_evenly((figure.panels.len().max(1), 1));
-    for (panel, area) in figure.panels.iter().zip(areas) {
+    let mut rest = root.titled(&figure.title, ("sans-serif", 24))?;
+    for (panel, &h) in figure.panels.iter().zip(heights) {
+        let (area, below) = rest.split_vertically(h);
         draw_panel(&area, panel)?;
+        rest = below;
     }
     root.present()?;
     Ok(())
 }
 
 /// Values beyond this magnitude are drawn at it: a chart cannot show them, and
-/// spans of two such values still fit an f64 (plotters' tick search needs a
-/// finite, non-degenerate range or it does not return).
+/// spans of two such values still fit an f64.
 const PLOT_LIMIT: f64 = 1e300;
-/// A log axis spans at most 1e-100..1e100: plotters' log ticks do not return
-/// for an axis of hundreds of decades.
+/// A log axis spans at most 1e-100..1e100.
 const LOG_FLOOR: f64 = 1e-100;
 const LOG_CEILING: f64 = 1e100;
 
@@ -139,7 +260,10 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         return (if log { 1e-3 } else { 0.0 }, 1.0);
     }
     if log {
-        return (lo / 1.5, hi * 1.5);
+        // At least a factor of 3, so that the axis has ticks to read.
+        let (lo, hi) = (lo / 1.3, hi * 1.3);
+        let short = (3.0 / (hi / lo)).max(1.0).sqrt();
+        return ((lo / short).max(LOG_FLOOR), (hi * short).min(LOG_CEILING));
     }
     // A span too small to tick (or zero) is widened about the value.
     if hi - lo <= 1e-9 * lo.abs().max(hi.abs()) {
@@ -153,24 +277,6 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         lo - pad
     };
     (lo, hi + pad)
-}
-
-/// Tick labels: powers of ten on a log axis, plain numbers otherwise.
-pub fn tick(v: f64, log: bool) -> String {
-    if log {
-        format!("{v:.0e}")
-    } else if v.abs() >= 1e6 {
-        // Plain digits of a huge value would fill the chart.
-        format!("{v:.3e}")
-    } else {
-        let s = format!("{v:.4}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        if s == "-0" {
-            "0".into()
-        } else {
-            s.to_string()
-        }
-    }
 }
 
 /// The most points a line is drawn with: far more than the figure has pixel
@@ -214,6 +320,113 @@ pub fn decimate(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// What the legend shows for one entry.
+enum Swatch {
+    Line(Style),
+    Fill(RGBAColor),
+    Level,
+}
+
+fn legend(panel: &Panel) -> Vec<(String, Swatch)> {
+    let mut out: Vec<(String, Swatch)> = panel
+        .series
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.label.is_empty())
+        .map(|(i, s)| {
+            (
+                s.label.clone(),
+                Swatch::Line(s.style.unwrap_or(Style::nth(i))),
+            )
+        })
+        .collect();
+    for b in &panel.bands {
+        out.push((b.label.clone(), Swatch::Fill(band_colour(b.colour))));
+    }
+    for l in &panel.levels {
+        out.push((l.label.clone(), Swatch::Level));
+    }
+    if let Some(s) = &panel.shade {
+        out.push((s.label.clone(), Swatch::Fill(SHADE)));
+    }
+    out.retain(|(label, _)| !label.is_empty());
+    out
+}
+
+const SHADE: RGBAColor = RGBAColor(120, 120, 120, 0.13);
+
+fn band_colour(i: usize) -> RGBAColor {
+    PALETTE[i % PALETTE.len()].mix(0.22)
+}
+
+/// (columns, column width) of the legend strip.
+fn legend_columns(entries: &[(String, Swatch)]) -> (usize, u32) {
+    let widest = entries
+        .iter()
+        .map(|(l, _)| l.chars().count())
+        .max()
+        .unwrap_or(0);
+    let column = (46.0 + CHAR * widest as f64) as u32;
+    let columns = ((WIDTH - 100) / column.max(1)).max(1) as usize;
+    (columns.min(entries.len().max(1)), column)
+}
+
+fn strip_height(panel: &Panel) -> u32 {
+    let entries = legend(panel);
+    let (columns, _) = legend_columns(&entries);
+    let rows = entries.len().div_ceil(columns) as u32;
+    10 + LINE * (rows + panel.notes.len() as u32)
+}
+
+/// An axis in the coordinates it is drawn in: log10 of the value on a log axis.
+struct Axis {
+    log: bool,
+    lo: f64,
+    hi: f64,
+    ticks: Ticks,
+}
+
+impl Axis {
+    fn new(lo: f64, hi: f64, log: bool) -> Axis {
+        let ticks = if log {
+            ticks::log(lo, hi)
+        } else {
+            ticks::linear(lo, hi)
+        };
+        let t = |v: f64| if log { v.log10() } else { v };
+        Axis {
+            log,
+            lo: t(lo),
+            hi: t(hi),
+            ticks,
+        }
+    }
+
+    fn at(&self, v: f64) -> Option<f64> {
+        let v = drawable(v, self.log)?;
+        Some(if self.log { v.log10() } else { v })
+    }
+
+    fn keyed(&self) -> ticks::Keyed {
+        ticks::Keyed {
+            lo: self.lo,
+            hi: self.hi,
+            keys: self
+                .ticks
+                .values
+                .iter()
+                .map(|&v| if self.log { v.log10() } else { v })
+                .collect(),
+        }
+    }
+
+    fn label(&self, t: f64) -> String {
+        // The tick nearest the coordinate plotters asks about.
+        let v = if self.log { 10f64.powf(t) } else { t };
+        self.ticks.label_of(v)
+    }
+}
+
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
@@ -221,75 +434,154 @@ fn draw_panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    let entries = legend(panel);
+    let strip = strip_height(panel);
+    let (chart_area, strip_area) = area.split_vertically(area.dim_in_pixel().1 - strip);
     let xs = panel
         .series
         .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.0));
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .chain(panel.bands.iter().flat_map(|b| b.lower.iter().map(|p| p.0)))
+        .chain(panel.levels.iter().filter(|l| l.vertical).map(|l| l.value));
     let ys = panel
         .series
         .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1));
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain(
+            panel
+                .bands
+                .iter()
+                .flat_map(|b| b.lower.iter().chain(&b.upper).map(|p| p.1)),
+        )
+        .chain(panel.levels.iter().filter(|l| !l.vertical).map(|l| l.value));
     let (x0, x1) = range(xs, panel.log_x);
-    let (y0, y1) = range(ys, panel.log_y);
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .caption(&panel.caption, ("sans-serif", 22))
+    let (y0, y1) = match panel.y_range {
+        Some(r) if r.1 > r.0 && (!panel.log_y || r.0 > 0.0) => r,
+        _ => range(ys, panel.log_y),
+    };
+    let (x, y) = (
+        Axis::new(x0, x1, panel.log_x),
+        Axis::new(y0, y1, panel.log_y),
+    );
+    let mut chart = ChartBuilder::on(&chart_area)
+        .caption(&panel.caption, ("sans-serif", 20))
         .margin(15)
         .x_label_area_size(50)
-        .y_label_area_size(90);
-    macro_rules! finish {
-        ($chart:expr) => {{
-            let mut chart = $chart;
-            let log_x = panel.log_x;
-            let log_y = panel.log_y;
-            chart
-                .configure_mesh()
-                .x_label_formatter(&|v: &f64| tick(*v, log_x))
-                .y_label_formatter(&|v: &f64| tick(*v, log_y))
-                .x_desc(&panel.x_label)
-                .y_desc(&panel.y_label)
-                .label_style(("sans-serif", 16))
-                .axis_desc_style(("sans-serif", 18))
-                .draw()?;
-            for (i, s) in panel.series.iter().enumerate() {
-                let color = Palette99::pick(i).to_rgba();
-                chart
-                    .draw_series(LineSeries::new(
-                        decimate(&s.points, MAX_DRAWN_POINTS)
-                            .into_iter()
-                            .filter_map(|p| {
-                                Some((drawable(p.0, panel.log_x)?, drawable(p.1, panel.log_y)?))
-                            }),
-                        color.stroke_width(2),
-                    ))?
-                    .label(&s.label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
-                    });
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 16))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()?;
-        }};
-    }
-    match (panel.log_x, panel.log_y) {
-        (false, false) => finish!(builder.build_cartesian_2d(x0..x1, y0..y1)?),
-        (false, true) => finish!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?),
-        (true, false) => finish!(builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?),
-        (true, true) => {
-            finish!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x.keyed(), y.keyed())?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&|t: &f64| x.label(*t))
+        .y_label_formatter(&|t: &f64| y.label(*t))
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(TRANSPARENT)
+        .label_style(("sans-serif", FONT_SIZE))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()?;
+    if let Some(s) = &panel.shade {
+        if let (Some(a), Some(b)) = (x.at(s.from), x.at(s.to)) {
+            let (a, b) = (a.clamp(x.lo, x.hi), b.clamp(x.lo, x.hi));
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(a, y.lo), (b, y.hi)],
+                SHADE.filled(),
+            )))?;
         }
     }
-    for (i, note) in panel.notes.iter().enumerate() {
-        area.draw(&Text::new(
-            note.clone(),
-            (120, 60 + 22 * i as i32),
-            ("sans-serif", 16).into_font().color(&BLACK),
-        ))?;
+    for b in &panel.bands {
+        let upper = b
+            .upper
+            .iter()
+            .filter_map(|p| Some((x.at(p.0)?, y.at(p.1)?)));
+        let lower = b
+            .lower
+            .iter()
+            .rev()
+            .filter_map(|p| Some((x.at(p.0)?, y.at(p.1)?)));
+        let outline: Vec<(f64, f64)> = upper
+            .chain(lower)
+            .map(|(u, v)| (u, v.clamp(y.lo, y.hi)))
+            .collect();
+        if outline.len() >= 3 {
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline,
+                band_colour(b.colour).filled(),
+            )))?;
+        }
+    }
+    for (i, s) in panel.series.iter().enumerate() {
+        let style = s.style.unwrap_or(Style::nth(i));
+        let colour = style.colour().stroke_width(style.width);
+        // A value beyond the y range runs along its edge.
+        let points: Vec<(f64, f64)> = decimate(&s.points, MAX_DRAWN_POINTS)
+            .into_iter()
+            .filter_map(|p| Some((x.at(p.0)?, y.at(p.1)?.clamp(y.lo, y.hi))))
+            .collect();
+        match style.dash.pattern() {
+            None => {
+                chart.draw_series(LineSeries::new(points, colour))?;
+            }
+            Some((on, off)) => {
+                chart.draw_series(DashedLineSeries::new(points, on, off, colour))?;
+            }
+        }
+    }
+    for l in &panel.levels {
+        let style = BLACK.stroke_width(2);
+        let line = if l.vertical {
+            x.at(l.value).map(|v| vec![(v, y.lo), (v, y.hi)])
+        } else {
+            y.at(l.value).map(|v| vec![(x.lo, v), (x.hi, v)])
+        };
+        if let Some(line) = line {
+            chart.draw_series(DashedLineSeries::new(line, 12, 6, style))?;
+        }
+    }
+    draw_strip(&strip_area, &entries, &panel.notes)
+}
+
+/// The legend, in columns, then the notes, below the plot.
+fn draw_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, Swatch)],
+    notes: &[String],
+) -> std::result::Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let font = ("sans-serif", FONT_SIZE).into_font().color(&BLACK);
+    let (columns, width) = legend_columns(entries);
+    let left = 100;
+    for (k, (label, swatch)) in entries.iter().enumerate() {
+        let (col, row) = ((k % columns) as i32, (k / columns) as i32);
+        let x = left + col * width as i32;
+        let y = 8 + row * LINE as i32 + LINE as i32 / 2;
+        match swatch {
+            Swatch::Line(s) => {
+                let style = s.colour().stroke_width(s.width.max(2) + 1);
+                let path = vec![(x, y), (x + 32, y)];
+                match s.dash.pattern() {
+                    None => area.draw(&PathElement::new(path, style))?,
+                    Some((on, off)) => area.draw(&DashedPathElement::new(path, on, off, style))?,
+                }
+            }
+            Swatch::Fill(c) => {
+                area.draw(&Rectangle::new([(x, y - 7), (x + 32, y + 7)], c.filled()))?
+            }
+            Swatch::Level => area.draw(&DashedPathElement::new(
+                vec![(x, y), (x + 32, y)],
+                12,
+                6,
+                BLACK.stroke_width(2),
+            ))?,
+        }
+        area.draw(&Text::new(label.clone(), (x + 40, y - 9), font.clone()))?;
+    }
+    let rows = entries.len().div_ceil(columns) as i32;
+    for (i, note) in notes.iter().enumerate() {
+        let y = 8 + (rows + i as i32) * LINE as i32 + 2;
+        area.draw(&Text::new(note.clone(), (left, y), font.clone()))?;
     }
     Ok(())
 }
@@ -347,6 +639,20 @@ mod tests {
     }
 
     #[test]
+    fn lines_differ_in_colour_or_dash_for_28_series() {
+        let styles: Vec<Style> = (0..28).map(Style::nth).collect();
+        for (i, a) in styles.iter().enumerate() {
+            for b in &styles[i + 1..] {
+                assert!(a.colour != b.colour || a.dash != b.dash);
+            }
+        }
+        // Neighbours differ in both.
+        for w in styles.windows(2) {
+            assert!(w[0].colour != w[1].colour && w[0].dash != w[1].dash);
+        }
+    }
+
+    #[test]
     fn a_figure_of_huge_values_is_drawn_promptly() {
         let dir = std::env::temp_dir().join(format!("gyrotol-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -355,22 +661,20 @@ mod tests {
             let figure = Figure {
                 title: "huge".into(),
                 panels: vec![Panel {
-                    caption: String::new(),
                     x_label: "x".into(),
                     y_label: "y".into(),
-                    series: vec![Series {
-                        label: "s".into(),
-                        points: vec![
+                    series: vec![Series::line(
+                        "s",
+                        vec![
                             (1.0, 1e308),
                             (2.0, -1e308),
                             (3.0, f64::NAN),
                             (4.0, 1e-320),
                             (5.0, 1e-300),
                         ],
-                    }],
-                    log_x: false,
+                    )],
                     log_y,
-                    notes: vec![],
+                    ..Default::default()
                 }],
             };
             draw(&dir.join(format!("huge-{log_y}.png")), &figure).unwrap();

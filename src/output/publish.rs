@@ -364,6 +364,7 @@ pub fn fixed_result_names() -> Vec<&'static str> {
     let mut names = vec!["point.parquet", "sweep.parquet"];
     names.extend(super::monte_carlo::FILES);
     names.extend(super::tolerance::FILES);
+    names.push(super::html::FILE);
     names
 }
 

@@ -170,10 +170,10 @@ pub fn describe(study: &Study) -> String {
             for c in &study.sweeps {
                 let _ = writeln!(
                     s,
-                    "sweep      {}: {} over {} values",
+                    "sweep      {}: {} over {}",
                     c.name,
                     c.factor.key(),
-                    c.values.len()
+                    super::numbers::count(c.values.len(), "value", "values")
                 );
             }
             let _ = writeln!(

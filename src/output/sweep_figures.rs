@@ -1,5 +1,6 @@
 //! The figures of a sweep study, as its `[[plot]]` sections ask.
 
+use super::numbers::{plain, sig};
 use super::plots::{Figure, Panel, Series};
 use crate::analysis::point::PointRow;
 use crate::analysis::sweep::SweepLine;
@@ -18,10 +19,10 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
             "",
             &freq,
             "|W_y0 / W_xx|",
-            vec![Series {
-                label: "|W_y0 / W_xx|".into(),
-                points: curve(transfer_rows, |r| (r.w_y0 / r.w_xx).norm()),
-            }],
+            vec![Series::line(
+                "|W_y0 / W_xx|",
+                curve(transfer_rows, |r| (r.w_y0 / r.w_xx).norm()),
+            )],
         )],
         PlotQuantity::DynamicError => vec![
             panel(
@@ -29,10 +30,10 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
                 "(a) absolute value",
                 &freq,
                 "|W_y0|, fraction of the input rate",
-                vec![Series {
-                    label: "|W_y0|".into(),
-                    points: curve(transfer_rows, |r| r.w_y0.norm()),
-                }],
+                vec![Series::line(
+                    "|W_y0|",
+                    curve(transfer_rows, |r| r.w_y0.norm()),
+                )],
             ),
             panel(
                 plot,
@@ -40,14 +41,8 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
                 &freq,
                 "W_y0, fraction of the input rate",
                 vec![
-                    Series {
-                        label: "Re W_y0".into(),
-                        points: curve(transfer_rows, |r| r.w_y0.re),
-                    },
-                    Series {
-                        label: "Im W_y0".into(),
-                        points: curve(transfer_rows, |r| r.w_y0.im),
-                    },
+                    Series::line("Re W_y0", curve(transfer_rows, |r| r.w_y0.re)),
+                    Series::line("Im W_y0", curve(transfer_rows, |r| r.w_y0.im)),
                 ],
             ),
         ],
@@ -66,9 +61,11 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
             let series = lines
                 .iter()
                 .filter(|l| plot.cases.contains(&l.case))
-                .map(|l| Series {
-                    label: format!("{}: {}", l.case, l.value_label()),
-                    points: curve(&l.rows, f),
+                .map(|l| {
+                    Series::line(
+                        format!("{}: {}", l.case, l.value_label()),
+                        curve(&l.rows, f),
+                    )
                 })
                 .collect();
             vec![panel(plot, "", &freq, y_label, series)]
@@ -89,36 +86,120 @@ fn panel(plot: &PlotSpec, caption: &str, x: &str, y: &str, series: Vec<Series>) 
                 .iter()
                 .min_by(|a, b| (a.0 - mark).abs().total_cmp(&(b.0 - mark).abs()))
             {
-                notes.push(format!("{}: {} at {} Hz", s.label, value(v), trim(f)));
+                notes.push(format!("{}: {} at {} Hz", s.label, sig(v, 4), plain(f)));
             }
         }
         if plot.mark_max {
-            if let Some(&(f, v)) = s.points.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
-                notes.push(format!("{}: max {} at {} Hz", s.label, value(v), trim(f)));
+            if let Some((i, &(f, v))) = s
+                .points
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+            {
+                notes.push(format!("{}: max {} at {} Hz", s.label, sig(v, 4), plain(f)));
+                if let Some(why) = coarse_peak(&s.points, i) {
+                    notes.push(format!("{}: {why}", s.label));
+                }
             }
         }
     }
+    notes.extend(coinciding(&series));
     Panel {
         caption: caption.to_string(),
         x_label: x.to_string(),
         y_label: y.to_string(),
         series,
-        log_x: false,
         log_y: plot.log_y,
         notes,
+        ..Default::default()
     }
 }
 
-/// A marked value: four decimals, or scientific where plain digits would not fit.
-fn value(v: f64) -> String {
-    if v.abs() >= 1e6 {
-        format!("{v:.4e}")
-    } else {
-        format!("{v:.4}")
+/// Why the largest value of a line, at grid point `i`, may understate its
+/// peak: the peak is sharper than the grid, so that a neighbour lies more than
+/// 5 % below it (the curve then changes too much between grid points for any
+/// interpolation to be trusted), or a parabola through it and its neighbours
+/// peaks more than 1 % higher between them.
+pub fn coarse_peak(points: &[(f64, f64)], i: usize) -> Option<String> {
+    if i == 0 || i + 1 >= points.len() {
+        return None;
     }
+    let ((x0, y0), (x1, y1), (x2, y2)) = (points[i - 1], points[i], points[i + 1]);
+    if !(y1.is_finite() && y1 > 0.0) {
+        return None;
+    }
+    let drop = 1.0 - y0.min(y2) / y1;
+    if drop > 0.05 {
+        return Some(format!(
+            "the peak is sharper than the grid (a neighbouring point is {} % lower), so the \
+             curve's maximum may be well above the grid's; refine the grid near {} Hz",
+            sig(100.0 * drop, 2),
+            plain(x1)
+        ));
+    }
+    // The vertex of the parabola through the three points.
+    let d = (x0 - x1) * (x0 - x2) * (x1 - x2);
+    let a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / d;
+    let b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / d;
+    if a.is_nan() || a >= 0.0 {
+        return None;
+    }
+    let xv = -b / (2.0 * a);
+    let yv = y1 + a * (xv - x1) * (xv - x1) + (2.0 * a * x1 + b) * (xv - x1);
+    let short = yv / y1 - 1.0;
+    (short > 0.01 && xv > x0 && xv < x2).then(|| {
+        format!(
+            "the peak falls between grid points near {} Hz and may be {} % higher than the \
+             grid's maximum; refine the grid there",
+            sig(xv, 4),
+            sig(100.0 * short, 2)
+        )
+    })
 }
 
-fn trim(f: f64) -> String {
-    let s = format!("{f:.3}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
+/// Notes naming lines drawn over each other (equal to 1e-9 relative
+/// everywhere), which the eye would otherwise take for one.
+fn coinciding(series: &[Series]) -> Vec<String> {
+    let same = |a: &Series, b: &Series| {
+        a.points.len() == b.points.len()
+            && a.points
+                .iter()
+                .zip(&b.points)
+                .all(|(p, q)| p.0 == q.0 && (p.1 - q.1).abs() <= 1e-9 * p.1.abs().max(q.1.abs()))
+    };
+    let mut notes = Vec::new();
+    for (i, a) in series.iter().enumerate() {
+        for b in &series[i + 1..] {
+            if !a.points.is_empty() && same(a, b) {
+                notes.push(format!(
+                    "\"{}\" and \"{}\" coincide: one line is drawn over the other",
+                    a.label, b.label
+                ));
+            }
+        }
+    }
+    notes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_peak_between_grid_points_is_flagged() {
+        // A resonance 1 / ((f − 40.3)² + 0.2²) on a 1 Hz grid: the grid's
+        // maximum, at 40 Hz, is well below the true peak.
+        let line: Vec<(f64, f64)> = (30..=50)
+            .map(|f| (f as f64, 1.0 / ((f as f64 - 40.3).powi(2) + 0.04)))
+            .collect();
+        let i = 10;
+        assert_eq!(line[i].0, 40.0);
+        let why = coarse_peak(&line, i).expect("flagged");
+        assert!(why.contains("40 Hz"), "{why}");
+        // A smooth maximum is not.
+        let smooth: Vec<(f64, f64)> = (0..=20)
+            .map(|f| (f as f64, 100.0 - (f as f64 - 10.0).powi(2)))
+            .collect();
+        assert!(coarse_peak(&smooth, 10).is_none());
+    }
 }

@@ -33,12 +33,25 @@ impl Column {
 
     fn cell(&self, i: usize) -> String {
         match self {
-            Column::F64(v) => format!("{:e}", v[i]),
-            Column::F64Opt(v) => v[i].map_or(String::new(), |x| format!("{x:e}")),
+            Column::F64(v) => csv_number(v[i]),
+            Column::F64Opt(v) => v[i].map_or(String::new(), csv_number),
             Column::U64(v) => v[i].to_string(),
             Column::Bool(v) => v[i].to_string(),
             Column::Str(v) => csv_quote(&v[i]),
         }
+    }
+}
+
+/// Every digit a program needs to read the value back (the shortest
+/// round-trip form), written as a person writes it: 0.1 and 0, not 1e-1 and
+/// 0e0; an exponent only for very small or large magnitudes.
+fn csv_number(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 

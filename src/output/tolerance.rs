@@ -2,6 +2,7 @@
 //! frequency, a JSON summary, and two charts.
 
 use super::files::via_temp;
+use super::numbers::{plain, sig};
 use super::plots::{self, Figure, Panel, Series};
 use super::table::{Column, Table};
 use crate::analysis::allocate::AllocationSummary;
@@ -37,50 +38,97 @@ pub fn write(
         .write_parquet(&dir.join(FILES[1]))?;
     super::files::write_json(&dir.join(FILES[2]), summary)?;
     tornado(&dir.join(FILES[3]), rows, &summary.study)?;
+    plots::draw(
+        &dir.join(FILES[4]),
+        &st_by_frequency(plan, sens, &summary.study),
+    )
+}
+
+/// The smallest index an estimate resolves: below the 95 % half-width of a
+/// typical estimate (the median over the factors and frequencies), an index
+/// cannot be told from zero.
+pub fn resolution(estimates: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let mut half: Vec<f64> = estimates
+        .map(|(lo, hi)| 0.5 * (hi - lo))
+        .filter(|h| h.is_finite() && *h > 0.0)
+        .collect();
+    if half.is_empty() {
+        return 1e-6;
+    }
+    half.sort_by(f64::total_cmp);
+    half[half.len() / 2].max(1e-12)
+}
+
+/// ST of each factor against frequency for the first spec, its band shaded,
+/// values below the estimator's resolution drawn along the axis floor.
+fn st_by_frequency(plan: &Plan, sens: &SensitivityResult, study: &str) -> Figure {
+    let per = &sens.by_frequency[0];
+    let floor = resolution(per.iter().flatten().map(|e| (e.st_lo, e.st_hi)));
+    let top = per
+        .iter()
+        .flatten()
+        .map(|e| e.st)
+        .filter(|x| x.is_finite())
+        .fold(floor * 10.0, f64::max)
+        .min(1.0);
     let series = plan
         .random
         .iter()
         .enumerate()
-        .map(|(i, r)| Series {
-            label: r.factor.key().to_string(),
-            points: plan
-                .freqs
-                .iter()
-                .zip(&sens.by_frequency[0])
-                .map(|(&f, e)| (f, e[i].st))
-                .collect(),
+        .map(|(i, r)| {
+            Series::line(
+                r.factor.key(),
+                plan.freqs
+                    .iter()
+                    .zip(per)
+                    .map(|(&f, e)| (f, e[i].st.max(floor / 2.0)))
+                    .collect(),
+            )
         })
         .collect();
-    let figure = Figure {
-        title: format!(
-            "Total Sobol' index ST against frequency — {}",
-            summary.study
-        ),
-        panels: vec![Panel {
-            caption: {
-                let spec = &plan.specs[0];
-                let metric = spec.metric.name();
-                let what = if spec.name == metric {
-                    format!("{metric} error")
-                } else {
-                    format!("{} ({metric})", spec.name)
-                };
-                format!("{what}, {} base samples", sens.base_samples)
-            },
-            x_label: "frequency f, Hz".into(),
-            y_label: "ST (share of the variance, with interactions)".into(),
-            series,
-            log_x: false,
-            // Indices span many decades when one factor dominates.
-            log_y: true,
-            notes: vec!["log scale; estimates at or below 0 are not drawn".into()],
-        }],
+    let spec = &plan.specs[0];
+    let metric = spec.metric.name();
+    let what = if spec.name == metric {
+        format!("{metric} error")
+    } else {
+        format!("{} ({metric})", spec.name)
     };
-    plots::draw(&dir.join(FILES[4]), &figure)
+    Figure {
+        title: format!("Total Sobol' index ST against frequency — {study}"),
+        panels: vec![Panel {
+            caption: format!("{what}, {} base samples", sens.base_samples),
+            x_label: "frequency f, Hz".into(),
+            y_label: "ST, share of the variance (with interactions)".into(),
+            series,
+            // Indices span decades when one factor dominates.
+            log_y: true,
+            y_range: Some((floor / 2.0, top * 1.5)),
+            levels: vec![plots::Level {
+                label: format!(
+                    "resolution {}: indices below it cannot be told from 0 (drawn at the floor)",
+                    sig(floor, 2)
+                ),
+                value: floor,
+                vertical: false,
+            }],
+            shade: Some(plots::Shade {
+                label: format!(
+                    "the spec's band, {}–{} Hz",
+                    plain(spec.band_hz.0),
+                    plain(spec.band_hz.1)
+                ),
+                from: spec.band_hz.0,
+                to: spec.band_hz.1,
+            }),
+            ..Default::default()
+        }],
+    }
 }
 
-/// Horizontal bars of each factor's contribution (ST, with its interval) and S1,
-/// on a logarithmic axis when the indices span more than three decades.
+/// Horizontal bars of each factor's contribution (ST, with its interval) and
+/// S1, on a log axis of at most four decades when the indices span more than
+/// two. A factor whose ST interval reaches 0, or lies below the axis, gets no
+/// bar but "< X", its upper bound: noise is not drawn as a value.
 fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     plots::register_font();
     let mut order: Vec<usize> = (0..rows.len()).collect();
@@ -90,147 +138,160 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     let top = rows
         .iter()
         .map(|r| finite(r.st_hi).max(finite(r.st)).max(finite(r.s1_hi)))
-        .fold(0.05, f64::max)
-        * 1.1;
+        .fold(0.0, f64::max)
+        .clamp(0.01, 1.0)
+        * 1.15;
+    let resolved = |r: &ToleranceRow| r.st.is_finite() && r.st_lo > 0.0;
     let smallest = rows
         .iter()
+        .filter(|r| resolved(r))
         .map(|r| r.st)
-        .filter(|&x| x.is_finite() && x > 0.0)
         .fold(f64::INFINITY, f64::min);
-    let log = smallest < 1e-3 * top;
+    let log = smallest.is_finite() && smallest < 1e-2 * top;
     let floor = if log {
-        (smallest / 3.0).max(1e-16)
+        (smallest / 3.0).max(top * 1e-4)
     } else {
         0.0
     };
+    let shown = |r: &ToleranceRow| resolved(r) && r.st > floor;
+    let t = |v: f64| {
+        if log {
+            v.max(floor).log10()
+        } else {
+            v.max(0.0)
+        }
+    };
+    let ticks = if log {
+        super::ticks::log(floor, top)
+    } else {
+        super::ticks::linear(0.0, top)
+    };
+    let key: Vec<f64> = ticks.values.iter().map(|&v| t(v)).collect();
     let longest = rows
         .iter()
         .map(|r| r.factor.chars().count())
         .max()
         .unwrap_or(0);
     let label_area = (30 + 9 * longest as u32).max(110);
+    let st_color = plots::PALETTE[1];
+    let s1_color = plots::PALETTE[0];
     let draw = |tmp: &Path| -> std::result::Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(tmp, (1000, 140 + 70 * n as u32)).into_drawing_area();
+        let height = 150 + 60 * n as u32 + 70;
+        let root = BitMapBackend::new(tmp, (1000, height)).into_drawing_area();
         root.fill(&WHITE)?;
-        let mut builder = ChartBuilder::on(&root);
-        builder
+        let (chart_area, strip) = root.split_vertically(height - 70);
+        let mut chart = ChartBuilder::on(&chart_area)
             .caption(
                 if rows.iter().all(|r| r.indices_of == rows[0].indices_of) {
                     format!("Contributions to the band-worst error — {study}")
                 } else {
                     format!("Contributions to each spec's band-worst error — {study}")
                 },
-                ("sans-serif", 24),
+                ("sans-serif", 22),
             )
             .margin(20)
+            // Room right of the longest bar for its label.
+            .margin_right(120)
             .x_label_area_size(50)
             // Wide enough for the longest factor key (a lot's `angular_momentum`).
-            .y_label_area_size(label_area);
-        let st_color = RGBColor(200, 60, 60);
-        let s1_color = RGBColor(60, 90, 200);
-        let clamp = |x: f64| if x.is_finite() { x.max(floor) } else { floor };
-        // Labels sit just past short bars and inside long ones, so they stay on the chart.
-        let label_at = |x: f64| {
-            let x = clamp(x);
-            let long = if log {
-                x.ln() - floor.ln() > 0.7 * (top.ln() - floor.ln())
+            .y_label_area_size(label_area)
+            .build_cartesian_2d(
+                super::ticks::Keyed {
+                    lo: t(floor),
+                    hi: t(top),
+                    keys: key.clone(),
+                },
+                super::ticks::Keyed {
+                    lo: 0.0,
+                    hi: n as f64,
+                    keys: (0..n).map(|k| k as f64 + 0.5).collect(),
+                },
+            )?;
+        chart
+            .configure_mesh()
+            .x_desc(if log {
+                "Sobol' index, share of the variance (log scale)"
             } else {
-                x > 0.7 * top
+                "Sobol' index, share of the variance"
+            })
+            .x_label_formatter(&|v: &f64| ticks.label_of(if log { 10f64.powf(*v) } else { *v }))
+            .y_label_formatter(&|v: &f64| {
+                order
+                    .get(v.floor().max(0.0) as usize)
+                    .map(|&k| rows[k].factor.clone())
+                    .unwrap_or_default()
+            })
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(TRANSPARENT)
+            .label_style(("sans-serif", 17))
+            .axis_desc_style(("sans-serif", 17))
+            .draw()?;
+        let x0 = t(floor);
+        for (slot, &k) in order.iter().enumerate() {
+            let r = &rows[k];
+            let y = slot as f64;
+            let label = if shown(r) {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(x0, y + 0.5), (t(r.st), y + 0.88)],
+                    st_color.mix(0.75).filled(),
+                )))?;
+                if r.s1.is_finite() && r.s1_lo > 0.0 && r.s1 > floor {
+                    chart.draw_series(std::iter::once(Rectangle::new(
+                        [(x0, y + 0.12), (t(r.s1.min(r.st)), y + 0.5)],
+                        s1_color.mix(0.75).filled(),
+                    )))?;
+                }
+                if r.st_lo.is_finite() && r.st_hi.is_finite() {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(t(r.st_lo), y + 0.69), (t(r.st_hi.min(1.0)), y + 0.69)],
+                        BLACK.stroke_width(2),
+                    )))?;
+                }
+                format!("{} %", sig(r.contribution_pct, 2))
+            } else {
+                // The upper bound of what it could be.
+                let bound = finite(r.st_hi).max(floor);
+                format!("< {} (not resolved)", sig(bound, 1))
             };
-            if long {
-                if log {
-                    (floor.ln() + 0.55 * (top.ln() - floor.ln())).exp()
-                } else {
-                    0.55 * top
-                }
+            // Right of the bar, its whisker and its S1, never over them.
+            let end = if shown(r) {
+                t(finite(r.st_hi).max(r.st).min(1.0))
             } else {
-                x
-            }
-        };
-        macro_rules! bars {
-            ($chart:expr) => {{
-                let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(if log {
-                        "Sobol' index (share of the variance), log scale"
-                    } else {
-                        "Sobol' index (share of the variance)"
-                    })
-                    .x_label_formatter(&|v: &f64| plots::tick(*v, log))
-                    .y_labels(n)
-                    .y_label_formatter(&|v| match v {
-                        SegmentValue::CenterOf(i) => order
-                            .get(*i)
-                            .map(|&k| rows[k].factor.clone())
-                            .unwrap_or_default(),
-                        _ => String::new(),
-                    })
-                    .label_style(("sans-serif", 18))
-                    .axis_desc_style(("sans-serif", 18))
-                    .draw()?;
-                for (slot, &k) in order.iter().enumerate() {
-                    let r = &rows[k];
-                    let c = SegmentValue::CenterOf(slot);
-                    chart.draw_series(std::iter::once(Rectangle::new(
-                        [(floor, SegmentValue::Exact(slot)), (clamp(r.st), c.clone())],
-                        st_color.mix(0.5).filled(),
-                    )))?;
-                    chart.draw_series(std::iter::once(Rectangle::new(
-                        [
-                            (floor, c.clone()),
-                            (clamp(r.s1), SegmentValue::Exact(slot + 1)),
-                        ],
-                        s1_color.mix(0.6).filled(),
-                    )))?;
-                    if r.st_lo.is_finite() && r.st_hi.is_finite() {
-                        chart.draw_series(std::iter::once(PathElement::new(
-                            vec![(clamp(r.st_lo), c.clone()), (clamp(r.st_hi), c.clone())],
-                            BLACK.stroke_width(2),
-                        )))?;
-                    }
-                    chart.draw_series(std::iter::once(Text::new(
-                        if r.contribution_pct >= 0.01 || r.contribution_pct == 0.0 {
-                            format!("{:.2} %", r.contribution_pct)
-                        } else {
-                            format!("{:.1e} %", r.contribution_pct)
-                        },
-                        (label_at(r.st.max(r.s1)), c),
-                        ("sans-serif", 16).into_font(),
-                    )))?;
-                }
-                // Legend entries: empty rectangles that carry a label and a swatch.
-                for (label, color) in [
-                    ("ST, total, with its 95 % interval", st_color.mix(0.5)),
-                    ("S1, first order", s1_color.mix(0.6)),
-                ] {
-                    chart
-                        .draw_series(std::iter::once(Rectangle::new(
-                            [
-                                (floor, SegmentValue::Exact(0)),
-                                (floor, SegmentValue::Exact(0)),
-                            ],
-                            color.filled(),
-                        )))?
-                        .label(label)
-                        .legend(move |(x, y)| {
-                            Rectangle::new([(x, y - 6), (x + 20, y + 6)], color.filled())
-                        });
-                }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::LowerRight)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .label_font(("sans-serif", 16))
-                    .draw()?;
-            }};
+                x0
+            };
+            chart.draw_series(std::iter::once(Text::new(
+                label,
+                (end, y + 0.5),
+                ("sans-serif", 16).into_font().color(&BLACK).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Left,
+                        plotters::style::text_anchor::VPos::Center,
+                    ),
+                ),
+            )))?;
         }
-        if log {
-            bars!(builder.build_cartesian_2d((floor..top).log_scale(), (0..n).into_segmented())?);
-        } else {
-            bars!(builder.build_cartesian_2d(0.0..top, (0..n).into_segmented())?);
+        // The legend, below the chart.
+        let font = ("sans-serif", 16).into_font().color(&BLACK);
+        let mut x = 30;
+        for (label, colour) in [
+            (
+                "ST, total (with interactions), and its 95 % interval",
+                st_color,
+            ),
+            ("S1, first order", s1_color),
+        ] {
+            strip.draw(&Rectangle::new(
+                [(x, 20), (x + 28, 34)],
+                colour.mix(0.75).filled(),
+            ))?;
+            strip.draw(&Text::new(label, (x + 36, 19), font.clone()))?;
+            x += 60 + (8.4 * label.chars().count() as f64) as i32;
         }
+        strip.draw(&Text::new(
+            "the percentages are each factor's share of the variance budget",
+            (30, 44),
+            font.clone(),
+        ))?;
         root.present()?;
         Ok(())
     };
@@ -266,12 +327,22 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
         Column::Bool(rows.iter().map(|r| r.lot).collect()),
     )
     .push("study_tolerance", "unit", f(|r| r.study_tolerance))
+    .push(
+        "tolerance_kind",
+        "",
+        Column::Str(rows.iter().map(|r| r.tolerance_kind.clone()).collect()),
+    )
     .push("s1", "1", f(|r| r.s1))
     .push("s1_lo", "1", f(|r| r.s1_lo))
     .push("s1_hi", "1", f(|r| r.s1_hi))
     .push("st", "1", f(|r| r.st))
     .push("st_lo", "1", f(|r| r.st_lo))
     .push("st_hi", "1", f(|r| r.st_hi))
+    .push(
+        "interval_outside_unit",
+        "",
+        Column::Bool(rows.iter().map(|r| r.interval_outside_unit).collect()),
+    )
     .push(
         "indices_of",
         "",

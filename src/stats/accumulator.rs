@@ -231,6 +231,16 @@ impl Accumulators {
         self.joint.n
     }
 
+    /// The same specs and frequencies: accumulators that can be merged.
+    pub fn same_shape(&self, other: &Accumulators) -> bool {
+        self.specs.len() == other.specs.len()
+            && self
+                .specs
+                .iter()
+                .zip(&other.specs)
+                .all(|(a, b)| a.frequencies.len() == b.frequencies.len())
+    }
+
     pub fn merge(&mut self, other: &Accumulators) {
         for (a, b) in self.specs.iter_mut().zip(&other.specs) {
             for (x, y) in a.frequencies.iter_mut().zip(&b.frequencies) {

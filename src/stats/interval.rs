@@ -28,6 +28,17 @@ pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64, f64) {
     (p, lo, hi)
 }
 
+/// The difference a − b of two independent proportions, each given as
+/// (estimate, lo, hi) of its Wilson interval, with the 95 % interval of the
+/// difference by Newcombe's method 10 (hybrid score): the half-widths of each
+/// side combined in quadrature.
+pub fn newcombe(a: (f64, f64, f64), b: (f64, f64, f64)) -> (f64, f64, f64) {
+    let d = a.0 - b.0;
+    let lo = d - ((a.0 - a.1).powi(2) + (b.2 - b.0).powi(2)).sqrt();
+    let hi = d + ((a.2 - a.0).powi(2) + (b.0 - b.1).powi(2)).sqrt();
+    (d, lo.max(-1.0), hi.min(1.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

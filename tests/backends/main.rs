@@ -18,6 +18,7 @@
 mod common;
 
 mod allocation;
+mod browser;
 mod cluster;
 mod determinism;
 mod gpu_parity;
@@ -225,6 +226,21 @@ fn trials() -> Vec<Trial> {
             },
         )
         .with_ignored_flag(slurm_ignored),
+    );
+    // The browser test: ignored without Chromium, unless GYROTOL_REQUIRE_BROWSER=1.
+    let browser_ignored = browser::chromium().is_none() && !browser::require();
+    if browser_ignored {
+        eprintln!("no Chromium: browser:: tests are ignored (set GYROTOL_REQUIRE_BROWSER=1 to fail instead)");
+    }
+    out.push(
+        Trial::test(
+            "browser::reports_render_with_verdict_tables_and_figures",
+            || {
+                browser::reports_render_with_verdict_tables_and_figures();
+                Ok(())
+            },
+        )
+        .with_ignored_flag(browser_ignored),
     );
     out
 }

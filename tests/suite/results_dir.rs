@@ -12,10 +12,14 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
 const STUDY: &str = "studies/mg4_bench.toml";
-const RESULTS: [&str; 4] = [
+const RESULTS: [&str; 8] = [
     "frequency_stats.parquet",
     "samples.parquet",
     "summary.json",
+    "quantiles.png",
+    "yield.png",
+    "band_worst.png",
+    "report.html",
     ".gyrotol-run.json",
 ];
 

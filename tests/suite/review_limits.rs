@@ -50,7 +50,8 @@ fn allocated_tolerances_stay_within_the_ranges_of_validity_and_max_relax() {
     ] {
         assert!(f64_column(&t, c).iter().all(|v| v.is_finite()), "{c}");
     }
-    assert!(o.stdout.contains("> 2492.308"), "{}", o.stdout);
+    // Three significant figures, as "> X": beyond the range of validity.
+    assert!(o.stdout.contains("> 2490"), "{}", o.stdout);
 }
 
 #[test]

@@ -183,4 +183,70 @@ fn bad_shards_and_parts_are_refused_naming_them() {
     let empty = dir.join("empty");
     std::fs::create_dir_all(&empty).unwrap();
     refused(merge(&[&empty]), &["no part"]);
+    // One byte of the header changed (the spec in the study text it carries):
+    // the checksum covers the header too.
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    let at = text
+        .find("max_error = \\\"2 %")
+        .expect("the study text in the header")
+        + 14;
+    let mut edited = bytes.clone();
+    edited[at] = b'9';
+    std::fs::write(damaged.join("part-1-of-3.gyropart"), &edited).unwrap();
+    refused(merge(&[&damaged]), &["part-1-of-3.gyropart", "corrupted"]);
+    // The same directory given twice is one set of parts.
+    let twice = dir.join("twice");
+    let o = gyrotol(&[
+        "merge",
+        parts.to_str().unwrap(),
+        parts.to_str().unwrap(),
+        "--out",
+        twice.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    // A part copied over a checkpoint is not resumed from.
+    let resumed = dir.join("resumed");
+    std::fs::copy(
+        parts.join("part-1-of-3.gyropart"),
+        dir.join(".resumed.gyrotol-checkpoint"),
+    )
+    .unwrap();
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--resume",
+        "--out",
+        resumed.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("not a checkpoint of a whole run"),
+        "{}",
+        o.stderr
+    );
+    // --resume needs checkpoints on.
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--resume",
+        "--checkpoint",
+        "off",
+        "--out",
+        resumed.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("--checkpoint") && o.stderr.contains("--resume"),
+        "{}",
+        o.stderr
+    );
+    // --out of a shard that is a file: refused before anything is computed.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "hi").unwrap();
+    let o = shard(&study, 0, 3, &file);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("is a file"), "{}", o.stderr);
 }

@@ -12,7 +12,7 @@ metadata:
   name: gyrotol-shards
 spec:
   completionMode: Indexed
-  completions: 8          # N, the number of shards
+  completions: 8          # N, the number of shards: also in --shard below
   parallelism: 8
   backoffLimit: 4         # a failed pod is retried; its part is rewritten whole
   template:
@@ -26,9 +26,11 @@ spec:
             - >-
               exec gyrotol run /studies/mg4_bench.toml
               --shard "$JOB_COMPLETION_INDEX/8"
-              --out /results/parts --backend cpu --quiet --force
+              --out /results/parts --backend cpu --quiet --force --threads 2
           resources:
+            # --threads matches the CPU limit: gyrotol otherwise uses every core of the node.
             requests: { cpu: "2", memory: 1Gi }
+            limits: { cpu: "2", memory: 2Gi }
           volumeMounts:
             - { name: results, mountPath: /results }
       volumes:

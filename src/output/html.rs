@@ -1,0 +1,417 @@
+//! `report.html`: one self-contained page per run for the person who plans
+//! the bench test or signs it off: the verdict and by how much, the specs, the
+//! tables and figures (embedded, no network), for allocations the conclusion
+//! in words, and the inputs and provenance. It prints to PDF from a browser.
+
+use super::console;
+use crate::analysis::allocate::AllocationReport;
+use crate::analysis::monte_carlo::{McResult, Summary};
+use crate::analysis::point::PointRow;
+use crate::analysis::sweep::SweepLine;
+use crate::error::Result;
+use crate::study::Study;
+use std::fmt::Write as _;
+use std::path::Path;
+
+pub const FILE: &str = "report.html";
+
+/// What a run computed, by kind: what the page is built from.
+pub enum Content<'a> {
+    Point {
+        rows: &'a [PointRow],
+    },
+    Sweep {
+        lines: &'a [SweepLine],
+    },
+    MonteCarlo {
+        result: &'a McResult,
+        summary: &'a Summary,
+    },
+    Allocate {
+        report: &'a AllocationReport,
+    },
+}
+
+/// The verdict of a run: whether it passes, and the sentence that says by how much.
+pub struct Verdict {
+    pub pass: bool,
+    pub text: String,
+}
+
+/// Write `report.html` into `dir`, embedding the figures `figures` (names of
+/// PNG files already in `dir`).
+pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[String]) -> Result<()> {
+    let mut embedded = Vec::new();
+    for name in figures {
+        let bytes = std::fs::read(dir.join(name))
+            .map_err(|e| crate::error::Error::io(dir.join(name), e))?;
+        embedded.push((name.clone(), base64(&bytes)));
+    }
+    let page = page(study, content, &embedded);
+    super::files::write_atomically(&dir.join(FILE), |f| {
+        std::io::Write::write_all(f, page.as_bytes())
+    })
+}
+
+/// The verdict of a Monte Carlo or allocation run; None for point and sweep
+/// studies, which state values rather than test a spec.
+pub fn verdict(content: &Content) -> Option<Verdict> {
+    let (joint, probability, what) = match content {
+        Content::MonteCarlo { summary, .. } => (
+            &summary.joint,
+            summary.probability,
+            "every spec met at once",
+        ),
+        Content::Allocate { report } => (
+            &report.summary.baseline_joint,
+            report.summary.probability,
+            "every spec met at once at the study's tolerances",
+        ),
+        _ => return None,
+    };
+    let pass = joint.yield_lo >= probability;
+    let margin = joint.yield_lo - probability;
+    let fail_now = 1.0 - joint.yield_;
+    let allowed = 1.0 - probability;
+    Some(Verdict {
+        pass,
+        text: format!(
+            "{}: yield P({what}) = {} [{}, {}] (95 %) against the required {}; {}",
+            if pass { "PASS" } else { "FAIL" },
+            fixed(joint.yield_),
+            fixed(joint.yield_lo),
+            fixed(joint.yield_hi),
+            super::numbers::plain(probability),
+            if pass {
+                format!(
+                    "the lower bound clears it by {} (failing fraction {} of the {} allowed)",
+                    super::numbers::sig(margin, 2),
+                    super::numbers::sig(fail_now, 2),
+                    super::numbers::sig(allowed, 2)
+                )
+            } else {
+                format!(
+                    "the lower bound falls short by {} (failing fraction {}, {}× the {} allowed)",
+                    super::numbers::sig(-margin, 2),
+                    super::numbers::sig(fail_now, 2),
+                    super::numbers::sig(fail_now / allowed, 3),
+                    super::numbers::sig(allowed, 2)
+                )
+            }
+        ),
+    })
+}
+
+fn fixed(p: f64) -> String {
+    format!("{p:.5}")
+}
+
+fn page(study: &Study, content: &Content, figures: &[(String, String)]) -> String {
+    let mut h = String::new();
+    let title = format!("{} — gyrotol", study.name);
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+         <title>{}</title>\n<style>{}</style>\n</head>\n<body>\n",
+        escape(&title),
+        STYLE
+    );
+    let _ = writeln!(h, "<header><h1>{}</h1>", escape(&study.name));
+    let _ = writeln!(
+        h,
+        "<p class=\"kind\">{} study · gyrotol {} · {}</p></header>",
+        study.kind.name(),
+        env!("CARGO_PKG_VERSION"),
+        escape(&study.source)
+    );
+    match verdict(content) {
+        Some(v) => {
+            let _ = writeln!(
+                h,
+                "<section id=\"verdict\" class=\"verdict {}\"><h2>Verdict</h2><p>{}</p></section>",
+                if v.pass { "pass" } else { "fail" },
+                escape(&v.text)
+            );
+        }
+        None => {
+            let _ = writeln!(
+                h,
+                "<section id=\"verdict\" class=\"verdict info\"><h2>Result</h2><p>{}</p></section>",
+                escape(&info_line(content))
+            );
+        }
+    }
+    specs(&mut h, study);
+    match content {
+        Content::MonteCarlo { result, summary } => {
+            let (headers, rows) = console::spec_cells(summary);
+            section_table(&mut h, "Each spec alone", &headers, &rows);
+            pre(
+                &mut h,
+                "The run in full",
+                &console::monte_carlo_report(study, result, summary),
+            );
+        }
+        Content::Allocate { report } => {
+            conclusion(&mut h, report);
+            let (headers, rows) = console::tolerance_cells(report);
+            section_table(&mut h, "Tolerance table", &headers, &rows);
+            pre(
+                &mut h,
+                "The allocation in full",
+                &console::allocation_report(report),
+            );
+        }
+        Content::Point { rows } => {
+            pre(&mut h, "Values", &console::point_table(rows, 40));
+        }
+        Content::Sweep { lines } => {
+            pre(&mut h, "Lines", &console::sweep_table(lines));
+        }
+    }
+    if !figures.is_empty() {
+        let _ = writeln!(h, "<section id=\"figures\"><h2>Figures</h2>");
+        for (name, data) in figures {
+            let _ = writeln!(
+                h,
+                "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0}</figcaption></figure>",
+                escape(name),
+                data
+            );
+        }
+        let _ = writeln!(h, "</section>");
+    }
+    inputs(&mut h, study);
+    let _ = writeln!(h, "</body>\n</html>");
+    h
+}
+
+fn info_line(content: &Content) -> String {
+    match content {
+        Content::Point { rows } => format!(
+            "the estimate's errors at {} for the nominal installation",
+            super::numbers::count(rows.len(), "frequency", "frequencies")
+        ),
+        Content::Sweep { lines } => format!(
+            "{} of the estimate's errors against frequency",
+            super::numbers::count(lines.len(), "line", "lines")
+        ),
+        _ => String::new(),
+    }
+}
+
+fn specs(h: &mut String, study: &Study) {
+    if !matches!(
+        study.kind,
+        crate::study::StudyKind::MonteCarlo | crate::study::StudyKind::Allocate
+    ) {
+        return;
+    }
+    let rows: Vec<Vec<String>> = study
+        .specs
+        .iter()
+        .map(|s| {
+            vec![
+                s.name.clone(),
+                s.metric.name().to_string(),
+                format!(
+                    "{} {}",
+                    super::numbers::sig(s.max_error, 4),
+                    s.metric.unit()
+                ),
+                format!(
+                    "{}–{} Hz",
+                    super::numbers::plain(s.band_hz.0),
+                    super::numbers::plain(s.band_hz.1)
+                ),
+            ]
+        })
+        .collect();
+    section_table(
+        h,
+        &format!(
+            "Specs, met jointly with probability {}",
+            super::numbers::plain(study.probability())
+        ),
+        &["spec", "metric", "max error", "band"],
+        &rows,
+    );
+}
+
+/// The allocation's conclusion in words, from the table's numbers.
+fn conclusion(h: &mut String, r: &AllocationReport) {
+    let mut lines = Vec::new();
+    for (row, f) in r.rows.iter().zip(&r.plan.random) {
+        let (unit, scale) = console::display_unit(f.factor);
+        let kind = match row.tolerance_kind.as_str() {
+            "" => String::new(),
+            k => format!(" ({k})"),
+        };
+        let v = |x: f64| super::numbers::sig(x * scale, 3);
+        let alone = match (row.max_tolerance_alone, row.alone_bounded) {
+            (None, _) => "cannot meet the spec on its own, even held far tighter".to_string(),
+            (Some(t), false) => format!(
+                "sets no limit up to {} {unit}{kind}, the end of the model's range",
+                v(t)
+            ),
+            (Some(t), true) => format!("may spread up to {} {unit}{kind} on its own", v(t)),
+        };
+        lines.push(format!(
+            "{}: studied at {} {unit}{kind}, {} % of the variance; {}.",
+            row.factor,
+            v(row.study_tolerance),
+            super::numbers::sig(row.contribution_pct, 2),
+            alone
+        ));
+    }
+    let a = &r.summary.allocation;
+    let joint = if a.joint.reachable {
+        format!(
+            "Held together, every allocated tolerance can be scaled by {} and the specs still hold \
+             at the required probability{}.",
+            super::numbers::sig(a.joint.scale, 3),
+            match &a.verify_joint {
+                Some(v) if v.verified => " (verified on new samples)",
+                Some(_) => " (NOT verified on new samples)",
+                None => "",
+            }
+        )
+    } else {
+        "No common scaling of the allocated tolerances meets the specs.".to_string()
+    };
+    let _ = writeln!(
+        h,
+        "<section id=\"conclusion\"><h2>What it means</h2><p>{}</p><ul>",
+        escape(&joint)
+    );
+    for l in lines {
+        let _ = writeln!(h, "<li>{}</li>", escape(&l));
+    }
+    let _ = writeln!(h, "</ul></section>");
+}
+
+fn section_table(h: &mut String, title: &str, headers: &[&str], rows: &[Vec<String>]) {
+    let _ = writeln!(
+        h,
+        "<section class=\"table\"><h2>{}</h2><table><thead><tr>",
+        escape(title)
+    );
+    for c in headers {
+        let _ = write!(h, "<th>{}</th>", escape(c));
+    }
+    let _ = writeln!(h, "</tr></thead><tbody>");
+    for r in rows {
+        let _ = write!(h, "<tr>");
+        for c in r {
+            let _ = write!(h, "<td>{}</td>", escape(c));
+        }
+        let _ = writeln!(h, "</tr>");
+    }
+    let _ = writeln!(h, "</tbody></table></section>");
+}
+
+fn pre(h: &mut String, title: &str, text: &str) {
+    let _ = writeln!(
+        h,
+        "<section class=\"text\"><h2>{}</h2><pre>{}</pre></section>",
+        escape(title),
+        escape(text)
+    );
+}
+
+fn inputs(h: &mut String, study: &Study) {
+    let _ = writeln!(
+        h,
+        "<section id=\"inputs\"><h2>Inputs and provenance</h2>\
+         <p>study file <code>{}</code>, SHA-256 <code>{}</code>, gyrotol {}</p><pre>{}</pre></section>",
+        escape(&study.source),
+        escape(&study.sha256),
+        env!("CARGO_PKG_VERSION"),
+        escape(&study.text)
+    );
+}
+
+/// `compare.html`: the comparison's account and its figure.
+pub fn comparison_page(text: &str, png_base64: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <title>comparison — gyrotol</title>\n<style>{STYLE}</style>\n</head>\n<body>\n\
+         <h1>Two runs compared</h1>\n<section id=\"verdict\" class=\"verdict info\"><h2>Result</h2>\
+         <pre>{}</pre></section>\n<section id=\"figures\"><h2>Figure</h2><figure>\
+         <img alt=\"compare.png\" src=\"data:image/png;base64,{png_base64}\"><figcaption>yield A − yield B \
+         per frequency, with its 95 % interval</figcaption></figure></section>\n</body>\n</html>\n",
+        escape(text)
+    )
+}
+
+fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// Standard base64 (RFC 4648) with padding, for the embedded figures.
+pub fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+const STYLE: &str = "\
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;max-width:1060px;margin:2em auto;padding:0 1em;color:#111;line-height:1.4}\
+h1{font-size:1.7em;margin-bottom:0.1em}h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid #ccc}\
+.kind{color:#555;margin-top:0}\
+.verdict{padding:0.6em 1em;border-radius:6px;border:2px solid}\
+.verdict h2{border:none;margin:0.2em 0}\
+.pass{background:#e6f4ea;border-color:#009E73}.fail{background:#fdecea;border-color:#D55E00}.info{background:#eef4fb;border-color:#0072B2}\
+table{border-collapse:collapse;font-size:0.92em}th,td{border:1px solid #bbb;padding:0.25em 0.55em;text-align:right}\
+th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
+pre{background:#f7f7f7;padding:0.7em;overflow-x:auto;font-size:0.82em}\
+figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}figcaption{color:#555;font-size:0.9em}\
+@media print{body{margin:0;max-width:none}section,figure,table{break-inside:avoid}pre{white-space:pre-wrap}a{color:inherit}}\
+";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc_4648() {
+        assert_eq!(base64(b""), "");
+        assert_eq!(base64(b"f"), "Zg==");
+        assert_eq!(base64(b"fo"), "Zm8=");
+        assert_eq!(base64(b"foo"), "Zm9v");
+        assert_eq!(base64(b"foob"), "Zm9vYg==");
+        assert_eq!(base64(b"fooba"), "Zm9vYmE=");
+        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+    }
+
+    #[test]
+    fn text_is_escaped() {
+        assert_eq!(escape("a < b & \"c\""), "a &lt; b &amp; &quot;c&quot;");
+    }
+}

@@ -1,0 +1,247 @@
+//! The figures of a Monte Carlo run, one panel per spec: the metric's
+//! quantiles against frequency, the yield against frequency with its
+//! interval, and the distribution of the band-worst metric; each with the
+//! spec's level and its band shaded.
+
+use super::numbers::{plain, sig};
+use super::plots::{Band, Figure, Level, Panel, Series, Shade, Style};
+use crate::engine::plan::{Plan, PlanSpec};
+use crate::stats::accumulator::{Accumulators, MetricAccumulator};
+use crate::stats::histogram;
+
+pub const FILES: [&str; 3] = ["quantiles.png", "yield.png", "band_worst.png"];
+
+/// The three figures, in FILES' order.
+pub fn figures(plan: &Plan, acc: &Accumulators, probability: f64, study: &str) -> [Figure; 3] {
+    let each = |f: &dyn Fn(&PlanSpec, &crate::stats::accumulator::SpecAccumulators) -> Panel| {
+        plan.specs
+            .iter()
+            .zip(&acc.specs)
+            .map(|(s, a)| f(s, a))
+            .collect::<Vec<_>>()
+    };
+    [
+        Figure {
+            title: format!("The metric against frequency — {study}"),
+            panels: each(&|s, a| quantiles(plan, s, &a.frequencies, probability)),
+        },
+        Figure {
+            title: format!("The yield against frequency — {study}"),
+            panels: each(&|s, a| yields(plan, s, &a.frequencies, probability)),
+        },
+        Figure {
+            title: format!("The band-worst metric over the samples — {study}"),
+            panels: each(&|s, a| band_worst(s, &a.band_worst, probability)),
+        },
+    ]
+}
+
+/// "complex error |e|/|W_y0|, 1" and the like: what the spec measures, with its unit.
+fn metric_label(spec: &PlanSpec) -> String {
+    let unit = spec.metric.unit();
+    let name = spec.metric.name();
+    let what = if spec.name == name {
+        format!("{name} error")
+    } else {
+        format!("{} ({name} error)", spec.name)
+    };
+    if unit == "1" {
+        format!("{what}, fraction")
+    } else {
+        format!("{what}, {unit}")
+    }
+}
+
+fn band(spec: &PlanSpec) -> Option<Shade> {
+    Some(Shade {
+        label: format!(
+            "band {}–{} Hz",
+            plain(spec.band_hz.0),
+            plain(spec.band_hz.1)
+        ),
+        from: spec.band_hz.0,
+        to: spec.band_hz.1,
+    })
+}
+
+fn spec_level(spec: &PlanSpec, vertical: bool) -> Level {
+    Level {
+        label: format!("spec: {}", sig(spec.max_error, 3)),
+        value: spec.max_error,
+        vertical,
+    }
+}
+
+/// p50, the p-quantile at the study's probability and the maximum against
+/// frequency, on a log axis (the metric spans decades over a grid).
+fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> Panel {
+    let line = |f: &dyn Fn(&MetricAccumulator) -> Option<f64>| -> Vec<(f64, f64)> {
+        plan.freqs
+            .iter()
+            .zip(rows)
+            .filter_map(|(&x, a)| Some((x, f(a)?)))
+            .collect()
+    };
+    let pct = sig(100.0 * p, 4);
+    Panel {
+        caption: spec.name.clone(),
+        x_label: "frequency f, Hz".into(),
+        y_label: metric_label(spec),
+        series: vec![
+            Series::line("median (p50)", line(&|a| a.quantile_known(0.5))).styled(Style {
+                colour: 0,
+                dash: super::plots::Dash::Solid,
+                width: 2,
+            }),
+            Series::line(
+                format!("p{pct}, the study's probability"),
+                line(&|a| a.quantile_known(p)),
+            )
+            .styled(Style {
+                colour: 1,
+                dash: super::plots::Dash::Solid,
+                width: 3,
+            }),
+            Series::line(
+                "maximum over the samples",
+                line(&|a| (a.n > 0).then(|| a.max())),
+            )
+            .styled(Style {
+                colour: 2,
+                dash: super::plots::Dash::Dashed,
+                width: 2,
+            }),
+        ],
+        log_y: true,
+        levels: vec![spec_level(spec, false)],
+        shade: band(spec),
+        ..Default::default()
+    }
+}
+
+/// P(metric ≤ spec) per frequency with its Wilson 95 % interval, against the
+/// probability the study requires.
+fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> Panel {
+    let (mut mid, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+    for (&f, a) in plan.freqs.iter().zip(rows) {
+        let (y, l, h) = a.yield_interval();
+        if y.is_finite() {
+            mid.push((f, y));
+            lo.push((f, l));
+            hi.push((f, h));
+        }
+    }
+    // Down to the lowest yield in the band (outside it the spec does not
+    // apply, and lower values run along the axis), never flattening the
+    // region about the requirement into a line.
+    let lowest = plan
+        .freqs
+        .iter()
+        .zip(rows)
+        .filter(|(&f, _)| f >= spec.band_hz.0 && f <= spec.band_hz.1)
+        .map(|(_, a)| a.yield_interval().1)
+        .filter(|v| v.is_finite())
+        .fold(p, f64::min);
+    let bottom = (lowest - 0.1 * (1.0 - lowest))
+        .max(0.0)
+        .min(p - 0.5 * (1.0 - p));
+    Panel {
+        caption: spec.name.clone(),
+        x_label: "frequency f, Hz".into(),
+        y_label: format!("yield P(error ≤ {})", sig(spec.max_error, 3)),
+        series: vec![Series::line("yield", mid)],
+        bands: vec![Band {
+            label: "95 % interval (Wilson)".into(),
+            lower: lo,
+            upper: hi,
+            colour: 0,
+        }],
+        levels: vec![Level {
+            label: format!("required probability {}", sig(p, 6)),
+            value: p,
+            vertical: false,
+        }],
+        shade: band(spec),
+        y_range: Some((bottom, 1.0 + 0.02 * (1.0 - bottom))),
+        ..Default::default()
+    }
+}
+
+/// Raw histogram bins per drawn bin: 1/8 octave of the metric.
+const GROUP: usize = histogram::PER_OCTAVE / 4;
+
+/// The share of samples per eighth of an octave of the band-worst metric, as
+/// steps on a log axis of the metric, with the spec's level.
+fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
+    let total: u64 = a.counts.iter().sum::<u64>() + a.unstable;
+    let regular = &a.counts[1..histogram::OVERFLOW];
+    let groups: Vec<u64> = regular.chunks(GROUP).map(|c| c.iter().sum()).collect();
+    // The tails holding under 1e-5 of the samples are left out: they would
+    // stretch the axis over decades that show nothing.
+    let tail = (total as f64 * 1e-5) as u64;
+    let (mut below, mut first) = (0u64, None);
+    for (g, &c) in groups.iter().enumerate() {
+        below += c;
+        if below > tail {
+            first = Some(g);
+            break;
+        }
+    }
+    let (mut above, mut last) = (0u64, None);
+    for (g, &c) in groups.iter().enumerate().rev() {
+        above += c;
+        if above > tail {
+            last = Some(g);
+            break;
+        }
+    }
+    let mut steps = Vec::new();
+    let mut left_out = 0;
+    if let (Some(g0), Some(g1)) = (first, last) {
+        left_out = groups[..g0].iter().sum::<u64>() + groups[g1 + 1..].iter().sum::<u64>();
+        for (g, &count) in groups.iter().enumerate().take(g1 + 1).skip(g0) {
+            let lo = histogram::square_edges(1 + g * GROUP).0.sqrt();
+            let end = ((g + 1) * GROUP).min(regular.len());
+            let hi = histogram::square_edges(end).1.sqrt();
+            // Per eighth of an octave: the raw bins are linear within an
+            // octave of m², so the groups differ in width.
+            let share = count as f64 / total.max(1) as f64 / (8.0 * (hi / lo).log2());
+            steps.push((lo, share));
+            steps.push((hi, share));
+        }
+    }
+    let mut notes = vec![format!(
+        "{} samples; p{} {} and maximum {}",
+        total,
+        sig(100.0 * p, 4),
+        a.quantile_known(p)
+            .map_or("above the histogram".into(), |q| sig(q, 3)),
+        if a.n > 0 {
+            sig(a.max(), 3)
+        } else {
+            "none".into()
+        },
+    )];
+    let outside = a.counts[0] + a.counts[histogram::OVERFLOW] + left_out;
+    if outside > 0 {
+        notes.push(format!(
+            "{outside} samples in the far tails (each under 1e-5 of the samples) are not drawn"
+        ));
+    }
+    if a.unstable > 0 {
+        notes.push(format!(
+            "{} samples are unstable (they fail every spec)",
+            a.unstable
+        ));
+    }
+    Panel {
+        caption: format!("{}: the largest error over the band, per sample", spec.name),
+        x_label: metric_label(spec),
+        y_label: "share of the samples per 1/8 octave".into(),
+        series: vec![Series::line("band-worst metric", steps)],
+        log_x: true,
+        levels: vec![spec_level(spec, true)],
+        notes,
+        ..Default::default()
+    }
+}
