@@ -81,25 +81,17 @@ pub fn display_unit(factor: Factor) -> (&'static str, f64) {
     }
 }
 
-/// A Sobol' index with its interval, in scientific notation when small.
-pub fn index(v: f64, lo: f64, hi: f64) -> String {
-    if v.abs() >= 1e-3 || v == 0.0 {
-        format!("{v:.3} [{lo:.3}, {hi:.3}]")
-    } else {
-        format!("{v:.1e} [{lo:.1e}, {hi:.1e}]")
-    }
-}
-
-/// A Sobol' index as the printed table shows it: its interval clipped to
-/// [0, 1] (the bootstrap may leave it), and "< X" (X its upper bound) when the
-/// interval reaches 0, where the estimate cannot be told from noise.
-pub fn printed_index(v: f64, lo: f64, hi: f64) -> String {
+/// A Sobol' index as the printed tables show it: its interval clipped to
+/// [0, 1] (the bootstrap may leave it), and "< X" when it cannot be told from
+/// zero (its interval reaches 0) or lies below `resolution`, the typical 95 %
+/// half-width of the indices beside it: noise is not printed as a value.
+pub fn printed_index(v: f64, lo: f64, hi: f64, resolution: f64) -> String {
     if !v.is_finite() {
         return "-".into();
     }
     let (lo, hi) = (lo.clamp(0.0, 1.0), hi.clamp(0.0, 1.0));
-    if lo <= 0.0 {
-        return format!("< {}", sig(hi.max(1e-12), 1));
+    if lo <= 0.0 || v < resolution {
+        return format!("< {}", sig(hi.max(resolution).max(1e-12), 1));
     }
     format!(
         "{} [{}, {}]",
@@ -113,6 +105,7 @@ pub fn printed_index(v: f64, lo: f64, hi: f64) -> String {
 /// ST, its share, and each allocation (alone with its verification, joint,
 /// weighted), in the unit people use for it.
 pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
+    let resolution = super::tolerance::resolution(r.rows.iter().map(|x| (x.st_lo, x.st_hi)));
     // Three significant figures: the model does not know a tolerance better.
     let show = |v: f64, scale: f64| sig(v * scale, 3);
     let limit = |v: Option<f64>, bounded: bool, scale: f64| match v {
@@ -130,8 +123,12 @@ pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<Stri
                 format!("{} [{unit}]", row.factor),
                 row.tolerance_kind.clone(),
                 show(row.study_tolerance, scale),
-                printed_index(row.st, row.st_lo, row.st_hi),
-                sig(row.contribution_pct, 2),
+                printed_index(row.st, row.st_lo, row.st_hi, resolution),
+                if row.st >= resolution && row.st_lo > 0.0 {
+                    sig(row.contribution_pct, 2)
+                } else {
+                    "≈ 0".into()
+                },
                 limit(row.max_tolerance_alone, row.alone_bounded, scale),
                 match row.verified_yield_lo {
                     None => "-".into(),
@@ -275,8 +272,11 @@ fn spec_indices(r: &AllocationReport) -> String {
             let mut row = vec![f.factor.key().to_string()];
             row.extend(s.sensitivity.iter().map(|o| {
                 let e = &o.factors[i].indices;
+                let resolution = super::tolerance::resolution(
+                    o.factors.iter().map(|f| (f.indices.st_lo, f.indices.st_hi)),
+                );
                 if e.st.is_finite() {
-                    index(e.st, e.st_lo, e.st_hi)
+                    printed_index(e.st, e.st_lo, e.st_hi, resolution)
                 } else {
                     "undefined".into()
                 }
@@ -287,7 +287,8 @@ fn spec_indices(r: &AllocationReport) -> String {
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     format!(
         "\ntotal indices by spec (its band-worst metric) and of the joint failure \
-         (undefined where no sample fails; noisy where few do)\n{}\n",
+         (undefined where no sample fails; noisy where few do; \"< X\": below what the \
+         estimate resolves)\n{}\n",
         report::table(&header, &rows)
     )
 }

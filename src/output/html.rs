@@ -215,11 +215,10 @@ fn specs(h: &mut String, study: &Study) {
             vec![
                 s.name.clone(),
                 s.metric.name().to_string(),
-                format!(
-                    "{} {}",
-                    super::numbers::sig(s.max_error, 4),
-                    s.metric.unit()
-                ),
+                match s.metric.unit() {
+                    "1" => super::numbers::sig(s.max_error, 4),
+                    unit => format!("{} {unit}", super::numbers::sig(s.max_error, 4)),
+                },
                 format!(
                     "{}–{} Hz",
                     super::numbers::plain(s.band_hz.0),
@@ -241,6 +240,7 @@ fn specs(h: &mut String, study: &Study) {
 
 /// The allocation's conclusion in words, from the table's numbers.
 fn conclusion(h: &mut String, r: &AllocationReport) {
+    let resolution = super::tolerance::resolution(r.rows.iter().map(|x| (x.st_lo, x.st_hi)));
     let mut lines = Vec::new();
     for (row, f) in r.rows.iter().zip(&r.plan.random) {
         let (unit, scale) = console::display_unit(f.factor);
@@ -257,11 +257,18 @@ fn conclusion(h: &mut String, r: &AllocationReport) {
             ),
             (Some(t), true) => format!("may spread up to {} {unit}{kind} on its own", v(t)),
         };
+        let share = if row.st_lo > 0.0 && row.st >= resolution {
+            format!(
+                "{} % of the variance",
+                super::numbers::sig(row.contribution_pct, 2)
+            )
+        } else {
+            "a share of the variance too small to resolve".to_string()
+        };
         lines.push(format!(
-            "{}: studied at {} {unit}{kind}, {} % of the variance; {}.",
+            "{}: studied at {} {unit}{kind}, {share}; {}.",
             row.factor,
             v(row.study_tolerance),
-            super::numbers::sig(row.contribution_pct, 2),
             alone
         ));
     }

@@ -359,22 +359,31 @@ fn band_colour(i: usize) -> RGBAColor {
     PALETTE[i % PALETTE.len()].mix(0.22)
 }
 
-/// (columns, column width) of the legend strip.
-fn legend_columns(entries: &[(String, Swatch)]) -> (usize, u32) {
-    let widest = entries
-        .iter()
-        .map(|(l, _)| l.chars().count())
-        .max()
-        .unwrap_or(0);
-    let column = (46.0 + CHAR * widest as f64) as u32;
-    let columns = ((WIDTH - 100) / column.max(1)).max(1) as usize;
-    (columns.min(entries.len().max(1)), column)
+/// Where each legend entry goes in the strip: (x, row), flowing left to right
+/// and wrapping at the figure's width; and the number of rows.
+fn legend_layout(entries: &[(String, Swatch)]) -> (Vec<(i32, i32)>, u32) {
+    let (left, right) = (100, WIDTH as i32 - 20);
+    let (mut x, mut row) = (left, 0);
+    let mut at = Vec::with_capacity(entries.len());
+    for (label, _) in entries {
+        let w = (64.0 + CHAR * label.chars().count() as f64) as i32;
+        if x > left && x + w > right {
+            x = left;
+            row += 1;
+        }
+        at.push((x, row));
+        x += w;
+    }
+    let rows = if entries.is_empty() {
+        0
+    } else {
+        row as u32 + 1
+    };
+    (at, rows)
 }
 
 fn strip_height(panel: &Panel) -> u32 {
-    let entries = legend(panel);
-    let (columns, _) = legend_columns(&entries);
-    let rows = entries.len().div_ceil(columns) as u32;
+    let (_, rows) = legend_layout(&legend(panel));
     10 + LINE * (rows + panel.notes.len() as u32)
 }
 
@@ -551,11 +560,9 @@ where
     DB::ErrorType: 'static,
 {
     let font = ("sans-serif", FONT_SIZE).into_font().color(&BLACK);
-    let (columns, width) = legend_columns(entries);
+    let (at, rows) = legend_layout(entries);
     let left = 100;
-    for (k, (label, swatch)) in entries.iter().enumerate() {
-        let (col, row) = ((k % columns) as i32, (k / columns) as i32);
-        let x = left + col * width as i32;
+    for ((label, swatch), &(x, row)) in entries.iter().zip(&at) {
         let y = 8 + row * LINE as i32 + LINE as i32 / 2;
         match swatch {
             Swatch::Line(s) => {
@@ -578,7 +585,7 @@ where
         }
         area.draw(&Text::new(label.clone(), (x + 40, y - 9), font.clone()))?;
     }
-    let rows = entries.len().div_ceil(columns) as i32;
+    let rows = rows as i32;
     for (i, note) in notes.iter().enumerate() {
         let y = 8 + (rows + i as i32) * LINE as i32 + 2;
         area.draw(&Text::new(note.clone(), (left, y), font.clone()))?;

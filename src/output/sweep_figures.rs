@@ -157,24 +157,40 @@ pub fn coarse_peak(points: &[(f64, f64)], i: usize) -> Option<String> {
     })
 }
 
-/// Notes naming lines drawn over each other (equal to 1e-9 relative
-/// everywhere), which the eye would otherwise take for one.
+/// Notes naming lines that agree within 0.1 % everywhere: drawn over each
+/// other, the eye would take them for one.
 fn coinciding(series: &[Series]) -> Vec<String> {
-    let same = |a: &Series, b: &Series| {
-        a.points.len() == b.points.len()
-            && a.points
-                .iter()
-                .zip(&b.points)
-                .all(|(p, q)| p.0 == q.0 && (p.1 - q.1).abs() <= 1e-9 * p.1.abs().max(q.1.abs()))
+    let gap = |a: &Series, b: &Series| -> Option<f64> {
+        if a.points.len() != b.points.len() || a.points.is_empty() {
+            return None;
+        }
+        let mut worst = 0f64;
+        for (p, q) in a.points.iter().zip(&b.points) {
+            let scale = p.1.abs().max(q.1.abs());
+            if p.0 != q.0 || !(p.1.is_finite() && q.1.is_finite()) {
+                return None;
+            }
+            if scale > 0.0 {
+                worst = worst.max((p.1 - q.1).abs() / scale);
+            }
+        }
+        Some(worst)
     };
     let mut notes = Vec::new();
     for (i, a) in series.iter().enumerate() {
         for b in &series[i + 1..] {
-            if !a.points.is_empty() && same(a, b) {
-                notes.push(format!(
+            match gap(a, b) {
+                Some(g) if g == 0.0 => notes.push(format!(
                     "\"{}\" and \"{}\" coincide: one line is drawn over the other",
                     a.label, b.label
-                ));
+                )),
+                Some(g) if g < 1e-3 => notes.push(format!(
+                    "\"{}\" and \"{}\" agree within {} % everywhere: one line is drawn over the other",
+                    a.label,
+                    b.label,
+                    sig(100.0 * g, 1)
+                )),
+                _ => {}
             }
         }
     }

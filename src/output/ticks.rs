@@ -82,8 +82,10 @@ pub fn log(lo: f64, hi: f64) -> Ticks {
     }
     let mantissas: &[u32] = if decades > 4.5 {
         &[1]
-    } else if decades > 1.2 {
+    } else if decades > 2.5 {
         &[1, 2, 5]
+    } else if decades > 1.2 {
+        &[1, 2, 3, 5]
     } else {
         &[1, 2, 3, 4, 5, 6, 7, 8, 9]
     };
@@ -189,6 +191,7 @@ mod tests {
     fn log_ticks_label_the_decades_that_matter() {
         // Fig. 5's axis, 0.25 to 12: 0.3 and 0.5 are labelled.
         let t = log(0.25, 12.0);
+        assert!(t.labels.contains(&"0.3".to_string()), "{:?}", t.labels);
         assert!(t.labels.contains(&"0.5".to_string()), "{:?}", t.labels);
         assert!(t.labels.contains(&"2".to_string()) && t.labels.contains(&"10".to_string()));
         let t = log(0.3, 0.6);

@@ -44,26 +44,46 @@ pub fn write(
     )
 }
 
-/// The smallest index an estimate resolves: below the 95 % half-width of a
-/// typical estimate (the median over the factors and frequencies), an index
-/// cannot be told from zero.
+/// The smallest index worth stating among the factors of one output: the
+/// largest 95 % half-width of their estimates, the precision to which the
+/// leading contributions are known. An index below it cannot change which
+/// factors matter, so it is printed as "< X" and drawn as no bar.
 pub fn resolution(estimates: impl Iterator<Item = (f64, f64)>) -> f64 {
-    let mut half: Vec<f64> = estimates
+    estimates
         .map(|(lo, hi)| 0.5 * (hi - lo))
         .filter(|h| h.is_finite() && *h > 0.0)
-        .collect();
-    if half.is_empty() {
-        return 1e-6;
-    }
-    half.sort_by(f64::total_cmp);
-    half[half.len() / 2].max(1e-12)
+        .fold(0.0, f64::max)
+        .max(1e-12)
 }
 
-/// ST of each factor against frequency for the first spec, its band shaded,
-/// values below the estimator's resolution drawn along the axis floor.
+/// ST of each factor against frequency, a panel per spec with its band
+/// shaded, values below the estimator's resolution drawn along the axis floor.
 fn st_by_frequency(plan: &Plan, sens: &SensitivityResult, study: &str) -> Figure {
-    let per = &sens.by_frequency[0];
-    let floor = resolution(per.iter().flatten().map(|e| (e.st_lo, e.st_hi)));
+    let panels = plan
+        .specs
+        .iter()
+        .zip(&sens.by_frequency)
+        .map(|(spec, per)| st_panel(plan, spec, per, sens.base_samples))
+        .collect();
+    Figure {
+        title: format!("Total Sobol' index ST against frequency — {study}"),
+        panels,
+    }
+}
+
+fn st_panel(
+    plan: &Plan,
+    spec: &crate::engine::plan::PlanSpec,
+    per: &[Vec<crate::stats::sobol_indices::SobolEstimate>],
+    base_samples: u64,
+) -> Panel {
+    // Per frequency its resolution; the axis floor is their median.
+    let mut each: Vec<f64> = per
+        .iter()
+        .map(|row| resolution(row.iter().map(|e| (e.st_lo, e.st_hi))))
+        .collect();
+    each.sort_by(f64::total_cmp);
+    let floor = each.get(each.len() / 2).copied().unwrap_or(1e-6);
     let top = per
         .iter()
         .flatten()
@@ -86,42 +106,38 @@ fn st_by_frequency(plan: &Plan, sens: &SensitivityResult, study: &str) -> Figure
             )
         })
         .collect();
-    let spec = &plan.specs[0];
     let metric = spec.metric.name();
     let what = if spec.name == metric {
         format!("{metric} error")
     } else {
         format!("{} ({metric})", spec.name)
     };
-    Figure {
-        title: format!("Total Sobol' index ST against frequency — {study}"),
-        panels: vec![Panel {
-            caption: format!("{what}, {} base samples", sens.base_samples),
-            x_label: "frequency f, Hz".into(),
-            y_label: "ST, share of the variance (with interactions)".into(),
-            series,
-            // Indices span decades when one factor dominates.
-            log_y: true,
-            y_range: Some((floor / 2.0, top * 1.5)),
-            levels: vec![plots::Level {
-                label: format!(
-                    "resolution {}: indices below it cannot be told from 0 (drawn at the floor)",
-                    sig(floor, 2)
-                ),
-                value: floor,
-                vertical: false,
-            }],
-            shade: Some(plots::Shade {
-                label: format!(
-                    "the spec's band, {}–{} Hz",
-                    plain(spec.band_hz.0),
-                    plain(spec.band_hz.1)
-                ),
-                from: spec.band_hz.0,
-                to: spec.band_hz.1,
-            }),
-            ..Default::default()
+    Panel {
+        caption: format!("{what}, {base_samples} base samples"),
+        x_label: "frequency f, Hz".into(),
+        y_label: "ST, share of the variance (with interactions)".into(),
+        series,
+        // Indices span decades when one factor dominates.
+        log_y: true,
+        y_range: Some((floor / 2.0, top * 1.5)),
+        levels: vec![plots::Level {
+            label: format!(
+                "resolution {} (below it, drawn at the floor)",
+                sig(floor, 2)
+            ),
+            value: floor,
+            vertical: false,
         }],
+        shade: Some(plots::Shade {
+            label: format!(
+                "the spec's band, {}–{} Hz",
+                plain(spec.band_hz.0),
+                plain(spec.band_hz.1)
+            ),
+            from: spec.band_hz.0,
+            to: spec.band_hz.1,
+        }),
+        ..Default::default()
     }
 }
 
@@ -141,7 +157,8 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
         .fold(0.0, f64::max)
         .clamp(0.01, 1.0)
         * 1.15;
-    let resolved = |r: &ToleranceRow| r.st.is_finite() && r.st_lo > 0.0;
+    let resolution = resolution(rows.iter().map(|r| (r.st_lo, r.st_hi)));
+    let resolved = |r: &ToleranceRow| r.st.is_finite() && r.st_lo > 0.0 && r.st >= resolution;
     let smallest = rows
         .iter()
         .filter(|r| resolved(r))
@@ -250,15 +267,15 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
                 format!("{} %", sig(r.contribution_pct, 2))
             } else {
                 // The upper bound of what it could be.
-                let bound = finite(r.st_hi).max(floor);
-                format!("< {} (not resolved)", sig(bound, 1))
+                let bound = finite(r.st_hi).min(1.0).max(resolution);
+                format!("< {} (below resolution)", sig(bound, 1))
             };
             // Right of the bar, its whisker and its S1, never over them.
             let end = if shown(r) {
                 t(finite(r.st_hi).max(r.st).min(1.0))
             } else {
                 x0
-            };
+            } + 0.01 * (t(top) - x0);
             chart.draw_series(std::iter::once(Text::new(
                 label,
                 (end, y + 0.5),
