@@ -180,7 +180,7 @@ fn coinciding(series: &[Series]) -> Vec<String> {
     for (i, a) in series.iter().enumerate() {
         for b in &series[i + 1..] {
             match gap(a, b) {
-                Some(g) if g == 0.0 => notes.push(format!(
+                Some(0.0) => notes.push(format!(
                     "\"{}\" and \"{}\" coincide: one line is drawn over the other",
                     a.label, b.label
                 )),
