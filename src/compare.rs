@@ -5,8 +5,8 @@
 //! difference in yield, as a table, a figure and a page.
 
 use crate::error::{Error, Result};
-use crate::output::numbers::{plain, sig};
 use crate::stats::interval::newcombe;
+use crate::units::{plain, sig};
 use polars::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -1,7 +1,6 @@
 //! What the console shows people after a run: the headline, the short tables,
 //! the allocation, each from the result structs (files are for programs).
 
-use super::numbers::sig;
 use super::report;
 use crate::analysis::allocate::AllocationReport;
 use crate::analysis::attribution::Failures;
@@ -13,6 +12,7 @@ use crate::engine::bench::BenchReport;
 use crate::engine::gpu::device::AdapterSummary;
 use crate::model::factors::Factor;
 use crate::study::Study;
+use crate::units::sig;
 use crate::units::Compact;
 
 /// The report of a finished run, ending with the files it wrote.
@@ -583,13 +583,13 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
         .iter()
         .map(|r| {
             vec![
-                super::numbers::plain(r.freq_hz),
-                format!("{:.4}", r.w_y0.norm()),
-                format!("{:.4e}", r.err_complex),
-                format!("{:.4e}", r.err_magnitude),
-                format!("{:.4}", r.err_phase_deg),
-                format!("{:.4e}", r.err_absolute),
-                format!("{:.4}", r.drift_deg_h),
+                crate::units::plain(r.freq_hz),
+                sig(r.w_y0.norm(), 4),
+                sig(r.err_complex, 4),
+                sig(r.err_magnitude, 4),
+                sig(r.err_phase_deg, 4),
+                sig(r.err_absolute, 4),
+                sig(r.drift_deg_h, 4),
             ]
         })
         .collect();

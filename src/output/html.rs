@@ -81,21 +81,21 @@ pub fn verdict(content: &Content) -> Option<Verdict> {
             fixed(joint.yield_),
             fixed(joint.yield_lo),
             fixed(joint.yield_hi),
-            super::numbers::plain(probability),
+            crate::units::plain(probability),
             if pass {
                 format!(
                     "the lower bound clears it by {} (failing fraction {} of the {} allowed)",
-                    super::numbers::sig(margin, 2),
-                    super::numbers::sig(fail_now, 2),
-                    super::numbers::sig(allowed, 2)
+                    crate::units::sig(margin, 2),
+                    crate::units::sig(fail_now, 2),
+                    crate::units::sig(allowed, 2)
                 )
             } else {
                 format!(
                     "the lower bound falls short by {} (failing fraction {}, {}× the {} allowed)",
-                    super::numbers::sig(-margin, 2),
-                    super::numbers::sig(fail_now, 2),
-                    super::numbers::sig(fail_now / allowed, 3),
-                    super::numbers::sig(allowed, 2)
+                    crate::units::sig(-margin, 2),
+                    crate::units::sig(fail_now, 2),
+                    crate::units::sig(fail_now / allowed, 3),
+                    crate::units::sig(allowed, 2)
                 )
             }
         ),
@@ -191,11 +191,11 @@ fn info_line(content: &Content) -> String {
     match content {
         Content::Point { rows } => format!(
             "the estimate's errors at {} for the nominal installation",
-            super::numbers::count(rows.len(), "frequency", "frequencies")
+            crate::units::count(rows.len(), "frequency", "frequencies")
         ),
         Content::Sweep { lines } => format!(
             "{} of the estimate's errors against frequency",
-            super::numbers::count(lines.len(), "line", "lines")
+            crate::units::count(lines.len(), "line", "lines")
         ),
         _ => String::new(),
     }
@@ -216,13 +216,13 @@ fn specs(h: &mut String, study: &Study) {
                 s.name.clone(),
                 s.metric.name().to_string(),
                 match s.metric.unit() {
-                    "1" => super::numbers::sig(s.max_error, 4),
-                    unit => format!("{} {unit}", super::numbers::sig(s.max_error, 4)),
+                    "1" => crate::units::sig(s.max_error, 4),
+                    unit => format!("{} {unit}", crate::units::sig(s.max_error, 4)),
                 },
                 format!(
                     "{}–{} Hz",
-                    super::numbers::plain(s.band_hz.0),
-                    super::numbers::plain(s.band_hz.1)
+                    crate::units::plain(s.band_hz.0),
+                    crate::units::plain(s.band_hz.1)
                 ),
             ]
         })
@@ -231,7 +231,7 @@ fn specs(h: &mut String, study: &Study) {
         h,
         &format!(
             "Specs, met jointly with probability {}",
-            super::numbers::plain(study.probability())
+            crate::units::plain(study.probability())
         ),
         &["spec", "metric", "max error", "band"],
         &rows,
@@ -248,7 +248,7 @@ fn conclusion(h: &mut String, r: &AllocationReport) {
             "" => String::new(),
             k => format!(" ({k})"),
         };
-        let v = |x: f64| super::numbers::sig(x * scale, 3);
+        let v = |x: f64| crate::units::sig(x * scale, 3);
         let alone = match (row.max_tolerance_alone, row.alone_bounded) {
             (None, _) => "cannot meet the spec on its own, even held far tighter".to_string(),
             (Some(t), false) => format!(
@@ -260,7 +260,7 @@ fn conclusion(h: &mut String, r: &AllocationReport) {
         let share = if row.st_lo > 0.0 && row.st >= resolution {
             format!(
                 "{} % of the variance",
-                super::numbers::sig(row.contribution_pct, 2)
+                crate::units::sig(row.contribution_pct, 2)
             )
         } else {
             "a share of the variance too small to resolve".to_string()
@@ -277,7 +277,7 @@ fn conclusion(h: &mut String, r: &AllocationReport) {
         format!(
             "Held together, every allocated tolerance can be scaled by {} and the specs still hold \
              at the required probability{}.",
-            super::numbers::sig(a.joint.scale, 3),
+            crate::units::sig(a.joint.scale, 3),
             match &a.verify_joint {
                 Some(v) if v.verified => " (verified on new samples)",
                 Some(_) => " (NOT verified on new samples)",

@@ -3,11 +3,11 @@
 //! interval, and the distribution of the band-worst metric; each with the
 //! spec's level and its band shaded.
 
-use super::numbers::{plain, sig};
 use super::plots::{Band, Figure, Level, Panel, Series, Shade, Style};
 use crate::engine::plan::{Plan, PlanSpec};
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::stats::histogram;
+use crate::units::{plain, sig};
 
 pub const FILES: [&str; 3] = ["quantiles.png", "yield.png", "band_worst.png"];
 

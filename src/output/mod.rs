@@ -9,7 +9,6 @@ pub mod html;
 pub mod interrupt;
 pub mod mc_figures;
 pub mod monte_carlo;
-pub mod numbers;
 pub mod plots;
 pub mod point;
 pub mod progress;

@@ -39,11 +39,19 @@ pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
 
 fn describe_loop(l: &Loop) -> String {
     format!(
-        "K = {} 1/s, w(s) numerator {:?}, denominator {:?} (ascending powers of s)",
-        l.gain,
-        l.numerator.coefficients(),
-        l.denominator.coefficients()
+        "K = {} 1/s, w(s) numerator [{}], denominator [{}] (ascending powers of s)",
+        crate::units::sig(l.gain, 6),
+        list(l.numerator.coefficients()),
+        list(l.denominator.coefficients())
     )
+}
+
+/// Coefficients as a person reads them: six significant figures.
+fn list(c: &[f64]) -> String {
+    c.iter()
+        .map(|&x| crate::units::sig(x, 6))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// What `gyrotol check` prints.
@@ -59,10 +67,10 @@ pub fn describe(study: &Study) -> String {
     );
     let _ = writeln!(
         s,
-        "gyro       H = {:.4e} N*m*s, A = {:.4e} kg*m^2, m = {} kg, nutation {:.2} Hz",
-        g.angular_momentum,
-        g.inertia,
-        g.rotor_mass,
+        "gyro       H = {} N*m*s, A = {} kg*m^2, m = {} kg, nutation {:.2} Hz",
+        crate::units::sig(g.angular_momentum, 5),
+        crate::units::sig(g.inertia, 5),
+        crate::units::sig(g.rotor_mass, 5),
         g.nutation_rate() / std::f64::consts::TAU
     );
     if g.loop_x == g.loop_y {
@@ -173,7 +181,7 @@ pub fn describe(study: &Study) -> String {
                     "sweep      {}: {} over {}",
                     c.name,
                     c.factor.key(),
-                    super::numbers::count(c.values.len(), "value", "values")
+                    crate::units::count(c.values.len(), "value", "values")
                 );
             }
             let _ = writeln!(

@@ -1,10 +1,10 @@
 //! The figures of a sweep study, as its `[[plot]]` sections ask.
 
-use super::numbers::{plain, sig};
 use super::plots::{Figure, Panel, Series};
 use crate::analysis::point::PointRow;
 use crate::analysis::sweep::SweepLine;
 use crate::study::{PlotQuantity, PlotSpec};
+use crate::units::{plain, sig};
 
 pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
     let freq = "frequency f, Hz".to_string();

@@ -29,7 +29,7 @@ pub fn linear(lo: f64, hi: f64) -> Ticks {
     if !(span > 0.0 && span.is_finite()) {
         return Ticks {
             values: vec![lo],
-            labels: vec![super::numbers::sig(lo, 6)],
+            labels: vec![crate::units::sig(lo, 6)],
         };
     }
     let raw = span / 6.0;

@@ -2,7 +2,6 @@
 //! frequency, a JSON summary, and two charts.
 
 use super::files::via_temp;
-use super::numbers::{plain, sig};
 use super::plots::{self, Figure, Panel, Series};
 use super::table::{Column, Table};
 use crate::analysis::allocate::AllocationSummary;
@@ -11,6 +10,7 @@ use crate::analysis::sensitivity::SensitivityResult;
 use crate::analysis::tolerance::ToleranceRow;
 use crate::engine::plan::Plan;
 use crate::error::Result;
+use crate::units::{plain, sig};
 use plotters::prelude::*;
 use std::path::Path;
 

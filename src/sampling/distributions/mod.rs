@@ -191,30 +191,32 @@ impl Distribution {
         }
     }
 
-    /// A short description in SI units for tables: "uniform(-0.01, 0.01)".
+    /// A short description in SI units for people: "uniform(-0.01, 0.01)",
+    /// five significant figures.
     pub fn describe(&self) -> String {
+        let v = |x: f64| crate::units::sig(x, 5);
         match self {
-            Distribution::Constant(d) => format!("{:.6e}", d.value()),
-            Distribution::Uniform(d) => format!("uniform({:.4e}, {:.4e})", d.min(), d.max()),
-            Distribution::Normal(d) => format!("normal({:.4e}, sd {:.4e})", d.mean(), d.sd()),
+            Distribution::Constant(d) => crate::units::sig(d.value(), 7),
+            Distribution::Uniform(d) => format!("uniform({}, {})", v(d.min()), v(d.max())),
+            Distribution::Normal(d) => format!("normal({}, sd {})", v(d.mean()), v(d.sd())),
             Distribution::TruncatedNormal(d) => format!(
-                "truncated_normal({:.4e}, sd {:.4e}, [{:.4e}, {:.4e}])",
-                d.mean(),
-                d.sd(),
-                d.min(),
-                d.max()
+                "truncated_normal({}, sd {}, [{}, {}])",
+                v(d.mean()),
+                v(d.sd()),
+                v(d.min()),
+                v(d.max())
             ),
             Distribution::Triangular(d) => format!(
-                "triangular({:.4e}, {:.4e}, {:.4e})",
-                d.min(),
-                d.mode(),
-                d.max()
+                "triangular({}, {}, {})",
+                v(d.min()),
+                v(d.mode()),
+                v(d.max())
             ),
             Distribution::LogNormal(d) => {
                 format!(
-                    "lognormal(median {:.4e}, sigma {:.4})",
-                    d.median(),
-                    d.sigma()
+                    "lognormal(median {}, sigma {})",
+                    v(d.median()),
+                    v(d.sigma())
                 )
             }
         }
