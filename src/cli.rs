@@ -164,6 +164,9 @@ pub struct CompareArgs {
     /// compare-A-vs-B beside A).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Overwrite an earlier comparison in the output directory.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args)]

@@ -177,6 +177,9 @@ fn mismatch(a: &RunFiles, b: &RunFiles) -> Option<String> {
         ));
     }
     for (x, y) in a.specs.iter().zip(&b.specs) {
+        if x.0 != y.0 {
+            return Some(format!("the specs are named {} and {}", x.0, y.0));
+        }
         if x.1 != y.1 {
             return Some(format!("spec {}: metric {} against {}", x.0, x.1, y.1));
         }
@@ -285,15 +288,16 @@ impl Comparison {
             }
         );
         // The frequency where each spec's yields differ most.
-        for (name, ..) in &a.specs {
+        for (name, _, _, band) in &a.specs {
             if let Some((_, f, (d, lo, hi))) = self
                 .rows
                 .iter()
                 .filter(|r| &r.0 == name && r.2 .0.is_finite())
+                .filter(|r| r.1 >= band[0] && r.1 <= band[1])
                 .max_by(|x, y| x.2 .0.abs().total_cmp(&y.2 .0.abs()))
             {
                 out += &format!(
-                    "  {name}: largest yield difference {} [{}, {}] at {} Hz\n",
+                    "  {name}: largest yield difference in its band {} [{}, {}] at {} Hz\n",
                     sig(*d, 3),
                     sig(*lo, 3),
                     sig(*hi, 3),
@@ -306,9 +310,25 @@ impl Comparison {
 }
 
 /// `compare.parquet`, `compare.png` and `compare.html` into `out`.
-pub fn write(out: &Path, c: &Comparison) -> Result<Vec<String>> {
+pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
     use crate::output::plots::{Band, Figure, Level, Panel, Series};
     use crate::output::table::{Column, Table};
+    if out.exists() && !out.is_dir() {
+        return Err(Error::invalid(
+            "command line",
+            "--out",
+            out.display().to_string(),
+            "is a file, not a directory",
+        ));
+    }
+    if !force && out.join("compare.parquet").exists() {
+        return Err(Error::invalid(
+            "command line",
+            "--out",
+            out.display().to_string(),
+            "holds an earlier comparison; pass --force to overwrite it",
+        ));
+    }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let col = |f: &dyn Fn(usize) -> f64| Column::F64((0..c.rows.len()).map(f).collect());
     let mut t = Table::new();
@@ -337,7 +357,7 @@ pub fn write(out: &Path, c: &Comparison) -> Result<Vec<String>> {
     let panels =
         c.a.specs
             .iter()
-            .map(|(name, ..)| {
+            .map(|(name, _, _, band)| {
                 let mine: Vec<&(String, f64, (f64, f64, f64))> =
                     c.rows.iter().filter(|r| &r.0 == name).collect();
                 let pts = |k: usize| -> Vec<(f64, f64)> {
@@ -345,6 +365,14 @@ pub fn write(out: &Path, c: &Comparison) -> Result<Vec<String>> {
                         .map(|r| (r.1, [r.2 .0, r.2 .1, r.2 .2][k]))
                         .collect()
                 };
+                // The y range of the band's differences: outside it the spec does not apply.
+                let (lo, hi) = mine
+                    .iter()
+                    .filter(|r| r.1 >= band[0] && r.1 <= band[1])
+                    .flat_map(|r| [r.2 .1, r.2 .2])
+                    .filter(|v| v.is_finite())
+                    .fold((0f64, 0f64), |(a, b), v| (a.min(v), b.max(v)));
+                let pad = 0.1 * (hi - lo).max(1e-6);
                 Panel {
                     caption: name.clone(),
                     x_label: "frequency f, Hz".into(),
@@ -361,12 +389,23 @@ pub fn write(out: &Path, c: &Comparison) -> Result<Vec<String>> {
                         value: 0.0,
                         vertical: false,
                     }],
+                    shade: Some(crate::output::plots::Shade {
+                        label: format!("band {}–{} Hz", plain(band[0]), plain(band[1])),
+                        from: band[0],
+                        to: band[1],
+                    }),
+                    y_range: Some((lo - pad, hi + pad)),
+                    notes: vec![format!(
+                        "A: {}; B: {}; outside the band, differences beyond the axis are not drawn",
+                        c.a.dir.display(),
+                        c.b.dir.display()
+                    )],
                     ..Default::default()
                 }
             })
             .collect();
     let figure = Figure {
-        title: format!("Yield difference: {} − {}", c.a.study, c.b.study),
+        title: "Yield difference A − B per frequency".to_string(),
         panels,
     };
     crate::output::plots::draw(&out.join("compare.png"), &figure)?;

@@ -74,7 +74,7 @@ fn compare_command(args: CompareArgs) -> anyhow::Result<()> {
         ))
     });
     let c = compare::compare(a, b)?;
-    let files = compare::write(&out, &c)?;
+    let files = compare::write(&out, &c, args.force)?;
     print!("{}", c.text());
     println!("wrote {} into {}", files.join(", "), out.display());
     Ok(())

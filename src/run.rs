@@ -294,7 +294,7 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
             for plot in &study.plots {
                 let figure = sweep_figures::figure(plot, &lines);
                 for note in figure.panels.iter().flat_map(|p| &p.notes) {
-                    if note.contains("between grid points") {
+                    if note.contains("refine the grid") {
                         eprintln!("warning: {}: {note}", plot.file);
                     }
                 }
@@ -497,7 +497,8 @@ pub fn merge(
     let merged = shard::merge(&shard::find(dirs)?, mixed_backends)?;
     let h = &merged.first;
     let part = merged.first_path.display().to_string();
-    // The text the parts carry, checked against the hash they were run with.
+    // The study file's text the parts carry (the whole-file checksum vouches
+    // for it); the command line's sampling overrides come from the header.
     let mut study =
         Study::parse(&h.study_text, &h.study_path, &stem_of(&h.study_path)).map_err(|e| {
             crate::error::Error::invalid(
@@ -507,14 +508,7 @@ pub fn merge(
                 format!("does not parse: {e}"),
             )
         })?;
-    if crate::study::sha256_hex(study.resolved().to_string().as_bytes()) != h.study_hash {
-        return Err(crate::error::Error::invalid(
-            &part,
-            "study_text",
-            "(the study it carries)",
-            "does not match the study hash the shards were run with: the part was altered",
-        ));
-    }
+
     study.sampling.samples = crate::study::Samples::Fixed(h.samples);
     study.sampling.seed = h.seed;
     study.sampling.design = h.design;

@@ -105,7 +105,7 @@ pub fn printed_index(v: f64, lo: f64, hi: f64, resolution: f64) -> String {
 /// ST, its share, and each allocation (alone with its verification, joint,
 /// weighted), in the unit people use for it.
 pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<String>>) {
-    let resolution = super::tolerance::resolution(r.rows.iter().map(|x| (x.st_lo, x.st_hi)));
+    let resolutions = super::tolerance::row_resolutions(&r.rows);
     // Three significant figures: the model does not know a tolerance better.
     let show = |v: f64, scale: f64| sig(v * scale, 3);
     let limit = |v: Option<f64>, bounded: bool, scale: f64| match v {
@@ -117,7 +117,8 @@ pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<Stri
         .rows
         .iter()
         .zip(&r.plan.random)
-        .map(|(row, f)| {
+        .zip(&resolutions)
+        .map(|((row, f), &resolution)| {
             let (unit, scale) = display_unit(f.factor);
             vec![
                 format!("{} [{unit}]", row.factor),
@@ -628,9 +629,9 @@ pub fn sweep_table(lines: &[SweepLine]) -> String {
             vec![
                 l.case.clone(),
                 l.value_label(),
-                worst.map_or("-".into(), |r| format!("{:.4}", r.err_complex)),
-                worst.map_or("-".into(), |r| format!("{}", r.freq_hz)),
-                format!("{drift:.4}"),
+                worst.map_or("-".into(), |r| sig(r.err_complex, 4)),
+                worst.map_or("-".into(), |r| crate::units::plain(r.freq_hz)),
+                sig(drift, 4),
             ]
         })
         .collect();

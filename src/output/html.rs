@@ -240,9 +240,10 @@ fn specs(h: &mut String, study: &Study) {
 
 /// The allocation's conclusion in words, from the table's numbers.
 fn conclusion(h: &mut String, r: &AllocationReport) {
-    let resolution = super::tolerance::resolution(r.rows.iter().map(|x| (x.st_lo, x.st_hi)));
+    let resolutions = super::tolerance::row_resolutions(&r.rows);
+    let baseline_passes = r.summary.baseline_joint.yield_lo >= r.summary.probability;
     let mut lines = Vec::new();
-    for (row, f) in r.rows.iter().zip(&r.plan.random) {
+    for ((row, f), &resolution) in r.rows.iter().zip(&r.plan.random).zip(&resolutions) {
         let (unit, scale) = console::display_unit(f.factor);
         let kind = match row.tolerance_kind.as_str() {
             "" => String::new(),
@@ -250,47 +251,70 @@ fn conclusion(h: &mut String, r: &AllocationReport) {
         };
         let v = |x: f64| crate::units::sig(x * scale, 3);
         let alone = match (row.max_tolerance_alone, row.alone_bounded) {
-            (None, _) => "cannot meet the spec on its own, even held far tighter".to_string(),
+            (None, _) if !baseline_passes => {
+                "no tolerance of it alone meets the specs while the others stay at the \
+                 study's, which already fail them"
+                    .to_string()
+            }
+            (None, _) => "cannot meet the specs on its own, even held far tighter".to_string(),
             (Some(t), false) => format!(
                 "sets no limit up to {} {unit}{kind}, the end of the model's range",
                 v(t)
             ),
             (Some(t), true) => format!("may spread up to {} {unit}{kind} on its own", v(t)),
         };
-        let share = if row.st_lo > 0.0 && row.st >= resolution {
+        let index = if row.st_lo > 0.0 && row.st >= resolution {
             format!(
-                "{} % of the variance",
-                crate::units::sig(row.contribution_pct, 2)
+                "ST {} of the {} spec's band-worst error",
+                crate::units::sig(row.st.clamp(0.0, 1.0), 2),
+                row.indices_of
             )
         } else {
-            "a share of the variance too small to resolve".to_string()
+            format!(
+                "an index below what the estimate resolves in the {} spec",
+                row.indices_of
+            )
         };
         lines.push(format!(
-            "{}: studied at {} {unit}{kind}, {share}; {}.",
+            "{}: studied at {} {unit}{kind}, {index}; {alone}.",
             row.factor,
-            v(row.study_tolerance),
-            alone
+            v(row.study_tolerance)
         ));
     }
     let a = &r.summary.allocation;
-    let joint = if a.joint.reachable {
+    let verified = |v: &Option<crate::analysis::allocation::Verification>| match v {
+        Some(v) if v.verified => " (verified on new samples)",
+        Some(_) => " (NOT verified on new samples)",
+        None => "",
+    };
+    let scale = crate::units::sig(a.joint.scale, 3);
+    let joint = if !a.joint.reachable {
+        "No common scaling of the allocated tolerances meets the specs.".to_string()
+    } else if a.joint.scale < 1.0 {
         format!(
-            "Held together, every allocated tolerance can be scaled by {} and the specs still hold \
-             at the required probability{}.",
-            crate::units::sig(a.joint.scale, 3),
-            match &a.verify_joint {
-                Some(v) if v.verified => " (verified on new samples)",
-                Some(_) => " (NOT verified on new samples)",
-                None => "",
-            }
+            "The specs are not met at the study's tolerances: every allocated tolerance must be \
+             tightened to {scale}× its value for them to hold at the required probability{}.",
+            verified(&a.verify_joint)
         )
     } else {
-        "No common scaling of the allocated tolerances meets the specs.".to_string()
+        format!(
+            "Held together, every allocated tolerance can be scaled by {scale} and the specs \
+             still hold at the required probability{}.",
+            verified(&a.verify_joint)
+        )
+    };
+    let weighted = match &a.verify_weighted {
+        Some(_) => format!(
+            "The cost-weighted allocation (the table's last column) holds them too{}.",
+            verified(&a.verify_weighted)
+        ),
+        None => "No cost-weighted allocation meets the specs.".to_string(),
     };
     let _ = writeln!(
         h,
-        "<section id=\"conclusion\"><h2>What it means</h2><p>{}</p><ul>",
-        escape(&joint)
+        "<section id=\"conclusion\"><h2>What it means</h2><p>{} {}</p><ul>",
+        escape(&joint),
+        escape(&weighted)
     );
     for l in lines {
         let _ = writeln!(h, "<li>{}</li>", escape(&l));
@@ -331,10 +355,12 @@ fn inputs(h: &mut String, study: &Study) {
     let _ = writeln!(
         h,
         "<section id=\"inputs\"><h2>Inputs and provenance</h2>\
-         <p>study file <code>{}</code>, SHA-256 <code>{}</code>, gyrotol {}</p><pre>{}</pre></section>",
+         <p>study file <code>{}</code>, SHA-256 <code>{}</code>, gyrotol {}; command line \
+         <code>{}</code> (its options override the file's sampling)</p><pre>{}</pre></section>",
         escape(&study.source),
         escape(&study.sha256),
         env!("CARGO_PKG_VERSION"),
+        escape(&std::env::args().collect::<Vec<_>>().join(" ")),
         escape(&study.text)
     );
 }
@@ -395,7 +421,7 @@ h1{font-size:1.7em;margin-bottom:0.1em}h2{font-size:1.2em;margin-top:1.6em;borde
 .verdict{padding:0.6em 1em;border-radius:6px;border:2px solid}\
 .verdict h2{border:none;margin:0.2em 0}\
 .pass{background:#e6f4ea;border-color:#009E73}.fail{background:#fdecea;border-color:#D55E00}.info{background:#eef4fb;border-color:#0072B2}\
-table{border-collapse:collapse;font-size:0.92em}th,td{border:1px solid #bbb;padding:0.25em 0.55em;text-align:right}\
+table{border-collapse:collapse;font-size:0.92em}th,td{border:1px solid #bbb;padding:0.25em 0.55em;text-align:right;white-space:nowrap}\
 th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
 pre{background:#f7f7f7;padding:0.7em;overflow-x:auto;font-size:0.82em}\
 figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}figcaption{color:#555;font-size:0.9em}\

@@ -64,12 +64,25 @@ fn band(spec: &PlanSpec) -> Option<Shade> {
     })
 }
 
+/// The spec's limit with its unit: "0.05", "2 deg/h".
+fn limit(spec: &PlanSpec) -> String {
+    match spec.metric.unit() {
+        "1" => sig(spec.max_error, 3),
+        unit => format!("{} {unit}", sig(spec.max_error, 3)),
+    }
+}
+
 fn spec_level(spec: &PlanSpec, vertical: bool) -> Level {
     Level {
-        label: format!("spec: {}", sig(spec.max_error, 3)),
+        label: format!("spec: {}", limit(spec)),
         value: spec.max_error,
         vertical,
     }
+}
+
+/// The grid's span, so that a panel with nothing to draw keeps its axis.
+fn grid_range(plan: &Plan) -> Option<(f64, f64)> {
+    Some((*plan.freqs.first()?, *plan.freqs.last()?))
 }
 
 /// p50, the p-quantile at the study's probability and the maximum against
@@ -83,6 +96,17 @@ fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -
             .collect()
     };
     let pct = sig(100.0 * p, 4);
+    let measured = rows.iter().any(|a| a.n > 0);
+    let moves = rows.iter().any(|a| a.n > 0 && a.max() > 0.0);
+    let mut notes = Vec::new();
+    if !measured {
+        notes.push("no sample was measured: every sample's closed loop is unstable".to_string());
+    } else if !moves {
+        notes.push(format!(
+            "the {} error is 0 at every frequency: no random factor of the study moves it",
+            spec.metric.name()
+        ));
+    }
     Panel {
         caption: spec.name.clone(),
         x_label: "frequency f, Hz".into(),
@@ -112,9 +136,11 @@ fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -
                 width: 2,
             }),
         ],
-        log_y: true,
+        log_y: moves,
         levels: vec![spec_level(spec, false)],
         shade: band(spec),
+        notes,
+        x_range: grid_range(plan),
         ..Default::default()
     }
 }
@@ -145,10 +171,20 @@ fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> P
     let bottom = (lowest - 0.1 * (1.0 - lowest))
         .max(0.0)
         .min(p - 0.5 * (1.0 - p));
+    let below = mid.iter().map(|q| q.1).fold(f64::INFINITY, f64::min);
+    let notes = if below < bottom {
+        vec![format!(
+            "outside the band the yield falls to {} (not drawn below the axis: the spec \
+             does not apply there)",
+            sig(below, 3)
+        )]
+    } else {
+        Vec::new()
+    };
     Panel {
         caption: spec.name.clone(),
         x_label: "frequency f, Hz".into(),
-        y_label: format!("yield P(error ≤ {})", sig(spec.max_error, 3)),
+        y_label: format!("yield P(error ≤ {})", limit(spec)),
         series: vec![Series::line("yield", mid)],
         bands: vec![Band {
             label: "95 % interval (Wilson)".into(),
@@ -163,6 +199,8 @@ fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> P
         }],
         shade: band(spec),
         y_range: Some((bottom, 1.0 + 0.02 * (1.0 - bottom))),
+        x_range: grid_range(plan),
+        notes,
         ..Default::default()
     }
 }
@@ -222,7 +260,15 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
             "none".into()
         },
     )];
-    let outside = a.counts[0] + a.counts[histogram::OVERFLOW] + left_out;
+    let zero = a.counts[0];
+    if zero > 0 && first.is_none() {
+        notes.push(format!(
+            "every measured sample's band-worst value is below {} (0 for this metric): \
+             nothing to draw",
+            sig(histogram::representative(0), 2)
+        ));
+    }
+    let outside = a.counts[histogram::OVERFLOW] + left_out + if first.is_some() { zero } else { 0 };
     if outside > 0 {
         notes.push(format!(
             "{outside} samples in the far tails (each under 1e-5 of the samples) are not drawn"
@@ -234,6 +280,7 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
             a.unstable
         ));
     }
+    let top = steps.iter().map(|q| q.1).fold(1e-6, f64::max);
     Panel {
         caption: format!("{}: the largest error over the band, per sample", spec.name),
         x_label: metric_label(spec),
@@ -241,6 +288,7 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
         series: vec![Series::line("band-worst metric", steps)],
         log_x: true,
         levels: vec![spec_level(spec, true)],
+        y_range: Some((0.0, 1.1 * top)),
         notes,
         ..Default::default()
     }

@@ -143,8 +143,11 @@ pub struct Panel {
     pub bands: Vec<Band>,
     pub levels: Vec<Level>,
     pub shade: Option<Shade>,
-    /// The y range to show, where the data's own would mislead (a yield near 1).
+    /// The y range to show, where the data's own would mislead (a yield near
+    /// 1); values outside it are not drawn (the line breaks there).
     pub y_range: Option<(f64, f64)>,
+    /// The x range to show (a panel whose lines may all be empty keeps its grid's).
+    pub x_range: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone)]
@@ -160,9 +163,56 @@ const LINE: u32 = 22;
 const CHAR: f64 = 8.4;
 const FONT_SIZE: u32 = 16;
 
-/// Draw `figure` to `path` (PNG), via a temporary file.
+/// Notes naming lines that agree within 0.1 % everywhere: drawn over each
+/// other, the eye would take them for one.
+pub fn coinciding(series: &[Series]) -> Vec<String> {
+    let gap = |a: &Series, b: &Series| -> Option<f64> {
+        if a.points.len() != b.points.len() || a.points.is_empty() {
+            return None;
+        }
+        let mut worst = 0f64;
+        for (p, q) in a.points.iter().zip(&b.points) {
+            let scale = p.1.abs().max(q.1.abs());
+            if p.0 != q.0 || !(p.1.is_finite() && q.1.is_finite()) {
+                return None;
+            }
+            if scale > 0.0 {
+                worst = worst.max((p.1 - q.1).abs() / scale);
+            }
+        }
+        Some(worst)
+    };
+    let mut notes = Vec::new();
+    for (i, a) in series.iter().enumerate() {
+        for b in &series[i + 1..] {
+            match gap(a, b) {
+                Some(0.0) => notes.push(format!(
+                    "\"{}\" and \"{}\" coincide: one line is drawn over the other",
+                    a.label, b.label
+                )),
+                Some(g) if g < 1e-3 => notes.push(format!(
+                    "\"{}\" and \"{}\" agree within {} % everywhere: one line is drawn over the other",
+                    a.label,
+                    b.label,
+                    crate::units::sig(100.0 * g, 1)
+                )),
+                _ => {}
+            }
+        }
+    }
+    notes
+}
+
+/// Draw `figure` to `path` (PNG), via a temporary file. Lines drawn over
+/// each other get a note saying so.
 pub fn draw(path: &Path, figure: &Figure) -> Result<()> {
     register_font();
+    let mut figure = figure.clone();
+    for p in &mut figure.panels {
+        let notes = coinciding(&p.series);
+        p.notes.extend(notes);
+    }
+    let figure = &figure;
     // The file's name only: `path` is in the run's staging directory.
     let name = path
         .file_name()
@@ -217,7 +267,10 @@ fn render(
 ) -> std::result::Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::new(tmp, (WIDTH, height)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut rest = root.titled(&figure.title, ("sans-serif", 24))?;
+    // A long title is set smaller rather than cut at the edges.
+    let size =
+        (24.0f64).min((WIDTH - 40) as f64 / (0.55 * figure.title.chars().count().max(1) as f64));
+    let mut rest = root.titled(&figure.title, ("sans-serif", size.max(12.0)))?;
     for (panel, &h) in figure.panels.iter().zip(heights) {
         let (area, below) = rest.split_vertically(h);
         draw_panel(&area, panel)?;
@@ -384,7 +437,27 @@ fn legend_layout(entries: &[(String, Swatch)]) -> (Vec<(i32, i32)>, u32) {
 
 fn strip_height(panel: &Panel) -> u32 {
     let (_, rows) = legend_layout(&legend(panel));
-    10 + LINE * (rows + panel.notes.len() as u32)
+    10 + LINE * (rows + wrapped(&panel.notes).len() as u32)
+}
+
+/// The notes, each wrapped at words to the strip's width.
+fn wrapped(notes: &[String]) -> Vec<String> {
+    let width = ((WIDTH - 120) as f64 / CHAR) as usize;
+    let mut out = Vec::new();
+    for note in notes {
+        let mut line = String::new();
+        for word in note.split(' ') {
+            if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+                out.push(std::mem::take(&mut line));
+                line.push_str("    ");
+            } else if !line.is_empty() && !line.ends_with("    ") {
+                line.push(' ');
+            }
+            line.push_str(word);
+        }
+        out.push(line);
+    }
+    out
 }
 
 /// An axis in the coordinates it is drawn in: log10 of the value on a log axis.
@@ -463,7 +536,10 @@ where
                 .flat_map(|b| b.lower.iter().chain(&b.upper).map(|p| p.1)),
         )
         .chain(panel.levels.iter().filter(|l| !l.vertical).map(|l| l.value));
-    let (x0, x1) = range(xs, panel.log_x);
+    let (x0, x1) = match panel.x_range {
+        Some(r) if r.1 > r.0 && (!panel.log_x || r.0 > 0.0) => r,
+        _ => range(xs, panel.log_x),
+    };
     let (y0, y1) = match panel.y_range {
         Some(r) if r.1 > r.0 && (!panel.log_y || r.0 > 0.0) => r,
         _ => range(ys, panel.log_y),
@@ -499,20 +575,24 @@ where
         }
     }
     for b in &panel.bands {
-        let upper = b
-            .upper
-            .iter()
-            .filter_map(|p| Some((x.at(p.0)?, y.at(p.1)?)));
-        let lower = b
-            .lower
-            .iter()
-            .rev()
-            .filter_map(|p| Some((x.at(p.0)?, y.at(p.1)?)));
-        let outline: Vec<(f64, f64)> = upper
-            .chain(lower)
-            .map(|(u, v)| (u, v.clamp(y.lo, y.hi)))
-            .collect();
-        if outline.len() >= 3 {
+        // Runs of x where the interval meets the y range: a polygon each,
+        // clamped to the range; where it lies wholly outside, nothing.
+        let mut runs: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+        for (l, u) in b.lower.iter().zip(&b.upper) {
+            match (x.at(l.0), y.at(l.1), y.at(u.1)) {
+                (Some(t), Some(lo), Some(hi)) if hi >= y.lo && lo <= y.hi => runs
+                    .last_mut()
+                    .expect("one run at least")
+                    .push((t, lo.max(y.lo), hi.min(y.hi))),
+                _ => runs.push(Vec::new()),
+            }
+        }
+        for run in runs.into_iter().filter(|r| r.len() >= 2) {
+            let outline: Vec<(f64, f64)> = run
+                .iter()
+                .map(|p| (p.0, p.2))
+                .chain(run.iter().rev().map(|p| (p.0, p.1)))
+                .collect();
             chart.draw_series(std::iter::once(Polygon::new(
                 outline,
                 band_colour(b.colour).filled(),
@@ -522,17 +602,24 @@ where
     for (i, s) in panel.series.iter().enumerate() {
         let style = s.style.unwrap_or(Style::nth(i));
         let colour = style.colour().stroke_width(style.width);
-        // A value beyond the y range runs along its edge.
-        let points: Vec<(f64, f64)> = decimate(&s.points, MAX_DRAWN_POINTS)
-            .into_iter()
-            .filter_map(|p| Some((x.at(p.0)?, y.at(p.1)?.clamp(y.lo, y.hi))))
-            .collect();
-        match style.dash.pattern() {
-            None => {
-                chart.draw_series(LineSeries::new(points, colour))?;
+        // The line breaks where a value leaves the y range (or cannot be drawn).
+        let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+        for p in decimate(&s.points, MAX_DRAWN_POINTS) {
+            match (x.at(p.0), y.at(p.1)) {
+                (Some(u), Some(v)) if v >= y.lo - 1e-12 && v <= y.hi + 1e-12 => {
+                    runs.last_mut().expect("one run at least").push((u, v))
+                }
+                _ => runs.push(Vec::new()),
             }
-            Some((on, off)) => {
-                chart.draw_series(DashedLineSeries::new(points, on, off, colour))?;
+        }
+        for points in runs.into_iter().filter(|r| !r.is_empty()) {
+            match style.dash.pattern() {
+                None => {
+                    chart.draw_series(LineSeries::new(points, colour))?;
+                }
+                Some((on, off)) => {
+                    chart.draw_series(DashedLineSeries::new(points, on, off, colour))?;
+                }
             }
         }
     }
@@ -586,7 +673,7 @@ where
         area.draw(&Text::new(label.clone(), (x + 40, y - 9), font.clone()))?;
     }
     let rows = rows as i32;
-    for (i, note) in notes.iter().enumerate() {
+    for (i, note) in wrapped(notes).iter().enumerate() {
         let y = 8 + (rows + i as i32) * LINE as i32 + 2;
         area.draw(&Text::new(note.clone(), (left, y), font.clone()))?;
     }

@@ -103,7 +103,6 @@ fn panel(plot: &PlotSpec, caption: &str, x: &str, y: &str, series: Vec<Series>) 
             }
         }
     }
-    notes.extend(coinciding(&series));
     Panel {
         caption: caption.to_string(),
         x_label: x.to_string(),
@@ -155,46 +154,6 @@ pub fn coarse_peak(points: &[(f64, f64)], i: usize) -> Option<String> {
             sig(100.0 * short, 2)
         )
     })
-}
-
-/// Notes naming lines that agree within 0.1 % everywhere: drawn over each
-/// other, the eye would take them for one.
-fn coinciding(series: &[Series]) -> Vec<String> {
-    let gap = |a: &Series, b: &Series| -> Option<f64> {
-        if a.points.len() != b.points.len() || a.points.is_empty() {
-            return None;
-        }
-        let mut worst = 0f64;
-        for (p, q) in a.points.iter().zip(&b.points) {
-            let scale = p.1.abs().max(q.1.abs());
-            if p.0 != q.0 || !(p.1.is_finite() && q.1.is_finite()) {
-                return None;
-            }
-            if scale > 0.0 {
-                worst = worst.max((p.1 - q.1).abs() / scale);
-            }
-        }
-        Some(worst)
-    };
-    let mut notes = Vec::new();
-    for (i, a) in series.iter().enumerate() {
-        for b in &series[i + 1..] {
-            match gap(a, b) {
-                Some(0.0) => notes.push(format!(
-                    "\"{}\" and \"{}\" coincide: one line is drawn over the other",
-                    a.label, b.label
-                )),
-                Some(g) if g < 1e-3 => notes.push(format!(
-                    "\"{}\" and \"{}\" agree within {} % everywhere: one line is drawn over the other",
-                    a.label,
-                    b.label,
-                    sig(100.0 * g, 1)
-                )),
-                _ => {}
-            }
-        }
-    }
-    notes
 }
 
 #[cfg(test)]

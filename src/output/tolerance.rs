@@ -56,6 +56,20 @@ pub fn resolution(estimates: impl Iterator<Item = (f64, f64)>) -> f64 {
         .max(1e-12)
 }
 
+/// Each row's resolution: that of the rows whose indices are of the same
+/// spec (`indices_of`), since resolutions of different outputs differ.
+pub fn row_resolutions(rows: &[ToleranceRow]) -> Vec<f64> {
+    rows.iter()
+        .map(|r| {
+            resolution(
+                rows.iter()
+                    .filter(|x| x.indices_of == r.indices_of)
+                    .map(|x| (x.st_lo, x.st_hi)),
+            )
+        })
+        .collect()
+}
+
 /// ST of each factor against frequency, a panel per spec with its band
 /// shaded, values below the estimator's resolution drawn along the axis floor.
 fn st_by_frequency(plan: &Plan, sens: &SensitivityResult, study: &str) -> Figure {
@@ -157,8 +171,13 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
         .fold(0.0, f64::max)
         .clamp(0.01, 1.0)
         * 1.15;
-    let resolution = resolution(rows.iter().map(|r| (r.st_lo, r.st_hi)));
-    let resolved = |r: &ToleranceRow| r.st.is_finite() && r.st_lo > 0.0 && r.st >= resolution;
+    let resolutions = row_resolutions(rows);
+    let resolution_of = |r: &ToleranceRow| {
+        rows.iter()
+            .position(|x| std::ptr::eq(x, r))
+            .map_or(1e-12, |i| resolutions[i])
+    };
+    let resolved = |r: &ToleranceRow| r.st.is_finite() && r.st_lo > 0.0 && r.st >= resolution_of(r);
     let smallest = rows
         .iter()
         .filter(|r| resolved(r))
@@ -267,7 +286,7 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
                 format!("{} %", sig(r.contribution_pct, 2))
             } else {
                 // The upper bound of what it could be.
-                let bound = finite(r.st_hi).min(1.0).max(resolution);
+                let bound = finite(r.st_hi).min(1.0).max(resolution_of(r));
                 format!("< {} (below resolution)", sig(bound, 1))
             };
             // Right of the bar, its whisker and its S1, never over them.
@@ -305,7 +324,7 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
             x += 60 + (8.4 * label.chars().count() as f64) as i32;
         }
         strip.draw(&Text::new(
-            "the percentages are each factor's share of the variance budget",
+            "the percentages are each factor's share of the table's summed ST (each of its own spec)",
             (30, 44),
             font.clone(),
         ))?;

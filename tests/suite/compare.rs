@@ -65,6 +65,10 @@ fn compare_finds_real_differences_and_only_those() {
     for f in ["compare.parquet", "compare.png", "compare.html"] {
         assert!(out.join(f).exists(), "{f}");
     }
+    // An earlier comparison is replaced only with --force.
+    let o = gyrotol(&["compare", &a, &a2, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("--force"), "{}", o.stderr);
     let df = read_parquet(&out.join("compare.parquet"));
     assert_eq!(df.height(), 30);
     // Its rows: yield A − yield B, each inside its own interval.

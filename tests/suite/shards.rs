@@ -250,3 +250,49 @@ fn bad_shards_and_parts_are_refused_naming_them() {
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(o.stderr.contains("is a file"), "{}", o.stderr);
 }
+
+/// Shards run with the command line's sampling overrides merge to the tables
+/// of one run with the same overrides.
+#[test]
+fn shards_with_overrides_merge_too() {
+    let dir = scratch("shards-overrides");
+    let study = study_file(&dir, "s.toml", STUDY);
+    let flags = ["--seed", "9", "--samples", "140000", "--design", "mc"];
+    let parts = dir.join("parts");
+    for k in 0..2 {
+        let mut args = vec!["run", &study, "--backend", "cpu", "--quiet"];
+        args.extend(flags);
+        let shard = format!("{k}/2");
+        args.extend(["--shard", &shard, "--out", parts.to_str().unwrap()]);
+        let o = gyrotol(&args);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+    }
+    let merged = dir.join("merged");
+    let o = gyrotol(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let single = dir.join("single");
+    let mut args = vec![
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--checkpoint",
+        "off",
+    ];
+    args.extend(flags);
+    args.extend(["--out", single.to_str().unwrap()]);
+    let o = gyrotol(&args);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    for f in ["frequency_stats.parquet", "samples.parquet"] {
+        assert!(
+            std::fs::read(single.join(f)).unwrap() == std::fs::read(merged.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
