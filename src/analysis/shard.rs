@@ -391,6 +391,7 @@ pub fn merge(paths: &[PathBuf], mixed_backends: bool) -> Result<Merged> {
             name: "mixed".into(),
             device_type: String::new(),
             driver: String::new(),
+            choice: String::new(),
         }
     };
     Ok(Merged {

@@ -145,6 +145,7 @@ impl Backend for CpuBackend {
             name: cpu_name(),
             device_type: format!("{} threads", self.threads),
             driver: format!("f64, {}", self.simd.name()),
+            choice: String::new(),
         }
     }
 

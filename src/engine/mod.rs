@@ -35,6 +35,10 @@ pub struct BackendInfo {
     /// Adapter type (Cpu, DiscreteGpu, …) or thread count.
     pub device_type: String,
     pub driver: String,
+    /// Why this backend ran: what `--backend` asked for and what it found
+    /// (`select::backend`); empty where nothing was chosen.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub choice: String,
 }
 
 pub trait Backend {

@@ -398,6 +398,9 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         s.adapter.name,
         s.evals_per_s
     );
+    if !s.adapter.choice.is_empty() {
+        out += &format!("backend: {}\n\n", s.adapter.choice);
+    }
     if let Some(c) = &r.plan.correction {
         let at: Vec<String> = c
             .calibration_hz

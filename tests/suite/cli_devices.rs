@@ -101,3 +101,61 @@ fn asking_for_the_gpu_without_one_names_the_cli_choices() {
         "{stderr}"
     );
 }
+
+/// A run says which backend it used and why, on the console and in
+/// `summary.json` (`adapter.choice`): `auto` names the hardware GPU it took,
+/// or why it fell back to the CPU.
+#[test]
+fn a_run_says_which_backend_it_chose_and_why() {
+    let dir = common::scratch("backend-choice");
+    let study = common::study_file(
+        &dir,
+        "s.toml",
+        "[study]\nname = \"choice\"\nkind = \"monte_carlo\"\nsamples = 4096\nseed = 1\n\
+         [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 10\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n",
+    );
+    let hardware = device::adapters().iter().any(|a| {
+        !matches!(
+            a.get_info().device_type,
+            wgpu::DeviceType::Cpu | wgpu::DeviceType::Other
+        )
+    });
+    for (flag, expect) in [("auto", "auto: "), ("cpu", "--backend cpu")] {
+        let out = dir.join(flag);
+        let o = common::gyrotol(&[
+            "run",
+            &study,
+            "--backend",
+            flag,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let choice = summary["adapter"]["choice"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        assert!(choice.starts_with(expect), "{flag}: {choice}");
+        assert!(
+            o.stdout.contains(&format!("backend: {choice}")),
+            "{}",
+            o.stdout
+        );
+        if flag == "auto" {
+            let kind = summary["backend"].as_str().unwrap();
+            assert_eq!(kind == "gpu", hardware, "{choice}");
+            assert!(
+                choice.contains(if hardware {
+                    "hardware GPU ("
+                } else {
+                    "no hardware GPU"
+                }) || choice.contains("no GPU adapter"),
+                "{choice}"
+            );
+        }
+    }
+}

@@ -392,6 +392,7 @@ impl Backend for GpuBackend {
             driver: format!("{:?}, {} {}", i.backend, i.driver, i.driver_info)
                 .trim()
                 .to_string(),
+            choice: String::new(),
         }
     }
 
