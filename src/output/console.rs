@@ -331,9 +331,12 @@ pub fn auto_line(auto: Option<&AutoOutcome>) -> String {
 }
 
 /// A quantile, or "> 1024" where it lies above what the histogram resolves.
-fn quantile_text(q: Option<f64>) -> String {
+/// A quantile of a metric that was measured: three significant figures, or
+/// "> ceiling" above the histogram; "—" where nothing was measured.
+fn quantile_text(q: Option<f64>, measured: bool) -> String {
     match q {
-        Some(v) => format!("{v:.4}"),
+        _ if !measured => "—".into(),
+        Some(v) => sig(v, 3),
         None => format!("> {}", crate::stats::histogram::ceiling()),
     }
 }
@@ -363,9 +366,9 @@ pub fn spec_cells(s: &Summary) -> (Vec<&'static str>, Vec<Vec<String>>) {
                 format!("{}{unit}", crate::units::Rounded(p.max_error)),
                 format!("{:.5}", b.yield_),
                 format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
-                quantile_text(b.p50),
-                quantile_text(b.p99_73),
-                b.max.map_or("—".into(), |m| format!("{m:.4}")),
+                quantile_text(b.p50, b.max.is_some()),
+                quantile_text(b.p99_73, b.max.is_some()),
+                b.max.map_or("—".into(), |m| sig(m, 3)),
                 if p.pass { "PASS" } else { "FAIL" }.into(),
             ]
         })
@@ -535,10 +538,14 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
             let a = &freqs[i];
             let (y, lo, hi) = a.yield_interval();
             vec![
-                format!("{:.2}", r.plan.freqs[i]),
-                quantile_text(a.quantile_known(0.5)),
-                quantile_text(a.quantile_known(0.9973)),
-                format!("{:.4}", a.max()),
+                crate::units::plain(r.plan.freqs[i]),
+                quantile_text(a.quantile_known(0.5), a.n > 0),
+                quantile_text(a.quantile_known(0.9973), a.n > 0),
+                if a.n > 0 {
+                    sig(a.max(), 3)
+                } else {
+                    "—".into()
+                },
                 format!("{y:.5}"),
                 format!("[{lo:.5}, {hi:.5}]"),
             ]
