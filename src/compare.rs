@@ -389,11 +389,7 @@ pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
                         value: 0.0,
                         vertical: false,
                     }],
-                    shade: Some(crate::output::plots::Shade {
-                        label: format!("band {}–{} Hz", plain(band[0]), plain(band[1])),
-                        from: band[0],
-                        to: band[1],
-                    }),
+                    shade: Some(crate::output::plots::Shade::band(band[0], band[1])),
                     y_range: Some((lo - pad, hi + pad)),
                     notes: vec![format!(
                         "A: {}; B: {}; outside the band, differences beyond the axis are not drawn",

@@ -7,7 +7,7 @@ use super::plots::{Band, Figure, Level, Panel, Series, Shade, Style};
 use crate::engine::plan::{Plan, PlanSpec};
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::stats::histogram;
-use crate::units::{plain, sig};
+use crate::units::sig;
 
 pub const FILES: [&str; 3] = ["quantiles.png", "yield.png", "band_worst.png"];
 
@@ -50,18 +50,6 @@ fn metric_label(spec: &PlanSpec) -> String {
     } else {
         format!("{what}, {unit}")
     }
-}
-
-fn band(spec: &PlanSpec) -> Option<Shade> {
-    Some(Shade {
-        label: format!(
-            "band {}–{} Hz",
-            plain(spec.band_hz.0),
-            plain(spec.band_hz.1)
-        ),
-        from: spec.band_hz.0,
-        to: spec.band_hz.1,
-    })
 }
 
 /// The spec's limit with its unit: "0.05", "2 deg/h".
@@ -138,7 +126,7 @@ fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -
         ],
         log_y: moves,
         levels: vec![spec_level(spec, false)],
-        shade: band(spec),
+        shade: Some(Shade::band(spec.band_hz.0, spec.band_hz.1)),
         notes,
         x_range: grid_range(plan),
         ..Default::default()
@@ -197,7 +185,7 @@ fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> P
             value: p,
             vertical: false,
         }],
-        shade: band(spec),
+        shade: Some(Shade::band(spec.band_hz.0, spec.band_hz.1)),
         y_range: Some((bottom, 1.0 + 0.02 * (1.0 - bottom))),
         x_range: grid_range(plan),
         notes,

@@ -130,6 +130,21 @@ pub struct Shade {
     pub to: f64,
 }
 
+impl Shade {
+    /// A spec's band of frequencies, labelled "band 10–100 Hz".
+    pub fn band(from: f64, to: f64) -> Shade {
+        Shade {
+            label: format!(
+                "band {}–{} Hz",
+                crate::units::plain(from),
+                crate::units::plain(to)
+            ),
+            from,
+            to,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct Panel {
     pub caption: String,

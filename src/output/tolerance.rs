@@ -10,7 +10,7 @@ use crate::analysis::sensitivity::SensitivityResult;
 use crate::analysis::tolerance::ToleranceRow;
 use crate::engine::plan::Plan;
 use crate::error::Result;
-use crate::units::{plain, sig};
+use crate::units::sig;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -142,15 +142,7 @@ fn st_panel(
             value: floor,
             vertical: false,
         }],
-        shade: Some(plots::Shade {
-            label: format!(
-                "the spec's band, {}–{} Hz",
-                plain(spec.band_hz.0),
-                plain(spec.band_hz.1)
-            ),
-            from: spec.band_hz.0,
-            to: spec.band_hz.1,
-        }),
+        shade: Some(plots::Shade::band(spec.band_hz.0, spec.band_hz.1)),
         ..Default::default()
     }
 }
@@ -172,16 +164,14 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
         .clamp(0.01, 1.0)
         * 1.15;
     let resolutions = row_resolutions(rows);
-    let resolution_of = |r: &ToleranceRow| {
-        rows.iter()
-            .position(|x| std::ptr::eq(x, r))
-            .map_or(1e-12, |i| resolutions[i])
+    // By row index: each row's resolution is of its own spec.
+    let resolved = |k: usize| {
+        let r = &rows[k];
+        r.st.is_finite() && r.st_lo > 0.0 && r.st >= resolutions[k]
     };
-    let resolved = |r: &ToleranceRow| r.st.is_finite() && r.st_lo > 0.0 && r.st >= resolution_of(r);
-    let smallest = rows
-        .iter()
-        .filter(|r| resolved(r))
-        .map(|r| r.st)
+    let smallest = (0..rows.len())
+        .filter(|&k| resolved(k))
+        .map(|k| rows[k].st)
         .fold(f64::INFINITY, f64::min);
     let log = smallest.is_finite() && smallest < 1e-2 * top;
     let floor = if log {
@@ -189,7 +179,7 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
     } else {
         0.0
     };
-    let shown = |r: &ToleranceRow| resolved(r) && r.st > floor;
+    let shown = |k: usize| resolved(k) && rows[k].st > floor;
     let t = |v: f64| {
         if log {
             v.max(floor).log10()
@@ -266,7 +256,7 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
         for (slot, &k) in order.iter().enumerate() {
             let r = &rows[k];
             let y = slot as f64;
-            let label = if shown(r) {
+            let label = if shown(k) {
                 chart.draw_series(std::iter::once(Rectangle::new(
                     [(x0, y + 0.5), (t(r.st), y + 0.88)],
                     st_color.mix(0.75).filled(),
@@ -286,11 +276,11 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
                 format!("{} %", sig(r.contribution_pct, 2))
             } else {
                 // The upper bound of what it could be.
-                let bound = finite(r.st_hi).min(1.0).max(resolution_of(r));
+                let bound = finite(r.st_hi).min(1.0).max(resolutions[k]);
                 format!("< {} (below resolution)", sig(bound, 1))
             };
             // Right of the bar, its whisker and its S1, never over them.
-            let end = if shown(r) {
+            let end = if shown(k) {
                 t(finite(r.st_hi).max(r.st).min(1.0))
             } else {
                 x0
