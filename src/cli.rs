@@ -32,6 +32,17 @@ pub enum Command {
     Bench(BenchArgs),
     /// List the GPU adapters wgpu sees and which one each backend choice would use.
     Devices,
+    /// Check this machine's backends on built-in studies: the GPU against the
+    /// CPU, the CPU against the f64 model; exit 0 only when every check passes.
+    Selftest(SelftestArgs),
+}
+
+#[derive(Args)]
+pub struct SelftestArgs {
+    /// gpu (against the CPU), cpu (against the f64 model), or auto (a
+    /// hardware GPU when there is one, else the CPU).
+    #[arg(long, default_value = "auto", allow_hyphen_values = true)]
+    pub backend: String,
 }
 
 #[derive(Args)]

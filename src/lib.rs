@@ -10,6 +10,7 @@ pub mod model;
 pub mod output;
 pub mod run;
 pub mod sampling;
+pub mod selftest;
 pub mod stats;
 pub mod study;
 pub mod units;

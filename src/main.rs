@@ -1,7 +1,7 @@
 //! The gyrotol command line: parse, call the library, print for people.
 
 use clap::Parser;
-use cli::{BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, RunArgs};
+use cli::{BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, RunArgs, SelftestArgs};
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
 use gyrotol::engine::{bench, select};
@@ -29,6 +29,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare_command(args),
         Command::Bench(args) => bench_command(args),
         Command::Devices => devices_command(),
+        Command::Selftest(args) => selftest_command(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -289,4 +290,55 @@ fn devices_command() -> anyhow::Result<()> {
     let adapters: Vec<_> = device::adapters().iter().map(device::summarize).collect();
     println!("{}", console::devices_table(&adapters));
     Ok(())
+}
+
+fn selftest_command(args: SelftestArgs) -> anyhow::Result<()> {
+    use gyrotol::engine::gpu::device::{GpuContext, Selection};
+    use gyrotol::engine::gpu::GpuBackend;
+    use gyrotol::engine::Backend;
+    use gyrotol::selftest::{self, Subject};
+    use gyrotol::study::BackendName;
+    let gpu = match command_line::backend(&args.backend)? {
+        BackendName::Cpu => None,
+        BackendName::Gpu => Some(GpuContext::acquire(Selection::Any)?.ok_or(Error::NoGpuAdapter)?),
+        BackendName::Auto => GpuContext::acquire(Selection::Hardware).unwrap_or_else(|e| {
+            eprintln!("warning: the hardware GPU could not be opened ({e}); checking the CPU");
+            None
+        }),
+    };
+    let gpu = gpu.map(GpuBackend::new);
+    let subject = match &gpu {
+        Some(g) => {
+            let info = g.info();
+            println!(
+                "selftest: the GPU ({}, {}, {}) against the CPU backend (f64), on {} built-in studies",
+                info.name,
+                info.device_type,
+                info.driver,
+                selftest::cases::all().len()
+            );
+            Subject::Gpu(g)
+        }
+        None => {
+            println!(
+                "selftest: the CPU backend against the f64 model evaluated sample by sample, and against \
+                 its own baseline code on one thread, on {} built-in studies{}",
+                selftest::cases::all().len(),
+                if args.backend == "auto" {
+                    " (auto: no hardware GPU; --backend gpu checks a software adapter)"
+                } else {
+                    ""
+                }
+            );
+            Subject::Cpu
+        }
+    };
+    println!("{}", console::selftest_header());
+    let results = selftest::run(&subject, &mut |r| println!("{}", console::selftest_line(r)))?;
+    println!("{}", console::selftest_summary(&results));
+    if results.iter().all(|r| r.passed()) {
+        Ok(())
+    } else {
+        anyhow::bail!("selftest: some checks failed (above)")
+    }
 }

@@ -736,3 +736,72 @@ pub fn devices_table(adapters: &[AdapterSummary]) -> String {
     }
     out
 }
+
+/// `gyrotol selftest`: the column heads, printed before the first check.
+pub fn selftest_header() -> String {
+    format!(
+        "{:<6} {:<58} {:>13} {:>14} {:>9} {:>19} {:>19} {:>9} {:>7}",
+        "result",
+        "check",
+        "samples×freqs",
+        "bins moved",
+        "quantile",
+        "mean (relative)",
+        "max (relative)",
+        "bits",
+        "time"
+    )
+}
+
+/// One check: each largest deviation beside what it is allowed.
+pub fn selftest_line(r: &crate::selftest::CheckResult) -> String {
+    let d = &r.outcome.deviations;
+    let t = &r.tolerance;
+    let bits = match r.identical_bits {
+        Some(true) => "identical",
+        Some(false) => "DIFFER",
+        None => "—",
+    };
+    format!(
+        "{:<6} {:<58} {:>13} {:>14} {:>9} {:>19} {:>19} {:>9} {:>6.1}s",
+        if r.passed() { "ok" } else { "FAILED" },
+        r.name,
+        format!("{}×{}", r.samples, r.frequencies),
+        format!("{} ≤ {}", d.moved, d.moved_allowed),
+        format!("{} ≤ {}", d.quantile_bins, t.quantile_bins),
+        format!("{:.1e} ≤ {:.0e}", d.mean_rel, t.near),
+        format!("{:.1e} ≤ {:.0e}", d.max_rel, t.near),
+        bits,
+        r.seconds
+    )
+}
+
+/// The verdict, and each failed check's first mismatches.
+pub fn selftest_summary(results: &[crate::selftest::CheckResult]) -> String {
+    let failed: Vec<_> = results.iter().filter(|r| !r.passed()).collect();
+    let seconds: f64 = results.iter().map(|r| r.seconds).sum();
+    let mut out = String::new();
+    for r in &failed {
+        out += &format!("\n{} ({} against {}):\n", r.name, r.candidate, r.reference);
+        if r.identical_bits == Some(false) {
+            out += "  the CPU's bits changed with the SIMD level, thread count or block size\n";
+        }
+        for f in r.outcome.failures.iter().take(5) {
+            out += &format!("  {f}\n");
+        }
+        if r.outcome.failures.len() > 5 {
+            out += &format!("  … {} more\n", r.outcome.failures.len() - 5);
+        }
+    }
+    out += &format!(
+        "\nselftest: {} of {} checks passed in {seconds:.1} s{}",
+        results.len() - failed.len(),
+        results.len(),
+        if failed.is_empty() {
+            String::new()
+        } else {
+            format!("; {} FAILED", failed.len())
+        }
+    );
+    out
+}

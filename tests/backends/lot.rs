@@ -30,7 +30,6 @@ backend_tests! {
         lot_bases_and_stability_match_the_cpu_sample_by_sample,
         lot_parity_for_a_production_lot,
         lot_parity_with_each_channel_spread_apart,
-        lot_parity_for_a_zeros_and_poles_loop,
         lot_parity_for_the_axis_corrected_reduction,
         lot_stability_across_the_gain_boundary,
         lot_parity_across_chunks_and_frequency_groups,
@@ -201,10 +200,7 @@ fn lot_bases_and_stability_match_the_cpu_sample_by_sample(t: &Target) {
 /// The parity tolerance of gpu_parity.rs, a quantile two bins: a lot sample's
 /// f32 transfer functions add their rounding to e's.
 fn lot_tolerance() -> ParityTolerance {
-    ParityTolerance {
-        near: 1e-4,
-        quantile_bins: 2,
-    }
+    ParityTolerance::GPU_LOT
 }
 
 fn lot_parity_for_a_production_lot(t: &Target) {
@@ -237,12 +233,6 @@ fn lot_parity_with_each_channel_spread_apart(t: &Target) {
     let p = lot_plan(&s, 8000);
     assert!(p.per_sample_delay);
     check_parity_within(gpu, &p, 0..8000, lot_tolerance());
-}
-
-fn lot_parity_for_a_zeros_and_poles_loop(t: &Target) {
-    let gpu = t.gpu();
-    let p = lot_plan(&lot_study("sobol", POLES, "", SPECS), 12_007);
-    check_parity_within(gpu, &p, 0..12_007, lot_tolerance());
 }
 
 fn lot_parity_for_the_axis_corrected_reduction(t: &Target) {

@@ -24,6 +24,7 @@ mod determinism;
 mod gpu_parity;
 mod lot;
 mod reduction;
+mod selftest;
 mod sensitivity;
 mod shards;
 mod stages;
@@ -170,6 +171,7 @@ fn trials() -> Vec<Trial> {
         reduction::cases(),
         lot::cases(),
         shards::cases(),
+        selftest::cases(),
     ]
     .into_iter()
     .flatten();
