@@ -26,7 +26,8 @@ const LANES: usize = 8;
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
     threads: usize,
-    block: usize,
+    /// Samples per block if set, else `default_block`'s.
+    block: Option<usize>,
     simd: SimdLevel,
 }
 
@@ -81,7 +82,8 @@ impl SimdLevel {
 }
 
 impl CpuBackend {
-    /// `threads`: None for all cores. `block`: samples per block, rounded up to tiles.
+    /// `threads`: None for all cores. `block`: samples per block, rounded up to
+    /// tiles (None: `default_block`'s).
     pub fn new(threads: Option<usize>, block: Option<usize>) -> Result<Self> {
         let mut builder = rayon::ThreadPoolBuilder::new();
         if let Some(t) = threads {
@@ -99,7 +101,7 @@ impl CpuBackend {
             .build()
             .map_err(|e| Error::Unsupported(format!("cannot start CPU threads: {e}")))?;
         let tile = TILE as usize;
-        let block = block.unwrap_or(8 * tile).max(1).div_ceil(tile) * tile;
+        let block = block.map(|b| b.max(1).div_ceil(tile) * tile);
         Ok(CpuBackend {
             threads: pool.current_num_threads(),
             pool,
@@ -162,9 +164,10 @@ impl Backend for CpuBackend {
                 range.start
             )));
         }
+        let block = self.block.unwrap_or_else(|| default_block(plan));
         let mut start = range.start;
         while start < range.end {
-            let len = (self.block as u64).min(range.end - start) as usize;
+            let len = (block as u64).min(range.end - start) as usize;
             self.evaluate_block(plan, start, len, acc);
             progress(len as u64);
             start += len as u64;
@@ -182,6 +185,21 @@ impl Backend for CpuBackend {
         self.pool
             .install(|| super::sensitivity::evaluate_cpu(plan, range, sums));
         Ok(())
+    }
+}
+
+/// Samples per block: each frequency pass over a block touches some 3000 bins
+/// of that frequency's histogram (82 KB, 26 octaves of m²), which come from
+/// memory, 1000 frequencies' worth being far beyond the caches; a block of
+/// SPAN samples spreads those misses over 64 times more evaluations than one
+/// of 8 tiles, and runs the main shape about 1.4 times as fast (BENCHMARKS.md).
+/// A lot's passes hold each sample's bases at one frequency (352 bytes a
+/// sample and task), so its blocks stay at 8 tiles.
+fn default_block(plan: &Plan) -> usize {
+    if plan.per_sample_gyro {
+        8 * TILE as usize
+    } else {
+        super::SPAN as usize
     }
 }
 
@@ -927,7 +945,7 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
             // Bins go through a buffer: vector stores, then scalar increments fed by loads.
             let offset = i - tile_start;
             for l in 0..LANES {
-                bins[offset + l] = bin_of_square(m2[l]) as u32;
+                bins[offset + l] = crate::stats::histogram::bin_index(m2[l]);
             }
             i += LANES;
         }

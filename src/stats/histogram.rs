@@ -25,8 +25,17 @@ pub const F32_OFFSET: i64 = (((127 + OCTAVE_MIN) as i64) << SUB_BITS) - 1;
 /// 0 and values below 2^OCTAVE_MIN fall in bin 0; ∞ and NaN in the last.
 #[inline(always)]
 pub fn bin_of_square(m2: f64) -> usize {
-    let raw = (m2.to_bits() >> (52 - SUB_BITS)) as i64 - F64_OFFSET;
-    raw.clamp(0, OVERFLOW as i64) as usize
+    bin_index(m2) as usize
+}
+
+/// The same in 32-bit lanes, as the CPU kernel vectorizes it: the bits it
+/// reads (sign, exponent, top SUB_BITS of the mantissa) are all in the high
+/// word, and every index fits an i32.
+#[inline(always)]
+pub fn bin_index(m2: f64) -> u32 {
+    let high = (m2.to_bits() >> 32) as u32;
+    let raw = (high >> (20 - SUB_BITS)) as i32 - F64_OFFSET as i32;
+    raw.clamp(0, OVERFLOW as i32) as u32
 }
 
 /// The same bin from an f32 m², as the GPU computes it.
@@ -106,6 +115,36 @@ pub fn near_edge(m2: f64, rel: f64) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 32-bit form reads the same bits as exponent and mantissa >> 45.
+    #[test]
+    fn the_32_bit_index_is_the_64_bit_one() {
+        let wide = |m2: f64| {
+            let raw = (m2.to_bits() >> (52 - SUB_BITS)) as i64 - F64_OFFSET;
+            raw.clamp(0, OVERFLOW as i64) as u32
+        };
+        let mut values = vec![
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            2f64.powi(OCTAVE_MIN),
+            2f64.powi(OCTAVE_MAX),
+            -1.0,
+        ];
+        let mut x = 1.234e-300;
+        while x < 1e300 {
+            values.extend([x, x.next_up(), x.next_down()]);
+            x *= 1.0137;
+        }
+        for v in values {
+            assert_eq!(bin_index(v), wide(v), "{v:e}");
+        }
+    }
 
     #[test]
     fn edges_and_bins_agree() {
