@@ -51,13 +51,11 @@ pub fn point(index: u32, dim: usize) -> u32 {
     let v = &directions()[dim];
     let mut gray = index ^ (index >> 1);
     let mut x = 0u32;
-    let mut k = 0;
+    // One step per set bit, found by its position: a test of every bit
+    // mispredicted about half the time (a tenth of the main study's time).
     while gray != 0 {
-        if gray & 1 == 1 {
-            x ^= v[k];
-        }
-        gray >>= 1;
-        k += 1;
+        x ^= v[gray.trailing_zeros() as usize];
+        gray &= gray - 1;
     }
     x
 }
