@@ -136,7 +136,7 @@ mod tests {
             2f64.powi(OCTAVE_MAX),
             -1.0,
         ];
-        let mut x = 1.234e-300;
+        let mut x: f64 = 1.234e-300;
         while x < 1e300 {
             values.extend([x, x.next_up(), x.next_down()]);
             x *= 1.0137;
