@@ -293,48 +293,54 @@ fn devices_command() -> anyhow::Result<()> {
 }
 
 fn selftest_command(args: SelftestArgs) -> anyhow::Result<()> {
+    use gyrotol::engine::cpu::SimdLevel;
     use gyrotol::engine::gpu::device::{GpuContext, Selection};
     use gyrotol::engine::gpu::GpuBackend;
     use gyrotol::engine::Backend;
     use gyrotol::selftest::{self, Subject};
     use gyrotol::study::BackendName;
-    let gpu = match command_line::backend(&args.backend)? {
+    let choice = command_line::backend(&args.backend)?;
+    // auto: a hardware GPU that is there but will not open is what a selftest
+    // is for, so that is an error, not a quiet fall back to the CPU.
+    let gpu = match choice {
         BackendName::Cpu => None,
         BackendName::Gpu => Some(GpuContext::acquire(Selection::Any)?.ok_or(Error::NoGpuAdapter)?),
-        BackendName::Auto => GpuContext::acquire(Selection::Hardware).unwrap_or_else(|e| {
-            eprintln!("warning: the hardware GPU could not be opened ({e}); checking the CPU");
-            None
-        }),
+        BackendName::Auto => GpuContext::acquire(Selection::Hardware)?,
     };
     let gpu = gpu.map(GpuBackend::new);
     let subject = match &gpu {
+        Some(g) => Subject::Gpu(g),
+        None => Subject::Cpu,
+    };
+    let checks = selftest::count(&subject);
+    match &gpu {
         Some(g) => {
             let info = g.info();
             println!(
-                "selftest: the GPU ({}, {}, {}) against the CPU backend (f64), on {} built-in studies",
-                info.name,
-                info.device_type,
-                info.driver,
-                selftest::cases::all().len()
+                "selftest: the GPU ({}, {}, {}) against the CPU backend (f64): {checks} checks on built-in studies",
+                info.name, info.device_type, info.driver
             );
-            Subject::Gpu(g)
         }
         None => {
-            println!(
-                "selftest: the CPU backend against the f64 model evaluated sample by sample, and against \
-                 its own baseline code on one thread, on {} built-in studies{}",
-                selftest::cases::all().len(),
-                if args.backend == "auto" {
-                    " (auto: no hardware GPU; --backend gpu checks a software adapter)"
+            let why = if choice == BackendName::Auto {
+                let software = device::adapters().len();
+                if software > 0 {
+                    " (auto: no hardware GPU; --backend gpu checks the software adapter)"
                 } else {
-                    ""
+                    " (auto: wgpu finds no GPU adapter)"
                 }
+            } else {
+                ""
+            };
+            println!(
+                "selftest: the CPU backend ({} code) against the f64 model evaluated sample by sample, and \
+                 against its own baseline code on one thread{why}: {checks} checks",
+                SimdLevel::detect().name()
             );
-            Subject::Cpu
         }
-    };
-    println!("{}", console::selftest_header());
-    let results = selftest::run(&subject, &mut |r| println!("{}", console::selftest_line(r)))?;
+    }
+    println!("{}\n", console::selftest_legend());
+    let results = selftest::run(&subject, &mut |r| println!("{}", console::selftest_line(r)));
     println!("{}", console::selftest_summary(&results));
     if results.iter().all(|r| r.passed()) {
         Ok(())

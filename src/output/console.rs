@@ -737,42 +737,58 @@ pub fn devices_table(adapters: &[AdapterSummary]) -> String {
     out
 }
 
-/// `gyrotol selftest`: the column heads, printed before the first check.
-pub fn selftest_header() -> String {
-    format!(
-        "{:<6} {:<58} {:>13} {:>14} {:>9} {:>19} {:>19} {:>9} {:>7}",
-        "result",
-        "check",
-        "samples×freqs",
-        "bins moved",
-        "quantile",
-        "mean (relative)",
-        "max (relative)",
-        "bits",
-        "time"
-    )
+/// `gyrotol selftest`: what the figures on each check's second line mean.
+pub fn selftest_legend() -> String {
+    [
+        "each check: its largest deviations, each beside what it is allowed",
+        "  bins: samples that crossed a bin edge, at the tightest edge, against the reference's samples near it",
+        "  quantiles: bins apart; yield, joint: difference of passing counts, against samples near a threshold",
+        "  mean, std, max: relative; bits: another SIMD level, thread count and block size",
+    ]
+    .join("\n")
 }
 
-/// One check: each largest deviation beside what it is allowed.
+/// One check: its verdict and size, then its largest deviations beside
+/// their tolerances.
 pub fn selftest_line(r: &crate::selftest::CheckResult) -> String {
+    let verdict = if r.passed() { "ok" } else { "FAILED" };
     let d = &r.outcome.deviations;
     let t = &r.tolerance;
-    let bits = match r.identical_bits {
-        Some(true) => "identical",
-        Some(false) => "DIFFER",
-        None => "—",
-    };
+    let e = |x: f64| format!("{x:.1e}");
+    if r.specs == 0 {
+        return format!(
+            "{verdict:<7}{} ({} values, {:.1} s)
+       normal quantiles within {} ≤ {} relative",
+            r.name,
+            r.samples,
+            r.seconds,
+            e(d.mean_rel),
+            e(t.near)
+        );
+    }
+    let mut figures = vec![
+        format!("bins {} ≤ {}", d.moved, d.moved_allowed),
+        format!("quantiles {} ≤ {}", d.quantile_bins, t.quantile_bins),
+        format!("yield {} ≤ {}", d.pass, d.pass_allowed),
+        format!("joint {} ≤ {}", d.joint_pass, d.joint_allowed),
+        format!("mean {} ≤ {}", e(d.mean_rel), e(t.near)),
+        format!("std {} ≤ {}", e(d.std_rel), e(4.0 * t.near)),
+        format!("max {} ≤ {}", e(d.max_rel), e(t.near)),
+    ];
+    match r.identical_bits {
+        Some(true) => figures.push("bits identical".into()),
+        Some(false) => figures.push("bits DIFFER".into()),
+        None => {}
+    }
     format!(
-        "{:<6} {:<58} {:>13} {:>14} {:>9} {:>19} {:>19} {:>9} {:>6.1}s",
-        if r.passed() { "ok" } else { "FAILED" },
+        "{verdict:<7}{} ({} samples × {} frequencies, {}, {:.1} s)
+       {}",
         r.name,
-        format!("{}×{}", r.samples, r.frequencies),
-        format!("{} ≤ {}", d.moved, d.moved_allowed),
-        format!("{} ≤ {}", d.quantile_bins, t.quantile_bins),
-        format!("{:.1e} ≤ {:.0e}", d.mean_rel, t.near),
-        format!("{:.1e} ≤ {:.0e}", d.max_rel, t.near),
-        bits,
-        r.seconds
+        r.samples,
+        r.frequencies,
+        crate::units::count(r.specs, "spec", "specs"),
+        r.seconds,
+        figures.join(" · ")
     )
 }
 

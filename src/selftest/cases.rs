@@ -53,29 +53,29 @@ const CORRECTED_SPECS: &str = "[[spec]]\nname = \"complex\"\nmetric = \"complex\
      [[spec]]\nname = \"absolute\"\nmetric = \"absolute\"\nmax_error = \"0.0373 %\"\nband = [\"20 Hz\", \"50 Hz\"]\n\
      [[spec]]\nname = \"phase\"\nmetric = \"phase\"\nmax_error = \"0.5365 deg\"\nband = [\"5 Hz\", \"30 Hz\"]\n";
 
-const LOT_SPECS: &str = "[[spec]]\nname = \"complex\"\nmetric = \"complex\"\nmax_error = \"3 %\"\nband = [\"10 Hz\", \"80 Hz\"]\nprobability = 0.99\n\
+pub const LOT_SPECS: &str = "[[spec]]\nname = \"complex\"\nmetric = \"complex\"\nmax_error = \"3 %\"\nband = [\"10 Hz\", \"80 Hz\"]\nprobability = 0.99\n\
      [[spec]]\nname = \"drift\"\nmetric = \"drift\"\nmax_error = \"0.3 deg/h\"\n";
 
 /// H and A 3 %, the loop's gain, lag, filter and its damping 10–15 %.
-const LOT: &str = "angular_momentum = { tol = \"3 %\", dist = \"normal\" }\n\
+pub const LOT: &str = "angular_momentum = { tol = \"3 %\", dist = \"normal\" }\n\
      inertia = { tol = \"3 %\", dist = \"normal\" }\n\
      [gyro.loop]\ngain = { tol = \"15 %\", dist = \"normal\" }\nlag = { tol = \"10 %\", dist = \"normal\" }\n\
      filter = { tol = \"10 %\", dist = \"normal\" }\nfilter_damping = { tol = \"12 %\", dist = \"normal\" }\n";
 
 /// Each channel its own draws, and the rotor mass.
-const CHANNELS: &str = "angular_momentum = { tol = \"3 %\", dist = \"normal\" }\n\
+pub const CHANNELS: &str = "angular_momentum = { tol = \"3 %\", dist = \"normal\" }\n\
      rotor_mass = { tol = \"5 %\", dist = \"uniform\" }\n\
      [gyro.loop_x]\ngain = { tol = \"15 %\", dist = \"normal\" }\nlag = { tol = \"10 %\", dist = \"normal\" }\n\
      [gyro.loop_y]\ngain = { tol = \"10 %\", dist = \"uniform\" }\nfilter = { tol = \"10 %\", dist = \"normal\" }\n\
      filter_damping = { tol = \"15 %\", dist = \"normal\" }\n";
 
 /// A zeros/poles loop: the lag's frequency and the filter's damping random.
-const POLES: &str = "inertia = { tol = \"3 %\", dist = \"normal\" }\n\
+pub const POLES: &str = "inertia = { tol = \"3 %\", dist = \"normal\" }\n\
      [gyro.loop]\ngain = \"219 1/s\"\n\
      poles = [{ freq = { nominal = \"56 Hz\", tol = \"10 %\", dist = \"normal\" } }, { freq = \"190 Hz\", damping = { nominal = 0.47, tol = \"10 %\", dist = \"uniform\" } }]\n";
 
 /// A gain spread across the MG-4's stability boundary (K ≈ 400–500 1/s).
-const UNSTABLE: &str =
+pub const UNSTABLE: &str =
     "[gyro.loop]\ngain = { dist = \"uniform\", min = \"200 1/s\", max = \"520 1/s\" }\n";
 
 fn parse(text: &str, name: &str) -> Study {
@@ -113,30 +113,45 @@ fn corrected(design: &str, phi: &str, extra: &str) -> Study {
     )
 }
 
+/// `text` with `from` replaced by `to`, which must be there: the built-in
+/// studies are edits of the main study, and one that missed would check
+/// something other than its name says.
+fn edit(text: &str, from: &str, to: &str) -> String {
+    assert!(
+        text.contains(from),
+        "the selftest edits the main study where it says {from:?}"
+    );
+    text.replace(from, to)
+}
+
 /// The main study on a horizontal bench (β5..β8, cross-axis motion) at 40
 /// frequencies with `metric` at `max_error`; with φ over ±10° and the
 /// axis-corrected reduction at 1 Hz when `corrected`.
 fn horizontal(metric: &str, max_error: &str, corrected: bool) -> Study {
-    let mut text = crate::engine::bench::MAIN_STUDY
-        .replace(
-            "axis = \"vertical\"",
-            "axis = \"horizontal\"\nup = \"y\"\nlatitude = \"55.75 deg\"\ncross_axis = { magnitude = 1e-3, phase = \"20 deg\" }",
-        )
-        .replace("points = 1000             # 0.1 Hz steps", "points = 40")
-        .replace(
-            "metric = \"complex\"\nmax_error = \"5 %\"",
-            &format!("metric = \"{metric}\"\nmax_error = \"{max_error}\""),
-        );
+    let mut text = crate::engine::bench::MAIN_STUDY.to_string();
+    for (from, to) in [
+        (
+            "axis = \"vertical\"".to_string(),
+            "axis = \"horizontal\"\nup = \"y\"\nlatitude = \"55.75 deg\"\ncross_axis = { magnitude = 1e-3, phase = \"20 deg\" }".to_string(),
+        ),
+        (
+            "points = 1000             # 0.1 Hz steps".to_string(),
+            "points = 40".to_string(),
+        ),
+        (
+            "metric = \"complex\"\nmax_error = \"5 %\"".to_string(),
+            format!("metric = \"{metric}\"\nmax_error = \"{max_error}\""),
+        ),
+    ] {
+        text = edit(&text, &from, &to);
+    }
     if corrected {
-        text = text.replace(
+        text = edit(
+            &text,
             "phi = { tol = \"10 arcmin\", dist = \"normal\" }",
             "phi = { tol = \"10 deg\", dist = \"uniform\" }",
         ) + "\n[reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n";
     }
-    assert!(
-        text.contains("axis = \"horizontal\"") && text.contains(&format!("metric = \"{metric}\"")),
-        "the main study's bench and spec lines are where the selftest edits them"
-    );
     parse(&text, "horizontal")
 }
 

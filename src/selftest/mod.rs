@@ -6,6 +6,7 @@
 //! code on one thread in small blocks. The test suite runs the same checks.
 
 pub mod cases;
+pub mod known;
 pub mod parity;
 
 use crate::engine::cpu::{CpuBackend, SimdLevel};
@@ -54,18 +55,105 @@ pub enum Subject<'a> {
     Gpu(&'a GpuBackend),
 }
 
-/// Every built-in check on `subject`, each reported to `each` as it ends.
-pub fn run(subject: &Subject, each: &mut dyn FnMut(&CheckResult)) -> Result<Vec<CheckResult>> {
+/// Every built-in check on `subject`, each reported to `each` as it ends. A
+/// check that cannot run (a GPU error, say) fails with its error; the others
+/// still run.
+pub fn run(subject: &Subject, each: &mut dyn FnMut(&CheckResult)) -> Vec<CheckResult> {
     let mut results = Vec::new();
-    for case in cases::all() {
-        let result = match subject {
-            Subject::Cpu => check_cpu(&case)?,
-            Subject::Gpu(gpu) => check_gpu(gpu, &case)?,
-        };
+    if let Subject::Cpu = subject {
+        let result = known_answers();
         each(&result);
         results.push(result);
     }
-    Ok(results)
+    for case in cases::all() {
+        let started = Instant::now();
+        let outcome = match subject {
+            Subject::Cpu => check_cpu(&case),
+            Subject::Gpu(gpu) => check_gpu(gpu, &case),
+        };
+        let result = outcome.unwrap_or_else(|e| CheckResult {
+            name: case.name,
+            candidate: subject.name(),
+            reference: subject.reference(),
+            samples: case.range.end - case.range.start,
+            frequencies: case.study.grid.len(),
+            specs: case.study.specs.len(),
+            tolerance: subject.tolerance(&case),
+            outcome: Outcome {
+                failures: vec![format!("could not run: {e}")],
+                ..Outcome::default()
+            },
+            identical_bits: None,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+        each(&result);
+        results.push(result);
+    }
+    results
+}
+
+impl Subject<'_> {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Subject::Cpu => "cpu",
+            Subject::Gpu(_) => "gpu",
+        }
+    }
+
+    /// What it is held to.
+    pub fn reference(&self) -> &'static str {
+        match self {
+            Subject::Cpu => "the f64 model",
+            Subject::Gpu(_) => "the CPU backend",
+        }
+    }
+
+    fn tolerance(&self, case: &Case) -> Tolerance {
+        match self {
+            Subject::Cpu => Tolerance::CPU,
+            Subject::Gpu(_) => case.gpu_tolerance,
+        }
+    }
+}
+
+/// How many checks `run` makes on `subject`.
+pub fn count(subject: &Subject) -> usize {
+    cases::all().len() + matches!(subject, Subject::Cpu) as usize
+}
+
+/// The sampling against published values (`known`), as a check.
+fn known_answers() -> CheckResult {
+    let started = Instant::now();
+    let k = known::check();
+    CheckResult {
+        name: KNOWN_ANSWERS,
+        candidate: "cpu",
+        reference: "published values",
+        samples: k.values,
+        frequencies: 0,
+        specs: 0,
+        tolerance: Tolerance {
+            near: known::QUANTILE_REL,
+            quantile_bins: 0,
+        },
+        outcome: Outcome {
+            deviations: parity::Deviations {
+                mean_rel: k.quantile_rel,
+                ..Default::default()
+            },
+            failures: k.failures,
+        },
+        identical_bits: None,
+        seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// The name of the known-answer check.
+pub const KNOWN_ANSWERS: &str = "sampling: Philox, Sobol' and normal quantiles, published values";
+
+/// The CPU backend a case runs on: in small blocks when it asks for pieces.
+fn cpu_backend(case: &Case) -> Result<CpuBackend> {
+    CpuBackend::new(None, case.pieces.then_some(3 * TILE as usize))
 }
 
 fn plan(case: &Case) -> Result<Plan> {
@@ -106,7 +194,7 @@ pub fn check_gpu(gpu: &GpuBackend, case: &Case) -> Result<CheckResult> {
     let started = Instant::now();
     let plan = plan(case)?;
     let tol = case.gpu_tolerance;
-    let cpu = evaluate(&CpuBackend::new(None, None)?, &plan, case)?;
+    let cpu = evaluate(&cpu_backend(case)?, &plan, case)?;
     let pieces;
     let gpu: &GpuBackend = if case.pieces {
         pieces = GpuBackend::new(gpu.context().clone())
@@ -117,12 +205,12 @@ pub fn check_gpu(gpu: &GpuBackend, case: &Case) -> Result<CheckResult> {
         gpu
     };
     let candidate = evaluate(gpu, &plan, case)?;
-    let near = parity::reference(&plan, case.range.clone(), tol.near);
-    let outcome = parity::compare(&plan, &cpu, &candidate, &near, tol);
+    let near = parity::reference(&plan, case.range.clone());
+    let outcome = parity::compare(&plan, (&cpu, &candidate), &near, tol, ("cpu", "gpu"));
     Ok(result(
         case,
         &plan,
-        ("gpu", "the CPU backend (f64)"),
+        ("gpu", "the CPU backend"),
         tol,
         outcome,
         None,
@@ -136,17 +224,22 @@ pub fn check_cpu(case: &Case) -> Result<CheckResult> {
     let started = Instant::now();
     let plan = plan(case)?;
     let tol = Tolerance::CPU;
-    let widest = CpuBackend::new(None, None)?;
-    let candidate = evaluate(&widest, &plan, case)?;
+    let candidate = evaluate(&cpu_backend(case)?, &plan, case)?;
     let narrowest =
         CpuBackend::new(Some(1), Some(3 * TILE as usize))?.with_simd(SimdLevel::Portable)?;
     let other = evaluate(&narrowest, &plan, case)?;
-    let reference = parity::reference(&plan, case.range.clone(), tol.near);
-    let outcome = parity::compare(&plan, &reference.model, &candidate, &reference, tol);
+    let reference = parity::reference(&plan, case.range.clone());
+    let outcome = parity::compare(
+        &plan,
+        (&reference.model, &candidate),
+        &reference,
+        tol,
+        ("model", "cpu"),
+    );
     Ok(result(
         case,
         &plan,
-        ("cpu", "the f64 model, sample by sample"),
+        ("cpu", "the f64 model"),
         tol,
         outcome,
         Some(other == candidate),

@@ -1,18 +1,24 @@
 //! One backend's accumulators held to a reference's on the same plan and
-//! samples (MODEL.md §6): histogram counts equal but for the samples within
-//! `near` of a bin edge, quantiles within `quantile_bins` bins, yield counts
-//! equal but for the samples within `near` of the threshold, means (to
-//! max(|mean|, std/100)), spreads and maxima within `near`; and the joint
-//! count, the failing samples with their masks the same but for samples
-//! within `near` of a spec's threshold.
+//! samples (MODEL.md §6). A value may differ by `near` relative (plus `near`
+//! of the row's largest |m| or the spec's max_error, whichever is larger,
+//! where the error is absolute: a signed metric's values near zero, and the
+//! axis-corrected estimate's); so at every bin edge, the samples
+//! below it are the same but for those that close to the edge (a sample may
+//! move only to a neighbouring bin, and only if it lies near the edge between
+//! them), and the yield counts the same but for those that close to the
+//! threshold; quantiles within `quantile_bins` bins; means (to max(|mean|,
+//! std/100)), spreads and maxima within `near`; and the joint count, the
+//! failing samples with their masks the same but for samples that close to a
+//! spec's threshold in band-worst.
 //!
 //! Where the values may legitimately disagree is found from the f64 model,
 //! sample by sample (`Plan::sample_spec_value`), which also gives the model's
 //! own accumulators: the reference the CPU backend is held to.
 
 use crate::engine::plan::Plan;
+use crate::model::metrics::Metric;
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
-use crate::stats::histogram::{bin_of_square, near_edge, BINS};
+use crate::stats::histogram::{bin_of_square, square_edges, BINS, OVERFLOW};
 use std::collections::HashSet;
 use std::ops::Range;
 
@@ -47,8 +53,9 @@ impl Tolerance {
 /// The largest deviations a comparison saw.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Deviations {
-    /// Samples that changed bins, in the row where most did, and how many
-    /// lay near an edge there (allowed to move).
+    /// Samples that crossed a bin edge, at the edge where they came closest
+    /// to (or beyond) what it allows, and what it allows: the reference's
+    /// samples near that edge.
     pub moved: u64,
     pub moved_allowed: u64,
     /// The difference of yield counts in the row where it was largest, and
@@ -78,28 +85,35 @@ impl Outcome {
     }
 }
 
-/// Where values may legitimately disagree, from the f64 model, with the model's
-/// own accumulators.
+/// The f64 model at every sample: its accumulators, and each value, from
+/// which `compare` finds where a backend may legitimately disagree.
 pub struct Reference {
     /// The model evaluated sample by sample, aggregated as the kernels do.
     pub model: Accumulators,
-    /// [spec][frequency; the band-worst last]: samples within `near` of a bin edge.
-    edges: Vec<Vec<u64>>,
-    /// [spec][frequency; the band-worst last]: samples within `near` of max_error².
+    /// The stable samples, in order.
+    samples: Vec<u64>,
+    /// [spec][frequency; the band-worst last][j]: m² at the j-th stable sample.
+    squares: Vec<Vec<Vec<f64>>>,
+}
+
+/// Where a candidate may differ: per row, the samples near each bin edge and
+/// near the threshold; the samples near some spec's threshold in band-worst.
+struct Near {
+    /// [spec][row][edge e, between bins e − 1 and e].
+    edges: Vec<Vec<Vec<u64>>>,
+    /// [spec][row].
     threshold: Vec<Vec<u64>>,
-    /// Samples whose band-worst m² of some spec lies within `near` of its threshold.
     joint: HashSet<u64>,
 }
 
-/// The model at every sample of `range`, and where a backend may differ from it.
-pub fn reference(plan: &Plan, range: Range<u64>, near_rel: f64) -> Reference {
+/// The model at every sample of `range`.
+pub fn reference(plan: &Plan, range: Range<u64>) -> Reference {
     let f = plan.freqs.len();
     let specs = plan.specs.len();
     let mut r = Reference {
         model: Accumulators::new(specs, f),
-        edges: vec![vec![0; f + 1]; specs],
-        threshold: vec![vec![0; f + 1]; specs],
-        joint: HashSet::new(),
+        samples: Vec::new(),
+        squares: vec![vec![Vec::new(); f + 1]; specs],
     };
     let mut masks = Vec::with_capacity((range.end - range.start) as usize);
     for i in range.clone() {
@@ -114,10 +128,10 @@ pub fn reference(plan: &Plan, range: Range<u64>, near_rel: f64) -> Reference {
             masks.push((1u32 << specs) - 1);
             continue;
         }
+        r.samples.push(i);
         let mut mask = 0u32;
         for (s, spec) in plan.specs.iter().enumerate() {
             let t2 = spec.threshold_square();
-            let close = |m2: f64| (m2 - t2).abs() <= near_rel * t2;
             let sa = &mut r.model.specs[s];
             let mut worst = 0.0f64;
             for k in 0..f {
@@ -127,21 +141,108 @@ pub fn reference(plan: &Plan, range: Range<u64>, near_rel: f64) -> Reference {
                     worst = worst.max(m2);
                 }
                 add(&mut sa.frequencies[k], v, m2, t2);
-                r.edges[s][k] += near_edge(m2, near_rel) as u64;
-                r.threshold[s][k] += close(m2) as u64;
+                r.squares[s][k].push(m2);
             }
             add(&mut sa.band_worst, worst.sqrt(), worst, t2);
-            r.edges[s][f] += near_edge(worst, near_rel) as u64;
-            r.threshold[s][f] += close(worst) as u64;
-            if close(worst) {
-                r.joint.insert(i);
-            }
+            r.squares[s][f].push(worst);
             mask |= ((worst > t2 || worst.is_nan()) as u32) << s;
         }
         masks.push(mask);
     }
     r.model.joint.add(range.start, &masks);
     r
+}
+
+impl Reference {
+    /// Where `tol` lets a candidate differ from `reference` (whose row maxima
+    /// set each row's absolute floor).
+    fn near(&self, plan: &Plan, reference: &Accumulators, tol: Tolerance) -> Near {
+        let rows = plan.freqs.len() + 1;
+        let mut near = Near {
+            edges: vec![vec![vec![0; BINS]; rows]; plan.specs.len()],
+            threshold: vec![vec![0; rows]; plan.specs.len()],
+            joint: HashSet::new(),
+        };
+        for (s, spec) in plan.specs.iter().enumerate() {
+            let t2 = spec.threshold_square();
+            // Errors not relative to the value: a signed metric's near zero,
+            // and the axis-corrected e^c's, whose terms cancel (e cos φ̂ against
+            // vers φ̂ W_y0 and sin φ̂ (W_xx + e_x)).
+            let absolute = matches!(spec.metric, Metric::Phase | Metric::Magnitude)
+                || plan.correction.is_some();
+            for row in 0..rows {
+                let acc = if row + 1 == rows {
+                    &reference.specs[s].band_worst
+                } else {
+                    &reference.specs[s].frequencies[row]
+                };
+                let floor = if absolute {
+                    tol.near * acc.max().max(spec.max_error)
+                } else {
+                    0.0
+                };
+                let mut runs = vec![0i64; BINS + 1];
+                for (j, &m2) in self.squares[s][row].iter().enumerate() {
+                    let close = Closeness::of(m2, tol.near, floor);
+                    close.edges(m2, &mut runs);
+                    if close.to(m2, t2) {
+                        near.threshold[s][row] += 1;
+                        if row + 1 == rows {
+                            near.joint.insert(self.samples[j]);
+                        }
+                    }
+                }
+                let mut open = 0i64;
+                for (e, count) in near.edges[s][row].iter_mut().enumerate() {
+                    open += runs[e];
+                    *count = open as u64;
+                }
+            }
+        }
+        near
+    }
+}
+
+/// How far m² may be from the reference's: |m| off by δ = near |m| + floor
+/// moves m² by up to 2 |m| δ + δ². The floor is zero for the metrics of |e|
+/// (complex, absolute, drift) of the direct estimate, whose error is
+/// relative to the value; a signed metric (phase, magnitude) has values near
+/// zero whose error is absolute (an f32 atan2's, or the cancellation in the
+/// magnitude's numerator), and so has every metric of the axis-corrected
+/// estimate, whose terms cancel: there the floor is `near` of the larger of
+/// the row's largest |m| and the spec's max_error.
+struct Closeness(f64);
+
+impl Closeness {
+    fn of(m2: f64, near: f64, floor: f64) -> Self {
+        let m = m2.sqrt();
+        let delta = near * m + floor;
+        Closeness(2.0 * m * delta + delta * delta)
+    }
+
+    fn to(&self, m2: f64, level: f64) -> bool {
+        (m2 - level).abs() <= self.0
+    }
+
+    /// Mark the edges m² may cross, as a difference array over the edges
+    /// (`edges[e] += 1` where the run starts, `edges[last + 1] -= 1` after
+    /// it): one value near zero may cross many.
+    fn edges(&self, m2: f64, edges: &mut [i64]) {
+        let (lo, hi) = ((m2 - self.0).max(0.0), m2 + self.0);
+        // Edge e lies at the lower end of bin e: those in [lo, hi].
+        let low_bin = bin_of_square(lo);
+        let first = if square_edges(low_bin).0 >= lo {
+            low_bin
+        } else {
+            low_bin + 1
+        }
+        .max(1);
+        let last = bin_of_square(hi).min(OVERFLOW);
+        if first <= last {
+            edges[first] += 1;
+            edges[last + 1] -= 1;
+        }
+    }
 }
 
 /// One value into an accumulator, as the kernels add it.
@@ -155,16 +256,17 @@ fn add(acc: &mut MetricAccumulator, value: f64, m2: f64, threshold_square: f64) 
     acc.non_finite += (!m2.is_finite()) as u64;
 }
 
-/// `candidate` against `reference` on `plan`, held to `tol`; `near` from
-/// `reference()` with the same tolerance.
+/// `candidate` against `reference` on `plan`, held to `tol`; `model` from
+/// `reference()` on the same samples; `names` label the two in messages.
 pub fn compare(
     plan: &Plan,
-    reference: &Accumulators,
-    candidate: &Accumulators,
-    near: &Reference,
+    (reference, candidate): (&Accumulators, &Accumulators),
+    model: &Reference,
     tol: Tolerance,
+    names: (&str, &str),
 ) -> Outcome {
     let mut out = Outcome::default();
+    let near = &model.near(plan, reference, tol);
     if !reference.same_shape(candidate) {
         out.failures
             .push("the accumulators differ in specs or frequencies".into());
@@ -181,62 +283,69 @@ pub fn compare(
             );
             row(
                 &what,
-                a,
-                b,
-                (near.edges[s][k], near.threshold[s][k]),
-                tol,
+                (a, b),
+                (&near.edges[s][k], near.threshold[s][k]),
+                (tol, names),
                 &mut out,
             );
         }
         row(
             &format!("spec {} band-worst", spec.name),
-            &a.band_worst,
-            &b.band_worst,
-            (near.edges[s][f], near.threshold[s][f]),
-            tol,
+            (&a.band_worst, &b.band_worst),
+            (&near.edges[s][f], near.threshold[s][f]),
+            (tol, names),
             &mut out,
         );
     }
-    joint(reference, candidate, near, &mut out);
+    joint((reference, candidate), near, names, &mut out);
     out
 }
 
 /// One row (a frequency or the band-worst) of one spec.
 fn row(
     what: &str,
-    a: &MetricAccumulator,
-    b: &MetricAccumulator,
-    (allowed_moves, allowed_pass): (u64, u64),
-    tol: Tolerance,
+    (a, b): (&MetricAccumulator, &MetricAccumulator),
+    (edges, allowed_pass): (&[u64], u64),
+    (tol, (an, bn)): (Tolerance, (&str, &str)),
     out: &mut Outcome,
 ) {
     let (dev, failures) = (&mut out.deviations, &mut out.failures);
     if (a.n, a.unstable) != (b.n, b.unstable) {
         failures.push(format!(
-            "{what}: {} samples ({} unstable) against {} ({} unstable)",
+            "{what}: {an} {} samples ({} unstable), {bn} {} ({} unstable)",
             a.n, a.unstable, b.n, b.unstable
         ));
         return;
     }
-    let moved = a
-        .counts
-        .iter()
-        .zip(&b.counts)
-        .map(|(x, y)| x.abs_diff(*y))
-        .sum::<u64>()
-        .div_ceil(2);
-    if (moved, allowed_moves) > (dev.moved, dev.moved_allowed) {
-        (dev.moved, dev.moved_allowed) = (moved, allowed_moves);
+    // At each edge, the samples below it: they differ only by samples that
+    // crossed it, and only those near it may.
+    let (mut below_a, mut below_b) = (0u64, 0u64);
+    let mut crossed = Vec::new();
+    for (e, &allowed) in edges.iter().enumerate().skip(1) {
+        below_a += a.counts[e - 1];
+        below_b += b.counts[e - 1];
+        let moved = below_a.abs_diff(below_b);
+        let excess = moved as i128 - allowed as i128;
+        let worst = dev.moved as i128 - dev.moved_allowed as i128;
+        if (excess, moved) > (worst, dev.moved) {
+            (dev.moved, dev.moved_allowed) = (moved, allowed);
+        }
+        if moved > allowed {
+            crossed.push(format!(
+                "{moved} crossed the edge m = {:.6e} ({allowed} near it)",
+                square_edges(e).0.sqrt()
+            ));
+        }
     }
-    if moved > allowed_moves {
-        let first: Vec<String> = (0..BINS)
-            .filter(|&i| a.counts[i] != b.counts[i])
-            .take(4)
-            .map(|i| format!("bin {i}: {} against {}", a.counts[i], b.counts[i]))
-            .collect();
+    if !crossed.is_empty() {
         failures.push(format!(
-            "{what}: {moved} samples changed bins, {allowed_moves} near an edge allowed ({})",
-            first.join("; ")
+            "{what}: samples moved bins away from an edge: {}{}",
+            crossed[..crossed.len().min(3)].join("; "),
+            if crossed.len() > 3 {
+                format!(" (and at {} more edges)", crossed.len() - 3)
+            } else {
+                String::new()
+            }
         ));
     }
     for q in [0.5, 0.9, 0.99, 0.9973] {
@@ -245,19 +354,20 @@ fn row(
         dev.quantile_bins = dev.quantile_bins.max(bins);
         if bins > tol.quantile_bins {
             failures.push(format!(
-                "{what}: p{} {x:.6e} against {y:.6e}, {bins} bins apart (tolerance {})",
+                "{what}: p{} {an} {x:.6e}, {bn} {y:.6e}, {bins} bins apart (tolerance {})",
                 q * 100.0,
                 tol.quantile_bins
             ));
         }
     }
     let pass = a.pass.abs_diff(b.pass);
-    if (pass, allowed_pass) > (dev.pass, dev.pass_allowed) {
+    let excess = pass as i128 - allowed_pass as i128;
+    if (excess, pass) > (dev.pass as i128 - dev.pass_allowed as i128, dev.pass) {
         (dev.pass, dev.pass_allowed) = (pass, allowed_pass);
     }
     if pass > allowed_pass {
         failures.push(format!(
-            "{what}: yield count {} against {}, {allowed_pass} near the threshold allowed",
+            "{what}: yield count {an} {}, {bn} {}, {allowed_pass} near the threshold allowed",
             a.pass, b.pass
         ));
     }
@@ -271,7 +381,7 @@ fn row(
     dev.mean_rel = dev.mean_rel.max(mean_rel);
     if mean_rel > tol.near {
         failures.push(format!(
-            "{what}: mean {:.8e} against {:.8e} (relative {mean_rel:.1e}, tolerance {:.0e})",
+            "{what}: mean {an} {:.8e}, {bn} {:.8e} (relative {mean_rel:.2e}, tolerance {:.2e})",
             a.mean(),
             b.mean(),
             tol.near
@@ -283,7 +393,7 @@ fn row(
     dev.std_rel = dev.std_rel.max(std_rel);
     if std_rel > 4.0 * tol.near {
         failures.push(format!(
-            "{what}: std {:.8e} against {:.8e} (mean {:.3e}, tolerance {:.0e})",
+            "{what}: std {an} {:.8e}, {bn} {:.8e} (mean {:.3e}, tolerance {:.2e})",
             a.std(),
             b.std(),
             a.mean(),
@@ -294,7 +404,7 @@ fn row(
     dev.max_rel = dev.max_rel.max(max_rel);
     if max_rel > tol.near {
         failures.push(format!(
-            "{what}: max {:.8e} against {:.8e} (tolerance {:.0e})",
+            "{what}: max {an} {:.8e}, {bn} {:.8e} (tolerance {:.2e})",
             a.max(),
             b.max(),
             tol.near
@@ -304,11 +414,16 @@ fn row(
 
 /// The joint count: every sample, and the failing samples with their masks,
 /// the same but for those within `near` of a spec's threshold.
-fn joint(reference: &Accumulators, candidate: &Accumulators, near: &Reference, out: &mut Outcome) {
+fn joint(
+    (reference, candidate): (&Accumulators, &Accumulators),
+    near: &Near,
+    (an, bn): (&str, &str),
+    out: &mut Outcome,
+) {
     let (a, b) = (&reference.joint, &candidate.joint);
     if (a.n, a.unstable) != (b.n, b.unstable) {
         out.failures.push(format!(
-            "joint count: {} samples ({} unstable) against {} ({} unstable)",
+            "joint count: {an} {} samples ({} unstable), {bn} {} ({} unstable)",
             a.n, a.unstable, b.n, b.unstable
         ));
         return;
@@ -318,7 +433,7 @@ fn joint(reference: &Accumulators, candidate: &Accumulators, near: &Reference, o
     (out.deviations.joint_pass, out.deviations.joint_allowed) = (pass, allowed);
     if pass > allowed {
         out.failures.push(format!(
-            "joint yield count {} against {}, {allowed} near a threshold allowed",
+            "joint yield count {an} {}, {bn} {}, {allowed} near a threshold allowed",
             a.pass, b.pass
         ));
     }
@@ -333,7 +448,7 @@ fn joint(reference: &Accumulators, candidate: &Accumulators, near: &Reference, o
         .collect();
     if !unexplained.is_empty() {
         out.failures.push(format!(
-            "failing samples differ away from any threshold: {unexplained:?} ({} failing against {})",
+            "failing samples differ away from any threshold: {unexplained:?} ({an} {} failing, {bn} {})",
             a.failing.len(),
             b.failing.len()
         ));

@@ -98,8 +98,8 @@ pub fn check_parity_within(gpu: &GpuBackend, plan: &Plan, range: Range<u64>, tol
     let cpu = cpu_run(plan, range.clone());
     let gpu_acc = gpu_run(gpu, plan, range.clone());
     assert_eq!(cpu.joint.n, range.end - range.start, "joint n on the CPU");
-    let near = parity::reference(plan, range, tol.near);
-    let outcome = parity::compare(plan, &cpu, &gpu_acc, &near, tol);
+    let near = parity::reference(plan, range);
+    let outcome = parity::compare(plan, (&cpu, &gpu_acc), &near, tol, ("cpu", "gpu"));
     let per_spec: Vec<String> = plan
         .specs
         .iter()

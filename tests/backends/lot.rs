@@ -38,32 +38,9 @@ backend_tests! {
     ],
 }
 
-/// The lot of the brief: H and A 3 %, the loop's gain, lag, filter and filter
-/// damping 10–15 % (normal).
-const LOT: &str = "angular_momentum = { tol = \"3 %\", dist = \"normal\" }\n\
-     inertia = { tol = \"3 %\", dist = \"normal\" }\n\
-     [gyro.loop]\ngain = { tol = \"15 %\", dist = \"normal\" }\nlag = { tol = \"10 %\", dist = \"normal\" }\n\
-     filter = { tol = \"10 %\", dist = \"normal\" }\nfilter_damping = { tol = \"12 %\", dist = \"normal\" }\n";
-
-/// Each channel its own draws, and the rotor mass (σ_z, σ_q, σ_η from Δz, q, η follow m/H).
-const CHANNELS: &str = "angular_momentum = { tol = \"3 %\", dist = \"normal\" }\n\
-     rotor_mass = { tol = \"5 %\", dist = \"uniform\" }\n\
-     [gyro.loop_x]\ngain = { tol = \"15 %\", dist = \"normal\" }\nlag = { tol = \"10 %\", dist = \"normal\" }\n\
-     [gyro.loop_y]\ngain = { tol = \"10 %\", dist = \"uniform\" }\nfilter = { tol = \"10 %\", dist = \"normal\" }\n\
-     filter_damping = { tol = \"15 %\", dist = \"normal\" }\n";
-
-/// A zeros/poles loop: the lag's frequency and the filter's damping random.
-const POLES: &str = "inertia = { tol = \"3 %\", dist = \"normal\" }\n\
-     [gyro.loop]\ngain = \"219 1/s\"\n\
-     poles = [{ freq = { nominal = \"56 Hz\", tol = \"10 %\", dist = \"normal\" } }, { freq = \"190 Hz\", damping = { nominal = 0.47, tol = \"10 %\", dist = \"uniform\" } }]\n";
-
-/// A gain spread across the MG-4's stability boundary (K ≈ 400–500 1/s).
-const UNSTABLE: &str =
-    "[gyro.loop]\ngain = { dist = \"uniform\", min = \"200 1/s\", max = \"520 1/s\" }\n";
-
-/// Two specs, a complex and a drift one.
-const SPECS: &str = "[[spec]]\nname = \"complex\"\nmetric = \"complex\"\nmax_error = \"3 %\"\nband = [\"10 Hz\", \"80 Hz\"]\nprobability = 0.99\n\
-     [[spec]]\nname = \"drift\"\nmetric = \"drift\"\nmax_error = \"0.3 deg/h\"\n";
+/// The lots of `gyrotol selftest` (H, A and the loop; each channel apart; a
+/// zeros/poles loop; a gain across the stability boundary) and its two specs.
+use gyrotol::selftest::cases::{CHANNELS, LOT, LOT_SPECS as SPECS, POLES, UNSTABLE};
 
 /// The parity study's installation with `lot` in [gyro] (and its loop
 /// sections), `extra` in [defects] and `tail` (specs, a reduction).

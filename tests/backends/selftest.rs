@@ -26,20 +26,32 @@ fn the_binary_passes_every_check(t: &Target) {
     eprintln!("{}", o.stdout);
     assert_eq!(o.code, 0, "{}\n{}", o.stdout, o.stderr);
     let all = cases::all();
-    for case in &all {
+    let checks = all.len() + t.pick(1, 0);
+    let names = all.iter().map(|c| c.name);
+    let names: Vec<&str> = t
+        .pick(Some(gyrotol::selftest::KNOWN_ANSWERS), None)
+        .into_iter()
+        .chain(names)
+        .collect();
+    for name in names {
         let line = o
             .stdout
             .lines()
-            .find(|l| l.contains(case.name))
-            .unwrap_or_else(|| panic!("no line for {}", case.name));
-        assert!(line.starts_with("ok"), "{line}");
-        assert!(line.contains('≤'), "deviations beside tolerances: {line}");
+            .position(|l| l.contains(name))
+            .unwrap_or_else(|| panic!("no line for {name}"));
+        let lines: Vec<&str> = o.stdout.lines().collect();
+        assert!(lines[line].starts_with("ok"), "{}", lines[line]);
+        assert!(
+            lines[line + 1].contains('≤'),
+            "deviations beside tolerances: {}",
+            lines[line + 1]
+        );
     }
     let against = t.pick("against the f64 model", "against the CPU backend");
     assert!(o.stdout.contains(against), "{}", o.stdout);
     assert!(
         o.stdout
-            .contains(&format!("{} of {} checks passed", all.len(), all.len())),
+            .contains(&format!("{checks} of {checks} checks passed")),
         "{}",
         o.stdout
     );
@@ -61,25 +73,46 @@ fn a_wrong_result_fails_the_comparison() {
     };
     let p = plan(SEED);
     let tol = parity::Tolerance::CPU;
-    let reference = parity::reference(&p, 0..n, tol.near);
+    let reference = parity::reference(&p, 0..n);
     let good = run(&p);
-    assert!(parity::compare(&p, &reference.model, &good, &reference, tol).passed());
+    assert!(parity::compare(
+        &p,
+        (&reference.model, &good),
+        &reference,
+        tol,
+        ("model", "cpu")
+    )
+    .passed());
 
     let mut moved = good.clone();
     let row = &mut moved.specs[0].frequencies[10];
     let bin = row.counts.iter().position(|&c| c > 0).unwrap();
     row.counts[bin] -= 1;
     row.counts[bin + 1] += 1;
-    let out = parity::compare(&p, &reference.model, &moved, &reference, tol);
+    let out = parity::compare(
+        &p,
+        (&reference.model, &moved),
+        &reference,
+        tol,
+        ("model", "cpu"),
+    );
     assert!(
-        out.failures.iter().any(|f| f.contains("changed bins")),
+        out.failures
+            .iter()
+            .any(|f| f.contains("moved bins away from an edge")),
         "{:?}",
         out.failures
     );
 
     let mut pass = good.clone();
     pass.specs[0].band_worst.pass -= 1;
-    let out = parity::compare(&p, &reference.model, &pass, &reference, tol);
+    let out = parity::compare(
+        &p,
+        (&reference.model, &pass),
+        &reference,
+        tol,
+        ("model", "cpu"),
+    );
     assert!(
         out.failures.iter().any(|f| f.contains("yield count")),
         "{:?}",
@@ -87,6 +120,12 @@ fn a_wrong_result_fails_the_comparison() {
     );
 
     let other = run(&plan(SEED + 1));
-    let out = parity::compare(&p, &reference.model, &other, &reference, tol);
+    let out = parity::compare(
+        &p,
+        (&reference.model, &other),
+        &reference,
+        tol,
+        ("model", "cpu"),
+    );
     assert!(out.failures.len() > 10, "{:?}", out.failures);
 }
