@@ -156,8 +156,8 @@ fn horizontal(metric: &str, max_error: &str, corrected: bool) -> Study {
 }
 
 /// A lot of MG-4s with `lot` in [gyro] (and its loop sections), `extra` in
-/// [defects] and `tail` (specs, a reduction).
-fn lot(design: &str, lot: &str, extra: &str, tail: &str) -> Study {
+/// [defects] and `tail` (specs, a reduction); tests/backends/lot.rs uses it too.
+pub fn lot(design: &str, lot: &str, extra: &str, tail: &str) -> Study {
     parse(
         &format!(
             "[study]\nname = \"lot\"\nkind = \"monte_carlo\"\ndesign = \"{design}\"\n\

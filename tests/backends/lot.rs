@@ -42,18 +42,11 @@ backend_tests! {
 /// zeros/poles loop; a gain across the stability boundary) and its two specs.
 use gyrotol::selftest::cases::{CHANNELS, LOT, LOT_SPECS as SPECS, POLES, UNSTABLE};
 
-/// The parity study's installation with `lot` in [gyro] (and its loop
-/// sections), `extra` in [defects] and `tail` (specs, a reduction).
+/// The selftest's lot study: the parity study's installation with `lot` in
+/// [gyro] (and its loop sections), `extra` in [defects] and `tail` (specs, a
+/// reduction).
 fn lot_study(design: &str, lot: &str, extra: &str, tail: &str) -> Study {
-    let text = format!(
-        "[study]\nname = \"lot\"\nkind = \"monte_carlo\"\ndesign = \"{design}\"\n\
-         [grid]\nstart = \"2 Hz\"\nstop = \"100 Hz\"\npoints = 40\n\
-         [defects]\nphi = {{ tol = \"10 arcmin\", dist = \"normal\" }}\nd = {{ dist = \"uniform\", min = \"0 mm\", max = \"5 mm\" }}\n\
-         alpha1 = {{ tol = \"10 arcmin\", dist = \"normal\" }}\ndz = {{ tol = \"0.37 um\", dist = \"normal\" }}\n\
-         q = \"0.1 um\"\neta = {{ dist = \"lognormal\", median = \"0.1 um/N\", sigma = 0.5 }}\n{extra}\n\
-         [gyro]\npreset = \"MG-4\"\n{lot}\n{tail}"
-    );
-    Study::parse(&text, "lot.toml", "lot").unwrap_or_else(|e| panic!("{e}\n{text}"))
+    gyrotol::selftest::cases::lot(design, lot, extra, tail)
 }
 
 fn lot_plan(study: &Study, n: u64) -> Plan {
