@@ -377,39 +377,32 @@ fn row(
     // A signed metric (phase, magnitude) may have a mean near zero with a wide
     // spread; each value's error is relative to |m|, so the mean's is to its
     // scale: max(|mean|, std/100).
-    let mean_rel = (a.mean() - b.mean()).abs() / a.mean().abs().max(1e-2 * a.std()).max(1e-300);
-    dev.mean_rel = dev.mean_rel.max(mean_rel);
-    if mean_rel > tol.near {
-        failures.push(format!(
-            "{what}: mean {an} {:.8e}, {bn} {:.8e} (relative {mean_rel:.2e}, tolerance {:.2e})",
-            a.mean(),
-            b.mean(),
-            tol.near
-        ));
-    }
+    let mean_scale = a.mean().abs().max(1e-2 * a.std());
+    let relative = |quantity: &str, (x, y): (f64, f64), scale: f64, tolerance: f64| {
+        let rel = (x - y).abs() / scale.max(1e-300);
+        let failure = (rel > tolerance).then(|| {
+            format!(
+                "{what}: {quantity} {an} {x:.8e}, {bn} {y:.8e} (relative {rel:.2e}, tolerance {tolerance:.2e})"
+            )
+        });
+        (rel, failure)
+    };
     // The spread agrees to the values' own error, relative to their scale.
-    let scale = a.mean().abs().max(a.std()).max(1e-300);
-    let std_rel = (a.std() - b.std()).abs() / scale;
+    let checks = [
+        relative("mean", (a.mean(), b.mean()), mean_scale, tol.near),
+        relative(
+            "std",
+            (a.std(), b.std()),
+            a.mean().abs().max(a.std()),
+            4.0 * tol.near,
+        ),
+        relative("max", (a.max(), b.max()), a.max().abs(), tol.near),
+    ];
+    let [(mean_rel, _), (std_rel, _), (max_rel, _)] = checks;
+    dev.mean_rel = dev.mean_rel.max(mean_rel);
     dev.std_rel = dev.std_rel.max(std_rel);
-    if std_rel > 4.0 * tol.near {
-        failures.push(format!(
-            "{what}: std {an} {:.8e}, {bn} {:.8e} (mean {:.3e}, tolerance {:.2e})",
-            a.std(),
-            b.std(),
-            a.mean(),
-            4.0 * tol.near
-        ));
-    }
-    let max_rel = (a.max() - b.max()).abs() / a.max().abs().max(1e-300);
     dev.max_rel = dev.max_rel.max(max_rel);
-    if max_rel > tol.near {
-        failures.push(format!(
-            "{what}: max {an} {:.8e}, {bn} {:.8e} (tolerance {:.2e})",
-            a.max(),
-            b.max(),
-            tol.near
-        ));
-    }
+    failures.extend(checks.into_iter().filter_map(|(_, f)| f));
 }
 
 /// The joint count: every sample, and the failing samples with their masks,

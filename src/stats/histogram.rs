@@ -102,16 +102,6 @@ pub fn ceiling() -> f64 {
     representative(OVERFLOW)
 }
 
-/// Whether m² lies within `rel` (relative, in m) of a bin edge: such a value may
-/// land in a neighbouring bin when computed in f32.
-pub fn near_edge(m2: f64, rel: f64) -> bool {
-    let bin = bin_of_square(m2);
-    let (lo, hi) = square_edges(bin);
-    // Relative distance in m is half that in m².
-    let tol = 2.0 * rel;
-    (m2 - lo).abs() <= tol * lo || (bin < OVERFLOW && (hi - m2).abs() <= tol * hi)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
