@@ -117,10 +117,7 @@ fn checkpoint_of(
             && h.range[0] == 0
             && h.range[1] <= h.samples
             && h.range[1].is_multiple_of(crate::engine::TILE)
-            && acc.same_shape(&crate::stats::accumulator::Accumulators::new(
-                study.specs.len(),
-                study.grid.len(),
-            ));
+            && acc.has_shape(study.specs.len(), study.grid.len());
         if !whole {
             return Err(crate::error::Error::invalid(
                 path.display().to_string(),

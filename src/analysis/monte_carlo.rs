@@ -134,10 +134,7 @@ pub fn shard(
 pub fn merged(study: &Study, m: super::shard::Merged) -> Result<McResult> {
     let h = &m.first;
     let plan = Plan::new(study, h.samples, h.seed, h.design)?;
-    if !m
-        .acc
-        .same_shape(&Accumulators::new(plan.specs.len(), plan.freqs.len()))
-    {
+    if !m.acc.has_shape(plan.specs.len(), plan.freqs.len()) {
         return Err(crate::error::Error::invalid(
             m.first_path.display().to_string(),
             "part",

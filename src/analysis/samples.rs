@@ -43,8 +43,8 @@ pub fn batches(plan: &Plan, count: u64) -> Result<impl Iterator<Item = Result<Sa
     let count = count.min(plan.design.samples);
     let block = 16 * TILE;
     let cpu = CpuBackend::new(None, Some(block as usize))?;
-    // The evaluation adds into accumulators that nobody reads here; one set serves all blocks.
-    let mut scratch = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
+    // Only the band-worst values are read here: accumulators without histograms.
+    let mut scratch = Accumulators::uncounted(plan.specs.len(), plan.freqs.len());
     let mut start = 0;
     Ok(std::iter::from_fn(move || {
         if start >= count && !(start == 0 && count == 0) {

@@ -410,6 +410,18 @@ fn band_worst_pass(
     threshold_square: f64,
     acc: &mut MetricAccumulator,
 ) {
+    counted(acc, |acc, counts| {
+        band_worst_into(band, stable, threshold_square, acc, counts)
+    })
+}
+
+fn band_worst_into(
+    band: &[f64],
+    stable: &[bool],
+    threshold_square: f64,
+    acc: &mut MetricAccumulator,
+    counts: &mut [u64; BINS],
+) {
     let tile_len = TILE as usize;
     for (t, tile) in band.chunks(tile_len).enumerate() {
         let mut sum = [0.0; LANES];
@@ -422,7 +434,7 @@ fn band_worst_pass(
             n += 1;
             sum[i % LANES] += m2.sqrt();
             sum_sq[i % LANES] += m2;
-            acc.counts[bin_of_square(m2)] += 1;
+            counts[bin_of_square(m2)] += 1;
             acc.pass += (m2 <= threshold_square) as u64;
             acc.max_square = acc.max_square.max(m2);
         }
@@ -566,13 +578,14 @@ fn frequency_pass(
     // The drift terms are read before the reference ratio (MODEL.md §6).
     let delay = plan.per_sample_delay && spec.metric != Metric::Drift;
     let lot = plan.per_sample_gyro;
-    macro_rules! dispatch_k {
+    counted(acc, |acc, counts| {
+        macro_rules! dispatch_k {
         ($m:ty, $d:expr) => {
             match (corrected, lot) {
-                (false, false) => dispatch_k!($m, $d, false, run, (simd, &basis, &f, block, acc, band)),
-                (true, false) => dispatch_k!($m, $d, true, run, (simd, &basis, &f, block, acc, band)),
-                (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, bases, acc, band)),
-                (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, bases, acc, band)),
+                (false, false) => dispatch_k!($m, $d, false, run, (simd, &basis, &f, block, acc, counts, band)),
+                (true, false) => dispatch_k!($m, $d, true, run, (simd, &basis, &f, block, acc, counts, band)),
+                (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, bases, acc, counts, band)),
+                (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, bases, acc, counts, band)),
             }
         };
         ($m:ty, $d:expr, $c:expr, $run:ident, ($($arg:expr),*)) => {
@@ -590,25 +603,52 @@ fn frequency_pass(
             }
         };
     }
-    match (spec.metric, delay) {
-        // |e|² times a scale: 1/|W_y0|², 1, or the drift's (Ω0 in °/h)².
-        (Metric::Complex | Metric::Absolute | Metric::Drift, false) => {
-            dispatch_k!(ComplexMetric, false)
+        match (spec.metric, delay) {
+            // |e|² times a scale: 1/|W_y0|², 1, or the drift's (Ω0 in °/h)².
+            (Metric::Complex | Metric::Absolute | Metric::Drift, false) => {
+                dispatch_k!(ComplexMetric, false)
+            }
+            (Metric::Complex | Metric::Absolute | Metric::Drift, true) => {
+                dispatch_k!(ComplexMetric, true)
+            }
+            (Metric::Magnitude, false) => dispatch_k!(MagnitudeMetric, false),
+            (Metric::Magnitude, true) => dispatch_k!(MagnitudeMetric, true),
+            (Metric::Phase, false) => dispatch_k!(PhaseMetric, false),
+            (Metric::Phase, true) => dispatch_k!(PhaseMetric, true),
         }
-        (Metric::Complex | Metric::Absolute | Metric::Drift, true) => {
-            dispatch_k!(ComplexMetric, true)
-        }
-        (Metric::Magnitude, false) => dispatch_k!(MagnitudeMetric, false),
-        (Metric::Magnitude, true) => dispatch_k!(MagnitudeMetric, true),
-        (Metric::Phase, false) => dispatch_k!(PhaseMetric, false),
-        (Metric::Phase, true) => dispatch_k!(PhaseMetric, true),
-    }
+    })
+}
+
+thread_local! {
+    /// Where an uncounted accumulator's increments go (nobody reads them).
+    static UNREAD_COUNTS: std::cell::RefCell<Box<[u64; BINS]>> = std::cell::RefCell::new(
+        vec![0; BINS].into_boxed_slice().try_into().expect("a slice of BINS counts"),
+    );
+}
+
+/// Run `pass` with `acc` and the counts it adds to: the accumulator's own, or
+/// for an uncounted one (`Accumulators::uncounted`) this thread's unread set.
+fn counted<R>(
+    acc: &mut MetricAccumulator,
+    pass: impl FnOnce(&mut MetricAccumulator, &mut [u64; BINS]) -> R,
+) -> R {
+    let mut own = std::mem::take(&mut acc.counts);
+    let r = if own.is_empty() {
+        UNREAD_COUNTS.with_borrow_mut(|counts| pass(acc, counts))
+    } else {
+        let counts = <&mut [u64; BINS]>::try_from(own.as_mut_slice())
+            .expect("an accumulator holds BINS counts or none");
+        pass(acc, counts)
+    };
+    acc.counts = own;
+    r
 }
 
 /// A lot's pass at one frequency (MODEL.md §10): each sample's bases from its
 /// own gyro (`Plan::basis_at`, in `bases`), then `kernel`'s arithmetic one sample at a
 /// time with its sums in the same lanes, so that a lot of identical gyros
 /// gives `kernel`'s bits. Unstable samples are left out, counted in `unstable`.
+#[allow(clippy::too_many_arguments)]
 fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
     plan: &Plan,
     s: usize,
@@ -616,13 +656,12 @@ fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool
     block: &Block,
     bases: &[FrequencyBasis],
     acc: &mut MetricAccumulator,
+    counts: &mut [u64; BINS],
     mut band: Option<&mut [f64]>,
 ) {
     let len = block.len;
     let drift = plan.specs[s].metric == Metric::Drift;
     let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
-    let counts = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice())
-        .expect("an accumulator holds BINS counts");
     let mut pass = [0u64; LANES];
     let mut max_square = [acc.max_square; LANES];
     let tile = TILE as usize;
@@ -688,17 +727,22 @@ fn run<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
+    counts: &mut [u64; BINS],
     band: Option<&mut [f64]>,
 ) {
     match simd {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: a CpuBackend holds only a level whose `supported` detected at run
         // time every feature run_avx512 enables (avx512f, avx512dq, avx512vl, avx2).
-        SimdLevel::Avx512 => unsafe { run_avx512::<K, M, DELAY, CORR>(basis, f, block, acc, band) },
+        SimdLevel::Avx512 => unsafe {
+            run_avx512::<K, M, DELAY, CORR>(basis, f, block, acc, counts, band)
+        },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above, avx2 was detected at run time.
-        SimdLevel::Avx2 => unsafe { run_avx2::<K, M, DELAY, CORR>(basis, f, block, acc, band) },
-        _ => kernel::<K, M, DELAY, CORR>(basis, f, block, acc, band),
+        SimdLevel::Avx2 => unsafe {
+            run_avx2::<K, M, DELAY, CORR>(basis, f, block, acc, counts, band)
+        },
+        _ => kernel::<K, M, DELAY, CORR>(basis, f, block, acc, counts, band),
     }
 }
 
@@ -709,9 +753,10 @@ unsafe fn run_avx512<const K: usize, M: MetricKind, const DELAY: bool, const COR
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
+    counts: &mut [u64; BINS],
     band: Option<&mut [f64]>,
 ) {
-    kernel::<K, M, DELAY, CORR>(basis, f, block, acc, band)
+    kernel::<K, M, DELAY, CORR>(basis, f, block, acc, counts, band)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -721,9 +766,10 @@ unsafe fn run_avx2<const K: usize, M: MetricKind, const DELAY: bool, const CORR:
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
+    counts: &mut [u64; BINS],
     band: Option<&mut [f64]>,
 ) {
-    kernel::<K, M, DELAY, CORR>(basis, f, block, acc, band)
+    kernel::<K, M, DELAY, CORR>(basis, f, block, acc, counts, band)
 }
 
 /// LANES consecutive values of a column from `i` (the caller keeps i + LANES ≤ len).
@@ -905,13 +951,12 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
     f: &Frequency,
     block: &Block,
     acc: &mut MetricAccumulator,
+    counts: &mut [u64; BINS],
     mut band: Option<&mut [f64]>,
 ) {
     let len = block.len;
     let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
     let parts = Parts::<K>::of(basis, CORR);
-    let counts = <&mut [u64; BINS]>::try_from(acc.counts.as_mut_slice())
-        .expect("an accumulator holds BINS counts");
     // Lane-wise counters and maxima keep the loop in vector registers.
     let mut pass = [0u64; LANES];
     let mut max_square = [acc.max_square; LANES];

@@ -754,6 +754,21 @@ impl Plan {
         self.spec_value_in(e, c, &fb, s)
     }
 
+    /// Every spec's metric for a sample at one frequency, into `out`: as
+    /// `sample_spec_value`, with the sample's bases and error computed once.
+    pub fn sample_spec_values(&self, sample: &Sample, freq_index: usize, out: &mut [f64]) {
+        let fb = self.basis_at(sample.gyro.as_ref(), freq_index);
+        let c = &sample.coefficients;
+        let e = self.error_in(c, &fb, freq_index);
+        for (s, v) in out.iter_mut().enumerate() {
+            let e = match self.specs[s].metric {
+                Metric::Drift => C64::new(0.0, 0.0),
+                _ => e,
+            };
+            *v = self.spec_value_in(e, c, &fb, s);
+        }
+    }
+
     /// Evaluations (sample × frequency) for `samples` samples.
     pub fn evaluations(&self, samples: u64) -> f64 {
         samples as f64 * self.freqs.len() as f64

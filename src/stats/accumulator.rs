@@ -60,8 +60,11 @@ impl MetricAccumulator {
     }
 
     pub fn merge(&mut self, other: &MetricAccumulator) {
-        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
-            *a += b;
+        // Empty bins are not written: their pages stay unallocated (`Accumulators::new`).
+        for (a, &b) in self.counts.iter_mut().zip(&other.counts) {
+            if b != 0 {
+                *a += b;
+            }
         }
         self.n += other.n;
         self.pass += other.pass;
@@ -206,15 +209,37 @@ pub struct Accumulators {
 impl Accumulators {
     pub fn new(specs: usize, frequencies: usize) -> Self {
         Accumulators {
-            specs: vec![
-                SpecAccumulators {
-                    frequencies: vec![MetricAccumulator::new(); frequencies],
+            // Each histogram allocated zeroed, not cloned: a page of counts no
+            // sample reaches is never written, so it takes no memory.
+            specs: (0..specs)
+                .map(|_| SpecAccumulators {
+                    frequencies: (0..frequencies).map(|_| MetricAccumulator::new()).collect(),
                     band_worst: MetricAccumulator::new(),
-                };
-                specs
-            ],
+                })
+                .collect(),
             joint: JointCount::default(),
         }
+    }
+
+    /// Accumulators whose histograms are not kept (a pass that needs only the
+    /// band-worst values, as the samples file does): each holds no counts, and
+    /// the CPU backend counts into a scratch set per thread instead.
+    pub fn uncounted(specs: usize, frequencies: usize) -> Self {
+        let mut acc = Accumulators {
+            specs: Vec::new(),
+            joint: JointCount::default(),
+        };
+        let none = || MetricAccumulator {
+            counts: Vec::new(),
+            ..MetricAccumulator::new()
+        };
+        acc.specs = (0..specs)
+            .map(|_| SpecAccumulators {
+                frequencies: (0..frequencies).map(|_| none()).collect(),
+                band_worst: none(),
+            })
+            .collect();
+        acc
     }
 
     /// As `new`, but an error instead of an abort when the memory is not there.
@@ -229,6 +254,15 @@ impl Accumulators {
 
     pub fn samples(&self) -> u64 {
         self.joint.n
+    }
+
+    /// `specs` specs of `frequencies` frequencies each.
+    pub fn has_shape(&self, specs: usize, frequencies: usize) -> bool {
+        self.specs.len() == specs
+            && self
+                .specs
+                .iter()
+                .all(|s| s.frequencies.len() == frequencies)
     }
 
     /// The same specs and frequencies: accumulators that can be merged.

@@ -15,9 +15,10 @@ pub const BYTES_PER_FREQUENCY: u64 =
     (BINS * std::mem::size_of::<u64>() + std::mem::size_of::<MetricAccumulator>()) as u64;
 
 /// The copies of the per-frequency accumulators a run holds at its peak: the
-/// run's own, a scratch set for recomputed samples or the GPU's pilot, and the
-/// GPU's read-back of its counts.
-pub const PEAK_COPIES: u64 = 3;
+/// run's own, and a shard being merged into it or the GPU's counts (u32, with
+/// a read-back of at most 8 MB; on a CPU adapter both in host memory). The
+/// GPU's pilot and the samples file keep no histograms.
+pub const PEAK_COPIES: u64 = 2;
 
 /// Memory a point or sweep holds per row (one line at one frequency) while it
 /// computes and writes its table: measured at about 460 bytes.

@@ -18,11 +18,12 @@
 use crate::common;
 use crate::{backend_tests, Target};
 use gyrotol::engine::cpu::CpuBackend;
-use gyrotol::engine::gpu::GpuBackend;
+use gyrotol::engine::gpu::{GpuBackend, STAGE_BYTES};
 use gyrotol::engine::plan::Plan;
 use gyrotol::engine::Backend;
 use gyrotol::selftest::parity;
 use gyrotol::stats::accumulator::Accumulators;
+use gyrotol::stats::histogram::BINS;
 use gyrotol::Study;
 use std::ops::Range;
 
@@ -31,6 +32,7 @@ backend_tests! {
         the_main_study_gives_the_same_headline_on_both_backends,
         parity_for_several_specs_and_the_joint_count,
         parity_for_several_specs_across_chunks_and_groups,
+        parity_across_histogram_read_back_pieces,
         a_run_with_several_specs_gives_the_same_joint_yield_on_both_backends,
     ],
 }
@@ -53,9 +55,14 @@ pub const SPECS: &str = "[[spec]]\nname = \"complex\"\nmetric = \"complex\"\nmax
 
 /// The parity study with `specs` (TOML text of [spec] or [[spec]] tables).
 pub fn study_with_specs(design: &str, extra: &str, specs: &str) -> Study {
+    study_on_grid(design, extra, specs, 50)
+}
+
+/// The same on a grid of `points` frequencies.
+fn study_on_grid(design: &str, extra: &str, specs: &str, points: u32) -> Study {
     let text = format!(
         "[study]\nname = \"parity\"\nkind = \"monte_carlo\"\ndesign = \"{design}\"\n\
-         [grid]\nstart = \"2 Hz\"\nstop = \"100 Hz\"\npoints = 50\n\
+         [grid]\nstart = \"2 Hz\"\nstop = \"100 Hz\"\npoints = {points}\n\
          [defects]\nphi = {{ tol = \"10 arcmin\", dist = \"normal\" }}\nd = {{ dist = \"uniform\", min = \"0 mm\", max = \"5 mm\" }}\n\
          psi = {{ dist = \"triangular\", min = \"-30 deg\", mode = \"0 deg\", max = \"90 deg\" }}\n\
          alpha1 = {{ dist = \"truncated_normal\", mean = \"0 arcmin\", sd = \"5 arcmin\", min = \"-8 arcmin\", max = \"12 arcmin\" }}\n\
@@ -210,6 +217,17 @@ fn the_main_study_gives_the_same_headline_on_both_backends(t: &Target) {
             "{key}: cpu {a} gpu {b} (one bin is 0.39 %)"
         );
     }
+}
+
+/// Four specs on 60 frequencies are 244 histogram rows of 41 KB, more than
+/// one 8 MB read-back holds (204 rows): every row is added from its own piece,
+/// a spec's rows and its band-worst row split across two.
+fn parity_across_histogram_read_back_pieces(t: &Target) {
+    let gpu = t.gpu();
+    let s = study_on_grid("mc", "kappa = \"0.1 %\"", SPECS, 60);
+    let rows = 4 * (60 + 1) * BINS * 4;
+    assert!(rows as u64 > STAGE_BYTES, "{rows} bytes fit one piece");
+    check_parity(gpu, &plan(&s, 4096 + 99), 0..4096 + 99);
 }
 
 /// Through `monte_carlo::run`, as `gyrotol run` drives a backend: the joint yield

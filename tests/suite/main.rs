@@ -32,6 +32,7 @@ mod results_dir;
 mod review_fixes;
 mod review_limits;
 mod sampling_reference;
+mod scratch_free;
 mod sensitivity;
 mod shards;
 mod simd_paths;

@@ -147,7 +147,7 @@ fn the_address_space_limit_counts_as_memory() {
          [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 20000\n\
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n",
     );
-    // 20 000 frequencies × 3 copies × 82 KB ≈ 4.9 GB, under a 3 GB address space.
+    // 20 000 frequencies × 2 copies × 82 KB ≈ 3.3 GB, under a 3 GB address space.
     for command in ["check", "run"] {
         let out = std::process::Command::new("sh")
             .arg("-c")

@@ -40,8 +40,14 @@ const _: () = assert!(sobol_indices::TILE == WORKGROUP as u64);
 
 /// At most this many samples per chunk (one submission); fewer where limits say.
 const MAX_CHUNK: u64 = 1 << 22;
+/// The same on a CPU adapter (lavapipe).
+const MAX_CHUNK_CPU_ADAPTER: u64 = 1 << 20;
 /// Histogram counts are u32 on the GPU: flush them to the host before this many samples.
 const FLUSH_SAMPLES: u64 = 1 << 31;
+
+/// The most bytes of histogram read back at once (on an integrated GPU or
+/// lavapipe, host memory beside the device's own copy).
+pub const STAGE_BYTES: u64 = 8 << 20;
 
 pub struct GpuBackend {
     ctx: GpuContext,
@@ -99,10 +105,17 @@ struct EvaluationBuffers {
 
 impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Self {
+        // A CPU adapter's device memory is the host's, and its chunks take
+        // seconds each: smaller ones cost no speed and a quarter of the memory.
+        let max_chunk = if ctx.info.device_type == wgpu::DeviceType::Cpu {
+            MAX_CHUNK_CPU_ADAPTER
+        } else {
+            MAX_CHUNK
+        };
         GpuBackend {
             ctx,
             pipelines: Default::default(),
-            max_chunk: MAX_CHUNK,
+            max_chunk,
             max_group: u64::MAX,
         }
     }
@@ -466,7 +479,7 @@ impl Backend for GpuBackend {
             since_flush += count;
             progress(count);
             if since_flush + cuts.chunk > FLUSH_SAMPLES || start >= range.end {
-                self.flush(&run.groups, specs, acc)?;
+                self.flush(&run.groups, acc)?;
                 since_flush = 0;
             }
         }
@@ -593,7 +606,7 @@ impl GpuBackend {
         let ctx = &self.ctx;
         let scope = self.out_of_memory_scope();
         let mut model = upload::model(plan)?;
-        let pilot = upload::pilot(plan)?;
+        let pilot = upload::pilot(plan);
         for (spec, &shift) in model.specs.iter_mut().zip(&pilot.band_shifts) {
             spec.band_shift = shift;
         }
@@ -720,41 +733,58 @@ impl GpuBackend {
         Ok((data, masks))
     }
 
-    /// Add the GPU's counts and maxima to the host accumulators and clear them.
-    fn flush(&self, groups: &[Group], specs: usize, acc: &mut Accumulators) -> Result<()> {
+    /// Add the GPU's counts and maxima to the host accumulators and clear them:
+    /// the counters of every group, then the histograms through one staging
+    /// buffer of at most STAGE_BYTES, added up where they are mapped.
+    fn flush(&self, groups: &[Group], acc: &mut Accumulators) -> Result<()> {
         let ctx = &self.ctx;
-        let staging: Vec<(wgpu::Buffer, wgpu::Buffer)> = groups
+        let counter_reads: Vec<wgpu::Buffer> = groups
             .iter()
-            .map(|g| {
-                (
-                    ctx.buffer("hist read", g.rows * BINS as u64 * 4, READ_BACK),
-                    ctx.buffer("counters read", g.rows * 8, READ_BACK),
-                )
-            })
+            .map(|g| ctx.buffer("counters read", g.rows * 8, READ_BACK))
             .collect();
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        for (g, (h, c)) in groups.iter().zip(&staging) {
-            enc.copy_buffer_to_buffer(&g.hist, 0, h, 0, g.rows * BINS as u64 * 4);
+        for (g, c) in groups.iter().zip(&counter_reads) {
             enc.copy_buffer_to_buffer(&g.counters, 0, c, 0, g.rows * 8);
-            enc.clear_buffer(&g.hist, 0, None);
             enc.clear_buffer(&g.counters, 0, None);
         }
         ctx.queue.submit([enc.finish()]);
-        let list: Vec<&wgpu::Buffer> = staging.iter().flat_map(|(h, c)| [h, c]).collect();
-        let data = ctx.read_back(&list)?;
-        for (gi, g) in groups.iter().enumerate() {
-            let hist: &[u32] = bytemuck::cast_slice(&data[2 * gi]);
-            let counters: &[u32] = bytemuck::cast_slice(&data[2 * gi + 1]);
-            for s in 0..specs {
-                for (j, a) in g.frequencies(acc, s).iter_mut().enumerate() {
-                    add_counts(a, hist, counters, g.row(s, j));
-                }
-                if gi == 0 {
-                    let row = g.row(s, g.count as usize);
-                    add_counts(&mut acc.specs[s].band_worst, hist, counters, row);
-                }
+        let counters: Vec<Vec<u32>> = ctx
+            .read_back(&counter_reads.iter().collect::<Vec<_>>())?
+            .iter()
+            .map(|b| bytemuck::cast_slice(b).to_vec())
+            .collect();
+        let row_bytes = BINS as u64 * 4;
+        let most = groups.iter().map(|g| g.rows).max().unwrap_or(0);
+        let piece = (STAGE_BYTES / row_bytes).clamp(1, most.max(1));
+        let stage = ctx.buffer("hist read", piece * row_bytes, READ_BACK);
+        for (gi, (g, counters)) in groups.iter().zip(&counters).enumerate() {
+            for first in (0..g.rows).step_by(piece as usize) {
+                let rows = piece.min(g.rows - first);
+                let mut enc = ctx.device.create_command_encoder(&Default::default());
+                enc.copy_buffer_to_buffer(&g.hist, first * row_bytes, &stage, 0, rows * row_bytes);
+                ctx.queue.submit([enc.finish()]);
+                ctx.read_mapped(&[&stage], |_, bytes| {
+                    let hist: &[u32] = bytemuck::cast_slice(bytes);
+                    for r in first as usize..(first + rows) as usize {
+                        let (s, j) = (r / (g.count as usize + 1), r % (g.count as usize + 1));
+                        let a = if j < g.count as usize {
+                            &mut g.frequencies(acc, s)[j]
+                        } else if gi == 0 {
+                            &mut acc.specs[s].band_worst
+                        } else {
+                            continue;
+                        };
+                        let at = (r - first as usize) * BINS;
+                        add_counts(a, &hist[at..at + BINS], counters, r);
+                    }
+                })?;
             }
         }
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        for g in groups {
+            enc.clear_buffer(&g.hist, 0, None);
+        }
+        ctx.queue.submit([enc.finish()]);
         Ok(())
     }
 }
@@ -845,11 +875,14 @@ fn each_row(
     }
 }
 
-/// Add row `r` of a group's histogram and counters (yield count, f32 bits of the
-/// largest m²) to `a`.
+/// Add a row's histogram and row `r` of the group's counters (yield count, f32
+/// bits of the largest m²) to `a`.
 fn add_counts(a: &mut MetricAccumulator, hist: &[u32], counters: &[u32], r: usize) {
-    for (c, &x) in a.counts.iter_mut().zip(&hist[r * BINS..(r + 1) * BINS]) {
-        *c += x as u64;
+    // Empty bins are not written: their pages stay unallocated (`Accumulators::new`).
+    for (c, &x) in a.counts.iter_mut().zip(hist) {
+        if x != 0 {
+            *c += x as u64;
+        }
     }
     a.pass += counters[2 * r] as u64;
     let m = f32::from_bits(counters[2 * r + 1]) as f64;

@@ -7,6 +7,19 @@ use std::sync::{Arc, Mutex};
 impl GpuContext {
     /// Wait for the queue and copy `buffers` (READ_BACK usage) to the host.
     pub fn read_back(&self, buffers: &[&wgpu::Buffer]) -> Result<Vec<Vec<u8>>> {
+        let mut out = Vec::with_capacity(buffers.len());
+        self.read_mapped(buffers, |_, bytes| out.push(bytes.to_vec()))?;
+        Ok(out)
+    }
+
+    /// Wait for the queue and hand each of `buffers` (READ_BACK usage), in
+    /// order, to `read` while it is mapped: large read-backs (the histograms)
+    /// are added up where they lie, with no copy on the host.
+    pub fn read_mapped(
+        &self,
+        buffers: &[&wgpu::Buffer],
+        mut read: impl FnMut(usize, &[u8]),
+    ) -> Result<()> {
         let mapped = self.map_all(buffers)?;
         if !mapped {
             return Err(Error::Gpu(format!(
@@ -14,7 +27,15 @@ impl GpuContext {
                 self.info.name
             )));
         }
-        buffers.iter().map(|b| copy_out(b)).collect()
+        for (i, b) in buffers.iter().enumerate() {
+            let view = b
+                .get_mapped_range(..)
+                .map_err(|e| Error::Gpu(format!("mapping a result buffer: {e}")))?;
+            read(i, &view);
+            drop(view);
+            b.unmap();
+        }
+        Ok(())
     }
 
     /// Map every buffer and wait; true when every mapping succeeded.
@@ -31,14 +52,4 @@ impl GpuContext {
         let done = lock(&status);
         Ok(done.len() == buffers.len() && done.iter().all(|&ok| ok))
     }
-}
-
-fn copy_out(b: &wgpu::Buffer) -> Result<Vec<u8>> {
-    let view = b
-        .get_mapped_range(..)
-        .map_err(|e| Error::Gpu(format!("mapping a result buffer: {e}")))?;
-    let bytes = view.to_vec();
-    drop(view);
-    b.unmap();
-    Ok(bytes)
 }

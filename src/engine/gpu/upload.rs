@@ -7,7 +7,6 @@ use super::layout::{
     LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE, MAX_CALIBRATION,
     MAX_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
-use crate::engine::cpu::CpuBackend;
 use crate::engine::plan::{Plan, Term};
 use crate::engine::TILE;
 use crate::error::{Error, Result};
@@ -19,12 +18,12 @@ use crate::model::polynomial::Polynomial;
 use crate::model::C64;
 use crate::sampling::distributions::{Anchor, Distribution};
 use crate::sampling::sobol;
-use crate::stats::accumulator::Accumulators;
 use crate::stats::histogram::{bin_of_square, BINS, PER_OCTAVE};
 use crate::study::DesignName;
 use crate::units::STANDARD_GRAVITY;
 use bytemuck::Zeroable;
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// The model slot a factor sets (shaders/coefficients.wgsl `sample_slots`).
 pub fn slot(factor: Factor) -> u32 {
@@ -481,33 +480,101 @@ pub struct Pilot {
     pub band_shifts: Vec<f32>,
 }
 
-pub fn pilot(plan: &Plan) -> Result<Pilot> {
-    let pilot = (2 * TILE).min(plan.design.samples.max(1));
-    let cpu = CpuBackend::new(None, Some(pilot as usize))?;
-    let mut acc = Accumulators::try_new(plan.specs.len(), plan.freqs.len())?;
-    cpu.evaluate_block(plan, 0, pilot as usize, &mut acc);
-    // A mean that is not finite (a pilot of unfinished values) shifts by nothing.
-    let shift = |a: &crate::stats::accumulator::MetricAccumulator| {
-        let m = a.mean() as f32;
-        if m.is_finite() {
-            m
-        } else {
-            0.0
-        }
-    };
-    let rows = || acc.specs.iter().flat_map(|s| &s.frequencies);
-    Ok(Pilot {
-        windows: rows()
-            .map(|a| {
-                let top = bin_of_square(a.max_square) + 2 * PER_OCTAVE;
+pub fn pilot(plan: &Plan) -> Pilot {
+    let n = (2 * TILE).min(plan.design.samples.max(1));
+    let (specs, freqs) = (plan.specs.len(), plan.freqs.len());
+    // The model's values, sample by sample: only each row's largest square and
+    // mean are needed, so no histograms (a full set is 82 KB per frequency).
+    // Runs of samples in parallel, combined in order: the same sums every time.
+    let samples: Vec<_> = (0..n)
+        .map(|i| plan.sample(i))
+        .filter(|s| s.stable)
+        .collect();
+    let parts: Vec<(Vec<PilotRow>, Vec<PilotRow>)> = samples
+        .par_chunks(PILOT_RUN)
+        .map(|run| {
+            let mut rows = vec![PilotRow::default(); specs * freqs];
+            let mut band = vec![PilotRow::default(); specs];
+            let mut values = vec![0.0; specs];
+            let mut worst = vec![0.0f64; specs];
+            for sample in run {
+                worst.fill(0.0);
+                for fi in 0..freqs {
+                    plan.sample_spec_values(sample, fi, &mut values);
+                    for (s, &v) in values.iter().enumerate() {
+                        rows[s * freqs + fi].add(v);
+                        if plan.specs[s].in_band[fi] {
+                            worst[s] = worst[s].max(v * v);
+                        }
+                    }
+                }
+                for (b, w) in band.iter_mut().zip(&worst) {
+                    b.add(w.sqrt());
+                }
+            }
+            (rows, band)
+        })
+        .collect();
+    let mut rows = vec![PilotRow::default(); specs * freqs];
+    let mut band = vec![PilotRow::default(); specs];
+    for (r, b) in &parts {
+        rows.iter_mut().zip(r).for_each(|(x, y)| x.merge(y));
+        band.iter_mut().zip(b).for_each(|(x, y)| x.merge(y));
+    }
+    Pilot {
+        windows: rows
+            .iter()
+            .map(|r| {
+                let top = bin_of_square(r.max_square) + 2 * PER_OCTAVE;
                 (top + 1)
                     .saturating_sub(WINDOW as usize)
                     .min(BINS - WINDOW as usize) as u32
             })
             .collect(),
-        shifts: rows().map(shift).collect(),
-        band_shifts: acc.specs.iter().map(|s| shift(&s.band_worst)).collect(),
-    })
+        shifts: rows.iter().map(PilotRow::shift).collect(),
+        band_shifts: band.iter().map(PilotRow::shift).collect(),
+    }
+}
+
+/// Samples per parallel run of the pilot.
+const PILOT_RUN: usize = 256;
+
+/// A pilot row: the largest m² and the sum of the values, over `n` samples.
+#[derive(Clone, Copy, Default)]
+struct PilotRow {
+    max_square: f64,
+    sum: f64,
+    n: u64,
+}
+
+impl PilotRow {
+    fn add(&mut self, v: f64) {
+        // As the kernels keep it: a NaN leaves the maximum as it is.
+        if v * v > self.max_square {
+            self.max_square = v * v;
+        }
+        self.sum += v;
+        self.n += 1;
+    }
+
+    fn merge(&mut self, other: &PilotRow) {
+        if other.max_square > self.max_square {
+            self.max_square = other.max_square;
+        }
+        self.sum += other.sum;
+        self.n += other.n;
+    }
+
+    /// The row's mean as f32; a mean that is not finite (a pilot of unfinished
+    /// values) shifts by nothing.
+    fn shift(&self) -> f32 {
+        let m = (self.sum / self.n as f64) as f32;
+        if m.is_finite() {
+            m
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The S × F (spec, frequency) parameters, spec-major: each spec's basis (a
