@@ -33,6 +33,7 @@ backend_tests! {
         parity_for_several_specs_and_the_joint_count,
         parity_for_several_specs_across_chunks_and_groups,
         parity_across_histogram_read_back_pieces,
+        parity_on_a_grid_of_3000_frequencies,
         a_run_with_several_specs_gives_the_same_joint_yield_on_both_backends,
     ],
 }
@@ -228,6 +229,17 @@ fn parity_across_histogram_read_back_pieces(t: &Target) {
     let rows = 4 * (60 + 1) * BINS * 4;
     assert!(rows as u64 > STAGE_BYTES, "{rows} bytes fit one piece");
     check_parity(gpu, &plan(&s, 4096 + 99), 0..4096 + 99);
+}
+
+/// A grid of 3000 frequencies: its groups are cut at GROUP_HIST_BYTES of
+/// histograms. In one group of 3001 rows (123 MB, within lavapipe's 128 MB
+/// binding) every row past the 2331st came back empty there.
+fn parity_on_a_grid_of_3000_frequencies(t: &Target) {
+    let gpu = t.gpu();
+    let spec = "[spec]\nmax_error = \"3 %\"\nband = [\"10 Hz\", \"80 Hz\"]\nprobability = 0.99\n";
+    let s = study_on_grid("mc", "", spec, 3000);
+    assert!(3001 * BINS as u64 * 4 > 100 << 20);
+    check_parity(gpu, &plan(&s, 1024), 0..1024);
 }
 
 /// Through `monte_carlo::run`, as `gyrotol run` drives a backend: the joint yield

@@ -15,6 +15,13 @@ fn binding_bytes(limits: &wgpu::Limits) -> u64 {
         .min(limits.max_buffer_size)
 }
 
+/// The most bytes of histograms one frequency group holds (1638 rows of one
+/// spec), whatever the binding allows. On lavapipe (Mesa 22.3, 128 MB
+/// bindings) the atomic counts of a group's rows past about 95 MB were lost:
+/// rows past the 2331st came back empty (BENCHMARKS.md). A smaller group costs
+/// one more pass over each tile's coefficients per group, nothing per frequency.
+pub const GROUP_HIST_BYTES: u64 = 64 << 20;
+
 /// The cuts of `evaluate`.
 #[derive(Debug, Clone, Copy)]
 pub struct EvaluationCuts {
@@ -42,8 +49,9 @@ impl EvaluationCuts {
         let per_tile = (WORKGROUP * samples_per_thread) as u64;
         let binding = binding_bytes(limits);
         let specs = specs.max(1);
-        // Frequencies per group: specs × (group + 1) rows of BINS counts must fit one binding.
-        let max_rows = binding / (BINS as u64 * 4) / specs;
+        // Frequencies per group: specs × (group + 1) rows of BINS counts must fit
+        // one binding and GROUP_HIST_BYTES.
+        let max_rows = binding.min(GROUP_HIST_BYTES) / (BINS as u64 * 4) / specs;
         if max_rows < 2 {
             return Err(Error::Gpu(format!(
                 "{adapter}: storage bindings of {binding} bytes cannot hold {} histograms",
