@@ -183,15 +183,20 @@ pub use crate::analysis::report::RunReport;
 pub fn preflight(study: &Study) -> Result<()> {
     let frequencies = study.grid.len() as u64;
     let (needed, what) = match study.kind {
-        StudyKind::MonteCarlo | StudyKind::Allocate => (
-            memory::run_bytes(study.grid.len() * study.specs.len()),
-            format!(
-                "keeps a histogram of {} per frequency and spec ({} spec(s), {} copies at the peak)",
-                memory::human_bytes(memory::BYTES_PER_FREQUENCY),
-                study.specs.len(),
-                memory::PEAK_COPIES
-            ),
-        ),
+        StudyKind::MonteCarlo | StudyKind::Allocate => {
+            let copies = match study.kind {
+                StudyKind::Allocate => memory::ALLOCATE_PEAK_COPIES,
+                _ => memory::PEAK_COPIES,
+            };
+            (
+                memory::run_bytes(study.grid.len() * study.specs.len(), copies),
+                format!(
+                    "keeps a histogram of {} per frequency and spec ({} spec(s), {copies} copies at the peak)",
+                    memory::human_bytes(memory::BYTES_PER_FREQUENCY),
+                    study.specs.len(),
+                ),
+            )
+        }
         StudyKind::Point | StudyKind::Sweep => {
             let lines: u64 = match study.kind {
                 StudyKind::Sweep => study.sweeps.iter().map(|c| c.values.len() as u64).sum(),

@@ -14,20 +14,24 @@ use crate::error::{Error, Result};
 pub const BYTES_PER_FREQUENCY: u64 =
     (BINS * std::mem::size_of::<u64>() + std::mem::size_of::<MetricAccumulator>()) as u64;
 
-/// The copies of the per-frequency accumulators a run holds at its peak: the
+/// The copies of the per-frequency accumulators a Monte Carlo run holds at its peak: the
 /// run's own, and a shard being merged into it or the GPU's counts (u32, with
 /// a read-back of at most 8 MB; on a CPU adapter both in host memory). The
 /// GPU's pilot and the samples file keep no histograms.
 pub const PEAK_COPIES: u64 = 2;
+
+/// The same for an allocate study: its baseline run's accumulators stay while
+/// each yield it tries evaluates into another set on the in-band grid.
+pub const ALLOCATE_PEAK_COPIES: u64 = 3;
 
 /// Memory a point or sweep holds per row (one line at one frequency) while it
 /// computes and writes its table: measured at about 460 bytes.
 pub const BYTES_PER_ROW: u64 = 512;
 
 /// Memory the per-frequency accumulators of a run need at their peak, bytes;
-/// `rows` is frequencies × specs.
-pub fn run_bytes(rows: usize) -> u64 {
-    PEAK_COPIES * rows as u64 * BYTES_PER_FREQUENCY
+/// `rows` is frequencies × specs, `copies` PEAK_COPIES or ALLOCATE_PEAK_COPIES.
+pub fn run_bytes(rows: usize, copies: u64) -> u64 {
+    copies * rows as u64 * BYTES_PER_FREQUENCY
 }
 
 /// Refuse what needs more than this share of the memory left: the rest is for
