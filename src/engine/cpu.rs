@@ -580,29 +580,29 @@ fn frequency_pass(
     let lot = plan.per_sample_gyro;
     counted(acc, |acc, counts| {
         macro_rules! dispatch_k {
-        ($m:ty, $d:expr) => {
-            match (corrected, lot) {
-                (false, false) => dispatch_k!($m, $d, false, run, (simd, &basis, &f, block, acc, counts, band)),
-                (true, false) => dispatch_k!($m, $d, true, run, (simd, &basis, &f, block, acc, counts, band)),
-                (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, bases, acc, counts, band)),
-                (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, bases, acc, counts, band)),
-            }
-        };
-        ($m:ty, $d:expr, $c:expr, $run:ident, ($($arg:expr),*)) => {
-            match k {
-                1 => $run::<1, $m, $d, $c>($($arg),*),
-                2 => $run::<2, $m, $d, $c>($($arg),*),
-                3 => $run::<3, $m, $d, $c>($($arg),*),
-                4 => $run::<4, $m, $d, $c>($($arg),*),
-                5 => $run::<5, $m, $d, $c>($($arg),*),
-                6 => $run::<6, $m, $d, $c>($($arg),*),
-                7 => $run::<7, $m, $d, $c>($($arg),*),
-                8 => $run::<8, $m, $d, $c>($($arg),*),
-                9 => $run::<9, $m, $d, $c>($($arg),*),
-                _ => $run::<MAX_TERMS, $m, $d, $c>($($arg),*),
-            }
-        };
-    }
+            ($m:ty, $d:expr) => {
+                match (corrected, lot) {
+                    (false, false) => dispatch_k!($m, $d, false, run, (simd, &basis, &f, block, acc, counts, band)),
+                    (true, false) => dispatch_k!($m, $d, true, run, (simd, &basis, &f, block, acc, counts, band)),
+                    (false, true) => dispatch_k!($m, $d, false, lot_kernel, (plan, s, fi, block, bases, acc, counts, band)),
+                    (true, true) => dispatch_k!($m, $d, true, lot_kernel, (plan, s, fi, block, bases, acc, counts, band)),
+                }
+            };
+            ($m:ty, $d:expr, $c:expr, $run:ident, ($($arg:expr),*)) => {
+                match k {
+                    1 => $run::<1, $m, $d, $c>($($arg),*),
+                    2 => $run::<2, $m, $d, $c>($($arg),*),
+                    3 => $run::<3, $m, $d, $c>($($arg),*),
+                    4 => $run::<4, $m, $d, $c>($($arg),*),
+                    5 => $run::<5, $m, $d, $c>($($arg),*),
+                    6 => $run::<6, $m, $d, $c>($($arg),*),
+                    7 => $run::<7, $m, $d, $c>($($arg),*),
+                    8 => $run::<8, $m, $d, $c>($($arg),*),
+                    9 => $run::<9, $m, $d, $c>($($arg),*),
+                    _ => $run::<MAX_TERMS, $m, $d, $c>($($arg),*),
+                }
+            };
+        }
         match (spec.metric, delay) {
             // |e|² times a scale: 1/|W_y0|², 1, or the drift's (Ω0 in °/h)².
             (Metric::Complex | Metric::Absolute | Metric::Drift, false) => {

@@ -35,8 +35,13 @@ impl Default for MetricAccumulator {
 
 impl MetricAccumulator {
     pub fn new() -> Self {
+        MetricAccumulator::with_counts(vec![0; BINS])
+    }
+
+    /// `counts`: BINS zeros, or none for an uncounted row (`Accumulators::uncounted`).
+    fn with_counts(counts: Vec<u64>) -> Self {
         MetricAccumulator {
-            counts: vec![0; BINS],
+            counts,
             n: 0,
             pass: 0,
             sum: ExactSum::new(),
@@ -208,38 +213,30 @@ pub struct Accumulators {
 
 impl Accumulators {
     pub fn new(specs: usize, frequencies: usize) -> Self {
-        Accumulators {
-            // Each histogram allocated zeroed, not cloned: a page of counts no
-            // sample reaches is never written, so it takes no memory.
-            specs: (0..specs)
-                .map(|_| SpecAccumulators {
-                    frequencies: (0..frequencies).map(|_| MetricAccumulator::new()).collect(),
-                    band_worst: MetricAccumulator::new(),
-                })
-                .collect(),
-            joint: JointCount::default(),
-        }
+        // Each histogram allocated zeroed, not cloned: a page of counts no
+        // sample reaches is never written, so it takes no memory.
+        Accumulators::of_rows(specs, frequencies, MetricAccumulator::new)
     }
 
     /// Accumulators whose histograms are not kept (a pass that needs only the
     /// band-worst values, as the samples file does): each holds no counts, and
     /// the CPU backend counts into a scratch set per thread instead.
     pub fn uncounted(specs: usize, frequencies: usize) -> Self {
-        let mut acc = Accumulators {
-            specs: Vec::new(),
+        Accumulators::of_rows(specs, frequencies, || {
+            MetricAccumulator::with_counts(Vec::new())
+        })
+    }
+
+    fn of_rows(specs: usize, frequencies: usize, row: impl Fn() -> MetricAccumulator) -> Self {
+        Accumulators {
+            specs: (0..specs)
+                .map(|_| SpecAccumulators {
+                    frequencies: (0..frequencies).map(|_| row()).collect(),
+                    band_worst: row(),
+                })
+                .collect(),
             joint: JointCount::default(),
-        };
-        let none = || MetricAccumulator {
-            counts: Vec::new(),
-            ..MetricAccumulator::new()
-        };
-        acc.specs = (0..specs)
-            .map(|_| SpecAccumulators {
-                frequencies: (0..frequencies).map(|_| none()).collect(),
-                band_worst: none(),
-            })
-            .collect();
-        acc
+        }
     }
 
     /// As `new`, but an error instead of an abort when the memory is not there.

@@ -74,28 +74,24 @@ fn a_wrong_result_fails_the_comparison() {
     let p = plan(SEED);
     let tol = parity::Tolerance::CPU;
     let reference = parity::reference(&p, 0..n);
+    let compare = |acc: &Accumulators| {
+        parity::compare(
+            &p,
+            (&reference.model, acc),
+            &reference,
+            tol,
+            ("model", "cpu"),
+        )
+    };
     let good = run(&p);
-    assert!(parity::compare(
-        &p,
-        (&reference.model, &good),
-        &reference,
-        tol,
-        ("model", "cpu")
-    )
-    .passed());
+    assert!(compare(&good).passed());
 
     let mut moved = good.clone();
     let row = &mut moved.specs[0].frequencies[10];
     let bin = row.counts.iter().position(|&c| c > 0).unwrap();
     row.counts[bin] -= 1;
     row.counts[bin + 1] += 1;
-    let out = parity::compare(
-        &p,
-        (&reference.model, &moved),
-        &reference,
-        tol,
-        ("model", "cpu"),
-    );
+    let out = compare(&moved);
     assert!(
         out.failures
             .iter()
@@ -106,13 +102,7 @@ fn a_wrong_result_fails_the_comparison() {
 
     let mut pass = good.clone();
     pass.specs[0].band_worst.pass -= 1;
-    let out = parity::compare(
-        &p,
-        (&reference.model, &pass),
-        &reference,
-        tol,
-        ("model", "cpu"),
-    );
+    let out = compare(&pass);
     assert!(
         out.failures.iter().any(|f| f.contains("yield count")),
         "{:?}",
@@ -120,12 +110,6 @@ fn a_wrong_result_fails_the_comparison() {
     );
 
     let other = run(&plan(SEED + 1));
-    let out = parity::compare(
-        &p,
-        (&reference.model, &other),
-        &reference,
-        tol,
-        ("model", "cpu"),
-    );
+    let out = compare(&other);
     assert!(out.failures.len() > 10, "{:?}", out.failures);
 }
