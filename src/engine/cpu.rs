@@ -379,18 +379,29 @@ fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -
         )
 }
 
-/// One sample's value into the lane sums of its tile and the lane counters,
-/// in `kernel`'s order (the scalar tail and the lot path share it).
+/// Where one sample's value goes, in `kernel`'s order: the lane sums of its
+/// tile, the lane counters, its band-worst slot and the histogram (the scalar
+/// tail and the lot path share it).
 struct Lanes<'a> {
     sum: &'a mut [f64; LANES],
     sum_sq: &'a mut [f64; LANES],
     max_square: &'a mut [f64; LANES],
     pass: &'a mut [u64; LANES],
+    counts: &'a mut [u64; BINS],
 }
 
 impl Lanes<'_> {
+    /// The metric from e at one sample, added at `lane`; returns its m².
     #[inline(always)]
-    fn add(&mut self, lane: usize, value: f64, m2: f64, threshold_square: f64) {
+    fn add<M: MetricKind>(
+        &mut self,
+        lane: usize,
+        (re, im): (f64, f64),
+        f: &Frequency,
+        band: Option<&mut f64>,
+    ) -> f64 {
+        let (value, m2) = M::eval(&[re; LANES], &[im; LANES], f);
+        let (value, m2) = (value[0], m2[0]);
         self.sum[lane] += value;
         self.sum_sq[lane] += m2;
         self.max_square[lane] = if m2 > self.max_square[lane] {
@@ -398,7 +409,12 @@ impl Lanes<'_> {
         } else {
             self.max_square[lane]
         };
-        self.pass[lane] += (m2 <= threshold_square) as u64;
+        self.pass[lane] += (m2 <= f.threshold_square) as u64;
+        if let Some(slot) = band {
+            *slot = slot.max(m2);
+        }
+        self.counts[bin_of_square(m2)] += 1;
+        m2
     }
 }
 
@@ -693,20 +709,16 @@ fn lot_kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool
                 fb.w_xx,
                 plan.scale_square_for(s, fb.w_y0),
             );
-            let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, &f, block);
-            let (value, m2) = M::eval(&[re; LANES], &[im; LANES], &f);
-            let (value, m2) = (value[0], m2[0]);
+            let e = error_at::<K, DELAY, CORR>(&cols, &parts, i, &f, block);
             let mut lanes = Lanes {
                 sum: &mut sum,
                 sum_sq: &mut sum_sq,
                 max_square: &mut max_square,
                 pass: &mut pass,
+                counts,
             };
-            lanes.add((i - tile_start) % LANES, value, m2, f.threshold_square);
-            if let Some(band) = band.as_deref_mut() {
-                band[i] = band[i].max(m2);
-            }
-            counts[bin_of_square(m2)] += 1;
+            let slot = band.as_deref_mut().map(|b| &mut b[i]);
+            let m2 = lanes.add::<M>((i - tile_start) % LANES, e, &f, slot);
             acc.non_finite += (!m2.is_finite()) as u64;
         }
         acc.sum.add(lanes_sum(&sum));
@@ -998,20 +1010,16 @@ fn kernel<const K: usize, M: MetricKind, const DELAY: bool, const CORR: bool>(
             counts[b as usize] += 1;
         }
         while i < tile_end {
-            let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, f, block);
-            let (value, m2) = M::eval(&[re; LANES], &[im; LANES], f);
-            let (value, m2) = (value[0], m2[0]);
+            let e = error_at::<K, DELAY, CORR>(&cols, &parts, i, f, block);
             let mut lanes = Lanes {
                 sum: &mut sum,
                 sum_sq: &mut sum_sq,
                 max_square: &mut max_square,
                 pass: &mut pass,
+                counts,
             };
-            lanes.add((i - tile_start) % LANES, value, m2, f.threshold_square);
-            if let Some(band) = band.as_deref_mut() {
-                band[i] = band[i].max(m2);
-            }
-            counts[bin_of_square(m2)] += 1;
+            let slot = band.as_deref_mut().map(|b| &mut b[i]);
+            lanes.add::<M>((i - tile_start) % LANES, e, f, slot);
             i += 1;
         }
         // One check per tile: a NaN or ∞ anywhere in it makes the tile sum non-finite.
