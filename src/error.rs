@@ -38,7 +38,7 @@ pub enum Error {
     #[error(
         "{samples} gave a non-finite error metric at {freq}{elsewhere}: \
          the factors or the grid reach values the model cannot evaluate; \
-         narrow the distributions or the grid"
+         narrow the distributions or the grid{backend_hint}"
     )]
     NonFinite {
         /// "3 of 1048576 samples", or "some samples" where the backend cannot count.
@@ -47,6 +47,8 @@ pub enum Error {
         freq: String,
         /// ", and at N other frequencies", or empty.
         elsewhere: String,
+        /// What else to try on the backend that ran it (empty on the CPU).
+        backend_hint: String,
     },
     /// An exact sum that left its ±2¹²⁷ range.
     #[error(

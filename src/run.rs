@@ -155,7 +155,12 @@ fn checkpoint_of(
                 ),
             ));
         }
-        Some((acc, h.range[1], h.round_target))
+        Some(monte_carlo::Resumed {
+            acc,
+            done: h.range[1],
+            round: h.round_target,
+            elapsed_s: h.elapsed_s,
+        })
     } else {
         None
     };

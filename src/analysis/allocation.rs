@@ -129,7 +129,7 @@ impl<'a> YieldOracle<'a> {
         let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
         self.backend
             .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
-        acc.check(&plan.freqs)?;
+        super::monte_carlo::check(&acc, &plan, &self.backend.info().kind)?;
         Ok(acc.joint.yield_interval())
     }
 
@@ -529,6 +529,7 @@ fn weighted(
         return Ok(vec![0.0; n]);
     }
     let mut best = shape(s.scale, free_at_cap);
+    relax_each(oracle, &mut best, &cap, allocated, rel)?;
     let objective = |s: &[f64]| -> f64 { (0..n).map(|i| weights[i] * (s[i] * tol[i]).ln()).sum() };
     let mut best_value = objective(&best);
     for _ in 0..3 {
@@ -570,7 +571,42 @@ fn weighted(
             break;
         }
     }
+    // The exchanges tighten every other factor, the unbound ones too.
+    relax_each(oracle, &mut best, &cap, allocated, rel)?;
     Ok(best)
+}
+
+/// Each allocated factor raised alone, the others held, as far as the spec
+/// allows up to its cap. Raising a factor raises Σ w_i log T_i, so one that the
+/// spec does not bind at `scales` belongs at its cap: the tilts, when the drift
+/// spec that stops the common scale t binds only d (`weighted`'s shape moves
+/// them with t). One Monte Carlo run settles a factor that binds.
+fn relax_each(
+    oracle: &YieldOracle,
+    scales: &mut [f64],
+    cap: &[f64],
+    allocated: &[bool],
+    rel: f64,
+) -> Result<()> {
+    for i in 0..scales.len() {
+        if !allocated[i] || scales[i] >= cap[i] {
+            continue;
+        }
+        let from = scales.to_vec();
+        let at = |lambda: f64| -> Vec<f64> {
+            let mut s = from.clone();
+            s[i] = (from[i] * lambda).min(cap[i]);
+            s
+        };
+        if !oracle.passes(&at(1.0 + 2.0 * rel))? {
+            continue;
+        }
+        let found = largest_passing(&|l: f64| oracle.passes(&at(l)), rel, cap[i] / from[i])?;
+        if found.reachable {
+            scales[i] = at(found.scale)[i];
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

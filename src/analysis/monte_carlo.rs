@@ -26,6 +26,7 @@ pub struct McResult {
     pub samples: u64,
     pub seed: u64,
     pub design: DesignName,
+    /// Seconds of evaluation, a resumed run's sessions before its checkpoint too.
     pub elapsed_s: f64,
     pub backend: BackendInfo,
     /// How a `samples = "auto"` run ended; None for a fixed count.
@@ -142,7 +143,7 @@ pub fn merged(study: &Study, m: super::shard::Merged) -> Result<McResult> {
             "holds accumulators of another shape than its study's specs and frequencies",
         ));
     }
-    m.acc.check(&plan.freqs)?;
+    check(&m.acc, &plan, &m.backend.kind)?;
     Ok(McResult {
         backend: m.backend,
         plan,
@@ -175,9 +176,19 @@ pub struct Checkpoint {
     pub chunk: u64,
     /// What every save says of the run (study, seed, design, N, backend).
     pub header: super::shard::PartHeader,
-    /// The accumulators saved, the samples they hold, and the round of a
-    /// `samples = "auto"` run they were in.
-    pub resume: Option<(Accumulators, u64, Option<u64>)>,
+    /// What `--resume` found; None for a fresh run.
+    pub resume: Option<Resumed>,
+}
+
+/// A checkpoint's state: the accumulators saved, the samples they hold, the
+/// round of a `samples = "auto"` run they were in, and the seconds of
+/// evaluation they took (a resumed run's time and rate count them too).
+#[derive(Clone)]
+pub struct Resumed {
+    pub acc: Accumulators,
+    pub done: u64,
+    pub round: Option<u64>,
+    pub elapsed_s: f64,
 }
 
 /// Evaluate `range` into `acc`; with a checkpoint, in its fixed chunks (whole
@@ -188,12 +199,13 @@ fn evaluate(
     range: std::ops::Range<u64>,
     acc: &mut Accumulators,
     progress: &(dyn Fn(u64) + Sync),
-    saving: Option<(&Checkpoint, &mut Instant, Option<u64>)>,
+    saving: Option<(&Checkpoint, &mut Instant, Option<u64>, f64)>,
 ) -> Result<()> {
-    let Some((cp, last, round)) = saving else {
+    let Some((cp, last, round, elapsed_before)) = saving else {
         return backend.evaluate(plan, range, acc, progress);
     };
     let mut at = range.start;
+    let started = Instant::now();
     while at < range.end {
         // Up to the next multiple of the chunk: the boundaries do not depend on
         // where a resumed run started.
@@ -205,6 +217,7 @@ fn evaluate(
             let mut h = cp.header.clone();
             h.range = [0, at];
             h.round_target = round;
+            h.elapsed_s = elapsed_before + started.elapsed().as_secs_f64();
             super::shard::write_to(&cp.path, &h, acc)?;
             *last = Instant::now();
         }
@@ -226,20 +239,23 @@ pub fn run_saving(
         Samples::Auto { max, .. } => max,
     };
     let plan = Plan::new(study, planned, seed, design)?;
-    let (mut acc, mut done, resumed_round) = match checkpoint.and_then(|c| c.resume.clone()) {
-        Some((acc, done, round)) => (acc, done, round),
-        None => (
-            Accumulators::try_new(plan.specs.len(), plan.freqs.len())?,
-            0,
-            None,
-        ),
-    };
+    let (mut acc, mut done, resumed_round, elapsed_before) =
+        match checkpoint.and_then(|c| c.resume.clone()) {
+            Some(r) => (r.acc, r.done, r.round, r.elapsed_s),
+            None => (
+                Accumulators::try_new(plan.specs.len(), plan.freqs.len())?,
+                0,
+                None,
+                0.0,
+            ),
+        };
     progress(done);
     let mut last = Instant::now();
     let started = Instant::now();
     let auto = match samples {
         Samples::Fixed(n) => {
-            let saving = checkpoint.map(|c| (c, &mut last, None));
+            let before = elapsed_before + started.elapsed().as_secs_f64();
+            let saving = checkpoint.map(|c| (c, &mut last, None, before));
             evaluate(backend, &plan, done..n, &mut acc, progress, saving)?;
             done = n;
             None
@@ -247,7 +263,8 @@ pub fn run_saving(
         Samples::Auto { half_width, max } => {
             let mut target = resumed_round.unwrap_or(AUTO_FIRST.min(max)).max(done);
             loop {
-                let saving = checkpoint.map(|c| (c, &mut last, Some(target)));
+                let before = elapsed_before + started.elapsed().as_secs_f64();
+                let saving = checkpoint.map(|c| (c, &mut last, Some(target), before));
                 evaluate(backend, &plan, done..target, &mut acc, progress, saving)?;
                 done = target;
                 let (_, lo, hi) = acc.joint.yield_interval();
@@ -265,7 +282,7 @@ pub fn run_saving(
             }
         }
     };
-    acc.check(&plan.freqs)?;
+    check(&acc, &plan, &backend.info().kind)?;
     Ok(McResult {
         backend: backend.info(),
         plan,
@@ -273,7 +290,7 @@ pub fn run_saving(
         samples: done,
         seed,
         design,
-        elapsed_s: started.elapsed().as_secs_f64().max(1e-9),
+        elapsed_s: (elapsed_before + started.elapsed().as_secs_f64()).max(1e-9),
         auto,
     })
 }
@@ -462,4 +479,26 @@ impl Summary {
             provenance: Provenance::of(study, Some(r)),
         }
     }
+}
+
+/// `Accumulators::check` for a run on `backend`: on the GPU, which evaluates in f32, the
+/// refusal says that the CPU's f64 may evaluate what overflowed.
+pub fn check(acc: &Accumulators, plan: &Plan, backend: &str) -> Result<()> {
+    let names: Vec<&str> = plan.specs.iter().map(|s| s.name.as_str()).collect();
+    acc.check(&plan.freqs, &names).map_err(|e| match e {
+        crate::error::Error::NonFinite {
+            samples,
+            freq,
+            elsewhere,
+            ..
+        } if backend == "gpu" => crate::error::Error::NonFinite {
+            samples,
+            freq,
+            elsewhere,
+            backend_hint: ", or evaluate it on the CPU (--backend cpu): the GPU computes in \
+                           float32, whose range ends at 3.4e38, the CPU in float64"
+                .into(),
+        },
+        e => e,
+    })
 }

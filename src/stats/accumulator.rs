@@ -283,18 +283,21 @@ impl Accumulators {
     }
 
     /// Refuse to report a run in which a metric value was not finite or a sum
-    /// overflowed: name the first such frequency (`freqs` in Hz) and how many.
-    pub fn check(&self, freqs: &[f64]) -> Result<()> {
-        for (s, spec) in self.specs.iter().enumerate() {
+    /// overflowed: name the first such frequency (`freqs` in Hz), how many, and
+    /// with several specs which (`spec_names`, in the accumulators' order).
+    pub fn check(&self, freqs: &[f64], spec_names: &[&str]) -> Result<()> {
+        for (spec, name) in self.specs.iter().zip(spec_names) {
             check_frequencies(&spec.frequencies, freqs).map_err(|e| match e {
                 Error::NonFinite {
                     samples,
                     freq,
                     elsewhere,
+                    backend_hint,
                 } if self.specs.len() > 1 => Error::NonFinite {
                     samples,
-                    freq: format!("{freq} (spec {s})"),
+                    freq: format!("{freq} (spec \"{name}\")"),
                     elsewhere,
+                    backend_hint,
                 },
                 e => e,
             })?;
@@ -336,6 +339,7 @@ fn check_frequencies(frequencies: &[MetricAccumulator], freqs: &[f64]) -> Result
         } else {
             String::new()
         },
+        backend_hint: String::new(),
     })
 }
 
@@ -351,7 +355,7 @@ mod tests {
         acc.specs[0].frequencies[1].add(f64::INFINITY, 1.0);
         acc.specs[0].frequencies[1].add(0.1, 1.0);
         acc.specs[0].frequencies[2].add(f64::NAN, 1.0);
-        let e = acc.check(&[1.0, 2.0, 3.0]).unwrap_err().to_string();
+        let e = acc.check(&[1.0, 2.0, 3.0], &["a"]).unwrap_err().to_string();
         assert!(
             e.contains("2 of 3 samples") && e.contains("at 2 Hz") && e.contains("1 other"),
             "{e}"
@@ -359,11 +363,11 @@ mod tests {
         let mut acc = Accumulators::new(1, 1);
         acc.specs[0].frequencies[0].add(1e20, 1.0);
         acc.specs[0].frequencies[0].add(1e20, 1.0);
-        let e = acc.check(&[7.0]).unwrap_err();
+        let e = acc.check(&[7.0], &["a"]).unwrap_err();
         assert!(matches!(e, Error::SumOverflow { .. }), "{e}");
         let mut ok = Accumulators::new(1, 1);
         ok.specs[0].frequencies[0].add(3.0, 1.0);
-        assert!(ok.check(&[1.0]).is_ok());
+        assert!(ok.check(&[1.0], &["a"]).is_ok());
     }
 
     #[test]

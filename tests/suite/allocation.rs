@@ -95,6 +95,27 @@ fn allocation_study_writes_a_verified_table() {
     let phi_alone = alone[0].to_degrees() * 60.0;
     assert!(phi_alone > 8.0 && phi_alone < 12.0, "{phi_alone} arcmin");
     assert!(alone[1] > 4e-3 && alone[1] < 7e-3, "d alone {} m", alone[1]);
+    // No spec binds the tilts (alone, no limit within the range of validity), so
+    // the weighted optimum, which maximizes Σ w_i log T_i, holds them at the cap:
+    // max_relax = 10 times the study's tolerance.
+    let bounded: Vec<Option<bool>> = t
+        .column("alone_bounded")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .collect();
+    let weighted = f64_column(&t, "tolerance_weighted");
+    let study = f64_column(&t, "study_tolerance");
+    for i in [2, 3] {
+        assert_eq!(bounded[i], Some(false), "{} alone", factors[i]);
+        let relaxed = weighted[i] / study[i];
+        assert!(
+            (relaxed - 10.0).abs() < 1e-9,
+            "{} weighted ×{relaxed}",
+            factors[i]
+        );
+    }
     let by_freq = read_parquet(&dir.join("sensitivity_by_frequency.parquet"));
     let names: Vec<String> = by_freq
         .get_column_names()

@@ -108,11 +108,37 @@ fn killed_and_resumed(name: &str, text: &str) {
     ];
     let out_s = out.to_str().unwrap().to_string();
     args.push(&out_s);
-    if checkpoint.exists() {
+    // The evaluation time a checkpoint holds: saved only once 0.1 s have passed.
+    let saved_s = checkpoint.exists().then(|| {
         args.push("--resume");
-    }
+        let (h, _) = gyrotol::analysis::shard::read_header(&checkpoint, "checkpoint").unwrap();
+        assert!(
+            h.elapsed_s >= 0.1,
+            "the checkpoint's evaluation time {}",
+            h.elapsed_s
+        );
+        h.elapsed_s
+    });
     let o = gyrotol(&args);
     assert_eq!(o.code, 0, "{}", o.stderr);
+    // The resumed run's time counts the sessions before it, and its rate is
+    // every evaluation over that time.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (elapsed, rate) = (
+        summary["elapsed_s"].as_f64().unwrap(),
+        summary["evals_per_s"].as_f64().unwrap(),
+    );
+    assert!(
+        elapsed >= saved_s.unwrap_or(0.0),
+        "{elapsed} s after {saved_s:?} s saved"
+    );
+    let evaluations =
+        summary["samples"].as_f64().unwrap() * summary["frequencies"].as_f64().unwrap();
+    assert!(
+        (rate * elapsed / evaluations - 1.0).abs() < 1e-9,
+        "{rate}/s over {elapsed} s"
+    );
     for f in ["frequency_stats.parquet", "samples.parquet"] {
         assert!(
             std::fs::read(reference.join(f)).unwrap() == std::fs::read(out.join(f)).unwrap(),
