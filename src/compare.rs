@@ -321,6 +321,17 @@ pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
             "is a file, not a directory",
         ));
     }
+    // A run's directory is replaced whole by its next run, which would carry
+    // these files along as the user's, beside results they no longer describe.
+    if out.join(crate::output::publish::MANIFEST).exists() || out.join("summary.json").exists() {
+        return Err(Error::invalid(
+            "command line",
+            "--out",
+            out.display().to_string(),
+            "is a run's results directory; write the comparison into a directory of its own \
+             (the default, beside run A, is compare-A-vs-B)",
+        ));
+    }
     if !force && out.join("compare.parquet").exists() {
         return Err(Error::invalid(
             "command line",

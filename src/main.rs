@@ -99,6 +99,15 @@ fn warn(study: &Study) {
 fn check(path: &Path) -> anyhow::Result<()> {
     let study = Study::load(path)?;
     gyrotol::run::preflight(&study)?;
+    if let Some(reason) = gyrotol::output::publish::refusal(&study.outputs.dir) {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            "outputs.dir",
+            study.outputs.dir.display().to_string(),
+            reason,
+        )
+        .into());
+    }
     warn(&study);
     print!("{}", report::describe(&study));
     println!("ok: {} is valid", path.display());
@@ -245,6 +254,29 @@ fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
             Study::parse(text, &format!("{path} (built in)"), name)?
         }
     };
+    use gyrotol::study::StudyKind;
+    if !matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
+        let path = args
+            .study
+            .as_deref()
+            .map_or("".into(), |p| p.display().to_string());
+        return Err(Error::invalid(
+            path,
+            "study.kind",
+            study.kind.name(),
+            "bench times the evaluations of a monte_carlo or allocate study; name one with --study",
+        )
+        .into());
+    }
+    if args.repeat == 0 {
+        return Err(Error::invalid(
+            command_line::LOCATION,
+            "--repeat",
+            "0",
+            "time at least one run",
+        )
+        .into());
+    }
     let samples = match command_line::samples(&args.samples, &study.sampling)? {
         Samples::Fixed(n) => n,
         Samples::Auto { .. } => {

@@ -55,23 +55,14 @@ impl Staged {
     /// `files` there (existing results only with `force`), and create the
     /// staging directory. Nothing is written to `dir` itself until `publish`.
     pub fn begin(dir: &Path, files: &[String], force: bool) -> Result<Staged> {
-        let target = resolve(dir)?;
+        let bad = |reason: String| Error::OutputPath {
+            path: dir.to_path_buf(),
+            reason: format!("{reason} (the output directory: --out, or the study's outputs.dir)"),
+        };
+        let target = resolve(dir).map_err(bad)?;
         let (parent, name) = split(&target);
-        // A file where a directory of the path should be: say which, not EEXIST.
-        for above in parent.ancestors() {
-            if let Ok(meta) = fs::metadata(above) {
-                if !meta.is_dir() {
-                    return Err(Error::OutputPath {
-                        path: dir.to_path_buf(),
-                        reason: format!(
-                            "{} is {}, not a directory",
-                            above.display(),
-                            crate::study::read::file_type_name(&meta.file_type())
-                        ),
-                    });
-                }
-                break;
-            }
+        if let Some(reason) = file_above(&parent) {
+            return Err(bad(reason));
         }
         fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
         if is_mount_point(&target, &parent) {
@@ -223,11 +214,33 @@ impl Drop for Staged {
 
 /// The results directory itself, with a symbolic link at `dir` followed, and
 /// refused when it is not a directory or when the current directory is inside it.
-fn resolve(dir: &Path) -> Result<PathBuf> {
-    let bad = |reason: &str| Error::OutputPath {
-        path: dir.to_path_buf(),
-        reason: reason.into(),
-    };
+/// Why `dir` cannot be a results directory, where that shows before anything
+/// is written (`check` asks it of the study's outputs.dir); None if it can.
+pub fn refusal(dir: &Path) -> Option<String> {
+    match resolve(dir) {
+        Err(reason) => Some(reason),
+        Ok(target) => file_above(&split(&target).0),
+    }
+}
+
+/// A file where a directory of the path should be: say which, not EEXIST.
+fn file_above(parent: &Path) -> Option<String> {
+    let (above, meta) = parent
+        .ancestors()
+        .find_map(|a| fs::metadata(a).ok().map(|m| (a, m)))?;
+    (!meta.is_dir()).then(|| {
+        format!(
+            "{} is {}, not a directory",
+            above.display(),
+            crate::study::read::file_type_name(&meta.file_type())
+        )
+    })
+}
+
+/// The directory a run into `dir` replaces (a symbolic link at `dir` followed),
+/// or why there is none.
+fn resolve(dir: &Path) -> std::result::Result<PathBuf, String> {
+    let bad = |reason: &str| reason.to_string();
     if dir.as_os_str().is_empty() || dir.file_name().is_none() {
         // `.`, `..` and `/` name no entry that could be replaced.
         if !dir.is_dir() {
@@ -240,7 +253,7 @@ fn resolve(dir: &Path) -> Result<PathBuf> {
     match fs::symlink_metadata(dir) {
         Err(_) => Ok(dir.to_path_buf()),
         Ok(m) if m.is_symlink() || m.is_dir() => {
-            let target = fs::canonicalize(dir).map_err(|e| Error::io(dir, e))?;
+            let target = fs::canonicalize(dir).map_err(|e| e.to_string())?;
             if !target.is_dir() {
                 return Err(bad("is a file, not a directory"));
             }

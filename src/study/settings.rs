@@ -9,6 +9,7 @@ use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::factors::Factor;
 use crate::model::metrics::{Metric, DEG_PER_HOUR};
+use crate::stats::sobol_indices;
 use crate::units::{Compact, Kind};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -381,6 +382,17 @@ pub struct Outputs {
 }
 
 pub fn outputs(raw: Option<&RawOutputs>, stem: &str, source: &Source) -> Result<Outputs> {
+    if let Some(dir) = raw
+        .and_then(|r| r.dir.as_ref())
+        .filter(|d| d.trim().is_empty())
+    {
+        return Err(source.invalid(
+            None,
+            "outputs.dir",
+            format!("{dir:?}"),
+            format!("name a directory, such as \"results/{stem}\" (the default)"),
+        ));
+    }
     let dir = raw
         .and_then(|r| r.dir.clone())
         .map(PathBuf::from)
@@ -567,6 +579,9 @@ pub struct SensitivitySettings {
     pub bootstrap: u64,
 }
 
+/// The fewest batches a sensitivity bootstrap resamples.
+const MIN_BATCHES: u64 = 4;
+
 pub fn sensitivity(raw: Option<&RawSensitivity>, source: &Source) -> Result<SensitivitySettings> {
     let mut s = SensitivitySettings {
         samples: 8192,
@@ -574,12 +589,18 @@ pub fn sensitivity(raw: Option<&RawSensitivity>, source: &Source) -> Result<Sens
     };
     if let Some(raw) = raw {
         if let Some(n) = &raw.samples {
-            if n.get_ref().0 < 64 {
+            let least = MIN_BATCHES * sobol_indices::TILE;
+            if n.get_ref().0 < least {
                 return Err(source.invalid(
                     Some(n.span()),
                     "sensitivity.samples",
                     n.get_ref().0,
-                    "use at least 64 base samples",
+                    format!(
+                        "use at least {least} base samples: the 95 % intervals are a bootstrap \
+                         over batches of {} samples, and fewer than {MIN_BATCHES} batches give \
+                         intervals of no width",
+                        sobol_indices::TILE
+                    ),
                 ));
             }
             s.samples = n.get_ref().0;

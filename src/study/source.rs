@@ -113,6 +113,14 @@ impl Source {
     /// since `max_error = 3` more likely means 3 % than 300 %.
     pub fn fraction(&self, key: &str, q: &Q) -> Result<f64, Error> {
         if let RawQuantity::Number(x) = q.get_ref() {
+            if !x.is_finite() {
+                return Err(self.invalid(
+                    Some(q.span()),
+                    key,
+                    x,
+                    "must be a finite fraction, such as 0.05 or \"5 %\"",
+                ));
+            }
             if x.abs() > 1.0 {
                 return Err(self.invalid(
                     Some(q.span()),

@@ -292,6 +292,17 @@ pub fn plots(
     }
     if raw.is_empty() {
         for c in cases {
+            if c.values.len() > MAX_LINES_PER_PLOT {
+                warnings.push(format!(
+                    "sweep case \"{}\" has {} values, more lines than a plot can tell apart \
+                     ({MAX_LINES_PER_PLOT}): it gets no default figure (its rows are in \
+                     sweep.parquet); split it into cases of at most {MAX_LINES_PER_PLOT} values \
+                     to draw it",
+                    c.name,
+                    c.values.len()
+                ));
+                continue;
+            }
             out.push(PlotSpec {
                 file: format!("{}.png", c.name),
                 title: format!("Error from {} ({})", c.factor.key(), c.name),

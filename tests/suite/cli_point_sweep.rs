@@ -190,3 +190,29 @@ fn paper_figures_sweep_writes_the_table_and_four_figures() {
         assert!(bytes.len() > 20_000, "{png} has content");
     }
 }
+
+/// A case with more values than a plot tells apart gets no default figure, with
+/// a warning that says where its rows are; a smaller case beside it gets its own.
+#[test]
+fn a_sweep_case_of_many_values_is_not_drawn_by_default() {
+    let dir = scratch("sweep-many-values");
+    let values: Vec<String> = (1..=17).map(|v| format!("\"{v} arcmin\"")).collect();
+    let body = format!(
+        "[study]\nname = \"many\"\nkind = \"sweep\"\n[grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 20\n\
+         [[sweep]]\nname = \"many\"\nfactor = \"phi\"\nvalues = [{}]\n\
+         [[sweep]]\nname = \"few\"\nfactor = \"phi\"\nvalues = [\"5 arcmin\", \"10 arcmin\"]\n",
+        values.join(", ")
+    );
+    let study = study_file(&dir, "many.toml", &body);
+    let out = dir.join("out");
+    let o = gyrotol(&["run", &study, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("\"many\" has 17 values") && o.stderr.contains("sweep.parquet"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.join("many.png").exists());
+    assert!(out.join("few.png").exists());
+    assert_eq!(read_parquet(&out.join("sweep.parquet")).height(), 19 * 20);
+}

@@ -69,6 +69,17 @@ fn compare_finds_real_differences_and_only_those() {
     let o = gyrotol(&["compare", &a, &a2, "--out", out.to_str().unwrap()]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(o.stderr.contains("--force"), "{}", o.stderr);
+    // Nor into a run's own directory, even with --force: its next run would carry
+    // the comparison along beside results it no longer describes.
+    let before = std::fs::read_dir(&a).unwrap().count();
+    let o = gyrotol(&["compare", &a, &a2, "--out", &a, "--force"]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("--out") && o.stderr.contains("results directory"),
+        "{}",
+        o.stderr
+    );
+    assert_eq!(std::fs::read_dir(&a).unwrap().count(), before);
     let df = read_parquet(&out.join("compare.parquet"));
     assert_eq!(df.height(), 30);
     // Its rows: yield A − yield B, each inside its own interval.

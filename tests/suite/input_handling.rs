@@ -264,6 +264,7 @@ fn deserializer_refusals_name_the_key_and_value() {
         ("[study]\nname = \"t\"\nkind = \"sweep\"\n[[sweep]]\nfactor = \"phi\"\nvalues = [\"5 deg\"]\n[[sweep]]\nfactor = \"d\"\n", "values = [\"1 cm\", true]\n", "true", "sweep[1].values[1]", "invalid type"),
         (SWEEP, "[[plot]]\nfile = \"a.png\"\nquantity = \"transfer_ratio\"\nmark_hz = [\"30\"]\n", "\"30\"", "plot[0].mark_hz[0]", "invalid type"),
         (SWEEP, "[[plot]]\nfile = \"a.png\"\nquantity = \"transfer_ratio\"\nmark_max = 1\n", "1", "plot[0].mark_max", "invalid type"),
+        (MC, "[spec]\nmax_error = inf\nprobability = 0.9\n", "inf", "spec.max_error", "finite fraction"),
     ];
     for (i, (head, section, value, key, message)) in cases.iter().enumerate() {
         let body = format!("{head}{section}");
@@ -297,6 +298,8 @@ fn deserializer_refusals_name_the_key_and_value() {
     }
     for (i, (section, key)) in [
         ("[sensitivity]\nbootstrap = -5\n", "sensitivity.bootstrap"),
+        // One batch of 256: a bootstrap over it gives intervals of no width.
+        ("[sensitivity]\nsamples = 256\n", "sensitivity.samples"),
         ("[allocation]\nsamples = 1e2.5\n", "allocation.samples"),
         (
             "[allocation]\nweights = { phi = \"x\" }\n",
@@ -567,6 +570,15 @@ fn threads_are_bounded() {
     refused(
         &["bench", "--threads", "100000"],
         &["--threads", &format!("between 1 and {limit}")],
+    );
+    refused(
+        &["bench", "--repeat", "0"],
+        &["--repeat", "0", "at least one"],
+    );
+    // A sweep has no evaluations to time: its kind is named, not --samples.
+    refused(
+        &["bench", "--study", "studies/paper_figures.toml"],
+        &["studies/paper_figures.toml", "`study.kind`", "sweep"],
     );
     refused(
         &[

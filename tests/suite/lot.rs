@@ -410,7 +410,7 @@ fn lot_factors_are_reported_not_allocated_by_default() {
              dz = {{ tol = \"0.37 um\", dist = \"normal\" }}\n\
              [spec]\nmetric = \"complex\"\nmax_error = \"5 %\"\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.99\n\
              [allocation]\nsamples = 4000\nverify_samples = 8000\n{factors}\
-             [sensitivity]\nsamples = 512\nbootstrap = 20\n"
+             [sensitivity]\nsamples = 1024\nbootstrap = 20\n"
         )
     };
     for (name, factors, gain_allocated) in [

@@ -122,7 +122,7 @@ fn an_allocation_and_a_sweep_record_their_provenance_too() {
                 alpha1 = { tol = \"10 arcmin\", dist = \"normal\" }\n\
                 [spec]\nmax_error = \"5 %\"\nprobability = 0.9973\n\
                 [allocation]\nsamples = 2000\nverify_samples = 4000\n\
-                [sensitivity]\nsamples = 256\nbootstrap = 20\n";
+                [sensitivity]\nsamples = 1024\nbootstrap = 20\n";
     let f = dir.join("a.toml");
     std::fs::write(&f, body).unwrap();
     let out = dir.join("out");

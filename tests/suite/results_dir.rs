@@ -465,3 +465,38 @@ fn output_paths_that_cannot_hold_results_exit_2() {
     assert!(stderr.contains("current directory"), "{stderr}");
     assert!(snapshot(&inner).is_empty());
 }
+
+/// `check` refuses an outputs.dir that `run` could not write, naming the key;
+/// `run` names the output directory as what it cannot use.
+#[test]
+fn check_refuses_an_output_directory_run_could_not_use() {
+    let dir = scratch("outputs-dir");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/studies/mg4_bench.toml"
+    ))
+    .unwrap();
+    assert!(base.contains("\ndir = \"results/mg4_bench\""));
+    let file = dir.join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let file_s = file.to_str().unwrap().to_string();
+    let under = format!("{file_s}/sub");
+    for (value, reason) in [
+        ("", "name a directory"),
+        (".", "name a sub-directory"),
+        (file_s.as_str(), "is a file, not a directory"),
+        (under.as_str(), "not a directory"),
+    ] {
+        let body = base.replace(
+            "\ndir = \"results/mg4_bench\"",
+            &format!("\ndir = \"{value}\""),
+        );
+        let study = study_file(&dir, "s.toml", &body);
+        refused(&["check", &study], &[&study, "`outputs.dir`", reason]);
+    }
+    let o = refused(
+        &["run", STUDY, "--samples", "4096", "--out", &file_s],
+        &[&file_s, "output directory", "--out"],
+    );
+    assert_eq!(std::fs::read(&file).unwrap(), b"x", "{}", o.stderr);
+}

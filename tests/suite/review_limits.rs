@@ -10,7 +10,7 @@ const ALLOCATE: &str = "[study]\nname = \"t\"\nkind = \"allocate\"\nsamples = 20
     [spec]\nmetric = \"complex\"\nmax_error = \"10000 %\"\nprobability = 0.9\n\
     [defects]\nphi = { tol = \"10 deg\", dist = \"normal\" }\nalpha1 = { tol = \"1 deg\", dist = \"uniform\" }\n\
     [allocation]\nsamples = 1000\nverify_samples = 2000\nmax_relax = 10\n\
-    [sensitivity]\nsamples = 256\nbootstrap = 10\n";
+    [sensitivity]\nsamples = 1024\nbootstrap = 10\n";
 
 #[test]
 fn allocated_tolerances_stay_within_the_ranges_of_validity_and_max_relax() {
