@@ -629,6 +629,14 @@ where
         }
         for points in runs.into_iter().filter(|r| !r.is_empty()) {
             match style.dash.pattern() {
+                // Segment by segment: plotters joins a thick polyline with miters,
+                // and at a sharp spike the miter's tip reaches far past the
+                // point, out of the panel (noisy yield differences).
+                None if points.len() > 1 => {
+                    for pair in points.windows(2) {
+                        chart.draw_series(LineSeries::new(pair.iter().copied(), colour))?;
+                    }
+                }
                 None => {
                     chart.draw_series(LineSeries::new(points, colour))?;
                 }
