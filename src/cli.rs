@@ -131,7 +131,7 @@ pub struct RunArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub design: Option<String>,
     /// CPU threads (default: all cores).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = threads)]
     pub threads: Option<usize>,
     /// auto (a hardware GPU if present, else the CPU), gpu (any adapter, lavapipe too) or cpu.
     #[arg(long, allow_hyphen_values = true)]
@@ -192,7 +192,7 @@ pub struct BenchArgs {
     #[arg(long, default_value = "1048576", allow_hyphen_values = true)]
     pub samples: String,
     /// CPU threads (default: all cores).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = threads)]
     pub threads: Option<usize>,
     /// cpu, gpu or auto.
     #[arg(long, default_value = "cpu", allow_hyphen_values = true)]
@@ -207,4 +207,11 @@ fn seed(text: &str) -> Result<u64, String> {
     text.trim()
         .parse::<u64>()
         .map_err(|_| "a seed is a whole number from 0 to 2^64 − 1 (18446744073709551615)".into())
+}
+
+/// `--threads`: a whole number (its range is checked against the cores later).
+fn threads(text: &str) -> Result<usize, String> {
+    text.trim()
+        .parse::<usize>()
+        .map_err(|_| "a count of threads is a whole number, 1 or more".into())
 }

@@ -145,7 +145,10 @@ impl Backend for CpuBackend {
         BackendInfo {
             kind: "cpu".into(),
             name: cpu_name(),
-            device_type: format!("{} threads", self.threads),
+            device_type: match self.threads {
+                1 => "1 thread".to_string(),
+                n => format!("{n} threads"),
+            },
             driver: format!("f64, {}", self.simd.name()),
             choice: String::new(),
         }

@@ -247,11 +247,11 @@ pub fn allocation_report(r: &AllocationReport) -> String {
     out += &format!(
         "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo p{} {:.4} (×{:.2})",
         l.worst_case,
-        l.worst_case_frequency_hz,
+        crate::units::sig(l.worst_case_frequency_hz, 4),
         l.monte_carlo_max,
         l.worst_case / l.monte_carlo_max,
         l.rss,
-        l.rss_frequency_hz,
+        crate::units::sig(l.rss_frequency_hz, 4),
         s.probability,
         l.monte_carlo_quantile,
         l.rss / l.monte_carlo_quantile
@@ -594,7 +594,8 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
         .iter()
         .map(|r| {
             vec![
-                crate::units::plain(r.freq_hz),
+                // A log grid's points (3.16227766 Hz) read to 6 digits.
+                crate::units::Rounded(r.freq_hz).to_string(),
                 sig(r.w_y0.norm(), 4),
                 sig(r.err_complex, 4),
                 sig(r.err_magnitude, 4),

@@ -356,11 +356,17 @@ fn inputs(h: &mut String, study: &Study) {
         h,
         "<section id=\"inputs\"><h2>Inputs and provenance</h2>\
          <p>study file <code>{}</code>, SHA-256 <code>{}</code>, gyrotol {}; command line \
-         <code>{}</code> (its options override the file's sampling)</p><pre>{}</pre></section>",
+         <code>{}</code>{}</p><pre>{}</pre></section>",
         escape(&study.source),
         escape(&study.sha256),
         env!("CARGO_PKG_VERSION"),
         escape(&std::env::args().collect::<Vec<_>>().join(" ")),
+        match study.kind {
+            crate::study::StudyKind::MonteCarlo | crate::study::StudyKind::Allocate => {
+                " (its options override the file's sampling)"
+            }
+            _ => "",
+        },
         escape(&study.text)
     );
 }

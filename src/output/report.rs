@@ -233,8 +233,14 @@ pub fn describe(study: &Study) -> String {
             if let Samples::Fixed(n) = study.sampling.samples {
                 let _ = writeln!(
                     s,
-                    "evaluates  {:.3e} (sample, frequency) pairs",
-                    n as f64 * grid.len() as f64
+                    "evaluates  {:.3e} (sample, frequency) pairs{}",
+                    n as f64 * grid.len() as f64,
+                    if study.kind == StudyKind::Allocate {
+                        // The searches' count depends on how far each bisection goes.
+                        " at the study's tolerances, then the searches' (below)"
+                    } else {
+                        ""
+                    }
                 );
             }
             if study.kind == StudyKind::Allocate {

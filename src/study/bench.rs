@@ -195,15 +195,18 @@ pub fn amplitude_within_range(
     }
     Err(amplitude_refusal(
         source.at(amplitude_span),
+        "bench.amplitude",
         &format!("{} deg/s", round(bench.amplitude.to_degrees())),
         gyro.range,
         range_written,
     ))
 }
 
-/// The refusal of an amplitude beyond the gyro's range, for a study file and `--amplitude`.
+/// The refusal of an amplitude beyond the gyro's range, for a study file and
+/// `--amplitude` (`key`: the one the user wrote).
 pub fn amplitude_refusal(
     location: String,
+    key: &str,
     amplitude: &str,
     range: f64,
     range_written: Option<String>,
@@ -214,7 +217,7 @@ pub fn amplitude_refusal(
     };
     Error::invalid(
         location,
-        "bench.amplitude",
+        key,
         amplitude,
         format!(
             "exceeds the gyro's measuring range, {range_text}: the sensor would saturate; \

@@ -360,6 +360,7 @@ impl PointFlags<'_> {
             if out.bench.amplitude > out.gyro.range {
                 return Err(super::bench::amplitude_refusal(
                     "command line".into(),
+                    "--amplitude",
                     text,
                     out.gyro.range,
                     None,

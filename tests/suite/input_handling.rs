@@ -575,6 +575,10 @@ fn threads_are_bounded() {
         &["bench", "--repeat", "0"],
         &["--repeat", "0", "at least one"],
     );
+    refused(
+        &["bench", "--threads", "-1"],
+        &["--threads", "whole number"],
+    );
     // A sweep has no evaluations to time: its kind is named, not --samples.
     refused(
         &["bench", "--study", "studies/paper_figures.toml"],

@@ -111,8 +111,9 @@ fn a_bench_amplitude_above_the_gyro_range_is_refused_naming_both() {
     // `point --amplitude` obeys the same rule.
     let o = gyrotol(&["point", "--amplitude", "200deg/s", "--freq", "10"]);
     assert_eq!(o.code, 2, "{}", o.stderr);
+    // The flag the user wrote is what the refusal names.
     assert!(
-        o.stderr.contains("--amplitude") || o.stderr.contains("bench.amplitude"),
+        o.stderr.contains("`--amplitude` = 200deg/s") && !o.stderr.contains("bench.amplitude"),
         "{}",
         o.stderr
     );
