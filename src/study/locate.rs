@@ -119,36 +119,46 @@ fn duplicate_key(text: &str, root: &DeTable<'_>, span: std::ops::Range<usize>) -
     }
     let mut table = String::new();
     let mut latest = 0;
-    headers(root, "", line_start, &mut latest, &mut table);
+    headers(text, root, "", line_start, &mut latest, &mut table);
     Some(Located {
         key: join(&table, key),
         value: None,
     })
 }
 
-/// The path of the last `[header]` table that starts before `before`.
-fn headers(table: &DeTable<'_>, path: &str, before: usize, latest: &mut usize, out: &mut String) {
+/// The path of the last `[header]` table that starts before `before` (an inline
+/// table `phi = { … }` is a value, not a header the next lines belong to).
+fn headers(
+    text: &str,
+    table: &DeTable<'_>,
+    path: &str,
+    before: usize,
+    latest: &mut usize,
+    out: &mut String,
+) {
+    let header = |start: usize| text.get(start..).is_some_and(|t| t.starts_with('['));
     for (key, value) in table {
         let path = join(path, key.get_ref());
         let start = value.span().start;
         match value.get_ref() {
             DeValue::Table(t) => {
-                if start < before && start >= *latest && value.span() != key.span() {
+                if start < before && start >= *latest && value.span() != key.span() && header(start)
+                {
                     *latest = start;
                     *out = path.clone();
                 }
-                headers(t, &path, before, latest, out);
+                headers(text, t, &path, before, latest, out);
             }
             DeValue::Array(items) => {
                 for (i, item) in items.iter().enumerate() {
                     if let DeValue::Table(t) = item.get_ref() {
                         let p = format!("{path}[{i}]");
                         let s = item.span().start;
-                        if s < before && s >= *latest {
+                        if s < before && s >= *latest && header(s) {
                             *latest = s;
                             *out = p.clone();
                         }
-                        headers(t, &p, before, latest, out);
+                        headers(text, t, &p, before, latest, out);
                     }
                 }
             }
@@ -195,5 +205,15 @@ mod tests {
         let text = "[spec]\nmax_error = 1\n[spec]\nprobability = 0.9\n";
         let second = text.rfind("spec").unwrap();
         assert_eq!(key_at(text, second..second + 4).unwrap().key, "spec");
+        // After an inline table, the key still belongs to the header's table.
+        let text = "[defects]\nd = \"1 mm\"\nphi = { tol = \"1 deg\" }\nd = \"2 mm\"\n";
+        let second = text.rfind("d =").unwrap();
+        assert_eq!(key_at(text, second..second + 1).unwrap().key, "defects.d");
+        let text = "[[sweep]]\nfactor = \"phi\"\nx = { a = 1 }\nfactor = \"d\"\n";
+        let second = text.rfind("factor").unwrap();
+        assert_eq!(
+            key_at(text, second..second + 6).unwrap().key,
+            "sweep[0].factor"
+        );
     }
 }
