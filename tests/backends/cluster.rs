@@ -71,4 +71,31 @@ pub fn slurm_array_and_merge_match_an_unsharded_run() {
             "{f} differs between the Slurm run and the unsharded one"
         );
     }
+    // A shard that fails (its part's path is taken by a directory) cancels the
+    // merge; --wait then says so and exits 1, and the previous results stay.
+    let before = std::fs::read(dir.join("merged/frequency_stats.parquet")).unwrap();
+    std::fs::create_dir_all(dir.join("parts2/part-1-of-3.gyropart/taken")).unwrap();
+    let submit_to = |parts: &str, out: &str| {
+        Command::new(submit)
+            .args([study.as_str(), parts, out, "3", "--wait"])
+            .env("GYROTOL", env!("CARGO_BIN_EXE_gyrotol"))
+            .output()
+            .expect("submit.sh runs")
+    };
+    let failed = submit_to(
+        dir.join("parts2").to_str().unwrap(),
+        dir.join("merged").to_str().unwrap(),
+    );
+    let stderr = String::from_utf8_lossy(&failed.stderr);
+    assert_eq!(failed.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("a shard failed"), "{stderr}");
+    assert!(std::fs::read(dir.join("merged/frequency_stats.parquet")).unwrap() == before);
+    // A comma would split sbatch's --export: refused before anything is queued.
+    let comma = submit_to(
+        dir.join("parts,3").to_str().unwrap(),
+        dir.join("merged").to_str().unwrap(),
+    );
+    assert_eq!(comma.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&comma.stderr).contains("comma"));
+    assert!(!dir.join("parts,3").exists());
 }
