@@ -170,10 +170,12 @@ fn checkpoint_of(
         // Both backends give the same bits for any chunks that are multiples
         // of engine::SPAN; on the GPU they are its largest dispatch (2^22
         // samples), so that saving costs it no extra submissions.
+        // On the CPU one block (2^16 samples): a run of a big grid saves
+        // within its first million samples too (found in review).
         chunk: if header.backend.kind == "gpu" {
             1 << 22
         } else {
-            1 << 20
+            crate::engine::SPAN
         },
         header,
         resume,

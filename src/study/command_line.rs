@@ -113,8 +113,14 @@ pub fn checkpoint(text: &str) -> Result<Option<std::time::Duration>> {
     if text.trim() == "off" {
         return Ok(None);
     }
-    let why = "is an interval such as 60s, 300s or 0.5s (0.1 s to 1 day), or off";
-    let q = crate::units::parse(text, crate::units::Kind::Time)
+    let why = "is an interval such as 60s, 5m, 1h or 0.5s (0.1 s to 1 day), or off";
+    // `5m` is minutes here: an interval is never metres.
+    let minutes = text
+        .trim()
+        .strip_suffix('m')
+        .filter(|n| n.trim().parse::<f64>().is_ok())
+        .map(|n| format!("{n} min"));
+    let q = crate::units::parse(minutes.as_deref().unwrap_or(text), crate::units::Kind::Time)
         .map_err(|e| refuse("--checkpoint", text, format!("{why}: {e}")))?;
     if !(q.si >= 0.1 && q.si <= 86400.0) {
         return Err(refuse("--checkpoint", text, why.to_string()));

@@ -201,3 +201,30 @@ fn resume_needs_this_runs_checkpoint() {
         assert!(o.stderr.contains("--checkpoint"), "{}", o.stderr);
     }
 }
+
+/// An interval in minutes reads `5m` as minutes (never metres); other lengths
+/// are refused.
+#[test]
+fn a_checkpoint_interval_in_minutes_is_accepted() {
+    let dir = scratch("checkpoint-minutes");
+    let study = study_file(&dir, "c.toml", &body_with(5, "samples = 4096"));
+    let out = dir.join("out");
+    let out_s = out.to_str().unwrap();
+    for interval in ["5m", "1.5 m", "2min"] {
+        let o = gyrotol(&[
+            "run",
+            &study,
+            "--quiet",
+            "--force",
+            "--checkpoint",
+            interval,
+            "--out",
+            out_s,
+        ]);
+        assert_eq!(o.code, 0, "{interval}: {}", o.stderr);
+    }
+    refused(
+        &["run", &study, "--checkpoint", "5mm", "--out", out_s],
+        &["--checkpoint", "5mm", "an interval"],
+    );
+}
