@@ -197,25 +197,48 @@ pub fn coinciding(series: &[Series]) -> Vec<String> {
         }
         Some(worst)
     };
-    let mut notes = Vec::new();
+    // Lines within 0.1 % of one another, grouped (each joins the first group it
+    // agrees with), so that a panel of many such lines gets one note per group.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, a) in series.iter().enumerate() {
-        for b in &series[i + 1..] {
-            match gap(a, b) {
-                Some(0.0) => notes.push(format!(
-                    "\"{}\" and \"{}\" coincide: one line is drawn over the other",
-                    a.label, b.label
-                )),
-                Some(g) if g < 1e-3 => notes.push(format!(
-                    "\"{}\" and \"{}\" agree within {} % everywhere: one line is drawn over the other",
-                    a.label,
-                    b.label,
-                    crate::units::sig(100.0 * g, 1)
-                )),
-                _ => {}
-            }
+        match groups
+            .iter_mut()
+            .find(|members| gap(&series[members[0]], a).is_some_and(|g| g < 1e-3))
+        {
+            Some(members) => members.push(i),
+            None => groups.push(vec![i]),
         }
     }
-    notes
+    groups
+        .into_iter()
+        .filter(|members| members.len() > 1)
+        .map(|members| {
+            // The widest gap between any two of the group (each is within 0.1 % of its first).
+            let worst = members
+                .iter()
+                .flat_map(|&a| members.iter().map(move |&b| (a, b)))
+                .filter(|(a, b)| a < b)
+                .filter_map(|(a, b)| gap(&series[a], &series[b]))
+                .fold(0.0, f64::max);
+            let names: Vec<String> = members
+                .iter()
+                .map(|&m| format!("\"{}\"", series[m].label))
+                .collect();
+            let shown = match names.len() {
+                2 => format!("{} and {}", names[0], names[1]),
+                n if n <= 6 => format!("{} and {}", names[..n - 1].join(", "), names[n - 1]),
+                n => format!("{} and {} more", names[..4].join(", "), n - 4),
+            };
+            if worst == 0.0 {
+                format!("{shown} coincide: the lines are drawn over each other")
+            } else {
+                format!(
+                    "{shown} agree within {} % everywhere: the lines are drawn over each other",
+                    crate::units::sig(100.0 * worst, 1)
+                )
+            }
+        })
+        .collect()
 }
 
 /// Draw `figure` to `path` (PNG), via a temporary file. Lines drawn over
