@@ -73,6 +73,21 @@ fn grid_range(plan: &Plan) -> Option<(f64, f64)> {
     Some((*plan.freqs.first()?, *plan.freqs.last()?))
 }
 
+/// Whether the grid is spaced evenly in log f over a decade or more (`spacing
+/// = "log"`): its figures then draw frequency on a log axis, as it was chosen.
+fn log_grid(freqs: &[f64]) -> bool {
+    let (Some(&first), Some(&last)) = (freqs.first(), freqs.last()) else {
+        return false;
+    };
+    let step = |w: &[f64]| (w[1] / w[0]).ln();
+    freqs.len() >= 3
+        && first > 0.0
+        && last >= 10.0 * first
+        && freqs
+            .windows(2)
+            .all(|w| (step(w) / step(&freqs[..2]) - 1.0).abs() < 1e-6)
+}
+
 /// p50, the p-quantile at the study's probability and the maximum against
 /// frequency, on a log axis (the metric spans decades over a grid).
 fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> Panel {
@@ -129,6 +144,7 @@ fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -
         shade: Some(Shade::band(spec.band_hz.0, spec.band_hz.1)),
         notes,
         x_range: grid_range(plan),
+        log_x: log_grid(&plan.freqs),
         ..Default::default()
     }
 }
@@ -188,6 +204,7 @@ fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> P
         shade: Some(Shade::band(spec.band_hz.0, spec.band_hz.1)),
         y_range: Some((bottom, 1.0 + 0.02 * (1.0 - bottom))),
         x_range: grid_range(plan),
+        log_x: log_grid(&plan.freqs),
         notes,
         ..Default::default()
     }
@@ -224,6 +241,9 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
     let mut steps = Vec::new();
     let mut left_out = 0;
     if let (Some(g0), Some(g1)) = (first, last) {
+        // The outline starts and ends on the axis, so that even a histogram of
+        // one or two groups reads as bars, not a floating segment.
+        steps.push((histogram::square_edges(1 + g0 * GROUP).0.sqrt(), 0.0));
         left_out = groups[..g0].iter().sum::<u64>() + groups[g1 + 1..].iter().sum::<u64>();
         for (g, &count) in groups.iter().enumerate().take(g1 + 1).skip(g0) {
             let lo = histogram::square_edges(1 + g * GROUP).0.sqrt();
@@ -235,6 +255,8 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
             steps.push((lo, share));
             steps.push((hi, share));
         }
+        let end = ((g1 + 1) * GROUP).min(regular.len());
+        steps.push((histogram::square_edges(end).1.sqrt(), 0.0));
     }
     let mut notes = vec![format!(
         "{} samples; p{} {} and maximum {}",

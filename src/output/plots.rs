@@ -172,6 +172,8 @@ pub struct Figure {
 }
 
 const WIDTH: u32 = 1000;
+/// Lines of at most this many points are drawn with a marker at each.
+const MARKED_POINTS: usize = 12;
 const PANEL_HEIGHT: u32 = 560;
 /// Legend and note lines, in pixels, and the width of a character of their font.
 const LINE: u32 = 22;
@@ -649,6 +651,18 @@ where
                 }
                 _ => runs.push(Vec::new()),
             }
+        }
+        // A line of a few points (a grid of a few frequencies) marks them, so
+        // that the straight lines between are not read as evaluated; a step
+        // outline (x repeated at each edge) is left as it is.
+        let sparse =
+            s.points.len() <= MARKED_POINTS && s.points.windows(2).all(|w| w[0].0 < w[1].0);
+        if sparse {
+            let dots: Vec<(f64, f64)> = runs.iter().flatten().copied().collect();
+            chart.draw_series(
+                dots.into_iter()
+                    .map(|p| Circle::new(p, 4, style.colour().filled())),
+            )?;
         }
         for points in runs.into_iter().filter(|r| !r.is_empty()) {
             match style.dash.pattern() {

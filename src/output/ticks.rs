@@ -86,6 +86,9 @@ pub fn log(lo: f64, hi: f64) -> Ticks {
         &[1, 2, 5]
     } else if decades > 1.2 {
         &[1, 2, 3, 5]
+    } else if decades > 0.6 {
+        // 7 and 9 crowd their neighbours' labels ("0.0080.0090.01").
+        &[1, 2, 3, 4, 5, 6, 8]
     } else {
         &[1, 2, 3, 4, 5, 6, 7, 8, 9]
     };

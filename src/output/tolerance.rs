@@ -258,18 +258,23 @@ fn tornado(path: &Path, rows: &[ToleranceRow], study: &str) -> Result<()> {
             let y = slot as f64;
             let label = if shown(k) {
                 chart.draw_series(std::iter::once(Rectangle::new(
-                    [(x0, y + 0.5), (t(r.st), y + 0.88)],
+                    // Clipped to [0, 1] as the table prints them (the raw
+                    // estimate may pass 1; the parquet keeps it).
+                    [(x0, y + 0.5), (t(r.st.min(1.0)), y + 0.88)],
                     st_color.mix(0.75).filled(),
                 )))?;
                 if r.s1.is_finite() && r.s1_lo > 0.0 && r.s1 > floor {
                     chart.draw_series(std::iter::once(Rectangle::new(
-                        [(x0, y + 0.12), (t(r.s1.min(r.st)), y + 0.5)],
+                        [(x0, y + 0.12), (t(r.s1.min(r.st).min(1.0)), y + 0.5)],
                         s1_color.mix(0.75).filled(),
                     )))?;
                 }
                 if r.st_lo.is_finite() && r.st_hi.is_finite() {
                     chart.draw_series(std::iter::once(PathElement::new(
-                        vec![(t(r.st_lo), y + 0.69), (t(r.st_hi.min(1.0)), y + 0.69)],
+                        vec![
+                            (t(r.st_lo.min(1.0)), y + 0.69),
+                            (t(r.st_hi.min(1.0)), y + 0.69),
+                        ],
                         BLACK.stroke_width(2),
                     )))?;
                 }
