@@ -120,7 +120,7 @@ pub fn run(
         backend: baseline.backend.kind.clone(),
         adapter: baseline.backend.name.clone(),
         probability,
-        baseline: BandWorst::of(&baseline.acc.specs[0].band_worst),
+        baseline: BandWorst::of(&baseline.acc.specs[0].band_worst, probability),
         baseline_joint: JointYield::of(&baseline.acc),
         specs: (0..plan.specs.len())
             .map(|s| SpecSummary::of(&baseline.plan, &baseline.acc, s, probability))

@@ -303,6 +303,8 @@ pub struct BandWorst {
     pub p95: Option<f64>,
     pub p99: Option<f64>,
     pub p99_73: Option<f64>,
+    /// The quantile at the study's probability (the one its spec is met with).
+    pub p_study: Option<f64>,
     /// None when no sample was measured (every sample of a lot unstable).
     pub max: Option<f64>,
     #[serde(rename = "yield")]
@@ -312,13 +314,14 @@ pub struct BandWorst {
 }
 
 impl BandWorst {
-    pub fn of(a: &MetricAccumulator) -> Self {
+    pub fn of(a: &MetricAccumulator, probability: f64) -> Self {
         let (y, lo, hi) = a.yield_interval();
         BandWorst {
             p50: a.quantile_known(0.5),
             p95: a.quantile_known(0.95),
             p99: a.quantile_known(0.99),
             p99_73: a.quantile_known(0.9973),
+            p_study: a.quantile_known(probability),
             max: (a.n > 0).then(|| a.max()),
             yield_: y,
             yield_lo: lo,
@@ -343,7 +346,7 @@ pub struct SpecSummary {
 impl SpecSummary {
     pub fn of(plan: &Plan, acc: &Accumulators, s: usize, probability: f64) -> Self {
         let spec = &plan.specs[s];
-        let band_worst = BandWorst::of(&acc.specs[s].band_worst);
+        let band_worst = BandWorst::of(&acc.specs[s].band_worst, probability);
         SpecSummary {
             name: spec.name.clone(),
             metric: spec.metric.name().into(),

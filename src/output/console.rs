@@ -352,7 +352,7 @@ pub fn auto_warning(auto: Option<&AutoOutcome>) -> Option<String> {
 }
 
 /// The table of each spec alone: its band-worst metric over its band.
-pub fn spec_cells(s: &Summary) -> (Vec<&'static str>, Vec<Vec<String>>) {
+pub fn spec_cells(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
     let spec_rows: Vec<Vec<String>> = s
         .specs
         .iter()
@@ -367,13 +367,14 @@ pub fn spec_cells(s: &Summary) -> (Vec<&'static str>, Vec<Vec<String>>) {
                 format!("{:.5}", b.yield_),
                 format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
                 quantile_text(b.p50, b.max.is_some()),
-                quantile_text(b.p99_73, b.max.is_some()),
+                quantile_text(b.p_study, b.max.is_some()),
                 b.max.map_or("—".into(), |m| sig(m, 3)),
                 if p.pass { "PASS" } else { "FAIL" }.into(),
             ]
         })
         .collect();
-    let headers = vec![
+    // The quantile at the study's probability, the one each spec is met with.
+    let headers = [
         "spec",
         "metric",
         "band Hz",
@@ -381,10 +382,12 @@ pub fn spec_cells(s: &Summary) -> (Vec<&'static str>, Vec<Vec<String>>) {
         "yield",
         "95 % interval",
         "p50",
-        "p99.73",
+        &percentile(s.probability),
         "max",
         "alone",
-    ];
+    ]
+    .map(String::from)
+    .to_vec();
     (headers, spec_rows)
 }
 
@@ -434,12 +437,13 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
     }
     let (headers, spec_rows) = spec_cells(s);
     out += "\neach spec alone: its band-worst metric over its band, in its unit\n";
+    let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
     out += &report::table(&headers, &spec_rows);
     out += "\n\n";
     out += &failures_text(&s.failures);
     let take = if r.plan.specs.len() == 1 { 5 } else { 3 };
     for si in 0..r.plan.specs.len() {
-        out += &worst_frequencies(r, si, take);
+        out += &worst_frequencies(r, si, take, s.probability);
     }
     out
 }
@@ -516,9 +520,14 @@ fn thousands(n: u64) -> String {
     out
 }
 
+/// "p99.73" for 0.9973.
+fn percentile(p: f64) -> String {
+    format!("p{}", sig(100.0 * p, 4))
+}
+
 /// The `take` frequencies of spec `si`'s band with the lowest yield (then the
-/// highest p99.73).
-fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
+/// highest quantile at the study's probability `p`).
+fn worst_frequencies(r: &McResult, si: usize, take: usize, p: f64) -> String {
     let spec = &r.plan.specs[si];
     let freqs = &r.acc.specs[si].frequencies;
     // Each key computed once per frequency, not once per comparison (a
@@ -527,7 +536,7 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
         .filter(|&i| spec.in_band[i])
         .map(|i| {
             let a = &freqs[i];
-            (a.yield_interval().0, a.quantile(0.9973), i)
+            (a.yield_interval().0, a.quantile(p), i)
         })
         .collect();
     keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
@@ -538,9 +547,9 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
             let a = &freqs[i];
             let (y, lo, hi) = a.yield_interval();
             vec![
-                crate::units::plain(r.plan.freqs[i]),
+                crate::units::Rounded(r.plan.freqs[i]).to_string(),
                 quantile_text(a.quantile_known(0.5), a.n > 0),
-                quantile_text(a.quantile_known(0.9973), a.n > 0),
+                quantile_text(a.quantile_known(p), a.n > 0),
                 if a.n > 0 {
                     sig(a.max(), 3)
                 } else {
@@ -563,7 +572,14 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize) -> String {
     };
     let mut out = format!("\nworst frequencies in the band of {what}\n");
     out += &report::table(
-        &["freq Hz", "p50", "p99.73", "max", "yield", "95 % interval"],
+        &[
+            "freq Hz",
+            "p50",
+            &percentile(p),
+            "max",
+            "yield",
+            "95 % interval",
+        ],
         &rows,
     );
     out

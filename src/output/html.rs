@@ -146,6 +146,7 @@ fn page(study: &Study, content: &Content, figures: &[(String, String)]) -> Strin
     match content {
         Content::MonteCarlo { result, summary } => {
             let (headers, rows) = console::spec_cells(summary);
+            let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
             section_table(&mut h, "Each spec alone", &headers, &rows);
             pre(
                 &mut h,

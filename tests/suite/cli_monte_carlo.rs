@@ -116,7 +116,7 @@ fn main_study_writes_three_files_with_their_columns() {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     for key in [
-        "p50", "p95", "p99", "p99_73", "max", "yield", "yield_lo", "yield_hi",
+        "p50", "p95", "p99", "p99_73", "p_study", "max", "yield", "yield_lo", "yield_hi",
     ] {
         assert!(
             summary["band_worst"].get(key).is_some(),
@@ -250,4 +250,31 @@ fn a_study_without_random_factors_or_with_auto_lhs_is_refused_at_run() {
     ]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("--samples"), "{}", o.stderr);
+}
+
+/// The tables print the band-worst quantile at the study's probability, the
+/// one its spec is met with: p99 for a spec met with probability 0.99.
+#[test]
+fn the_tables_print_the_quantile_of_the_studys_probability() {
+    let dir = scratch("p-study");
+    let study = study_file(
+        &dir,
+        "p.toml",
+        "[study]\nname = \"p\"\nkind = \"monte_carlo\"\nsamples = 16384\n\
+         [grid]\nstart = \"10 Hz\"\nstop = \"100 Hz\"\npoints = 10\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmax_error = \"2 %\"\nprobability = 0.99\n",
+    );
+    let out = dir.join("out");
+    let o = gyrotol(&["run", &study, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let b = &summary["specs"][0]["band_worst"];
+    assert_eq!(b["p_study"], b["p99"], "{b}");
+    assert!(
+        o.stdout.contains(" p99 ") && !o.stdout.contains("p99.73"),
+        "{}",
+        o.stdout
+    );
 }
