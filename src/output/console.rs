@@ -657,7 +657,10 @@ pub fn sweep_table(lines: &[SweepLine]) -> String {
                 l.case.clone(),
                 l.value_label(),
                 worst.map_or("-".into(), |r| sig(r.err_complex, 4)),
-                worst.map_or("-".into(), |r| crate::units::plain(r.freq_hz)),
+                // A line that is 0 everywhere has no frequency of its maximum.
+                worst
+                    .filter(|r| r.err_complex > 0.0)
+                    .map_or("-".into(), |r| crate::units::Rounded(r.freq_hz).to_string()),
                 sig(drift, 4),
             ]
         })

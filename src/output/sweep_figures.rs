@@ -79,7 +79,23 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
 
 fn panel(plot: &PlotSpec, caption: &str, x: &str, y: &str, series: Vec<Series>) -> Panel {
     let mut notes = Vec::new();
+    let largest = |s: &Series| s.points.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    let panel_max = series.iter().map(largest).fold(0.0, f64::max);
     for s in &series {
+        // A line of rounding noise (a tilt's phase error of 1e-20°) is zero:
+        // said once, with no peak or grid advice drawn from its noise.
+        if largest(s) <= 1e-12 * panel_max.max(1e-3) {
+            notes.push(format!(
+                "{}: 0 at every frequency (within rounding){}",
+                s.label,
+                if plot.log_y {
+                    ", so not drawn on the logarithmic axis"
+                } else {
+                    ""
+                }
+            ));
+            continue;
+        }
         for &mark in &plot.mark_hz {
             if let Some(&(f, v)) = s
                 .points

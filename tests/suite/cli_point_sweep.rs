@@ -216,3 +216,25 @@ fn a_sweep_case_of_many_values_is_not_drawn_by_default() {
     assert!(out.join("few.png").exists());
     assert_eq!(read_parquet(&out.join("sweep.parquet")).height(), 19 * 20);
 }
+
+/// A line of rounding noise (the phase error of a tilt, about 1e-20°) is said
+/// to be 0, with no advice to refine the grid drawn from its noise.
+#[test]
+fn a_line_of_rounding_noise_is_zero_not_a_sharp_peak() {
+    let dir = scratch("sweep-noise");
+    let body = "[study]\nname = \"noise\"\nkind = \"sweep\"\n[grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 100\n\
+         [[sweep]]\nname = \"tilt\"\nfactor = \"alpha2\"\nvalues = [\"10 arcmin\", \"60 arcmin\"]\n\
+         [[plot]]\nfile = \"phase.png\"\nquantity = \"err_phase_deg\"\ncases = [\"tilt\"]\nmark_max = true\n";
+    let study = study_file(&dir, "noise.toml", body);
+    let out = dir.join("out");
+    let o = gyrotol(&["run", &study, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let said = format!("{}{}", o.stdout, o.stderr);
+    assert!(!said.contains("refine the grid"), "{said}");
+    let rows = read_parquet(&out.join("sweep.parquet"));
+    let phase = f64_column(&rows, "err_phase_deg");
+    assert!(
+        phase.iter().all(|p| p.abs() < 1e-12),
+        "the tilts' phase error is rounding"
+    );
+}
