@@ -315,6 +315,26 @@ pub fn merge(paths: &[PathBuf], mixed_backends: bool) -> Result<Merged> {
                 ),
             ));
         }
+        // The CPU gives the same bits on any machine; a GPU's f32 arithmetic
+        // may round differently on another adapter or driver.
+        let adapter = |b: &crate::engine::BackendInfo| format!("{} ({})", b.name, b.driver);
+        if h.backend.kind == "gpu"
+            && first.backend.kind == "gpu"
+            && adapter(&h.backend) != adapter(&first.backend)
+            && !mixed_backends
+        {
+            return Err(Error::invalid(
+                name(path),
+                "backend",
+                adapter(&h.backend),
+                format!(
+                    "differs from {}'s GPU, {}: two adapters or drivers agree statistically, \
+                     not bit for bit; pass --mixed-backends to merge them anyway",
+                    name(&first_path),
+                    adapter(&first.backend)
+                ),
+            ));
+        }
     }
     let n = first.shards;
     let mut by_shard: Vec<Option<usize>> = vec![None; n as usize];

@@ -155,6 +155,25 @@ fn bad_shards_and_parts_are_refused_naming_them() {
         std::fs::copy(from.join(&f), mixed.join(&f)).unwrap();
     }
     refused(merge(&[&mixed]), &["part-1-of-3.gyropart", "seed"]);
+    // GPU parts of two adapters: their f32 arithmetic may round differently.
+    let adapters = dir.join("adapters");
+    std::fs::create_dir_all(&adapters).unwrap();
+    for (k, gpu) in [(0, "adapter A"), (1, "adapter B"), (2, "adapter A")] {
+        let f = format!("part-{k}-of-3.gyropart");
+        let (mut h, acc) = gyrotol::analysis::shard::read(&parts.join(&f), "part").unwrap();
+        h.backend.kind = "gpu".into();
+        h.backend.name = gpu.into();
+        gyrotol::analysis::shard::write_to(&adapters.join(&f), &h, &acc).unwrap();
+    }
+    refused(
+        merge(&[&adapters]),
+        &[
+            "part-1-of-3.gyropart",
+            "adapter B",
+            "adapter A",
+            "--mixed-backends",
+        ],
+    );
     // A corrupted and a truncated part.
     let bytes = std::fs::read(parts.join("part-1-of-3.gyropart")).unwrap();
     let damaged = dir.join("damaged");
