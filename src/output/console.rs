@@ -193,6 +193,33 @@ pub fn allocation_report(r: &AllocationReport) -> String {
             .collect();
         out += &format!(" ({})", of.join(", "));
     }
+    // A spec met with a wide margin still shares out its variance: say that its
+    // factors' shares are of what moves it, not of what threatens it.
+    for spec in &s.specs {
+        let Some(q) = spec.band_worst.p_study.filter(|&q| q > 0.0) else {
+            continue;
+        };
+        let margin = spec.max_error / q;
+        let indexed: Vec<&str> = r
+            .rows
+            .iter()
+            .filter(|row| row.indices_of == spec.name && row.contribution_pct >= 1.0)
+            .map(|row| row.factor.as_str())
+            .collect();
+        if margin >= 3.0 && !indexed.is_empty() {
+            out += &format!(
+                "
+{} is met with a margin of {}× (its p{} is {} against {}): the shares of {} \
+                 are of what moves its error, not of what threatens the spec",
+                spec.name,
+                sig(margin, 2),
+                sig(100.0 * s.probability, 4),
+                sig(q, 3),
+                crate::units::Rounded(spec.max_error),
+                indexed.join(", ")
+            );
+        }
+    }
     let verdict = |v: &Option<crate::analysis::allocation::Verification>| match v {
         Some(v) => format!(
             "yield {:.5} [{:.5}, {:.5}] over {} new samples: {}",

@@ -233,3 +233,54 @@ fn an_allocation_without_failures_or_complex_spec_has_no_nan() {
         assert_eq!(t.column(col).unwrap().null_count(), 4, "{col}");
     }
 }
+
+/// A spec met with a wide margin still shares out its variance among the
+/// factors indexed on it: the table says that those shares are of what moves
+/// its error, not of what threatens it (the axis-corrected study's α2).
+#[test]
+fn a_spec_met_with_a_wide_margin_says_what_its_shares_mean() {
+    let dir = scratch("alloc-margin");
+    let body = |max_error: &str| {
+        format!(
+            "[study]\nname = \"al\"\nkind = \"allocate\"\nsamples = 8192\nseed = 5\ndesign = \"sobol\"\n\
+             [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 30\n\
+             [defects]\nd = {{ dist = \"uniform\", min = \"0 mm\", max = \"3 mm\" }}\n\
+             dz = {{ tol = \"0.37 um\", dist = \"normal\" }}\n\
+             [spec]\nname = \"drift-h\"\nmetric = \"drift\"\nmax_error = \"{max_error}\"\nband = [\"10 Hz\", \"100 Hz\"]\nprobability = 0.99\n\
+             [allocation]\nfactors = [\"d\", \"dz\"]\nsamples = 4000\nverify_samples = 20000\n\
+             [sensitivity]\nsamples = 1024\nbootstrap = 50\n"
+        )
+    };
+    for (max_error, wide) in [("2 deg/h", false), ("20 deg/h", true)] {
+        let study = study_file(&dir, "al.toml", &body(max_error));
+        let out = dir.join("out");
+        let o = gyrotol(&[
+            "run",
+            &study,
+            "--quiet",
+            "--force",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("allocation.json")).unwrap())
+                .unwrap();
+        // The margin from the file: the spec's limit over its quantile at 0.99.
+        let q = summary["specs"][0]["band_worst"]["p_study"]
+            .as_f64()
+            .unwrap();
+        let limit = summary["specs"][0]["max_error"].as_f64().unwrap();
+        assert_eq!(limit / q >= 3.0, wide, "{max_error}: margin {}", limit / q);
+        let said = o.stdout.contains("drift-h is met with a margin of");
+        assert_eq!(said, wide, "{max_error}: {}", o.stdout);
+        if wide {
+            assert!(
+                o.stdout
+                    .contains("the shares of d, dz are of what moves its error"),
+                "{}",
+                o.stdout
+            );
+        }
+    }
+}
