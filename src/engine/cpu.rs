@@ -145,10 +145,7 @@ impl Backend for CpuBackend {
         BackendInfo {
             kind: "cpu".into(),
             name: cpu_name(),
-            device_type: match self.threads {
-                1 => "1 thread".to_string(),
-                n => format!("{n} threads"),
-            },
+            device_type: crate::units::count(self.threads, "thread", "threads"),
             driver: format!("f64, {}", self.simd.name()),
             choice: String::new(),
         }

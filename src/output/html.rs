@@ -56,16 +56,26 @@ pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[String]) -
 /// The verdict of a Monte Carlo or allocation run; None for point and sweep
 /// studies, which state values rather than test a spec.
 pub fn verdict(content: &Content) -> Option<Verdict> {
+    let met = |specs: usize| {
+        if specs == 1 {
+            "the spec met"
+        } else {
+            "every spec met at once"
+        }
+    };
     let (joint, probability, what) = match content {
         Content::MonteCarlo { summary, .. } => (
             &summary.joint,
             summary.probability,
-            "every spec met at once",
+            met(summary.specs.len()).to_string(),
         ),
         Content::Allocate { report } => (
             &report.summary.baseline_joint,
             report.summary.probability,
-            "every spec met at once at the study's tolerances",
+            format!(
+                "{} at the study's tolerances",
+                met(report.summary.specs.len())
+            ),
         ),
         _ => return None,
     };
@@ -86,14 +96,23 @@ pub fn verdict(content: &Content) -> Option<Verdict> {
                 format!(
                     "the lower bound clears it by {} (failing fraction {} of the {} allowed)",
                     crate::units::sig(margin, 2),
-                    crate::units::sig(fail_now, 2),
+                    crate::units::sig(fail_now, 3),
+                    crate::units::sig(allowed, 2)
+                )
+            } else if fail_now <= allowed {
+                // The point estimate passes; the 95 % bound does not.
+                format!(
+                    "the lower bound falls short by {}: the failing fraction, {}, is within \
+                     the {} allowed, but not with 95 % confidence (more samples may settle it)",
+                    crate::units::sig(-margin, 2),
+                    crate::units::sig(fail_now, 3),
                     crate::units::sig(allowed, 2)
                 )
             } else {
                 format!(
                     "the lower bound falls short by {} (failing fraction {}, {}× the {} allowed)",
                     crate::units::sig(-margin, 2),
-                    crate::units::sig(fail_now, 2),
+                    crate::units::sig(fail_now, 3),
                     crate::units::sig(fail_now / allowed, 3),
                     crate::units::sig(allowed, 2)
                 )

@@ -281,13 +281,14 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
     let outside = a.counts[histogram::OVERFLOW] + left_out + if first.is_some() { zero } else { 0 };
     if outside > 0 {
         notes.push(format!(
-            "{outside} samples in the far tails (each under 1e-5 of the samples) are not drawn"
+            "{} in the far tails, each under 1e-5 of the samples, not drawn",
+            crate::units::count(outside as usize, "sample", "samples")
         ));
     }
     if a.unstable > 0 {
         notes.push(format!(
-            "{} samples are unstable (they fail every spec)",
-            a.unstable
+            "{} unstable (failing every spec)",
+            crate::units::count(a.unstable as usize, "sample", "samples")
         ));
     }
     let top = steps.iter().map(|q| q.1).fold(1e-6, f64::max);
