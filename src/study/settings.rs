@@ -448,6 +448,7 @@ pub fn allocation(
     let raw_default = RawAllocation::default();
     let raw = raw.unwrap_or(&raw_default);
     let mut weights = BTreeMap::new();
+    let mut weighed = Vec::new();
     for (key, w) in raw.weights.iter().flatten() {
         let k = format!("allocation.weights.{key}");
         let Some(factor) = Factor::from_any_key(key) else {
@@ -474,6 +475,7 @@ pub fn allocation(
             return Err(source.invalid(Some(w.span()), &k, v, "weights must be positive"));
         }
         weights.insert(factor, v);
+        weighed.push((factor, key.clone(), w.span(), v));
     }
     let count =
         |key: &str, v: &Option<toml::Spanned<super::raw::RawCount>>, default: u64| -> Result<u64> {
@@ -550,6 +552,23 @@ pub fn allocation(
             Some(out)
         }
     };
+    for (factor, key, span, v) in weighed {
+        // By default every random factor but a lot's is allocated (allocation.rs).
+        let allocated = factors
+            .as_ref()
+            .map_or(factor.lot().is_none(), |list| list.contains(&factor));
+        if !allocated {
+            return Err(source.invalid(
+                Some(span),
+                &format!("allocation.weights.{key}"),
+                v,
+                format!(
+                    "`{key}` is not allocated (allocation.factors), so its weight has no \
+                     effect: add it to allocation.factors or drop the weight"
+                ),
+            ));
+        }
+    }
     let max_relax = match &raw.max_relax {
         Some(m) if !(*m.get_ref() >= 1.0 && m.get_ref().is_finite()) => {
             return Err(source.invalid(

@@ -170,6 +170,12 @@ fn bad_allocation_settings_are_refused() {
             "unknown factor",
         ),
         ("max_relax = 10 ", "max_relax = 0.5 ", "at least 1"),
+        // dz is random but not among allocation.factors: its weight would do nothing.
+        (
+            "weights = { phi = 1,",
+            "weights = { dz = 3, phi = 1,",
+            "`dz` is not allocated",
+        ),
         // With every sample passing, the Wilson bound is n/(n + 1.96²): it reaches
         // 0.9973 from n = ⌈0.9973 · 1.96² / 0.0027⌉ = 1419 on.
         (
