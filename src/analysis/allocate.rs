@@ -17,7 +17,8 @@ use crate::study::Study;
 pub struct AllocationSummary {
     pub study: String,
     pub backend: String,
-    pub adapter: String,
+    /// As in summary.json: the processor or adapter, its type, driver and why.
+    pub adapter: crate::engine::BackendInfo,
     pub probability: f64,
     /// The Monte Carlo run at the study's tolerances: the first spec's
     /// band-worst, the joint yield, and each spec's own.
@@ -118,7 +119,7 @@ pub fn run(
     let summary = AllocationSummary {
         study: study.name.clone(),
         backend: baseline.backend.kind.clone(),
-        adapter: baseline.backend.name.clone(),
+        adapter: baseline.backend.clone(),
         probability,
         baseline: BandWorst::of(&baseline.acc.specs[0].band_worst, probability),
         baseline_joint: JointYield::of(&baseline.acc),

@@ -164,7 +164,7 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         specs.join(" and "),
         s.probability,
         s.backend,
-        s.adapter
+        s.adapter.name
     );
     out += &format!(
         "at the study's tolerances: joint yield {:.5} [{:.5}, {:.5}] over {} samples\n",

@@ -143,6 +143,11 @@ fn allocation_study_writes_a_verified_table() {
     assert!(st(0, 0) > 0.95, "phi in complex: {}", st(0, 0));
     assert!(st(1, 0) < 1e-3 && st(1, 1) > 0.3 && st(1, 4) > 0.2);
     assert_eq!(summary["specs"].as_array().unwrap().len(), 2);
+    // The adapter as summary.json gives it: an object, not a bare name.
+    assert_eq!(summary["adapter"]["kind"], "cpu");
+    assert!(summary["adapter"]["name"]
+        .as_str()
+        .is_some_and(|n| !n.is_empty()));
     for key in ["verify_joint", "verify_weighted"] {
         assert_eq!(summary["allocation"][key]["verified"], true, "{key}");
         assert!(summary["allocation"][key]["yield_lo"].as_f64().unwrap() >= 0.9973);
