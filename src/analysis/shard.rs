@@ -258,6 +258,22 @@ pub fn merge(paths: &[PathBuf], mixed_backends: bool) -> Result<Merged> {
     };
     let name = |p: &Path| p.display().to_string();
     for (path, h) in &parts {
+        // A renamed part: its name and its header disagree on which shard it is.
+        let file = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        if file.as_deref().is_some_and(|f| f.starts_with("part-"))
+            && file.as_deref() != Some(file_name(h.shard, h.shards).as_str())
+        {
+            return Err(Error::invalid(
+                name(path),
+                "shard",
+                format!("{}/{}", h.shard, h.shards),
+                format!(
+                    "is what the part holds, but its name says otherwise (a renamed part?); \
+                     name it {}",
+                    file_name(h.shard, h.shards)
+                ),
+            ));
+        }
         let differs = |what: &str, a: String, b: String| {
             Error::invalid(
                 name(path),

@@ -155,6 +155,20 @@ fn bad_shards_and_parts_are_refused_naming_them() {
         std::fs::copy(from.join(&f), mixed.join(&f)).unwrap();
     }
     refused(merge(&[&mixed]), &["part-1-of-3.gyropart", "seed"]);
+    // A part renamed to another shard's name.
+    let renamed = dir.join("renamed");
+    std::fs::create_dir_all(&renamed).unwrap();
+    for (k, as_k) in [(0, 0), (1, 2), (2, 1)] {
+        std::fs::copy(
+            parts.join(format!("part-{k}-of-3.gyropart")),
+            renamed.join(format!("part-{as_k}-of-3.gyropart")),
+        )
+        .unwrap();
+    }
+    refused(
+        merge(&[&renamed]),
+        &["part-1-of-3.gyropart", "2/3", "renamed"],
+    );
     // GPU parts of two adapters: their f32 arithmetic may round differently.
     let adapters = dir.join("adapters");
     std::fs::create_dir_all(&adapters).unwrap();
