@@ -95,6 +95,27 @@ pub fn format_hz(hz: f64) -> String {
 }
 
 impl Error {
+    /// A non-finite metric from the GPU also says that the CPU's f64 may
+    /// evaluate it (`kind`: the backend that ran); any other error is as it is.
+    pub fn on_backend(self, kind: &str) -> Error {
+        match self {
+            Error::NonFinite {
+                samples,
+                freq,
+                elsewhere,
+                ..
+            } if kind == "gpu" => Error::NonFinite {
+                samples,
+                freq,
+                elsewhere,
+                backend_hint: ", or evaluate it on the CPU (--backend cpu): the GPU computes \
+                               in float32, whose range ends at 3.4e38, the CPU in float64"
+                    .into(),
+            },
+            e => e,
+        }
+    }
+
     pub fn invalid(
         location: impl Into<String>,
         key: impl Into<String>,
@@ -121,5 +142,30 @@ impl Error {
             path: path.into(),
             message: message.to_string(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_gpus_non_finite_metric_points_to_the_cpu() {
+        let e = || Error::NonFinite {
+            samples: "3 of 4096 samples".into(),
+            freq: "10 Hz".into(),
+            elsewhere: String::new(),
+            backend_hint: String::new(),
+        };
+        let gpu = e().on_backend("gpu").to_string();
+        assert!(
+            gpu.contains("3 of 4096 samples") && gpu.contains("--backend cpu"),
+            "{gpu}"
+        );
+        assert!(!e().on_backend("cpu").to_string().contains("--backend"));
+        let other = Error::SumOverflow {
+            freq: "1 Hz".into(),
+        };
+        assert!(!other.on_backend("gpu").to_string().contains("--backend"));
     }
 }

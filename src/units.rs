@@ -212,6 +212,11 @@ fn trim_zeros(s: &str) -> String {
     }
 }
 
+/// The label of the p-quantile: "p99.73" for 0.9973.
+pub fn percentile(p: f64) -> String {
+    format!("p{}", sig(100.0 * p, 4))
+}
+
 /// "1 value", "3 values".
 pub fn count(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })

@@ -129,7 +129,9 @@ impl<'a> YieldOracle<'a> {
         let mut acc = Accumulators::new(plan.specs.len(), plan.freqs.len());
         self.backend
             .evaluate(&plan, 0..self.samples, &mut acc, &|_| {})?;
-        super::monte_carlo::check(&acc, &plan, &self.backend.info().kind)?;
+        // The backend's name is asked for on a refusal only: once per yield, it
+        // would read /proc/cpuinfo hundreds of times in a search.
+        super::monte_carlo::check(&acc, &plan, || self.backend.info().kind)?;
         Ok(acc.joint.yield_interval())
     }
 
@@ -311,14 +313,7 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
     let allocated: Vec<bool> = plan
         .random
         .iter()
-        .map(|r| {
-            settings
-                .factors
-                .as_ref()
-                // The engineer cannot tighten the lot: its factors are only
-                // reported unless the study names them.
-                .map_or(r.factor.lot().is_none(), |list| list.contains(&r.factor))
-        })
+        .map(|r| settings.allocates(r.factor))
         .collect();
     let rel = settings.rel_tol;
     let caps = validity_caps(&plan);

@@ -143,7 +143,7 @@ pub fn merged(study: &Study, m: super::shard::Merged) -> Result<McResult> {
             "holds accumulators of another shape than its study's specs and frequencies",
         ));
     }
-    check(&m.acc, &plan, &m.backend.kind)?;
+    check(&m.acc, &plan, || m.backend.kind.clone())?;
     Ok(McResult {
         backend: m.backend,
         plan,
@@ -282,7 +282,7 @@ pub fn run_saving(
             }
         }
     };
-    check(&acc, &plan, &backend.info().kind)?;
+    check(&acc, &plan, || backend.info().kind)?;
     Ok(McResult {
         backend: backend.info(),
         plan,
@@ -484,24 +484,10 @@ impl Summary {
     }
 }
 
-/// `Accumulators::check` for a run on `backend`: on the GPU, which evaluates in f32, the
-/// refusal says that the CPU's f64 may evaluate what overflowed.
-pub fn check(acc: &Accumulators, plan: &Plan, backend: &str) -> Result<()> {
+/// `Accumulators::check` with the plan's spec names, for a run on the backend
+/// of kind `backend` (`Error::on_backend`).
+pub fn check(acc: &Accumulators, plan: &Plan, backend: impl FnOnce() -> String) -> Result<()> {
     let names: Vec<&str> = plan.specs.iter().map(|s| s.name.as_str()).collect();
-    acc.check(&plan.freqs, &names).map_err(|e| match e {
-        crate::error::Error::NonFinite {
-            samples,
-            freq,
-            elsewhere,
-            ..
-        } if backend == "gpu" => crate::error::Error::NonFinite {
-            samples,
-            freq,
-            elsewhere,
-            backend_hint: ", or evaluate it on the CPU (--backend cpu): the GPU computes in \
-                           float32, whose range ends at 3.4e38, the CPU in float64"
-                .into(),
-        },
-        e => e,
-    })
+    acc.check(&plan.freqs, &names)
+        .map_err(|e| e.on_backend(&backend()))
 }

@@ -41,13 +41,9 @@ pub fn run(study: &Study, backend: &dyn Backend, seed: u64) -> Result<Sensitivit
                 samples: format!("some of the {n} Sobol' base samples"),
                 freq,
                 elsewhere: String::new(),
-                backend_hint: if backend.info().kind == "gpu" {
-                    ", or evaluate it on the CPU (--backend cpu): the GPU computes in float32"
-                        .into()
-                } else {
-                    String::new()
-                },
-            },
+                backend_hint: String::new(),
+            }
+            .on_backend(&backend.info().kind),
         });
     }
     Ok(estimate(&sp, &sums, study.sensitivity.bootstrap, seed))

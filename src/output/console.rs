@@ -208,12 +208,11 @@ pub fn allocation_report(r: &AllocationReport) -> String {
             .collect();
         if margin >= 3.0 && !indexed.is_empty() {
             out += &format!(
-                "
-{} is met with a margin of {}× (its p{} is {} against {}): the shares of {} \
-                 are of what moves its error, not of what threatens the spec",
+                "\n{} is met with a margin of {}× (its {} is {} against {}): the shares of \
+                 {} are of what moves its error, not of what threatens the spec",
                 spec.name,
                 sig(margin, 2),
-                sig(100.0 * s.probability, 4),
+                crate::units::percentile(s.probability),
                 sig(q, 3),
                 crate::units::Rounded(spec.max_error),
                 indexed.join(", ")
@@ -272,14 +271,14 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         return out;
     };
     out += &format!(
-        "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo p{} {:.4} (×{:.2})",
+        "linearized: worst case {:.4} at {} Hz vs Monte Carlo max {:.4} (×{:.2}); RSS {:.4} at {} Hz vs Monte Carlo {} {:.4} (×{:.2})",
         l.worst_case,
         crate::units::sig(l.worst_case_frequency_hz, 4),
         l.monte_carlo_max,
         l.worst_case / l.monte_carlo_max,
         l.rss,
         crate::units::sig(l.rss_frequency_hz, 4),
-        s.probability,
+        crate::units::percentile(s.probability),
         l.monte_carlo_quantile,
         l.rss / l.monte_carlo_quantile
     );
@@ -409,7 +408,7 @@ pub fn spec_cells(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
         "yield",
         "95 % interval",
         "p50",
-        &percentile(s.probability),
+        &crate::units::percentile(s.probability),
         "max",
         "alone",
     ]
@@ -547,11 +546,6 @@ fn thousands(n: u64) -> String {
     out
 }
 
-/// "p99.73" for 0.9973.
-fn percentile(p: f64) -> String {
-    format!("p{}", sig(100.0 * p, 4))
-}
-
 /// The `take` frequencies of spec `si`'s band with the lowest yield (then the
 /// highest quantile at the study's probability `p`).
 fn worst_frequencies(r: &McResult, si: usize, take: usize, p: f64) -> String {
@@ -602,7 +596,7 @@ fn worst_frequencies(r: &McResult, si: usize, take: usize, p: f64) -> String {
         &[
             "freq Hz",
             "p50",
-            &percentile(p),
+            &crate::units::percentile(p),
             "max",
             "yield",
             "95 % interval",

@@ -98,7 +98,7 @@ fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -
             .filter_map(|(&x, a)| Some((x, f(a)?)))
             .collect()
     };
-    let pct = sig(100.0 * p, 4);
+    let pct = crate::units::percentile(p);
     let measured = rows.iter().any(|a| a.n > 0);
     let moves = rows.iter().any(|a| a.n > 0 && a.max() > 0.0);
     let mut notes = Vec::new();
@@ -121,7 +121,7 @@ fn quantiles(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -
                 width: 2,
             }),
             Series::line(
-                format!("p{pct}, the study's probability"),
+                format!("{pct}, the study's probability"),
                 line(&|a| a.quantile_known(p)),
             )
             .styled(Style {
@@ -259,9 +259,9 @@ fn band_worst(spec: &PlanSpec, a: &MetricAccumulator, p: f64) -> Panel {
         steps.push((histogram::square_edges(end).1.sqrt(), 0.0));
     }
     let mut notes = vec![format!(
-        "{} samples; p{} {} and maximum {}",
+        "{} samples; {} {} and maximum {}",
         total,
-        sig(100.0 * p, 4),
+        crate::units::percentile(p),
         a.quantile_known(p)
             .map_or("above the histogram".into(), |q| sig(q, 3)),
         if a.n > 0 {

@@ -431,6 +431,19 @@ pub struct AllocationSettings {
     pub rel_tol: f64,
 }
 
+impl AllocationSettings {
+    /// Whether the joint and weighted searches move `factor`: those the study
+    /// names, or by default every random factor but a lot's (the engineer cannot
+    /// tighten the lot: its factors are only reported unless named).
+    pub fn allocates(&self, factor: Factor) -> bool {
+        allocates(self.factors.as_deref(), factor)
+    }
+}
+
+fn allocates(factors: Option<&[Factor]>, factor: Factor) -> bool {
+    factors.map_or(factor.lot().is_none(), |list| list.contains(&factor))
+}
+
 /// The fewest samples whose yield's Wilson 95 % lower bound can reach
 /// `probability` at all: with every sample passing the bound is n/(n + z²), so
 /// n ≥ p z²/(1 − p) (1419 for 0.9973).
@@ -553,11 +566,7 @@ pub fn allocation(
         }
     };
     for (factor, key, span, v) in weighed {
-        // By default every random factor but a lot's is allocated (allocation.rs).
-        let allocated = factors
-            .as_ref()
-            .map_or(factor.lot().is_none(), |list| list.contains(&factor));
-        if !allocated {
+        if !allocates(factors.as_deref(), factor) {
             return Err(source.invalid(
                 Some(span),
                 &format!("allocation.weights.{key}"),

@@ -264,19 +264,9 @@ fn a_spec_met_with_a_wide_margin_says_what_its_shares_mean() {
     };
     for (max_error, wide) in [("2 deg/h", false), ("20 deg/h", true)] {
         let study = study_file(&dir, "al.toml", &body(max_error));
-        let out = dir.join("out");
-        let o = gyrotol(&[
-            "run",
-            &study,
-            "--quiet",
-            "--force",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert_eq!(o.code, 0, "{}", o.stderr);
-        let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("allocation.json")).unwrap())
-                .unwrap();
+        let out = dir.join(format!("out-{}", wide as u8));
+        let o = run_on_cpu(&study, &out);
+        let summary = read_json(&out.join("allocation.json"));
         // The margin from the file: the spec's limit over its quantile at 0.99.
         let q = summary["specs"][0]["band_worst"]["p_study"]
             .as_f64()

@@ -123,8 +123,7 @@ fn killed_and_resumed(name: &str, text: &str) {
     assert_eq!(o.code, 0, "{}", o.stderr);
     // The resumed run's time counts the sessions before it, and its rate is
     // every evaluation over that time.
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = read_json(&out.join("summary.json"));
     let (elapsed, rate) = (
         summary["elapsed_s"].as_f64().unwrap(),
         summary["evals_per_s"].as_f64().unwrap(),

@@ -266,10 +266,8 @@ fn the_tables_print_the_quantile_of_the_studys_probability() {
          [spec]\nmax_error = \"2 %\"\nprobability = 0.99\n",
     );
     let out = dir.join("out");
-    let o = gyrotol(&["run", &study, "--quiet", "--out", out.to_str().unwrap()]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let o = run_on_cpu(&study, &out);
+    let summary = read_json(&out.join("summary.json"));
     let b = &summary["specs"][0]["band_worst"];
     assert_eq!(b["p_study"], b["p99"], "{b}");
     assert!(

@@ -130,6 +130,12 @@ pub fn run_on_cpu(study: &str, out: &std::path::Path) -> Output {
     o
 }
 
+/// Read a JSON file a run wrote (summary.json, allocation.json).
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
 /// Read a parquet file into a polars DataFrame.
 pub fn read_parquet(path: &std::path::Path) -> polars::prelude::DataFrame {
     use polars::prelude::*;
