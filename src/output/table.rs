@@ -2,7 +2,9 @@
 
 use super::files::write_atomically;
 use crate::error::{Error, Result};
-use polars::prelude::{Column as PlColumn, DataFrame, KeyValueMetadata, ParquetWriter};
+use polars::prelude::{
+    Column as PlColumn, CompatLevel, DataFrame, KeyValueMetadata, ParquetWriter, SchemaExt,
+};
 use std::io::Write;
 use std::path::Path;
 
@@ -124,8 +126,9 @@ impl Table {
         DataFrame::new(self.rows(), columns).map_err(|e| Error::output(path, e))
     }
 
-    /// The units, as the file's key-value metadata (JSON).
-    fn metadata(&self) -> KeyValueMetadata {
+    /// The units as JSON and the provenance, as the file's key-value
+    /// metadata, and again in the Arrow schema of `frame` (`arrow_schema_entry`).
+    fn metadata(&self, frame: &DataFrame) -> KeyValueMetadata {
         let units: serde_json::Map<String, serde_json::Value> = self
             .columns
             .iter()
@@ -136,13 +139,16 @@ impl Table {
             serde_json::Value::Object(units).to_string(),
         )];
         pairs.extend(self.metadata.iter().cloned());
+        let units: Vec<&str> = self.columns.iter().map(|(_, u, _)| u.as_str()).collect();
+        let schema = arrow_schema_entry(frame, &units, &pairs);
+        pairs.push(schema);
         KeyValueMetadata::from_static(pairs)
     }
 
     /// Write as parquet; the units go into the key-value metadata as JSON.
     pub fn write_parquet(&self, path: &Path) -> Result<()> {
         let mut frame = self.frame(path)?;
-        let metadata = self.metadata();
+        let metadata = self.metadata(&frame);
         write_atomically(path, |file| {
             ParquetWriter::new(file)
                 .with_key_value_metadata(Some(metadata))
@@ -159,8 +165,8 @@ impl Table {
         first: Table,
         rest: impl Iterator<Item = Result<Table>>,
     ) -> Result<()> {
-        let metadata = first.metadata();
         let first_frame = first.frame(path)?;
+        let metadata = first.metadata(&first_frame);
         // The iterator's own errors are kept apart from the writer's I/O errors.
         let mut failed: Option<Error> = None;
         let written = write_atomically(path, |file| {
@@ -215,5 +221,136 @@ impl Table {
                 "the output file must end in .parquet or .csv",
             )),
         }
+    }
+}
+
+/// The "ARROW:schema" entry of a parquet file's metadata, which Arrow readers
+/// take the columns' types and the schema's metadata from. Strings are
+/// `large_string`: polars would write `string_view` (Arrow 15), which older
+/// readers refuse (pyarrow 14 fails on the whole file, "Unrecognized type:
+/// 24"); the pages are the same UTF-8 byte arrays either way. The schema
+/// carries `pairs` and each column's `unit`, so that pyarrow's
+/// `schema.metadata` shows them (polars' entry has none). An entry of our own
+/// keeps polars from adding its.
+fn arrow_schema_entry(
+    frame: &DataFrame,
+    units: &[&str],
+    pairs: &[(String, String)],
+) -> (String, String) {
+    use base64::Engine as _;
+    use polars_arrow::datatypes::Metadata;
+    let mut schema = frame.schema().to_arrow(CompatLevel::oldest());
+    for (field, unit) in schema.iter_values_mut().zip(units) {
+        if !unit.is_empty() {
+            let unit = Metadata::from([("unit".into(), (*unit).into())]);
+            field.metadata = Some(std::sync::Arc::new(unit));
+        }
+    }
+    let custom: Metadata = pairs
+        .iter()
+        .map(|(k, v)| (k.as_str().into(), v.as_str().into()))
+        .collect();
+    let fields = polars_arrow::io::ipc::write::default_ipc_fields(schema.iter_values());
+    let message = polars_arrow::io::ipc::write::schema_to_bytes(&schema, &fields, Some(&custom));
+    // The legacy IPC framing Arrow expects here: a continuation marker, the length.
+    let length = u32::try_from(message.len()).expect("a schema message under 4 GiB");
+    let mut bytes = Vec::with_capacity(message.len() + 8);
+    bytes.extend_from_slice(&[0xff; 4]);
+    bytes.extend_from_slice(&length.to_le_bytes());
+    bytes.extend_from_slice(&message);
+    let value = base64::engine::general_purpose::STANDARD.encode(bytes);
+    ("ARROW:schema".to_string(), value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use polars::prelude::{ArrowDataType, ParquetReader, SerReader};
+
+    /// The Arrow schema in a file's footer, decoded as an Arrow reader
+    /// (pyarrow) decodes it: base64, a legacy IPC prefix of 8 bytes, then the
+    /// schema message. polars' own reader would turn strings into views.
+    fn footer_types(path: &Path) -> Vec<(String, ArrowDataType)> {
+        use base64::Engine as _;
+        let mut file = std::fs::File::open(path).expect("the file just written");
+        let metadata = polars_parquet::read::read_metadata(&mut file).expect("a parquet footer");
+        let entry = metadata
+            .key_value_metadata()
+            .as_ref()
+            .and_then(|kv| kv.iter().find(|kv| kv.key == "ARROW:schema"))
+            .and_then(|kv| kv.value.clone())
+            .expect("an ARROW:schema entry");
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(entry)
+            .expect("base64");
+        assert_eq!(bytes[..4], [0xff; 4], "the IPC continuation marker");
+        let (schema, _, custom) =
+            polars_arrow::io::ipc::read::deserialize_schema(&bytes[8..]).expect("an IPC schema");
+        let custom = custom.expect("the schema's metadata");
+        let units: serde_json::Value =
+            serde_json::from_str(&custom["gyrotol.units"]).expect("the units as JSON");
+        assert_eq!(units["freq_hz"], "Hz");
+        assert_eq!(custom["gyrotol.provenance"], "{}");
+        schema
+            .iter_values()
+            .map(|f| {
+                let unit = f.metadata.as_ref().and_then(|m| m.get("unit"));
+                assert_eq!(
+                    unit.map(|u| u.as_str()),
+                    units[f.name.as_str()].as_str().filter(|u| !u.is_empty())
+                );
+                (f.name.to_string(), f.dtype.clone())
+            })
+            .collect()
+    }
+
+    /// Strings are `large_string` in the footer's Arrow schema, not Arrow 15's
+    /// `string_view` (pyarrow 14 refuses a file holding one), on both writers;
+    /// the schema holds the units and the provenance (and each column its
+    /// unit), the file's own entries stay, and polars reads the strings back.
+    #[test]
+    fn strings_are_large_utf8_in_the_footer() {
+        let dir = std::env::temp_dir().join(format!("gyrotol-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a temporary directory");
+        let mut table = Table::new().with_metadata("gyrotol.provenance", "{}".into());
+        table
+            .push(
+                "spec",
+                "",
+                Column::Str(vec!["complex".into(), "drift".into()]),
+            )
+            .push("freq_hz", "Hz", Column::F64(vec![10.0, 20.0]))
+            .push("n", "", Column::U64(vec![1, 2]));
+        let expected = vec![
+            ("spec".to_string(), ArrowDataType::LargeUtf8),
+            ("freq_hz".to_string(), ArrowDataType::Float64),
+            ("n".to_string(), ArrowDataType::UInt64),
+        ];
+        let one = dir.join("one.parquet");
+        table.write_parquet(&one).expect("written");
+        assert_eq!(footer_types(&one), expected);
+        let batches = dir.join("batches.parquet");
+        Table::write_parquet_batches(&batches, table.clone(), std::iter::once(Ok(table.clone())))
+            .expect("written");
+        assert_eq!(footer_types(&batches), expected);
+        for path in [&one, &batches] {
+            let mut file = std::fs::File::open(path).expect("the file just written");
+            let metadata = polars_parquet::read::read_metadata(&mut file).expect("a footer");
+            let keys: Vec<String> = metadata
+                .key_value_metadata()
+                .as_ref()
+                .expect("key-value metadata")
+                .iter()
+                .map(|kv| kv.key.clone())
+                .collect();
+            assert!(keys.contains(&"gyrotol.units".to_string()), "{keys:?}");
+            assert_eq!(keys.iter().filter(|k| *k == "ARROW:schema").count(), 1);
+            let frame = ParquetReader::new(std::fs::File::open(path).expect("file"))
+                .finish()
+                .expect("polars reads it back");
+            let spec = frame.column("spec").expect("spec").str().expect("strings");
+            assert_eq!(spec.get(1), Some("drift"));
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
