@@ -201,15 +201,17 @@ pub fn linear(start: f64, stop: f64, points: usize) -> Vec<f64> {
         return vec![start];
     }
     let step = (stop - start) / (points - 1) as f64;
-    (0..points)
-        .map(|i| {
-            if i == points - 1 {
-                stop
-            } else {
-                start + step * i as f64
-            }
-        })
-        .collect()
+    decimal_grid(
+        (0..points)
+            .map(|i| {
+                if i == points - 1 {
+                    stop
+                } else {
+                    start + step * i as f64
+                }
+            })
+            .collect(),
+    )
 }
 
 pub fn logarithmic(start: f64, stop: f64, points: usize) -> Vec<f64> {
@@ -217,13 +219,85 @@ pub fn logarithmic(start: f64, stop: f64, points: usize) -> Vec<f64> {
         return vec![start];
     }
     let ratio = (stop / start).ln() / (points - 1) as f64;
-    (0..points)
-        .map(|i| {
-            if i == points - 1 {
-                stop
-            } else {
-                start * (ratio * i as f64).exp()
-            }
-        })
-        .collect()
+    decimal_grid(
+        (0..points)
+            .map(|i| {
+                if i == points - 1 {
+                    stop
+                } else {
+                    start * (ratio * i as f64).exp()
+                }
+            })
+            .collect(),
+    )
+}
+
+/// A computed grid with each point at its nearest decimal of 15 significant
+/// digits, so that decimal steps give decimal frequencies: 40, not the
+/// 40.00000000000001 of 0.1 + 399 × 0.1, which a band ending at 40 Hz (or a
+/// reader's `freq_hz == 40`) would miss. The step's rounding is a few units in
+/// the 16th digit; no point moves by more than 5e-15 of itself. A grid too
+/// fine for 15 digits is kept as computed.
+fn decimal_grid(grid: Vec<f64>) -> Vec<f64> {
+    let rounded: Vec<f64> = grid.iter().map(|&f| decimal(f)).collect();
+    if rounded.windows(2).all(|w| w[1] > w[0]) {
+        rounded
+    } else {
+        grid
+    }
+}
+
+/// The nearest 15-significant-digit decimal to `x` (as the nearest f64).
+fn decimal(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let exponent = 14 - x.abs().log10().floor() as i32;
+    // Powers of ten to 10^22 are exact in f64, so the quotient is correctly rounded.
+    match exponent {
+        0..=22 => {
+            let scale = 10f64.powi(exponent);
+            (x * scale).round() / scale
+        }
+        -22..=-1 => {
+            let scale = 10f64.powi(-exponent);
+            (x / scale).round() * scale
+        }
+        _ => x,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The main study's grid is the decimals 0.1, 0.2, …, 100 exactly (each
+    /// the f64 nearest k/10, which the division k / 10 gives).
+    #[test]
+    fn a_decimal_step_gives_decimal_frequencies() {
+        let grid = linear(0.1, 100.0, 1000);
+        for (k, &f) in (1..=1000).zip(&grid) {
+            assert_eq!(f, k as f64 / 10.0, "point {k}");
+        }
+        assert_eq!(linear(10.0, 40.0, 301)[300], 40.0);
+        assert_eq!(linear(0.0, 1.0, 11)[3], 0.3);
+    }
+
+    /// A log grid moves by at most 5e-15 of itself, a grid finer than 15
+    /// digits is kept as computed, and big and small magnitudes round too.
+    #[test]
+    fn rounding_is_within_twelve_digits_and_keeps_points_distinct() {
+        let grid = logarithmic(0.1, 100.0, 31);
+        for (i, &f) in grid.iter().enumerate() {
+            let exact = 0.1 * 1000f64.powf(i as f64 / 30.0);
+            assert!(((f - exact) / exact).abs() <= 6e-15, "point {i}: {f} vs {exact}");
+        }
+        assert_eq!(grid[10], 1.0);
+        let fine = linear(1.0, 1.0 + 1e-12, 1001);
+        assert!(fine.windows(2).all(|w| w[1] > w[0]));
+        assert!(fine[1] - 1.0 < 1e-14);
+        assert_eq!(decimal(1.0e17 + 16.0), 1.0e17);
+        assert_eq!(decimal(2.5e-7 * (1.0 + 4e-16)), 2.5e-7);
+        assert_eq!(decimal(31.622776601683793), 31.6227766016838);
+    }
 }
