@@ -22,7 +22,12 @@ pub struct RunFiles {
     /// Per spec: (name, metric, max_error, band).
     pub specs: Vec<(String, String, f64, [f64; 2])>,
     pub rows: Vec<FrequencyRow>,
+    /// summary.json's `provenance` (null if it has none).
+    pub provenance: Value,
 }
+
+/// The key of compare.parquet's metadata naming the two runs and their provenance.
+pub const COMPARE_KEY: &str = "gyrotol.compare";
 
 /// One row of `frequency_stats.parquet`.
 #[derive(Debug, Clone)]
@@ -31,6 +36,8 @@ pub struct FrequencyRow {
     pub freq_hz: f64,
     pub yield_: (f64, f64, f64),
     pub p99_73: Option<f64>,
+    /// The unit of the spec's metric (p99_73's).
+    pub metric_unit: String,
 }
 
 fn refuse(path: &Path, key: &str, value: impl Into<String>, why: impl Into<String>) -> Error {
@@ -109,13 +116,16 @@ pub fn load(dir: &Path) -> Result<RunFiles> {
             .iter()
             .collect())
     };
-    let spec: Vec<String> = df
-        .column("spec")
-        .and_then(|s| s.str().cloned())
-        .map_err(|e| bad("spec", e))?
-        .iter()
-        .map(|v| v.unwrap_or_default().to_string())
-        .collect();
+    let strings = |c: &str| -> Result<Vec<String>> {
+        Ok(df
+            .column(c)
+            .and_then(|s| s.str().cloned())
+            .map_err(|e| bad(c, e))?
+            .iter()
+            .map(|v| v.unwrap_or_default().to_string())
+            .collect())
+    };
+    let (spec, metric_unit) = (strings("spec")?, strings("metric_unit")?);
     let (freq, y, lo, hi, q) = (
         f64s("freq_hz")?,
         f64s("yield")?,
@@ -133,6 +143,7 @@ pub fn load(dir: &Path) -> Result<RunFiles> {
                 hi[i].unwrap_or(f64::NAN),
             ),
             p99_73: q[i],
+            metric_unit: metric_unit[i].clone(),
         })
         .collect();
     Ok(RunFiles {
@@ -147,6 +158,7 @@ pub fn load(dir: &Path) -> Result<RunFiles> {
         ),
         specs,
         rows,
+        provenance: s["provenance"].clone(),
     })
 }
 
@@ -342,6 +354,13 @@ pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
     }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let col = |f: &dyn Fn(usize) -> f64| Column::F64((0..c.rows.len()).map(f).collect());
+    // The p99.73 columns' unit where every spec shares it; else per row in metric_unit.
+    let first = c.a.rows.first().map_or("", |r| r.metric_unit.as_str());
+    let unit = if c.a.rows.iter().all(|r| r.metric_unit == first) {
+        first
+    } else {
+        "metric_unit"
+    };
     let mut t = Table::new();
     t.push(
         "spec",
@@ -356,14 +375,24 @@ pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
     .push("difference_hi", "1", col(&|i| c.rows[i].2 .2))
     .push(
         "p99_73_a",
-        "metric_unit",
+        unit,
         Column::F64Opt(c.a.rows.iter().map(|r| r.p99_73).collect()),
     )
     .push(
         "p99_73_b",
-        "metric_unit",
+        unit,
         Column::F64Opt(c.b.rows.iter().map(|r| r.p99_73).collect()),
+    )
+    .push(
+        "metric_unit",
+        "",
+        Column::Str(c.a.rows.iter().map(|r| r.metric_unit.clone()).collect()),
     );
+    let runs = serde_json::json!({
+        "a": { "dir": c.a.dir.display().to_string(), "provenance": c.a.provenance },
+        "b": { "dir": c.b.dir.display().to_string(), "provenance": c.b.provenance },
+    });
+    t.metadata.push((COMPARE_KEY.to_string(), runs.to_string()));
     t.write_parquet(&out.join("compare.parquet"))?;
     let panels =
         c.a.specs

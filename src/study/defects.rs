@@ -241,7 +241,7 @@ pub(super) fn describe_raw(d: &RawDistribution) -> String {
     let mut parts = Vec::new();
     let name = d.dist.map(|n| n.key().to_string()).unwrap_or_default();
     if !name.is_empty() {
-        parts.push(format!("dist = {name}"));
+        parts.push(format!("dist = \"{name}\""));
     }
     let fields: [(&str, &Option<Q>); 9] = [
         ("value", &d.value),

@@ -290,7 +290,10 @@ mod tests {
         let grid = logarithmic(0.1, 100.0, 31);
         for (i, &f) in grid.iter().enumerate() {
             let exact = 0.1 * 1000f64.powf(i as f64 / 30.0);
-            assert!(((f - exact) / exact).abs() <= 6e-15, "point {i}: {f} vs {exact}");
+            assert!(
+                ((f - exact) / exact).abs() <= 6e-15,
+                "point {i}: {f} vs {exact}"
+            );
         }
         assert_eq!(grid[10], 1.0);
         let fine = linear(1.0, 1.0 + 1e-12, 1001);

@@ -136,6 +136,18 @@ pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// A parquet file's key-value metadata, from its footer.
+pub fn parquet_metadata(path: &std::path::Path) -> std::collections::BTreeMap<String, String> {
+    let mut file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let footer = polars_parquet::read::read_metadata(&mut file).unwrap();
+    footer
+        .key_value_metadata()
+        .iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect()
+}
+
 /// Read a parquet file into a polars DataFrame.
 pub fn read_parquet(path: &std::path::Path) -> polars::prelude::DataFrame {
     use polars::prelude::*;

@@ -92,6 +92,23 @@ fn compare_finds_real_differences_and_only_those() {
     for i in 0..df.height() {
         assert!((dd[i] - (ya[i] - yb[i])).abs() < 1e-15 && dlo[i] <= dd[i] && dd[i] <= dhi[i]);
     }
+    // The p99.73 columns' unit is the spec's, as run A's table gives it per row,
+    // and the file names both runs with their provenance.
+    let stats_a = read_parquet(&std::path::Path::new(&a).join("frequency_stats.parquet"));
+    assert_eq!(
+        str_column(&df, "metric_unit"),
+        str_column(&stats_a, "metric_unit")
+    );
+    let metadata = parquet_metadata(&out.join("compare.parquet"));
+    let units: serde_json::Value = serde_json::from_str(&metadata["gyrotol.units"]).unwrap();
+    assert_eq!(
+        units["p99_73_a"],
+        str_column(&stats_a, "metric_unit")[0].as_str()
+    );
+    let runs: serde_json::Value = serde_json::from_str(&metadata["gyrotol.compare"]).unwrap();
+    let summary_a = read_json(&std::path::Path::new(&a).join("summary.json"));
+    assert_eq!(runs["a"]["provenance"], summary_a["provenance"]);
+    assert_eq!(runs["b"]["dir"], a2.as_str());
 
     // φ held to 10′ against 20′: A's yield is higher, beyond chance.
     let o = gyrotol(&[
