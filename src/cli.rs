@@ -140,9 +140,10 @@ pub struct RunArgs {
     /// file into --out; `gyrotol merge` writes the tables.
     #[arg(long, allow_hyphen_values = true)]
     pub shard: Option<String>,
-    /// Save a monte_carlo run's state this often, e.g. 60s or 0.5s; off for never.
-    #[arg(long, default_value = "60s", allow_hyphen_values = true)]
-    pub checkpoint: String,
+    /// Save a monte_carlo run's state this often, e.g. 60s, 5m or 0.5s; off for
+    /// never [default: 60s].
+    #[arg(long, allow_hyphen_values = true)]
+    pub checkpoint: Option<String>,
     /// Continue a killed monte_carlo run from its checkpoint.
     #[arg(long)]
     pub resume: bool,

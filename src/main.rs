@@ -133,7 +133,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         sampling: Default::default(),
         threads: applied.threads,
         backend: None,
-        checkpoint: command_line::checkpoint(&args.checkpoint)?,
+        checkpoint: command_line::checkpoint(args.checkpoint.as_deref().unwrap_or("60s"))?,
         resume: args.resume,
     };
     if let Some(text) = &args.shard {
@@ -146,6 +146,12 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
                 "a shard is rerun whole, not resumed: drop --resume",
             )
             .into());
+        }
+        if options.checkpoint.is_some() && args.checkpoint.is_some() {
+            eprintln!(
+                "warning: --checkpoint is ignored with --shard: a shard keeps no checkpoint; \
+                 one that stops is rerun whole"
+            );
         }
         let path = gyrotol::run::run_shard(&study, &options, shard)?;
         println!(

@@ -132,7 +132,8 @@ fn bad_shards_and_parts_are_refused_naming_them() {
     refused(merge(&[&two]), &["1/3", "missing"]);
     // A shard given twice.
     refused(merge(&[&parts, &two]), &["part-0-of-3.gyropart", "twice"]);
-    // A part of another run (another seed).
+    // A part of another run (another seed); a shard keeps no checkpoint, and
+    // says so when one is asked for.
     let other = dir.join("other");
     let o = gyrotol(&[
         "run",
@@ -144,10 +145,17 @@ fn bad_shards_and_parts_are_refused_naming_them() {
         "4",
         "--shard",
         "1/3",
+        "--checkpoint",
+        "5s",
         "--out",
         other.to_str().unwrap(),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("--checkpoint is ignored with --shard"),
+        "{}",
+        o.stderr
+    );
     let mixed = dir.join("mixed");
     std::fs::create_dir_all(&mixed).unwrap();
     for (from, k) in [(&parts, 0), (&other, 1), (&parts, 2)] {
