@@ -3,6 +3,10 @@
 # with --backend gpu. Parts from the GPU merge with each other bit for bit;
 # with CPU parts only under `gyrotol merge --mixed-backends`.
 #   sbatch --array=0-7 --export=ALL,STUDY=…,PARTS=… gpu-array.sbatch
+# The partition and GPU request below are a common site's; sbatch's own
+# options override them (sbatch --partition=a100 --gres=gpu:a100:1 …).
+# The GPU is the first hardware adapter wgpu lists: the one the task sees
+# where Slurm constrains devices (ConstrainDevices=yes in cgroup.conf).
 #SBATCH --job-name=gyrotol-shard-gpu
 #SBATCH --array=0-3
 #SBATCH --partition=gpu
