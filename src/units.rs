@@ -250,6 +250,32 @@ impl fmt::Display for UnitError {
 }
 
 /// Parse `text` as a quantity of `kind`.
+fn is_power_of_ten(x: f64) -> bool {
+    x > 0.0 && 10f64.powi(x.log10().round() as i32) == x
+}
+
+/// The nearest decimal of 15 significant digits to `x`, as the nearest f64:
+/// removes the last-digit noise of a decimal computed in binary (a unit
+/// conversion, a grid step), moving `x` by at most 5e-15 of itself.
+pub fn decimal(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let exponent = 14 - x.abs().log10().floor() as i32;
+    // Powers of ten to 10^22 are exact in f64, so the quotient is correctly rounded.
+    match exponent {
+        0..=22 => {
+            let scale = 10f64.powi(exponent);
+            (x * scale).round() / scale
+        }
+        -22..=-1 => {
+            let scale = 10f64.powi(-exponent);
+            (x / scale).round() * scale
+        }
+        _ => x,
+    }
+}
+
 pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
     let fail = |reason: String| UnitError {
         reason,
@@ -293,10 +319,19 @@ pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
             "`{text}`: unit `{unit}` has the wrong dimension here"
         )));
     }
-    let si = number * factor * kind.stored_factor();
+    let scale = factor * kind.stored_factor();
+    let si = number * scale;
     if !si.is_finite() {
         return Err(fail(format!("`{text}` overflows a 64-bit float")));
     }
+    // A unit that is a power of ten (kHz, mm, %) gives the decimal written:
+    // "2.01 kHz" is 2010, not 2009.9999999999998, so that a band edge and a
+    // grid point written alike are one float, and "99.73 %" is 0.9973.
+    let si = if is_power_of_ten(scale) {
+        decimal(si)
+    } else {
+        si
+    };
     Ok(Quantity { si, number, unit })
 }
 
@@ -458,6 +493,29 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() <= 1e-12 * b.abs().max(1e-300)
+    }
+
+    /// A power-of-ten unit gives the f64 nearest the decimal written (the
+    /// literal's float); other units keep the product.
+    #[test]
+    fn decimal_units_give_the_decimal_written() {
+        assert_eq!(si("2.01 kHz", Kind::Frequency), 2010.0);
+        assert_eq!(si("1.3 mHz", Kind::Frequency), 0.0013);
+        assert_eq!(si("0.37 um", Kind::Length), 3.7e-7);
+        assert_eq!(si("5 nm", Kind::Length), 5e-9);
+        assert_eq!(si("99.73 %", Kind::Dimensionless), 0.9973);
+        assert_eq!(si("9.973e1 %", Kind::Dimensionless), 0.9973);
+        assert_eq!(si("0.1 Hz", Kind::Frequency), 0.1);
+        let arcmin = std::f64::consts::PI / 180.0 / 60.0;
+        assert_eq!(si("10 arcmin", Kind::Angle), 10.0 * arcmin);
+        for k in -22..=22 {
+            assert!(is_power_of_ten(10f64.powi(k)), "10^{k}");
+        }
+        assert!(!is_power_of_ten(std::f64::consts::PI / 180.0));
+        assert_eq!(decimal(40.00000000000001), 40.0);
+        assert_eq!(decimal(-2009.9999999999998), -2010.0);
+        assert_eq!(decimal(1.0e17 + 16.0), 1.0e17);
+        assert_eq!(decimal(1e-30 * (1.0 + 4e-16)), 1e-30 * (1.0 + 4e-16));
     }
 
     #[test]

@@ -4,7 +4,7 @@ use super::raw::{RawGrid, Spacing};
 use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::validity;
-use crate::units::{Compact, Kind};
+use crate::units::{decimal, Compact, Kind};
 
 /// The most frequencies a grid may hold.
 pub const MAX_POINTS: u64 = 1_000_000;
@@ -233,7 +233,8 @@ pub fn logarithmic(start: f64, stop: f64, points: usize) -> Vec<f64> {
 }
 
 /// A computed grid with each point at its nearest decimal of 15 significant
-/// digits, so that decimal steps give decimal frequencies: 40, not the
+/// digits (`units::decimal`, as every frequency the study writes is parsed),
+/// so that decimal steps give decimal frequencies: 40, not the
 /// 40.00000000000001 of 0.1 + 399 × 0.1, which a band ending at 40 Hz (or a
 /// reader's `freq_hz == 40`) would miss. The step's rounding is a few units in
 /// the 16th digit; no point moves by more than 5e-15 of itself. A grid too
@@ -244,26 +245,6 @@ fn decimal_grid(grid: Vec<f64>) -> Vec<f64> {
         rounded
     } else {
         grid
-    }
-}
-
-/// The nearest 15-significant-digit decimal to `x` (as the nearest f64).
-fn decimal(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let exponent = 14 - x.abs().log10().floor() as i32;
-    // Powers of ten to 10^22 are exact in f64, so the quotient is correctly rounded.
-    match exponent {
-        0..=22 => {
-            let scale = 10f64.powi(exponent);
-            (x * scale).round() / scale
-        }
-        -22..=-1 => {
-            let scale = 10f64.powi(-exponent);
-            (x / scale).round() * scale
-        }
-        _ => x,
     }
 }
 
@@ -286,7 +267,7 @@ mod tests {
     /// A log grid moves by at most 5e-15 of itself, a grid finer than 15
     /// digits is kept as computed, and big and small magnitudes round too.
     #[test]
-    fn rounding_is_within_twelve_digits_and_keeps_points_distinct() {
+    fn rounding_is_within_fifteen_digits_and_keeps_points_distinct() {
         let grid = logarithmic(0.1, 100.0, 31);
         for (i, &f) in grid.iter().enumerate() {
             let exact = 0.1 * 1000f64.powf(i as f64 / 30.0);
@@ -299,8 +280,18 @@ mod tests {
         let fine = linear(1.0, 1.0 + 1e-12, 1001);
         assert!(fine.windows(2).all(|w| w[1] > w[0]));
         assert!(fine[1] - 1.0 < 1e-14);
-        assert_eq!(decimal(1.0e17 + 16.0), 1.0e17);
-        assert_eq!(decimal(2.5e-7 * (1.0 + 4e-16)), 2.5e-7);
-        assert_eq!(decimal(31.622776601683793), 31.6227766016838);
+        assert_eq!(grid[20], 10.0);
+    }
+
+    /// A grid's ends are the frequencies its start and stop parse to, so a
+    /// band written as they are holds them (kHz and mHz parse to decimals too).
+    #[test]
+    fn the_ends_are_the_parsed_start_and_stop() {
+        let hz = |t: &str| crate::units::parse(t, Kind::Frequency).unwrap().si;
+        let grid = linear(hz("1 kHz"), hz("2.01 kHz"), 11);
+        assert_eq!((grid[0], grid[10]), (1000.0, hz("2.01 kHz")));
+        let grid = linear(hz("1.3 mHz"), hz("11.3 mHz"), 11);
+        assert_eq!((grid[0], grid[10]), (hz("1.3 mHz"), hz("11.3 mHz")));
+        assert_eq!(grid[5], hz("6.3 mHz"));
     }
 }

@@ -461,7 +461,8 @@ pub struct RawSpec {
     pub metric: Option<Metric>,
     pub max_error: Q,
     pub band: Option<Spanned<Vec<Q>>>,
-    pub probability: Option<Spanned<f64>>,
+    /// A fraction, 0.9973, or a percentage, "99.73 %".
+    pub probability: Option<Q>,
 }
 
 /// `[spec]` (one table) or `[[spec]]` (an array of tables).

@@ -3,7 +3,7 @@
 use super::defects::Defects;
 use super::raw::{
     DesignName, RawAllocation, RawHeader, RawOutputs, RawQuantity, RawSamples, RawSensitivity,
-    RawSpec, RawSpecs,
+    RawSpec, RawSpecs, Q,
 };
 use super::source::Source;
 use crate::error::{Error, Result};
@@ -80,13 +80,23 @@ pub fn specs(
         ));
     }
     // One probability for the joint requirement: given once or more, never two values.
-    let given: Vec<(usize, &toml::Spanned<f64>)> = raw
+    let given: Vec<(usize, &Q)> = raw
         .list
         .iter()
         .enumerate()
         .filter_map(|(i, s)| s.probability.as_ref().map(|p| (i, p)))
         .collect();
-    let Some(&(first_at, first)) = given.first() else {
+    let given: Vec<(usize, &Q, f64)> = given
+        .into_iter()
+        .map(|(i, q)| {
+            Ok((
+                i,
+                q,
+                probability(&format!("{}.probability", at(i)), q, source)?,
+            ))
+        })
+        .collect::<Result<_>>()?;
+    let Some(&(first_at, first, p)) = given.first() else {
         return Err(source.invalid(
             source.header("spec"),
             &format!("{}.probability", at(0)),
@@ -94,16 +104,15 @@ pub fn specs(
             "give the probability the spec must be met with, e.g. probability = 0.9973",
         ));
     };
-    let p = *first.get_ref();
     if !(p > 0.0 && p < 1.0) {
         return Err(source.invalid(
             Some(first.span()),
             &format!("{}.probability", at(first_at)),
-            p,
-            "must lie strictly between 0 and 1",
+            first.get_ref(),
+            "must lie strictly between 0 and 1 (0 % and 100 %)",
         ));
     }
-    if let Some((i, other)) = given.iter().find(|(_, q)| *q.get_ref() != p) {
+    if let Some((i, other, _)) = given.iter().find(|(_, _, q)| *q != p) {
         return Err(source.invalid(
             Some(other.span()),
             &format!("{}.probability", at(*i)),
@@ -155,6 +164,26 @@ pub fn specs(
         }
     }
     Ok(out)
+}
+
+/// A spec's probability: a fraction, or a percentage ("99.73 %" is the float
+/// 0.9973: `units::parse`). A bare number from 1 to 100 is refused as the
+/// percentage it probably is.
+fn probability(key: &str, q: &Q, source: &Source) -> Result<f64> {
+    match q.get_ref() {
+        RawQuantity::Number(x) if *x >= 1.0 && *x < 100.0 => Err(source.invalid(
+            Some(q.span()),
+            key,
+            Compact(*x),
+            format!(
+                "a probability is a fraction between 0 and 1: write \"{} %\" for {} per cent",
+                Compact(*x),
+                Compact(*x)
+            ),
+        )),
+        RawQuantity::Number(x) => Ok(*x),
+        RawQuantity::Text(_) => source.si(key, q, Kind::Dimensionless),
+    }
 }
 
 fn one_spec(

@@ -160,6 +160,25 @@ fn bad_specs_are_refused() {
         &format!("{HEAD}[spec]\nmax_error = \"5 %\"\nprobability = 1.5\n"),
         &["spec.probability", "1.5", "between 0 and 1"],
     );
+    // A percentage written as a bare number is refused with the string that means it.
+    refused(
+        &format!("{HEAD}[spec]\nmax_error = \"5 %\"\nprobability = 99.73\n"),
+        &["spec.probability", "99.73", "\"99.73 %\""],
+    );
+    // "99.73 %" is the float 0.9973, as the runs compare and merge hold it to.
+    let dir = scratch("mc-percent-probability");
+    let path = study_file(
+        &dir,
+        "s.toml",
+        &format!("{HEAD}[spec]\nmax_error = \"5 %\"\nprobability = \"99.73 %\"\n"),
+    );
+    let o = gyrotol(&["check", &path]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("probability 0.9973\n"), "{}", o.stdout);
+    refused(
+        &format!("{HEAD}[spec]\nmax_error = \"5 %\"\nprobability = \"100 %\"\n"),
+        &["spec.probability", "100 %", "between 0 and 1"],
+    );
     refused(
         &format!("{HEAD}[spec]\nmax_error = \"-5 %\"\nprobability = 0.9\n"),
         &["spec.max_error", "must be positive"],
