@@ -11,6 +11,8 @@ pub enum RootsError {
     NotFinite,
     #[error("the eigenvalue iteration did not converge within {0} QR steps")]
     NoConvergence(usize),
+    #[error("the polynomial has degree {got} in f64, not {expected}: its leading terms under- or overflow")]
+    LostDegree { expected: usize, got: usize },
 }
 
 /// p(x) = c[0] + c[1] x + c[2] x² + …

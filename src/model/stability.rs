@@ -15,11 +15,16 @@ pub struct ClosedLoopPoles {
 impl ClosedLoopPoles {
     pub fn of(gyro: &Gyro) -> Result<Self, RootsError> {
         let wn = gyro.nutation_rate();
-        let roots = characteristic_polynomial(gyro)
-            .roots()?
-            .into_iter()
-            .map(|r| r * wn)
-            .collect();
+        let p = characteristic_polynomial(gyro);
+        // 4 for the rotor, and each loop's denominator.
+        let expected = 4 + gyro.loop_x.denominator.degree() + gyro.loop_y.denominator.degree();
+        if p.degree() != expected || p.coefficients().iter().any(|c| !c.is_finite()) {
+            return Err(RootsError::LostDegree {
+                expected,
+                got: p.degree(),
+            });
+        }
+        let roots = p.roots()?.into_iter().map(|r| r * wn).collect();
         Ok(ClosedLoopPoles { roots })
     }
 

@@ -85,6 +85,50 @@ fn the_mg4_loop_written_three_ways_is_accepted() {
     }
 }
 
+/// w(s) is num/den, whatever scale both are written at: the MG-4's own
+/// coefficients times 1e-300 or 1e300 give its poles and its w(s) (the closed
+/// loop's products underflowed, and `check` printed a "stable" loop with no
+/// poles that `run` could not evaluate).
+#[test]
+fn a_rational_loop_is_the_same_at_any_scale() {
+    let w1 = std::f64::consts::TAU * 56.0;
+    let wf = std::f64::consts::TAU * 190.0;
+    let (a1, b1, b2) = (1.0 / w1, 2.0 * 0.47 / wf, 1.0 / (wf * wf));
+    let den = [1.0, a1 + b1, b2 + a1 * b1, a1 * b2];
+    let reference = ClosedLoopPoles::of(&Gyro::mg4()).unwrap();
+    let mut expected: Vec<(f64, f64)> = reference.roots.iter().map(|r| (r.re, r.im)).collect();
+    expected.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    for scale in [1e-300, 1e-150, 1.0, 1e150, 1e300] {
+        let list = |v: &[f64]| {
+            let items: Vec<String> = v.iter().map(|c| format!("{:e}", c * scale)).collect();
+            format!("[{}]", items.join(", "))
+        };
+        let section = format!(
+            "gain = \"219 1/s\"\nnumerator = {}\ndenominator = {}\ncoefficients = \"ascending\"",
+            list(&[1.0]),
+            list(&den)
+        );
+        let study = study_with_loop(&section).unwrap_or_else(|e| panic!("{scale:e}: {e}"));
+        let poles = ClosedLoopPoles::of(&study.gyro).unwrap();
+        let mut got: Vec<(f64, f64)> = poles.roots.iter().map(|r| (r.re, r.im)).collect();
+        got.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(got.len(), 10, "{scale:e}");
+        for (g, e) in got.iter().zip(&expected) {
+            let distance = ((g.0 - e.0).powi(2) + (g.1 - e.1).powi(2)).sqrt();
+            assert!(
+                distance < 1e-6 * e.1.abs().max(1.0),
+                "{scale:e}: {g:?} vs {e:?}"
+            );
+        }
+        let s = gyrotol::model::C64::new(0.0, 300.0);
+        let w = study.gyro.loop_x.shaping(s);
+        assert!(
+            (w - Loop::mg4_default().shaping(s)).norm() < 1e-12,
+            "{scale:e}: {w}"
+        );
+    }
+}
+
 /// The Routh–Hurwitz test (MODEL.md §10, for per-sample stability) agrees with
 /// the eigenvalue roots on random MG-4-form loops, stable and unstable, away
 /// from the boundary; and on polynomials whose roots are known.
