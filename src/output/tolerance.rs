@@ -428,11 +428,14 @@ pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
     t.push("spec", "", Column::Str(spec))
         .push("freq_hz", "Hz", Column::F64(freq))
         .push("factor", "", Column::Str(factor));
+    // A metric that does not vary at a frequency (a drift with d = 0) has no
+    // indices there: null, as allocation.json writes it, not NaN.
     for (name, c) in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
         .iter()
         .zip(cols)
     {
-        t.push(name, "1", Column::F64(c));
+        let defined = c.into_iter().map(|v| v.is_finite().then_some(v)).collect();
+        t.push(name, "1", Column::F64Opt(defined));
     }
     t
 }

@@ -285,3 +285,44 @@ fn a_spec_met_with_a_wide_margin_says_what_its_shares_mean() {
         }
     }
 }
+
+/// A spec whose metric never varies (a drift with no offset: φ alone moves
+/// nothing of it) has no sensitivity indices: null in
+/// sensitivity_by_frequency.parquet, not NaN, and the other spec's are numbers.
+#[test]
+fn indices_of_a_metric_that_never_varies_are_null() {
+    let dir = scratch("alloc-constant-metric");
+    let study = study_file(
+        &dir,
+        "al.toml",
+        "[study]\nname = \"al\"\nkind = \"allocate\"\nsamples = 4096\n\
+         [grid]\nstart = \"1 Hz\"\nstop = \"100 Hz\"\npoints = 20\n\
+         [defects]\nphi = { tol = \"5 arcmin\", dist = \"normal\" }\n\
+         [[spec]]\nmetric = \"complex\"\nmax_error = \"5 %\"\nprobability = 0.9973\n\
+         [[spec]]\nmetric = \"drift\"\nmax_error = \"2 deg/h\"\n\
+         [allocation]\nsamples = 1500\nverify_samples = 1500\n\
+         [sensitivity]\nsamples = 1024\nbootstrap = 20\n",
+    );
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "run",
+        &study,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let by_freq = read_parquet(&out.join("sensitivity_by_frequency.parquet"));
+    let spec = str_column(&by_freq, "spec");
+    for col in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"] {
+        let values: Vec<Option<f64>> = by_freq.column(col).unwrap().f64().unwrap().iter().collect();
+        for (s, v) in spec.iter().zip(&values) {
+            match s.as_str() {
+                "drift" => assert_eq!(*v, None, "{col}"),
+                _ => assert!(v.is_some_and(f64::is_finite), "{s} {col}: {v:?}"),
+            }
+        }
+    }
+}
