@@ -83,7 +83,7 @@ impl Kind {
             Kind::Length => "m, cm, mm, um, nm",
             Kind::AngularRate => "rad/s, deg/s, deg/h",
             Kind::Frequency => "Hz, kHz, mHz",
-            Kind::Time => "s, ms, us, ns",
+            Kind::Time => "s, ms, us, ns, min, h",
             Kind::Dimensionless => "a plain number, %, ppm",
             Kind::DriftPerG => "deg/h/g, deg/s/g, rad/s/g",
             Kind::DriftPerG2 => "deg/h/g^2, rad/s/g^2",

@@ -262,7 +262,10 @@ pub fn freq_noted(text: &str) -> Result<(Vec<f64>, Option<String>)> {
                     .si
             }
         };
-        if v.is_nan() || v <= 0.0 {
+        if !v.is_finite() {
+            return Err(bad("every frequency must be a finite number of Hz"));
+        }
+        if v <= 0.0 {
             return Err(bad(
                 "every frequency must be above 0 Hz (W_y0 vanishes at 0 Hz)",
             ));

@@ -82,6 +82,7 @@ fn grid_point_at_zero_hz() {
     );
     refused(&["check", &f], &["grid.start", "above 0 Hz"]);
     refused(&["point", "--freq", "0:10:11"], &["--freq", "above 0 Hz"]);
+    refused(&["point", "--freq", "nan"], &["--freq", "nan", "finite"]);
 }
 
 #[test]
