@@ -359,7 +359,7 @@ pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
     let unit = if c.a.rows.iter().all(|r| r.metric_unit == first) {
         first
     } else {
-        "metric_unit"
+        crate::output::table::PER_ROW_UNIT
     };
     let mut t = Table::new();
     t.push(
@@ -388,9 +388,16 @@ pub fn write(out: &Path, c: &Comparison, force: bool) -> Result<Vec<String>> {
         "",
         Column::Str(c.a.rows.iter().map(|r| r.metric_unit.clone()).collect()),
     );
+    // Absolute, so that the file names its runs wherever it is read.
+    let dir = |d: &Path| {
+        std::fs::canonicalize(d)
+            .unwrap_or_else(|_| d.to_path_buf())
+            .display()
+            .to_string()
+    };
     let runs = serde_json::json!({
-        "a": { "dir": c.a.dir.display().to_string(), "provenance": c.a.provenance },
-        "b": { "dir": c.b.dir.display().to_string(), "provenance": c.b.provenance },
+        "a": { "dir": dir(&c.a.dir), "provenance": c.a.provenance },
+        "b": { "dir": dir(&c.b.dir), "provenance": c.b.provenance },
     });
     t.metadata.push((COMPARE_KEY.to_string(), runs.to_string()));
     t.write_parquet(&out.join("compare.parquet"))?;

@@ -58,7 +58,7 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
     let unit = if units.iter().all(|u| *u == units[0]) {
         units[0]
     } else {
-        "metric_unit"
+        super::table::PER_ROW_UNIT
     };
     let mut t = Table::new();
     t.push(

@@ -65,6 +65,10 @@ fn csv_quote(s: &str) -> String {
     }
 }
 
+/// The unit of a column whose rows are in different units: the row's
+/// `metric_unit` column gives each (several specs of different metrics).
+pub const PER_ROW_UNIT: &str = "metric_unit";
+
 /// Named columns of equal length, each with its unit.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
@@ -229,7 +233,7 @@ impl Table {
 /// `large_string`: polars would write `string_view` (Arrow 15), which older
 /// readers refuse (pyarrow 14 fails on the whole file, "Unrecognized type:
 /// 24"); the pages are the same UTF-8 byte arrays either way. The schema
-/// carries `pairs` and each column's `unit`, so that pyarrow's
+/// carries `pairs` and each column's `unit` (but `PER_ROW_UNIT`), so that pyarrow's
 /// `schema.metadata` shows them (polars' entry has none). An entry of our own
 /// keeps polars from adding its.
 fn arrow_schema_entry(
@@ -241,7 +245,8 @@ fn arrow_schema_entry(
     use polars_arrow::datatypes::Metadata;
     let mut schema = frame.schema().to_arrow(CompatLevel::oldest());
     for (field, unit) in schema.iter_values_mut().zip(units) {
-        if !unit.is_empty() {
+        // A per-row unit is no unit of the field's own.
+        if !unit.is_empty() && *unit != PER_ROW_UNIT {
             let unit = Metadata::from([("unit".into(), (*unit).into())]);
             field.metadata = Some(std::sync::Arc::new(unit));
         }
@@ -297,7 +302,9 @@ mod tests {
                 let unit = f.metadata.as_ref().and_then(|m| m.get("unit"));
                 assert_eq!(
                     unit.map(|u| u.as_str()),
-                    units[f.name.as_str()].as_str().filter(|u| !u.is_empty())
+                    units[f.name.as_str()]
+                        .as_str()
+                        .filter(|u| !u.is_empty() && *u != PER_ROW_UNIT)
                 );
                 (f.name.to_string(), f.dtype.clone())
             })
@@ -320,11 +327,13 @@ mod tests {
                 Column::Str(vec!["complex".into(), "drift".into()]),
             )
             .push("freq_hz", "Hz", Column::F64(vec![10.0, 20.0]))
-            .push("n", "", Column::U64(vec![1, 2]));
+            .push("n", "", Column::U64(vec![1, 2]))
+            .push("p99", PER_ROW_UNIT, Column::F64(vec![0.1, 2.0]));
         let expected = vec![
             ("spec".to_string(), ArrowDataType::LargeUtf8),
             ("freq_hz".to_string(), ArrowDataType::Float64),
             ("n".to_string(), ArrowDataType::UInt64),
+            ("p99".to_string(), ArrowDataType::Float64),
         ];
         let one = dir.join("one.parquet");
         table.write_parquet(&one).expect("written");

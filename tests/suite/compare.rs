@@ -108,7 +108,8 @@ fn compare_finds_real_differences_and_only_those() {
     let runs: serde_json::Value = serde_json::from_str(&metadata["gyrotol.compare"]).unwrap();
     let summary_a = read_json(&std::path::Path::new(&a).join("summary.json"));
     assert_eq!(runs["a"]["provenance"], summary_a["provenance"]);
-    assert_eq!(runs["b"]["dir"], a2.as_str());
+    let absolute = std::fs::canonicalize(&a2).unwrap();
+    assert_eq!(runs["b"]["dir"], absolute.to_str().unwrap());
 
     // φ held to 10′ against 20′: A's yield is higher, beyond chance.
     let o = gyrotol(&[
