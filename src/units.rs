@@ -250,13 +250,27 @@ impl fmt::Display for UnitError {
 }
 
 /// Parse `text` as a quantity of `kind`.
-fn is_power_of_ten(x: f64) -> bool {
-    x > 0.0 && 10f64.powi(x.log10().round() as i32) == x
+/// k where `x` is the float 10^k (the unit factors are written as literals).
+fn power_of_ten(x: f64) -> Option<i32> {
+    let k = x.log10().round() as i32;
+    (x > 0.0 && format!("1e{k}").parse::<f64>() == Ok(x)).then_some(k)
+}
+
+/// The number `digits` (as `number_prefix_len` takes it) times 10^k, parsed
+/// as one decimal, so correctly rounded.
+fn shifted(digits: &str, k: i32) -> Option<f64> {
+    let (mantissa, exponent) = match digits.find(['e', 'E']) {
+        Some(at) => (&digits[..at], digits[at + 1..].parse::<i32>().ok()?),
+        None => (digits, 0),
+    };
+    format!("{mantissa}e{}", exponent.checked_add(k)?)
+        .parse()
+        .ok()
 }
 
 /// The nearest decimal of 15 significant digits to `x`, as the nearest f64:
-/// removes the last-digit noise of a decimal computed in binary (a unit
-/// conversion, a grid step), moving `x` by at most 5e-15 of itself.
+/// removes the last-digit noise of a decimal computed in binary (a grid's
+/// step), moving `x` by at most 5e-15 of itself.
 pub fn decimal(x: f64) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
@@ -320,18 +334,18 @@ pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
         )));
     }
     let scale = factor * kind.stored_factor();
-    let si = number * scale;
+    // A unit that is a power of ten (kHz, mm, %) gives the decimal written,
+    // its exponent shifted: "2.01 kHz" is 2010 (2.01 × 1000 is
+    // 2009.9999999999998), "99.73 %" 0.9973, "3 nm" 3e-9, at every magnitude
+    // and number of digits, so that a band edge and a grid point written
+    // alike in any such unit are one float.
+    let si = match power_of_ten(scale) {
+        Some(k) => shifted(&trimmed[..split], k).unwrap_or(number * scale),
+        None => number * scale,
+    };
     if !si.is_finite() {
         return Err(fail(format!("`{text}` overflows a 64-bit float")));
     }
-    // A unit that is a power of ten (kHz, mm, %) gives the decimal written:
-    // "2.01 kHz" is 2010, not 2009.9999999999998, so that a band edge and a
-    // grid point written alike are one float, and "99.73 %" is 0.9973.
-    let si = if is_power_of_ten(scale) {
-        decimal(si)
-    } else {
-        si
-    };
     Ok(Quantity { si, number, unit })
 }
 
@@ -508,10 +522,24 @@ mod tests {
         assert_eq!(si("0.1 Hz", Kind::Frequency), 0.1);
         let arcmin = std::f64::consts::PI / 180.0 / 60.0;
         assert_eq!(si("10 arcmin", Kind::Angle), 10.0 * arcmin);
-        for k in -22..=22 {
-            assert!(is_power_of_ten(10f64.powi(k)), "10^{k}");
+        assert_eq!(si("3 nm", Kind::Length), 3e-9);
+        assert_eq!(si("-2.5E1 mm", Kind::Length), -0.025);
+        assert_eq!(
+            si("2.0100000000000002 kHz", Kind::Frequency),
+            2010.0000000000002
+        );
+        assert_eq!(
+            si("99.99999999999999 %", Kind::Dimensionless),
+            0.9999999999999999
+        );
+        for k in -30..=30 {
+            assert_eq!(
+                power_of_ten(format!("1e{k}").parse().unwrap()),
+                Some(k),
+                "10^{k}"
+            );
         }
-        assert!(!is_power_of_ten(std::f64::consts::PI / 180.0));
+        assert_eq!(power_of_ten(std::f64::consts::PI / 180.0), None);
         assert_eq!(decimal(40.00000000000001), 40.0);
         assert_eq!(decimal(-2009.9999999999998), -2010.0);
         assert_eq!(decimal(1.0e17 + 16.0), 1.0e17);

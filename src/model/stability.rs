@@ -18,7 +18,10 @@ impl ClosedLoopPoles {
         let p = characteristic_polynomial(gyro);
         // 4 for the rotor, and each loop's denominator.
         let expected = 4 + gyro.loop_x.denominator.degree() + gyro.loop_y.denominator.degree();
-        if p.degree() != expected || p.coefficients().iter().any(|c| !c.is_finite()) {
+        if p.coefficients().iter().any(|c| !c.is_finite()) {
+            return Err(RootsError::NotFinite);
+        }
+        if p.degree() != expected {
             return Err(RootsError::LostDegree {
                 expected,
                 got: p.degree(),

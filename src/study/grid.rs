@@ -232,15 +232,25 @@ pub fn logarithmic(start: f64, stop: f64, points: usize) -> Vec<f64> {
     )
 }
 
-/// A computed grid with each point at its nearest decimal of 15 significant
-/// digits (`units::decimal`, as every frequency the study writes is parsed),
-/// so that decimal steps give decimal frequencies: 40, not the
-/// 40.00000000000001 of 0.1 + 399 × 0.1, which a band ending at 40 Hz (or a
-/// reader's `freq_hz == 40`) would miss. The step's rounding is a few units in
-/// the 16th digit; no point moves by more than 5e-15 of itself. A grid too
-/// fine for 15 digits is kept as computed.
+/// A computed grid with each point between its ends at its nearest decimal
+/// of 15 significant digits (`units::decimal`), so that decimal steps give
+/// decimal frequencies: 40, not the 40.00000000000001 of 0.1 + 399 × 0.1,
+/// which a band ending at 40 Hz (or a reader's `freq_hz == 40`) would miss.
+/// The step's rounding is a few units in the 16th digit; no point moves by
+/// more than 5e-15 of itself. The ends stay the start and stop as written
+/// (parsed exactly, as band edges are); a grid too fine for 15 digits is
+/// kept as computed.
 fn decimal_grid(grid: Vec<f64>) -> Vec<f64> {
-    let rounded: Vec<f64> = grid.iter().map(|&f| decimal(f)).collect();
+    let n = grid.len();
+    let rounded: Vec<f64> = (0..n)
+        .map(|i| {
+            if i == 0 || i == n - 1 {
+                grid[i]
+            } else {
+                decimal(grid[i])
+            }
+        })
+        .collect();
     if rounded.windows(2).all(|w| w[1] > w[0]) {
         rounded
     } else {
@@ -281,6 +291,12 @@ mod tests {
         assert!(fine.windows(2).all(|w| w[1] > w[0]));
         assert!(fine[1] - 1.0 < 1e-14);
         assert_eq!(grid[20], 10.0);
+        // Ends of 17 digits stay as written.
+        let grid = linear(1.0, 2.0100000000000002, 3);
+        assert_eq!(
+            (grid[0], grid[1], grid[2]),
+            (1.0, 1.505, 2.0100000000000002)
+        );
     }
 
     /// A grid's ends are the frequencies its start and stop parse to, so a

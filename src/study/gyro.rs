@@ -509,11 +509,16 @@ fn rational_loop(raw: &RawLoop, gain: f64, section: &str, source: &Source) -> Re
             "w(s) must be proper with a non-zero DC term in the denominator",
         ));
     }
-    // w(s) is the same for num and den scaled alike: a power of two that puts
-    // the DC term in [1, 2) keeps the bits of coefficients written near 1, and
-    // keeps tiny or huge ones (1e-300) from under- or overflowing in the
-    // closed loop's products.
-    let exponent = -(denominator.coefficients()[0].abs().log2().floor() as i32);
+    // w(s) is the same for num and den scaled alike: coefficients written at
+    // an extreme scale (1e-300) are brought by a power of two to a DC term in
+    // [1, 2), so that the closed loop's products neither under- nor overflow;
+    // others are kept as written (and printed so by check).
+    let dc_exponent = denominator.coefficients()[0].abs().log2().floor() as i32;
+    let exponent = if dc_exponent.abs() > 300 {
+        -dc_exponent
+    } else {
+        0
+    };
     let scaled = |p: Polynomial| {
         let first = exponent.clamp(-1000, 1000);
         p.scale(2f64.powi(first)).scale(2f64.powi(exponent - first))

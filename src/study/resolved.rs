@@ -74,6 +74,9 @@ impl Study {
                 "earth": earth,
             },
             "grid": grid_json(&self.grid),
+            // The grid's floats themselves: grid_json's form holds to 1e-9, and
+            // runs of grids that differ below it must not merge or resume.
+            "grid_bits_sha256": grid_digest(&self.grid),
             "defects": defects,
             "reduction": {
                 "method": self.reduction.name(),
@@ -146,6 +149,15 @@ fn loop_json(l: &Loop) -> Value {
         "numerator_ascending": l.numerator.coefficients(),
         "denominator_ascending": l.denominator.coefficients(),
     })
+}
+
+/// SHA-256 of the grid's f64 bits, little-endian, in order.
+pub fn grid_digest(grid: &[f64]) -> String {
+    let bytes: Vec<u8> = grid
+        .iter()
+        .flat_map(|f| f.to_bits().to_le_bytes())
+        .collect();
+    super::sha256_hex(&bytes)
 }
 
 /// A grid as start, stop, points and spacing where it is linear or log

@@ -105,11 +105,21 @@ pub fn specs(
         ));
     };
     if !(p > 0.0 && p < 1.0) {
+        // 1 < p < 100 is most likely a percentage written as a number.
+        let reason = if p > 1.0 && p < 100.0 {
+            format!(
+                "a probability is a fraction between 0 and 1: write \"{} %\" for {} per cent",
+                Compact(p),
+                Compact(p)
+            )
+        } else {
+            "must lie strictly between 0 and 1 (0 % and 100 %)".to_string()
+        };
         return Err(source.invalid(
             Some(first.span()),
             &format!("{}.probability", at(first_at)),
             first.get_ref(),
-            "must lie strictly between 0 and 1 (0 % and 100 %)",
+            reason,
         ));
     }
     if let Some((i, other, _)) = given.iter().find(|(_, _, q)| *q != p) {
@@ -167,20 +177,9 @@ pub fn specs(
 }
 
 /// A spec's probability: a fraction, or a percentage ("99.73 %" is the float
-/// 0.9973: `units::parse`). A bare number from 1 to 100 is refused as the
-/// percentage it probably is.
+/// 0.9973: `units::parse`).
 fn probability(key: &str, q: &Q, source: &Source) -> Result<f64> {
     match q.get_ref() {
-        RawQuantity::Number(x) if *x >= 1.0 && *x < 100.0 => Err(source.invalid(
-            Some(q.span()),
-            key,
-            Compact(*x),
-            format!(
-                "a probability is a fraction between 0 and 1: write \"{} %\" for {} per cent",
-                Compact(*x),
-                Compact(*x)
-            ),
-        )),
         RawQuantity::Number(x) => Ok(*x),
         RawQuantity::Text(_) => source.si(key, q, Kind::Dimensionless),
     }

@@ -337,3 +337,38 @@ fn shards_with_overrides_merge_too() {
         );
     }
 }
+
+/// Parts of two studies whose grids differ by less than the resolved study's
+/// grid form shows (1e-9) are refused: the study hash holds the grid's bits
+/// (merged, half the samples had been judged over another band).
+#[test]
+fn parts_of_grids_that_differ_in_their_last_digits_are_refused() {
+    let dir = scratch("shards-grid-bits");
+    let text = |third: &str| {
+        format!(
+            "[study]\nname = \"g\"\nkind = \"monte_carlo\"\nsamples = 131072\n\
+             [grid]\nhz = [10, 20, {third}, 40]\n\
+             [defects]\nphi = {{ tol = \"10 arcmin\", dist = \"normal\" }}\n\
+             [spec]\nmax_error = \"5 %\"\nband = [\"10 Hz\", \"30 Hz\"]\nprobability = 0.99\n"
+        )
+    };
+    let a = study_file(&dir, "a.toml", &text("30"));
+    let b = study_file(&dir, "b.toml", &text("30.00000002"));
+    let parts = dir.join("parts");
+    assert_eq!(shard(&a, 0, 2, &parts).code, 0);
+    assert_eq!(shard(&b, 1, 2, &parts).code, 0);
+    let out = dir.join("merged");
+    let o = gyrotol(&[
+        "merge",
+        parts.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("part-1-of-2.gyropart") && o.stderr.contains("study"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.join("summary.json").exists());
+}
