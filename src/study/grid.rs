@@ -197,39 +197,24 @@ pub fn sorted_note(written: &[f64], sorted: &[f64]) -> Option<String> {
 }
 
 pub fn linear(start: f64, stop: f64, points: usize) -> Vec<f64> {
-    if points == 1 {
-        return vec![start];
-    }
-    let step = (stop - start) / (points - 1) as f64;
-    decimal_grid(
-        (0..points)
-            .map(|i| {
-                if i == points - 1 {
-                    stop
-                } else {
-                    start + step * i as f64
-                }
-            })
-            .collect(),
-    )
+    let step = (stop - start) / (points.max(2) - 1) as f64;
+    computed(start, stop, points, |i| start + step * i as f64)
 }
 
 pub fn logarithmic(start: f64, stop: f64, points: usize) -> Vec<f64> {
+    let ratio = (stop / start).ln() / (points.max(2) - 1) as f64;
+    computed(start, stop, points, |i| start * (ratio * i as f64).exp())
+}
+
+/// `points` frequencies from `start` to `stop`, point i from `at(i)` between them.
+fn computed(start: f64, stop: f64, points: usize, at: impl Fn(usize) -> f64) -> Vec<f64> {
     if points == 1 {
         return vec![start];
     }
-    let ratio = (stop / start).ln() / (points - 1) as f64;
-    decimal_grid(
-        (0..points)
-            .map(|i| {
-                if i == points - 1 {
-                    stop
-                } else {
-                    start * (ratio * i as f64).exp()
-                }
-            })
-            .collect(),
-    )
+    let grid = (0..points)
+        .map(|i| if i == points - 1 { stop } else { at(i) })
+        .collect();
+    decimal_grid(grid)
 }
 
 /// A computed grid with each point between its ends at its nearest decimal

@@ -304,16 +304,7 @@ fn indices_of_a_metric_that_never_varies_are_null() {
          [sensitivity]\nsamples = 1024\nbootstrap = 20\n",
     );
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "run",
-        &study,
-        "--backend",
-        "cpu",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 0, "{}", o.stderr);
+    run_on_cpu(&study, &out);
     let by_freq = read_parquet(&out.join("sensitivity_by_frequency.parquet"));
     let spec = str_column(&by_freq, "spec");
     for col in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"] {
