@@ -249,7 +249,6 @@ impl fmt::Display for UnitError {
     }
 }
 
-/// Parse `text` as a quantity of `kind`.
 /// k where `x` is the float 10^k (the unit factors are written as literals).
 fn power_of_ten(x: f64) -> Option<i32> {
     let k = x.log10().round() as i32;
@@ -268,28 +267,7 @@ fn shifted(digits: &str, k: i32) -> Option<f64> {
         .ok()
 }
 
-/// The nearest decimal of 15 significant digits to `x`, as the nearest f64:
-/// removes the last-digit noise of a decimal computed in binary (a grid's
-/// step), moving `x` by at most 5e-15 of itself.
-pub fn decimal(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let exponent = 14 - x.abs().log10().floor() as i32;
-    // Powers of ten to 10^22 are exact in f64, so the quotient is correctly rounded.
-    match exponent {
-        0..=22 => {
-            let scale = 10f64.powi(exponent);
-            (x * scale).round() / scale
-        }
-        -22..=-1 => {
-            let scale = 10f64.powi(-exponent);
-            (x / scale).round() * scale
-        }
-        _ => x,
-    }
-}
-
+/// Parse `text` as a quantity of `kind`.
 pub fn parse(text: &str, kind: Kind) -> Result<Quantity, UnitError> {
     let fail = |reason: String| UnitError {
         reason,
@@ -540,10 +518,6 @@ mod tests {
             );
         }
         assert_eq!(power_of_ten(std::f64::consts::PI / 180.0), None);
-        assert_eq!(decimal(40.00000000000001), 40.0);
-        assert_eq!(decimal(-2009.9999999999998), -2010.0);
-        assert_eq!(decimal(1.0e17 + 16.0), 1.0e17);
-        assert_eq!(decimal(1e-30 * (1.0 + 4e-16)), 1e-30 * (1.0 + 4e-16));
     }
 
     #[test]

@@ -143,8 +143,7 @@ impl Table {
             serde_json::Value::Object(units).to_string(),
         )];
         pairs.extend(self.metadata.iter().cloned());
-        let units: Vec<&str> = self.columns.iter().map(|(_, u, _)| u.as_str()).collect();
-        let schema = arrow_schema_entry(frame, &units, &pairs);
+        let schema = self.arrow_schema_entry(frame, &pairs);
         pairs.push(schema);
         KeyValueMetadata::from_static(pairs)
     }
@@ -199,6 +198,46 @@ impl Table {
         }
     }
 
+    /// The "ARROW:schema" entry of a parquet file's metadata, which Arrow readers
+    /// take the columns' types and the schema's metadata from. Strings are
+    /// `large_string`: polars would write `string_view` (Arrow 15), which older
+    /// readers refuse (pyarrow 14 fails on the whole file, "Unrecognized type:
+    /// 24"); the pages are the same UTF-8 byte arrays either way. The schema
+    /// carries `pairs` and each column's `unit` (but `PER_ROW_UNIT`), so that pyarrow's
+    /// `schema.metadata` shows them (polars' entry has none). An entry of our own
+    /// keeps polars from adding its.
+    fn arrow_schema_entry(
+        &self,
+        frame: &DataFrame,
+        pairs: &[(String, String)],
+    ) -> (String, String) {
+        use base64::Engine as _;
+        use polars_arrow::datatypes::Metadata;
+        let mut schema = frame.schema().to_arrow(CompatLevel::oldest());
+        for (field, (_, unit, _)) in schema.iter_values_mut().zip(&self.columns) {
+            // A per-row unit is no unit of the field's own.
+            if !unit.is_empty() && unit != PER_ROW_UNIT {
+                let unit = Metadata::from([("unit".into(), unit.as_str().into())]);
+                field.metadata = Some(std::sync::Arc::new(unit));
+            }
+        }
+        let custom: Metadata = pairs
+            .iter()
+            .map(|(k, v)| (k.as_str().into(), v.as_str().into()))
+            .collect();
+        let fields = polars_arrow::io::ipc::write::default_ipc_fields(schema.iter_values());
+        let message =
+            polars_arrow::io::ipc::write::schema_to_bytes(&schema, &fields, Some(&custom));
+        // The legacy IPC framing Arrow expects here: a continuation marker, the length.
+        let length = u32::try_from(message.len()).expect("a schema message under 4 GiB");
+        let mut bytes = Vec::with_capacity(message.len() + 8);
+        bytes.extend_from_slice(&[0xff; 4]);
+        bytes.extend_from_slice(&length.to_le_bytes());
+        bytes.extend_from_slice(&message);
+        let value = base64::engine::general_purpose::STANDARD.encode(bytes);
+        ("ARROW:schema".to_string(), value)
+    }
+
     pub fn write_csv(&self, path: &Path) -> Result<()> {
         self.check(path)?;
         write_atomically(path, |file| {
@@ -226,45 +265,6 @@ impl Table {
             )),
         }
     }
-}
-
-/// The "ARROW:schema" entry of a parquet file's metadata, which Arrow readers
-/// take the columns' types and the schema's metadata from. Strings are
-/// `large_string`: polars would write `string_view` (Arrow 15), which older
-/// readers refuse (pyarrow 14 fails on the whole file, "Unrecognized type:
-/// 24"); the pages are the same UTF-8 byte arrays either way. The schema
-/// carries `pairs` and each column's `unit` (but `PER_ROW_UNIT`), so that pyarrow's
-/// `schema.metadata` shows them (polars' entry has none). An entry of our own
-/// keeps polars from adding its.
-fn arrow_schema_entry(
-    frame: &DataFrame,
-    units: &[&str],
-    pairs: &[(String, String)],
-) -> (String, String) {
-    use base64::Engine as _;
-    use polars_arrow::datatypes::Metadata;
-    let mut schema = frame.schema().to_arrow(CompatLevel::oldest());
-    for (field, unit) in schema.iter_values_mut().zip(units) {
-        // A per-row unit is no unit of the field's own.
-        if !unit.is_empty() && *unit != PER_ROW_UNIT {
-            let unit = Metadata::from([("unit".into(), (*unit).into())]);
-            field.metadata = Some(std::sync::Arc::new(unit));
-        }
-    }
-    let custom: Metadata = pairs
-        .iter()
-        .map(|(k, v)| (k.as_str().into(), v.as_str().into()))
-        .collect();
-    let fields = polars_arrow::io::ipc::write::default_ipc_fields(schema.iter_values());
-    let message = polars_arrow::io::ipc::write::schema_to_bytes(&schema, &fields, Some(&custom));
-    // The legacy IPC framing Arrow expects here: a continuation marker, the length.
-    let length = u32::try_from(message.len()).expect("a schema message under 4 GiB");
-    let mut bytes = Vec::with_capacity(message.len() + 8);
-    bytes.extend_from_slice(&[0xff; 4]);
-    bytes.extend_from_slice(&length.to_le_bytes());
-    bytes.extend_from_slice(&message);
-    let value = base64::engine::general_purpose::STANDARD.encode(bytes);
-    ("ARROW:schema".to_string(), value)
 }
 
 #[cfg(test)]

@@ -286,6 +286,11 @@ impl Accumulators {
     /// overflowed: name the first such frequency (`freqs` in Hz), how many, and
     /// with several specs which (`spec_names`, in the accumulators' order).
     pub fn check(&self, freqs: &[f64], spec_names: &[&str]) -> Result<()> {
+        assert_eq!(
+            self.specs.len(),
+            spec_names.len(),
+            "one name per spec's accumulators, or some would go unchecked"
+        );
         for (spec, name) in self.specs.iter().zip(spec_names) {
             check_frequencies(&spec.frequencies, freqs).map_err(|e| match e {
                 Error::NonFinite {

@@ -4,7 +4,7 @@ use super::raw::{RawGrid, Spacing};
 use super::source::Source;
 use crate::error::{Error, Result};
 use crate::model::validity;
-use crate::units::{decimal, Compact, Kind};
+use crate::units::{Compact, Kind};
 
 /// The most frequencies a grid may hold.
 pub const MAX_POINTS: u64 = 1_000_000;
@@ -218,7 +218,7 @@ fn computed(start: f64, stop: f64, points: usize, at: impl Fn(usize) -> f64) -> 
 }
 
 /// A computed grid with each point between its ends at its nearest decimal
-/// of 15 significant digits (`units::decimal`), so that decimal steps give
+/// of 15 significant digits (`decimal`), so that decimal steps give
 /// decimal frequencies: 40, not the 40.00000000000001 of 0.1 + 399 × 0.1,
 /// which a band ending at 40 Hz (or a reader's `freq_hz == 40`) would miss.
 /// The step's rounding is a few units in the 16th digit; no point moves by
@@ -240,6 +240,28 @@ fn decimal_grid(grid: Vec<f64>) -> Vec<f64> {
         rounded
     } else {
         grid
+    }
+}
+
+/// The nearest decimal of 15 significant digits to `x`, as the nearest f64:
+/// removes the last-digit noise of a decimal computed in binary (a grid's
+/// step), moving `x` by at most 5e-15 of itself.
+fn decimal(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let exponent = 14 - x.abs().log10().floor() as i32;
+    // Powers of ten to 10^22 are exact in f64, so the quotient is correctly rounded.
+    match exponent {
+        0..=22 => {
+            let scale = 10f64.powi(exponent);
+            (x * scale).round() / scale
+        }
+        -22..=-1 => {
+            let scale = 10f64.powi(-exponent);
+            (x / scale).round() * scale
+        }
+        _ => x,
     }
 }
 
@@ -276,6 +298,10 @@ mod tests {
         assert!(fine.windows(2).all(|w| w[1] > w[0]));
         assert!(fine[1] - 1.0 < 1e-14);
         assert_eq!(grid[20], 10.0);
+        assert_eq!(decimal(40.00000000000001), 40.0);
+        assert_eq!(decimal(-2009.9999999999998), -2010.0);
+        assert_eq!(decimal(1.0e17 + 16.0), 1.0e17);
+        assert_eq!(decimal(1e-30 * (1.0 + 4e-16)), 1e-30 * (1.0 + 4e-16));
         // Ends of 17 digits stay as written.
         let grid = linear(1.0, 2.0100000000000002, 3);
         assert_eq!(

@@ -80,20 +80,15 @@ pub fn specs(
         ));
     }
     // One probability for the joint requirement: given once or more, never two values.
-    let given: Vec<(usize, &Q)> = raw
+    // A fraction, or a percentage ("99.73 %" is the float 0.9973: units::parse).
+    let given: Vec<(usize, &Q, f64)> = raw
         .list
         .iter()
         .enumerate()
-        .filter_map(|(i, s)| s.probability.as_ref().map(|p| (i, p)))
-        .collect();
-    let given: Vec<(usize, &Q, f64)> = given
-        .into_iter()
+        .filter_map(|(i, s)| s.probability.as_ref().map(|q| (i, q)))
         .map(|(i, q)| {
-            Ok((
-                i,
-                q,
-                probability(&format!("{}.probability", at(i)), q, source)?,
-            ))
+            let key = format!("{}.probability", at(i));
+            Ok((i, q, source.si(&key, q, Kind::Dimensionless)?))
         })
         .collect::<Result<_>>()?;
     let Some(&(first_at, first, p)) = given.first() else {
@@ -174,15 +169,6 @@ pub fn specs(
         }
     }
     Ok(out)
-}
-
-/// A spec's probability: a fraction, or a percentage ("99.73 %" is the float
-/// 0.9973: `units::parse`).
-fn probability(key: &str, q: &Q, source: &Source) -> Result<f64> {
-    match q.get_ref() {
-        RawQuantity::Number(x) => Ok(*x),
-        RawQuantity::Text(_) => source.si(key, q, Kind::Dimensionless),
-    }
 }
 
 fn one_spec(

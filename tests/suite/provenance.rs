@@ -9,41 +9,11 @@ use std::path::Path;
 
 /// The JSON value of a parquet file's `gyrotol.provenance` key, from its footer.
 fn parquet_provenance(path: &Path) -> serde_json::Value {
-    let bytes = std::fs::read(path).unwrap();
-    let text = String::from_utf8_lossy(&bytes);
-    let key = "gyrotol.provenance";
-    let at = text
-        .rfind(key)
-        .unwrap_or_else(|| panic!("{}: no {key} in the metadata", path.display()));
-    // The value follows the key in the thrift footer: the JSON object that opens
-    // at the next `{` and ends where its braces balance.
-    let rest = &text[at + key.len()..];
-    let start = rest.find('{').unwrap();
-    let mut depth = 0;
-    let mut end = start;
-    let mut in_string = false;
-    let mut escaped = false;
-    for (i, c) in rest[start..].char_indices() {
-        match c {
-            _ if escaped => escaped = false,
-            '\\' if in_string => escaped = true,
-            '"' => in_string = !in_string,
-            '{' if !in_string => depth += 1,
-            '}' if !in_string => {
-                depth -= 1;
-                if depth == 0 {
-                    end = start + i + 1;
-                    break;
-                }
-            }
-            _ => {}
-        }
-    }
-    serde_json::from_str(&rest[start..end]).unwrap()
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    let metadata = parquet_metadata(path);
+    let value = metadata
+        .get(gyrotol::analysis::provenance::PARQUET_KEY)
+        .unwrap_or_else(|| panic!("{}: no provenance in the metadata", path.display()));
+    serde_json::from_str(value).unwrap()
 }
 
 #[test]
@@ -62,7 +32,7 @@ fn a_monte_carlo_run_records_where_it_came_from() {
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let sha = sha256_hex(&std::fs::read(study).unwrap());
-    let summary = json(&out.join("summary.json"));
+    let summary = read_json(&out.join("summary.json"));
     let p = &summary["provenance"];
     assert_eq!(p["gyrotol_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(p["study_path"], study);
@@ -134,7 +104,7 @@ fn an_allocation_and_a_sweep_record_their_provenance_too() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let a = json(&out.join("allocation.json"));
+    let a = read_json(&out.join("allocation.json"));
     let p = &a["provenance"];
     assert_eq!(p["study_sha256"], sha256_hex(body.as_bytes()).as_str());
     assert!(p["command_line"].is_array());

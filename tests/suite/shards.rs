@@ -26,10 +26,6 @@ fn shard(study: &str, k: u64, n: u64, out: &std::path::Path) -> Output {
     ])
 }
 
-fn json(path: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
 #[test]
 fn merged_shards_give_the_tables_of_one_run() {
     let dir = scratch("shards-merge");
@@ -57,8 +53,8 @@ fn merged_shards_give_the_tables_of_one_run() {
         );
     }
     let (mut a, mut b) = (
-        json(&single.join("summary.json")),
-        json(&merged.join("summary.json")),
+        read_json(&single.join("summary.json")),
+        read_json(&merged.join("summary.json")),
     );
     for v in [&mut a, &mut b] {
         let m = v.as_object_mut().unwrap();
