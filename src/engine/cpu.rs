@@ -354,6 +354,7 @@ fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -
         }
     }
     let zero = plan.basis_at(None, 0);
+    let lanes = super::plan::LotLanes::new(block.gyros, block.stable);
     runs.into_par_iter()
         .enumerate()
         .map(|(c, mut accs)| {
@@ -361,11 +362,7 @@ fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -
             let mut bases = vec![zero; len];
             for j in 0..accs[0].len() {
                 let fi = c * chunk + j;
-                for (i, b) in bases.iter_mut().enumerate() {
-                    if block.stable[i] {
-                        plan.basis_into(&block.gyros[i], fi, b);
-                    }
-                }
+                plan.bases_into(&lanes, block.gyros, fi, &mut bases);
                 for (s, band) in bands.iter_mut().enumerate() {
                     let a = &mut accs[s][j];
                     frequency_pass(plan, s, fi, block, &bases, a, band, SimdLevel::Portable);

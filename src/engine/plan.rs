@@ -13,19 +13,21 @@
 //! form; `drift_scale` undoes it, so the drift is |e_drift|·Ω0 as in MODEL.md §6.
 
 use crate::error::Result;
-use crate::model::basis::{error_basis, x_basis};
+use crate::model::basis::{error_term, x_term};
 use crate::model::bench::{Axis, Bench};
 use crate::model::coefficients::{error_coefficients, TERMS};
 use crate::model::estimate::expj_minus_one;
 use crate::model::factors::{Factor, Factors};
 use crate::model::gyro::Gyro;
+use crate::model::lanes::{Lane, F4, WIDTH};
 use crate::model::metrics::{Metric, DEG_PER_HOUR};
-use crate::model::transfer::ClosedLoop;
+use crate::model::transfer::{ClosedLoop, ClosedLoopOf, LoopsOf4};
 use crate::model::{angular_frequency, C64};
 use crate::sampling::design::Design;
 use crate::sampling::distributions::Distribution;
 use crate::study::reduction::Reduction;
 use crate::study::{DesignName, Study};
+use nalgebra::Complex;
 
 /// The most terms a plan can have: the constant term, β_1..β_8 and κ.
 pub const MAX_TERMS: usize = TERMS + 2;
@@ -196,31 +198,162 @@ pub fn folded_into(
     with_x: bool,
 ) {
     let cl = ClosedLoop::at(gyro, f);
-    // No delay folds to exactly zero: skip the sine (a lot calls this per evaluation).
-    let e_tau = match delay {
-        Some(tau) if tau != 0.0 => expj_minus_one(angular_frequency(f) * tau),
-        _ => C64::new(0.0, 0.0),
-    };
-    let one_plus = e_tau + 1.0;
-    let eps = bench.cross_axis.at(f);
-    let output = |out: &mut [C64; MAX_TERMS],
-                  b: [C64; crate::model::coefficients::TERMS],
-                  w: C64,
-                  cross: C64| {
-        for (slot, t) in out.iter_mut().zip(terms) {
-            *slot = match *t {
-                Term::Constant => one_plus * cross + e_tau * w,
-                Term::Beta(k) => one_plus * b[k - 1],
-                Term::Kappa => -w,
-            };
-        }
-    };
     out.w_y0 = cl.dynamic_error();
-    output(&mut out.y, error_basis(&cl, f), out.w_y0, eps * cl.w_yy);
-    if with_x {
-        output(&mut out.x, x_basis(&cl, f), cl.w_xx, eps * cl.w_xy);
-    }
+    FoldAt::new(bench, terms, delay, f).terms(&cl, with_x, |x, t, z| {
+        if x {
+            out.x[t] = z
+        } else {
+            out.y[t] = z
+        }
+    });
     out.w_xx = cl.w_xx;
+}
+
+/// `folded_into` for four gyros at once (their loops in lanes) at the
+/// frequency of `at`, each of `out` given the bits `folded_into` gives it.
+#[inline(always)]
+fn folded_into4(out: [&mut FrequencyBasis; WIDTH], loops: &LoopsOf4, at: &FoldAt, with_x: bool) {
+    let cl = loops.at(at.f);
+    let mut out = out;
+    let lane = |z: &Complex<F4>, l: usize| C64::new(z.re.0[l], z.im.0[l]);
+    at.terms(&cl, with_x, |x, t, z| {
+        for (l, o) in out.iter_mut().enumerate() {
+            if x {
+                o.x[t] = lane(&z, l)
+            } else {
+                o.y[t] = lane(&z, l)
+            }
+        }
+    });
+    for (l, o) in out.iter_mut().enumerate() {
+        o.w_y0 = lane(&cl.w_yx, l);
+        o.w_xx = lane(&cl.w_xx, l);
+    }
+}
+
+/// A lot block's quads at one frequency; WITH_X a constant, so that a plan
+/// without the x output computes none of its responses.
+#[inline(always)]
+fn quads(lanes: &LotLanes, at: &FoldAt, with_x: bool, out: &mut [FrequencyBasis]) {
+    #[inline(always)]
+    fn each<const WITH_X: bool>(lanes: &LotLanes, at: &FoldAt, out: &mut [FrequencyBasis]) {
+        for (i, loops) in &lanes.quads {
+            let four = out
+                .get_disjoint_mut(*i)
+                .expect("a quad's samples are distinct");
+            folded_into4(four, loops, at, WITH_X);
+        }
+    }
+    if with_x {
+        each::<true>(lanes, at, out)
+    } else {
+        each::<false>(lanes, at, out)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn quads_avx2(lanes: &LotLanes, at: &FoldAt, with_x: bool, out: &mut [FrequencyBasis]) {
+    quads(lanes, at, with_x, out)
+}
+
+/// A lot block's stable samples for `Plan::bases_into`: four at a time with
+/// their loops in lanes, and those whose loops differ in shape from their
+/// neighbours' (and the last few) one by one.
+pub struct LotLanes {
+    quads: Vec<([usize; WIDTH], LoopsOf4)>,
+    one_by_one: Vec<usize>,
+}
+
+impl LotLanes {
+    /// The samples of `gyros` whose `stable` is true.
+    pub fn new(gyros: &[Gyro], stable: &[bool]) -> Self {
+        let at: Vec<usize> = (0..gyros.len()).filter(|&i| stable[i]).collect();
+        let mut lanes = LotLanes {
+            quads: Vec::with_capacity(at.len() / WIDTH),
+            one_by_one: Vec::new(),
+        };
+        let mut quads = at.chunks_exact(WIDTH);
+        for q in &mut quads {
+            let i: [usize; WIDTH] = q.try_into().expect("chunks of WIDTH");
+            match LoopsOf4::new(i.map(|i| &gyros[i])) {
+                Some(loops) => lanes.quads.push((i, loops)),
+                None => lanes.one_by_one.extend(i),
+            }
+        }
+        lanes.one_by_one.extend(quads.remainder());
+        lanes
+    }
+
+    /// How many samples are evaluated in lanes.
+    pub fn in_lanes(&self) -> usize {
+        self.quads.len() * WIDTH
+    }
+}
+
+/// What folding needs of one frequency besides the gyro's closed loop.
+struct FoldAt<'a> {
+    terms: &'a [Term],
+    f: f64,
+    nu: f64,
+    e_tau: C64,
+    one_plus: C64,
+    eps: C64,
+}
+
+impl<'a> FoldAt<'a> {
+    fn new(bench: &Bench, terms: &'a [Term], delay: Option<f64>, f: f64) -> Self {
+        // No delay folds to exactly zero: skip the sine (a lot calls this per evaluation).
+        let e_tau = match delay {
+            Some(tau) if tau != 0.0 => expj_minus_one(angular_frequency(f) * tau),
+            _ => C64::new(0.0, 0.0),
+        };
+        FoldAt {
+            terms,
+            f,
+            nu: angular_frequency(f),
+            e_tau,
+            one_plus: e_tau + 1.0,
+            eps: bench.cross_axis.at(f),
+        }
+    }
+
+    /// The plan's terms of y, then of x if `with_x`, each handed to `put`
+    /// (output x?, index, value): only those terms, since the others'
+    /// divisions would be a lot's cost per evaluation.
+    #[inline(always)]
+    fn terms<T: Lane>(
+        &self,
+        cl: &ClosedLoopOf<T>,
+        with_x: bool,
+        mut put: impl FnMut(bool, usize, Complex<T>),
+    ) {
+        let splat = |z: C64| Complex::new(T::splat(z.re), T::splat(z.im));
+        let (e_tau, one_plus, nu) = (splat(self.e_tau), splat(self.one_plus), T::splat(self.nu));
+        let eps = splat(self.eps);
+        for x in [false, true] {
+            if x && !with_x {
+                break;
+            }
+            let (w, cross) = if x {
+                (cl.w_xx, eps * cl.w_xy)
+            } else {
+                (cl.w_yx, eps * cl.w_yy)
+            };
+            for (slot, t) in self.terms.iter().enumerate() {
+                put(
+                    x,
+                    slot,
+                    match *t {
+                        Term::Constant => one_plus * cross + e_tau * w,
+                        Term::Beta(k) if x => one_plus * x_term(cl, nu, k),
+                        Term::Beta(k) => one_plus * error_term(cl, nu, k),
+                        Term::Kappa => -w,
+                    },
+                );
+            }
+        }
+    }
 }
 
 impl FrequencyBasis {
@@ -525,6 +658,31 @@ impl Plan {
             self.freqs[freq_index],
             self.correction.is_some(),
         );
+    }
+
+    /// `basis_into` for a lot block's stable samples (`gyros` and `out` are
+    /// the block's), four at a time where their loops allow: the same bits.
+    pub fn bases_into(
+        &self,
+        lanes: &LotLanes,
+        gyros: &[Gyro],
+        fi: usize,
+        out: &mut [FrequencyBasis],
+    ) {
+        let with_x = self.correction.is_some();
+        let at = FoldAt::new(&self.bench, &self.terms, self.folded_delay, self.freqs[fi]);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            unsafe { quads_avx2(lanes, &at, with_x, out) };
+        } else {
+            quads(lanes, &at, with_x, out);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        quads(lanes, &at, with_x, out);
+        for &i in &lanes.one_by_one {
+            self.basis_into(&gyros[i], fi, &mut out[i]);
+        }
     }
 
     /// The basis with every term but the drift terms β_3..β_6 zeroed.

@@ -1,44 +1,62 @@
 //! Per-frequency basis B_1..B_8 (MODEL.md §6, §7): e = Σ β_k B_k.
 
 use super::coefficients::TERMS;
-use super::transfer::ClosedLoop;
+use super::lanes::Lane;
+use super::transfer::{ClosedLoop, ClosedLoopOf};
 use super::{angular_frequency, C64};
+use nalgebra::Complex;
 
 pub fn error_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
     let nu = angular_frequency(freq_hz);
-    let jnu = C64::new(0.0, nu);
-    [
-        cl.w_yx,
-        cl.w_yy,
-        jnu * cl.t_yx,
-        jnu * cl.t_yy,
-        over_jnu(cl.t_yx, nu),
-        over_jnu(cl.t_yy, nu),
-        over_jnu(cl.w_yx, nu),
-        over_jnu(cl.w_yy, nu),
-    ]
+    std::array::from_fn(|i| error_term(cl, nu, i + 1))
+}
+
+/// B_k of the y output alone, k in 1..=8, at ν = 2πf, in f64 or lanes (a lot
+/// folds only its plan's terms, per sample and frequency).
+#[inline(always)]
+pub fn error_term<T: Lane>(cl: &ClosedLoopOf<T>, nu: T, k: usize) -> Complex<T> {
+    let jnu = Complex::new(T::zero(), nu);
+    match k {
+        1 => cl.w_yx,
+        2 => cl.w_yy,
+        3 => jnu * cl.t_yx,
+        4 => jnu * cl.t_yy,
+        5 => over_jnu(cl.t_yx, nu),
+        6 => over_jnu(cl.t_yy, nu),
+        7 => over_jnu(cl.w_yx, nu),
+        8 => over_jnu(cl.w_yy, nu),
+        _ => unreachable!("the basis has terms 1..=8, not {k}"),
+    }
 }
 
 /// z/(jν) = −j z/ν, without a complex division.
-fn over_jnu(z: C64, nu: f64) -> C64 {
-    C64::new(z.im / nu, -z.re / nu)
+#[inline(always)]
+fn over_jnu<T: Lane>(z: Complex<T>, nu: T) -> Complex<T> {
+    Complex::new(z.im / nu, -z.re / nu)
 }
 
 /// The x output's basis B^x_1..B^x_8 (MODEL.md §9): x̂ = W_xx + Σ β_k B^x_k,
 /// with the same per-sample coefficients as the y output.
 pub fn x_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
     let nu = angular_frequency(freq_hz);
-    let jnu = C64::new(0.0, nu);
-    [
-        cl.w_xx,
-        cl.w_xy,
-        jnu * cl.t_xx,
-        jnu * cl.t_xy,
-        over_jnu(cl.t_xx, nu),
-        over_jnu(cl.t_xy, nu),
-        over_jnu(cl.w_xx, nu),
-        over_jnu(cl.w_xy, nu),
-    ]
+    std::array::from_fn(|i| x_term(cl, nu, i + 1))
+}
+
+/// B^x_k alone, as `error_term` is for y.
+#[inline(always)]
+pub fn x_term<T: Lane>(cl: &ClosedLoopOf<T>, nu: T, k: usize) -> Complex<T> {
+    let jnu = Complex::new(T::zero(), nu);
+    match k {
+        1 => cl.w_xx,
+        2 => cl.w_xy,
+        3 => jnu * cl.t_xx,
+        4 => jnu * cl.t_xy,
+        5 => over_jnu(cl.t_xx, nu),
+        6 => over_jnu(cl.t_xy, nu),
+        7 => over_jnu(cl.w_xx, nu),
+        8 => over_jnu(cl.w_xy, nu),
+        _ => unreachable!("the basis has terms 1..=8, not {k}"),
+    }
 }
 
 /// Indices of the drift terms (β_3..β_6): the part the seed's Fig. 7 plots.

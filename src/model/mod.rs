@@ -6,6 +6,7 @@ pub mod coefficients;
 pub mod estimate;
 pub mod factors;
 pub mod gyro;
+pub mod lanes;
 pub mod loops;
 pub mod lot;
 pub mod metrics;

@@ -7,8 +7,10 @@
 
 use crate::common::*;
 use gyrotol::engine::cpu::CpuBackend;
-use gyrotol::engine::plan::{Plan, Term};
+use gyrotol::engine::plan::{FrequencyBasis, LotLanes, Plan, Term};
 use gyrotol::engine::Backend;
+use gyrotol::model::gyro::Gyro;
+use gyrotol::model::loops::{Corner, Loop};
 use gyrotol::model::lot::LotParameter;
 use gyrotol::model::stability::{is_stable, ClosedLoopPoles};
 use gyrotol::model::C64;
@@ -192,6 +194,51 @@ fn per_sample_transfer_functions_match_a_direct_solve() {
         assert_rel("σ_z", factors.sigma_z, m * 9.80665 * dz / h, 1e-14);
     }
     assert_eq!(checked, 256 * 6);
+}
+
+/// Four samples at a time (`Plan::bases_into`, in lanes) give each sample
+/// the bits `basis_at` gives it alone: loops that differ per sample and
+/// between the channels, both outputs, unstable samples left untouched, and a
+/// sample whose loop has another degree (its four are done one by one).
+#[test]
+fn bases_in_lanes_have_each_samples_own_bits() {
+    let s = study(&format!(
+        "[study]\nname = \"lot\"\nkind = \"monte_carlo\"\n[grid]\nhz = [0.3, 7, 41.15, 120, 400]\n\
+         [gyro]\nangular_momentum = {{ tol = \"10 %\", dist = \"normal\" }}\n\
+         [gyro.loop_x]\ngain = {{ tol = \"20 %\", dist = \"normal\" }}\nlag = {{ tol = \"20 %\", dist = \"normal\" }}\n\
+         [gyro.loop_y]\nfilter_damping = {{ tol = \"30 %\", dist = \"normal\" }}\n\
+         {DEFECTS}\
+         [spec]\nmax_error = \"5 %\"\nband = [\"7 Hz\", \"120 Hz\"]\nprobability = 0.9\n\
+         [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n"
+    ));
+    let plan = Plan::new(&s, 203, 9, DesignName::Mc).unwrap();
+    assert!(plan.per_sample_gyro && plan.correction.is_some());
+    let mut gyros: Vec<Gyro> = (0..203).map(|i| plan.sample(i).gyro.unwrap()).collect();
+    gyros[5].loop_y = Loop::from_corners(219.0, &[], &[Corner::Real { hz: 56.0 }]);
+    let stable: Vec<bool> = (0..203).map(|i| i % 7 != 3).collect();
+    let lanes = LotLanes::new(&gyros, &stable);
+    // 174 stable samples: 43 fours and 2 more; the four with sample 5 one by one.
+    assert_eq!(lanes.in_lanes(), 42 * 4);
+    let k = plan.terms.len();
+    let bits = |z: &[C64]| {
+        z.iter()
+            .flat_map(|z| [z.re.to_bits(), z.im.to_bits()])
+            .collect::<Vec<_>>()
+    };
+    for fi in 0..plan.freqs.len() {
+        let mut four = vec![FrequencyBasis::ZERO; gyros.len()];
+        plan.bases_into(&lanes, &gyros, fi, &mut four);
+        for (i, (got, g)) in four.iter().zip(&gyros).enumerate() {
+            if !stable[i] {
+                assert_eq!(*got, FrequencyBasis::ZERO, "sample {i}");
+                continue;
+            }
+            let one = plan.basis_at(Some(g), fi);
+            let all =
+                |b: &FrequencyBasis| bits(&[&b.y[..k], &b.x[..k], &[b.w_y0, b.w_xx]].concat());
+            assert_eq!(all(got), all(&one), "sample {i} at {} Hz", plan.freqs[fi]);
+        }
+    }
 }
 
 /// The MODEL.md §2 check for the x channel's drift responses as well.
