@@ -15,16 +15,19 @@ pub fn error_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
 /// folds only its plan's terms, per sample and frequency).
 #[inline(always)]
 pub fn error_term<T: Lane>(cl: &ClosedLoopOf<T>, nu: T, k: usize) -> Complex<T> {
+    term([cl.w_yx, cl.w_yy], [cl.t_yx, cl.t_yy], nu, k)
+}
+
+/// B_k of one output from its responses to the rates about x and y (`w`) and
+/// to the drift rates about x and y (`t`).
+#[inline(always)]
+fn term<T: Lane>(w: [Complex<T>; 2], t: [Complex<T>; 2], nu: T, k: usize) -> Complex<T> {
     let jnu = Complex::new(T::zero(), nu);
     match k {
-        1 => cl.w_yx,
-        2 => cl.w_yy,
-        3 => jnu * cl.t_yx,
-        4 => jnu * cl.t_yy,
-        5 => over_jnu(cl.t_yx, nu),
-        6 => over_jnu(cl.t_yy, nu),
-        7 => over_jnu(cl.w_yx, nu),
-        8 => over_jnu(cl.w_yy, nu),
+        1 | 2 => w[k - 1],
+        3 | 4 => jnu * t[k - 3],
+        5 | 6 => over_jnu(t[k - 5], nu),
+        7 | 8 => over_jnu(w[k - 7], nu),
         _ => unreachable!("the basis has terms 1..=8, not {k}"),
     }
 }
@@ -45,18 +48,7 @@ pub fn x_basis(cl: &ClosedLoop, freq_hz: f64) -> [C64; TERMS] {
 /// B^x_k alone, as `error_term` is for y.
 #[inline(always)]
 pub fn x_term<T: Lane>(cl: &ClosedLoopOf<T>, nu: T, k: usize) -> Complex<T> {
-    let jnu = Complex::new(T::zero(), nu);
-    match k {
-        1 => cl.w_xx,
-        2 => cl.w_xy,
-        3 => jnu * cl.t_xx,
-        4 => jnu * cl.t_xy,
-        5 => over_jnu(cl.t_xx, nu),
-        6 => over_jnu(cl.t_xy, nu),
-        7 => over_jnu(cl.w_xx, nu),
-        8 => over_jnu(cl.w_xy, nu),
-        _ => unreachable!("the basis has terms 1..=8, not {k}"),
-    }
+    term([cl.w_xx, cl.w_xy], [cl.t_xx, cl.t_xy], nu, k)
 }
 
 /// Indices of the drift terms (β_3..β_6): the part the seed's Fig. 7 plots.
