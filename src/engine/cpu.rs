@@ -294,7 +294,7 @@ fn evaluate_block(
     let freqs = plan.freqs.len();
     let chunk = freqs.div_ceil(threads * 4).max(1);
     let bands: Vec<Vec<f64>> = if plan.per_sample_gyro {
-        lot_bands(plan, &block, acc, chunk)
+        lot_bands(plan, &block, acc, chunk, simd)
     } else {
         (0..plan.specs.len())
             .map(|s| {
@@ -340,7 +340,13 @@ fn band_max(mut x: Vec<f64>, y: Vec<f64>) -> Vec<f64> {
 
 /// A lot's frequency passes: per task a run of frequencies, each sample's
 /// bases computed once per frequency for every spec. Returns each spec's band.
-fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -> Vec<Vec<f64>> {
+fn lot_bands(
+    plan: &Plan,
+    block: &Block,
+    acc: &mut Accumulators,
+    chunk: usize,
+    simd: SimdLevel,
+) -> Vec<Vec<f64>> {
     let len = block.len;
     let specs = plan.specs.len();
     // Per run of frequencies, every spec's accumulators of those frequencies.
@@ -362,7 +368,7 @@ fn lot_bands(plan: &Plan, block: &Block, acc: &mut Accumulators, chunk: usize) -
             let mut bases = vec![zero; len];
             for j in 0..accs[0].len() {
                 let fi = c * chunk + j;
-                plan.bases_into(&lanes, block.gyros, fi, &mut bases);
+                plan.bases_into(&lanes, fi, &mut bases, simd != SimdLevel::Portable);
                 for (s, band) in bands.iter_mut().enumerate() {
                     let a = &mut accs[s][j];
                     frequency_pass(plan, s, fi, block, &bases, a, band, SimdLevel::Portable);

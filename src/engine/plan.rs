@@ -260,16 +260,18 @@ unsafe fn quads_avx2(lanes: &LotLanes, at: &FoldAt, with_x: bool, out: &mut [Fre
 /// A lot block's stable samples for `Plan::bases_into`: four at a time with
 /// their loops in lanes, and those whose loops differ in shape from their
 /// neighbours' (and the last few) one by one.
-pub struct LotLanes {
+pub struct LotLanes<'a> {
+    gyros: &'a [Gyro],
     quads: Vec<([usize; WIDTH], LoopsOf4)>,
     one_by_one: Vec<usize>,
 }
 
-impl LotLanes {
+impl<'a> LotLanes<'a> {
     /// The samples of `gyros` whose `stable` is true.
-    pub fn new(gyros: &[Gyro], stable: &[bool]) -> Self {
+    pub fn new(gyros: &'a [Gyro], stable: &[bool]) -> Self {
         let at: Vec<usize> = (0..gyros.len()).filter(|&i| stable[i]).collect();
         let mut lanes = LotLanes {
+            gyros,
             quads: Vec::with_capacity(at.len() / WIDTH),
             one_by_one: Vec::new(),
         };
@@ -660,28 +662,31 @@ impl Plan {
         );
     }
 
-    /// `basis_into` for a lot block's stable samples (`gyros` and `out` are
-    /// the block's), four at a time where their loops allow: the same bits.
-    pub fn bases_into(
-        &self,
-        lanes: &LotLanes,
-        gyros: &[Gyro],
-        fi: usize,
-        out: &mut [FrequencyBasis],
-    ) {
+    /// `basis_into` for a lot block's stable samples (`out[i]` for the
+    /// block's sample i), four at a time where their loops allow: the same
+    /// bits. `avx2`: in AVX2 where the CPU has it (the same bits too).
+    pub fn bases_into(&self, lanes: &LotLanes, fi: usize, out: &mut [FrequencyBasis], avx2: bool) {
+        assert_eq!(
+            out.len(),
+            lanes.gyros.len(),
+            "one basis per sample of the block"
+        );
         let with_x = self.correction.is_some();
         let at = FoldAt::new(&self.bench, &self.terms, self.folded_delay, self.freqs[fi]);
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if avx2 && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
             unsafe { quads_avx2(lanes, &at, with_x, out) };
         } else {
             quads(lanes, &at, with_x, out);
         }
         #[cfg(not(target_arch = "x86_64"))]
-        quads(lanes, &at, with_x, out);
+        {
+            let _ = avx2;
+            quads(lanes, &at, with_x, out);
+        }
         for &i in &lanes.one_by_one {
-            self.basis_into(&gyros[i], fi, &mut out[i]);
+            self.basis_into(&lanes.gyros[i], fi, &mut out[i]);
         }
     }
 

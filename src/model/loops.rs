@@ -86,9 +86,10 @@ impl Loop {
         self.numerator.eval(s) / self.denominator.eval(s)
     }
 
-    /// l = L/ω_n, the loop in units of the nutation rate, at s in rad/s.
+    /// l = L/ω_n, the loop in units of the nutation rate, at s in rad/s
+    /// (the closed loop's own evaluation).
     pub fn normalized(&self, s: C64, nutation_rate: f64) -> C64 {
-        self.shaping(s) * (self.gain / nutation_rate)
+        super::transfer::normalized(&super::transfer::LoopAt::of(self), s, nutation_rate)
     }
 }
 

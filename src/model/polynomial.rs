@@ -1,7 +1,9 @@
 //! Real polynomials in ascending powers, evaluated at complex points, with roots
 //! from the eigenvalues of the companion matrix.
 
+use super::lanes::Lane;
 use super::C64;
+use nalgebra::Complex;
 use nalgebra::{DMatrix, Schur};
 
 /// Why the roots of a polynomial could not be computed.
@@ -13,6 +15,16 @@ pub enum RootsError {
     NoConvergence(usize),
     #[error("the polynomial has degree {got} in f64, not {expected}: its leading terms under- or overflow")]
     LostDegree { expected: usize, got: usize },
+}
+
+/// p(x) by Horner's rule from coefficients lowest power first, in f64 or in
+/// lanes of four samples (a lot's loops, `transfer::LoopsOf4`).
+#[inline(always)]
+pub fn horner<T: Lane>(coefficients: &[T], x: Complex<T>) -> Complex<T> {
+    coefficients
+        .iter()
+        .rev()
+        .fold(Complex::new(T::zero(), T::zero()), |acc, &c| acc * x + c)
 }
 
 /// p(x) = c[0] + c[1] x + c[2] x² + …
@@ -51,10 +63,7 @@ impl Polynomial {
 
     /// Horner's rule at a complex point.
     pub fn eval(&self, x: C64) -> C64 {
-        self.coefficients
-            .iter()
-            .rev()
-            .fold(C64::new(0.0, 0.0), |acc, &c| acc * x + c)
+        horner(&self.coefficients, x)
     }
 
     /// q(y) = p(k·y): the same polynomial in a scaled variable.

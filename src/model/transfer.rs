@@ -4,6 +4,7 @@
 use super::gyro::Gyro;
 use super::lanes::{Lane, F4, WIDTH};
 use super::loops::Loop;
+use super::polynomial::horner;
 use super::{angular_frequency, C64};
 use nalgebra::Complex;
 
@@ -40,7 +41,7 @@ pub struct LoopAt<'a, T> {
 }
 
 impl<'a> LoopAt<'a, f64> {
-    fn of(l: &'a Loop) -> Self {
+    pub fn of(l: &'a Loop) -> Self {
         LoopAt {
             gain: l.gain,
             numerator: l.numerator.coefficients(),
@@ -49,23 +50,20 @@ impl<'a> LoopAt<'a, f64> {
     }
 }
 
-/// Whether two loops are the same (the default, and a lot's shared [gyro.loop]).
+/// Whether two loops are the same bit for bit (the default, and a lot's
+/// shared [gyro.loop]), so that evaluating either gives the same bits.
 fn same_loop(x: &Loop, y: &Loop) -> bool {
-    x.gain == y.gain && x.numerator == y.numerator && x.denominator == y.denominator
+    let same = |a: &[f64], b: &[f64]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits())
+    };
+    x.gain.to_bits() == y.gain.to_bits()
+        && same(x.numerator.coefficients(), y.numerator.coefficients())
+        && same(x.denominator.coefficients(), y.denominator.coefficients())
 }
 
-/// p(x) by Horner's rule (`Polynomial::eval`'s order).
+/// l = L/ω_n, the loop in units of the nutation rate at s in rad/s.
 #[inline(always)]
-fn horner<T: Lane>(coefficients: &[T], x: Complex<T>) -> Complex<T> {
-    coefficients
-        .iter()
-        .rev()
-        .fold(Complex::new(T::zero(), T::zero()), |acc, &c| acc * x + c)
-}
-
-/// l = L/ω_n, the loop in units of the nutation rate (`Loop::normalized`).
-#[inline(always)]
-fn normalized<T: Lane>(l: &LoopAt<T>, s: Complex<T>, wn: T) -> Complex<T> {
+pub fn normalized<T: Lane>(l: &LoopAt<T>, s: Complex<T>, wn: T) -> Complex<T> {
     horner(l.numerator, s) / horner(l.denominator, s) * (l.gain / wn)
 }
 

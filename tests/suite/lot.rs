@@ -196,10 +196,42 @@ fn per_sample_transfer_functions_match_a_direct_solve() {
     assert_eq!(checked, 256 * 6);
 }
 
-/// Four samples at a time (`Plan::bases_into`, in lanes) give each sample
-/// the bits `basis_at` gives it alone: loops that differ per sample and
-/// between the channels, both outputs, unstable samples left untouched, and a
-/// sample whose loop has another degree (its four are done one by one).
+/// Four samples at a time (`Plan::bases_into`, in lanes, with and without
+/// AVX2) give each sample the bits `basis_at` gives it alone.
+fn assert_lanes_give_own_bits(plan: &Plan, gyros: &[Gyro], stable: &[bool], in_lanes: usize) {
+    let lanes = LotLanes::new(gyros, stable);
+    assert_eq!(lanes.in_lanes(), in_lanes);
+    let k = plan.terms.len();
+    let bits = |z: &[C64]| {
+        z.iter()
+            .flat_map(|z| [z.re.to_bits(), z.im.to_bits()])
+            .collect::<Vec<_>>()
+    };
+    let all = |b: &FrequencyBasis| bits(&[&b.y[..k], &b.x[..k], &[b.w_y0, b.w_xx]].concat());
+    for avx2 in [false, true] {
+        for fi in 0..plan.freqs.len() {
+            let mut four = vec![FrequencyBasis::ZERO; gyros.len()];
+            plan.bases_into(&lanes, fi, &mut four, avx2);
+            for (i, (got, g)) in four.iter().zip(gyros).enumerate() {
+                if !stable[i] {
+                    assert_eq!(*got, FrequencyBasis::ZERO, "sample {i}");
+                    continue;
+                }
+                let one = plan.basis_at(Some(g), fi);
+                assert_eq!(
+                    all(got),
+                    all(&one),
+                    "sample {i} at {} Hz, avx2 {avx2}",
+                    plan.freqs[fi]
+                );
+            }
+        }
+    }
+}
+
+/// Loops that differ per sample and between the channels, both outputs,
+/// unstable samples left untouched, and a sample whose loop has another
+/// degree (its four are done one by one).
 #[test]
 fn bases_in_lanes_have_each_samples_own_bits() {
     let s = study(&format!(
@@ -216,29 +248,31 @@ fn bases_in_lanes_have_each_samples_own_bits() {
     let mut gyros: Vec<Gyro> = (0..203).map(|i| plan.sample(i).gyro.unwrap()).collect();
     gyros[5].loop_y = Loop::from_corners(219.0, &[], &[Corner::Real { hz: 56.0 }]);
     let stable: Vec<bool> = (0..203).map(|i| i % 7 != 3).collect();
-    let lanes = LotLanes::new(&gyros, &stable);
     // 174 stable samples: 43 fours and 2 more; the four with sample 5 one by one.
-    assert_eq!(lanes.in_lanes(), 42 * 4);
-    let k = plan.terms.len();
-    let bits = |z: &[C64]| {
-        z.iter()
-            .flat_map(|z| [z.re.to_bits(), z.im.to_bits()])
-            .collect::<Vec<_>>()
-    };
-    for fi in 0..plan.freqs.len() {
-        let mut four = vec![FrequencyBasis::ZERO; gyros.len()];
-        plan.bases_into(&lanes, &gyros, fi, &mut four);
-        for (i, (got, g)) in four.iter().zip(&gyros).enumerate() {
-            if !stable[i] {
-                assert_eq!(*got, FrequencyBasis::ZERO, "sample {i}");
-                continue;
-            }
-            let one = plan.basis_at(Some(g), fi);
-            let all =
-                |b: &FrequencyBasis| bits(&[&b.y[..k], &b.x[..k], &[b.w_y0, b.w_xx]].concat());
-            assert_eq!(all(got), all(&one), "sample {i} at {} Hz", plan.freqs[fi]);
-        }
+    assert_lanes_give_own_bits(&plan, &gyros, &stable, 42 * 4);
+}
+
+/// A lot's shared loop (the y loop is the x loop, evaluated once) on the
+/// direct reduction with a drift spec, and fours in which some samples' y
+/// loops differ from their x loops (a gain off by one ulp) and others not.
+#[test]
+fn bases_in_lanes_of_a_shared_loop_have_each_samples_own_bits() {
+    let s = study(&format!(
+        "[study]\nname = \"lot\"\nkind = \"monte_carlo\"\n[grid]\nhz = [0.3, 7, 41.15, 120, 400]\n\
+         [gyro]\ninertia = {{ tol = \"5 %\", dist = \"normal\" }}\n\
+         [gyro.loop]\ngain = {{ tol = \"20 %\", dist = \"normal\" }}\nfilter = {{ tol = \"20 %\", dist = \"normal\" }}\n\
+         {DEFECTS}\
+         [[spec]]\nmetric = \"complex\"\nmax_error = \"5 %\"\nband = [\"7 Hz\", \"120 Hz\"]\nprobability = 0.9\n\
+         [[spec]]\nmetric = \"drift\"\nmax_error = \"2 deg/h\"\nband = [\"7 Hz\", \"120 Hz\"]\n"
+    ));
+    let plan = Plan::new(&s, 64, 4, DesignName::Sobol).unwrap();
+    assert!(plan.per_sample_gyro && plan.correction.is_none());
+    let mut gyros: Vec<Gyro> = (0..64).map(|i| plan.sample(i).gyro.unwrap()).collect();
+    assert!(gyros.iter().all(|g| g.loop_x == g.loop_y));
+    for i in [1, 6, 7, 40] {
+        gyros[i].loop_y.gain = f64::from_bits(gyros[i].loop_y.gain.to_bits() + 1);
     }
+    assert_lanes_give_own_bits(&plan, &gyros, &[true; 64], 64);
 }
 
 /// The MODEL.md §2 check for the x channel's drift responses as well.
