@@ -212,9 +212,13 @@ pub fn folded_into(
 /// `folded_into` for four gyros at once (their loops in lanes) at the
 /// frequency of `at`, each of `out` given the bits `folded_into` gives it.
 #[inline(always)]
-fn folded_into4(out: [&mut FrequencyBasis; WIDTH], loops: &LoopsOf4, at: &FoldAt, with_x: bool) {
+fn folded_into4(
+    mut out: [&mut FrequencyBasis; WIDTH],
+    loops: &LoopsOf4,
+    at: &FoldAt,
+    with_x: bool,
+) {
     let cl = loops.at(at.f);
-    let mut out = out;
     let lane = |z: &Complex<F4>, l: usize| C64::new(z.re.0[l], z.im.0[l]);
     at.terms(&cl, with_x, |x, t, z| {
         for (l, o) in out.iter_mut().enumerate() {
@@ -231,8 +235,9 @@ fn folded_into4(out: [&mut FrequencyBasis; WIDTH], loops: &LoopsOf4, at: &FoldAt
     }
 }
 
-/// A lot block's quads at one frequency; WITH_X a constant, so that a plan
-/// without the x output computes none of its responses.
+/// A lot block's fours at one frequency; WITH_X a constant, so that in a plan
+/// without the x output its terms, and the responses only they read, are
+/// compiled out.
 #[inline(always)]
 fn quads(lanes: &LotLanes, at: &FoldAt, with_x: bool, out: &mut [FrequencyBasis]) {
     #[inline(always)]
@@ -333,15 +338,10 @@ impl<'a> FoldAt<'a> {
         let splat = |z: C64| Complex::new(T::splat(z.re), T::splat(z.im));
         let (e_tau, one_plus, nu) = (splat(self.e_tau), splat(self.one_plus), T::splat(self.nu));
         let eps = splat(self.eps);
-        for x in [false, true] {
-            if x && !with_x {
-                break;
-            }
-            let (w, cross) = if x {
-                (cl.w_xx, eps * cl.w_xy)
-            } else {
-                (cl.w_yx, eps * cl.w_yy)
-            };
+        // Each output: its true response W and the cross-axis rate's term.
+        let outputs = [(false, cl.w_yx, cl.w_yy), (true, cl.w_xx, cl.w_xy)];
+        for &(x, w, other) in &outputs[..1 + with_x as usize] {
+            let cross = eps * other;
             for (slot, t) in self.terms.iter().enumerate() {
                 put(
                     x,

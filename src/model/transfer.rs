@@ -97,20 +97,6 @@ impl<T: Lane> ClosedLoopOf<T> {
     }
 }
 
-impl ClosedLoop {
-    pub fn at(gyro: &Gyro, freq_hz: f64) -> Self {
-        let (x, y) = (&gyro.loop_x, &gyro.loop_y);
-        let ly = LoopAt::of(y);
-        let ly = (!same_loop(x, y)).then_some(&ly);
-        ClosedLoopOf::of(
-            gyro.nutation_rate(),
-            angular_frequency(freq_hz),
-            &LoopAt::of(x),
-            ly,
-        )
-    }
-}
-
 /// Four gyros' loops in lanes, to evaluate their closed loops at many
 /// frequencies, four at a time (a lot's bases), each lane `ClosedLoop::at`'s bits.
 #[derive(Debug, Clone)]
@@ -183,6 +169,18 @@ impl LoopsOf4 {
 }
 
 impl ClosedLoop {
+    pub fn at(gyro: &Gyro, freq_hz: f64) -> Self {
+        let (x, y) = (&gyro.loop_x, &gyro.loop_y);
+        let ly = LoopAt::of(y);
+        let ly = (!same_loop(x, y)).then_some(&ly);
+        ClosedLoopOf::of(
+            gyro.nutation_rate(),
+            angular_frequency(freq_hz),
+            &LoopAt::of(x),
+            ly,
+        )
+    }
+
     /// W_y0, the dynamic error: the y output per unit rate about x.
     pub fn dynamic_error(&self) -> C64 {
         self.w_yx
