@@ -338,6 +338,9 @@ pub struct SpecSummary {
     pub metric_unit: String,
     pub band_hz: [f64; 2],
     pub max_error: f64,
+    /// An absolute spec's limit as a rate at the bench amplitude, in deg/s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_error_deg_s: Option<f64>,
     pub band_worst: BandWorst,
     /// This spec alone is met: its yield's 95 % lower bound reaches the probability.
     pub pass: bool,
@@ -353,6 +356,7 @@ impl SpecSummary {
             metric_unit: spec.metric.unit().into(),
             band_hz: [spec.band_hz.0, spec.band_hz.1],
             max_error: spec.max_error,
+            max_error_deg_s: spec.max_rate.map(f64::to_degrees),
             pass: band_worst.yield_lo >= probability,
             band_worst,
         }

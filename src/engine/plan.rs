@@ -91,6 +91,8 @@ pub struct PlanSpec {
     pub band_hz: (f64, f64),
     /// Per frequency of the plan's grid.
     pub in_band: Vec<bool>,
+    /// An absolute spec's limit as a rate at the bench amplitude (rad/s).
+    pub max_rate: Option<f64>,
 }
 
 impl PlanSpec {
@@ -523,6 +525,7 @@ impl Plan {
                 metric: s.metric,
                 max_error: s.max_error,
                 band_hz: s.band_hz,
+                max_rate: s.max_rate,
                 in_band: freqs
                     .iter()
                     .map(|&f| f >= s.band_hz.0 && f <= s.band_hz.1)

@@ -320,13 +320,15 @@ fn spec_indices(r: &AllocationReport) -> String {
     )
 }
 
-/// "drift ≤ 2 deg/h over 10–100 Hz".
+/// "drift ≤ 2 deg/h over 10–100 Hz"; an absolute spec with its rate,
+/// "absolute ≤ 0.005 (0.25 deg/s at the bench amplitude) over 10–100 Hz".
 fn spec_text(p: &SpecSummary) -> String {
     format!(
-        "{} ≤ {}{} over {}–{} Hz",
+        "{} ≤ {}{}{} over {}–{} Hz",
         p.name,
         crate::units::Rounded(p.max_error),
         unit_suffix(&p.metric_unit),
+        super::rate_at_amplitude(p.max_error_deg_s),
         Compact(p.band_hz[0]),
         Compact(p.band_hz[1])
     )
@@ -389,7 +391,14 @@ pub fn spec_cells(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
                 p.name.clone(),
                 p.metric.clone(),
                 format!("{}–{}", Compact(p.band_hz[0]), Compact(p.band_hz[1])),
-                format!("{}{unit}", crate::units::Rounded(p.max_error)),
+                match p.max_error_deg_s {
+                    Some(r) => format!(
+                        "{} ({} deg/s)",
+                        crate::units::Rounded(p.max_error),
+                        crate::units::Rounded(r)
+                    ),
+                    None => format!("{}{unit}", crate::units::Rounded(p.max_error)),
+                },
                 format!("{:.5}", b.yield_),
                 format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
                 quantile_text(b.p50, b.max.is_some()),

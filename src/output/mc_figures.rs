@@ -54,9 +54,13 @@ fn metric_label(spec: &PlanSpec) -> String {
 
 /// The spec's limit with its unit: "0.05", "2 deg/h".
 fn limit(spec: &PlanSpec) -> String {
+    let rate = spec
+        .max_rate
+        .map(|r| format!(" ({} deg/s)", sig(r.to_degrees(), 3)))
+        .unwrap_or_default();
     match spec.metric.unit() {
-        "1" => sig(spec.max_error, 3),
-        unit => format!("{} {unit}", sig(spec.max_error, 3)),
+        "1" => format!("{}{rate}", sig(spec.max_error, 3)),
+        unit => format!("{} {unit}{rate}", sig(spec.max_error, 3)),
     }
 }
 

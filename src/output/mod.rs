@@ -20,3 +20,11 @@ pub mod table;
 pub mod test_hook;
 pub mod ticks;
 pub mod tolerance;
+
+/// " (0.25 deg/s at the bench amplitude)" after an absolute spec's fraction,
+/// nothing for the other metrics.
+fn rate_at_amplitude(deg_s: Option<f64>) -> String {
+    deg_s
+        .map(|r| format!(" ({} deg/s at the bench amplitude)", crate::units::Rounded(r)))
+        .unwrap_or_default()
+}

@@ -208,7 +208,7 @@ pub fn describe(study: &Study) -> String {
             for spec in &study.specs {
                 let _ = writeln!(
                     s,
-                    "spec       {}: {} ≤ {}{} over {}–{} Hz",
+                    "spec       {}: {} ≤ {}{}{} over {}–{} Hz",
                     spec.name,
                     spec.metric.name(),
                     crate::units::Rounded(spec.max_error),
@@ -216,6 +216,7 @@ pub fn describe(study: &Study) -> String {
                         "1" => String::new(),
                         u => format!(" {u}"),
                     },
+                    super::rate_at_amplitude(spec.max_rate.map(f64::to_degrees)),
                     crate::units::Compact(spec.band_hz.0),
                     crate::units::Compact(spec.band_hz.1),
                 );

@@ -134,6 +134,15 @@ fn the_joint_pass_is_every_spec_passing_sample_by_sample() {
         0.005,
         1e-12,
     );
+    // ... and is reported as that rate too, in summary.json and the spec table.
+    assert_rel(
+        "absolute max_error_deg_s",
+        s["specs"][2]["max_error_deg_s"].as_f64().unwrap(),
+        0.25,
+        1e-12,
+    );
+    assert!(s["specs"][0].get("max_error_deg_s").is_none());
+    assert!(o.stdout.contains("0.005 (0.25 deg/s)"), "{}", o.stdout);
     assert_eq!(s["specs"][1]["band_hz"], serde_json::json!([50.0, 100.0]));
     let samples = read_parquet(&out.join("samples.parquet"));
     assert_eq!(samples.height(), 8192);
