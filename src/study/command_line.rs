@@ -408,6 +408,16 @@ impl PointFlags<'_> {
                     .collect::<Result<Vec<f64>>>()?,
             ),
         };
+        if let Some(Err(reason)) = calibration
+            .as_ref()
+            .map(|c| super::grid::list_in_order(&mut c.clone()))
+        {
+            return Err(refuse(
+                "--calibration",
+                self.calibration.unwrap_or_default(),
+                reason,
+            ));
+        }
         if let Some(reason) = calibration
             .as_ref()
             .and_then(|c| super::reduction::calibration_refusal(study_gyro, c))

@@ -162,17 +162,22 @@ pub fn reduction(
             inside
         }
     };
+    let (key, span) = match (&raw.calibration, &raw.calibration_band) {
+        (Some(l), _) => ("reduction.calibration", Some(l.span())),
+        (_, Some(b)) => ("reduction.calibration_band", Some(b.span())),
+        _ => ("reduction.calibration", None),
+    };
+    let hz: Vec<String> = calibration_hz
+        .iter()
+        .map(|f| format!("{} Hz", Compact(*f)))
+        .collect();
+    let written = format!("[{}]", hz.join(", "));
+    // A frequency named twice would be weighed twice in φ̂.
+    if let Err(reason) = super::grid::list_in_order(&mut calibration_hz.clone()) {
+        return Err(source.invalid(span, key, written, reason));
+    }
     if let Some(reason) = calibration_refusal(gyro, &calibration_hz) {
-        let (key, span) = match (&raw.calibration, &raw.calibration_band) {
-            (Some(l), _) => ("reduction.calibration", Some(l.span())),
-            (_, Some(b)) => ("reduction.calibration_band", Some(b.span())),
-            _ => ("reduction.calibration", None),
-        };
-        let hz: Vec<String> = calibration_hz
-            .iter()
-            .map(|f| format!("{} Hz", Compact(*f)))
-            .collect();
-        return Err(source.invalid(span, key, format!("[{}]", hz.join(", ")), reason));
+        return Err(source.invalid(span, key, written, reason));
     }
     Ok(Reduction::AxisCorrected { calibration_hz })
 }

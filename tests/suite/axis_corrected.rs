@@ -129,6 +129,10 @@ fn bad_reductions_are_refused_with_the_key() {
             "method = \"axis_corrected\"\ncalibration = [\"150 Hz\"]\n",
             vec!["reduction.calibration", "[150 Hz]", "not in phase with the input"],
         ),
+        (
+            "method = \"axis_corrected\"\ncalibration = [\"1 Hz\", \"2 Hz\", \"1000 mHz\"]\n",
+            vec!["reduction.calibration", "[1 Hz, 2 Hz, 1 Hz]", "1 Hz is given more than once"],
+        ),
     ] {
         let study = study_file(&dir, "r.toml", &reduction_study(section));
         refused(&["check", &study], &expect);
@@ -153,6 +157,10 @@ fn bad_reductions_are_refused_with_the_key() {
         (
             vec!["--reduction", "axis_corrected", "--calibration", "30Hz"],
             vec!["--calibration", "30Hz", "not in phase"],
+        ),
+        (
+            vec!["--reduction", "axis_corrected", "--calibration", "1Hz,2Hz,1Hz"],
+            vec!["--calibration", "1Hz,2Hz,1Hz", "more than once"],
         ),
     ] {
         let mut all = vec!["point"];
