@@ -305,18 +305,30 @@ fn render(
     height: u32,
     heights: &[u32],
 ) -> std::result::Result<(), Box<dyn std::error::Error>> {
-    let root = BitMapBackend::new(tmp, (WIDTH, height)).into_drawing_area();
-    root.fill(&WHITE)?;
-    // A long title is set smaller rather than cut at the edges.
-    let size =
-        (24.0f64).min((WIDTH - 40) as f64 / (0.55 * figure.title.chars().count().max(1) as f64));
-    let mut rest = root.titled(&figure.title, ("sans-serif", size.max(12.0)))?;
-    for (panel, &h) in figure.panels.iter().zip(heights) {
-        let (area, below) = rest.split_vertically(h);
-        draw_panel(&area, panel)?;
-        rest = below;
+    let mut pixels = vec![0u8; 3 * WIDTH as usize * height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (WIDTH, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        // A long title is set smaller rather than cut at the edges.
+        let size = (24.0f64)
+            .min((WIDTH - 40) as f64 / (0.55 * figure.title.chars().count().max(1) as f64));
+        let mut rest = root.titled(&figure.title, ("sans-serif", size.max(12.0)))?;
+        for (panel, &h) in figure.panels.iter().zip(heights) {
+            let (area, below) = rest.split_vertically(h);
+            draw_panel(&area, panel)?;
+            rest = below;
+        }
+        root.present()?;
     }
-    root.present()?;
+    // Encoded here rather than by plotters, whose errors read "ImageError(IoError(Os { … }))".
+    image::save_buffer_with_format(
+        tmp,
+        &pixels,
+        WIDTH,
+        height,
+        image::ColorType::Rgb8,
+        image::ImageFormat::Png,
+    )?;
     Ok(())
 }
 
@@ -835,5 +847,21 @@ mod tests {
         }
         assert!(started.elapsed().as_secs() < 20);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_figure_that_cannot_be_written_says_why_in_words() {
+        let figure = Figure {
+            title: "t".into(),
+            panels: vec![Panel {
+                series: vec![Series::line("s", vec![(1.0, 1.0), (2.0, 2.0)])],
+                ..Default::default()
+            }],
+        };
+        let path = std::env::temp_dir().join(format!("gyrotol-no-dir-{}", std::process::id()));
+        let err = draw(&path.join("f.png"), &figure).unwrap_err().to_string();
+        // The operating system's words, as std::io::Error prints them.
+        assert!(err.contains("f.png") && err.contains("(os error "), "{err}");
+        assert!(!err.contains("IoError") && !err.contains("Os {"), "{err}");
     }
 }
