@@ -309,7 +309,11 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 }
                 plots::draw(&out.join(&plot.file), &figure)?;
             }
-            let figures: Vec<String> = study.plots.iter().map(|p| p.file.clone()).collect();
+            let figures: Vec<html::Embed> = study
+                .plots
+                .iter()
+                .map(|p| html::Embed::new(&p.file, &p.title))
+                .collect();
             html::write(
                 out,
                 study,
@@ -388,11 +392,11 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 report.summary.probability,
                 &report.summary.study,
             )?;
-            let figures: Vec<String> = tolerance_output::FILES
+            let figures: Vec<html::Embed> = tolerance_output::FIGURE_CAPTIONS
                 .iter()
-                .chain(&crate::output::mc_figures::FILES)
-                .filter(|f| f.ends_with(".png"))
-                .map(|s| s.to_string())
+                .copied()
+                .chain(mc_figure_captions())
+                .map(|(file, caption)| html::Embed::new(file, caption))
                 .collect();
             html::write(
                 staged.path(),
@@ -554,12 +558,17 @@ fn with_report(files: &[&str]) -> Vec<String> {
 
 /// `report.html` of a Monte Carlo run, with its figures.
 fn monte_carlo_page(dir: &Path, study: &Study, result: &McResult, summary: &Summary) -> Result<()> {
-    let figures: Vec<String> = crate::output::mc_figures::FILES
-        .iter()
-        .map(|s| s.to_string())
+    let figures: Vec<html::Embed> = mc_figure_captions()
+        .map(|(file, caption)| html::Embed::new(file, caption))
         .collect();
     let content = html::Content::MonteCarlo { result, summary };
     html::write(dir, study, &content, &figures)
+}
+
+/// A Monte Carlo run's figures with their captions.
+fn mc_figure_captions() -> impl Iterator<Item = (&'static str, &'static str)> {
+    use crate::output::mc_figures::{CAPTIONS, FILES};
+    FILES.into_iter().zip(CAPTIONS)
 }
 
 /// A study file's stem, as `Study::load` names its default output directory.

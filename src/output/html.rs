@@ -38,14 +38,40 @@ pub struct Verdict {
     pub text: String,
 }
 
-/// Write `report.html` into `dir`, embedding the figures `figures` (names of
-/// PNG files already in `dir`).
-pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[String]) -> Result<()> {
+/// A figure for the report: a PNG file already in the run's directory, and
+/// what it shows.
+pub struct Embed {
+    pub file: String,
+    pub caption: String,
+}
+
+impl Embed {
+    pub fn new(file: impl Into<String>, caption: impl Into<String>) -> Self {
+        Embed {
+            file: file.into(),
+            caption: caption.into(),
+        }
+    }
+}
+
+/// An embedded figure: its caption, file name and base64 PNG.
+struct Embedded {
+    caption: String,
+    file: String,
+    data: String,
+}
+
+/// Write `report.html` into `dir`, embedding `figures`.
+pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[Embed]) -> Result<()> {
     let mut embedded = Vec::new();
-    for name in figures {
-        let bytes = std::fs::read(dir.join(name))
-            .map_err(|e| crate::error::Error::io(dir.join(name), e))?;
-        embedded.push((name.clone(), base64(&bytes)));
+    for f in figures {
+        let path = dir.join(&f.file);
+        let bytes = std::fs::read(&path).map_err(|e| crate::error::Error::io(&path, e))?;
+        embedded.push(Embedded {
+            caption: f.caption.clone(),
+            file: f.file.clone(),
+            data: base64(&bytes),
+        });
     }
     let page = page(study, content, &embedded);
     super::files::write_atomically(&dir.join(FILE), |f| {
@@ -125,7 +151,7 @@ fn fixed(p: f64) -> String {
     format!("{p:.5}")
 }
 
-fn page(study: &Study, content: &Content, figures: &[(String, String)]) -> String {
+fn page(study: &Study, content: &Content, figures: &[Embedded]) -> String {
     let mut h = String::new();
     let title = format!("{} — gyrotol", study.name);
     let _ = write!(
@@ -192,12 +218,14 @@ fn page(study: &Study, content: &Content, figures: &[(String, String)]) -> Strin
     }
     if !figures.is_empty() {
         let _ = writeln!(h, "<section id=\"figures\"><h2>Figures</h2>");
-        for (name, data) in figures {
+        for f in figures {
             let _ = writeln!(
                 h,
-                "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0}</figcaption></figure>",
-                escape(name),
-                data
+                "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\">\
+                 <figcaption>{0} <span class=\"file\">{2}</span></figcaption></figure>",
+                escape(&f.caption),
+                f.data,
+                escape(&f.file)
             );
         }
         let _ = writeln!(h, "</section>");
@@ -450,7 +478,7 @@ h1{font-size:1.7em;margin-bottom:0.1em}h2{font-size:1.2em;margin-top:1.6em;borde
 table{border-collapse:collapse;font-size:0.92em}th,td{border:1px solid #bbb;padding:0.25em 0.55em;text-align:right;white-space:nowrap}\
 th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
 pre{background:#f7f7f7;padding:0.7em;overflow-x:auto;font-size:0.82em}\
-figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}figcaption{color:#555;font-size:0.9em}\
+figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}figcaption{color:#555;font-size:0.9em}figcaption .file{font-family:monospace;color:#888}\
 @media print{body{margin:0;max-width:none}section,figure,table{break-inside:avoid}pre{white-space:pre-wrap}a{color:inherit}}\
 ";
 

@@ -22,6 +22,21 @@ pub const FILES: [&str; 5] = [
     "sensitivity_vs_frequency.png",
 ];
 
+/// The captions of FILES' figures (tornado.png, sensitivity_vs_frequency.png)
+/// in the report.
+pub const FIGURE_CAPTIONS: [(&str, &str); 2] = [
+    (
+        FILES[3],
+        "Which factors each spec's band-worst error depends on: each factor's total Sobol' \
+         index ST (with its interactions) and its first-order index S1. The longest bars \
+         are the tolerances worth holding tightest.",
+    ),
+    (
+        FILES[4],
+        "Where in frequency each factor matters: its total index ST against frequency, per spec.",
+    ),
+];
+
 pub fn write(
     dir: &Path,
     plan: &Plan,

@@ -63,6 +63,13 @@ fn a_monte_carlo_run_draws_its_figures_per_spec() {
         }
         let page = std::fs::read_to_string(out.join("report.html")).unwrap();
         assert_eq!(page.matches("data:image/png;base64,").count(), 3, "{name}: embedded figures");
+        // Each figure is captioned in words, its file name beside them.
+        for png in ["quantiles.png", "yield.png", "band_worst.png"] {
+            let end = format!(" <span class=\"file\">{png}</span></figcaption>");
+            let at = page.find(&end).unwrap_or_else(|| panic!("{name}: {png}'s caption"));
+            let caption = &page[page[..at].rfind("<figcaption>").unwrap() + 12..at];
+            assert!(caption.split(' ').count() > 8, "{name}: {png}: {caption}");
+        }
         assert!(page.contains("id=\"verdict\""));
     }
 }
@@ -119,4 +126,11 @@ fn every_sweep_quantity_and_option_is_drawn() {
         page.matches("data:image/png;base64,").count(),
         quantities.len()
     );
+    // A sweep's figures are captioned with their plots' (default) titles.
+    for q in quantities {
+        let end = format!(" <span class=\"file\">{q}.png</span></figcaption>");
+        let at = page.find(&end).unwrap_or_else(|| panic!("{q}.png's caption"));
+        let caption = &page[page[..at].rfind("<figcaption>").unwrap() + 12..at];
+        assert!(!caption.trim().is_empty() && caption != format!("{q}.png"), "{q}");
+    }
 }
