@@ -25,6 +25,11 @@ pub mod tolerance;
 /// nothing for the other metrics.
 fn rate_at_amplitude(deg_s: Option<f64>) -> String {
     deg_s
-        .map(|r| format!(" ({} deg/s at the bench amplitude)", crate::units::Rounded(r)))
+        .map(|r| {
+            format!(
+                " ({} deg/s at the bench amplitude)",
+                crate::units::Rounded(r)
+            )
+        })
         .unwrap_or_default()
 }

@@ -159,7 +159,12 @@ fn bad_reductions_are_refused_with_the_key() {
             vec!["--calibration", "30Hz", "not in phase"],
         ),
         (
-            vec!["--reduction", "axis_corrected", "--calibration", "1Hz,2Hz,1Hz"],
+            vec![
+                "--reduction",
+                "axis_corrected",
+                "--calibration",
+                "1Hz,2Hz,1Hz",
+            ],
             vec!["--calibration", "1Hz,2Hz,1Hz", "more than once"],
         ),
     ] {

@@ -129,8 +129,13 @@ fn every_sweep_quantity_and_option_is_drawn() {
     // A sweep's figures are captioned with their plots' (default) titles.
     for q in quantities {
         let end = format!(" <span class=\"file\">{q}.png</span></figcaption>");
-        let at = page.find(&end).unwrap_or_else(|| panic!("{q}.png's caption"));
+        let at = page
+            .find(&end)
+            .unwrap_or_else(|| panic!("{q}.png's caption"));
         let caption = &page[page[..at].rfind("<figcaption>").unwrap() + 12..at];
-        assert!(!caption.trim().is_empty() && caption != format!("{q}.png"), "{q}");
+        assert!(
+            !caption.trim().is_empty() && caption != format!("{q}.png"),
+            "{q}"
+        );
     }
 }
