@@ -140,6 +140,17 @@ impl fmt::Display for Compact {
     }
 }
 
+/// `x` to 12 significant digits: a value derived from an input through unit
+/// conversions, without their float noise (0.25 °/s back from rad/s reads
+/// 0.25, not 0.25000000000000006), for files.
+pub fn without_noise(x: f64) -> f64 {
+    if x.is_finite() && x != 0.0 {
+        format!("{x:.11e}").parse().unwrap_or(x)
+    } else {
+        x
+    }
+}
+
 /// A derived value for people: `Compact` of `x` rounded to 6 significant
 /// digits, so that 3 °/h through a unit conversion reads 3, not 3.0000000000000004.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -466,6 +477,19 @@ fn atom(name: &str, in_denominator: bool) -> Option<(f64, Dims)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_derived_value_loses_its_conversion_noise_only() {
+        // 3 °/s through ÷ 50 °/s × 50 °/s, and 0.25 °/s through rad/s.
+        assert_eq!(without_noise(3.0000000000000004), 3.0);
+        assert_eq!(without_noise(0.25f64.to_radians().to_degrees()), 0.25);
+        // Twelve significant digits stay; zero, NaN and ∞ pass through.
+        assert_eq!(without_noise(0.123456789012), 0.123456789012);
+        assert_eq!(without_noise(-1.5e-300), -1.5e-300);
+        assert_eq!(without_noise(0.0), 0.0);
+        assert!(without_noise(f64::NAN).is_nan());
+        assert_eq!(without_noise(f64::INFINITY), f64::INFINITY);
+    }
 
     #[test]
     fn numbers_are_echoed_compactly() {

@@ -356,7 +356,9 @@ impl SpecSummary {
             metric_unit: spec.metric.unit().into(),
             band_hz: [spec.band_hz.0, spec.band_hz.1],
             max_error: spec.max_error,
-            max_error_deg_s: spec.max_rate.map(f64::to_degrees),
+            max_error_deg_s: spec
+                .max_rate
+                .map(|r| crate::units::without_noise(r.to_degrees())),
             pass: band_worst.yield_lo >= probability,
             band_worst,
         }

@@ -525,7 +525,7 @@ impl Plan {
                 metric: s.metric,
                 max_error: s.max_error,
                 band_hz: s.band_hz,
-                max_rate: s.max_rate,
+                max_rate: s.max_rate(study.bench.amplitude),
                 in_band: freqs
                     .iter()
                     .map(|&f| f >= s.band_hz.0 && f <= s.band_hz.1)

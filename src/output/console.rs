@@ -386,19 +386,11 @@ pub fn spec_cells(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
         .iter()
         .map(|p| {
             let b = &p.band_worst;
-            let unit = unit_suffix(&p.metric_unit);
             vec![
                 p.name.clone(),
                 p.metric.clone(),
                 format!("{}–{}", Compact(p.band_hz[0]), Compact(p.band_hz[1])),
-                match p.max_error_deg_s {
-                    Some(r) => format!(
-                        "{} ({} deg/s)",
-                        crate::units::Rounded(p.max_error),
-                        crate::units::Rounded(r)
-                    ),
-                    None => format!("{}{unit}", crate::units::Rounded(p.max_error)),
-                },
+                super::limit_text(p.max_error, &p.metric_unit, p.max_error_deg_s),
                 format!("{:.5}", b.yield_),
                 format!("[{:.5}, {:.5}]", b.yield_lo, b.yield_hi),
                 quantile_text(b.p50, b.max.is_some()),

@@ -263,10 +263,11 @@ fn specs(h: &mut String, study: &Study) {
             vec![
                 s.name.clone(),
                 s.metric.name().to_string(),
-                match s.metric.unit() {
-                    "1" => crate::units::sig(s.max_error, 4),
-                    unit => format!("{} {unit}", crate::units::sig(s.max_error, 4)),
-                },
+                super::limit_text(
+                    s.max_error,
+                    s.metric.unit(),
+                    s.max_rate(study.bench.amplitude).map(f64::to_degrees),
+                ),
                 format!(
                     "{}–{} Hz",
                     crate::units::plain(s.band_hz.0),

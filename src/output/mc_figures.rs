@@ -65,14 +65,11 @@ fn metric_label(spec: &PlanSpec) -> String {
 
 /// The spec's limit with its unit: "0.05", "2 deg/h".
 fn limit(spec: &PlanSpec) -> String {
-    let rate = spec
-        .max_rate
-        .map(|r| format!(" ({} deg/s)", sig(r.to_degrees(), 3)))
-        .unwrap_or_default();
-    match spec.metric.unit() {
-        "1" => format!("{}{rate}", sig(spec.max_error, 3)),
-        unit => format!("{} {unit}{rate}", sig(spec.max_error, 3)),
-    }
+    super::limit_text(
+        spec.max_error,
+        spec.metric.unit(),
+        spec.max_rate.map(f64::to_degrees),
+    )
 }
 
 fn spec_level(spec: &PlanSpec, vertical: bool) -> Level {

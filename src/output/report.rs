@@ -216,7 +216,9 @@ pub fn describe(study: &Study) -> String {
                         "1" => String::new(),
                         u => format!(" {u}"),
                     },
-                    super::rate_at_amplitude(spec.max_rate.map(f64::to_degrees)),
+                    super::rate_at_amplitude(
+                        spec.max_rate(study.bench.amplitude).map(f64::to_degrees)
+                    ),
                     crate::units::Compact(spec.band_hz.0),
                     crate::units::Compact(spec.band_hz.1),
                 );

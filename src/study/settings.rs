@@ -29,10 +29,6 @@ pub struct Spec {
     pub max_error: f64,
     pub band_hz: (f64, f64),
     pub probability: f64,
-    /// An absolute spec's limit as a rate at the bench amplitude (rad/s), so
-    /// that it can be printed in the units it was likely written in; None for
-    /// the other metrics.
-    pub max_rate: Option<f64>,
 }
 
 impl Spec {
@@ -44,8 +40,14 @@ impl Spec {
             max_error: 0.05,
             band_hz: (grid[0], grid[grid.len() - 1]),
             probability: 0.9973,
-            max_rate: None,
         }
+    }
+
+    /// An absolute spec's limit as a rate at the bench amplitude (rad/s), to
+    /// print beside the fraction in the units it was likely written in; None
+    /// for the other metrics.
+    pub fn max_rate(&self, amplitude: f64) -> Option<f64> {
+        (self.metric == Metric::Absolute).then_some(self.max_error * amplitude)
     }
 }
 
@@ -310,7 +312,6 @@ fn one_spec(
         max_error,
         band_hz,
         probability,
-        max_rate: (metric == Metric::Absolute).then_some(max_error * amplitude),
     })
 }
 

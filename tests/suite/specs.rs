@@ -135,12 +135,7 @@ fn the_joint_pass_is_every_spec_passing_sample_by_sample() {
         1e-12,
     );
     // ... and is reported as that rate too, in summary.json and the spec table.
-    assert_rel(
-        "absolute max_error_deg_s",
-        s["specs"][2]["max_error_deg_s"].as_f64().unwrap(),
-        0.25,
-        1e-12,
-    );
+    assert_eq!(s["specs"][2]["max_error_deg_s"].as_f64(), Some(0.25));
     assert!(s["specs"][0].get("max_error_deg_s").is_none());
     assert!(o.stdout.contains("0.005 (0.25 deg/s)"), "{}", o.stdout);
     assert_eq!(s["specs"][1]["band_hz"], serde_json::json!([50.0, 100.0]));
