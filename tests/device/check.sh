@@ -18,7 +18,9 @@ cd "$(dirname "$0")/../.."
 OUT=${OUT:-$(mktemp -d)}
 mkdir -p "$OUT"
 G=${GYROTOL:-.device/gyrotol}
-if [ "${SMALL:-0}" = 1 ]; then BIG=131072; HUGE=1e6; CPU=262144; else BIG=16777216; HUGE=1e9; CPU=4194304; fi
+# A step's limit (seconds) is sized for a hardware GPU; lavapipe on two cores
+# takes minutes for the lot shape even at SMALL's sizes, so SMALL waits longer.
+if [ "${SMALL:-0}" = 1 ]; then BIG=131072; HUGE=1e6; CPU=262144; LONG=420; else BIG=16777216; HUGE=1e9; CPU=4194304; LONG=120; fi
 log() { echo "== $*" | tee -a "$OUT/log.txt"; }
 step() { local t=$1; shift; log "$*"; timeout "$t" "$@" 2>&1 | tee -a "$OUT/log.txt"; log "exit ${PIPESTATUS[0]}"; }
 
@@ -32,7 +34,7 @@ fi
 step 30 "$G" devices
 "$G" --help 2>&1 | grep -q selftest && step 120 "$G" selftest --backend gpu
 for shape in main two_specs axis_corrected lot; do
-    step 120 "$G" bench --backend gpu --shape "$shape" --samples "$BIG" --repeat 3
+    step "$LONG" "$G" bench --backend gpu --shape "$shape" --samples "$BIG" --repeat 3
 done
 step 120 "$G" bench --backend cpu --samples "$CPU" --repeat 2
 for b in cpu gpu; do
