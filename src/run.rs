@@ -393,9 +393,8 @@ pub fn run(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 &report.summary.study,
             )?;
             let figures: Vec<html::Embed> = tolerance_output::FIGURE_CAPTIONS
-                .iter()
-                .copied()
-                .chain(mc_figure_captions())
+                .into_iter()
+                .chain(crate::output::mc_figures::FIGURE_CAPTIONS)
                 .map(|(file, caption)| html::Embed::new(file, caption))
                 .collect();
             html::write(
@@ -558,17 +557,12 @@ fn with_report(files: &[&str]) -> Vec<String> {
 
 /// `report.html` of a Monte Carlo run, with its figures.
 fn monte_carlo_page(dir: &Path, study: &Study, result: &McResult, summary: &Summary) -> Result<()> {
-    let figures: Vec<html::Embed> = mc_figure_captions()
+    let figures: Vec<html::Embed> = crate::output::mc_figures::FIGURE_CAPTIONS
+        .into_iter()
         .map(|(file, caption)| html::Embed::new(file, caption))
         .collect();
     let content = html::Content::MonteCarlo { result, summary };
     html::write(dir, study, &content, &figures)
-}
-
-/// A Monte Carlo run's figures with their captions.
-fn mc_figure_captions() -> impl Iterator<Item = (&'static str, &'static str)> {
-    use crate::output::mc_figures::{CAPTIONS, FILES};
-    FILES.into_iter().zip(CAPTIONS)
 }
 
 /// A study file's stem, as `Study::load` names its default output directory.

@@ -140,15 +140,20 @@ impl fmt::Display for Compact {
     }
 }
 
+/// `x` rounded to `digits` significant digits (zero, NaN and ∞ as they are).
+fn significant(x: f64, digits: usize) -> f64 {
+    if x.is_finite() && x != 0.0 {
+        format!("{x:.*e}", digits - 1).parse().unwrap_or(x)
+    } else {
+        x
+    }
+}
+
 /// `x` to 12 significant digits: a value derived from an input through unit
 /// conversions, without their float noise (0.25 °/s back from rad/s reads
 /// 0.25, not 0.25000000000000006), for files.
 pub fn without_noise(x: f64) -> f64 {
-    if x.is_finite() && x != 0.0 {
-        format!("{x:.11e}").parse().unwrap_or(x)
-    } else {
-        x
-    }
+    significant(x, 12)
 }
 
 /// A derived value for people: `Compact` of `x` rounded to 6 significant
@@ -158,13 +163,7 @@ pub struct Rounded(pub f64);
 
 impl fmt::Display for Rounded {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let x = self.0;
-        let rounded = if x.is_finite() && x != 0.0 {
-            format!("{x:.5e}").parse().unwrap_or(x)
-        } else {
-            x
-        };
-        Compact(rounded).fmt(f)
+        Compact(significant(self.0, 6)).fmt(f)
     }
 }
 

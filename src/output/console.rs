@@ -320,27 +320,15 @@ fn spec_indices(r: &AllocationReport) -> String {
     )
 }
 
-/// "drift ≤ 2 deg/h over 10–100 Hz"; an absolute spec with its rate,
-/// "absolute ≤ 0.005 (0.25 deg/s at the bench amplitude) over 10–100 Hz".
+/// "drift ≤ 2 deg/h over 10–100 Hz", "absolute ≤ 0.005 (0.25 deg/s) over 10–100 Hz".
 fn spec_text(p: &SpecSummary) -> String {
     format!(
-        "{} ≤ {}{}{} over {}–{} Hz",
+        "{} ≤ {} over {}–{} Hz",
         p.name,
-        crate::units::Rounded(p.max_error),
-        unit_suffix(&p.metric_unit),
-        super::rate_at_amplitude(p.max_error_deg_s),
+        super::limit_text(p.max_error, &p.metric_unit, p.max_error_deg_s),
         Compact(p.band_hz[0]),
         Compact(p.band_hz[1])
     )
-}
-
-/// " deg/h" after a value, nothing for a plain fraction.
-fn unit_suffix(unit: &str) -> String {
-    if unit == "1" {
-        String::new()
-    } else {
-        format!(" {unit}")
-    }
 }
 
 /// How a `samples = "auto"` run ended, one line; empty for a fixed count.

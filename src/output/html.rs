@@ -54,24 +54,13 @@ impl Embed {
     }
 }
 
-/// An embedded figure: its caption, file name and base64 PNG.
-struct Embedded {
-    caption: String,
-    file: String,
-    data: String,
-}
-
 /// Write `report.html` into `dir`, embedding `figures`.
 pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[Embed]) -> Result<()> {
     let mut embedded = Vec::new();
     for f in figures {
         let path = dir.join(&f.file);
         let bytes = std::fs::read(&path).map_err(|e| crate::error::Error::io(&path, e))?;
-        embedded.push(Embedded {
-            caption: f.caption.clone(),
-            file: f.file.clone(),
-            data: base64(&bytes),
-        });
+        embedded.push((f, base64(&bytes)));
     }
     let page = page(study, content, &embedded);
     super::files::write_atomically(&dir.join(FILE), |f| {
@@ -151,7 +140,8 @@ fn fixed(p: f64) -> String {
     format!("{p:.5}")
 }
 
-fn page(study: &Study, content: &Content, figures: &[Embedded]) -> String {
+/// `figures`: each with its PNG in base64.
+fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> String {
     let mut h = String::new();
     let title = format!("{} — gyrotol", study.name);
     let _ = write!(
@@ -218,13 +208,13 @@ fn page(study: &Study, content: &Content, figures: &[Embedded]) -> String {
     }
     if !figures.is_empty() {
         let _ = writeln!(h, "<section id=\"figures\"><h2>Figures</h2>");
-        for f in figures {
+        for (f, data) in figures {
             let _ = writeln!(
                 h,
                 "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\">\
                  <figcaption>{0} <span class=\"file\">{2}</span></figcaption></figure>",
                 escape(&f.caption),
-                f.data,
+                data,
                 escape(&f.file)
             );
         }

@@ -13,13 +13,22 @@ pub const FILES: [&str; 3] = ["quantiles.png", "yield.png", "band_worst.png"];
 
 /// What each of FILES shows, for the report's captions: how to read it, which
 /// its own title does not say.
-pub const CAPTIONS: [&str; 3] = [
-    "How large each spec's metric gets at each frequency: its median, its quantile at the \
-     study's probability and its maximum over the samples, against the spec's limit.",
-    "The share of the samples that meet each spec at each frequency, with its 95 % \
-     interval, against the required probability.",
-    "How each spec's band-worst metric (a sample's worst over the band) is spread over the \
-     samples: those left of the limit meet the spec.",
+pub const FIGURE_CAPTIONS: [(&str, &str); 3] = [
+    (
+        FILES[0],
+        "How large each spec's metric gets at each frequency: its median, its quantile at \
+         the study's probability and its maximum over the samples, against the spec's limit.",
+    ),
+    (
+        FILES[1],
+        "The share of the samples that meet each spec at each frequency, with its 95 % \
+         interval, against the required probability.",
+    ),
+    (
+        FILES[2],
+        "How each spec's band-worst metric (a sample's worst over the band) is spread over \
+         the samples: those left of the limit meet the spec.",
+    ),
 ];
 
 /// The three figures, in FILES' order.

@@ -21,8 +21,8 @@ pub mod test_hook;
 pub mod ticks;
 pub mod tolerance;
 
-/// A spec's limit in a table cell or a figure's label: "0.05", "2 deg/h",
-/// or an absolute spec's fraction with its rate, "0.005 (0.25 deg/s)".
+/// A spec's limit: "0.05", "2 deg/h", or an absolute spec's fraction with its
+/// rate at the bench amplitude, "0.005 (0.25 deg/s)".
 fn limit_text(max_error: f64, unit: &str, rate_deg_s: Option<f64>) -> String {
     use crate::units::Rounded;
     match (unit, rate_deg_s) {
@@ -30,17 +30,4 @@ fn limit_text(max_error: f64, unit: &str, rate_deg_s: Option<f64>) -> String {
         ("1", None) => Rounded(max_error).to_string(),
         (unit, None) => format!("{} {unit}", Rounded(max_error)),
     }
-}
-
-/// " (0.25 deg/s at the bench amplitude)" after an absolute spec's fraction,
-/// nothing for the other metrics.
-fn rate_at_amplitude(deg_s: Option<f64>) -> String {
-    deg_s
-        .map(|r| {
-            format!(
-                " ({} deg/s at the bench amplitude)",
-                crate::units::Rounded(r)
-            )
-        })
-        .unwrap_or_default()
 }

@@ -208,16 +208,13 @@ pub fn describe(study: &Study) -> String {
             for spec in &study.specs {
                 let _ = writeln!(
                     s,
-                    "spec       {}: {} ≤ {}{}{} over {}–{} Hz",
+                    "spec       {}: {} ≤ {} over {}–{} Hz",
                     spec.name,
                     spec.metric.name(),
-                    crate::units::Rounded(spec.max_error),
-                    match spec.metric.unit() {
-                        "1" => String::new(),
-                        u => format!(" {u}"),
-                    },
-                    super::rate_at_amplitude(
-                        spec.max_rate(study.bench.amplitude).map(f64::to_degrees)
+                    super::limit_text(
+                        spec.max_error,
+                        spec.metric.unit(),
+                        spec.max_rate(study.bench.amplitude).map(f64::to_degrees),
                     ),
                     crate::units::Compact(spec.band_hz.0),
                     crate::units::Compact(spec.band_hz.1),
