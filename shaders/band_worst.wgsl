@@ -1,4 +1,4 @@
-// The band-worst of src/engine/cpu.rs (`band_worst_pass`): per spec, each sample's
+// The band-worst of src/engine/stages/band_worst.rs (`band_worst`): per spec, each sample's
 // largest m² over the spec's band, binned into the last row of the spec's block,
 // and the sample's mask of failed specs (bit s when !(m² <= threshold²): a NaN
 // fails), for the joint count; then the per-block sums of every row.
@@ -13,7 +13,7 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
     var failed: array<u32, MAX_SAMPLES>;
     let masks = model.spec_count * dispatch.count;
     // Lot plans: evaluate flagged each unstable sample; it fails every spec and
-    // is left out of the band-worst rows (cpu.rs: band_worst_pass).
+    // is left out of the band-worst rows (stages/band_worst.rs: band_worst).
     var live: array<bool, MAX_SAMPLES>;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
@@ -70,7 +70,7 @@ fn band_worst(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_in
 // Σ of each row's partial sums over the chunk's tiles in block id.y of SPAN
 // absolute samples (a tile belongs to the block its first sample is in),
 // compensated (Kahan). Blocks, not chunks, so that any cut at multiples of
-// SPAN sums the same tiles together (gpu/mod.rs: `blocks`).
+// SPAN sums the same tiles together (src/engine/gpu/mod.rs: `blocks`).
 @compute @workgroup_size(SMALL_WORKGROUP)
 fn reduce(@builtin(global_invocation_id) id: vec3<u32>) {
     let rows = model.spec_count * (dispatch.freq_count + 1u);

@@ -1,4 +1,4 @@
-// Per-sample coefficients, as src/engine/plan.rs (Plan::factors, Plan::coefficients)
+// Per-sample coefficients, as src/engine/stages/coefficients.rs (Plan::factors, Plan::coefficients)
 // and src/model/coefficients.rs (error_coefficients), in cancellation-free f32.
 
 struct Sample {
@@ -31,7 +31,7 @@ const PLAIN: u32 = 0xffffffffu;
 
 // The model slots of one sample: constants, then each random factor's draw.
 // For `matrix` = 1 (B) or 2 + i (AB_i, factor i) a factor draws from dimension
-// k + dim (engine/sensitivity.rs: SensitivityPlan::factors_for).
+// k + dim (src/engine/sensitivity.rs: SensitivityPlan::values_for).
 fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, MODEL_SLOTS> {
     var slots: array<f32, MODEL_SLOTS>;
     for (var s = 0u; s < MODEL_SLOTS; s++) {
@@ -40,7 +40,11 @@ fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, MODEL_S
     for (var i = 0u; i < model.factor_count; i++) {
         let f = model.factors[i];
         // A lot parameter sets the sample's gyro (lot.wgsl `lot_gyro`), no slot.
+        if (f.slot == SLOT_LOT) {
+            continue;
+        }
         if (f.slot >= MODEL_SLOTS) {
+            slots[SLOT_PHI] = unknown_code();
             continue;
         }
         var u: UnitDraw;
@@ -101,7 +105,7 @@ fn coefficients_for(index_lo: u32, index_hi: u32, matrix: u32, gyro: LotGyro) ->
     let p = to_gyro(vec3<f32>(0.0, -d * sps.y, -d * sps.x), sp, cp, s1, c1, s2, c2);
     let h = to_gyro(model.cross_up.xyz, sp, cp, s1, c1, s2, c2);
     let earth = to_gyro(model.cross_earth.xyz, sp, cp, s1, c1, s2, c2);
-    var beta: array<f32, 9>;
+    var beta: array<f32, BETA_TERMS + 1u>;
     beta[1] = cx_m1;
     beta[2] = cy;
     beta[3] = (sq * p.y - sz * p.x - se * (g.x * p.z + p.x * g.z)) / model.gravity;
@@ -122,8 +126,10 @@ fn coefficients_for(index_lo: u32, index_hi: u32, matrix: u32, gyro: LotGyro) ->
             out.a[t] = r;
         } else if (kind == TERM_KAPPA) {
             out.a[t] = r * kappa;
-        } else {
+        } else if (kind >= 1u && kind <= BETA_TERMS) {
             out.a[t] = r * beta[kind];
+        } else {
+            out.a[t] = unknown_code();
         }
     }
     out.kappa = kappa;
@@ -165,7 +171,7 @@ fn phi_hat(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32) -> f32 {
     return atan2_accurate(-y, x);
 }
 
-// (cos φ̂, sin φ̂, 2 sin²(φ̂/2)): what e^c turns by (cpu.rs: the cos_phi,
+// (cos φ̂, sin φ̂, 2 sin²(φ̂/2)): what e^c turns by (stages/coefficients.rs: reduction_turn, the block's cos_phi,
 // sin_phi and vers_phi columns); vers from the half angle, cancellation-free.
 fn reduction_turn(phi_hat: f32) -> vec3<f32> {
     let sc = sin_cos(phi_hat);

@@ -11,7 +11,6 @@ var<workgroup> wg_max: atomic<u32>;
 // Scratch of workgroup_sum.
 var<workgroup> reduce_sum: array<vec4<f32>, WORKGROUP>;
 
-// histogram::bin_of_square_f32.
 // What a `switch` on a code returns for a code it does not know (only a bug
 // can send one): a NaN, which turns every metric it reaches non-finite, so
 // that the run stops with an error instead of computing something else.
@@ -19,6 +18,7 @@ fn unknown_code() -> f32 {
     return bitcast<f32>(0x7fc00000u);
 }
 
+// histogram::bin_of_square_f32.
 fn bin_of_square(m2: f32) -> u32 {
     let raw = i32(bitcast<u32>(m2) >> (23u - SUB_BITS)) - F32_OFFSET;
     return u32(clamp(raw, 0, i32(OVERFLOW_BIN)));

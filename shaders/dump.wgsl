@@ -1,7 +1,7 @@
 // Stage dumps for the tests (vello's habit): one entry point per stage, each
 // writing, for the first `dump_count` samples of the dispatch, what that stage
 // computes, so that the tests compare it with the CPU function of the same name
-// (src/engine/gpu/mod.rs: GpuBackend::dump_*). None of them is used by a run.
+// (src/engine/gpu/dumps.rs: GpuBackend::dump_*). None of them is used by a run.
 
 // Design::bits and Design::draw: per sample and random factor, the 32-bit draw
 // and the unit draw's three forms (u, 1 − u, 2u − 1).

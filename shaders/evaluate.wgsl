@@ -1,4 +1,4 @@
-// The per-(sample, frequency) work of src/engine/cpu.rs (`kernel`): the basis sum
+// The per-(sample, frequency) work of src/engine/stages/evaluate/ (`evaluate`, `kernel`): the basis sum
 // e = Σ a_t b_t, the metric, the band-worst, and the histogram with the bin edges
 // of src/stats/histogram.rs, privatized per workgroup for a window of bins.
 //
@@ -8,7 +8,7 @@
 
 var<workgroup> window_counts: array<atomic<u32>, WINDOW>;
 
-// (value, m²) of a spec's metric from e (cpu.rs: ComplexMetric, MagnitudeMetric,
+// (value, m²) of a spec's metric from e (stages/evaluate/metric.rs: ComplexMetric, MagnitudeMetric,
 // PhaseMetric). Absolute and drift are the complex form: |e|² times the
 // frequency's inv_w_square, which the upload sets to 1 or the drift scale².
 fn metric_value(re: f32, im: f32, f: FrequencyParams, metric: u32) -> vec2<f32> {
@@ -36,7 +36,7 @@ fn metric_value(re: f32, im: f32, f: FrequencyParams, metric: u32) -> vec2<f32> 
     }
 }
 
-// ((1 + E) e₀ + (E − κ) W) / (1 + κ), E = e^{jντ} − 1 (cpu.rs: with_reference),
+// ((1 + E) e₀ + (E − κ) W) / (1 + κ), E = e^{jντ} − 1 (stages/evaluate/error.rs: with_reference),
 // for the output whose true response is `w`.
 fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, nu: f32, w: vec2<f32>) -> vec2<f32> {
     let x = nu * tau;
@@ -50,11 +50,11 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, nu: f32, w: vec2<f32>) ->
 
 // Plan::error: e = Σ a_t b_t(ν) with the spec's basis (f), then the reference
 // ratio where it is per sample, except for a drift spec, whose drift terms are
-// read before it (cpu.rs: frequency_pass). With the axis-corrected reduction
+// read before it (stages/evaluate/mod.rs: evaluate). With the axis-corrected reduction
 // (docs/model.md §9) e_x = Σ a_t b^x_t the same way (W_xx in the reference), then
 // e^c = e cos φ̂ − vers φ̂ W_y0 + (W_xx + e_x) sin φ̂, `turn` = (cos φ̂, sin φ̂,
 // vers φ̂) (reduction_turn); a drift spec turns its drift parts alone, without
-// W_y0 and W_xx (cpu.rs: errors, turned). The one copy of this arithmetic:
+// W_y0 and W_xx (stages/evaluate/error.rs: errors, turn). The one copy of this arithmetic:
 // evaluate, sensitivity and dump_error.
 fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, turn: vec3<f32>, f_in: FrequencyParams, metric: u32) -> vec2<f32> {
     // Function-local copies: WGSL indexes arrays by a runtime index through a variable.

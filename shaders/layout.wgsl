@@ -1,5 +1,5 @@
 // Structures shared with Rust (src/engine/gpu/layout.rs) and the bindings every
-// stage sees. Sizes and offsets are checked against Rust by tests/suite/gpu_layout.rs.
+// stage sees. Sizes and offsets are checked against Rust by src/engine/gpu/layout_tests.rs.
 //
 // The constants (MAX_TERMS, WORKGROUP, BINS, WINDOW, the DIST_/TERM_/METRIC_/
 // DESIGN_/SLOT_ codes, ...) are not declared here: Rust prepends them
@@ -64,7 +64,7 @@ struct Model {
     gravity: f32,
     calibration_count: u32,           // calibration frequencies of the axis-corrected reduction; 0: direct
     pad1: u32,
-    factors: array<FactorParams, MAX_FACTORS>,
+    factors: array<FactorParams, MAX_RANDOM_FACTORS>,
     directions: array<u32, SOBOL_WORDS>,     // Sobol' direction numbers, 32 per dimension
     specs: array<SpecParams, MAX_SPECS>,
     calibration: array<CalibrationParams, MAX_CALIBRATION>,

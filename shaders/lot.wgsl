@@ -1,4 +1,4 @@
-// A lot sample's own gyro (docs/model.md §10; src/model/lot.rs, src/engine/plan.rs
+// A lot sample's own gyro (docs/model.md §10; src/model/lot.rs, src/engine/stages/lot.rs and coefficients.rs
 // `Plan::gyro_of`, `folded`): its lot factors drawn like any other factor, its
 // loops l = K w(jν)/ω_n, the closed-loop responses (src/model/transfer.rs), the
 // bases B_1..B_8 of both outputs folded as `plan::folded` folds them, and the
@@ -23,8 +23,8 @@ struct LotGyro {
 }
 
 // The value of random factor i, or `nominal` for LOT_NONE.
-fn lot_value(v: ptr<function, array<f32, MAX_FACTORS>>, i: u32, nominal: f32) -> f32 {
-    if (i == LOT_NONE || i >= MAX_FACTORS) {
+fn lot_value(v: ptr<function, array<f32, MAX_RANDOM_FACTORS>>, i: u32, nominal: f32) -> f32 {
+    if (i == LOT_NONE || i >= MAX_RANDOM_FACTORS) {
         return nominal;
     }
     return (*v)[i];
@@ -47,7 +47,7 @@ fn is_finite(x: f32) -> bool {
 
 // Sample `index`'s gyro in `matrix` (PLAIN, or a sensitivity matrix as in sample_slots).
 fn lot_gyro(index_lo: u32, index_hi: u32, matrix: u32) -> LotGyro {
-    var v: array<f32, MAX_FACTORS>;
+    var v: array<f32, MAX_RANDOM_FACTORS>;
     for (var i = 0u; i < model.factor_count; i++) {
         let f = model.factors[i];
         if (f.slot == SLOT_LOT) {
@@ -75,7 +75,7 @@ fn lot_gyro(index_lo: u32, index_hi: u32, matrix: u32) -> LotGyro {
     for (var c = 0u; c < lp.corner_count; c++) {
         let corner = lp.corners[c];
         g.omega[c] = corner.omega;
-        if (corner.freq_factor != LOT_NONE && corner.freq_factor < MAX_FACTORS) {
+        if (corner.freq_factor != LOT_NONE && corner.freq_factor < MAX_RANDOM_FACTORS) {
             g.omega[c] = 6.283185307 * v[corner.freq_factor];
         }
         g.damping[c] = lot_value(&v, corner.damping_factor, corner.damping);
@@ -307,7 +307,7 @@ fn folded_delay(nu: f32) -> vec2<f32> {
 // −w; with `drift_only` every term but β_3..β_6 zero (Plan::drift_only).
 fn lot_fold(w1: vec2<f32>, w2: vec2<f32>, t1: vec2<f32>, t2: vec2<f32>, nu: f32, w: vec2<f32>, cross: vec2<f32>, e_tau: vec2<f32>, drift_only: bool) -> array<vec2<f32>, MAX_TERMS> {
     // jν z = ν(−z.y, z.x); z/(jν) = (z.y, −z.x)/ν.
-    var b = array<vec2<f32>, 8>(w1, w2, nu * vec2<f32>(-t1.y, t1.x), nu * vec2<f32>(-t2.y, t2.x), vec2<f32>(t1.y, -t1.x) / nu, vec2<f32>(t2.y, -t2.x) / nu, vec2<f32>(w1.y, -w1.x) / nu, vec2<f32>(w2.y, -w2.x) / nu);
+    var b = array<vec2<f32>, BETA_TERMS>(w1, w2, nu * vec2<f32>(-t1.y, t1.x), nu * vec2<f32>(-t2.y, t2.x), vec2<f32>(t1.y, -t1.x) / nu, vec2<f32>(t2.y, -t2.x) / nu, vec2<f32>(w1.y, -w1.x) / nu, vec2<f32>(w2.y, -w2.x) / nu);
     let one_plus = vec2<f32>(1.0 + e_tau.x, e_tau.y);
     var out: array<vec2<f32>, MAX_TERMS>;
     for (var t = 0u; t < TERMS; t++) {
@@ -317,10 +317,12 @@ fn lot_fold(w1: vec2<f32>, w2: vec2<f32>, t1: vec2<f32>, t2: vec2<f32>, nu: f32,
             x = cmul(one_plus, cross) + cmul(e_tau, w);
         } else if (kind == TERM_KAPPA) {
             x = -w;
+        } else if (kind >= 1u && kind <= BETA_TERMS) {
+            x = cmul(one_plus, b[kind - 1u]);
         } else {
-            x = cmul(one_plus, b[min(kind, 8u) - 1u]);
+            x = vec2<f32>(unknown_code(), unknown_code());
         }
-        if (drift_only && !(kind >= DRIFT_FIRST && kind <= DRIFT_LAST)) {
+        if (drift_only && !(kind >= FIRST_DRIFT_TERM && kind <= LAST_DRIFT_TERM)) {
             x = vec2<f32>(0.0, 0.0);
         }
         out[t] = x;

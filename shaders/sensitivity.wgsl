@@ -1,4 +1,4 @@
-// The pick-and-freeze sums of src/engine/sensitivity.rs (`evaluate_cpu`):
+// The pick-and-freeze sums of src/engine/stages/sensitivity.rs (`sensitivity`):
 // one base sample per thread, the k + 2 matrices A, B, AB_i, and the outputs of
 // `SensitivityPlan::outputs`: per spec and frequency |m| (output s·F + k), per
 // spec its band-worst (S·F + s), then the joint failure (S·F + S: 1 when some
@@ -74,7 +74,7 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     // (cos φ̂, sin φ̂, vers φ̂) per matrix row (reduction_turn).
     var turn: array<vec3<f32>, MAX_MATRICES>;
     var worst: array<f32, MAX_MATRICES>;
-    // Lot plans: each matrix row's own gyro (sensitivity.rs: evaluate_cpu); an
+    // Lot plans: each matrix row's own gyro (sensitivity.rs: sensitivity); an
     // unstable one's outputs are its frequency response, and it fails jointly.
     var gyro: array<LotGyro, MAX_MATRICES>;
     var joint: array<f32, MAX_MATRICES>;

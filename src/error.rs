@@ -73,7 +73,13 @@ pub enum Error {
     #[error("{path}: {reason}")]
     OutputPath { path: PathBuf, reason: String },
     #[error("writing {path}: {message}")]
-    Output { path: PathBuf, message: String },
+    Output {
+        path: PathBuf,
+        message: String,
+        /// The I/O error, where one is the cause (a full disk, a closed pipe).
+        #[source]
+        cause: Option<std::io::Error>,
+    },
     /// More memory than the machine has: refused before it is allocated.
     #[error("{what} needs about {needed} of memory; this run may use {usable}")]
     TooLarge {
@@ -171,6 +177,16 @@ impl Error {
         Error::Output {
             path: path.into(),
             message: message.to_string(),
+            cause: None,
+        }
+    }
+
+    /// A write that failed with `cause`, kept as the error's source.
+    pub fn output_io(path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
+        Error::Output {
+            path: path.into(),
+            message: cause.to_string(),
+            cause: Some(cause),
         }
     }
 }

@@ -36,6 +36,7 @@ fn main() -> ExitCode {
     gyrotol::output::notice::set_sink(|n| match n {
         Notice::Note(text) => say_err!("note: {text}"),
         Notice::Warning(text) => say_err!("warning: {text}"),
+        Notice::Step(text) => say_err!("{text}"),
     });
     let cli = Cli::parse();
     let result = match cli.command {

@@ -1,4 +1,8 @@
-//! What a study computes from the model: one point, the paper's sweeps.
+//! What each kind of study computes, above the engine and below the files: one
+//! point and the paper's sweeps, the Monte Carlo yields (`monte_carlo`, and its
+//! samples and shards), the Sobol' indices (`sensitivity`), the tolerance table
+//! and the allocation searches, and the comparison of two runs. Each returns
+//! values (an `outcome`); `output` writes them and `console` prints them.
 
 pub mod allocation;
 pub(crate) mod attribution;

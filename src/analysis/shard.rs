@@ -155,14 +155,8 @@ pub fn write_to(path: &Path, header: &PartHeader, acc: &Accumulators) -> Result<
     header.payload_bytes = payload.len() as u64;
     let json = serde_json::to_vec(&header).expect("a part header serializes");
     let tmp = temporary_path(path);
-    let fail = |e: std::io::Error| Error::Output {
-        path: tmp.clone(),
-        message: e.to_string(),
-    };
-    std::fs::create_dir_all(dir).map_err(|e| Error::Output {
-        path: dir.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let fail = |e: std::io::Error| Error::output_io(&tmp, e);
+    std::fs::create_dir_all(dir).map_err(|e| Error::output_io(dir, e))?;
     let mut bytes = Vec::with_capacity(16 + json.len() + payload.len() + 32);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());

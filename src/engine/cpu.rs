@@ -11,9 +11,9 @@
 //! coefficients); a sample's joint pass/fail is the OR of the specs' failures.
 
 use super::plan::Plan;
-use super::stages::band_worst::{band_max, band_worst_pass};
+use super::stages::band_worst::{band_max, band_worst};
 use super::stages::coefficients::reduction_turn;
-use super::stages::evaluate::{frequency_pass, lot_bands, Block};
+use super::stages::evaluate::{evaluate, lot_bands, Block};
 use super::{Backend, BackendInfo, TILE};
 use crate::error::{Error, Result};
 use crate::stats::accumulator::Accumulators;
@@ -180,7 +180,7 @@ impl Backend for CpuBackend {
     ) -> Result<()> {
         super::sensitivity::check_start(&range)?;
         self.pool
-            .install(|| super::sensitivity::evaluate_cpu(plan, range, sums));
+            .install(|| super::sensitivity::sensitivity(plan, range, sums));
         Ok(())
     }
 }
@@ -285,7 +285,7 @@ fn evaluate_block(
                     .map(|(c, accs)| {
                         let mut band = vec![0.0; len];
                         for (j, a) in accs.iter_mut().enumerate() {
-                            frequency_pass(plan, s, c * chunk + j, &block, &[], a, &mut band, simd);
+                            evaluate(plan, s, c * chunk + j, &block, &[], a, &mut band, simd);
                         }
                         band
                     })
@@ -297,7 +297,7 @@ fn evaluate_block(
     for (s, (spec, band)) in plan.specs.iter().zip(&bands).enumerate() {
         let sa = &mut acc.specs[s];
         let threshold = spec.threshold_square();
-        band_worst_pass(band, &stable, threshold, &mut sa.band_worst);
+        band_worst(band, &stable, threshold, &mut sa.band_worst);
         sa.band_worst.unstable += unstable;
         for (i, (f, &m2)) in failed.iter_mut().zip(band).enumerate() {
             // A NaN fails, and so does an unstable sample.

@@ -5,13 +5,12 @@
 
 use super::plan::Plan;
 use crate::error::Result;
-use crate::model::factors::Factors;
 use crate::sampling::design::Design;
 use crate::stats::sobol_indices::{self, SobolSums};
 use crate::study::{DesignName, Study};
 use std::ops::Range;
 
-pub use super::stages::sensitivity::{evaluate_cpu, pick_and_freeze};
+pub use super::stages::sensitivity::{sensitivity, pick_and_freeze};
 
 #[derive(Debug, Clone)]
 pub struct SensitivityPlan {
@@ -109,9 +108,4 @@ impl SensitivityPlan {
             .collect()
     }
 
-    /// The model's factors of base sample `index` in `matrix` (nominal gyro).
-    pub fn factors_for(&self, index: u64, matrix: usize) -> Factors {
-        self.plan
-            .factors_of(&self.values_for(index, matrix), &self.plan.gyro)
-    }
 }

@@ -53,7 +53,7 @@ pub fn x_term<T: Lane>(cl: &ClosedLoopOf<T>, nu: T, k: usize) -> Complex<T> {
 
 /// The drift terms are β_k for k in FIRST_DRIFT_TERM..=LAST_DRIFT_TERM (β_3..β_6,
 /// docs/model.md §6): the part the seed's Fig. 7 plots. Shared with `shaders/`
-/// as DRIFT_FIRST and DRIFT_LAST.
+/// by these names.
 pub const FIRST_DRIFT_TERM: usize = 3;
 pub const LAST_DRIFT_TERM: usize = 6;
 

@@ -216,7 +216,8 @@ fn write_files(out: &Path, c: &Comparison) -> Result<()> {
         panels,
     };
     crate::output::plots::draw(&out.join("compare.png"), &figure)?;
-    let png = std::fs::read(out.join("compare.png")).map_err(|e| Error::io(out, e))?;
+    let png = std::fs::read(out.join("compare.png"))
+        .map_err(|e| Error::output_io(out.join("compare.png"), e))?;
     let page = crate::output::html::comparison_page(&c.text(), &crate::output::html::base64(&png));
     crate::output::files::write_atomically(&out.join("compare.html"), |f| {
         std::io::Write::write_all(f, page.as_bytes())

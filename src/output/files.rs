@@ -113,10 +113,31 @@ pub fn write_atomically(
     })
 }
 
+/// A writer's failure as the error of writing `path`, keeping an I/O cause as
+/// the error's source (so that a full disk or a closed pipe is found in the chain).
+pub trait WriteFailure {
+    fn writing(self, path: &Path) -> Error;
+}
+
+impl WriteFailure for std::io::Error {
+    fn writing(self, path: &Path) -> Error {
+        Error::output_io(path, self)
+    }
+}
+
+impl WriteFailure for Box<dyn std::error::Error> {
+    fn writing(self, path: &Path) -> Error {
+        match self.downcast::<std::io::Error>() {
+            Ok(io) => Error::output_io(path, *io),
+            Err(other) => Error::output(path, other),
+        }
+    }
+}
+
 /// Let `f` write `.NAME.tmp-PID{suffix}` (the suffix keeps an extension a writer
 /// needs), then rename it to `path`. A file that was not written completely never
 /// appears under `path`.
-pub fn via_temp<E: std::fmt::Display>(
+pub fn via_temp<E: WriteFailure>(
     path: &Path,
     suffix: &str,
     f: impl FnOnce(&Path) -> std::result::Result<(), E>,
@@ -135,9 +156,9 @@ pub fn via_temp<E: std::fmt::Display>(
         format!("interrupted: {} was not written", path.display())
     };
     let guard = interrupt::protect(vec![tmp.clone()], Some(note));
-    let result = f(&tmp).map_err(|e| Error::output(path, e)).and_then(|()| {
+    let result = f(&tmp).map_err(|e| e.writing(path)).and_then(|()| {
         test_hook::pause_at(&format!("writing:{name}"));
-        std::fs::rename(&tmp, path).map_err(|e| Error::output(path, e))
+        std::fs::rename(&tmp, path).map_err(|e| Error::output_io(path, e))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);

@@ -59,7 +59,9 @@ pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[Embed]) ->
     let mut embedded = Vec::new();
     for f in figures {
         let path = dir.join(&f.file);
-        let bytes = std::fs::read(&path).map_err(|e| crate::error::Error::io(&path, e))?;
+        // A figure this run just wrote: failing to read it back is a failure of
+        // writing the report, not of the user's input.
+        let bytes = std::fs::read(&path).map_err(|e| crate::error::Error::output_io(&path, e))?;
         embedded.push((f, base64(&bytes)));
     }
     let page = page(study, content, &embedded);

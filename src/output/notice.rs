@@ -13,6 +13,8 @@ use std::sync::OnceLock;
 pub enum Notice<'a> {
     Note(&'a str),
     Warning(&'a str),
+    /// A step of long work (a search's round), printed as it is.
+    Step(&'a str),
 }
 
 type Sink = Box<dyn Fn(Notice) + Send + Sync>;
@@ -30,6 +32,7 @@ fn emit(n: Notice) {
         None => match n {
             Notice::Note(t) => eprintln!("note: {t}"),
             Notice::Warning(t) => eprintln!("warning: {t}"),
+            Notice::Step(t) => eprintln!("{t}"),
         },
     }
 }
@@ -40,6 +43,10 @@ pub fn note(text: impl std::fmt::Display) {
 
 pub fn warning(text: impl std::fmt::Display) {
     emit(Notice::Warning(&text.to_string()));
+}
+
+pub fn step(text: impl std::fmt::Display) {
+    emit(Notice::Step(&text.to_string()));
 }
 
 /// `text` with its control characters but newlines and tabs written as

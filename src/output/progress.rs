@@ -32,10 +32,11 @@ impl Progress {
         self.bar.inc(samples);
     }
 
-    /// A line above the bar (the bar is redrawn below it).
+    /// A line above the bar (the bar is redrawn below it); without a bar, a
+    /// step notice.
     pub fn println(&self, line: &str) {
         if self.bar.is_hidden() {
-            eprintln!("{line}");
+            super::notice::step(line);
         } else {
             self.bar.println(line);
         }

@@ -44,11 +44,6 @@ pub fn quantities(factors: usize) -> usize {
     Quantity::FIRST_FACTOR + 2 * factors
 }
 
-/// The batch of a base sample.
-pub fn batch_of(sample: u64, batches: usize) -> usize {
-    ((sample / TILE) % batches as u64) as usize
-}
-
 /// Batches for N base samples: one per tile, at most MAX_BATCHES.
 pub fn batches_for(samples: u64) -> usize {
     (samples.div_ceil(TILE) as usize).clamp(1, MAX_BATCHES)
@@ -92,14 +87,6 @@ impl SobolSums {
 
     pub fn add_count(&mut self, batch: usize, samples: u64) {
         self.counts[batch] += samples;
-    }
-
-    /// Accumulate one base sample's outputs directly (the reference path and tests):
-    /// f_a, f_b and f_ab[i] for one output.
-    pub fn add_sample(&mut self, batch: usize, output: usize, f_a: f64, f_b: f64, f_ab: &[f64]) {
-        let mut partial = vec![0.0; quantities(self.factors)];
-        accumulate(&mut partial, f_a, f_b, f_ab);
-        self.add(batch, output, &partial);
     }
 
     pub fn merge(&mut self, other: &SobolSums) {

@@ -72,13 +72,6 @@ impl Study {
         self.specs[0].probability
     }
 
-    /// The union of the specs' bands: what the headline looks at.
-    pub fn band_union(&self) -> (f64, f64) {
-        self.specs.iter().fold((f64::INFINITY, 0.0), |(lo, hi), s| {
-            (lo.min(s.band_hz.0), hi.max(s.band_hz.1))
-        })
-    }
-
     /// Every warning: the file's own, then those that depend on the study as it
     /// stands now (after `--freq`, `--samples` and the other overrides).
     pub fn all_warnings(&self) -> Vec<String> {

@@ -5,7 +5,7 @@
 //! pins), printed once with `{:?}` and pasted here; they are not independent
 //! truths. Their correctness is established by the reference tests
 //! (tests/suite/sampling_reference.rs, against the known answers in
-//! /work/shared/data). What these catch is a change: to key derivation, the
+//! tests/data). What these catch is a change: to key derivation, the
 //! Philox stream, the LHS permutation, the Sobol' scramble or an inverse CDF,
 //! even when every self-consistency test still passes. A deliberate change
 //! re-pins them (run with PRINT_PINS=1 to print the new values).
@@ -271,7 +271,7 @@ fn every_branch_of_every_distribution_is_pinned() {
         ("uniform about its centre", uniform(-2.0, 3.0), 0.3),
         ("uniform from its minimum", uniform(1.0, 3.0), 0.3),
         ("uniform from its maximum", uniform(-3.0, -1.0), 0.3),
-        // Acklam–Wichura's central, near-tail and far-tail rational forms, both sides.
+        // Wichura's AS 241's central, near-tail and far-tail rational forms, both sides.
         ("normal, centre", normal(1.0, 0.5), 0.6),
         ("normal, near lower tail", normal(1.0, 0.5), 0.02),
         ("normal, near upper tail", normal(1.0, 0.5), 0.97),

@@ -1,13 +1,13 @@
 //! The structures shared with WGSL (`shaders/layout.wgsl`), in one place:
-//! `#[repr(C)]`, bytemuck Pod, explicit padding. tests/suite/gpu_layout.rs parses the
+//! `#[repr(C)]`, bytemuck Pod, explicit padding. src/engine/gpu/layout_tests.rs parses the
 //! WGSL with naga and checks every size and field offset against these.
 
 use bytemuck::{Pod, Zeroable};
 
 /// Terms, samples per thread and factors the shaders hold at most.
-pub const MAX_TERMS: usize = 10;
+pub const MAX_TERMS: usize = crate::engine::plan::MAX_TERMS;
 pub const MAX_SAMPLES_PER_THREAD: u32 = 16;
-pub const MAX_FACTORS: usize = crate::limits::MAX_RANDOM_FACTORS;
+pub const MAX_RANDOM_FACTORS: usize = crate::limits::MAX_RANDOM_FACTORS;
 /// Threads of the per-sample stages (evaluate, band_worst, sensitivity).
 pub const WORKGROUP: u32 = 256;
 /// Threads of the per-row and per-sample helper stages (reduce, the dump_* stages).
@@ -128,7 +128,7 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("MAX_TERMS", U32(MAX_TERMS as u32)),
         ("RECORD_BASIS_WORDS", U32(RECORD_BASIS_WORDS as u32)),
         ("MAX_SAMPLES", U32(MAX_SAMPLES_PER_THREAD)),
-        ("MAX_FACTORS", U32(MAX_FACTORS as u32)),
+        ("MAX_RANDOM_FACTORS", U32(MAX_RANDOM_FACTORS as u32)),
         ("MAX_MATRICES", U32(MAX_MATRICES)),
         ("MAX_SPECS", U32(MAX_SPECS as u32)),
         ("MAX_CALIBRATION", U32(MAX_CALIBRATION as u32)),
@@ -168,13 +168,14 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("ANCHOR_MAX", F32(AnchorCode::MAX)),
         ("TERM_CONSTANT", U32(TermKind::CONSTANT)),
         (
-            "DRIFT_FIRST",
+            "FIRST_DRIFT_TERM",
             U32(crate::model::basis::FIRST_DRIFT_TERM as u32),
         ),
         (
-            "DRIFT_LAST",
+            "LAST_DRIFT_TERM",
             U32(crate::model::basis::LAST_DRIFT_TERM as u32),
         ),
+        ("BETA_TERMS", U32(crate::model::coefficients::TERMS as u32)),
         (
             "MATRIX_A",
             U32(crate::engine::sensitivity::Matrix::A as u32),
@@ -333,7 +334,7 @@ pub struct Model {
     /// Calibration frequencies of the axis-corrected reduction; 0: the direct one.
     pub calibration_count: u32,
     pub pad1: u32,
-    pub factors: [FactorParams; MAX_FACTORS],
+    pub factors: [FactorParams; MAX_RANDOM_FACTORS],
     pub directions: [u32; SOBOL_WORDS],
     pub specs: [SpecParams; MAX_SPECS],
     pub calibration: [CalibrationParams; MAX_CALIBRATION],

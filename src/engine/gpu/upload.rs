@@ -5,7 +5,7 @@
 use super::layout::{
     AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, LotCorner,
     LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE, MAX_CALIBRATION,
-    MAX_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    MAX_RANDOM_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
 use crate::engine::plan::{Plan, Term};
 use crate::engine::TILE;
@@ -124,8 +124,8 @@ fn term_kinds(plan: &Plan) -> [[u32; 4]; 3] {
 
 /// The random factors' slots, dimensions, keys and distributions. A plan
 /// without a sensitivity matrix B has no key for dimension k + dim: 0, unused.
-fn factor_params(plan: &Plan) -> [FactorParams; MAX_FACTORS] {
-    let mut factors = [FactorParams::default(); MAX_FACTORS];
+fn factor_params(plan: &Plan) -> [FactorParams; MAX_RANDOM_FACTORS] {
+    let mut factors = [FactorParams::default(); MAX_RANDOM_FACTORS];
     for (slot_params, r) in factors.iter_mut().zip(&plan.random) {
         let (dist, p) = distribution(&r.distribution);
         *slot_params = FactorParams {
@@ -247,9 +247,9 @@ fn calibration(plan: &Plan) -> Result<(u32, [CalibrationParams; MAX_CALIBRATION]
 }
 
 pub fn model(plan: &Plan) -> Result<Model> {
-    if plan.random.len() > MAX_FACTORS {
+    if plan.random.len() > MAX_RANDOM_FACTORS {
         return Err(Error::Gpu(format!(
-            "{} random factors; the shaders hold {MAX_FACTORS}",
+            "{} random factors; the shaders hold {MAX_RANDOM_FACTORS}",
             plan.random.len()
         )));
     }

@@ -18,7 +18,7 @@ pub(crate) fn band_max(mut x: Vec<f64>, y: Vec<f64>) -> Vec<f64> {
 
 /// The band-worst values: |m| = √(max m²) per sample; unstable samples of a
 /// lot (`stable[i]` false; empty: all stable) are left out.
-pub(crate) fn band_worst_pass(
+pub(crate) fn band_worst(
     band: &[f64],
     stable: &[bool],
     threshold_square: f64,

@@ -10,9 +10,9 @@
 //! | `distributions.wgsl`: `quantile` | `sampling::distributions::Distribution::quantile` |
 //! | `lot.wgsl`: `lot_gyro`, `lot_stable`, `lot_closed_loop`, `lot_fold` | `coefficients` (`Plan::gyro_of`), `model::stability::is_stable`, `lot` (`folded`) |
 //! | `coefficients.wgsl`: `sample_slots`, `coefficients_for`, `phi_hat`, `reduction_turn` | `coefficients` |
-//! | `evaluate.wgsl`: `sample_error`, `with_reference`, `metric_value`, `evaluate` | `evaluate` (`Plan::error_in`, `with_reference`, `MetricKind`, `frequency_pass`) |
+//! | `evaluate.wgsl`: `sample_error`, `with_reference`, `metric_value`, `evaluate` | `evaluate` (`Plan::sample_error`, `with_reference`, `MetricKind`, `evaluate`) |
 //! | `band_worst.wgsl`: `band_worst` | `band_worst` |
-//! | `sensitivity.wgsl`: `sobol_quantity`, `sensitivity` | `stats::sobol_indices::accumulate`, `sensitivity::evaluate_cpu` |
+//! | `sensitivity.wgsl`: `sobol_quantity`, `sensitivity` | `stats::sobol_indices::accumulate`, `sensitivity::sensitivity` |
 
 pub mod band_worst;
 pub mod coefficients;

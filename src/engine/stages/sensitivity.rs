@@ -1,5 +1,5 @@
 //! The CPU twin of `shaders/sensitivity.wgsl`: the pick-and-freeze sums of a
-//! sensitivity study (`evaluate_cpu`, through `pick_and_freeze`, which the
+//! sensitivity study (`sensitivity`, through `pick_and_freeze`, which the
 //! tests' Ishigami function goes through too).
 
 use crate::engine::sensitivity::{matrices, Matrix, SensitivityPlan};
@@ -49,7 +49,7 @@ pub fn pick_and_freeze(
 
 /// The gyro model's outputs (`SensitivityPlan::outputs`): per spec |metric| at
 /// each frequency, each spec's band-worst, the joint failure.
-pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSums) {
+pub fn sensitivity(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSums) {
     let p = &sp.plan;
     let model = |j: u64, values: &mut [Vec<f64>]| {
         for (x, out) in values.iter_mut().enumerate() {
@@ -61,7 +61,7 @@ pub fn evaluate_cpu(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSum
             for k in 0..p.freqs.len() {
                 // One evaluation of e serves every spec at this frequency.
                 let fb = p.basis_at(sample.gyro.as_ref(), k);
-                let e = p.error_in(c, &fb, k);
+                let e = p.sample_error(c, &fb, k);
                 for (s, spec) in p.specs.iter().enumerate() {
                     let v = p.spec_value_in(e, c, &fb, s).abs();
                     if spec.in_band[k] {

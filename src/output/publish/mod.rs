@@ -235,18 +235,18 @@ impl Staged {
                 Ok(()) => self.staging.clone(),
                 Err(e) if exchange_unsupported(&e) => {
                     let old = parent.join(format!(".{name}.gyrotol-old-{}", std::process::id()));
-                    fs::rename(&self.target, &old).map_err(|e| Error::output(&self.dir, e))?;
+                    fs::rename(&self.target, &old).map_err(|e| Error::output_io(&self.dir, e))?;
                     test_hook::pause_at("between-renames");
                     if let Err(e) = fs::rename(&self.staging, &self.target) {
                         let _ = fs::rename(&old, &self.target);
-                        return Err(Error::output(&self.dir, e));
+                        return Err(Error::output_io(&self.dir, e));
                     }
                     old
                 }
-                Err(e) => return Err(Error::output(&self.dir, e)),
+                Err(e) => return Err(Error::output_io(&self.dir, e)),
             }
         } else {
-            fs::rename(&self.staging, &self.target).map_err(|e| Error::output(&self.dir, e))?;
+            fs::rename(&self.staging, &self.target).map_err(|e| Error::output_io(&self.dir, e))?;
             PathBuf::new()
         };
         // Published: from here on the staging path, if it exists, holds the old run.
@@ -303,9 +303,14 @@ fn as_published(path: &Path) -> PathBuf {
 /// An error of writing into a staged directory, with its paths as published.
 pub fn as_published_error(e: Error) -> Error {
     match e {
-        Error::Output { path, message } => Error::Output {
+        Error::Output {
+            path,
+            message,
+            cause,
+        } => Error::Output {
             path: as_published(&path),
             message,
+            cause,
         },
         Error::Io { path, cause } => Error::Io {
             path: as_published(&path),

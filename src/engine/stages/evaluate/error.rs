@@ -1,7 +1,7 @@
 //! e, the error of the study's estimate, for one output at one frequency
 //! (`shaders/evaluate.wgsl`'s `sample_error` and `with_reference`), in one
 //! arithmetic: the lanes' (`errors`, eight samples at a time), the scalar
-//! tail's (`error_at`) and the plan's reference path (`Plan::error_in`, one
+//! tail's (`error_at`) and the plan's reference path (`Plan::sample_error`, one
 //! sample in complex numbers) all sum Σ a_t b_t in term order and apply the
 //! reference ratio and the axis correction through the same two functions,
 //! `with_reference` and `turned`, so they give the same bits.
@@ -52,11 +52,11 @@ impl Plan {
     /// batches): e, or with the axis-corrected reduction
     /// e^c = e cos φ̂ − 2 sin²(φ̂/2) W_y0 + x̂ sin φ̂.
     pub fn error(&self, c: &SampleCoefficients, freq_index: usize) -> C64 {
-        self.error_in(c, &self.basis_at(None, freq_index), freq_index)
+        self.sample_error(c, &self.basis_at(None, freq_index), freq_index)
     }
 
     /// As `error`, with the bases of the sample's gyro (`basis_at`).
-    pub fn error_in(&self, c: &SampleCoefficients, fb: &FrequencyBasis, freq_index: usize) -> C64 {
+    pub fn sample_error(&self, c: &SampleCoefficients, fb: &FrequencyBasis, freq_index: usize) -> C64 {
         let f = self.freqs[freq_index];
         let k = self.terms.len();
         let e = self.output_error(c, &fb.y[..k], fb.w_y0, f);
@@ -295,7 +295,7 @@ mod tests {
             let f = frequency(&plan, 0, fi, fb.w_y0, fb.w_xx, plan.scale_square(0, fi));
             let (re, im) = errors::<K, true, true>(&cols, &parts, 0, &f, &block);
             for (i, c) in samples.iter().enumerate() {
-                let e = plan.error_in(c, &fb, fi);
+                let e = plan.sample_error(c, &fb, fi);
                 let (r1, i1) = error_at::<K, true, true>(&cols, &parts, i, &f, &block);
                 assert_eq!(
                     (e.re.to_bits(), e.im.to_bits()),

@@ -4,7 +4,7 @@
 use super::error::{error_at, Bases, Parts};
 use super::kernel::{lanes_sum, Lanes};
 use super::metric::MetricKind;
-use super::{frequency, frequency_pass, Block, LANES};
+use super::{frequency, evaluate, Block, LANES};
 use crate::engine::cpu::SimdLevel;
 use crate::engine::plan::Plan;
 use crate::engine::stages::band_worst::band_max;
@@ -48,7 +48,7 @@ pub(crate) fn lot_bands(
                 plan.bases_into(&lanes, fi, &mut bases, simd != SimdLevel::Portable);
                 for (s, band) in bands.iter_mut().enumerate() {
                     let a = &mut accs[s][j];
-                    frequency_pass(plan, s, fi, block, &bases, a, band, SimdLevel::Portable);
+                    evaluate(plan, s, fi, block, &bases, a, band, SimdLevel::Portable);
                 }
             }
             bands

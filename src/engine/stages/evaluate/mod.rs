@@ -1,5 +1,5 @@
 //! The CPU twin of `shaders/evaluate.wgsl`'s `evaluate` entry point: one
-//! spec at one frequency over a block of samples (`frequency_pass`), its
+//! spec at one frequency over a block of samples (`evaluate`), its
 //! error (`error`: `sample_error`, scalar and in lanes), its metric
 //! (`metric`: `metric_value`), the lane kernel that streams a block through
 //! them (`kernel`) and a lot's per-sample variant (`lot`). Sums are formed per
@@ -99,7 +99,7 @@ pub(crate) fn frequency(
 /// One spec at one frequency over the block; `bases`: a lot's per-sample
 /// bases at this frequency (empty: the plan's tables).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn frequency_pass(
+pub(crate) fn evaluate(
     plan: &Plan,
     s: usize,
     fi: usize,
