@@ -17,3 +17,4 @@ pub mod sensitivity;
 pub mod shard;
 pub(crate) mod sweep;
 pub(crate) mod tolerance;
+pub mod uncertainty;

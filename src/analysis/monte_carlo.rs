@@ -67,7 +67,10 @@ pub fn planned_samples(study: &Study, overrides: SamplingOverrides) -> Option<u6
 const AUTO_FIRST: u64 = 64 * TILE;
 
 /// The sampling a run uses (the study's, overridden), checked as the study's own.
-fn sampling(study: &Study, overrides: SamplingOverrides) -> Result<(Samples, u64, DesignName)> {
+pub(crate) fn sampling(
+    study: &Study,
+    overrides: SamplingOverrides,
+) -> Result<(Samples, u64, DesignName)> {
     let samples = overrides.samples.unwrap_or(study.sampling.samples);
     let seed = overrides.seed.unwrap_or(study.sampling.seed);
     let design = overrides.design.unwrap_or(study.sampling.design);

@@ -32,4 +32,9 @@ pub enum RunReport {
         result: Box<McResult>,
         summary: Box<Summary>,
     },
+    Uncertainty {
+        dir: PathBuf,
+        files: Vec<String>,
+        result: Box<super::uncertainty::UncertaintyResult>,
+    },
 }

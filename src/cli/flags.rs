@@ -12,7 +12,7 @@ use gyrotol::study::reduction::{Reduction, MAX_CALIBRATION};
 use gyrotol::study::validate::{self, Blame, Origin, Setting};
 use gyrotol::study::Study;
 use gyrotol::study::{refusal, Refusal};
-use gyrotol::study::{BackendName, DesignName, StudyKind};
+use gyrotol::study::{BackendName, DesignName};
 use gyrotol::study::{Samples, Sampling};
 use gyrotol::units::{self, Kind};
 
@@ -223,13 +223,14 @@ impl RunFlags<'_> {
             ("--backend", self.backend),
             ("--threads", thread_count.as_deref()),
         ];
-        if !matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
+        if !study.kind.is_sampled() {
             if let Some((flag, Some(value))) = given.iter().find(|(_, v)| v.is_some()) {
                 return Err(refuse(
                     flag,
                     value,
                     format!(
-                        "the study is of kind {}; {flag} applies to monte_carlo and allocate studies",
+                        "the study is of kind {}; {flag} applies to monte_carlo, allocate and \
+                         uncertainty studies",
                         study.kind.name()
                     ),
                 ));

@@ -10,7 +10,7 @@ use crate::stats::sobol_indices::{self, SobolSums};
 use crate::study::{DesignName, Study};
 use std::ops::Range;
 
-pub use super::stages::sensitivity::{sensitivity, pick_and_freeze};
+pub use super::stages::sensitivity::{pick_and_freeze, sensitivity};
 
 #[derive(Debug, Clone)]
 pub struct SensitivityPlan {
@@ -107,5 +107,4 @@ impl SensitivityPlan {
             })
             .collect()
     }
-
 }

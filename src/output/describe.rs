@@ -234,6 +234,34 @@ pub fn describe(study: &Study) -> String {
             }
             let _ = writeln!(s, "writes     into {}", study.outputs.dir.display());
         }
+        StudyKind::Uncertainty => {
+            let u = &study.uncertainty;
+            let samples = match study.sampling.samples {
+                Samples::Fixed(n) => format!("{n} samples"),
+                Samples::Auto { max, .. } => format!(
+                    "auto (JCGM 101 §7.9: batches of {} until every result is stable to \
+                     {} significant digits, at most {max})",
+                    crate::analysis::uncertainty::adaptive_batch(u.probability),
+                    u.digits
+                ),
+            };
+            let _ = writeln!(
+                s,
+                "sampling   {samples}, design {:?}, seed {}, {} random factors",
+                study.sampling.design,
+                study.sampling.seed,
+                study.defects.random().len()
+            );
+            let _ = writeln!(
+                s,
+                "states     the uncertainty of the measured dynamic error per frequency: bias, \
+                 covariance, magnitude and phase intervals and the complex region at coverage \
+                 probability {}, the GUM's budget beside the Monte Carlo method, validated \
+                 to {} significant digits (JCGM 101 §8)",
+                u.probability, u.digits
+            );
+            let _ = writeln!(s, "writes     into {}", study.outputs.dir.display());
+        }
     }
     s
 }

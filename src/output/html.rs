@@ -30,6 +30,9 @@ pub enum Content<'a> {
     Allocate {
         report: &'a AllocationReport,
     },
+    Uncertainty {
+        result: &'a crate::analysis::uncertainty::UncertaintyResult,
+    },
 }
 
 /// The verdict of a run: whether it passes, and the sentence that says by how much.
@@ -207,6 +210,33 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
         Content::Sweep { lines } => {
             pre(&mut h, "Lines", &console::sweep_table(lines));
         }
+        Content::Uncertainty { result } => {
+            let (headers, rows) = console::certificate_cells(result);
+            let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
+            section_table(
+                &mut h,
+                "Calibration certificate: corrections and expanded uncertainties",
+                &headers,
+                &rows,
+            );
+            let worst = console::worst(result);
+            let (headers, rows) = console::budget_cells(worst);
+            let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
+            section_table(
+                &mut h,
+                &format!(
+                    "Uncertainty budget at {} Hz (the widest magnitude interval)",
+                    crate::units::plain(worst.freq_hz)
+                ),
+                &headers,
+                &rows,
+            );
+            pre(
+                &mut h,
+                "The run in full",
+                &console::uncertainty_report(result),
+            );
+        }
     }
     if !figures.is_empty() {
         let _ = writeln!(h, "<section id=\"figures\"><h2>Figures</h2>");
@@ -237,15 +267,20 @@ fn info_line(content: &Content) -> String {
             "{} of the estimate's errors against frequency",
             crate::units::count(lines.len(), "line", "lines")
         ),
+        Content::Uncertainty { result } => format!(
+            "the uncertainty of the measured dynamic error at {}, coverage probability {}, \
+             from {} samples; the GUM framework validated at {} of them",
+            crate::units::count(result.frequencies.len(), "frequency", "frequencies"),
+            crate::units::plain(result.probability),
+            result.samples,
+            result.frequencies.iter().filter(|f| f.gum_valid()).count()
+        ),
         _ => String::new(),
     }
 }
 
 fn specs(h: &mut String, study: &Study) {
-    if !matches!(
-        study.kind,
-        crate::study::StudyKind::MonteCarlo | crate::study::StudyKind::Allocate
-    ) {
+    if !study.kind.has_specs() {
         return;
     }
     let rows: Vec<Vec<String>> = study
@@ -402,11 +437,10 @@ fn inputs(h: &mut String, study: &Study) {
         escape(&study.sha256),
         env!("CARGO_PKG_VERSION"),
         escape(&crate::analysis::provenance::command_line().0.join(" ")),
-        match study.kind {
-            crate::study::StudyKind::MonteCarlo | crate::study::StudyKind::Allocate => {
-                " (its options override the file's sampling)"
-            }
-            _ => "",
+        if study.kind.is_sampled() {
+            " (its options override the file's sampling)"
+        } else {
+            ""
         },
         escape(&study.text)
     );

@@ -22,6 +22,7 @@ pub(crate) mod table;
 pub mod test_hook;
 pub(crate) mod ticks;
 pub(crate) mod tolerance;
+pub(crate) mod uncertainty;
 
 /// A spec's limit: "0.05", "2 deg/h", or an absolute spec's fraction with its
 /// rate at the bench amplitude, "0.005 (0.25 deg/s)".

@@ -90,6 +90,13 @@ pub fn preflight(study: &Study) -> Result<()> {
                 ),
             )
         }
+        StudyKind::Uncertainty => (
+            study.grid.len() as u64 * memory::UNCERTAINTY_BYTES_PER_FREQUENCY,
+            format!(
+                "keeps three histograms and a budget of {} per frequency",
+                crate::machine::human_bytes(memory::UNCERTAINTY_BYTES_PER_FREQUENCY)
+            ),
+        ),
         StudyKind::Point | StudyKind::Sweep => {
             let lines: u64 = match study.kind {
                 StudyKind::Sweep => study.sweeps.iter().map(|c| c.values.len() as u64).sum(),
@@ -244,6 +251,40 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 files,
                 result: Box::new(result),
                 summary: Box::new(summary),
+            })
+        }
+        StudyKind::Uncertainty => {
+            let files = with_report(&crate::output::uncertainty::FILES);
+            if options.backend.unwrap_or(study.backend) == crate::study::BackendName::Gpu {
+                crate::output::notice::note(
+                    "an uncertainty study runs on the CPU backend (in f64); the GPU backend is not used",
+                );
+            }
+            let staged = begin(&dir, &files, options)?;
+            let bar = Progress::new(
+                monte_carlo::planned_samples(study, options.sampling),
+                "uncertainty",
+                options.quiet,
+            );
+            let result =
+                crate::analysis::uncertainty::run(study, options.sampling, &|k| bar.advance(k))?;
+            bar.finish();
+            crate::output::uncertainty::write(staged.path(), study, &result)?;
+            let figures: Vec<html::Embed> = crate::output::uncertainty::FIGURE_CAPTIONS
+                .into_iter()
+                .map(|(file, caption)| html::Embed::new(file, caption))
+                .collect();
+            html::write(
+                staged.path(),
+                study,
+                &html::Content::Uncertainty { result: &result },
+                &figures,
+            )?;
+            staged.publish()?;
+            Ok(RunReport::Uncertainty {
+                dir,
+                files,
+                result: Box::new(result),
             })
         }
         StudyKind::Allocate => {

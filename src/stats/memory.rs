@@ -19,6 +19,11 @@ pub const BYTES_PER_FREQUENCY: u64 =
 /// GPU's pilot and the samples file keep no histograms.
 pub const PEAK_COPIES: u64 = 2;
 
+/// What an uncertainty study keeps per frequency: three linear histograms
+/// (magnitude, phase, Mahalanobis distance²), its sums and its budget.
+pub const UNCERTAINTY_BYTES_PER_FREQUENCY: u64 =
+    3 * crate::stats::coverage::LINEAR_BINS as u64 * 8 + 4096;
+
 /// The same for an allocate study: its baseline run's accumulators stay while
 /// each yield it tries evaluates into another set on the in-band grid.
 pub const ALLOCATE_PEAK_COPIES: u64 = 3;

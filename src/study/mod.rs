@@ -19,7 +19,8 @@ pub mod validate;
 pub use defects::{refusal, Defect, Defects, Refusal};
 pub use raw::{BackendName, DesignName, PlotQuantity, StudyKind};
 pub use settings::{
-    AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec, MAX_SPECS,
+    AllocationSettings, Outputs, Samples, Sampling, SensitivitySettings, Spec, UncertaintySettings,
+    MAX_SPECS,
 };
 pub use source::Source;
 pub use sweep::{PlotSpec, SweepCase, SweepValue, Swept};
@@ -57,6 +58,8 @@ pub struct Study {
     pub outputs: Outputs,
     pub allocation: AllocationSettings,
     pub sensitivity: SensitivitySettings,
+    /// An uncertainty study's coverage probability and tolerance.
+    pub uncertainty: UncertaintySettings,
     /// The closed loop's poles, solved once by validation.
     pub poles: ClosedLoopPoles,
     /// Whether the file has a `[spec]` (else the default spec applies).
@@ -176,6 +179,7 @@ impl Study {
             source,
         )?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
+        let uncertainty = settings::uncertainty(&raw.study, source)?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(
                 source.name(),
@@ -218,6 +222,7 @@ impl Study {
             outputs,
             allocation,
             sensitivity,
+            uncertainty,
             poles,
             spec_given: raw.spec.is_some(),
             warnings,

@@ -183,6 +183,8 @@ pub enum StudyKind {
     Sweep,
     MonteCarlo,
     Allocate,
+    /// The uncertainty of the measured dynamic error (JCGM 100/101/102).
+    Uncertainty,
 }
 
 impl StudyKind {
@@ -192,7 +194,21 @@ impl StudyKind {
             StudyKind::Sweep => "sweep",
             StudyKind::MonteCarlo => "monte_carlo",
             StudyKind::Allocate => "allocate",
+            StudyKind::Uncertainty => "uncertainty",
         }
+    }
+
+    /// A study that draws samples of its random factors.
+    pub fn is_sampled(self) -> bool {
+        matches!(
+            self,
+            StudyKind::MonteCarlo | StudyKind::Allocate | StudyKind::Uncertainty
+        )
+    }
+
+    /// A study judged against specs (yields).
+    pub fn has_specs(self) -> bool {
+        matches!(self, StudyKind::MonteCarlo | StudyKind::Allocate)
     }
 }
 
@@ -222,6 +238,11 @@ pub struct RawHeader {
     pub half_width: Option<Spanned<f64>>,
     /// With `samples = "auto"`: the most samples to draw.
     pub max_samples: Option<Spanned<RawCount>>,
+    /// An uncertainty study's coverage probability.
+    pub probability: Option<Spanned<f64>>,
+    /// An uncertainty study's significant digits of a standard uncertainty
+    /// (JCGM 101 §7.9.2): the numerical tolerance of its results.
+    pub digits: Option<Spanned<i64>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

@@ -209,10 +209,7 @@ pub fn residual_warning(study: &super::Study) -> Option<String> {
         return None;
     };
     // Where the study looks: its specs' bands when it has specs, else the grid.
-    let sampled = matches!(
-        study.kind,
-        super::StudyKind::MonteCarlo | super::StudyKind::Allocate
-    );
+    let sampled = study.kind.has_specs();
     let looked_at: Vec<f64> = study
         .grid
         .iter()

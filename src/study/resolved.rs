@@ -83,10 +83,13 @@ impl Study {
                 "calibration_hz": self.reduction.calibration(),
             },
         });
-        if matches!(
-            self.kind,
-            super::StudyKind::MonteCarlo | super::StudyKind::Allocate
-        ) {
+        if self.kind == super::StudyKind::Uncertainty {
+            out["uncertainty"] = json!({
+                "probability": self.uncertainty.probability,
+                "digits": self.uncertainty.digits,
+            });
+        }
+        if self.kind.has_specs() {
             out["specs"] = self
                 .specs
                 .iter()
@@ -101,6 +104,8 @@ impl Study {
                 })
                 .collect();
             out["probability"] = json!(self.probability());
+        }
+        if self.kind.is_sampled() {
             out["sampling"] = json!({
                 "samples": samples,
                 "seed": s.seed,

@@ -667,3 +667,54 @@ pub fn sensitivity(raw: Option<&RawSensitivity>, source: &Source) -> Result<Sens
     }
     Ok(s)
 }
+
+/// An uncertainty study's coverage probability and numerical tolerance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UncertaintySettings {
+    /// The coverage probability of its intervals and regions.
+    pub probability: f64,
+    /// Significant digits of a standard uncertainty (JCGM 101 §7.9.2): the
+    /// numerical tolerance of the validation and of `samples = "auto"`.
+    pub digits: u32,
+}
+
+pub const DEFAULT_COVERAGE: f64 = 0.95;
+pub const DEFAULT_DIGITS: u32 = 2;
+/// The widest coverage probability: the histograms' ranges come from a pilot
+/// of the first samples, and beyond 0.999 too few of them reach the tails.
+pub const MAX_COVERAGE: f64 = 0.999;
+
+pub fn uncertainty(raw: &RawHeader, source: &Source) -> Result<UncertaintySettings> {
+    let mut s = UncertaintySettings {
+        probability: DEFAULT_COVERAGE,
+        digits: DEFAULT_DIGITS,
+    };
+    if let Some(p) = &raw.probability {
+        let v = *p.get_ref();
+        if !(0.5..=MAX_COVERAGE).contains(&v) {
+            return Err(source.invalid(
+                Some(p.span()),
+                "study.probability",
+                v,
+                format!(
+                    "a coverage probability lies between 0.5 and {MAX_COVERAGE} \
+                     (0.95 is usual, 0.99 for a wider interval)"
+                ),
+            ));
+        }
+        s.probability = v;
+    }
+    if let Some(d) = &raw.digits {
+        let v = *d.get_ref();
+        if !(1..=4).contains(&v) {
+            return Err(source.invalid(
+                Some(d.span()),
+                "study.digits",
+                v,
+                "significant digits of a standard uncertainty: 1 to 4 (JCGM 101 uses 1 or 2)",
+            ));
+        }
+        s.digits = v as u32;
+    }
+    Ok(s)
+}

@@ -119,7 +119,7 @@ pub fn sampling(
     blame: &Blame,
 ) -> Result<()> {
     use Setting as S;
-    if !matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate) {
+    if !kind.is_sampled() {
         return Ok(());
     }
     if matches!(s.samples, Samples::Auto { .. }) && s.design == DesignName::Lhs {
@@ -172,7 +172,7 @@ pub fn random_factors(
     warnings: &mut Vec<String>,
 ) -> Result<usize> {
     let random: Vec<&str> = defects.random().iter().map(|d| d.factor.key()).collect();
-    let samples = matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate);
+    let samples = kind.is_sampled();
     if samples && random.is_empty() {
         return Err(Error::invalid(
             source.at(source.header("defects")),
@@ -202,8 +202,7 @@ pub fn random_factors(
 pub fn notices(study: &super::Study) -> Vec<String> {
     let mut warnings = Vec::new();
     let at = &study.source;
-    let sampled = matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate);
-    if sampled && !study.spec_given {
+    if study.kind.has_specs() && !study.spec_given {
         let s = &study.specs[0];
         warnings.push(format!(
             "{at}: no [spec]; the study uses the default spec: metric = \"{}\", \
@@ -305,7 +304,7 @@ pub fn file_sampling(
 pub fn sections(raw: &RawStudy, source: &Source) -> Result<()> {
     let kind = raw.study.kind;
     let h = &raw.study;
-    let keys: [(&str, bool, Option<std::ops::Range<usize>>); 12] = [
+    let keys: [(&str, bool, Option<std::ops::Range<usize>>); 14] = [
         ("spec", raw.spec.is_some(), source.header("spec")),
         (
             "allocation",
@@ -357,6 +356,16 @@ pub fn sections(raw: &RawStudy, source: &Source) -> Result<()> {
             h.max_samples.is_some(),
             h.max_samples.as_ref().map(|s| s.span()),
         ),
+        (
+            "study.probability",
+            h.probability.is_some(),
+            h.probability.as_ref().map(|s| s.span()),
+        ),
+        (
+            "study.digits",
+            h.digits.is_some(),
+            h.digits.as_ref().map(|s| s.span()),
+        ),
     ];
     for (key, present, span) in keys {
         if !present {
@@ -378,8 +387,18 @@ pub fn sections(raw: &RawStudy, source: &Source) -> Result<()> {
 pub fn section_applies(section: &str, kind: StudyKind) -> Result<(), String> {
     let (applies, to) = match section {
         "spec" => (
-            matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate),
-            "monte_carlo and allocate studies",
+            kind.has_specs(),
+            "monte_carlo and allocate studies (an uncertainty study states the \
+             uncertainty of the measured value, with no spec to meet)",
+        ),
+        "study.half_width" => (
+            kind.has_specs(),
+            "monte_carlo and allocate studies (an uncertainty study with samples = \
+             \"auto\" stops at its numerical tolerance, study.digits)",
+        ),
+        "study.probability" | "study.digits" => (
+            kind == StudyKind::Uncertainty,
+            "uncertainty studies (a spec's probability is [spec] probability)",
         ),
         "allocation" | "sensitivity" => (kind == StudyKind::Allocate, "allocate studies"),
         "sweep" | "plot" => (kind == StudyKind::Sweep, "sweep studies"),
@@ -388,8 +407,8 @@ pub fn section_applies(section: &str, kind: StudyKind) -> Result<(), String> {
             "monte_carlo studies (their samples.parquet)",
         ),
         _ => (
-            matches!(kind, StudyKind::MonteCarlo | StudyKind::Allocate),
-            "monte_carlo and allocate studies",
+            kind.is_sampled(),
+            "monte_carlo, allocate and uncertainty studies",
         ),
     };
     // Sections as their headers are written, keys as they are.

@@ -20,7 +20,7 @@ fn phasor(v: V) -> Vector3<C64> {
 }
 
 /// Ŵ_y·ρ − W_y0 from first principles, per unit Ω phasor.
-fn independent_error(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> C64 {
+pub(crate) fn independent_error(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> C64 {
     independent_error_and_drift(gyro, bench, f, freq).0
 }
 

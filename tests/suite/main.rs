@@ -37,5 +37,6 @@ mod signals;
 mod specs;
 mod stability;
 mod study_warnings;
+mod uncertainty;
 mod validity;
 mod value_stability;

@@ -5,7 +5,7 @@
 use super::layout::{
     AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, LotCorner,
     LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE, MAX_CALIBRATION,
-    MAX_RANDOM_FACTORS, MAX_LOT_CORNERS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    MAX_LOT_CORNERS, MAX_RANDOM_FACTORS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
 };
 use crate::engine::plan::{Plan, Term};
 use crate::engine::TILE;

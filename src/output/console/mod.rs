@@ -9,6 +9,7 @@ mod devices;
 mod monte_carlo;
 mod point;
 mod selftest;
+mod uncertainty;
 
 pub use allocation::{allocation_report, printed_index, tolerance_cells};
 pub use bench::bench_report;
@@ -16,6 +17,7 @@ pub use devices::devices_table;
 pub use monte_carlo::{auto_line, auto_warning, failures_text, monte_carlo_report, spec_cells};
 pub use point::{phi_hat_line, point_table, sweep_table};
 pub use selftest::{selftest_legend, selftest_line, selftest_summary};
+pub use uncertainty::{budget_cells, certificate_cells, uncertainty_report, worst};
 
 use crate::analysis::outcome::RunReport;
 use crate::model::factors::Factor;
@@ -44,6 +46,7 @@ pub fn render(study: &Study, run: &RunReport) -> String {
             result,
             summary,
         } => (monte_carlo_report(study, result, summary), dir, files),
+        RunReport::Uncertainty { dir, files, result } => (uncertainty_report(result), dir, files),
     };
     format!("{body}\nwrote {} in {}", files.join(", "), dir.display())
 }
@@ -58,6 +61,22 @@ pub fn warnings(run: &RunReport) -> Vec<String> {
     let mut all: Vec<String> = auto_warning(auto).into_iter().collect();
     if let RunReport::MonteCarlo { result, .. } = run {
         all.extend(result.warnings.iter().cloned());
+    }
+    if let RunReport::Uncertainty { result, .. } = run {
+        if let Some(a) = result
+            .adaptive
+            .as_ref()
+            .filter(|a| !a.unsettled_hz.is_empty())
+        {
+            all.push(format!(
+                "samples = \"auto\" stopped at study.max_samples ({} samples) before {} \
+                 were stable to the numerical tolerance (first {} Hz); raise study.max_samples \
+                 or lower study.digits",
+                result.samples,
+                crate::units::count(a.unsettled_hz.len(), "frequency", "frequencies"),
+                crate::units::plain(a.unsettled_hz[0])
+            ));
+        }
     }
     all
 }

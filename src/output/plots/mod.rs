@@ -47,13 +47,15 @@ pub enum Dash {
     Dashed,
     Dotted,
     Long,
+    /// Points not joined: a cloud of samples.
+    Points,
 }
 
 impl Dash {
     /// (dash, gap) in pixels; None for a solid line.
     fn pattern(self) -> Option<(i32, i32)> {
         match self {
-            Dash::Solid => None,
+            Dash::Solid | Dash::Points => None,
             Dash::Dashed => Some((9, 5)),
             Dash::Dotted => Some((2, 4)),
             Dash::Long => Some((18, 6)),

@@ -249,6 +249,14 @@ where
                     .map(|p| Circle::new(p, 4, style.colour().filled())),
             )?;
         }
+        if style.dash == Dash::Points {
+            let dots: Vec<(f64, f64)> = runs.into_iter().flatten().collect();
+            chart.draw_series(
+                dots.into_iter()
+                    .map(|p| Circle::new(p, 1, style.colour().mix(0.5).filled())),
+            )?;
+            continue;
+        }
         for points in runs.into_iter().filter(|r| !r.is_empty()) {
             match style.dash.pattern() {
                 // Segment by segment: plotters joins a thick polyline with miters,
@@ -300,6 +308,13 @@ where
             Swatch::Line(s) => {
                 let style = s.colour().stroke_width(s.width.max(2) + 1);
                 let path = vec![(x, y), (x + 32, y)];
+                if s.dash == Dash::Points {
+                    for dx in [4, 12, 20, 28] {
+                        area.draw(&Circle::new((x + dx, y), 2, s.colour().filled()))?;
+                    }
+                    area.draw(&Text::new(label.clone(), (x + 40, y - 9), font.clone()))?;
+                    continue;
+                }
                 match s.dash.pattern() {
                     None => area.draw(&PathElement::new(path, style))?,
                     Some((on, off)) => area.draw(&DashedPathElement::new(path, on, off, style))?,

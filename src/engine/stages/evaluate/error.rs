@@ -56,7 +56,12 @@ impl Plan {
     }
 
     /// As `error`, with the bases of the sample's gyro (`basis_at`).
-    pub fn sample_error(&self, c: &SampleCoefficients, fb: &FrequencyBasis, freq_index: usize) -> C64 {
+    pub fn sample_error(
+        &self,
+        c: &SampleCoefficients,
+        fb: &FrequencyBasis,
+        freq_index: usize,
+    ) -> C64 {
         let f = self.freqs[freq_index];
         let k = self.terms.len();
         let e = self.output_error(c, &fb.y[..k], fb.w_y0, f);

@@ -4,7 +4,7 @@
 use super::error::{error_at, Bases, Parts};
 use super::kernel::{lanes_sum, Lanes};
 use super::metric::MetricKind;
-use super::{frequency, evaluate, Block, LANES};
+use super::{evaluate, frequency, Block, LANES};
 use crate::engine::cpu::SimdLevel;
 use crate::engine::plan::Plan;
 use crate::engine::stages::band_worst::band_max;

@@ -1,0 +1,150 @@
+//! The GUM framework (JCGM 100 §5, JCGM 102 §6) at one frequency: the
+//! sensitivity coefficients of Re e and Im e to each random factor at its
+//! estimate, the combined covariance J U Jᵀ, the uncertainty budget, and the
+//! second-order terms that say why the linear budget fails where it does.
+
+use crate::engine::plan::Plan;
+use crate::model::metrics::{magnitude_error, phase_error_deg};
+use crate::model::C64;
+
+/// The relative step of the central differences: h = STEP·u_i. e is smooth in
+/// every factor, so the truncation error (∝ h²) and the rounding error
+/// (∝ ε/h) are both far below the digits a budget states.
+pub const STEP: f64 = 1e-4;
+
+/// The quantities the GUM propagates at one frequency.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quantities {
+    pub e: C64,
+    /// The relative magnitude error (|W_y0 + e| − |W_y0|)/|W_y0|.
+    pub magnitude: f64,
+    /// The phase error arg(1 + e/W_y0), degrees.
+    pub phase_deg: f64,
+}
+
+/// The quantities of one combination of the random factors' values.
+pub fn quantities(plan: &Plan, values: &[f64], freq_index: usize) -> Quantities {
+    let sample = plan.sample_of(values);
+    let fb = plan.basis_at(sample.gyro.as_ref(), freq_index);
+    let e = plan.sample_error(&sample.coefficients, &fb, freq_index);
+    Quantities {
+        e,
+        magnitude: magnitude_error(e, fb.w_y0),
+        phase_deg: phase_error_deg(e, fb.w_y0),
+    }
+}
+
+/// One input's line of the budget at one frequency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BudgetLine {
+    pub factor: String,
+    pub unit: &'static str,
+    pub distribution: &'static str,
+    pub estimate: f64,
+    pub standard_uncertainty: f64,
+    /// ∂Re e/∂x_i and ∂Im e/∂x_i, per unit of the input.
+    pub sensitivity: C64,
+    /// |c_i| u_i: the input's contribution to e (per unit input rate).
+    pub contribution: f64,
+    /// Its share of the summed squared contributions (uncorrelated inputs).
+    pub share: f64,
+    pub sensitivity_magnitude: f64,
+    pub sensitivity_phase_deg: f64,
+    /// ½ ∂²m/∂x_i² u_i² and the same of the phase: the second-order terms the
+    /// linear budget leaves out.
+    pub second_order_magnitude: f64,
+    pub second_order_phase_deg: f64,
+}
+
+/// The GUM's result at one frequency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gum {
+    /// The model at the estimates.
+    pub at_estimate: Quantities,
+    /// Standard uncertainties of Re e and Im e and their correlation.
+    pub u_re: f64,
+    pub u_im: f64,
+    pub r_re_im: f64,
+    pub u_magnitude: f64,
+    pub u_phase_deg: f64,
+    pub lines: Vec<BudgetLine>,
+}
+
+/// The budget at frequency `freq_index`: each random factor at its mean, with
+/// its standard deviation as its standard uncertainty.
+pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
+    let estimates: Vec<f64> = plan.random.iter().map(|r| r.distribution.mean()).collect();
+    let u: Vec<f64> = plan
+        .random
+        .iter()
+        .map(|r| r.distribution.variance().sqrt())
+        .collect();
+    let at = |values: &[f64]| quantities(plan, values, freq_index);
+    let centre = at(&estimates);
+    let mut lines = Vec::with_capacity(plan.random.len());
+    let (mut var_re, mut var_im, mut cov) = (0.0, 0.0, 0.0);
+    let (mut var_m, mut var_p) = (0.0, 0.0);
+    for (i, r) in plan.random.iter().enumerate() {
+        let shifted = |by: f64| {
+            let mut v = estimates.clone();
+            v[i] += by;
+            at(&v)
+        };
+        let ui = u[i];
+        let (c, c_m, c_p, q_m, q_p) = if ui > 0.0 {
+            let h = STEP * ui;
+            let (plus, minus) = (shifted(h), shifted(-h));
+            let (wide_plus, wide_minus) = (shifted(ui), shifted(-ui));
+            (
+                (plus.e - minus.e) / (2.0 * h),
+                (plus.magnitude - minus.magnitude) / (2.0 * h),
+                (plus.phase_deg - minus.phase_deg) / (2.0 * h),
+                0.5 * (wide_plus.magnitude - 2.0 * centre.magnitude + wide_minus.magnitude),
+                0.5 * (wide_plus.phase_deg - 2.0 * centre.phase_deg + wide_minus.phase_deg),
+            )
+        } else {
+            (C64::new(0.0, 0.0), 0.0, 0.0, 0.0, 0.0)
+        };
+        var_re += (c.re * ui).powi(2);
+        var_im += (c.im * ui).powi(2);
+        cov += c.re * c.im * ui * ui;
+        var_m += (c_m * ui).powi(2);
+        var_p += (c_p * ui).powi(2);
+        lines.push(BudgetLine {
+            factor: r.factor.key().to_string(),
+            unit: r.factor.kind().si_unit(),
+            distribution: r.distribution.name(),
+            estimate: estimates[i],
+            standard_uncertainty: ui,
+            sensitivity: c,
+            contribution: c.norm() * ui,
+            share: 0.0,
+            sensitivity_magnitude: c_m,
+            sensitivity_phase_deg: c_p,
+            second_order_magnitude: q_m,
+            second_order_phase_deg: q_p,
+        });
+    }
+    let total: f64 = lines.iter().map(|l| l.contribution.powi(2)).sum();
+    for l in &mut lines {
+        l.share = if total > 0.0 {
+            l.contribution.powi(2) / total
+        } else {
+            0.0
+        };
+    }
+    let (u_re, u_im) = (var_re.sqrt(), var_im.sqrt());
+    Gum {
+        at_estimate: centre,
+        u_re,
+        u_im,
+        r_re_im: if u_re > 0.0 && u_im > 0.0 {
+            (cov / (u_re * u_im)).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        },
+        u_magnitude: var_m.sqrt(),
+        u_phase_deg: var_p.sqrt(),
+        lines,
+    }
+}
