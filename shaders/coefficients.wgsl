@@ -30,13 +30,14 @@ fn to_gyro(v: vec3<f32>, sp: f32, cp: f32, s1: f32, c1: f32, s2: f32, c2: f32) -
 const PLAIN: u32 = 0xffffffffu;
 
 // The model slots of one sample: constants, then each random factor's draw.
-// For `matrix` = 1 (B) or 2 + i (AB_i, factor i) a factor draws from dimension
-// k + dim (src/engine/sensitivity.rs: SensitivityPlan::values_for).
+// For `matrix` = 1 (B) or 2 + g (AB_g, input g) a factor of input g draws from
+// dimension k + dim (src/engine/sensitivity.rs: SensitivityPlan::values_for).
 fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, MODEL_SLOTS> {
     var slots: array<f32, MODEL_SLOTS>;
     for (var s = 0u; s < MODEL_SLOTS; s++) {
         slots[s] = model_constant(s);
     }
+    let draws = factor_draws(index_lo, index_hi, matrix);
     for (var i = 0u; i < model.factor_count; i++) {
         let f = model.factors[i];
         // A lot parameter sets the sample's gyro (lot.wgsl `lot_gyro`), no slot.
@@ -47,13 +48,7 @@ fn sample_slots(index_lo: u32, index_hi: u32, matrix: u32) -> array<f32, MODEL_S
             slots[SLOT_PHI] = unknown_code();
             continue;
         }
-        var u: UnitDraw;
-        if (matrix == MATRIX_B || matrix == MATRIX_FIRST_AB + i) {
-            u = design_draw(index_lo, index_hi, model.factor_count + f.dim, f.dim_key_b);
-        } else {
-            u = design_draw(index_lo, index_hi, f.dim, f.dim_key);
-        }
-        slots[f.slot] = f.model_scale * quantile(f, u);
+        slots[f.slot] = f.model_scale * quantile(f, draws[i]);
     }
     return slots;
 }

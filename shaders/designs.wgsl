@@ -130,3 +130,45 @@ fn design_draw(index_lo: u32, index_hi: u32, dim: u32, dim_key: u32) -> UnitDraw
         }
     }
 }
+
+// Plan::values_of_draws and SensitivityPlan::values_for: the unit draws of one
+// sample's random factors in `matrix` (PLAIN, or a sensitivity matrix, where a
+// factor of input g draws from B's dimensions in B and in AB_g), through the
+// Gaussian copula where factors are correlated.
+fn factor_draws(index_lo: u32, index_hi: u32, matrix: u32) -> array<UnitDraw, MAX_RANDOM_FACTORS> {
+    var u: array<UnitDraw, MAX_RANDOM_FACTORS>;
+    for (var i = 0u; i < model.factor_count; i++) {
+        let f = model.factors[i];
+        if (matrix == MATRIX_B || matrix == MATRIX_FIRST_AB + f.group) {
+            u[i] = design_draw(index_lo, index_hi, model.factor_count + f.dim, f.dim_key_b);
+        } else {
+            u[i] = design_draw(index_lo, index_hi, f.dim, f.dim_key);
+        }
+    }
+    if (model.input_count < model.factor_count) {
+        return correlate(u);
+    }
+    return u;
+}
+
+// GaussianCopula::correlate (src/sampling/copula.rs): the normal scores
+// z = Φ⁻¹(u), z' = L z for the correlated factors, and back to unit draws.
+fn correlate(u: array<UnitDraw, MAX_RANDOM_FACTORS>) -> array<UnitDraw, MAX_RANDOM_FACTORS> {
+    var draws = u;
+    var z: array<f32, MAX_RANDOM_FACTORS>;
+    for (var i = 0u; i < model.factor_count; i++) {
+        z[i] = standard_quantile(0.5 * draws[i].centered, draws[i].lower, draws[i].upper);
+    }
+    for (var i = 0u; i < model.factor_count; i++) {
+        if (model.factors[i].correlated != 1u) {
+            continue;
+        }
+        var s = 0.0;
+        for (var j = 0u; j <= i; j++) {
+            let k = i * MAX_RANDOM_FACTORS + j;
+            s += model.copula[k / 4u][k % 4u] * z[j];
+        }
+        draws[i] = from_normal_score(s);
+    }
+    return draws;
+}

@@ -93,3 +93,24 @@ fn quantile(f: FactorParams, u: UnitDraw) -> f32 {
         }
     }
 }
+
+// erfc in f32 (Numerical Recipes' erfcc, fractional error below 1.2e-7): the
+// f32 twin of normal::erfc for the copula's Φ.
+fn erfc_f32(x: f32) -> f32 {
+    let z = abs(x);
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t * exp(-z * z - 1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (0.09678418
+        + t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587
+        + t * (-0.82215223 + t * 0.17087277)))))))));
+    if (x >= 0.0) {
+        return r;
+    }
+    return 2.0 - r;
+}
+
+// copula::from_normal_score: u = Φ(z) and 1 − u = Φ(−z), each accurate in its tail.
+fn from_normal_score(z: f32) -> UnitDraw {
+    let lower = 0.5 * erfc_f32(-z * 0.70710678118654752);
+    let upper = 0.5 * erfc_f32(z * 0.70710678118654752);
+    return UnitDraw(lower, upper, lower - upper);
+}

@@ -30,10 +30,9 @@ fn dump_values(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let index = absolute_index(i);
     let k = model.factor_count;
+    let draws = factor_draws(index.x, index.y, PLAIN);
     for (var d = 0u; d < k; d++) {
-        let f = model.factors[d];
-        let u = design_draw(index.x, index.y, f.dim, f.dim_key);
-        value_records[i * k + d] = quantile(f, u);
+        value_records[i * k + d] = quantile(model.factors[d], draws[d]);
     }
 }
 

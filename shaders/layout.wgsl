@@ -30,8 +30,8 @@ struct FactorParams {
     p: array<vec4<f32>, 2>,
     model_scale: f32,
     dim_key_b: u32,       // key of dimension factor_count + dim (sensitivity matrix B)
-    pad1: f32,
-    pad2: f32,
+    group: u32,           // the factor's input of the Sobol' indices (Plan::groups)
+    correlated: u32,      // 1: its draw goes through the Gaussian copula
 }
 
 // A spec: its metric, threshold and band.
@@ -63,12 +63,13 @@ struct Model {
     per_sample_delay: u32,
     gravity: f32,
     calibration_count: u32,           // calibration frequencies of the axis-corrected reduction; 0: direct
-    pad1: u32,
+    input_count: u32,                 // Sobol' inputs (factor groups); < factor_count: correlated, copula applies
     factors: array<FactorParams, MAX_RANDOM_FACTORS>,
     directions: array<u32, SOBOL_WORDS>,     // Sobol' direction numbers, 32 per dimension
     specs: array<SpecParams, MAX_SPECS>,
     calibration: array<CalibrationParams, MAX_CALIBRATION>,
     lot: LotParams,                   // the lot's gyro parameters (lot plans; zero otherwise)
+    copula: array<vec4<f32>, COPULA_VECTORS>, // the copula's Cholesky factor, row-major, 4 to a vector
 }
 
 // A corner of a loop's w(s) that a lot varies: loop (0 x, 1 y), zero or pole,

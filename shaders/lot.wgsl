@@ -48,16 +48,11 @@ fn is_finite(x: f32) -> bool {
 // Sample `index`'s gyro in `matrix` (PLAIN, or a sensitivity matrix as in sample_slots).
 fn lot_gyro(index_lo: u32, index_hi: u32, matrix: u32) -> LotGyro {
     var v: array<f32, MAX_RANDOM_FACTORS>;
+    let draws = factor_draws(index_lo, index_hi, matrix);
     for (var i = 0u; i < model.factor_count; i++) {
         let f = model.factors[i];
         if (f.slot == SLOT_LOT) {
-            var u: UnitDraw;
-            if (matrix == MATRIX_B || matrix == MATRIX_FIRST_AB + i) {
-                u = design_draw(index_lo, index_hi, model.factor_count + f.dim, f.dim_key_b);
-            } else {
-                u = design_draw(index_lo, index_hi, f.dim, f.dim_key);
-            }
-            v[i] = quantile(f, u);
+            v[i] = quantile(f, draws[i]);
         }
     }
     let lp = model.lot;

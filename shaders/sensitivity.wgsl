@@ -1,5 +1,6 @@
 // The pick-and-freeze sums of src/engine/stages/sensitivity.rs (`sensitivity`):
-// one base sample per thread, the k + 2 matrices A, B, AB_i, and the outputs of
+// one base sample per thread, the g + 2 matrices A, B, AB_g (g inputs: the
+// factors' groups, one per factor where none is correlated), and the outputs of
 // `SensitivityPlan::outputs`: per spec and frequency |m| (output s·F + k), per
 // spec its band-worst (S·F + s), then the joint failure (S·F + S: 1 when some
 // spec's band-worst |m| is not ≤ its max_error, else 0), each output's sums of
@@ -40,7 +41,7 @@ fn sobol_quantity(q: u32, values: array<f32, MAX_MATRICES>, k: u32) -> f32 {
 
 // Reduce the workgroup's quantities of one output into partials[(tile · outputs + output) · q/2 ..].
 fn reduce_output(values: array<f32, MAX_MATRICES>, valid: bool, lid: u32, tile: u32, output: u32) {
-    let k = model.factor_count;
+    let k = model.input_count;
     let pairs = 2u + k;
     let outputs = model.spec_count * (model.frequencies + 1u) + 1u;
     for (var c = 0u; c < pairs; c += 2u) {
@@ -67,7 +68,7 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     }
     let local = tile * WORKGROUP + lid;
     let valid = local < dispatch.count;
-    let m = MATRIX_FIRST_AB + model.factor_count;
+    let m = MATRIX_FIRST_AB + model.input_count;
     var coef: array<array<f32, MAX_TERMS>, MAX_MATRICES>;
     var kappa: array<f32, MAX_MATRICES>;
     var tau: array<f32, MAX_MATRICES>;

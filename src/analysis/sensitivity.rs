@@ -19,6 +19,9 @@ pub struct SensitivityResult {
     pub joint: Vec<SobolEstimate>,
     pub base_samples: u64,
     pub evaluations: f64,
+    /// Each factor's input: factors a correlation joins share one group and
+    /// one set of indices (Sobol' indices assume independent inputs).
+    pub groups: Vec<usize>,
 }
 
 pub fn run(study: &Study, backend: &dyn Backend, seed: u64) -> Result<SensitivityResult> {
@@ -58,21 +61,26 @@ pub fn estimate(
 ) -> SensitivityResult {
     let f = sp.plan.freqs.len();
     let specs = 0..sp.plan.specs.len();
+    // The indices are of the inputs (groups); each factor shows its group's.
+    let groups = &sp.plan.groups;
+    let by_factor = |output: usize| -> Vec<SobolEstimate> {
+        let of_inputs = sums.estimate(output, resamples, seed);
+        groups.iter().map(|&g| of_inputs[g]).collect()
+    };
     SensitivityResult {
         by_frequency: specs
             .clone()
             .map(|s| {
                 (0..f)
-                    .map(|k| sums.estimate(sp.frequency_output(s, k), resamples, seed))
+                    .map(|k| by_factor(sp.frequency_output(s, k)))
                     .collect()
             })
             .collect(),
-        band_worst: specs
-            .map(|s| sums.estimate(sp.band_worst_output(s), resamples, seed))
-            .collect(),
-        joint: sums.estimate(sp.joint_output(), resamples, seed),
+        band_worst: specs.map(|s| by_factor(sp.band_worst_output(s))).collect(),
+        joint: by_factor(sp.joint_output()),
         base_samples: sums.counts.iter().sum(),
-        evaluations: sums.counts.iter().sum::<u64>() as f64 * (sp.factors + 2) as f64 * f as f64,
+        evaluations: sums.counts.iter().sum::<u64>() as f64 * (sp.inputs + 2) as f64 * f as f64,
+        groups: groups.clone(),
     }
 }
 

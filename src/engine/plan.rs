@@ -139,6 +139,11 @@ pub struct Plan {
     pub per_sample_gyro: bool,
     /// The constant reference delay folded into the bases (None: per sample).
     pub folded_delay: Option<f64>,
+    /// The Gaussian copula of correlated random factors (None: independent).
+    pub copula: Option<crate::sampling::copula::GaussianCopula>,
+    /// Each random factor's group: those a correlation joins share one, which
+    /// the Sobol' indices index as one input (independent: its own index).
+    pub groups: Vec<usize>,
 }
 
 /// What the axis-corrected reduction (docs/model.md §9) needs beyond the direct one.
@@ -290,6 +295,15 @@ impl Plan {
             1.0 + constants.reference_gain_error
         };
         let per_sample_gyro = random.iter().any(|r| r.factor.lot().is_some());
+        let random_factors: Vec<Factor> = random.iter().map(|r| r.factor).collect();
+        let copula = (!study.correlations.is_empty()).then(|| {
+            crate::sampling::copula::GaussianCopula::new(
+                random.len(),
+                &study.correlations.matrix(&random_factors),
+            )
+            .expect("the study's validation found the correlation matrix positive definite")
+        });
+        let groups = study.correlations.groups(&random_factors);
         Ok(Plan {
             inv_w_y0_square: w_y0.iter().map(|w| 1.0 / w.norm_sqr()).collect(),
             drift_basis,
@@ -309,6 +323,8 @@ impl Plan {
             correction,
             per_sample_gyro,
             folded_delay: delay,
+            copula,
+            groups,
         })
     }
 

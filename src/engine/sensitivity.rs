@@ -17,6 +17,9 @@ pub struct SensitivityPlan {
     pub plan: Plan,
     /// k, the random factors.
     pub factors: usize,
+    /// The inputs the indices are of: the factors' groups (`Plan::groups`),
+    /// one per factor where none is correlated.
+    pub inputs: usize,
     pub batches: usize,
 }
 
@@ -33,8 +36,8 @@ pub fn check_start(range: &Range<u64>) -> crate::error::Result<()> {
     }
 }
 
-/// The pick-and-freeze matrices of one base sample: A, B, then AB_i (A with
-/// factor i from B) at FIRST_AB + i. Shared with `shaders/` by these names
+/// The pick-and-freeze matrices of one base sample: A, B, then AB_g (A with
+/// the factors of input g from B) at FIRST_AB + g. Shared with `shaders/` by these names
 /// (MATRIX_A, MATRIX_B, MATRIX_FIRST_AB).
 pub struct Matrix;
 impl Matrix {
@@ -43,14 +46,14 @@ impl Matrix {
     pub const FIRST_AB: usize = 2;
 }
 
-/// The matrices of a study with `factors` random factors.
-pub fn matrices(factors: usize) -> usize {
-    Matrix::FIRST_AB + factors
+/// The matrices of a study with `inputs` inputs (groups of factors).
+pub fn matrices(inputs: usize) -> usize {
+    Matrix::FIRST_AB + inputs
 }
 
-/// Whether factor i of `matrix` is drawn from B's dimensions.
-pub fn from_b(matrix: usize, factor: usize) -> bool {
-    matrix == Matrix::B || matrix == Matrix::FIRST_AB + factor
+/// Whether a factor of input `group` is drawn from B's dimensions in `matrix`.
+pub fn from_b(matrix: usize, group: usize) -> bool {
+    matrix == Matrix::B || matrix == Matrix::FIRST_AB + group
 }
 
 impl SensitivityPlan {
@@ -58,9 +61,11 @@ impl SensitivityPlan {
         let mut plan = Plan::new(study, base_samples, seed, design)?;
         let k = plan.random.len();
         plan.design = Design::new(design, seed, base_samples, 2 * k)?;
+        let inputs = plan.groups.iter().max().map_or(0, |g| g + 1);
         Ok(SensitivityPlan {
             plan,
             factors: k,
+            inputs,
             batches: sobol_indices::batches_for(base_samples),
         })
     }
@@ -88,23 +93,24 @@ impl SensitivityPlan {
     }
 
     pub fn new_sums(&self) -> SobolSums {
-        SobolSums::new(self.factors, self.outputs(), self.batches)
+        SobolSums::new(self.inputs, self.outputs(), self.batches)
     }
 
-    /// The random factors' values of base sample `index` in `matrix`.
+    /// The random factors' values of base sample `index` in `matrix`: each
+    /// factor's draw from A's dimensions or B's, then the copula (a group is
+    /// correlated within itself, so AB_g's group g is B's as B has it).
     pub fn values_for(&self, index: u64, matrix: usize) -> Vec<f64> {
         let p = &self.plan;
-        p.random
-            .iter()
-            .enumerate()
-            .map(|(i, r)| {
-                let dim = if from_b(matrix, i) {
+        let draws = (0..p.random.len())
+            .map(|i| {
+                let dim = if from_b(matrix, p.groups[i]) {
                     self.factors + i
                 } else {
                     i
                 };
-                r.distribution.quantile(&p.design.draw(index, dim))
+                p.design.draw(index, dim)
             })
-            .collect()
+            .collect();
+        p.values_of_draws(draws)
     }
 }

@@ -1,5 +1,6 @@
 //! The physics of docs/model.md in f64: the single source of truth for every backend.
 
+pub mod atan;
 pub mod basis;
 pub mod bench;
 pub mod coefficients;

@@ -1,6 +1,7 @@
 //! Random and quasi-random draws: counter-based Philox, the designs, and the
 //! distributions they feed.
 
+pub mod copula;
 pub mod design;
 pub mod distributions;
 pub mod lhs;

@@ -76,6 +76,8 @@ pub const LINEAR_BINS: usize = 2048;
 pub struct LinearHistogram {
     lo: f64,
     width: f64,
+    /// 1/width: a multiply per value, not a divide.
+    per_width: f64,
     counts: Vec<u64>,
     below: u64,
     above: u64,
@@ -92,9 +94,11 @@ impl LinearHistogram {
             let pad = (lo.abs() * 1e-9).max(f64::MIN_POSITIVE.sqrt());
             (lo - pad, hi + pad)
         };
+        let width = (hi - lo) / LINEAR_BINS as f64;
         LinearHistogram {
             lo,
-            width: (hi - lo) / LINEAR_BINS as f64,
+            width,
+            per_width: 1.0 / width,
             counts: vec![0; LINEAR_BINS],
             below: 0,
             above: 0,
@@ -106,7 +110,7 @@ impl LinearHistogram {
     pub fn add(&mut self, x: f64) {
         self.least = self.least.min(x);
         self.largest = self.largest.max(x);
-        let at = (x - self.lo) / self.width;
+        let at = (x - self.lo) * self.per_width;
         if at < 0.0 {
             self.below += 1;
         } else if at >= LINEAR_BINS as f64 {
@@ -126,52 +130,23 @@ impl LinearHistogram {
 
     /// The value below which a fraction `alpha` of the values lie.
     pub fn quantile(&self, alpha: f64) -> f64 {
-        let n = self.count();
-        if n == 0 {
-            return f64::NAN;
-        }
-        let target = alpha.clamp(0.0, 1.0) * n as f64;
-        // Below the range: between the least value and the range's lower edge.
-        if target <= self.below as f64 {
-            let t = if self.below == 0 {
-                0.0
-            } else {
-                target / self.below as f64
-            };
-            return self.least + t * (self.lo - self.least);
-        }
-        let mut seen = self.below as f64;
-        for (i, &c) in self.counts.iter().enumerate() {
-            let next = seen + c as f64;
-            if c > 0 && target <= next {
-                let t = (target - seen) / c as f64;
-                return self.edge(i) + t * self.width;
-            }
-            seen = next;
-        }
-        let hi = self.edge(LINEAR_BINS);
-        if self.above == 0 {
-            return self.largest.min(hi);
-        }
-        let t = ((target - seen) / self.above as f64).clamp(0.0, 1.0);
-        hi + t * (self.largest - hi)
+        self.cdf().quantile(alpha)
     }
 
     /// The probabilistically symmetric interval: the (1 − p)/2 and (1 + p)/2 quantiles.
     pub fn symmetric(&self, p: f64) -> (f64, f64) {
-        (
-            self.quantile((1.0 - p) / 2.0),
-            self.quantile((1.0 + p) / 2.0),
-        )
+        let c = self.cdf();
+        (c.quantile((1.0 - p) / 2.0), c.quantile((1.0 + p) / 2.0))
     }
 
     /// The shortest interval of probability p: the least width over lower
     /// probabilities α in [0, 1 − p], on a grid fine against the bins, then
     /// refined about the best.
     pub fn shortest(&self, p: f64) -> (f64, f64) {
-        let width = |a: f64| self.quantile(a + p) - self.quantile(a);
+        let c = self.cdf();
+        let width = |a: f64| c.quantile(a + p) - c.quantile(a);
         let free = 1.0 - p;
-        let steps = 4 * LINEAR_BINS;
+        let steps = LINEAR_BINS / 2;
         let mut best = (0..=steps)
             .map(|i| free * i as f64 / steps as f64)
             .min_by(|&a, &b| width(a).total_cmp(&width(b)))
@@ -186,7 +161,23 @@ impl LinearHistogram {
                 .min_by(|&a, &b| width(a).total_cmp(&width(b)))
                 .expect("65 candidates");
         }
-        (self.quantile(best), self.quantile(best + p))
+        (c.quantile(best), c.quantile(best + p))
+    }
+
+    /// The cumulative counts, for quantiles by bisection.
+    fn cdf(&self) -> Cdf<'_> {
+        let mut cumulative = Vec::with_capacity(LINEAR_BINS + 1);
+        let mut seen = self.below;
+        cumulative.push(seen);
+        for &c in &self.counts {
+            seen += c;
+            cumulative.push(seen);
+        }
+        Cdf {
+            h: self,
+            cumulative,
+            n: seen + self.above,
+        }
     }
 
     /// Add another histogram of the same range.
@@ -202,6 +193,52 @@ impl LinearHistogram {
         self.above += other.above;
         self.least = self.least.min(other.least);
         self.largest = self.largest.max(other.largest);
+    }
+}
+
+/// A histogram's cumulative counts at its bin edges: cumulative[i] values lie
+/// below edge i (those below the range included).
+struct Cdf<'a> {
+    h: &'a LinearHistogram,
+    cumulative: Vec<u64>,
+    n: u64,
+}
+
+impl Cdf<'_> {
+    fn quantile(&self, alpha: f64) -> f64 {
+        let h = self.h;
+        if self.n == 0 {
+            return f64::NAN;
+        }
+        let target = alpha.clamp(0.0, 1.0) * self.n as f64;
+        // Below the range: between the least value and the range's lower edge.
+        if target <= h.below as f64 {
+            let t = if h.below == 0 {
+                0.0
+            } else {
+                target / h.below as f64
+            };
+            return h.least + t * (h.lo - h.least);
+        }
+        let inside = self.cumulative[LINEAR_BINS];
+        if target > inside as f64 {
+            let hi = h.edge(LINEAR_BINS);
+            if h.above == 0 {
+                return h.largest.min(hi);
+            }
+            let t = ((target - inside as f64) / h.above as f64).clamp(0.0, 1.0);
+            return hi + t * (h.largest - hi);
+        }
+        // The first bin whose upper edge holds the target.
+        let i = self.cumulative[1..].partition_point(|&c| (c as f64) < target);
+        let before = self.cumulative[i] as f64;
+        let count = h.counts[i] as f64;
+        let t = if count > 0.0 {
+            (target - before) / count
+        } else {
+            0.0
+        };
+        h.edge(i) + t * h.width
     }
 }
 

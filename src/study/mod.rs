@@ -2,6 +2,7 @@
 //! and the MG-4 preset.
 
 pub mod bench;
+pub mod correlation;
 mod defects;
 pub mod grid;
 mod gyro;
@@ -60,6 +61,8 @@ pub struct Study {
     pub sensitivity: SensitivitySettings,
     /// An uncertainty study's coverage probability and tolerance.
     pub uncertainty: UncertaintySettings,
+    /// Correlated random factors (none: independent).
+    pub correlations: correlation::Correlations,
     /// The closed loop's poles, solved once by validation.
     pub poles: ClosedLoopPoles,
     /// Whether the file has a `[spec]` (else the default spec applies).
@@ -180,6 +183,7 @@ impl Study {
         )?;
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         let uncertainty = settings::uncertainty(&raw.study, source)?;
+        let correlations = correlation::correlations(raw.correlation.as_ref(), &defects, source)?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(
                 source.name(),
@@ -223,6 +227,7 @@ impl Study {
             allocation,
             sensitivity,
             uncertainty,
+            correlations,
             poles,
             spec_given: raw.spec.is_some(),
             warnings,

@@ -610,6 +610,8 @@ pub struct RawStudy {
     pub allocation: Option<RawAllocation>,
     pub sensitivity: Option<RawSensitivity>,
     pub reduction: Option<RawReduction>,
+    /// `"alpha1, alpha2" = 0.6`: correlated random factors.
+    pub correlation: Option<BTreeMap<String, Spanned<f64>>>,
 }
 
 /// `[reduction]`: how the bench record becomes the estimate (docs/model.md §6, §9).

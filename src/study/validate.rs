@@ -304,7 +304,12 @@ pub fn file_sampling(
 pub fn sections(raw: &RawStudy, source: &Source) -> Result<()> {
     let kind = raw.study.kind;
     let h = &raw.study;
-    let keys: [(&str, bool, Option<std::ops::Range<usize>>); 14] = [
+    let keys: [(&str, bool, Option<std::ops::Range<usize>>); 15] = [
+        (
+            "correlation",
+            raw.correlation.is_some(),
+            source.header("correlation"),
+        ),
         ("spec", raw.spec.is_some(), source.header("spec")),
         (
             "allocation",

@@ -16,6 +16,7 @@
 
 #[path = "../suite/common.rs"]
 mod common;
+mod correlation;
 
 mod allocation;
 mod browser;
@@ -173,6 +174,7 @@ fn trials() -> Vec<Trial> {
         lot::cases(),
         shards::cases(),
         selftest::cases(),
+        correlation::cases(),
     ]
     .into_iter()
     .flatten();

@@ -129,25 +129,47 @@ impl FrequencySums {
         }
     }
 
-    pub fn add(&mut self, q: &Quantities) {
+    /// Add a run of values, in order: the sums in local accumulators (a
+    /// value's sums never wait on the previous value's stores), then each
+    /// histogram.
+    pub fn add_all(&mut self, values: &[Quantities]) {
         let p = &self.pilot;
-        let (x, y) = (q.e.re - p.mean.re, q.e.im - p.mean.im);
-        self.n += 1;
-        self.s[0] += x;
-        self.s[1] += y;
-        self.s2[0] += x * x;
-        self.s2[1] += x * y;
-        self.s2[2] += y * y;
-        let dm = q.magnitude - p.magnitude_mean;
-        self.sm[0] += dm;
-        self.sm[1] += dm * dm;
-        let dp = q.phase_deg - p.phase_mean;
-        self.sp[0] += dp;
-        self.sp[1] += dp * dp;
-        self.magnitude.add(q.magnitude);
-        self.phase.add(q.phase_deg);
-        self.distance
-            .add(distance_square(q.e, p.mean, &p.shape_inverse));
+        let (mut x1, mut y1, mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut m1, mut mm, mut p1, mut pp) = (0.0, 0.0, 0.0, 0.0);
+        for q in values {
+            let (x, y) = (q.e.re - p.mean.re, q.e.im - p.mean.im);
+            x1 += x;
+            y1 += y;
+            xx += x * x;
+            xy += x * y;
+            yy += y * y;
+            let dm = q.magnitude - p.magnitude_mean;
+            m1 += dm;
+            mm += dm * dm;
+            let dp = q.phase_deg - p.phase_mean;
+            p1 += dp;
+            pp += dp * dp;
+        }
+        self.n += values.len() as u64;
+        self.s[0] += x1;
+        self.s[1] += y1;
+        self.s2[0] += xx;
+        self.s2[1] += xy;
+        self.s2[2] += yy;
+        self.sm[0] += m1;
+        self.sm[1] += mm;
+        self.sp[0] += p1;
+        self.sp[1] += pp;
+        for q in values {
+            self.magnitude.add(q.magnitude);
+        }
+        for q in values {
+            self.phase.add(q.phase_deg);
+        }
+        let (mean, inverse) = (p.mean, p.shape_inverse);
+        for q in values {
+            self.distance.add(distance_square(q.e, mean, &inverse));
+        }
     }
 
     fn dof(&self) -> f64 {

@@ -4,7 +4,6 @@
 //! second-order terms that say why the linear budget fails where it does.
 
 use crate::engine::plan::Plan;
-use crate::model::metrics::{magnitude_error, phase_error_deg};
 use crate::model::C64;
 
 /// The relative step of the central differences: h = STEP·u_i. e is smooth in
@@ -22,16 +21,34 @@ pub struct Quantities {
     pub phase_deg: f64,
 }
 
+impl Quantities {
+    /// e with its magnitude and phase errors where the true response is `w`,
+    /// in the Monte Carlo kernels' arithmetic (`MagnitudeMetric`, `PhaseMetric`).
+    #[inline(always)]
+    pub fn of(e: C64, w: C64) -> Quantities {
+        let w_abs_square = w.norm_sqr();
+        let w_abs = w_abs_square.sqrt();
+        let (r, i) = (e.re, e.im);
+        let sum = ((w.re + r) * (w.re + r) + (w.im + i) * (w.im + i)).sqrt();
+        let magnitude = (2.0 * (r * w.re + i * w.im) + r * r + i * i) / (w_abs * (sum + w_abs));
+        let zr = (r * w.re + i * w.im) / w_abs_square;
+        let zi = (i * w.re - r * w.im) / w_abs_square;
+        Quantities {
+            e,
+            magnitude,
+            phase_deg: crate::model::atan::atan2(zi, 1.0 + zr).to_degrees(),
+        }
+    }
+}
+
 /// The quantities of one combination of the random factors' values.
 pub fn quantities(plan: &Plan, values: &[f64], freq_index: usize) -> Quantities {
     let sample = plan.sample_of(values);
     let fb = plan.basis_at(sample.gyro.as_ref(), freq_index);
-    let e = plan.sample_error(&sample.coefficients, &fb, freq_index);
-    Quantities {
-        e,
-        magnitude: magnitude_error(e, fb.w_y0),
-        phase_deg: phase_error_deg(e, fb.w_y0),
-    }
+    Quantities::of(
+        plan.sample_error(&sample.coefficients, &fb, freq_index),
+        fb.w_y0,
+    )
 }
 
 /// One input's line of the budget at one frequency.

@@ -15,9 +15,8 @@ pub mod budget;
 
 use crate::analysis::monte_carlo::SamplingOverrides;
 use crate::engine::plan::FrequencyBasis;
-use crate::engine::plan::{Plan, Sample};
+use crate::engine::plan::{Plan, Sample, SampleCoefficients};
 use crate::error::Result;
-use crate::model::metrics::{magnitude_error, phase_error_deg};
 use crate::model::C64;
 use crate::stats::coverage::{
     gaussian_factor, gaussian_region_factor, numerical_tolerance, sorted_symmetric, Validation,
@@ -29,24 +28,67 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// Samples of the pilot that places the histograms and shapes the region.
-pub const PILOT: u64 = 65_536;
+pub const PILOT: u64 = 32_768;
 /// Samples of one block of the fixed-size pass.
 const BLOCK: u64 = 16_384;
 /// Sample values kept for the complex-plane figures.
 pub const CLOUD: usize = 2_000;
 
-/// The quantities of one sample at one frequency, from its bases there.
-pub fn quantities_of(
-    plan: &Plan,
-    s: &Sample,
-    fb: &FrequencyBasis,
-    freq_index: usize,
-) -> Quantities {
-    let e = plan.sample_error(&s.coefficients, fb, freq_index);
-    Quantities {
-        e,
-        magnitude: magnitude_error(e, fb.w_y0),
-        phase_deg: phase_error_deg(e, fb.w_y0),
+/// The samples of a block as the pass reads them: the coefficients alone
+/// where every sample has the plan's gyro (a compact stream per frequency),
+/// each sample's gyro with them in a lot.
+enum Drawn {
+    Nominal(Vec<SampleCoefficients>),
+    Lot(Vec<Sample>),
+}
+
+impl Drawn {
+    fn of(plan: &Plan, range: std::ops::Range<u64>) -> Drawn {
+        if plan.per_sample_gyro {
+            Drawn::Lot(range.into_par_iter().map(|i| plan.sample(i)).collect())
+        } else {
+            Drawn::Nominal(
+                range
+                    .into_par_iter()
+                    .map(|i| plan.coefficients(&plan.factors(i)))
+                    .collect(),
+            )
+        }
+    }
+
+    fn unstable(&self) -> u64 {
+        match self {
+            Drawn::Nominal(_) => 0,
+            Drawn::Lot(s) => s.iter().filter(|s| !s.stable).count() as u64,
+        }
+    }
+
+    /// Each (stable) sample's quantities at frequency `fi`, in sample order;
+    /// `table`: the plan's bases there (no lot).
+    fn each(
+        &self,
+        plan: &Plan,
+        fi: usize,
+        table: Option<&FrequencyBasis>,
+        mut f: impl FnMut(Quantities),
+    ) {
+        match self {
+            Drawn::Nominal(cs) => {
+                let fb = table.expect("a plan without a lot has its bases in tables");
+                for c in cs {
+                    f(Quantities::of(plan.sample_error(c, fb, fi), fb.w_y0));
+                }
+            }
+            Drawn::Lot(samples) => {
+                for s in samples.iter().filter(|s| s.stable) {
+                    let fb = plan.basis_at(s.gyro.as_ref(), fi);
+                    f(Quantities::of(
+                        plan.sample_error(&s.coefficients, &fb, fi),
+                        fb.w_y0,
+                    ));
+                }
+            }
+        }
     }
 }
 
@@ -204,7 +246,6 @@ fn batch_values(batch: &mut [Quantities], p: f64) -> [f64; TRACKED] {
 struct FrequencyState {
     sums: FrequencySums,
     batches: BatchSums,
-    batch: Vec<Quantities>,
     settled_after: Option<u64>,
 }
 
@@ -255,24 +296,14 @@ pub fn run(
     let table_bases: Vec<Option<FrequencyBasis>> = (0..frequencies)
         .map(|fi| (!plan.per_sample_gyro).then(|| plan.basis_at(None, fi)))
         .collect();
-    let basis = |s: &Sample, fi: usize| match &table_bases[fi] {
-        Some(fb) => *fb,
-        None => plan.basis_at(s.gyro.as_ref(), fi),
-    };
-    let draw = |range: std::ops::Range<u64>| -> Vec<Sample> {
-        range.into_par_iter().map(|i| plan.sample(i)).collect()
-    };
     // The pilot: the first samples, each frequency's values in turn.
-    let pilot_samples = draw(0..planned.min(PILOT));
+    let pilot_samples = Drawn::of(&plan, 0..planned.min(PILOT));
     let planes_at = plane_frequencies(frequencies);
     let pilots: Vec<(Pilot, Option<Vec<C64>>)> = (0..frequencies)
         .into_par_iter()
         .map(|fi| {
-            let values: Vec<Quantities> = pilot_samples
-                .iter()
-                .filter(|s| s.stable)
-                .map(|s| quantities_of(&plan, s, &basis(s, fi), fi))
-                .collect();
+            let mut values = Vec::new();
+            pilot_samples.each(&plan, fi, table_bases[fi].as_ref(), |q| values.push(q));
             let cloud = planes_at
                 .contains(&fi)
                 .then(|| values.iter().take(CLOUD).map(|q| q.e).collect());
@@ -291,7 +322,6 @@ pub fn run(
             FrequencyState {
                 sums: FrequencySums::new(pilot),
                 batches: BatchSums::default(),
-                batch: Vec::new(),
                 settled_after: None,
             }
         })
@@ -301,23 +331,23 @@ pub fn run(
     let mut unstable = 0u64;
     while done < planned {
         let end = (done + block).min(planned);
-        let samples = draw(done..end);
-        unstable += samples.iter().filter(|s| !s.stable).count() as u64;
+        let samples = Drawn::of(&plan, done..end);
+        unstable += samples.unstable();
+        // A whole batch of the adaptive procedure (a last, shorter block is not one).
         let keep_batch = adaptive.is_some() && end - done == block;
-        states.par_iter_mut().enumerate().for_each(|(fi, st)| {
-            st.batch.clear();
-            for s in samples.iter().filter(|s| s.stable) {
-                let q = quantities_of(&plan, s, &basis(s, fi), fi);
-                st.sums.add(&q);
-                if keep_batch {
-                    st.batch.push(q);
+        // One buffer of a block's values per thread, reused from frequency to frequency.
+        let capacity = (end - done) as usize;
+        states.par_iter_mut().enumerate().for_each_init(
+            || Vec::with_capacity(capacity),
+            |values: &mut Vec<Quantities>, (fi, st)| {
+                values.clear();
+                samples.each(&plan, fi, table_bases[fi].as_ref(), |q| values.push(q));
+                st.sums.add_all(values);
+                if keep_batch && values.len() > 1 {
+                    st.batches.add(batch_values(values, p));
                 }
-            }
-            if keep_batch && st.batch.len() > 1 {
-                let values = batch_values(&mut st.batch, p);
-                st.batches.add(values);
-            }
-        });
+            },
+        );
         progress(end - done);
         done = end;
         if adaptive.is_some() {

@@ -129,6 +129,7 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("RECORD_BASIS_WORDS", U32(RECORD_BASIS_WORDS as u32)),
         ("MAX_SAMPLES", U32(MAX_SAMPLES_PER_THREAD)),
         ("MAX_RANDOM_FACTORS", U32(MAX_RANDOM_FACTORS as u32)),
+        ("COPULA_VECTORS", U32(COPULA_VECTORS as u32)),
         ("MAX_MATRICES", U32(MAX_MATRICES)),
         ("MAX_SPECS", U32(MAX_SPECS as u32)),
         ("MAX_CALIBRATION", U32(MAX_CALIBRATION as u32)),
@@ -309,8 +310,10 @@ pub struct FactorParams {
     pub model_scale: f32,
     /// The key of dimension k + dim (matrix B of a sensitivity study).
     pub dim_key_b: u32,
-    pub pad1: f32,
-    pub pad2: f32,
+    /// The factor's input of the Sobol' indices (`Plan::groups`).
+    pub group: u32,
+    /// 1: its draw goes through the Gaussian copula.
+    pub correlated: u32,
 }
 
 #[repr(C)]
@@ -333,14 +336,22 @@ pub struct Model {
     pub gravity: f32,
     /// Calibration frequencies of the axis-corrected reduction; 0: the direct one.
     pub calibration_count: u32,
-    pub pad1: u32,
+    /// The inputs of the Sobol' indices (the factors' groups); fewer than
+    /// the factors where some are correlated, and then the copula applies.
+    pub input_count: u32,
     pub factors: [FactorParams; MAX_RANDOM_FACTORS],
     pub directions: [u32; SOBOL_WORDS],
     pub specs: [SpecParams; MAX_SPECS],
     pub calibration: [CalibrationParams; MAX_CALIBRATION],
     /// The lot's gyro parameters (lot plans; zero otherwise).
     pub lot: LotParams,
+    /// The copula's Cholesky factor L, row-major over MAX_RANDOM_FACTORS²
+    /// entries, four to a vector.
+    pub copula: [[f32; 4]; COPULA_VECTORS],
 }
+
+/// The vectors of `Model::copula`.
+pub const COPULA_VECTORS: usize = MAX_RANDOM_FACTORS * MAX_RANDOM_FACTORS / 4;
 
 /// One corner of a loop's w(s) that a lot varies (docs/model.md §10): which loop,
 /// a zero or a pole, a real corner or a pair, the random factors that set its
@@ -514,8 +525,8 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             p,
             model_scale,
             dim_key_b,
-            pad1,
-            pad2
+            group,
+            correlated
         }),
         layout!(Model {
             constants,
@@ -533,12 +544,13 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             per_sample_delay,
             gravity,
             calibration_count,
-            pad1,
+            input_count,
             factors,
             directions,
             specs,
             calibration,
-            lot
+            lot,
+            copula
         }),
         layout!(LotCorner {
             loop_index,

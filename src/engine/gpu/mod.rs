@@ -216,7 +216,7 @@ impl Backend for GpuBackend {
             return Ok(());
         }
         sensitivity::check_start(&range)?;
-        if sensitivity::matrices(sp.factors) > MAX_MATRICES as usize {
+        if sensitivity::matrices(sp.inputs) > MAX_MATRICES as usize {
             return Err(Error::Gpu(format!(
                 "{} random factors; the sensitivity shader holds {}",
                 sp.factors,

@@ -22,7 +22,7 @@ impl GpuBackend {
     pub(super) fn sensitivity_buffers(&self, sp: &SensitivityPlan) -> Result<SensitivityBuffers> {
         let plan = &sp.plan;
         let ctx = &self.ctx;
-        let pairs = (quantities(sp.factors) / 2) as u64;
+        let pairs = (quantities(sp.inputs) / 2) as u64;
         let tile_bytes = sp.outputs() as u64 * pairs * 8;
         let tile = sobol_indices::TILE;
         let tiles_max = cuts::sensitivity_tiles(&ctx.limits, tile_bytes, tile, self.max_chunk);
@@ -95,8 +95,8 @@ pub(super) fn add_sensitivity_partials(
 ) {
     let tile = sobol_indices::TILE;
     let outputs = sp.outputs() as u64;
-    let pairs = (quantities(sp.factors) / 2) as u64;
-    let q = quantities(sp.factors);
+    let pairs = (quantities(sp.inputs) / 2) as u64;
+    let q = quantities(sp.inputs);
     let mut partial = vec![0.0f64; q];
     for t in 0..count.div_ceil(tile) {
         let batch = ((start / tile + t) % sp.batches as u64) as usize;

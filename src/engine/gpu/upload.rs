@@ -4,8 +4,9 @@
 
 use super::layout::{
     AnchorCode, CalibrationParams, DesignCode, DistCode, FactorParams, FrequencyParams, LotCorner,
-    LotParams, MetricCode, Model, Slot, SpecParams, TermKind, LOOP_POLY, LOT_NONE, MAX_CALIBRATION,
-    MAX_LOT_CORNERS, MAX_RANDOM_FACTORS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS, WINDOW,
+    LotParams, MetricCode, Model, Slot, SpecParams, TermKind, COPULA_VECTORS, LOOP_POLY, LOT_NONE,
+    MAX_CALIBRATION, MAX_LOT_CORNERS, MAX_RANDOM_FACTORS, MAX_SPECS, MAX_TERMS, SOBOL_WORDS,
+    WINDOW,
 };
 use crate::engine::plan::{Plan, Term};
 use crate::engine::TILE;
@@ -122,6 +123,20 @@ fn term_kinds(plan: &Plan) -> [[u32; 4]; 3] {
     terms
 }
 
+/// The copula's L (MAX_RANDOM_FACTORS wide, row-major), in f32; zero without one.
+fn copula(plan: &Plan) -> [[f32; 4]; COPULA_VECTORS] {
+    let mut flat = [0f32; 4 * COPULA_VECTORS];
+    if let Some(c) = &plan.copula {
+        let n = c.len();
+        for i in 0..n {
+            for j in 0..=i {
+                flat[i * MAX_RANDOM_FACTORS + j] = c.lower()[i * n + j] as f32;
+            }
+        }
+    }
+    std::array::from_fn(|v| std::array::from_fn(|k| flat[4 * v + k]))
+}
+
 /// The random factors' slots, dimensions, keys and distributions. A plan
 /// without a sensitivity matrix B has no key for dimension k + dim: 0, unused.
 fn factor_params(plan: &Plan) -> [FactorParams; MAX_RANDOM_FACTORS] {
@@ -141,7 +156,8 @@ fn factor_params(plan: &Plan) -> [FactorParams; MAX_RANDOM_FACTORS] {
                 .unwrap_or(0),
             p,
             model_scale: r.model_scale as f32,
-            ..FactorParams::default()
+            group: plan.groups[r.dim] as u32,
+            correlated: plan.copula.as_ref().is_some_and(|c| c.is_correlated(r.dim)) as u32,
         };
     }
     factors
@@ -290,12 +306,13 @@ pub fn model(plan: &Plan) -> Result<Model> {
         per_sample_delay: plan.per_sample_delay as u32,
         gravity: STANDARD_GRAVITY as f32,
         calibration_count,
-        pad1: 0,
+        input_count: plan.groups.iter().max().map_or(0, |g| g + 1) as u32,
         factors,
         directions,
         specs: spec_params(plan),
         calibration,
         lot: lot_params(plan)?,
+        copula: copula(plan),
     })
 }
 

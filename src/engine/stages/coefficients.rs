@@ -9,6 +9,7 @@ use crate::engine::plan::{Correction, Plan, Term, MAX_TERMS};
 use crate::model::coefficients::error_coefficients;
 use crate::model::factors::{Factor, Factors};
 use crate::model::gyro::Gyro;
+use crate::sampling::UnitDraw;
 
 /// One sample as the backends evaluate it: its coefficients, and in a lot
 /// plan its own gyro and whether that gyro's loop is stable.
@@ -94,9 +95,24 @@ impl Plan {
 
     /// The random factors' values for a sample, each in its own SI unit.
     pub fn values(&self, index: u64) -> Vec<f64> {
+        let draws: Vec<UnitDraw> = self
+            .random
+            .iter()
+            .map(|r| self.design.draw(index, r.dim))
+            .collect();
+        self.values_of_draws(draws)
+    }
+
+    /// The values of one sample's unit draws (one per random factor, in
+    /// order), through the copula where factors are correlated.
+    pub fn values_of_draws(&self, mut draws: Vec<UnitDraw>) -> Vec<f64> {
+        if let Some(c) = &self.copula {
+            c.correlate(&mut draws);
+        }
         self.random
             .iter()
-            .map(|r| r.distribution.quantile(&self.design.draw(index, r.dim)))
+            .zip(&draws)
+            .map(|(r, u)| r.distribution.quantile(u))
             .collect()
     }
 
@@ -105,6 +121,9 @@ impl Plan {
         if self.per_sample_gyro {
             let v = self.values(index);
             return self.factors_of(&v, &self.gyro_of(&v));
+        }
+        if self.copula.is_some() {
+            return self.factors_of(&self.values(index), &self.gyro);
         }
         // Without a lot, no vector of values per sample (the main shape's hot path).
         let mut f = self.constants;

@@ -12,15 +12,15 @@ use std::ops::Range;
 /// `evaluate(j, values)` fills values[matrix][output] for base sample j; each
 /// tile's partial sums are added exactly into its batch.
 pub fn pick_and_freeze(
-    factors: usize,
+    inputs: usize,
     outputs: usize,
     range: Range<u64>,
     sums: &mut SobolSums,
     evaluate: &(dyn Fn(u64, &mut [Vec<f64>]) + Sync),
 ) {
     let tile = sobol_indices::TILE;
-    let q = quantities(factors);
-    let m = matrices(factors);
+    let q = quantities(inputs);
+    let m = matrices(inputs);
     let partials: Vec<(u64, u64, Vec<f64>)> = (range.start / tile..range.end.div_ceil(tile))
         .into_par_iter()
         .map(|t| {
@@ -78,5 +78,5 @@ pub fn sensitivity(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSums
             out[sp.joint_output()] = failed as u8 as f64;
         }
     };
-    pick_and_freeze(sp.factors, sp.outputs(), range, sums, &model);
+    pick_and_freeze(sp.inputs, sp.outputs(), range, sums, &model);
 }

@@ -121,11 +121,13 @@ pub fn uncertainty_report(r: &UncertaintyResult) -> String {
                     thousands(n)
                 )
             }
-            None => s += &format!(
+            None => {
+                s += &format!(
                 "adaptive (JCGM 101 §7.9, batches of {}): {} not stable when max_samples ran out\n",
                 thousands(a.batch),
                 crate::units::count(a.unsettled_hz.len(), "frequency", "frequencies")
-            ),
+            )
+            }
         }
     }
     if r.unstable > 0 {
