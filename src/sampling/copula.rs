@@ -82,13 +82,13 @@ impl GaussianCopula {
             .iter()
             .map(|u| standard_quantile(0.5 * u.centered, u.lower, u.upper))
             .collect();
-        for i in 0..self.n {
+        for (i, draw) in draws.iter_mut().enumerate() {
             if !self.correlated[i] {
                 continue;
             }
             let row = &self.lower[i * self.n..i * self.n + i + 1];
             let z: f64 = row.iter().zip(&scores).map(|(l, z)| l * z).sum();
-            draws[i] = from_normal_score(z);
+            *draw = from_normal_score(z);
         }
     }
 }

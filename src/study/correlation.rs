@@ -134,7 +134,7 @@ pub fn correlations(
         {
             return Err(refuse(format!("the pair {a}, {b} is given twice")));
         }
-        if !(rho.abs() < 1.0) {
+        if rho.is_nan() || rho.abs() >= 1.0 {
             return Err(refuse(
                 "a correlation coefficient lies strictly between −1 and 1".into(),
             ));
