@@ -64,7 +64,7 @@ fn columns(p: &Plan, n: u64, values: impl Fn(u64) -> Vec<f64>) -> Vec<Vec<f64>> 
         .iter()
         .map(|k| p.random.iter().position(|r| r.factor.key() == *k).unwrap())
         .collect();
-    let mut cols = vec![Vec::with_capacity(n as usize); 5];
+    let mut cols: Vec<Vec<f64>> = (0..5).map(|_| Vec::with_capacity(n as usize)).collect();
     for i in 0..n {
         let v = values(i);
         for (c, &j) in cols.iter_mut().zip(&at) {
