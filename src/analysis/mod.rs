@@ -7,6 +7,7 @@
 pub mod allocation;
 pub(crate) mod attribution;
 pub mod compare;
+pub mod correlation;
 pub(crate) mod linearized;
 pub mod monte_carlo;
 pub mod outcome;

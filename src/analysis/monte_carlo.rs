@@ -521,6 +521,9 @@ pub struct Summary {
     /// A production lot: which gyro parameters vary, and how many samples had
     /// an unstable loop (null without a lot).
     pub lot: Option<LotSummary>,
+    /// The correlations the samples carry, pair by pair (empty: independent).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub correlations: Vec<super::correlation::CarriedCorrelation>,
     pub gyrotol_version: String,
     /// The version, command line, study file and its SHA-256, the resolved study.
     pub provenance: Provenance,
@@ -556,6 +559,7 @@ impl Summary {
             failures,
             auto: r.auto,
             lot: LotSummary::of(&r.plan, &r.acc),
+            correlations: super::correlation::carried(study, &r.plan, r.samples),
             gyrotol_version: env!("CARGO_PKG_VERSION").into(),
             provenance: Provenance::of(study, Some(r)),
         }

@@ -28,6 +28,10 @@ pub struct ToleranceRow {
     /// The spec whose band-worst metric S1 and ST are of: where the factor's
     /// total index is largest.
     pub indices_of: String,
+    /// The input S1 and ST are of: the factor, or its correlated group
+    /// ("alpha1 + alpha2"), indexed as one (Sobol' indices assume
+    /// independent inputs).
+    pub sobol_input: String,
     pub contribution_pct: f64,
     /// Shares of the closed forms, which cover the relative error of the first
     /// complex spec; None without one.
@@ -120,12 +124,16 @@ pub fn rows(
     let rk = band_argmax(plan, &lin.rss);
     let headline = sens.headline();
     let linear = linearized_spec(plan).is_some();
+    // A correlated group's index counts once, not once per member.
     let total_st: f64 = headline
         .iter()
-        .map(|(_, e)| e)
-        .map(|e| e.st.max(0.0))
+        .zip(&plan.groups)
+        .enumerate()
+        .filter(|(i, (_, g))| plan.groups.iter().position(|h| h == *g) == Some(*i))
+        .map(|(_, ((_, e), _))| e.st.max(0.0))
         .filter(|x| x.is_finite())
         .sum();
+    let inputs = crate::analysis::correlation::input_names(plan);
     plan.random
         .iter()
         .enumerate()
@@ -156,6 +164,7 @@ pub fn rows(
                     0.0
                 },
                 indices_of: plan.specs[of].name.clone(),
+                sobol_input: inputs[i].clone(),
                 // The closed forms are of the nominal gyro: blind to a lot's spread.
                 worst_case_share: (linear && r.factor.lot().is_none())
                     .then(|| lin.worst_case_share[wk][i]),

@@ -183,6 +183,7 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
         }
     }
     specs(&mut h, study);
+    correlations(&mut h, content);
     match content {
         Content::MonteCarlo { result, summary } => {
             let (headers, rows) = console::spec_cells(summary);
@@ -396,6 +397,51 @@ fn conclusion(h: &mut String, r: &AllocationReport) {
         let _ = writeln!(h, "<li>{}</li>", escape(&l));
     }
     let _ = writeln!(h, "</ul></section>");
+}
+
+/// The correlations asked and those the samples carry, where a study has any.
+fn correlations(h: &mut String, content: &Content) {
+    let (list, sobol) = match content {
+        Content::MonteCarlo { summary, .. } => (&summary.correlations, false),
+        Content::Allocate { report } => (&report.summary.correlations, true),
+        Content::Uncertainty { result } => (&result.correlations, false),
+        _ => return,
+    };
+    if list.is_empty() {
+        return;
+    }
+    let rows: Vec<Vec<String>> = list
+        .iter()
+        .map(|c| {
+            vec![
+                format!("{}, {}", c.pair[0], c.pair[1]),
+                crate::units::plain(c.asked),
+                format!("{:.3}", c.expected_rank),
+                format!("{:.3}", c.rank),
+                c.samples.to_string(),
+            ]
+        })
+        .collect();
+    section_table(
+        h,
+        "Correlated inputs (Gaussian copula)",
+        &[
+            "pair",
+            "coefficient asked (normal scores)",
+            "rank correlation expected",
+            "rank correlation of the samples",
+            "samples",
+        ],
+        &rows,
+    );
+    if sobol {
+        let _ = writeln!(
+            h,
+            "<p>Sobol' indices assume independent inputs: the factors a correlation joins \
+             are indexed as one group (the table's <code>sobol_input</code>), each member \
+             showing its group's S1 and ST.</p>"
+        );
+    }
 }
 
 fn section_table(h: &mut String, title: &str, headers: &[&str], rows: &[Vec<String>]) {

@@ -394,6 +394,11 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
         "",
         Column::Str(rows.iter().map(|r| r.indices_of.clone()).collect()),
     )
+    .push(
+        "sobol_input",
+        "",
+        Column::Str(rows.iter().map(|r| r.sobol_input.clone()).collect()),
+    )
     .push("contribution_pct", "%", f(|r| r.contribution_pct))
     .push("worst_case_share", "1", opt(|r| r.worst_case_share))
     .push("rss_share", "1", opt(|r| r.rss_share))
@@ -423,6 +428,8 @@ pub fn table(rows: &[ToleranceRow]) -> Table {
 /// One row per (spec, frequency, factor) with the indices and their intervals.
 pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
     let (mut spec, mut freq, mut factor) = (Vec::new(), Vec::new(), Vec::new());
+    let mut input = Vec::new();
+    let inputs = crate::analysis::correlation::input_names(plan);
     let mut cols: [Vec<f64>; 6] = Default::default();
     for (s, per_spec) in sens.by_frequency.iter().enumerate() {
         for (k, per) in per_spec.iter().enumerate() {
@@ -430,6 +437,7 @@ pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
                 spec.push(plan.specs[s].name.clone());
                 freq.push(plan.freqs[k]);
                 factor.push(plan.random[i].factor.key().to_string());
+                input.push(inputs[i].clone());
                 for (c, v) in cols
                     .iter_mut()
                     .zip([e.s1, e.s1_lo, e.s1_hi, e.st, e.st_lo, e.st_hi])
@@ -442,7 +450,8 @@ pub fn by_frequency(plan: &Plan, sens: &SensitivityResult) -> Table {
     let mut t = Table::new();
     t.push("spec", "", Column::Str(spec))
         .push("freq_hz", "Hz", Column::F64(freq))
-        .push("factor", "", Column::Str(factor));
+        .push("factor", "", Column::Str(factor))
+        .push("sobol_input", "", Column::Str(input));
     // A metric that does not vary at a frequency (a drift with d = 0) has no
     // indices there: null, as allocation.json writes it, not NaN.
     for (name, c) in ["s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]

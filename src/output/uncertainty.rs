@@ -216,6 +216,7 @@ pub fn summary(study: &Study, r: &UncertaintyResult) -> serde_json::Value {
         "frequencies": r.frequencies.len(),
         "gum_validated_frequencies": valid,
         "unstable_samples": r.unstable,
+        "correlations": r.correlations,
         "elapsed_s": r.elapsed_s,
         "adaptive": r.adaptive.as_ref().map(|a| serde_json::json!({
             "batch": a.batch,

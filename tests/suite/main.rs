@@ -15,6 +15,7 @@ mod cli_monte_carlo;
 mod cli_point_sweep;
 mod common;
 mod compare;
+mod correlation;
 mod determinism;
 mod figures;
 mod fuzz_studies;

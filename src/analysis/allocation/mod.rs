@@ -33,6 +33,9 @@ pub struct AllocationSummary {
     /// A production lot: its varying parameters and unstable samples in the
     /// baseline run (null without a lot).
     pub baseline_lot: Option<super::monte_carlo::LotSummary>,
+    /// The correlations the baseline's samples carry (empty: independent).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub correlations: Vec<super::correlation::CarriedCorrelation>,
     /// With `samples = "auto"`: how the baseline run ended (see the Monte Carlo summary).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub baseline_auto: Option<AutoOutcome>,
@@ -61,19 +64,25 @@ pub struct OutputIndices {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct FactorIndices {
     pub factor: String,
+    /// The input the indices are of: the factor, or its correlated group
+    /// ("alpha1 + alpha2"), which Sobol' indices index as one.
+    pub input: String,
     #[serde(flatten)]
     pub indices: crate::stats::sobol_indices::SobolEstimate,
 }
 
 fn output_indices(plan: &Plan, sens: &SensitivityResult) -> Vec<OutputIndices> {
+    let inputs = super::correlation::input_names(plan);
     let of = |output: String, e: &[crate::stats::sobol_indices::SobolEstimate]| OutputIndices {
         output,
         factors: plan
             .random
             .iter()
             .zip(e)
-            .map(|(r, e)| FactorIndices {
+            .zip(&inputs)
+            .map(|((r, e), input)| FactorIndices {
                 factor: r.factor.key().to_string(),
+                input: input.clone(),
                 indices: *e,
             })
             .collect(),
@@ -132,6 +141,7 @@ pub fn run(
             .collect(),
         baseline_samples: baseline.samples,
         baseline_lot: super::monte_carlo::LotSummary::of(&baseline.plan, &baseline.acc),
+        correlations: super::correlation::carried(study, &baseline.plan, baseline.samples),
         baseline_auto: baseline.auto,
         sensitivity_base_samples: sensitivity.base_samples,
         sensitivity_of: if plan.specs.len() == 1 {

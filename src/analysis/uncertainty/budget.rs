@@ -63,7 +63,9 @@ pub struct BudgetLine {
     pub sensitivity: C64,
     /// |c_i| u_i: the input's contribution to e (per unit input rate).
     pub contribution: f64,
-    /// Its share of the summed squared contributions (uncorrelated inputs).
+    /// Its share of the combined variance u²(Re e) + u²(Im e): u_i c_i ·
+    /// Σ_j r_ij c_j u_j over the whole (the shares sum to 1; with a negative
+    /// correlation one may be negative).
     pub share: f64,
     pub sensitivity_magnitude: f64,
     pub sensitivity_phase_deg: f64,
@@ -87,6 +89,23 @@ pub struct Gum {
     pub lines: Vec<BudgetLine>,
 }
 
+/// The correlation matrix of the plan's random factors, row-major: its
+/// copula's L Lᵀ (the identity without one).
+pub fn correlation_matrix(plan: &Plan) -> Vec<f64> {
+    let n = plan.random.len();
+    (0..n * n)
+        .map(|k| {
+            let (i, j) = (k / n, k % n);
+            match &plan.copula {
+                None => (i == j) as u8 as f64,
+                Some(c) => (0..n)
+                    .map(|m| c.lower()[i * n + m] * c.lower()[j * n + m])
+                    .sum(),
+            }
+        })
+        .collect()
+}
+
 /// The budget at frequency `freq_index`: each random factor at its mean, with
 /// its standard deviation as its standard uncertainty.
 pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
@@ -99,8 +118,6 @@ pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
     let at = |values: &[f64]| quantities(plan, values, freq_index);
     let centre = at(&estimates);
     let mut lines = Vec::with_capacity(plan.random.len());
-    let (mut var_re, mut var_im, mut cov) = (0.0, 0.0, 0.0);
-    let (mut var_m, mut var_p) = (0.0, 0.0);
     for (i, r) in plan.random.iter().enumerate() {
         let shifted = |by: f64| {
             let mut v = estimates.clone();
@@ -122,11 +139,6 @@ pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
         } else {
             (C64::new(0.0, 0.0), 0.0, 0.0, 0.0, 0.0)
         };
-        var_re += (c.re * ui).powi(2);
-        var_im += (c.im * ui).powi(2);
-        cov += c.re * c.im * ui * ui;
-        var_m += (c_m * ui).powi(2);
-        var_p += (c_p * ui).powi(2);
         lines.push(BudgetLine {
             factor: r.factor.key().to_string(),
             unit: r.factor.kind().si_unit(),
@@ -142,15 +154,34 @@ pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
             second_order_phase_deg: q_p,
         });
     }
-    let total: f64 = lines.iter().map(|l| l.contribution.powi(2)).sum();
-    for l in &mut lines {
-        l.share = if total > 0.0 {
-            l.contribution.powi(2) / total
-        } else {
-            0.0
-        };
+    // J U Jᵀ with U_ij = r_ij u_i u_j: the inputs' correlations (the normal
+    // scores' coefficients, exact for normal inputs; docs/model.md §13).
+    let n = lines.len();
+    let r = correlation_matrix(plan);
+    let (mut var_re, mut var_im, mut cov, mut var_m, mut var_p) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut parts = vec![0.0; n];
+    for i in 0..n {
+        for j in 0..n {
+            let w = r[i * n + j] * u[i] * u[j];
+            if w == 0.0 {
+                continue;
+            }
+            let (a, b) = (&lines[i], &lines[j]);
+            var_re += w * a.sensitivity.re * b.sensitivity.re;
+            var_im += w * a.sensitivity.im * b.sensitivity.im;
+            cov += w * a.sensitivity.re * b.sensitivity.im;
+            var_m += w * a.sensitivity_magnitude * b.sensitivity_magnitude;
+            var_p += w * a.sensitivity_phase_deg * b.sensitivity_phase_deg;
+            parts[i] +=
+                w * (a.sensitivity.re * b.sensitivity.re + a.sensitivity.im * b.sensitivity.im);
+        }
     }
-    let (u_re, u_im) = (var_re.sqrt(), var_im.sqrt());
+    let total = var_re + var_im;
+    for (l, part) in lines.iter_mut().zip(parts) {
+        l.share = if total > 0.0 { part / total } else { 0.0 };
+    }
+    let (u_re, u_im) = (var_re.max(0.0).sqrt(), var_im.max(0.0).sqrt());
+    let (var_m, var_p) = (var_m.max(0.0), var_p.max(0.0));
     Gum {
         at_estimate: centre,
         u_re,

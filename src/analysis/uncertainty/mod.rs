@@ -173,6 +173,8 @@ pub struct UncertaintyResult {
     pub adaptive: Option<Adaptive>,
     /// Samples whose loop was unstable (a lot): no measurement, left out.
     pub unstable: u64,
+    /// The correlations the samples carry (empty: independent inputs).
+    pub correlations: Vec<crate::analysis::correlation::CarriedCorrelation>,
     pub elapsed_s: f64,
 }
 
@@ -424,6 +426,7 @@ pub fn run(
         }
     });
     Ok(UncertaintyResult {
+        correlations: crate::analysis::correlation::carried(study, &plan, done),
         samples: done,
         probability: p,
         digits: settings.digits,

@@ -103,6 +103,30 @@ pub fn allocation_report(r: &AllocationReport) -> String {
     if let Some(lot) = &s.baseline_lot {
         out += &lot_line(lot, s.baseline_samples, s.probability);
     }
+    for c in &s.correlations {
+        out += &format!(
+            "correlated: {}, {} asked {} (normal scores); the samples' rank correlation {:.3}\n",
+            c.pair[0],
+            c.pair[1],
+            crate::units::plain(c.asked),
+            c.rank
+        );
+    }
+    let mut groups: Vec<&str> = r
+        .summary
+        .table
+        .iter()
+        .map(|row| row.sobol_input.as_str())
+        .filter(|g| g.contains(" + "))
+        .collect();
+    groups.dedup();
+    if !groups.is_empty() {
+        out += &format!(
+            "Sobol' indices assume independent inputs: {} indexed as one input each \
+             (each member shows its group's S1 and ST)\n",
+            groups.join("; ")
+        );
+    }
     out += "\n";
     let (headers, rows) = tolerance_cells(r);
     out += &table(&headers, &rows);
