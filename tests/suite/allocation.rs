@@ -40,6 +40,7 @@ fn allocation_study_writes_a_verified_table() {
             "st_hi",
             "interval_outside_unit",
             "indices_of",
+            "sobol_input",
             "contribution_pct",
             "worst_case_share",
             "rss_share",
@@ -124,7 +125,18 @@ fn allocation_study_writes_a_verified_table() {
         .collect();
     assert_eq!(
         names,
-        ["spec", "freq_hz", "factor", "s1", "s1_lo", "s1_hi", "st", "st_lo", "st_hi"]
+        [
+            "spec",
+            "freq_hz",
+            "factor",
+            "sobol_input",
+            "s1",
+            "s1_lo",
+            "s1_hi",
+            "st",
+            "st_lo",
+            "st_hi"
+        ]
     );
     assert_eq!(by_freq.height(), 2 * 100 * 7);
     let summary: serde_json::Value =

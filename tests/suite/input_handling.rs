@@ -406,7 +406,7 @@ fn sampling_flags_on_a_study_that_does_not_sample_are_refused() {
                 flag,
                 value,
                 "the study is of kind sweep",
-                &format!("{flag} applies to monte_carlo and allocate studies"),
+                &format!("{flag} applies to monte_carlo, allocate and uncertainty studies"),
             ],
         );
     }
