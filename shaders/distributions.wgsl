@@ -108,9 +108,13 @@ fn erfc_f32(x: f32) -> f32 {
     return 2.0 - r;
 }
 
-// copula::from_normal_score: u = Φ(z) and 1 − u = Φ(−z), each accurate in its tail.
+// copula::from_normal_score: the smaller of Φ(z) and Φ(−z) from erfc (accurate
+// in its tail), the larger as 1 less it, 2u − 1 from the smaller.
 fn from_normal_score(z: f32) -> UnitDraw {
-    let lower = 0.5 * erfc_f32(-z * 0.70710678118654752);
-    let upper = 0.5 * erfc_f32(z * 0.70710678118654752);
-    return UnitDraw(lower, upper, lower - upper);
+    let tail = 0.5 * erfc_f32(abs(z) * 0.70710678118654752);
+    let centered = sign(z) * (1.0 - 2.0 * tail);
+    if (z < 0.0) {
+        return UnitDraw(tail, 1.0 - tail, centered);
+    }
+    return UnitDraw(1.0 - tail, tail, centered);
 }

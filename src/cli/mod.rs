@@ -189,7 +189,7 @@ pub struct BenchArgs {
     /// Study to time (default: the built-in copy of studies/mg4_bench.toml).
     #[arg(long, conflicts_with = "shape")]
     pub study: Option<PathBuf>,
-    /// A built-in shape: main, two_specs, axis_corrected or lot (BENCHMARKS.md).
+    /// A built-in shape: main, two_specs, axis_corrected, lot or correlated (BENCHMARKS.md).
     #[arg(long, allow_hyphen_values = true)]
     pub shape: Option<String>,
     /// Samples per timed run.

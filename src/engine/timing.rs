@@ -14,7 +14,7 @@ pub const MAIN_STUDY: &str = include_str!("../../studies/mg4_bench.toml");
 
 /// The shapes `gyrotol bench --shape` times, built in: (name, where the study
 /// lives in the repository, its text).
-pub const SHAPES: [(&str, &str, &str); 4] = [
+pub const SHAPES: [(&str, &str, &str); 5] = [
     ("main", "studies/mg4_bench.toml", MAIN_STUDY),
     (
         "two_specs",
@@ -30,6 +30,11 @@ pub const SHAPES: [(&str, &str, &str); 4] = [
         "lot",
         "tests/bench/lot.toml",
         include_str!("../../tests/bench/lot.toml"),
+    ),
+    (
+        "correlated",
+        "tests/bench/correlated.toml",
+        include_str!("../../tests/bench/correlated.toml"),
     ),
 ];
 

@@ -17,6 +17,8 @@ pub struct GaussianCopula {
     n: usize,
     lower: Vec<f64>,
     correlated: Vec<bool>,
+    /// Whose normal score a correlated factor's row reads.
+    scored: Vec<bool>,
 }
 
 /// Why a matrix has no Cholesky factor: its leading minor of this order is
@@ -48,13 +50,19 @@ impl GaussianCopula {
                 }
             }
         }
-        let correlated = (0..n)
-            .map(|i| (0..n).any(|j| j != i && r[i * n + j] != 0.0))
+        // A factor's draw changes where its row of L reaches an earlier
+        // factor; the first of a group has the row e_i and keeps its draw.
+        let correlated: Vec<bool> = (0..n)
+            .map(|i| (0..i).any(|j| l[i * n + j] != 0.0))
+            .collect();
+        let scored = (0..n)
+            .map(|j| (j..n).any(|i| correlated[i] && l[i * n + j] != 0.0))
             .collect();
         Ok(GaussianCopula {
             n,
             lower: l,
             correlated,
+            scored,
         })
     }
 
@@ -78,10 +86,12 @@ impl GaussianCopula {
     /// The correlated draws of one sample, in place: `draws[i]` is factor i's.
     pub fn correlate(&self, draws: &mut [UnitDraw]) {
         assert_eq!(draws.len(), self.n, "one draw per factor");
-        let scores: Vec<f64> = draws
-            .iter()
-            .map(|u| standard_quantile(0.5 * u.centered, u.lower, u.upper))
-            .collect();
+        let mut scores = [0.0; crate::limits::MAX_RANDOM_FACTORS];
+        for ((z, u), &scored) in scores.iter_mut().zip(draws.iter()).zip(&self.scored) {
+            if scored {
+                *z = standard_quantile(0.5 * u.centered, u.lower, u.upper);
+            }
+        }
         for (i, draw) in draws.iter_mut().enumerate() {
             if !self.correlated[i] {
                 continue;
@@ -93,15 +103,20 @@ impl GaussianCopula {
     }
 }
 
-/// The unit draw whose normal score is z: u = Φ(z), 1 − u = Φ(−z), each
-/// accurate in its own tail.
+/// The unit draw whose normal score is z: the smaller of u = Φ(z) and
+/// 1 − u = Φ(−z) from erfc (accurate in its tail), the larger as 1 less it
+/// (at least ½, so it loses nothing), 2u − 1 from the smaller too.
 pub fn from_normal_score(z: f64) -> UnitDraw {
-    let lower = 0.5 * erfc(-z / std::f64::consts::SQRT_2);
-    let upper = 0.5 * erfc(z / std::f64::consts::SQRT_2);
+    let tail = 0.5 * erfc(z.abs() / std::f64::consts::SQRT_2);
+    let (lower, upper) = if z < 0.0 {
+        (tail, 1.0 - tail)
+    } else {
+        (1.0 - tail, tail)
+    };
     UnitDraw {
         lower,
         upper,
-        centered: lower - upper,
+        centered: (1.0 - 2.0 * tail).copysign(z),
     }
 }
 
@@ -133,6 +148,17 @@ mod tests {
     }
 
     #[test]
+    fn a_normal_score_is_a_unit_draw_in_all_three_forms() {
+        for z in [-8.0, -1.5, -1e-9, 0.0, 0.3, 2.0, 7.5] {
+            let u = from_normal_score(z);
+            let phi = super::super::distributions::normal::cdf(z);
+            assert!((u.lower - phi).abs() <= 1e-15 * phi.max(1e-300) + 1e-17, "{z}");
+            assert!((u.lower + u.upper - 1.0).abs() < 1e-15);
+            assert!((u.centered - (u.lower - u.upper)).abs() < 1e-15);
+        }
+    }
+
+    #[test]
     fn an_uncorrelated_factor_keeps_its_draw() {
         let r = [1.0, 0.5, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 1.0];
         let c = GaussianCopula::new(3, &r).unwrap();
@@ -144,7 +170,8 @@ mod tests {
         let third = d[2];
         c.correlate(&mut d);
         assert_eq!(d[2], third);
-        // The first factor's row of L is (1, 0, 0): its draw round-trips Φ(Φ⁻¹(u)).
-        assert!((d[0].lower - UnitDraw::from_bits(7).lower).abs() < 1e-12 * 1e-9);
+        // The first factor's row of L is (1, 0, 0): it keeps its draw too.
+        assert_eq!(d[0], UnitDraw::from_bits(7));
+        assert_ne!(d[1], UnitDraw::from_bits(1 << 31));
     }
 }

@@ -122,8 +122,20 @@ impl Plan {
             let v = self.values(index);
             return self.factors_of(&v, &self.gyro_of(&v));
         }
-        if self.copula.is_some() {
-            return self.factors_of(&self.values(index), &self.gyro);
+        if let Some(c) = &self.copula {
+            // One sample's draws on the stack: this is the hot path of a
+            // correlated study without a lot.
+            let k = self.random.len();
+            let mut draws = [UnitDraw::from_bits(0); crate::limits::MAX_RANDOM_FACTORS];
+            for (d, r) in draws.iter_mut().zip(&self.random) {
+                *d = self.design.draw(index, r.dim);
+            }
+            c.correlate(&mut draws[..k]);
+            let mut f = self.constants;
+            for (r, u) in self.random.iter().zip(&draws) {
+                r.factor.apply(&mut f, r.distribution.quantile(u), &self.gyro);
+            }
+            return f;
         }
         // Without a lot, no vector of values per sample (the main shape's hot path).
         let mut f = self.constants;
