@@ -152,7 +152,10 @@ mod tests {
         for z in [-8.0, -1.5, -1e-9, 0.0, 0.3, 2.0, 7.5] {
             let u = from_normal_score(z);
             let phi = super::super::distributions::normal::cdf(z);
-            assert!((u.lower - phi).abs() <= 1e-15 * phi.max(1e-300) + 1e-17, "{z}");
+            assert!(
+                (u.lower - phi).abs() <= 1e-15 * phi.max(1e-300) + 1e-17,
+                "{z}"
+            );
             assert!((u.lower + u.upper - 1.0).abs() < 1e-15);
             assert!((u.centered - (u.lower - u.upper)).abs() < 1e-15);
         }

@@ -118,11 +118,8 @@ fn a_factor_in_no_pair_keeps_its_draws() {
         let (a, b) = (p.values(i), q.values(i));
         assert_eq!(a[dz].to_bits(), b[dz].to_bits(), "dz of sample {i}");
         // The first factor of the plan is phi, the first of its pair: its row
-        // of L is (1, 0, …), so z' = z and only Φ(Φ⁻¹(u)) rounds.
-        assert!(
-            (a[0] - b[0]).abs() <= 1e-12 * b[0].abs().max(1e-9),
-            "phi of sample {i}"
-        );
+        // of L is (1, 0, …), so it keeps its draw too.
+        assert_eq!(a[0].to_bits(), b[0].to_bits(), "phi of sample {i}");
     }
 }
 

@@ -133,7 +133,8 @@ impl Plan {
             c.correlate(&mut draws[..k]);
             let mut f = self.constants;
             for (r, u) in self.random.iter().zip(&draws) {
-                r.factor.apply(&mut f, r.distribution.quantile(u), &self.gyro);
+                r.factor
+                    .apply(&mut f, r.distribution.quantile(u), &self.gyro);
             }
             return f;
         }
