@@ -106,9 +106,13 @@ pub fn correlations(
             ));
         };
         let factor = |name: &str| -> Result<Factor> {
+            // A lot's parameters are named by their keys in [gyro] (no `from_key`).
+            if let Some(&f) = random.iter().find(|f| f.key() == name) {
+                return Ok(f);
+            }
             let f = Factor::from_key(name).ok_or_else(|| {
                 refuse(format!(
-                    "no factor is named \"{name}\" (the random ones here: {})",
+                    "no random factor is named \"{name}\" (the random ones here: {})",
                     names()
                 ))
             })?;

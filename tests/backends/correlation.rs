@@ -15,7 +15,7 @@ backend_tests! {
         drawn_correlations_are_the_asked_ones,
         a_factor_in_no_pair_keeps_its_draws,
     ],
-    gpu_only: [gpu_copula_gives_the_cpu_values],
+    gpu_only: [gpu_copula_gives_the_cpu_values, a_lots_correlated_rotor_on_the_gpu],
     each: [a_correlated_group_is_one_sobol_input],
 }
 
@@ -170,4 +170,40 @@ fn a_correlated_group_is_one_sobol_input(t: &Target) {
         assert_eq!(per_spec[at("alpha2")], per_spec[at("d")]);
         assert_ne!(per_spec[at("phi")], per_spec[at("dz")]);
     }
+}
+
+/// One rotor's H and A, correlated: the lot's draws (lot.wgsl `lot_gyro`)
+/// go through the copula as the installation's do.
+fn a_lots_correlated_rotor_on_the_gpu(t: &Target) {
+    let text = format!(
+        "[study]\nname = \"c\"\nkind = \"monte_carlo\"\nsamples = {N}\n\
+         [gyro]\npreset = \"MG-4\"\nangular_momentum = {{ tol = \"2 %\", dist = \"normal\" }}\n\
+         inertia = {{ tol = \"3 %\", dist = \"normal\" }}\n[grid]\nhz = [10, 50]\n\
+         [defects]\nphi = {{ tol = \"10 arcmin\", dist = \"normal\" }}\n\
+         [spec]\nmax_error = \"30 %\"\nprobability = 0.9\n\
+         [correlation]\n\"angular_momentum, inertia\" = 0.8\n"
+    );
+    let s = Study::parse(&text, "c.toml", "c").unwrap_or_else(|e| panic!("{e}"));
+    let p = Plan::new(&s, N, 5, s.sampling.design).unwrap();
+    assert!(p.per_sample_gyro);
+    let count = 20_000u32;
+    let got = t.gpu().dump_values(&p, 0, count).unwrap();
+    let k = p.random.len();
+    let at = |key: &str| p.random.iter().position(|r| r.factor.key() == key).unwrap();
+    let (h, a) = (at("angular_momentum"), at("inertia"));
+    let mut worst: f64 = 0.0;
+    let (mut gh, mut ga) = (Vec::new(), Vec::new());
+    for i in 0..count as usize {
+        let cpu = p.values(i as u64);
+        for (d, c) in cpu.iter().enumerate() {
+            let g = got[i * k + d] as f64;
+            worst = worst.max((c - g).abs() / c.abs().max(p.random[d].distribution.tolerance()));
+        }
+        gh.push(got[i * k + h] as f64);
+        ga.push(got[i * k + a] as f64);
+    }
+    assert!(worst < 2e-5, "worst relative difference {worst:.2e}");
+    // Normal marginals: the Pearson coefficient is the one asked.
+    let r = pearson(&gh, &ga);
+    assert!((r - 0.8).abs() < 3.0 / (count as f64).sqrt(), "{r}");
 }

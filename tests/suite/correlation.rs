@@ -44,7 +44,7 @@ fn correlation_refusals_name_the_key_and_value() {
         ),
         (
             "[correlation]\n\"phi, beta\" = 0.5\n",
-            &["no factor is named \"beta\"", "phi, alpha1, alpha2"],
+            &["no random factor is named \"beta\"", "phi, alpha1, alpha2"],
         ),
         (
             "[correlation]\n\"phi\" = 0.5\n",
