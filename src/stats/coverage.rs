@@ -108,15 +108,18 @@ impl LinearHistogram {
     }
 
     pub fn add(&mut self, x: f64) {
-        self.least = self.least.min(x);
-        self.largest = self.largest.max(x);
         let at = (x - self.lo) * self.per_width;
+        // The extremes matter only beyond the range (`quantile` reads them
+        // only where values fell there).
         if at < 0.0 {
             self.below += 1;
-        } else if at >= LINEAR_BINS as f64 {
-            self.above += 1;
-        } else {
+            self.least = self.least.min(x);
+        } else if at < LINEAR_BINS as f64 {
             self.counts[at as usize] += 1;
+        } else {
+            // At or above the range, and NaN (counted, never a bin).
+            self.above += 1;
+            self.largest = self.largest.max(x);
         }
     }
 
@@ -212,19 +215,20 @@ impl Cdf<'_> {
         }
         let target = alpha.clamp(0.0, 1.0) * self.n as f64;
         // Below the range: between the least value and the range's lower edge.
-        if target <= h.below as f64 {
-            let t = if h.below == 0 {
-                0.0
-            } else {
-                target / h.below as f64
-            };
+        if h.below > 0 && target <= h.below as f64 {
+            let t = target / h.below as f64;
             return h.least + t * (h.lo - h.least);
+        }
+        // The least value inside: the lower edge of the first bin with one.
+        if target <= 0.0 {
+            let first = h.counts.iter().position(|&c| c > 0).unwrap_or(0);
+            return h.edge(first);
         }
         let inside = self.cumulative[LINEAR_BINS];
         if target > inside as f64 {
             let hi = h.edge(LINEAR_BINS);
             if h.above == 0 {
-                return h.largest.min(hi);
+                return hi;
             }
             let t = ((target - inside as f64) / h.above as f64).clamp(0.0, 1.0);
             return hi + t * (h.largest - hi);

@@ -103,6 +103,9 @@ fn range_around(values: &[f64]) -> (f64, f64) {
 pub struct FrequencySums {
     pub pilot: Pilot,
     pub n: u64,
+    /// Values whose e, magnitude or phase is not finite (a model's failure:
+    /// the run refuses to state an uncertainty from them).
+    pub non_finite: u64,
     /// Σ of (Re, Im) about the pilot's mean, their squares and product.
     s: [f64; 2],
     s2: [f64; 3],
@@ -122,6 +125,7 @@ impl FrequencySums {
             distance: LinearHistogram::new(pilot.distance.0, pilot.distance.1),
             pilot,
             n: 0,
+            non_finite: 0,
             s: [0.0; 2],
             s2: [0.0; 3],
             sm: [0.0; 2],
@@ -136,6 +140,15 @@ impl FrequencySums {
         let p = &self.pilot;
         let (mut x1, mut y1, mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut m1, mut mm, mut p1, mut pp) = (0.0, 0.0, 0.0, 0.0);
+        self.non_finite += values
+            .iter()
+            .filter(|q| {
+                !(q.e.re.is_finite()
+                    && q.e.im.is_finite()
+                    && q.phase_deg.is_finite()
+                    && q.magnitude.is_finite())
+            })
+            .count() as u64;
         for q in values {
             let (x, y) = (q.e.re - p.mean.re, q.e.im - p.mean.im);
             x1 += x;

@@ -378,6 +378,18 @@ pub fn run(
             ),
         ));
     }
+    if let Some((fi, st)) = states
+        .iter()
+        .enumerate()
+        .find(|(_, s)| s.sums.non_finite > 0)
+    {
+        return Err(crate::error::Error::NonFinite {
+            samples: format!("{} of the {done} samples", st.sums.non_finite),
+            freq: crate::error::format_hz(plan.freqs[fi]),
+            elsewhere: String::new(),
+            on_gpu: false,
+        });
+    }
     let k = gaussian_factor(p);
     let results: Vec<FrequencyResult> = states
         .par_iter()
