@@ -48,9 +48,13 @@ impl CreatedDirs {
         Ok(made)
     }
 
-    /// The run has its results there: the directories stay.
-    pub fn keep(mut self) {
+    /// The run has its results there: the directories stay. Returns the
+    /// interrupt guard for a caller that holds the interrupt lock (dropping
+    /// it there would wait on that lock forever: `Held::release` it).
+    #[must_use = "release the guard with Held::release, or drop it outside a hold"]
+    pub fn keep(mut self) -> Option<interrupt::Guard> {
         self.dirs.clear();
+        self._guard.take()
     }
 }
 

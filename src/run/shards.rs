@@ -92,7 +92,8 @@ pub fn run_shard(study: &Study, options: &RunOptions, (k, n): (u64, u64)) -> Res
     header.range = [range.start, range.end];
     header.elapsed_s = elapsed_s;
     let written = crate::analysis::shard::write(&dir, &header, &acc)?;
-    created.keep();
+    // No interrupt lock is held here: the guard may drop.
+    drop(created.keep());
     Ok(written)
 }
 

@@ -500,3 +500,29 @@ fn check_refuses_an_output_directory_run_could_not_use() {
     );
     assert_eq!(std::fs::read(&file).unwrap(), b"x", "{}", o.stderr);
 }
+
+/// A run whose --out is several folders that do not exist yet makes them,
+/// publishes and exits (it once waited forever on its own interrupt lock
+/// when the made folders' guard dropped inside the publish).
+#[test]
+fn a_run_into_new_nested_folders_finishes() {
+    let root = scratch("nested-new");
+    for (kind, study) in [
+        ("mc", small_mc("", PHI_SD_1DEG)),
+        (
+            "uncertainty",
+            "[study]\nname = \"u\"\nkind = \"uncertainty\"\nsamples = 2000\n[grid]\nhz = [10]\n\
+             [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n"
+                .to_string(),
+        ),
+    ] {
+        let path = study_file(&root, &format!("{kind}.toml"), &study);
+        let out = root.join(kind).join("a").join("b");
+        let o = gyrotol_within(
+            &["run", &path, "--out", out.to_str().unwrap(), "--quiet"],
+            std::time::Duration::from_secs(60),
+        );
+        assert_eq!(o.code, 0, "{kind}: {}", o.stderr);
+        assert!(out.join("report.html").is_file(), "{kind}");
+    }
+}

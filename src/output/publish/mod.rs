@@ -251,8 +251,12 @@ impl Staged {
         };
         // Published: from here on the staging path, if it exists, holds the old run.
         held.release(self.guard.take().expect("an unpublished run is protected"));
-        if let Some(created) = self.created.take() {
-            created.keep();
+        if let Some(guard) = self
+            .created
+            .take()
+            .and_then(super::files::CreatedDirs::keep)
+        {
+            held.release(guard);
         }
         let _ = sync_dir(&parent);
         test_hook::pause_at("exchanged");
