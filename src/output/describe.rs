@@ -132,7 +132,21 @@ pub fn describe(study: &Study) -> String {
         let _ = writeln!(
             s,
             "lot        each sample's gyro from these draws; its closed loop checked by Routh–Hurwitz \
-             (unstable samples fail every spec)"
+             ({})",
+            if study.kind.has_specs() {
+                "unstable samples fail every spec"
+            } else {
+                "unstable samples are no measurement and are left out"
+            }
+        );
+    }
+    for &(a, b, rho) in &study.correlations.pairs {
+        let _ = writeln!(
+            s,
+            "correlate  {}, {}: {} (their normal scores; a Gaussian copula)",
+            a.key(),
+            b.key(),
+            crate::units::plain(rho)
         );
     }
     match study.kind {
@@ -247,8 +261,8 @@ pub fn describe(study: &Study) -> String {
             };
             let _ = writeln!(
                 s,
-                "sampling   {samples}, design {:?}, seed {}, {} random factors",
-                study.sampling.design,
+                "sampling   {samples}, design {}, seed {}, {} random factors",
+                format!("{:?}", study.sampling.design).to_lowercase(),
                 study.sampling.seed,
                 study.defects.random().len()
             );
@@ -257,8 +271,10 @@ pub fn describe(study: &Study) -> String {
                 "states     the uncertainty of the measured dynamic error per frequency: bias, \
                  covariance, magnitude and phase intervals and the complex region at coverage \
                  probability {}, the GUM's budget beside the Monte Carlo method, validated \
-                 to {} significant digits (JCGM 101 §8)",
-                u.probability, u.digits
+                 to {} significant {} (JCGM 101 §8)",
+                u.probability,
+                u.digits,
+                if u.digits == 1 { "digit" } else { "digits" }
             );
             let _ = writeln!(s, "writes     into {}", study.outputs.dir.display());
         }

@@ -226,7 +226,8 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
             section_table(
                 &mut h,
                 &format!(
-                    "Uncertainty budget at {} Hz (the widest magnitude interval)",
+                    "Uncertainty budget at {} Hz (the widest magnitude interval; shares of \
+                     u²(Re e) + u²(Im e), with the correlations)",
                     crate::units::plain(worst.freq_hz)
                 ),
                 &headers,

@@ -130,6 +130,11 @@ pub fn table(r: &UncertaintyResult) -> Table {
             ),
         )
         .push(
+            "no_spread",
+            "",
+            Column::Bool(f.iter().map(|x| x.no_spread).collect()),
+        )
+        .push(
             "settled_after_samples",
             "",
             Column::U64(f.iter().map(|x| x.settled_after.unwrap_or(0)).collect()),

@@ -157,7 +157,7 @@ pub fn correlations(
         return Err(source.invalid(
             source.header("correlation"),
             "correlation",
-            format!("{} pairs", out.pairs.len()),
+            crate::units::count(out.pairs.len(), "pair", "pairs"),
             format!(
                 "the correlation matrix is not positive definite: the pairs {} cannot \
                  hold at once (weaken one of them)",

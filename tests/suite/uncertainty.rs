@@ -424,3 +424,54 @@ fn uncertainty_settings_are_refused_with_their_key() {
         refused(&["check", &path], expect);
     }
 }
+
+#[test]
+fn factors_that_do_not_move_e_state_a_zero_uncertainty() {
+    // η alone on the vertical bench with d = 0 enters no term of e: every
+    // sample's error is the nominal one, to rounding.
+    let s = study(
+        "samples = 20000",
+        "1, 10, 100",
+        "eta = { tol = \"0.168 um/N\", dist = \"normal\" }\n",
+    );
+    let r = evaluate(&s);
+    for f in &r.frequencies {
+        assert!(
+            f.no_spread && f.gum_valid(),
+            "{} Hz: {:?}",
+            f.freq_hz,
+            f.why_not
+        );
+    }
+    let text = gyrotol::output::console::uncertainty_report(&r);
+    assert!(text.contains("do not move e beyond rounding"), "{text}");
+}
+
+#[test]
+fn too_few_samples_for_the_coverage_probability_are_warned_of() {
+    let s = study(
+        "samples = 2000",
+        "10",
+        "phi = { tol = \"10 arcmin\", dist = \"normal\" }\n",
+    );
+    let r = evaluate(&s);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("JCGM 101 §7.2") && w.contains("2000 samples")),
+        "{:?}",
+        r.warnings
+    );
+    let one = study(
+        "samples = 1",
+        "10",
+        "phi = { tol = \"10 arcmin\", dist = \"normal\" }\n",
+    );
+    let e = run(&one, Default::default(), &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("at least two samples") && !e.contains("unstable"),
+        "{e}"
+    );
+}

@@ -27,6 +27,11 @@ use budget::{Gum, Quantities};
 use rayon::prelude::*;
 use std::time::Instant;
 
+/// A relative magnitude error (and its phase in radians) whose standard
+/// uncertainty is below this is rounding, not an effect of the factors: f64
+/// evaluates e to about 1e-16 of |W_y0|.
+pub const NO_SPREAD: f64 = 1e-13;
+
 /// Samples of the pilot that places the histograms and shapes the region.
 pub const PILOT: u64 = 32_768;
 /// Samples of one block of the fixed-size pass.
@@ -128,6 +133,9 @@ pub struct FrequencyResult {
     pub why_not: Option<String>,
     /// Samples after which this frequency's results were stable (auto only).
     pub settled_after: Option<u64>,
+    /// The random factors do not move e here beyond rounding (NO_SPREAD):
+    /// its uncertainty is zero.
+    pub no_spread: bool,
 }
 
 impl FrequencyResult {
@@ -175,6 +183,8 @@ pub struct UncertaintyResult {
     pub unstable: u64,
     /// The correlations the samples carry (empty: independent inputs).
     pub correlations: Vec<crate::analysis::correlation::CarriedCorrelation>,
+    /// What to read with care (too few samples for the coverage probability).
+    pub warnings: Vec<String>,
     pub elapsed_s: f64,
 }
 
@@ -368,14 +378,21 @@ pub fn run(
         }
     }
     if done - unstable < 2 {
-        return Err(crate::error::Error::invalid(
-            study.source.as_str(),
-            "study.samples",
-            done.to_string(),
+        let why = if unstable > 0 {
             format!(
                 "{unstable} of the {done} samples have an unstable loop: fewer than two \
                  measurements to state an uncertainty from"
-            ),
+            )
+        } else {
+            "an uncertainty needs at least two samples (JCGM 101 §7.2 asks for many more \
+             than 1/(1 − p))"
+                .to_string()
+        };
+        return Err(crate::error::Error::invalid(
+            study.source.as_str(),
+            "samples",
+            done.to_string(),
+            why,
         ));
     }
     if let Some((fi, st)) = states
@@ -437,7 +454,18 @@ pub fn run(
             unsettled_hz,
         }
     });
+    let mut warnings = Vec::new();
+    let least = adaptive_batch(p);
+    if adaptive.is_none() && done < least {
+        warnings.push(format!(
+            "{done} samples: JCGM 101 §7.2 asks for many more than 1/(1 − p) = {:.0} \
+             samples at coverage probability {p}; the intervals' ends rest on few samples \
+             (at least {least}, or samples = \"auto\")",
+            1.0 / (1.0 - p)
+        ));
+    }
     Ok(UncertaintyResult {
+        warnings,
         correlations: crate::analysis::correlation::carried(study, &plan, done),
         samples: done,
         probability: p,
@@ -496,19 +524,29 @@ fn frequency_result(
         phase.symmetric,
         numerical_tolerance(gum.u_phase_deg, digits),
     );
-    let why_not = why_not(
-        &gum,
-        [
-            (
-                &validation_magnitude,
-                "magnitude",
-                magnitude,
-                gum.u_magnitude,
-            ),
-            (&validation_phase, "phase", phase, gum.u_phase_deg),
-        ],
-        k,
-    );
+    // The random factors move e by no more than rounding here: its
+    // uncertainty is zero, and neither method has an interval to compare.
+    let no_spread = magnitude.u <= NO_SPREAD
+        && phase.u <= NO_SPREAD.to_degrees()
+        && gum.u_magnitude <= NO_SPREAD
+        && gum.u_phase_deg <= NO_SPREAD.to_degrees();
+    let why_not = if no_spread {
+        None
+    } else {
+        why_not(
+            &gum,
+            [
+                (
+                    &validation_magnitude,
+                    "magnitude",
+                    magnitude,
+                    gum.u_magnitude,
+                ),
+                (&validation_phase, "phase", phase, gum.u_phase_deg),
+            ],
+            k,
+        )
+    };
     FrequencyResult {
         freq_hz: plan.freqs[fi],
         w_y0: plan.w_y0[fi],
@@ -531,6 +569,7 @@ fn frequency_result(
         validation_phase,
         why_not,
         settled_after: st.settled_after,
+        no_spread,
     }
 }
 

@@ -119,7 +119,12 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         .map(|row| row.sobol_input.as_str())
         .filter(|g| g.contains(" + "))
         .collect();
-    groups.dedup();
+    let mut seen = Vec::new();
+    groups.retain(|g| {
+        let first = !seen.contains(g);
+        seen.push(*g);
+        first
+    });
     if !groups.is_empty() {
         out += &format!(
             "Sobol' indices assume independent inputs: {} indexed as one input each \

@@ -63,6 +63,7 @@ pub fn warnings(run: &RunReport) -> Vec<String> {
         all.extend(result.warnings.iter().cloned());
     }
     if let RunReport::Uncertainty { result, .. } = run {
+        all.extend(result.warnings.iter().cloned());
         if let Some(a) = result
             .adaptive
             .as_ref()
@@ -70,10 +71,15 @@ pub fn warnings(run: &RunReport) -> Vec<String> {
         {
             all.push(format!(
                 "samples = \"auto\" stopped at study.max_samples ({} samples) before {} \
-                 were stable to the numerical tolerance (first {} Hz); raise study.max_samples \
+                 {} stable to the numerical tolerance (first {} Hz); raise study.max_samples \
                  or lower study.digits",
                 result.samples,
                 crate::units::count(a.unsettled_hz.len(), "frequency", "frequencies"),
+                if a.unsettled_hz.len() == 1 {
+                    "was"
+                } else {
+                    "were"
+                },
                 crate::units::plain(a.unsettled_hz[0])
             ));
         }

@@ -8,9 +8,12 @@ use crate::units::{plain, sig};
 
 /// The frequency whose magnitude interval is widest: the budget people read first.
 pub fn worst(r: &UncertaintyResult) -> &FrequencyResult {
+    // Where the factors move e at all; rounding's widths are noise.
     r.frequencies
         .iter()
+        .filter(|f| !f.no_spread)
         .max_by(|a, b| width(a).total_cmp(&width(b)))
+        .or_else(|| r.frequencies.first())
         .expect("a study has at least one frequency")
 }
 
@@ -19,15 +22,19 @@ fn width(f: &FrequencyResult) -> f64 {
 }
 
 /// The certificate's table: per frequency, the corrections of the magnitude
-/// (%) and the phase (°), each with its expanded uncertainty U (half the
-/// probabilistically symmetric interval) and coverage factor k = U/u.
+/// (%) and the phase (°), the error's coverage interval (probabilistically
+/// symmetric: about the mean only where the output is symmetric, so a
+/// skewed one is stated by its ends), its expanded uncertainty U (half the
+/// interval) and coverage factor k = U/u.
 pub fn certificate_cells(r: &UncertaintyResult) -> (Vec<String>, Vec<Vec<String>>) {
     let headers = [
         "frequency, Hz",
         "magnitude correction, %",
+        "magnitude error interval, %",
         "U, %",
         "k",
         "phase correction, °",
+        "phase error interval, °",
         "U, °",
         "k",
         "p",
@@ -46,12 +53,33 @@ pub fn certificate_cells(r: &UncertaintyResult) -> (Vec<String>, Vec<Vec<String>
             };
             let (um, km) = expanded(&f.magnitude);
             let (up, kp) = expanded(&f.phase);
+            let ends = |(lo, hi): (f64, f64), scale: f64| {
+                format!("[{}, {}]", sig(scale * lo, 3), sig(scale * hi, 3))
+            };
+            if f.no_spread {
+                // The factors do not move e here: nothing to state but zero.
+                return vec![
+                    plain(f.freq_hz),
+                    "0".into(),
+                    "—".into(),
+                    "0".into(),
+                    "—".into(),
+                    "0".into(),
+                    "—".into(),
+                    "0".into(),
+                    "—".into(),
+                    plain(r.probability),
+                    "no spread".into(),
+                ];
+            }
             vec![
                 plain(f.freq_hz),
                 sig(-100.0 * f.magnitude.mean, 3),
+                ends(f.magnitude.symmetric, 100.0),
                 sig(100.0 * um, 2),
                 format!("{km:.2}"),
                 sig(-f.phase.mean, 3),
+                ends(f.phase.symmetric, 1.0),
                 sig(up, 2),
                 format!("{kp:.2}"),
                 plain(r.probability),
@@ -73,7 +101,7 @@ pub fn budget_cells(f: &FrequencyResult) -> (Vec<String>, Vec<Vec<String>>) {
         "c (Re e)",
         "c (Im e)",
         "contribution",
-        "share",
+        "share of u²(e)",
     ]
     .map(String::from)
     .to_vec();
@@ -103,13 +131,34 @@ const SHOWN: usize = 12;
 
 pub fn uncertainty_report(r: &UncertaintyResult) -> String {
     let mut s = String::new();
-    let valid = r.frequencies.iter().filter(|f| f.gum_valid()).count();
+    let valid = r
+        .frequencies
+        .iter()
+        .filter(|f| f.gum_valid() && !f.no_spread)
+        .count();
     s += &format!(
-        "{} samples, coverage probability {}, {} significant digits\n",
+        "{} samples, coverage probability {}, {} significant {}\n",
         thousands(r.samples),
         plain(r.probability),
-        r.digits
+        r.digits,
+        if r.digits == 1 { "digit" } else { "digits" }
     );
+    for c in &r.correlations {
+        s += &format!(
+            "correlated: {}, {} asked {} (normal scores); the samples' rank correlation {:.3}\n",
+            c.pair[0],
+            c.pair[1],
+            plain(c.asked),
+            c.rank
+        );
+    }
+    let flat = r.frequencies.iter().filter(|f| f.no_spread).count();
+    if flat > 0 {
+        s += &format!(
+            "at {} the random factors do not move e beyond rounding: its uncertainty is 0\n",
+            crate::units::count(flat, "frequency", "frequencies")
+        );
+    }
     if let Some(a) = &r.adaptive {
         match a.settled_last {
             Some((hz, n)) => {
@@ -138,7 +187,7 @@ pub fn uncertainty_report(r: &UncertaintyResult) -> String {
     }
     s += &format!(
         "GUM framework validated (JCGM 101 §8) at {valid} of {} frequencies\n\n",
-        r.frequencies.len()
+        r.frequencies.len() - flat
     );
     let (headers, rows) = certificate_cells(r);
     let step = r.frequencies.len().div_ceil(SHOWN).max(1);
@@ -155,7 +204,8 @@ pub fn uncertainty_report(r: &UncertaintyResult) -> String {
     }
     let w = worst(r);
     s += &format!(
-        "\nbudget at {} Hz (the widest magnitude interval):\n",
+        "\nbudget at {} Hz (the frequency of the widest magnitude interval); each share is of \
+         u²(Re e) + u²(Im e), with the correlations (a negative one makes a share negative):\n",
         plain(w.freq_hz)
     );
     let (headers, rows) = budget_cells(w);
