@@ -9,6 +9,7 @@
 
 use super::distributions::normal::{erfc, standard_quantile};
 use super::unit_draw::UnitDraw;
+use crate::limits::MAX_RANDOM_FACTORS;
 
 /// The lower-triangular Cholesky factor of a correlation matrix over the
 /// random factors (row-major, n × n), and which factors it mixes.
@@ -85,21 +86,34 @@ impl GaussianCopula {
 
     /// The correlated draws of one sample, in place: `draws[i]` is factor i's.
     pub fn correlate(&self, draws: &mut [UnitDraw]) {
+        let scores = self.correlated_scores(draws);
+        for (i, draw) in draws.iter_mut().enumerate() {
+            if self.correlated[i] {
+                *draw = from_normal_score(scores[i]);
+            }
+        }
+    }
+
+    /// The correlated normal scores z' = L z of one sample's draws, at the
+    /// correlated factors (the others' entries are not set): for a factor
+    /// whose inverse CDF is a function of the score, its value directly
+    /// (`Distribution::at_normal_score`).
+    pub fn correlated_scores(&self, draws: &[UnitDraw]) -> [f64; MAX_RANDOM_FACTORS] {
         assert_eq!(draws.len(), self.n, "one draw per factor");
-        let mut scores = [0.0; crate::limits::MAX_RANDOM_FACTORS];
-        for ((z, u), &scored) in scores.iter_mut().zip(draws.iter()).zip(&self.scored) {
+        let mut scores = [0.0; MAX_RANDOM_FACTORS];
+        for ((z, u), &scored) in scores.iter_mut().zip(draws).zip(&self.scored) {
             if scored {
                 *z = standard_quantile(0.5 * u.centered, u.lower, u.upper);
             }
         }
-        for (i, draw) in draws.iter_mut().enumerate() {
-            if !self.correlated[i] {
-                continue;
+        let mut out = [0.0; MAX_RANDOM_FACTORS];
+        for (i, o) in out.iter_mut().enumerate().take(self.n) {
+            if self.correlated[i] {
+                let row = &self.lower[i * self.n..i * self.n + i + 1];
+                *o = row.iter().zip(&scores).map(|(l, z)| l * z).sum();
             }
-            let row = &self.lower[i * self.n..i * self.n + i + 1];
-            let z: f64 = row.iter().zip(&scores).map(|(l, z)| l * z).sum();
-            *draw = from_normal_score(z);
         }
+        out
     }
 }
 

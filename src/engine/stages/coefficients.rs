@@ -34,6 +34,25 @@ pub struct SampleCoefficients {
     pub phi_hat: f64,
 }
 
+/// Factor i's value from its draw, or from its correlated score: directly
+/// where its inverse CDF is a function of the score (normal, lognormal), else
+/// through Φ (`GaussianCopula::correlate`'s draw). The GPU takes Φ for every
+/// distribution (`designs.wgsl: correlate`); the two agree within the stage's
+/// f32 tolerance.
+fn correlated_value(
+    c: &crate::sampling::copula::GaussianCopula,
+    d: &crate::sampling::distributions::Distribution,
+    draw: &UnitDraw,
+    score: f64,
+    i: usize,
+) -> f64 {
+    if !c.is_correlated(i) {
+        return d.quantile(draw);
+    }
+    d.at_normal_score(score)
+        .unwrap_or_else(|| d.quantile(&crate::sampling::copula::from_normal_score(score)))
+}
+
 impl Plan {
     /// A sample's gyro from its random factors' values (lot plans).
     pub fn gyro_of(&self, values: &[f64]) -> Gyro {
@@ -105,14 +124,18 @@ impl Plan {
 
     /// The values of one sample's unit draws (one per random factor, in
     /// order), through the copula where factors are correlated.
-    pub fn values_of_draws(&self, mut draws: Vec<UnitDraw>) -> Vec<f64> {
-        if let Some(c) = &self.copula {
-            c.correlate(&mut draws);
-        }
-        self.random
-            .iter()
-            .zip(&draws)
-            .map(|(r, u)| r.distribution.quantile(u))
+    pub fn values_of_draws(&self, draws: Vec<UnitDraw>) -> Vec<f64> {
+        let Some(c) = &self.copula else {
+            return self
+                .random
+                .iter()
+                .zip(&draws)
+                .map(|(r, u)| r.distribution.quantile(u))
+                .collect();
+        };
+        let scores = c.correlated_scores(&draws);
+        (0..self.random.len())
+            .map(|i| correlated_value(c, &self.random[i].distribution, &draws[i], scores[i], i))
             .collect()
     }
 
@@ -130,11 +153,11 @@ impl Plan {
             for (d, r) in draws.iter_mut().zip(&self.random) {
                 *d = self.design.draw(index, r.dim);
             }
-            c.correlate(&mut draws[..k]);
+            let scores = c.correlated_scores(&draws[..k]);
             let mut f = self.constants;
-            for (r, u) in self.random.iter().zip(&draws) {
-                r.factor
-                    .apply(&mut f, r.distribution.quantile(u), &self.gyro);
+            for (i, r) in self.random.iter().enumerate() {
+                let v = correlated_value(c, &r.distribution, &draws[i], scores[i], i);
+                r.factor.apply(&mut f, v, &self.gyro);
             }
             return f;
         }

@@ -74,6 +74,17 @@ impl Distribution {
         }
     }
 
+    /// The value whose normal score is z, where the inverse CDF is a function
+    /// of the score (normal: mean + sd·z; lognormal: median·e^{σz}): the same
+    /// value as `quantile(Φ(z))` without the round trip through Φ.
+    pub fn at_normal_score(&self, z: f64) -> Option<f64> {
+        match self {
+            Distribution::Normal(d) => Some(d.mean() + d.sd() * z),
+            Distribution::LogNormal(d) => Some(d.median() * (d.sigma() * z).exp()),
+            _ => None,
+        }
+    }
+
     /// The value at a unit draw u.
     pub fn quantile(&self, u: &UnitDraw) -> f64 {
         match self {
