@@ -238,8 +238,8 @@ pub struct RawHeader {
     pub half_width: Option<Spanned<f64>>,
     /// With `samples = "auto"`: the most samples to draw.
     pub max_samples: Option<Spanned<RawCount>>,
-    /// An uncertainty study's coverage probability.
-    pub probability: Option<Spanned<f64>>,
+    /// An uncertainty study's coverage probability: 0.95 or "95 %".
+    pub probability: Option<Q>,
     /// An uncertainty study's significant digits of a standard uncertainty
     /// (JCGM 101 §7.9.2): the numerical tolerance of its results.
     pub digits: Option<Spanned<i64>>,

@@ -690,15 +690,15 @@ pub fn uncertainty(raw: &RawHeader, source: &Source) -> Result<UncertaintySettin
         digits: DEFAULT_DIGITS,
     };
     if let Some(p) = &raw.probability {
-        let v = *p.get_ref();
+        let v = source.si("study.probability", p, Kind::Dimensionless)?;
         if !(0.5..=MAX_COVERAGE).contains(&v) {
             return Err(source.invalid(
                 Some(p.span()),
                 "study.probability",
-                v,
+                p.get_ref(),
                 format!(
                     "a coverage probability lies between 0.5 and {MAX_COVERAGE} \
-                     (0.95 is usual, 0.99 for a wider interval)"
+                     (0.95 or \"95 %\" is usual, 0.99 for a wider interval)"
                 ),
             ));
         }

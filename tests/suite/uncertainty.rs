@@ -475,3 +475,13 @@ fn too_few_samples_for_the_coverage_probability_are_warned_of() {
         "{e}"
     );
 }
+
+#[test]
+fn a_coverage_probability_is_a_fraction_or_a_percentage() {
+    let s = study(
+        "samples = 1000\nprobability = \"99 %\"",
+        "10",
+        "phi = { tol = \"10 arcmin\", dist = \"normal\" }\n",
+    );
+    assert!((s.uncertainty.probability - 0.99).abs() < 1e-15);
+}
