@@ -83,6 +83,14 @@ impl Study {
                 "calibration_hz": self.reduction.calibration(),
             },
         });
+        if !self.correlations.is_empty() {
+            out["correlation"] = self
+                .correlations
+                .pairs
+                .iter()
+                .map(|(a, b, rho)| json!({ "pair": [a.key(), b.key()], "coefficient": rho }))
+                .collect();
+        }
         if self.kind == super::StudyKind::Uncertainty {
             out["uncertainty"] = json!({
                 "probability": self.uncertainty.probability,

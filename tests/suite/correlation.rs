@@ -100,6 +100,11 @@ fn a_monte_carlo_run_states_the_correlations_its_samples_carry() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("Correlated inputs"));
+    // The resolved study in the provenance carries the pairs as validated.
+    let resolved = s["provenance"]["study"]["correlation"]
+        .as_array()
+        .expect("the pairs");
+    assert_eq!(resolved.len(), 2);
 }
 
 #[test]
