@@ -421,7 +421,7 @@ pub fn run(
             Plane {
                 freq_index: fi,
                 cloud,
-                centre: st_centre(&states[fi]),
+                centre: states[fi].sums.pilot.mean,
                 shape: states[fi].sums.pilot.cov,
                 region_k: r.region_k,
                 gum_centre: g.at_estimate.e,
@@ -477,10 +477,6 @@ pub fn run(
         elapsed_s: started.elapsed().as_secs_f64(),
         plan,
     })
-}
-
-fn st_centre(st: &FrequencyState) -> C64 {
-    st.sums.pilot.mean
 }
 
 /// Up to three frequencies for the complex-plane figures: the grid's first,

@@ -28,17 +28,17 @@ fn width(f: &FrequencyResult) -> f64 {
 /// interval) and coverage factor k = U/u.
 pub fn certificate_cells(r: &UncertaintyResult) -> (Vec<String>, Vec<Vec<String>>) {
     let headers = [
-        "frequency, Hz",
-        "magnitude correction, %",
-        "magnitude error interval, %",
+        "f, Hz",
+        "magn. corr., %",
+        "magnitude interval, %",
         "U, %",
         "k",
-        "phase correction, °",
-        "phase error interval, °",
+        "phase corr., °",
+        "phase interval, °",
         "U, °",
         "k",
         "p",
-        "GUM valid",
+        "GUM",
     ]
     .map(String::from)
     .to_vec();
@@ -59,7 +59,7 @@ pub fn certificate_cells(r: &UncertaintyResult) -> (Vec<String>, Vec<Vec<String>
             if f.no_spread {
                 // The factors do not move e here: nothing to state but zero.
                 return vec![
-                    plain(f.freq_hz),
+                    sig(f.freq_hz, 4),
                     "0".into(),
                     "—".into(),
                     "0".into(),
@@ -73,7 +73,7 @@ pub fn certificate_cells(r: &UncertaintyResult) -> (Vec<String>, Vec<Vec<String>
                 ];
             }
             vec![
-                plain(f.freq_hz),
+                sig(f.freq_hz, 4),
                 sig(-100.0 * f.magnitude.mean, 3),
                 ends(f.magnitude.symmetric, 100.0),
                 sig(100.0 * um, 2),
