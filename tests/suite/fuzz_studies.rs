@@ -350,6 +350,16 @@ fn mutated_studies_are_refused_or_evaluate_to_finite_numbers() {
          eta = \"0.168 um/N\"\n"
             .to_string(),
     );
+    // An uncertainty study with correlated factors, so that mutations reach
+    // its keys and [correlation].
+    seeds.push(
+        "[study]\nname = \"u\"\nkind = \"uncertainty\"\nsamples = \"auto\"\nmax_samples = 20000\n\
+         probability = 0.95\ndigits = 2\n[grid]\nhz = [1, 10, 100]\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         alpha1 = { tol = \"10 arcmin\", dist = \"uniform\" }\nalpha2 = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [correlation]\n\"alpha1, alpha2\" = 0.6\n\"phi, alpha2\" = -0.2\n"
+            .to_string(),
+    );
     let mut rng = Rng(2022);
     let cases_per_seed = 250;
     let (mut accepted, mut refused) = (0, 0);
