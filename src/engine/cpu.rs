@@ -12,8 +12,7 @@
 
 use super::plan::Plan;
 use super::stages::band_worst::{band_max, band_worst};
-use super::stages::coefficients::reduction_turn;
-use super::stages::evaluate::{evaluate, lot_bands, Block};
+use super::stages::evaluate::{evaluate, lot_bands, Columns};
 use super::{Backend, BackendInfo, TILE};
 use crate::error::{Error, Result};
 use crate::stats::accumulator::Accumulators;
@@ -239,38 +238,9 @@ fn evaluate_block(
     };
     let unstable = stable.iter().filter(|&&s| !s).count() as u64;
     let rows: Vec<_> = samples.into_iter().map(|s| s.coefficients).collect();
-    let k = plan.terms.len();
-    let mut coefficients = vec![0.0; k * len];
-    for (i, row) in rows.iter().enumerate() {
-        for t in 0..k {
-            coefficients[t * len + i] = row.a[t];
-        }
-    }
-    let (kappa, tau): (Vec<f64>, Vec<f64>) = if plan.per_sample_delay {
-        rows.iter().map(|r| (r.kappa, r.tau)).unzip()
-    } else {
-        (Vec::new(), Vec::new())
-    };
-    let (mut cos_phi, mut sin_phi, mut vers_phi) = (Vec::new(), Vec::new(), Vec::new());
-    if plan.correction.is_some() {
-        for r in &rows {
-            let turn = reduction_turn(r.phi_hat);
-            cos_phi.push(turn.cos);
-            sin_phi.push(turn.sin);
-            vers_phi.push(turn.vers);
-        }
-    }
-    let block = Block {
-        len,
-        gyros: &gyros,
-        stable: &stable,
-        coefficients: &coefficients,
-        kappa: &kappa,
-        tau: &tau,
-        cos_phi: &cos_phi,
-        sin_phi: &sin_phi,
-        vers_phi: &vers_phi,
-    };
+    let columns = Columns::of(plan, &rows);
+    drop(rows);
+    let block = columns.block(&gyros, &stable);
     let freqs = plan.freqs.len();
     let chunk = freqs.div_ceil(threads * 4).max(1);
     let bands: Vec<Vec<f64>> = if plan.per_sample_gyro {

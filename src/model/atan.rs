@@ -40,43 +40,34 @@ fn atan_small(u: f64) -> f64 {
     u + u * v * s
 }
 
-/// atan t for t in [0, 1].
-#[inline(always)]
-fn atan_unit(t: f64) -> f64 {
-    if t <= TAN_PI_12 {
-        atan_small(t)
-    } else {
-        FRAC_PI_6 + atan_small((t * SQRT_3 - 1.0) / (t + SQRT_3))
-    }
-}
-
 /// The angle of (x, y) in (−π, π], as `f64::atan2(y, x)`: the same signs of
-/// zero and the same infinities and NaN.
+/// zero and the same infinities and NaN. Every branch is a select (both
+/// sides computed), so that a loop over lanes vectorizes.
 #[inline(always)]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    if x.is_nan() || y.is_nan() {
-        return x + y;
-    }
     let (ax, ay) = (x.abs(), y.abs());
     let steep = ay > ax;
-    let t = match (ax, ay) {
-        (a, b) if a == b => 1.0,
-        _ if steep => ax / ay,
-        _ => ay / ax,
-    };
-    let t = if t.is_nan() { 0.0 } else { t };
-    let mut r = if ax == 0.0 && ay == 0.0 {
-        0.0
+    let (num, den) = if steep { (ax, ay) } else { (ay, ax) };
+    // Equal sides (the origin and ∞/∞ among them) are 45°; the origin is set below.
+    let t = if ax == ay { 1.0 } else { num / den };
+    // atan t = π/6 + atan((t√3 − 1)/(t + √3)) above tan(π/12).
+    let far = t > TAN_PI_12;
+    let u = if far {
+        (t * SQRT_3 - 1.0) / (t + SQRT_3)
     } else {
-        atan_unit(t)
+        t
     };
-    if steep {
-        r = FRAC_PI_2 - r;
+    let small = atan_small(u);
+    let r = if far { FRAC_PI_6 + small } else { small };
+    let r = if ax == 0.0 && ay == 0.0 { 0.0 } else { r };
+    let r = if steep { FRAC_PI_2 - r } else { r };
+    let r = if x.is_sign_negative() { PI - r } else { r };
+    let r = r.copysign(y);
+    if x.is_nan() || y.is_nan() {
+        x + y
+    } else {
+        r
     }
-    if x.is_sign_negative() {
-        r = PI - r;
-    }
-    r.copysign(y)
 }
 
 #[cfg(test)]

@@ -67,6 +67,8 @@ pub fn sorted_shortest(sorted: &[f64], p: f64) -> (f64, f64) {
 
 /// Bins of a [`LinearHistogram`].
 pub const LINEAR_BINS: usize = 2048;
+const BELOW: usize = 0;
+const ABOVE: usize = LINEAR_BINS + 1;
 
 /// A histogram of fixed linear bins over a range a pilot of the values found,
 /// with the values outside it counted and bounded by the least and largest
@@ -78,9 +80,10 @@ pub struct LinearHistogram {
     width: f64,
     /// 1/width: a multiply per value, not a divide.
     per_width: f64,
-    counts: Vec<u64>,
-    below: u64,
-    above: u64,
+    /// The count below the range (slot BELOW), the bins' (1 ..= LINEAR_BINS)
+    /// and the count above it (ABOVE): every value lands in a slot by a
+    /// clamp, no branch.
+    slots: Box<[u64; LINEAR_BINS + 2]>,
     least: f64,
     largest: f64,
 }
@@ -99,32 +102,56 @@ impl LinearHistogram {
             lo,
             width,
             per_width: 1.0 / width,
-            counts: vec![0; LINEAR_BINS],
-            below: 0,
-            above: 0,
+            slots: Box::new([0; LINEAR_BINS + 2]),
             least: f64::INFINITY,
             largest: f64::NEG_INFINITY,
         }
     }
 
-    pub fn add(&mut self, x: f64) {
-        let at = (x - self.lo) * self.per_width;
-        // The extremes matter only beyond the range (`quantile` reads them
-        // only where values fell there).
-        if at < 0.0 {
-            self.below += 1;
-            self.least = self.least.min(x);
-        } else if at < LINEAR_BINS as f64 {
-            self.counts[at as usize] += 1;
-        } else {
-            // At or above the range, and NaN (counted, never a bin).
-            self.above += 1;
-            self.largest = self.largest.max(x);
+    /// What finds a value's slot, apart from the counts (for lanes that keep
+    /// it in registers).
+    pub fn slotter(&self) -> Slotter {
+        Slotter {
+            lo: self.lo,
+            per_width: self.per_width,
         }
     }
 
+    /// Count values by their slots (`Slotter::slot`).
+    #[inline(always)]
+    pub fn add_slots<const N: usize>(&mut self, slots: &[usize; N]) {
+        let counts = &mut *self.slots;
+        for &slot in slots {
+            counts[slot.min(ABOVE)] += 1;
+        }
+    }
+
+    /// Take in the least and largest of values counted by `add_slots`.
+    pub fn extend_extremes(&mut self, least: f64, largest: f64) {
+        self.least = self.least.min(least);
+        self.largest = self.largest.max(largest);
+    }
+
+    pub fn add(&mut self, x: f64) {
+        let slot = self.slotter().slot(x);
+        self.add_slots(&[slot]);
+        self.extend_extremes(x, x);
+    }
+
+    fn bins(&self) -> &[u64] {
+        &self.slots[1..=LINEAR_BINS]
+    }
+
+    fn below(&self) -> u64 {
+        self.slots[BELOW]
+    }
+
+    fn above(&self) -> u64 {
+        self.slots[ABOVE]
+    }
+
     pub fn count(&self) -> u64 {
-        self.below + self.above + self.counts.iter().sum::<u64>()
+        self.slots.iter().sum::<u64>()
     }
 
     fn edge(&self, i: usize) -> f64 {
@@ -170,16 +197,16 @@ impl LinearHistogram {
     /// The cumulative counts, for quantiles by bisection.
     fn cdf(&self) -> Cdf<'_> {
         let mut cumulative = Vec::with_capacity(LINEAR_BINS + 1);
-        let mut seen = self.below;
+        let mut seen = self.below();
         cumulative.push(seen);
-        for &c in &self.counts {
+        for &c in self.bins() {
             seen += c;
             cumulative.push(seen);
         }
         Cdf {
             h: self,
             cumulative,
-            n: seen + self.above,
+            n: seen + self.above(),
         }
     }
 
@@ -189,13 +216,28 @@ impl LinearHistogram {
             self.lo == other.lo && self.width == other.width,
             "merged histograms share their bins"
         );
-        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+        for (a, b) in self.slots.iter_mut().zip(other.slots.iter()) {
             *a += b;
         }
-        self.below += other.below;
-        self.above += other.above;
         self.least = self.least.min(other.least);
         self.largest = self.largest.max(other.largest);
+    }
+}
+
+/// A histogram's bins without its counts.
+#[derive(Debug, Clone, Copy)]
+pub struct Slotter {
+    lo: f64,
+    per_width: f64,
+}
+
+impl Slotter {
+    /// The slot of x: below the range, a bin, or above it (NaN below; a run
+    /// refuses non-finite values before it reads a quantile).
+    #[inline(always)]
+    pub fn slot(&self, x: f64) -> usize {
+        let at = ((x - self.lo) * self.per_width).clamp(-1.0, LINEAR_BINS as f64);
+        (at.floor() + 1.0) as usize
     }
 }
 
@@ -215,28 +257,28 @@ impl Cdf<'_> {
         }
         let target = alpha.clamp(0.0, 1.0) * self.n as f64;
         // Below the range: between the least value and the range's lower edge.
-        if h.below > 0 && target <= h.below as f64 {
-            let t = target / h.below as f64;
+        if h.below() > 0 && target <= h.below() as f64 {
+            let t = target / h.below() as f64;
             return h.least + t * (h.lo - h.least);
         }
         // The least value inside: the lower edge of the first bin with one.
         if target <= 0.0 {
-            let first = h.counts.iter().position(|&c| c > 0).unwrap_or(0);
+            let first = h.bins().iter().position(|&c| c > 0).unwrap_or(0);
             return h.edge(first);
         }
         let inside = self.cumulative[LINEAR_BINS];
         if target > inside as f64 {
             let hi = h.edge(LINEAR_BINS);
-            if h.above == 0 {
+            if h.above() == 0 {
                 return hi;
             }
-            let t = ((target - inside as f64) / h.above as f64).clamp(0.0, 1.0);
+            let t = ((target - inside as f64) / h.above() as f64).clamp(0.0, 1.0);
             return hi + t * (h.largest - hi);
         }
         // The first bin whose upper edge holds the target.
         let i = self.cumulative[1..].partition_point(|&c| (c as f64) < target);
         let before = self.cumulative[i] as f64;
-        let count = h.counts[i] as f64;
+        let count = h.bins()[i] as f64;
         let t = if count > 0.0 {
             (target - before) / count
         } else {
@@ -328,5 +370,30 @@ mod tests {
         assert_eq!(h.quantile(0.0), -3.0);
         assert_eq!(h.quantile(1.0), 9.0);
         assert_eq!(h.count(), 4);
+    }
+
+    #[test]
+    fn each_value_lands_in_its_bin_or_beyond_the_range() {
+        let h = LinearHistogram::new(0.0, LINEAR_BINS as f64);
+        let s = h.slotter();
+        assert_eq!(s.slot(-1e300), BELOW);
+        assert_eq!(s.slot(-0.5), BELOW);
+        assert_eq!(s.slot(0.0), 1);
+        assert_eq!(s.slot(0.999), 1);
+        assert_eq!(s.slot(1.0), 2);
+        assert_eq!(s.slot(LINEAR_BINS as f64 - 0.5), LINEAR_BINS);
+        assert_eq!(s.slot(LINEAR_BINS as f64), ABOVE);
+        assert_eq!(s.slot(f64::INFINITY), ABOVE);
+        // Lanes count as one value at a time does.
+        let xs = [-2.0, 0.25, 7.5, 7.5, 2047.9, 2048.0, 5e9, 3.0];
+        let (mut one, mut lanes) = (h.clone(), h.clone());
+        for x in xs {
+            one.add(x);
+        }
+        lanes.add_slots(&xs.map(|x| s.slot(x)));
+        lanes.extend_extremes(-2.0, 5e9);
+        assert_eq!(one, lanes);
+        assert_eq!(one.quantile(0.0), -2.0);
+        assert_eq!(one.quantile(1.0), 5e9);
     }
 }

@@ -4,9 +4,10 @@
 //! magnitude and phase errors and of the Mahalanobis distance² under the
 //! pilot's covariance, whose quantiles give the intervals and the region.
 
-use super::budget::Quantities;
+use super::budget::{magnitude_phase, Quantities, Response};
+use crate::engine::stages::evaluate::ErrorSink;
 use crate::model::C64;
-use crate::stats::coverage::LinearHistogram;
+use crate::stats::coverage::{LinearHistogram, Slotter};
 
 /// What a pilot of the first samples says of one frequency: where e lies and
 /// how it spreads (the histograms' ranges and the region's shape).
@@ -185,6 +186,16 @@ impl FrequencySums {
         }
     }
 
+    /// A sink for a block's errors at this frequency (`stream_errors`), where
+    /// the true response is `w`; `record` keeps each value as well.
+    pub fn adder<'a>(&'a mut self, w: C64, record: Option<&'a mut Vec<Quantities>>) -> Adder<'a> {
+        Adder {
+            w: Response::of(w),
+            record,
+            sums: self,
+        }
+    }
+
     fn dof(&self) -> f64 {
         (self.n as f64 - 1.0).max(1.0)
     }
@@ -222,5 +233,236 @@ impl FrequencySums {
     /// Mean and standard deviation of the phase error, degrees.
     pub fn phase(&self) -> (f64, f64) {
         self.mean_sd(self.sp, self.pilot.phase_mean)
+    }
+}
+
+/// What the lanes read of one frequency (the pilot's centres and shape, the
+/// histograms' bins) and eight of each of its sums, one per lane.
+pub struct LaneSums {
+    w: Response,
+    mean: C64,
+    magnitude_mean: f64,
+    phase_mean: f64,
+    inverse: [f64; 3],
+    bins: [Slotter; 3],
+    n: u64,
+    non_finite: [u64; LANES],
+    x: [f64; LANES],
+    y: [f64; LANES],
+    xx: [f64; LANES],
+    xy: [f64; LANES],
+    yy: [f64; LANES],
+    m: [f64; LANES],
+    mm: [f64; LANES],
+    p: [f64; LANES],
+    pp: [f64; LANES],
+    /// The least and largest magnitude, phase and distance² per lane.
+    least: [[f64; LANES]; 3],
+    largest: [[f64; LANES]; 3],
+}
+
+const LANES: usize = crate::engine::stages::evaluate::LANES;
+
+impl LaneSums {
+    /// One value into lane `l`: its sums and extremes; returns its slots in
+    /// the magnitude, phase and distance histograms.
+    #[inline(always)]
+    fn add(&mut self, l: usize, (re, im): (f64, f64)) -> [usize; 3] {
+        let (m, p) = magnitude_phase(re, im, &self.w);
+        let finite = re.is_finite() && im.is_finite() && m.is_finite() && p.is_finite();
+        self.non_finite[l] += !finite as u64;
+        let (x, y) = (re - self.mean.re, im - self.mean.im);
+        self.x[l] += x;
+        self.y[l] += y;
+        self.xx[l] += x * x;
+        self.xy[l] += x * y;
+        self.yy[l] += y * y;
+        let dm = m - self.magnitude_mean;
+        self.m[l] += dm;
+        self.mm[l] += dm * dm;
+        let dp = p - self.phase_mean;
+        self.p[l] += dp;
+        self.pp[l] += dp * dp;
+        let i = &self.inverse;
+        let d = i[0] * x * x + 2.0 * i[1] * x * y + i[2] * y * y;
+        let values = [m, p, d];
+        for (h, &v) in values.iter().enumerate() {
+            let (least, largest) = (&mut self.least[h][l], &mut self.largest[h][l]);
+            *least = if v < *least { v } else { *least };
+            *largest = if v > *largest { v } else { *largest };
+        }
+        std::array::from_fn(|h| self.bins[h].slot(values[h]))
+    }
+}
+
+/// A block's errors into one frequency's sums: the quantities, sums and
+/// histogram slots in lanes.
+pub struct Adder<'a> {
+    sums: &'a mut FrequencySums,
+    w: Response,
+    record: Option<&'a mut Vec<Quantities>>,
+}
+
+impl Adder<'_> {
+    fn record(&mut self, re: f64, im: f64) {
+        if let Some(r) = self.record.as_deref_mut() {
+            r.push(Quantities::of(C64::new(re, im), self.w.w()));
+        }
+    }
+
+    fn histograms(&mut self) -> [&mut LinearHistogram; 3] {
+        let s = &mut *self.sums;
+        [&mut s.magnitude, &mut s.phase, &mut s.distance]
+    }
+}
+
+impl ErrorSink for Adder<'_> {
+    type Lanes = LaneSums;
+
+    fn begin(&mut self) -> LaneSums {
+        let p = &self.sums.pilot;
+        let h = &self.sums;
+        LaneSums {
+            w: self.w,
+            mean: p.mean,
+            magnitude_mean: p.magnitude_mean,
+            phase_mean: p.phase_mean,
+            inverse: p.shape_inverse,
+            bins: [
+                h.magnitude.slotter(),
+                h.phase.slotter(),
+                h.distance.slotter(),
+            ],
+            n: 0,
+            non_finite: [0; LANES],
+            x: [0.0; LANES],
+            y: [0.0; LANES],
+            xx: [0.0; LANES],
+            xy: [0.0; LANES],
+            yy: [0.0; LANES],
+            m: [0.0; LANES],
+            mm: [0.0; LANES],
+            p: [0.0; LANES],
+            pp: [0.0; LANES],
+            least: [[f64::INFINITY; LANES]; 3],
+            largest: [[f64::NEG_INFINITY; LANES]; 3],
+        }
+    }
+
+    #[inline(always)]
+    fn lanes(&mut self, sums: &mut LaneSums, re: &[f64; LANES], im: &[f64; LANES]) {
+        let mut slots = [[0usize; LANES]; 3];
+        for l in 0..LANES {
+            let s = sums.add(l, (re[l], im[l]));
+            for h in 0..3 {
+                slots[h][l] = s[h];
+            }
+        }
+        sums.n += LANES as u64;
+        for (h, slots) in self.histograms().into_iter().zip(&slots) {
+            h.add_slots(slots);
+        }
+        if self.record.is_some() {
+            for l in 0..LANES {
+                self.record(re[l], im[l]);
+            }
+        }
+    }
+
+    fn one(&mut self, sums: &mut LaneSums, re: f64, im: f64) {
+        let slots = sums.add(0, (re, im));
+        sums.n += 1;
+        for (h, &slot) in self.histograms().into_iter().zip(&slots) {
+            h.add_slots(&[slot]);
+        }
+        self.record(re, im);
+    }
+
+    /// The lane sums and extremes into the frequency's.
+    fn end(&mut self, l: LaneSums) {
+        let total = |v: &[f64; LANES]| v.iter().sum::<f64>();
+        for (h, (least, largest)) in self
+            .histograms()
+            .into_iter()
+            .zip(l.least.iter().zip(&l.largest))
+        {
+            h.extend_extremes(
+                least.iter().fold(f64::INFINITY, |a, &b| a.min(b)),
+                largest.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b)),
+            );
+        }
+        let s = &mut *self.sums;
+        s.n += l.n;
+        s.non_finite += l.non_finite.iter().sum::<u64>();
+        s.s[0] += total(&l.x);
+        s.s[1] += total(&l.y);
+        s.s2[0] += total(&l.xx);
+        s.s2[1] += total(&l.xy);
+        s.s2[2] += total(&l.yy);
+        s.sm[0] += total(&l.m);
+        s.sm[1] += total(&l.mm);
+        s.sp[0] += total(&l.p);
+        s.sp[1] += total(&l.pp);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::cpu::SimdLevel;
+    use crate::engine::plan::Plan;
+    use crate::engine::stages::evaluate::{stream_errors, Columns};
+    use crate::study::{DesignName, Study};
+
+    /// The axis-corrected reduction with a random reference gain and delay:
+    /// every branch of the lanes' e.
+    const STUDY: &str = "[study]\nname = \"u\"\nkind = \"uncertainty\"\n\
+        [grid]\nhz = [0.7, 12, 41.15, 95]\n\
+        [defects]\nphi = { tol = \"3 deg\", dist = \"normal\" }\nalpha1 = { tol = \"20 arcmin\", dist = \"uniform\" }\n\
+        kappa = { tol = \"0.5 %\", dist = \"normal\" }\ntau = { tol = \"50 us\", dist = \"uniform\" }\n\
+        [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n";
+
+    #[test]
+    fn the_lanes_count_what_the_plans_values_give() {
+        let study = Study::parse(STUDY, "test", "u").expect("the test study is valid");
+        let n = 203; // lanes and a tail
+        let plan = Plan::new(&study, n, 5, DesignName::Mc).expect("a plan");
+        assert!(plan.per_sample_delay && plan.correction.is_some());
+        let rows: Vec<_> = (0..n).map(|i| plan.sample(i).coefficients).collect();
+        let columns = Columns::of(&plan, &rows);
+        for fi in 0..plan.freqs.len() {
+            let fb = plan.basis_at(None, fi);
+            let values: Vec<Quantities> = rows
+                .iter()
+                .map(|c| Quantities::of(plan.sample_error(c, &fb, fi), fb.w_y0))
+                .collect();
+            let pilot = Pilot::of(&values);
+            let mut one = FrequencySums::new(pilot.clone());
+            one.add_all(&values);
+            for simd in SimdLevel::ALL.into_iter().filter(|s| s.supported()) {
+                let mut lanes = FrequencySums::new(pilot.clone());
+                let mut recorded = Vec::new();
+                let mut adder = lanes.adder(fb.w_y0, Some(&mut recorded));
+                stream_errors(&plan, fi, &columns.block(&[], &[]), simd, &mut adder);
+                assert_eq!(
+                    recorded, values,
+                    "{simd:?} at {fi}: the same values, bit for bit"
+                );
+                assert_eq!((lanes.n, lanes.non_finite), (one.n, one.non_finite));
+                assert_eq!(lanes.magnitude, one.magnitude);
+                assert_eq!(lanes.phase, one.phase);
+                assert_eq!(lanes.distance, one.distance);
+                // The sums in another order: equal to their rounding.
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (a.abs() + b.abs()) + 1e-300;
+                let (a, b) = (lanes.covariance(), one.covariance());
+                assert!((0..3).all(|i| close(a[i], b[i])), "{a:?} {b:?}");
+                let (a, b) = (lanes.mean(), one.mean());
+                assert!(close(a.re, b.re) && close(a.im, b.im), "{a} {b}");
+                let (a, b) = (lanes.phase(), one.phase());
+                assert!(close(a.0, b.0) && close(a.1, b.1), "{a:?} {b:?}");
+                let (a, b) = (lanes.magnitude(), one.magnitude());
+                assert!(close(a.0, b.0) && close(a.1, b.1), "{a:?} {b:?}");
+            }
+        }
     }
 }

@@ -26,19 +26,51 @@ impl Quantities {
     /// in the Monte Carlo kernels' arithmetic (`MagnitudeMetric`, `PhaseMetric`).
     #[inline(always)]
     pub fn of(e: C64, w: C64) -> Quantities {
-        let w_abs_square = w.norm_sqr();
-        let w_abs = w_abs_square.sqrt();
-        let (r, i) = (e.re, e.im);
-        let sum = ((w.re + r) * (w.re + r) + (w.im + i) * (w.im + i)).sqrt();
-        let magnitude = (2.0 * (r * w.re + i * w.im) + r * r + i * i) / (w_abs * (sum + w_abs));
-        let zr = (r * w.re + i * w.im) / w_abs_square;
-        let zi = (i * w.re - r * w.im) / w_abs_square;
+        let (magnitude, phase_deg) = magnitude_phase(e.re, e.im, &Response::of(w));
         Quantities {
             e,
             magnitude,
-            phase_deg: crate::model::atan::atan2(zi, 1.0 + zr).to_degrees(),
+            phase_deg,
         }
     }
+}
+
+/// The true response at one frequency as the quantities read it.
+#[derive(Debug, Clone, Copy)]
+pub struct Response {
+    w: C64,
+    w_abs: f64,
+    inv_w_square: f64,
+}
+
+impl Response {
+    pub fn w(&self) -> C64 {
+        self.w
+    }
+
+    pub fn of(w: C64) -> Response {
+        let w_square = w.norm_sqr();
+        Response {
+            w,
+            w_abs: w_square.sqrt(),
+            inv_w_square: 1.0 / w_square,
+        }
+    }
+}
+
+/// The relative magnitude error and the phase error (degrees) of e = (r, i):
+/// one form for `Quantities::of` and the lanes, that of the Monte Carlo
+/// kernels' `MagnitudeMetric` and `PhaseMetric` (whose atan2 is libm's).
+#[inline(always)]
+pub fn magnitude_phase(r: f64, i: f64, w: &Response) -> (f64, f64) {
+    let (wr, wi, w_abs) = (w.w.re, w.w.im, w.w_abs);
+    let sum = ((wr + r) * (wr + r) + (wi + i) * (wi + i)).sqrt();
+    let magnitude = (2.0 * (r * wr + i * wi) + r * r + i * i) / (w_abs * (sum + w_abs));
+    // z = e/W = e W̄ / |W|².
+    let zr = (r * wr + i * wi) * w.inv_w_square;
+    let zi = (i * wr - r * wi) * w.inv_w_square;
+    let phase = crate::model::atan::atan2(zi, 1.0 + zr).to_degrees();
+    (magnitude, phase)
 }
 
 /// The quantities of one combination of the random factors' values.

@@ -14,8 +14,10 @@ pub mod accumulate;
 pub mod budget;
 
 use crate::analysis::monte_carlo::SamplingOverrides;
+use crate::engine::cpu::SimdLevel;
 use crate::engine::plan::FrequencyBasis;
 use crate::engine::plan::{Plan, Sample, SampleCoefficients};
+use crate::engine::stages::evaluate::{stream_errors, Columns};
 use crate::error::Result;
 use crate::model::C64;
 use crate::stats::coverage::{
@@ -339,12 +341,18 @@ pub fn run(
         })
         .collect();
     let block = adaptive.unwrap_or(BLOCK);
+    let simd = SimdLevel::detect();
     let mut done = 0u64;
     let mut unstable = 0u64;
     while done < planned {
         let end = (done + block).min(planned);
         let samples = Drawn::of(&plan, done..end);
         unstable += samples.unstable();
+        // The plan's gyro: the block's columns once, for the lane kernel at every frequency.
+        let columns = match &samples {
+            Drawn::Nominal(rows) => Some(Columns::of(&plan, rows)),
+            Drawn::Lot(_) => None,
+        };
         // A whole batch of the adaptive procedure (a last, shorter block is not one).
         let keep_batch = adaptive.is_some() && end - done == block;
         // One buffer of a block's values per thread, reused from frequency to frequency.
@@ -353,8 +361,17 @@ pub fn run(
             || Vec::with_capacity(capacity),
             |values: &mut Vec<Quantities>, (fi, st)| {
                 values.clear();
-                samples.each(&plan, fi, table_bases[fi].as_ref(), |q| values.push(q));
-                st.sums.add_all(values);
+                match &columns {
+                    Some(columns) => {
+                        let record = keep_batch.then_some(&mut *values);
+                        let mut adder = st.sums.adder(plan.w_y0[fi], record);
+                        stream_errors(&plan, fi, &columns.block(&[], &[]), simd, &mut adder);
+                    }
+                    None => {
+                        samples.each(&plan, fi, table_bases[fi].as_ref(), |q| values.push(q));
+                        st.sums.add_all(values);
+                    }
+                }
                 if keep_batch && values.len() > 1 {
                     st.batches.add(batch_values(values, p));
                 }

@@ -227,3 +227,82 @@ pub(crate) fn kernel<const K: usize, M: MetricKind, const DELAY: bool, const COR
         .iter()
         .fold(acc.max_square, |m, &x| if x > m { x } else { m });
 }
+
+/// Where `stream` sends a block's errors: eight samples at a time, then the
+/// tail one by one, in sample order. `Lanes` is what the sink reads and sums
+/// through the block, held by the kernel (in registers, where no store
+/// through the sink's references can reach it) from `begin` to `end`.
+pub(crate) trait ErrorSink {
+    type Lanes;
+    fn begin(&mut self) -> Self::Lanes;
+    fn lanes(&mut self, sums: &mut Self::Lanes, re: &[f64; LANES], im: &[f64; LANES]);
+    fn one(&mut self, sums: &mut Self::Lanes, re: f64, im: f64);
+    fn end(&mut self, sums: Self::Lanes);
+}
+
+/// e at every sample of a block, through `sink` (a pass that keeps more of e
+/// than one metric: the uncertainty kind), compiled for `simd` as `run` is.
+pub(crate) fn stream<const K: usize, const DELAY: bool, const CORR: bool, S: ErrorSink>(
+    simd: SimdLevel,
+    basis: &Bases,
+    f: &Frequency,
+    block: &Block,
+    sink: &mut S,
+) {
+    match simd {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `run`: the level was detected at run time.
+        SimdLevel::Avx512 => unsafe { stream_avx512::<K, DELAY, CORR, S>(basis, f, block, sink) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above, avx2 was detected at run time.
+        SimdLevel::Avx2 => unsafe { stream_avx2::<K, DELAY, CORR, S>(basis, f, block, sink) },
+        _ => stream_lanes::<K, DELAY, CORR, S>(basis, f, block, sink),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
+unsafe fn stream_avx512<const K: usize, const DELAY: bool, const CORR: bool, S: ErrorSink>(
+    basis: &Bases,
+    f: &Frequency,
+    block: &Block,
+    sink: &mut S,
+) {
+    stream_lanes::<K, DELAY, CORR, S>(basis, f, block, sink)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn stream_avx2<const K: usize, const DELAY: bool, const CORR: bool, S: ErrorSink>(
+    basis: &Bases,
+    f: &Frequency,
+    block: &Block,
+    sink: &mut S,
+) {
+    stream_lanes::<K, DELAY, CORR, S>(basis, f, block, sink)
+}
+
+#[inline(always)]
+fn stream_lanes<const K: usize, const DELAY: bool, const CORR: bool, S: ErrorSink>(
+    basis: &Bases,
+    f: &Frequency,
+    block: &Block,
+    sink: &mut S,
+) {
+    let len = block.len;
+    let cols: [&[f64]; K] = std::array::from_fn(|t| &block.coefficients[t * len..(t + 1) * len]);
+    let parts = Parts::<K>::of(basis, CORR);
+    let mut sums = sink.begin();
+    let mut i = 0;
+    while i + LANES <= len {
+        let (re, im) = errors::<K, DELAY, CORR>(&cols, &parts, i, f, block);
+        sink.lanes(&mut sums, &re, &im);
+        i += LANES;
+    }
+    while i < len {
+        let (re, im) = error_at::<K, DELAY, CORR>(&cols, &parts, i, f, block);
+        sink.one(&mut sums, re, im);
+        i += 1;
+    }
+    sink.end(sums);
+}

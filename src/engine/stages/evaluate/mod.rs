@@ -15,13 +15,16 @@ pub(crate) use lot::lot_bands;
 
 use super::super::cpu::SimdLevel;
 use super::super::plan::{Plan, MAX_TERMS};
+use super::coefficients::{reduction_turn, SampleCoefficients};
 use super::lot::FrequencyBasis;
+use crate::model::gyro::Gyro;
 use crate::model::metrics::Metric;
 use crate::model::C64;
 use crate::stats::accumulator::MetricAccumulator;
 use crate::stats::histogram::BINS;
 use error::Bases;
-use kernel::run;
+pub(crate) use kernel::ErrorSink;
+use kernel::{run, stream};
 use lot::lot_kernel;
 use metric::{ComplexMetric, MagnitudeMetric, PhaseMetric};
 
@@ -42,6 +45,68 @@ pub(crate) struct Block<'a> {
     pub(crate) cos_phi: &'a [f64],
     pub(crate) sin_phi: &'a [f64],
     pub(crate) vers_phi: &'a [f64],
+}
+
+/// A block's columns, owned: the coefficients of its samples by term, and the
+/// reference and turn columns where the plan reads them per sample.
+pub(crate) struct Columns {
+    len: usize,
+    coefficients: Vec<f64>,
+    kappa: Vec<f64>,
+    tau: Vec<f64>,
+    cos_phi: Vec<f64>,
+    sin_phi: Vec<f64>,
+    vers_phi: Vec<f64>,
+}
+
+impl Columns {
+    pub(crate) fn of(plan: &Plan, rows: &[SampleCoefficients]) -> Columns {
+        let (len, k) = (rows.len(), plan.terms.len());
+        let mut coefficients = vec![0.0; k * len];
+        for (i, row) in rows.iter().enumerate() {
+            for t in 0..k {
+                coefficients[t * len + i] = row.a[t];
+            }
+        }
+        let (kappa, tau) = if plan.per_sample_delay {
+            rows.iter().map(|r| (r.kappa, r.tau)).unzip()
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        let (mut cos_phi, mut sin_phi, mut vers_phi) = (Vec::new(), Vec::new(), Vec::new());
+        if plan.correction.is_some() {
+            for r in rows {
+                let turn = reduction_turn(r.phi_hat);
+                cos_phi.push(turn.cos);
+                sin_phi.push(turn.sin);
+                vers_phi.push(turn.vers);
+            }
+        }
+        Columns {
+            len,
+            coefficients,
+            kappa,
+            tau,
+            cos_phi,
+            sin_phi,
+            vers_phi,
+        }
+    }
+
+    /// The block the kernels read; `gyros` and `stable`: a lot's (else empty).
+    pub(crate) fn block<'a>(&'a self, gyros: &'a [Gyro], stable: &'a [bool]) -> Block<'a> {
+        Block {
+            len: self.len,
+            gyros,
+            stable,
+            coefficients: &self.coefficients,
+            kappa: &self.kappa,
+            tau: &self.tau,
+            cos_phi: &self.cos_phi,
+            sin_phi: &self.sin_phi,
+            vers_phi: &self.vers_phi,
+        }
+    }
 }
 
 /// What the kernel needs of one frequency.
@@ -167,6 +232,65 @@ pub(crate) fn evaluate(
             (Metric::Phase, true) => dispatch_k!(PhaseMetric, true),
         }
     })
+}
+
+/// e of the study's estimate (the y output under the reduction) at frequency
+/// `fi` for every sample of a block of the plan's gyro, through `sink`: the
+/// lane kernel's arithmetic (`errors`), the bits of `Plan::sample_error`.
+pub(crate) fn stream_errors<S: ErrorSink>(
+    plan: &Plan,
+    fi: usize,
+    block: &Block,
+    simd: SimdLevel,
+    sink: &mut S,
+) {
+    assert!(
+        !plan.per_sample_gyro,
+        "a lot's samples have their own bases (Plan::basis_at)"
+    );
+    let k = plan.terms.len();
+    let zero = C64::new(0.0, 0.0);
+    let (x, w_x) = match &plan.correction {
+        None => (&[][..], zero),
+        Some(c) => (plan.at(&c.x_basis, fi), c.w_xx[fi]),
+    };
+    let basis = Bases {
+        y: plan.at(&plan.basis, fi),
+        x,
+    };
+    let w = plan.w_y0[fi];
+    let f = Frequency {
+        w,
+        w_abs: 0.0,
+        inv_w_square: 0.0,
+        nu: std::f64::consts::TAU * plan.freqs[fi],
+        threshold_square: 0.0,
+        w_x,
+        w_turn_y: w,
+        w_turn_x: w_x,
+    };
+    macro_rules! dispatch_k {
+        ($d:expr, $c:expr) => {
+            match k {
+                1 => stream::<1, $d, $c, S>(simd, &basis, &f, block, sink),
+                2 => stream::<2, $d, $c, S>(simd, &basis, &f, block, sink),
+                3 => stream::<3, $d, $c, S>(simd, &basis, &f, block, sink),
+                4 => stream::<4, $d, $c, S>(simd, &basis, &f, block, sink),
+                5 => stream::<5, $d, $c, S>(simd, &basis, &f, block, sink),
+                6 => stream::<6, $d, $c, S>(simd, &basis, &f, block, sink),
+                7 => stream::<7, $d, $c, S>(simd, &basis, &f, block, sink),
+                8 => stream::<8, $d, $c, S>(simd, &basis, &f, block, sink),
+                9 => stream::<9, $d, $c, S>(simd, &basis, &f, block, sink),
+                _ => stream::<MAX_TERMS, $d, $c, S>(simd, &basis, &f, block, sink),
+            }
+        };
+    }
+    match (plan.per_sample_delay, plan.correction.is_some()) {
+        (false, false) => dispatch_k!(false, false),
+        (true, false) => dispatch_k!(true, false),
+        (false, true) => dispatch_k!(false, true),
+        (true, true) => dispatch_k!(true, true),
+    }
 }
 
 thread_local! {
