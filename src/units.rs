@@ -10,7 +10,8 @@ use std::fmt;
 /// Standard gravity, m/s².
 pub const STANDARD_GRAVITY: f64 = 9.80665;
 
-/// Exponents of (mass, length, time, angle, cycles).
+/// Twice the exponents of (mass, length, time, angle, cycles): a noise
+/// density's √Hz is a half power.
 type Dims = [i8; 5];
 
 /// Limits on what a unit string may be: no quantity gyrotol takes needs more
@@ -20,10 +21,10 @@ pub const MAX_TEXT_LEN: usize = 200;
 pub const MAX_UNIT_FACTORS: usize = 8;
 pub const MAX_EXPONENT: i8 = 8;
 
-const MASS: Dims = [1, 0, 0, 0, 0];
-const LENGTH: Dims = [0, 1, 0, 0, 0];
-const TIME: Dims = [0, 0, 1, 0, 0];
-const ANGLE: Dims = [0, 0, 0, 1, 0];
+const MASS: Dims = [2, 0, 0, 0, 0];
+const LENGTH: Dims = [0, 2, 0, 0, 0];
+const TIME: Dims = [0, 0, 2, 0, 0];
+const ANGLE: Dims = [0, 0, 0, 2, 0];
 const NONE: Dims = [0, 0, 0, 0, 0];
 
 /// What a key holds; decides the dimension a value must have and its SI form.
@@ -46,6 +47,10 @@ pub enum Kind {
     Compliance,
     /// Loop gain K, s⁻¹.
     LoopGain,
+    /// A rate noise's one-sided amplitude spectral density, rad/s/√Hz.
+    RateDensity,
+    /// An angle random walk, rad/√s (IEEE Std 952's N).
+    AngleRandomWalk,
 }
 
 impl Kind {
@@ -53,17 +58,19 @@ impl Kind {
         match self {
             Kind::Angle => ANGLE,
             Kind::Length => LENGTH,
-            Kind::AngularRate => [0, 0, -1, 1, 0],
-            Kind::Frequency => [0, 0, -1, 0, 1],
+            Kind::AngularRate => [0, 0, -2, 2, 0],
+            Kind::Frequency => [0, 0, -2, 0, 2],
             Kind::Time => TIME,
             Kind::Dimensionless => NONE,
-            Kind::DriftPerG => [0, -1, 1, 1, 0],
-            Kind::DriftPerG2 => [0, -2, 3, 1, 0],
-            Kind::AngularMomentum => [1, 2, -1, 0, 0],
-            Kind::MomentOfInertia => [1, 2, 0, 0, 0],
+            Kind::DriftPerG => [0, -2, 2, 2, 0],
+            Kind::DriftPerG2 => [0, -4, 6, 2, 0],
+            Kind::AngularMomentum => [2, 4, -2, 0, 0],
+            Kind::MomentOfInertia => [2, 4, 0, 0, 0],
             Kind::Mass => MASS,
-            Kind::Compliance => [-1, 0, 2, 0, 0],
-            Kind::LoopGain => [0, 0, -1, 0, 0],
+            Kind::Compliance => [-2, 0, 4, 0, 0],
+            Kind::LoopGain => [0, 0, -2, 0, 0],
+            Kind::RateDensity => [0, 0, -1, 2, -1],
+            Kind::AngleRandomWalk => [0, 0, -1, 2, 0],
         }
     }
 
@@ -92,6 +99,8 @@ impl Kind {
             Kind::Mass => "kg, g",
             Kind::Compliance => "m/N, um/N",
             Kind::LoopGain => "1/s",
+            Kind::RateDensity => "deg/s/sqrt(Hz), deg/h/sqrt(Hz), rad/s/sqrt(Hz)",
+            Kind::AngleRandomWalk => "deg/sqrt(h), deg/sqrt(s), rad/sqrt(s)",
         }
     }
 
@@ -111,6 +120,8 @@ impl Kind {
             Kind::Mass => "kg",
             Kind::Compliance => "m/N",
             Kind::LoopGain => "1/s",
+            Kind::RateDensity => "rad/s/sqrt(Hz)",
+            Kind::AngleRandomWalk => "rad/sqrt(s)",
         }
     }
 }
@@ -392,15 +403,22 @@ fn parse_unit(unit: &str) -> Result<(f64, Dims), String> {
             return Err(format!("empty factor in unit `{unit}`"));
         }
         let (name, power) = split_power(token)?;
-        let (atom_factor, atom_dims) =
-            atom(name, in_denominator).ok_or_else(|| format!("unknown unit `{name}`"))?;
+        let (atom_factor, atom_dims) = match root_of(name) {
+            // √ of one atom: half its powers (Dims are doubled, so even ones halve).
+            Some(inner) => {
+                let (f, d) =
+                    atom(inner, in_denominator).ok_or_else(|| format!("unknown unit `{inner}`"))?;
+                (f.sqrt(), d.map(|e| e / 2))
+            }
+            None => atom(name, in_denominator).ok_or_else(|| format!("unknown unit `{name}`"))?,
+        };
         let signed = if in_denominator { -power } else { power };
         factor *= atom_factor.powi(signed);
         for (d, a) in dims.iter_mut().zip(atom_dims) {
             // |power| ≤ 4 and |a| ≤ 2: the product fits; the sum is capped below.
             *d = d
                 .checked_add(a * signed as i8)
-                .filter(|e| e.abs() <= MAX_EXPONENT)
+                .filter(|e| e.abs() <= 2 * MAX_EXPONENT)
                 .ok_or_else(|| {
                     format!("unit `{unit}` has a base-unit exponent beyond ±{MAX_EXPONENT}")
                 })?;
@@ -412,6 +430,14 @@ fn parse_unit(unit: &str) -> Result<(f64, Dims), String> {
         rest = &rest[end + 1..];
     }
     Ok((factor, dims))
+}
+
+/// The atom under a square root: `sqrt(Hz)`, `√Hz` or `rtHz`.
+fn root_of(name: &str) -> Option<&str> {
+    name.strip_prefix("sqrt(")
+        .and_then(|r| r.strip_suffix(')'))
+        .or_else(|| name.strip_prefix('√'))
+        .or_else(|| name.strip_prefix("rt"))
 }
 
 fn split_power(token: &str) -> Result<(&str, i32), String> {
@@ -438,14 +464,14 @@ fn split_power(token: &str) -> Result<(&str, i32), String> {
 fn atom(name: &str, in_denominator: bool) -> Option<(f64, Dims)> {
     use std::f64::consts::PI;
     let deg = PI / 180.0;
-    let newton = [1, 1, -2, 0, 0];
+    let newton = [2, 2, -4, 0, 0];
     Some(match name {
         "1" => (1.0, NONE),
         "%" => (1e-2, NONE),
         "ppm" => (1e-6, NONE),
         "kg" => (1.0, MASS),
         // Gravity in a denominator ("deg/h/g"), a gram in a numerator ("30 g").
-        "g" if in_denominator => (STANDARD_GRAVITY, [0, 1, -2, 0, 0]),
+        "g" if in_denominator => (STANDARD_GRAVITY, [0, 2, -4, 0, 0]),
         "g" => (1e-3, MASS),
         "km" => (1e3, LENGTH),
         "m" => (1.0, LENGTH),
@@ -468,9 +494,9 @@ fn atom(name: &str, in_denominator: bool) -> Option<(f64, Dims)> {
         "deg" | "°" => (deg, ANGLE),
         "arcmin" | "′" | "'" => (deg / 60.0, ANGLE),
         "arcsec" | "″" | "\"" => (deg / 3600.0, ANGLE),
-        "Hz" => (1.0, [0, 0, -1, 0, 1]),
-        "kHz" => (1e3, [0, 0, -1, 0, 1]),
-        "mHz" => (1e-3, [0, 0, -1, 0, 1]),
+        "Hz" => (1.0, [0, 0, -2, 0, 2]),
+        "kHz" => (1e3, [0, 0, -2, 0, 2]),
+        "mHz" => (1e-3, [0, 0, -2, 0, 2]),
         _ => return None,
     })
 }
@@ -619,6 +645,32 @@ mod tests {
         assert!(e.to_string().contains("overflows"), "{e}");
         // Eight factors and exponent 8 are still fine.
         assert!(close(si("1 s^4*s^4/s^4/s^4", Kind::Dimensionless), 1.0));
+    }
+
+    #[test]
+    fn noise_densities_take_a_square_root() {
+        let deg = std::f64::consts::PI / 180.0;
+        assert!(close(
+            si("0.005 deg/s/sqrt(Hz)", Kind::RateDensity),
+            0.005 * deg
+        ));
+        assert!(close(si("0.005 deg/s/√Hz", Kind::RateDensity), 0.005 * deg));
+        assert!(close(
+            si("18 deg/h/rtHz", Kind::RateDensity),
+            18.0 * deg / 3600.0
+        ));
+        // deg/√h: deg ÷ √3600 s.
+        assert!(close(
+            si("0.1 deg/sqrt(h)", Kind::AngleRandomWalk),
+            0.1 * deg / 60.0
+        ));
+        assert!(close(si("2 rad/sqrt(s)", Kind::AngleRandomWalk), 2.0));
+        // A density is per √Hz, an angle random walk per √time: not the same key.
+        let e = parse("0.1 deg/sqrt(h)", Kind::RateDensity).unwrap_err();
+        assert!(e.to_string().contains("wrong dimension"), "{e}");
+        let e = parse("0.005 deg/s", Kind::RateDensity).unwrap_err();
+        assert!(e.to_string().contains("wrong dimension"), "{e}");
+        assert!(parse("1 deg/sqrt(furlong)", Kind::AngleRandomWalk).is_err());
     }
 }
 

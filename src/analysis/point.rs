@@ -31,6 +31,9 @@ pub struct PointRow {
     pub phi_hat: Option<f64>,
     /// |e_drift|·Ω0, °/h.
     pub drift_deg_h: f64,
+    /// σ of the real and of the imaginary part of the y output's measurement
+    /// noise over the frequency's dwell, per unit input rate (0: noiseless).
+    pub noise_sigma: f64,
 }
 
 /// What `point` leaves out of a study, for a note: the distributions (it takes
@@ -104,6 +107,7 @@ pub fn evaluate_reduced(
                 err_phase_deg: phase_error_deg(err.total, w),
                 err_absolute: err.total.norm(),
                 drift_deg_h: drift_deg_h(err.drift, bench.amplitude),
+                noise_sigma: 0.0,
             }
         })
         .collect()
@@ -150,13 +154,19 @@ pub fn check_finite(rows: &[PointRow]) -> Result<()> {
 /// The rows of a study's one combination (its nominal factors), under its reduction.
 pub fn of_study(study: &crate::study::Study) -> Vec<PointRow> {
     let factors = study.defects.nominal(&study.gyro);
-    evaluate_reduced(
+    let m = &study.measurement;
+    let mut rows = evaluate_reduced(
         &study.gyro,
         &study.bench,
         &factors,
         &study.grid,
         study.reduction.calibration(),
-    )
+    );
+    for r in &mut rows {
+        let dwell = m.dwell_at(r.freq_hz);
+        r.noise_sigma = m.sigma(r.freq_hz, dwell, study.bench.amplitude, r.w_y0.norm());
+    }
+    rows
 }
 
 #[cfg(test)]

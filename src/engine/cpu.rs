@@ -238,7 +238,7 @@ fn evaluate_block(
     };
     let unstable = stable.iter().filter(|&&s| !s).count() as u64;
     let rows: Vec<_> = samples.into_iter().map(|s| s.coefficients).collect();
-    let columns = Columns::of(plan, &rows);
+    let columns = Columns::of(plan, start, &rows);
     drop(rows);
     let block = columns.block(&gyros, &stable);
     let freqs = plan.freqs.len();

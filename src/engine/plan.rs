@@ -144,6 +144,20 @@ pub struct Plan {
     /// Each random factor's group: those a correlation joins share one, which
     /// the Sobol' indices index as one input (independent: its own index).
     pub groups: Vec<usize>,
+    /// The measurement noise per frequency (None: noiseless).
+    pub noise: Option<PlanNoise>,
+}
+
+/// The outputs' noise as the kernels add it (docs/model.md §14): σ of the
+/// real and of the imaginary part, in units of W, per frequency of the grid
+/// and per calibration frequency, and the Philox key its draws use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanNoise {
+    pub key: [u32; 2],
+    pub y: Vec<f64>,
+    pub x: Vec<f64>,
+    /// (σ_y, σ_x) at each calibration frequency, with its own dwell.
+    pub calibration: Vec<(f64, f64)>,
 }
 
 /// What the axis-corrected reduction (docs/model.md §9) needs beyond the direct one.
@@ -304,6 +318,39 @@ impl Plan {
             .expect("the study's validation found the correlation matrix positive definite")
         });
         let groups = study.correlations.groups(&random_factors);
+        let m = &study.measurement;
+        let amplitude = study.bench.amplitude;
+        let noise = m.is_noisy().then(|| PlanNoise {
+            key: crate::sampling::philox::key(seed),
+            y: freqs
+                .iter()
+                .zip(&w_y0)
+                .map(|(&f, w)| m.sigma(f, m.dwell_at(f), amplitude, w.norm()))
+                .collect(),
+            x: match &correction {
+                Some(c) => freqs
+                    .iter()
+                    .zip(&c.w_xx)
+                    .map(|(&f, w)| m.sigma(f, m.dwell_at(f), amplitude, w.norm()))
+                    .collect(),
+                None => Vec::new(),
+            },
+            calibration: match &correction {
+                Some(c) => c
+                    .calibration_hz
+                    .iter()
+                    .zip(&c.calibration)
+                    .map(|(&f, (y, x))| {
+                        let t = m.calibration_dwell_at(f);
+                        (
+                            m.sigma(f, t, amplitude, y.w.norm()),
+                            m.sigma(f, t, amplitude, x.w.norm()),
+                        )
+                    })
+                    .collect(),
+                None => Vec::new(),
+            },
+        });
         Ok(Plan {
             inv_w_y0_square: w_y0.iter().map(|w| 1.0 / w.norm_sqr()).collect(),
             drift_basis,
@@ -325,6 +372,7 @@ impl Plan {
             folded_delay: delay,
             copula,
             groups,
+            noise,
         })
     }
 

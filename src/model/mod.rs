@@ -11,6 +11,7 @@ pub mod lanes;
 pub mod loops;
 pub mod lot;
 pub mod metrics;
+pub mod noise;
 pub mod orientation;
 pub mod polynomial;
 pub mod reduction;

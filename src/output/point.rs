@@ -21,6 +21,7 @@ pub fn push_columns(table: &mut Table, rows: &[PointRow]) {
         .push("err_phase_deg", "deg", col(|r| r.err_phase_deg))
         .push("err_absolute", "1", col(|r| r.err_absolute))
         .push("drift_deg_h", "deg/h", col(|r| r.drift_deg_h))
+        .push("noise_sigma", "1", col(|r| r.noise_sigma))
         .push(
             "phi_hat",
             "rad",

@@ -5,6 +5,7 @@ pub mod copula;
 pub mod design;
 pub mod distributions;
 pub mod lhs;
+pub mod noise;
 pub mod philox;
 pub mod sobol;
 pub(crate) mod unit_draw;

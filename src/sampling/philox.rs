@@ -46,6 +46,10 @@ pub mod stream {
     pub const DIMENSION_KEYS: u32 = 1;
     /// Bootstrap resampling of the sensitivity batches.
     pub const BOOTSTRAP: u32 = 2;
+    /// Measurement noise at a grid frequency (counter word 2: its index).
+    pub const NOISE: u32 = 3;
+    /// Measurement noise at a calibration frequency (word 2: its index).
+    pub const CALIBRATION_NOISE: u32 = 4;
 }
 
 /// The 32-bit draw of design dimension `dim` for sample `index`: counter

@@ -8,6 +8,7 @@ pub mod grid;
 mod gyro;
 mod locate;
 mod lot;
+pub mod noise;
 pub mod raw;
 pub mod read;
 pub mod reduction;
@@ -63,6 +64,8 @@ pub struct Study {
     pub uncertainty: UncertaintySettings,
     /// Correlated random factors (none: independent).
     pub correlations: correlation::Correlations,
+    /// The outputs' noise and the dwell per frequency (`[noise]`, `[bench]`).
+    pub measurement: noise::Measurement,
     /// The closed loop's poles, solved once by validation.
     pub poles: ClosedLoopPoles,
     /// Whether the file has a `[spec]` (else the default spec applies).
@@ -184,6 +187,18 @@ impl Study {
         let sensitivity = settings::sensitivity(raw.sensitivity.as_ref(), source)?;
         let uncertainty = settings::uncertainty(&raw.study, source)?;
         let correlations = correlation::correlations(raw.correlation.as_ref(), &defects, source)?;
+        let calibration_hz = match &reduction {
+            reduction::Reduction::Direct => Vec::new(),
+            reduction::Reduction::AxisCorrected { calibration_hz } => calibration_hz.clone(),
+        };
+        let measurement = noise::measurement(
+            raw.noise.as_ref(),
+            &raw_bench,
+            raw.study.kind,
+            &grid,
+            &calibration_hz,
+            source,
+        )?;
         if raw.study.kind == StudyKind::Sweep && sweeps.is_empty() {
             return Err(Error::invalid(
                 source.name(),
@@ -192,7 +207,24 @@ impl Study {
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
             ));
         }
-        let random = validate::random_factors(raw.study.kind, &defects, source, &mut warnings)?;
+        if measurement.is_noisy() {
+            let at_calibration: Vec<(f64, f64)> = calibration_hz
+                .iter()
+                .map(|&f| (f, crate::model::transfer::ClosedLoop::at(&gyro, f).w_xx.re))
+                .collect();
+            warnings.extend(noise::calibration_warnings(
+                &measurement,
+                bench.amplitude,
+                &at_calibration,
+            ));
+        }
+        let random = validate::random_factors(
+            raw.study.kind,
+            &defects,
+            measurement.is_noisy(),
+            source,
+            &mut warnings,
+        )?;
         let written = validate::Written {
             header: &raw.study,
             allocation: raw.allocation.as_ref(),
@@ -228,6 +260,7 @@ impl Study {
             sensitivity,
             uncertainty,
             correlations,
+            measurement,
             poles,
             spec_given: raw.spec.is_some(),
             warnings,

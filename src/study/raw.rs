@@ -376,6 +376,25 @@ pub struct RawBench {
     pub cross_axis: Option<RawCrossAxis>,
     pub latitude: Option<Q>,
     pub azimuth: Option<Q>,
+    /// The dwell per frequency: a time, or a number of periods.
+    pub dwell: Option<Q>,
+    pub dwell_cycles: Option<Spanned<f64>>,
+    /// The dwell at the axis-corrected reduction's calibration frequencies.
+    pub calibration_dwell: Option<Q>,
+    pub sample_rate: Option<Q>,
+    /// The time between two frequencies' dwells (the table settling).
+    pub settle: Option<Q>,
+}
+
+/// `[noise]`: the outputs' measurement noise (docs/model.md §14).
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawNoise {
+    pub density: Option<Q>,
+    pub arw: Option<Q>,
+    pub bias_instability: Option<Q>,
+    pub quantization: Option<Q>,
+    pub reference_density: Option<Q>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -612,6 +631,7 @@ pub struct RawStudy {
     pub reduction: Option<RawReduction>,
     /// `"alpha1, alpha2" = 0.6`: correlated random factors.
     pub correlation: Option<BTreeMap<String, Spanned<f64>>>,
+    pub noise: Option<RawNoise>,
 }
 
 /// `[reduction]`: how the bench record becomes the estimate (docs/model.md §6, §9).

@@ -168,18 +168,21 @@ pub fn sampling(
 pub fn random_factors(
     kind: StudyKind,
     defects: &Defects,
+    noisy: bool,
     source: &Source,
     warnings: &mut Vec<String>,
 ) -> Result<usize> {
     let random: Vec<&str> = defects.random().iter().map(|d| d.factor.key()).collect();
     let samples = kind.is_sampled();
-    if samples && random.is_empty() {
+    // Measurement noise is random by itself.
+    if samples && random.is_empty() && !noisy {
         return Err(Error::invalid(
             source.at(source.header("defects")),
             "defects",
             "(no distribution)",
             format!(
-                "a study of kind {} needs at least one factor with a distribution",
+                "a study of kind {} needs at least one factor with a distribution \
+                 (or a [noise])",
                 kind.name()
             ),
         ));

@@ -55,6 +55,7 @@ fn point_gives_the_fig5_error_and_writes_every_column() {
             "err_phase_deg",
             "err_absolute",
             "drift_deg_h",
+            "noise_sigma",
             "phi_hat"
         ]
     );

@@ -26,6 +26,7 @@ mod input_handling;
 mod lot;
 mod memory;
 mod messages;
+mod noise;
 mod output_safety;
 mod paper_approximations;
 mod plan_consistency;

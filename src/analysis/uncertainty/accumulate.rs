@@ -429,7 +429,7 @@ mod tests {
         let plan = Plan::new(&study, n, 5, DesignName::Mc).expect("a plan");
         assert!(plan.per_sample_delay && plan.correction.is_some());
         let rows: Vec<_> = (0..n).map(|i| plan.sample(i).coefficients).collect();
-        let columns = Columns::of(&plan, &rows);
+        let columns = Columns::of(&plan, 0, &rows);
         for fi in 0..plan.freqs.len() {
             let fb = plan.basis_at(None, fi);
             let values: Vec<Quantities> = rows

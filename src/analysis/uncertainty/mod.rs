@@ -350,7 +350,7 @@ pub fn run(
         unstable += samples.unstable();
         // The plan's gyro: the block's columns once, for the lane kernel at every frequency.
         let columns = match &samples {
-            Drawn::Nominal(rows) => Some(Columns::of(&plan, rows)),
+            Drawn::Nominal(rows) => Some(Columns::of(&plan, done, rows)),
             Drawn::Lot(_) => None,
         };
         // A whole batch of the adaptive procedure (a last, shorter block is not one).

@@ -84,9 +84,18 @@ impl Plan {
 
     /// A sample from its random factors' values.
     pub fn sample_of(&self, values: &[f64]) -> Sample {
+        self.sample_at(values, None)
+    }
+
+    /// As `sample_of`, with the calibration noise of sample `index` in φ̂.
+    pub fn sample_at(&self, values: &[f64], index: Option<u64>) -> Sample {
         if !self.per_sample_gyro {
             return Sample {
-                coefficients: self.coefficients(&self.factors_of(values, &self.gyro)),
+                coefficients: self.coefficients_for(
+                    &self.factors_of(values, &self.gyro),
+                    None,
+                    index,
+                ),
                 gyro: None,
                 stable: true,
             };
@@ -94,7 +103,7 @@ impl Plan {
         let gyro = self.gyro_of(values);
         let factors = self.factors_of(values, &gyro);
         Sample {
-            coefficients: self.coefficients_for(&factors, Some(&gyro)),
+            coefficients: self.coefficients_for(&factors, Some(&gyro), index),
             stable: crate::model::stability::is_stable(&gyro),
             gyro: Some(gyro),
         }
@@ -103,10 +112,10 @@ impl Plan {
     /// Sample `index` of the plan's design.
     pub fn sample(&self, index: u64) -> Sample {
         if self.per_sample_gyro {
-            return self.sample_of(&self.values(index));
+            return self.sample_at(&self.values(index), Some(index));
         }
         Sample {
-            coefficients: self.coefficients(&self.factors(index)),
+            coefficients: self.coefficients_for(&self.factors(index), None, Some(index)),
             gyro: None,
             stable: true,
         }
@@ -171,12 +180,18 @@ impl Plan {
     }
 
     pub fn coefficients(&self, factors: &Factors) -> SampleCoefficients {
-        self.coefficients_for(factors, None)
+        self.coefficients_for(factors, None, None)
     }
 
     /// The coefficients, with φ̂ calibrated on `gyro`'s outputs (None: the
-    /// nominal gyro's).
-    pub fn coefficients_for(&self, factors: &Factors, gyro: Option<&Gyro>) -> SampleCoefficients {
+    /// nominal gyro's) with the noise of sample `index` at the calibration
+    /// frequencies (None: noiseless).
+    pub fn coefficients_for(
+        &self,
+        factors: &Factors,
+        gyro: Option<&Gyro>,
+        index: Option<u64>,
+    ) -> SampleCoefficients {
         let beta = error_coefficients(&self.bench, factors);
         let kappa = factors.reference_gain_error;
         let r = if self.per_sample_delay {
@@ -199,7 +214,7 @@ impl Plan {
             phi_hat: 0.0,
         };
         if let Some(corr) = &self.correction {
-            c.phi_hat = self.phi_hat(corr, &c, gyro);
+            c.phi_hat = self.phi_hat(corr, &c, gyro, index);
         }
         c
     }
@@ -210,10 +225,28 @@ impl Plan {
         corr: &Correction,
         c: &SampleCoefficients,
         gyro: Option<&Gyro>,
+        index: Option<u64>,
     ) -> f64 {
         let (mut y, mut x) = (0.0, 0.0);
         let k = self.terms.len();
-        for (&f, (yc, xc)) in corr.calibration_hz.iter().zip(&corr.calibration) {
+        for (ci, (&f, (yc, xc))) in corr
+            .calibration_hz
+            .iter()
+            .zip(&corr.calibration)
+            .enumerate()
+        {
+            // The calibration's noise: only the real parts enter φ̂.
+            if let (Some(n), Some(i)) = (&self.noise, index) {
+                let z = crate::sampling::noise::standard_normals(
+                    n.key,
+                    i,
+                    ci as u32,
+                    crate::sampling::philox::stream::CALIBRATION_NOISE,
+                );
+                let (sy, sx) = n.calibration[ci];
+                y += sy * z[0];
+                x += sx * z[2];
+            }
             match gyro {
                 None => {
                     y += (yc.w + self.output_error(c, &yc.basis, yc.w, f)).re;

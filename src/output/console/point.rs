@@ -27,10 +27,13 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
             picked.push(last);
         }
     }
+    // The noise's column where the study has noise: σ/|W_y0|, the complex
+    // metric's scale of one part of the noise.
+    let noisy = rows.iter().any(|r| r.noise_sigma > 0.0);
     let cells: Vec<Vec<String>> = picked
         .iter()
         .map(|r| {
-            vec![
+            let mut cells = vec![
                 // A log grid's points (3.16227766 Hz) read to 6 digits.
                 crate::units::Rounded(r.freq_hz).to_string(),
                 sig(r.w_y0.norm(), 4),
@@ -39,21 +42,26 @@ pub fn point_table(rows: &[PointRow], max_rows: usize) -> String {
                 sig(r.err_phase_deg, 4),
                 sig(r.err_absolute, 4),
                 sig(r.drift_deg_h, 4),
-            ]
+            ];
+            if noisy {
+                cells.push(sig(r.noise_sigma / r.w_y0.norm(), 3));
+            }
+            cells
         })
         .collect();
-    let mut out = table(
-        &[
-            "freq Hz",
-            "|W_y0|",
-            "err_complex",
-            "err_magnitude",
-            "err_phase deg",
-            "err_absolute",
-            "drift deg/h",
-        ],
-        &cells,
-    );
+    let mut headers = vec![
+        "freq Hz",
+        "|W_y0|",
+        "err_complex",
+        "err_magnitude",
+        "err_phase deg",
+        "err_absolute",
+        "drift deg/h",
+    ];
+    if noisy {
+        headers.push("noise σ/|W_y0|");
+    }
+    let mut out = table(&headers, &cells);
     if picked.len() < rows.len() {
         out.push_str(&format!(
             "\n({} of {} frequencies shown; --out FILE writes all)",

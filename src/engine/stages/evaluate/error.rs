@@ -62,13 +62,34 @@ impl Plan {
         fb: &FrequencyBasis,
         freq_index: usize,
     ) -> C64 {
+        self.measured_error(c, fb, freq_index, None)
+    }
+
+    /// As `sample_error`, with the measurement noise of sample `index` where
+    /// the plan has noise (None: the installation's error alone).
+    pub fn measured_error(
+        &self,
+        c: &SampleCoefficients,
+        fb: &FrequencyBasis,
+        freq_index: usize,
+        index: Option<u64>,
+    ) -> C64 {
         let f = self.freqs[freq_index];
         let k = self.terms.len();
-        let e = self.output_error(c, &fb.y[..k], fb.w_y0, f);
+        let noise = index.and_then(|i| self.frequency_noise(freq_index).map(|n| (n, n.draw(i))));
+        let mut e = self.output_error(c, &fb.y[..k], fb.w_y0, f);
+        if let Some((n, z)) = &noise {
+            let (re, im) = n.add_y((e.re, e.im), z);
+            e = C64::new(re, im);
+        }
         match &self.correction {
             None => e,
             Some(_) => {
-                let e_x = self.output_error(c, &fb.x[..k], fb.w_xx, f);
+                let mut e_x = self.output_error(c, &fb.x[..k], fb.w_xx, f);
+                if let Some((n, z)) = &noise {
+                    let (re, im) = n.add_x((e_x.re, e_x.im), z);
+                    e_x = C64::new(re, im);
+                }
                 let t = reduction_turn(c.phi_hat);
                 let (re, im) = turn(
                     (e.re, e.im),
@@ -157,10 +178,26 @@ pub(crate) fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
     if DELAY {
         reference(&mut re, &mut im, f.w);
     }
+    let noise = f.noise.map(|n| {
+        (
+            n,
+            std::array::from_fn::<_, LANES, _>(|l| n.draw(block.start + (i + l) as u64)),
+        )
+    });
+    if let Some((n, z)) = &noise {
+        for l in 0..LANES {
+            (re[l], im[l]) = n.add_y((re[l], im[l]), &z[l]);
+        }
+    }
     if CORR {
         let (mut xr, mut xi) = basis_sum(cols, &b.xr, &b.xi, i);
         if DELAY {
             reference(&mut xr, &mut xi, f.w_x);
+        }
+        if let Some((n, z)) = &noise {
+            for l in 0..LANES {
+                (xr[l], xi[l]) = n.add_x((xr[l], xi[l]), &z[l]);
+            }
         }
         for l in 0..LANES {
             (re[l], im[l]) = turned(re[l], im[l], xr[l], xi[l], i + l, f, block);
@@ -241,10 +278,17 @@ pub(crate) fn error_at<const K: usize, const DELAY: bool, const CORR: bool>(
     if DELAY {
         (re, im) = with_reference(re, im, block.kappa[i], block.tau[i], f.nu, f.w);
     }
+    let noise = f.noise.map(|n| (n, n.draw(block.start + i as u64)));
+    if let Some((n, z)) = &noise {
+        (re, im) = n.add_y((re, im), z);
+    }
     if CORR {
         let (mut xr, mut xi) = sum(&b.xr, &b.xi);
         if DELAY {
             (xr, xi) = with_reference(xr, xi, block.kappa[i], block.tau[i], f.nu, f.w_x);
+        }
+        if let Some((n, z)) = &noise {
+            (xr, xi) = n.add_x((xr, xi), z);
         }
         (re, im) = turned(re, im, xr, xi, i, f, block);
     }
@@ -268,9 +312,22 @@ mod tests {
 
     #[test]
     fn the_plans_error_is_the_lanes_error_bit_for_bit() {
-        let study = Study::parse(STUDY, "test", "e").expect("the test study is valid");
+        the_same_bits(STUDY);
+    }
+
+    #[test]
+    fn with_noise_the_plans_error_is_the_lanes_error_bit_for_bit() {
+        let noisy = format!(
+            "{STUDY}[bench]\ndwell = \"3 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n"
+        );
+        the_same_bits(&noisy);
+    }
+
+    fn the_same_bits(text: &str) {
+        let study = Study::parse(text, "test", "e").expect("the test study is valid");
         let plan = Plan::new(&study, 64, 11, DesignName::Mc).expect("a plan");
         assert!(plan.per_sample_delay && plan.correction.is_some());
+        assert_eq!(plan.noise.is_some(), text.contains("[noise]"));
         const K: usize = 2;
         assert_eq!(plan.terms.len(), K, "{:?}", plan.terms);
         let len = 2 * LANES;
@@ -284,6 +341,7 @@ mod tests {
         let turns: Vec<_> = samples.iter().map(|c| reduction_turn(c.phi_hat)).collect();
         let block = Block {
             len,
+            start: 0,
             gyros: &[],
             stable: &[],
             coefficients: &coefficients,
@@ -300,7 +358,7 @@ mod tests {
             let f = frequency(&plan, 0, fi, fb.w_y0, fb.w_xx, plan.scale_square(0, fi));
             let (re, im) = errors::<K, true, true>(&cols, &parts, 0, &f, &block);
             for (i, c) in samples.iter().enumerate() {
-                let e = plan.sample_error(c, &fb, fi);
+                let e = plan.measured_error(c, &fb, fi, Some(i as u64));
                 let (r1, i1) = error_at::<K, true, true>(&cols, &parts, i, &f, &block);
                 assert_eq!(
                     (e.re.to_bits(), e.im.to_bits()),

@@ -34,6 +34,8 @@ pub(crate) const LANES: usize = 8;
 /// Per-block inputs of the frequency passes, structure of arrays.
 pub(crate) struct Block<'a> {
     pub(crate) len: usize,
+    /// The index of the block's first sample (the noise's counters).
+    pub(crate) start: u64,
     /// Lot plans: each sample's gyro and whether its loop is stable (else empty).
     pub(crate) gyros: &'a [crate::model::gyro::Gyro],
     pub(crate) stable: &'a [bool],
@@ -51,6 +53,7 @@ pub(crate) struct Block<'a> {
 /// reference and turn columns where the plan reads them per sample.
 pub(crate) struct Columns {
     len: usize,
+    start: u64,
     coefficients: Vec<f64>,
     kappa: Vec<f64>,
     tau: Vec<f64>,
@@ -60,7 +63,8 @@ pub(crate) struct Columns {
 }
 
 impl Columns {
-    pub(crate) fn of(plan: &Plan, rows: &[SampleCoefficients]) -> Columns {
+    /// The columns of `rows`, samples `start`, `start` + 1, … of the plan.
+    pub(crate) fn of(plan: &Plan, start: u64, rows: &[SampleCoefficients]) -> Columns {
         let (len, k) = (rows.len(), plan.terms.len());
         let mut coefficients = vec![0.0; k * len];
         for (i, row) in rows.iter().enumerate() {
@@ -84,6 +88,7 @@ impl Columns {
         }
         Columns {
             len,
+            start,
             coefficients,
             kappa,
             tau,
@@ -97,6 +102,7 @@ impl Columns {
     pub(crate) fn block<'a>(&'a self, gyros: &'a [Gyro], stable: &'a [bool]) -> Block<'a> {
         Block {
             len: self.len,
+            start: self.start,
             gyros,
             stable,
             coefficients: &self.coefficients,
@@ -124,6 +130,53 @@ pub(crate) struct Frequency {
     /// zero for a drift spec, whose drift part turns without them.
     pub(crate) w_turn_y: C64,
     pub(crate) w_turn_x: C64,
+    /// The outputs' noise here (None: noiseless, or a drift spec).
+    pub(crate) noise: Option<FrequencyNoise>,
+}
+
+/// What the kernels need of the noise at one frequency.
+#[derive(Clone, Copy)]
+pub(crate) struct FrequencyNoise {
+    pub(crate) key: [u32; 2],
+    /// The frequency's counter word (its index) and stream.
+    pub(crate) slot: u32,
+    pub(crate) stream: u32,
+    pub(crate) sigma_y: f64,
+    pub(crate) sigma_x: f64,
+}
+
+impl FrequencyNoise {
+    /// The standard normals of sample `index` here: (y re, y im, x re, x im).
+    #[inline(always)]
+    pub(crate) fn draw(&self, index: u64) -> [f64; 4] {
+        crate::sampling::noise::standard_normals(self.key, index, self.slot, self.stream)
+    }
+
+    /// The y output's error with its noise.
+    #[inline(always)]
+    pub(crate) fn add_y(&self, (re, im): (f64, f64), z: &[f64; 4]) -> (f64, f64) {
+        (re + self.sigma_y * z[0], im + self.sigma_y * z[1])
+    }
+
+    /// The x output's error with its noise.
+    #[inline(always)]
+    pub(crate) fn add_x(&self, (re, im): (f64, f64), z: &[f64; 4]) -> (f64, f64) {
+        (re + self.sigma_x * z[2], im + self.sigma_x * z[3])
+    }
+}
+
+impl Plan {
+    /// The noise at grid frequency `fi` (None: noiseless).
+    pub(crate) fn frequency_noise(&self, fi: usize) -> Option<FrequencyNoise> {
+        let n = self.noise.as_ref()?;
+        Some(FrequencyNoise {
+            key: n.key,
+            slot: fi as u32,
+            stream: crate::sampling::philox::stream::NOISE,
+            sigma_y: n.y[fi],
+            sigma_x: n.x.get(fi).copied().unwrap_or(0.0),
+        })
+    }
 }
 
 /// What the kernel needs of frequency `fi` for spec `s`, for a gyro whose
@@ -158,6 +211,12 @@ pub(crate) fn frequency(
         w_x,
         w_turn_y: if drift { zero } else { w_y0 },
         w_turn_x: if drift { zero } else { w_x },
+        // The drift is the installation's, not a measured quantity: no noise.
+        noise: if drift {
+            None
+        } else {
+            plan.frequency_noise(fi)
+        },
     }
 }
 
@@ -268,6 +327,7 @@ pub(crate) fn stream_errors<S: ErrorSink>(
         w_x,
         w_turn_y: w,
         w_turn_x: w_x,
+        noise: plan.frequency_noise(fi),
     };
     macro_rules! dispatch_k {
         ($d:expr, $c:expr) => {

@@ -1,0 +1,258 @@
+//! Measurement noise and dwell (docs/model.md §14), held to closed forms: a
+//! noise-only yield is Rayleigh's at each frequency and their product over a
+//! band; φ̂'s spread is the calibration's noise over |Re W_xx|; the study's
+//! keys refuse what a bench cannot do.
+
+use crate::common::*;
+use gyrotol::analysis::monte_carlo::{self, SamplingOverrides};
+use gyrotol::engine::cpu::CpuBackend;
+use gyrotol::engine::plan::Plan;
+use gyrotol::study::{DesignName, Study};
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// σ of each part of the noise in units of W, from MODEL.md §11 directly:
+/// √G / (Ω0 √T) with √G the density in rad/s/√Hz.
+fn sigma(density_deg_s: f64, amplitude_deg_s: f64, dwell_s: f64) -> f64 {
+    density_deg_s * DEG / (amplitude_deg_s * DEG * dwell_s.sqrt())
+}
+
+/// A binomial proportion's 5 standard errors about p.
+fn within_binomial(what: &str, observed: f64, p: f64, n: u64) {
+    let se = (p * (1.0 - p) / n as f64).sqrt();
+    assert!(
+        (observed - p).abs() <= 5.0 * se + 1e-12,
+        "{what}: {observed} against {p} (5 s.e. = {})",
+        5.0 * se
+    );
+}
+
+#[test]
+fn a_noise_only_yield_is_rayleigh_at_each_frequency_and_their_product_over_the_band() {
+    let n = 100_000;
+    let text = format!(
+        "[study]\nname = \"noise\"\nkind = \"monte_carlo\"\nsamples = {n}\nseed = 5\n\
+         [grid]\nhz = [2, 10, 40]\n[bench]\namplitude = \"50 deg/s\"\ndwell = \"4 s\"\n\
+         [noise]\ndensity = \"0.05 deg/s/sqrt(Hz)\"\n\
+         [spec]\nmax_error = \"0.8 %\"\nband = [\"10 Hz\", \"40 Hz\"]\nprobability = 0.5\n"
+    );
+    let study = Study::parse(&text, "noise.toml", "noise").expect("a valid study");
+    let cpu = CpuBackend::new(Some(2), None).expect("the CPU backend");
+    let r = monte_carlo::run(&study, &cpu, SamplingOverrides::default(), &|_| {}).expect("the run");
+    let s = sigma(0.05, 50.0, 4.0);
+    let eps = 0.008;
+    let mut band = 1.0;
+    for (fi, &f) in [2.0, 10.0, 40.0].iter().enumerate() {
+        // P(|n| ≤ ε|W_y0|) for n with independent N(0, σ²) parts.
+        let w = r.plan.w_y0[fi].norm();
+        let p = 1.0 - (-(eps * w).powi(2) / (2.0 * s * s)).exp();
+        let (y, _, _) = r.acc.specs[0].frequencies[fi].yield_interval();
+        within_binomial(&format!("yield at {f} Hz"), y, p, n);
+        if f >= 10.0 {
+            band *= p;
+        }
+    }
+    // Independent draws per frequency: the band-worst yield is the product.
+    let (y, _, _) = r.acc.specs[0].band_worst.yield_interval();
+    within_binomial("band-worst yield", y, band, n);
+    assert!(
+        band > 0.2 && band < 0.9,
+        "a yield that tests something: {band}"
+    );
+}
+
+#[test]
+fn a_doubled_dwell_shrinks_the_noise_by_root_two() {
+    let point = |dwell: &str| {
+        let text = format!(
+            "[study]\nname = \"p\"\nkind = \"point\"\n[grid]\nhz = [3, 30]\n\
+             [bench]\ndwell = \"{dwell}\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n"
+        );
+        let study = Study::parse(&text, "p.toml", "p").expect("a valid study");
+        gyrotol::analysis::point::of_study(&study)
+    };
+    let (one, two) = (point("5 s"), point("10 s"));
+    for (a, b) in one.iter().zip(&two) {
+        assert_rel(
+            "σ(5 s)/σ(10 s)",
+            a.noise_sigma / b.noise_sigma,
+            2f64.sqrt(),
+            1e-12,
+        );
+        // The paper's bench amplitude, 50 °/s, the default.
+        assert_rel("σ(5 s)", a.noise_sigma, sigma(0.01, 50.0, 5.0), 1e-12);
+    }
+}
+
+#[test]
+fn an_angle_random_walk_is_root_two_times_its_density() {
+    // IEEE Std 952: N through the two-sided PSD, √G = √2 N.
+    let text = |noise: &str| {
+        format!(
+            "[study]\nname = \"p\"\nkind = \"point\"\n[grid]\nhz = [5]\n\
+             [bench]\ndwell = \"2 s\"\n[noise]\n{noise}\n"
+        )
+    };
+    let of = |noise: &str| {
+        let study = Study::parse(&text(noise), "p.toml", "p").expect("a valid study");
+        gyrotol::analysis::point::of_study(&study)[0].noise_sigma
+    };
+    let arw = of("arw = \"0.6 deg/sqrt(h)\"");
+    let density = of(&format!(
+        "density = \"{} deg/s/sqrt(Hz)\"",
+        2f64.sqrt() * 0.6 / 60.0
+    ));
+    assert_rel("σ of the ARW against its density", arw, density, 1e-12);
+}
+
+#[test]
+fn phi_hat_spreads_by_the_calibrations_noise_over_re_w_xx() {
+    // No installation factor: φ̂ = atan2(−Re ŷ, Re x̂) moves by the noise alone,
+    // to first order −n_y,re / Re W_xx (MODEL.md §11).
+    let n = 40_000u64;
+    let text = "[study]\nname = \"cal\"\nkind = \"monte_carlo\"\nsamples = 40000\n\
+         [grid]\nhz = [20]\n[bench]\ndwell = \"2 s\"\ncalibration_dwell = \"50 s\"\n\
+         [noise]\ndensity = \"0.02 deg/s/sqrt(Hz)\"\n\
+         [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n";
+    let study = Study::parse(text, "cal.toml", "cal").expect("a valid study");
+    let plan = Plan::new(&study, n, 9, DesignName::Mc).expect("a plan");
+    let phi: Vec<f64> = (0..n)
+        .map(|i| plan.sample(i).coefficients.phi_hat)
+        .collect();
+    let mean = phi.iter().sum::<f64>() / n as f64;
+    let sd = (phi.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    let re_w_xx = gyrotol::model::transfer::ClosedLoop::at(&study.gyro, 1.0)
+        .w_xx
+        .re;
+    let expected = sigma(0.02, 50.0, 50.0) / re_w_xx.abs();
+    // 5 standard errors of a standard deviation, and the linearization's own
+    // error (second order in σ/|Re W_xx|, here below 1e-3 of it).
+    let se = expected / (2.0 * n as f64).sqrt();
+    assert!(
+        (sd - expected).abs() < 5.0 * se + 2e-3 * expected,
+        "σ(φ̂) = {sd}, closed form {expected}"
+    );
+}
+
+#[test]
+fn noise_keys_refuse_what_a_bench_cannot_do() {
+    let dir = scratch("noise-refusals");
+    let base = "[study]\nname = \"n\"\nkind = \"monte_carlo\"\nsamples = 4096\n\
+                [grid]\nhz = [1, 10, 100]\n";
+    let cases: [(&str, &[&str]); 9] = [
+        (
+            "[bench]\ndwell = \"0.5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
+            &["bench.dwell", "\"0.5 s\"", "shorter than one period at 1 Hz"],
+        ),
+        (
+            "[bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s\"\n",
+            &["noise.density", "wrong dimension"],
+        ),
+        (
+            "[bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.1 deg/sqrt(h)\"\n",
+            &["noise.density", "wrong dimension", "deg/s/sqrt(Hz)"],
+        ),
+        (
+            "[bench]\ndwell = \"5 s\"\nsample_rate = \"150 Hz\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
+            &["bench.sample_rate", "\"150 Hz\"", "twice the highest frequency", "100 Hz"],
+        ),
+        (
+            "[bench]\ndwell = \"5 s\"\ndwell_cycles = 10\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
+            &["bench.dwell_cycles", "give the dwell once"],
+        ),
+        (
+            "[bench]\ndwell_cycles = 2.5\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
+            &["bench.dwell_cycles", "2.5", "whole number"],
+        ),
+        (
+            "[bench]\ndwell = \"5 s\"\n[noise]\nquantization = \"1 arcsec\"\n",
+            &["noise.quantization", "sample_rate"],
+        ),
+        (
+            "[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
+            &["bench.dwell", "(missing)", "dwell_cycles"],
+        ),
+        (
+            "[bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\narw = \"0.1 deg/sqrt(h)\"\n",
+            &["noise.arw", "once"],
+        ),
+    ];
+    for (i, (tail, needles)) in cases.iter().enumerate() {
+        let path = dir.join(format!("case{i}.toml"));
+        std::fs::write(&path, format!("{base}{tail}")).unwrap();
+        let out = dir.join(format!("out{i}"));
+        let o = gyrotol(&[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.code, 2, "case {i}: {}", o.stderr);
+        for needle in *needles {
+            assert!(
+                o.stderr.contains(needle),
+                "case {i}: `{needle}` in {}",
+                o.stderr
+            );
+        }
+        assert!(!out.exists(), "case {i}: nothing written");
+    }
+    // The GPU does not draw noise: an explicit --backend gpu is refused by name.
+    let path = dir.join("gpu.toml");
+    std::fs::write(
+        &path,
+        format!("{base}[bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n"),
+    )
+    .unwrap();
+    let out = dir.join("gpu-out");
+    let o = gyrotol(&[
+        "run",
+        path.to_str().unwrap(),
+        "--backend",
+        "gpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("does not draw measurement noise"),
+        "{}",
+        o.stderr
+    );
+    // A kind that does not evaluate noise yet says so.
+    std::fs::write(
+        &path,
+        "[study]\nname = \"n\"\nkind = \"allocate\"\n[grid]\nhz = [1, 10]\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
+         [spec]\nmax_error = \"5 %\"\nprobability = 0.9\n",
+    )
+    .unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("noise") && o.stderr.contains("allocate"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn a_calibration_buried_in_noise_is_a_warning_naming_its_frequency() {
+    let dir = scratch("noise-calibration-warning");
+    let path = dir.join("s.toml");
+    std::fs::write(
+        &path,
+        "[study]\nname = \"n\"\nkind = \"point\"\n[grid]\nhz = [0.2, 10]\n\
+         [bench]\ndwell = \"10 s\"\n[noise]\ndensity = \"30 deg/s/sqrt(Hz)\"\n\
+         [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"0.2 Hz\"]\n",
+    )
+    .unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let all = format!("{}{}", o.stdout, o.stderr);
+    assert!(
+        all.contains("calibration at 0.2 Hz") && all.contains("times its noise"),
+        "{all}"
+    );
+}
