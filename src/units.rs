@@ -244,6 +244,17 @@ pub fn count(n: usize, one: &str, many: &str) -> String {
 }
 
 /// `Compact(x).to_string()`.
+/// A duration in seconds for people: seconds, minutes or hours.
+pub fn duration(seconds: f64) -> String {
+    if seconds < 120.0 {
+        format!("{} s", sig(seconds, 3))
+    } else if seconds < 7200.0 {
+        format!("{} min", sig(seconds / 60.0, 3))
+    } else {
+        format!("{} h", sig(seconds / 3600.0, 3))
+    }
+}
+
 pub fn compact(x: f64) -> String {
     Compact(x).to_string()
 }
@@ -695,5 +706,8 @@ mod number_tests {
         assert_eq!(sig(f64::NAN, 3), "NaN");
         assert_eq!(count(1, "value", "values"), "1 value");
         assert_eq!(count(2, "value", "values"), "2 values");
+        assert_eq!(duration(42.0), "42 s");
+        assert_eq!(duration(150.0), "2.5 min");
+        assert_eq!(duration(9000.0), "2.5 h");
     }
 }

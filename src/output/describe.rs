@@ -149,6 +149,32 @@ pub fn describe(study: &Study) -> String {
             crate::units::plain(rho)
         );
     }
+    let m = &study.measurement;
+    if let Some(dwell) = m.dwell {
+        let calibration = study.reduction.calibration();
+        let _ = writeln!(
+            s,
+            "dwell      {}{}; the test takes {} (dwell and {} s settling per frequency)",
+            match dwell {
+                crate::study::noise::Dwell::Seconds(t) => {
+                    format!("{} s per frequency, whole periods", crate::units::plain(t))
+                }
+                crate::study::noise::Dwell::Cycles(n) => format!("{n} periods per frequency"),
+            },
+            match m.calibration_dwell {
+                Some(t) => format!(", {} s at the calibration", crate::units::plain(t)),
+                None => String::new(),
+            },
+            crate::units::duration(m.duration(&study.grid, calibration)),
+            crate::units::plain(m.settle)
+        );
+    }
+    if m.is_noisy() {
+        let _ = writeln!(
+            s,
+            "noise      drawn per sample and frequency on each output (docs/model.md §14)"
+        );
+    }
     match study.kind {
         StudyKind::Point => {
             let _ = writeln!(

@@ -256,3 +256,20 @@ fn a_calibration_buried_in_noise_is_a_warning_naming_its_frequency() {
         "{all}"
     );
 }
+
+#[test]
+fn check_states_the_tests_duration() {
+    let dir = scratch("noise-duration");
+    let path = dir.join("s.toml");
+    // 1 Hz: 10 s; 3 Hz: 10 s (30 periods); 0.16 Hz: 10 s rounds up to 12.5 s
+    // (two periods); three settlings of 2 s: 38.5 s.
+    std::fs::write(
+        &path,
+        "[study]\nname = \"n\"\nkind = \"point\"\n[grid]\nhz = [0.16, 1, 3]\n\
+         [bench]\ndwell = \"10 s\"\nsettle = \"2 s\"\n",
+    )
+    .unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("the test takes 38.5 s"), "{}", o.stdout);
+}
