@@ -215,18 +215,12 @@ pub fn measurement(
     };
     let settle = match &bench.settle {
         None => 0.0,
-        Some(q) => {
-            let t = source.si("bench.settle", q, Kind::Time)?;
-            if t < 0.0 {
-                return Err(source.invalid(
-                    Some(q.span()),
-                    "bench.settle",
-                    q.get_ref(),
-                    "must not be negative",
-                ));
-            }
-            t
-        }
+        Some(q) => non_negative_value(
+            source,
+            q,
+            "bench.settle",
+            source.si("bench.settle", q, Kind::Time)?,
+        )?,
     };
     let mut m = Measurement {
         dwell,
@@ -252,12 +246,7 @@ pub fn measurement(
         ));
     }
     let non_negative = |key: &str, q: &Q, kind: Kind| -> Result<f64> {
-        let v = source.si(key, q, kind)?;
-        if v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(source.invalid(Some(q.span()), key, q.get_ref(), "must not be negative"))
-        }
+        non_negative_value(source, q, key, source.si(key, q, kind)?)
     };
     let density = match (&raw.density, &raw.arw) {
         (Some(_), Some(a)) => {

@@ -73,6 +73,9 @@ const NUMBERS: &[&str] = &[
 const UNITS: &[&str] = &[
     "",
     "Hz",
+    "deg/s/sqrt(Hz)",
+    "deg/sqrt(h)",
+    "sqrt(furlong)",
     "deg",
     "rad",
     "arcmin",
@@ -147,6 +150,8 @@ const LINES: &[&str] = &[
     "[defects]\nkappa = \"5 s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4*s^4\"",
     "[defects]\nphi = \"5 rad*rad*rad*rad*rad*rad*rad*rad*rad*rad*rad*rad*rad*rad*rad*rad\"",
     "[spec]\nmax_error = 3\nprobability = 0.9973",
+    "[noise]\ndensity = \"1e300 deg/s/sqrt(Hz)\"\nquantization = \"1e-300 arcsec\"",
+    "[bench]\ndwell_cycles = nan",
 ];
 
 /// One mutation of a study's text.
@@ -358,6 +363,17 @@ fn mutated_studies_are_refused_or_evaluate_to_finite_numbers() {
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
          alpha1 = { tol = \"10 arcmin\", dist = \"uniform\" }\nalpha2 = { tol = \"10 arcmin\", dist = \"normal\" }\n\
          [correlation]\n\"alpha1, alpha2\" = 0.6\n\"phi, alpha2\" = -0.2\n"
+            .to_string(),
+    );
+    // A noisy Monte Carlo study with the axis-corrected reduction, so that
+    // mutations reach [noise] and the dwell keys.
+    seeds.push(
+        "[study]\nname = \"n\"\nkind = \"monte_carlo\"\nsamples = 4096\n[grid]\nhz = [1, 10, 100]\n\
+         [bench]\ndwell = \"10 s\"\ncalibration_dwell = \"60 s\"\nsample_rate = \"1 kHz\"\nsettle = \"2 s\"\n\
+         [noise]\ndensity = \"0.005 deg/s/sqrt(Hz)\"\nbias_instability = \"0.5 deg/h\"\n\
+         quantization = \"1 arcsec\"\nreference_density = \"0.001 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n"
             .to_string(),
     );
     let mut rng = Rng(2022);

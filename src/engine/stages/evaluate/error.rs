@@ -297,7 +297,7 @@ pub(crate) fn error_at<const K: usize, const DELAY: bool, const CORR: bool>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::{frequency, Block};
+    use super::super::frequency;
     use super::*;
     use crate::study::{DesignName, Study};
 
@@ -334,23 +334,10 @@ mod tests {
         let samples: Vec<_> = (0..len as u64)
             .map(|i| plan.sample(i).coefficients)
             .collect();
-        let column = |f: &dyn Fn(&SampleCoefficients) -> f64| -> Vec<f64> {
-            samples.iter().map(f).collect()
-        };
-        let coefficients: Vec<f64> = (0..K).flat_map(|t| column(&|c| c.a[t])).collect();
-        let turns: Vec<_> = samples.iter().map(|c| reduction_turn(c.phi_hat)).collect();
-        let block = Block {
-            len,
-            start: 0,
-            gyros: &[],
-            stable: &[],
-            coefficients: &coefficients,
-            kappa: &column(&|c| c.kappa),
-            tau: &column(&|c| c.tau),
-            cos_phi: &turns.iter().map(|t| t.cos).collect::<Vec<_>>(),
-            sin_phi: &turns.iter().map(|t| t.sin).collect::<Vec<_>>(),
-            vers_phi: &turns.iter().map(|t| t.vers).collect::<Vec<_>>(),
-        };
+        // The columns as the CPU backend lays them out.
+        let columns = super::super::Columns::of(&plan, 0, &samples);
+        let block = columns.block(&[], &[]);
+        let coefficients = block.coefficients;
         let cols: [&[f64]; K] = std::array::from_fn(|t| &coefficients[t * len..(t + 1) * len]);
         for fi in 0..plan.freqs.len() {
             let fb = plan.basis_at(None, fi);
