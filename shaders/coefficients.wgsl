@@ -131,9 +131,9 @@ fn coefficients_for(index_lo: u32, index_hi: u32, matrix: u32, gyro: LotGyro) ->
     out.tau = x[SLOT_TAU];
     if (model.calibration_count > 0u) {
         if (LOT == 1u) {
-            out.phi_hat = phi_hat_lot(out.a, kappa, out.tau, gyro);
+            out.phi_hat = phi_hat_lot(out.a, kappa, out.tau, gyro, vec2<u32>(index_lo, index_hi));
         } else {
-            out.phi_hat = phi_hat(out.a, kappa, out.tau);
+            out.phi_hat = phi_hat(out.a, kappa, out.tau, vec2<u32>(index_lo, index_hi));
         }
     }
     return out;
@@ -141,8 +141,9 @@ fn coefficients_for(index_lo: u32, index_hi: u32, matrix: u32, gyro: LotGyro) ->
 
 // Plan::phi_hat: φ̂ = atan2(−Σ Re ŷ, Σ Re x̂) over the calibration frequencies
 // (docs/model.md §9), each output W + Σ a_t b_t with the reference ratio where it is
-// per sample (with that output's own W: W_y0 for y, W_xx for x).
-fn phi_hat(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32) -> f32 {
+// per sample (with that output's own W: W_y0 for y, W_xx for x), and sample
+// `index`'s noise at each calibration frequency (calibration_noise).
+fn phi_hat(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, index: vec2<u32>) -> f32 {
     var a = a_in;
     var y = 0.0;
     var x = 0.0;
@@ -160,6 +161,9 @@ fn phi_hat(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32) -> f32 {
             ey = with_reference(ey, kappa, tau, nu, wy);
             ex = with_reference(ex, kappa, tau, nu, wx);
         }
+        let n = calibration_noise(index, c);
+        y = y + n.x;
+        x = x + n.y;
         y = y + (wy.x + ey.x);
         x = x + (wx.x + ex.x);
     }

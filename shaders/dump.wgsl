@@ -78,7 +78,7 @@ fn dump_error(@builtin(global_invocation_id) id: vec3<u32>) {
     } else {
         s = sample_coefficients(index.x, index.y);
     }
-    let e = sample_error(s.a, s.kappa, s.tau, reduction_turn(s.phi_hat), f, metric);
+    let e = sample_error(s.a, s.kappa, s.tau, reduction_turn(s.phi_hat), f, metric, index, dispatch.freq_first);
     let m = metric_value(e.x, e.y, f, metric);
     error_records[i] = ErrorRecord(e.x, e.y, m.x);
 }

@@ -54,9 +54,11 @@ fn with_reference(e0: vec2<f32>, kappa: f32, tau: f32, nu: f32, w: vec2<f32>) ->
 // (docs/model.md §9) e_x = Σ a_t b^x_t the same way (W_xx in the reference), then
 // e^c = e cos φ̂ − vers φ̂ W_y0 + (W_xx + e_x) sin φ̂, `turn` = (cos φ̂, sin φ̂,
 // vers φ̂) (reduction_turn); a drift spec turns its drift parts alone, without
-// W_y0 and W_xx (stages/evaluate/error.rs: errors, turn). The one copy of this arithmetic:
+// W_y0 and W_xx (stages/evaluate/error.rs: errors, turn). Each output's noise
+// (sample `index`, grid frequency `fi`: noise.wgsl) is added after its reference
+// ratio, as FrequencyNoise::add_y and add_x. The one copy of this arithmetic:
 // evaluate, sensitivity and dump_error.
-fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, turn: vec3<f32>, f_in: FrequencyParams, metric: u32) -> vec2<f32> {
+fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, turn: vec3<f32>, f_in: FrequencyParams, metric: u32, index: vec2<u32>, fi: u32) -> vec2<f32> {
     // Function-local copies: WGSL indexes arrays by a runtime index through a variable.
     var a = a_in;
     var f = f_in;
@@ -68,6 +70,12 @@ fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, turn: vec3<f3
     if (delay) {
         e = with_reference(e, kappa, tau, f.nu, f.w);
     }
+    let noisy = any(f.noise != vec2<f32>(0.0, 0.0));
+    var z = vec4<f32>(0.0, 0.0, 0.0, 0.0);
+    if (noisy) {
+        z = standard_normals(index, fi, STREAM_NOISE);
+        e = e + f.noise.x * z.xy;
+    }
     if (model.calibration_count > 0u) {
         var x = vec2<f32>(0.0, 0.0);
         for (var t = 0u; t < TERMS; t++) {
@@ -75,6 +83,9 @@ fn sample_error(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, turn: vec3<f3
         }
         if (delay) {
             x = with_reference(x, kappa, tau, f.nu, f.w_x);
+        }
+        if (noisy) {
+            x = x + f.noise.y * z.zw;
         }
         var wy = f.w;
         var wx = f.w_x;
@@ -108,11 +119,13 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
     // and flagged in its failure mask for band_worst (UNSTABLE_BIT).
     var gyro: array<LotGyro, MAX_SAMPLES>;
     var live: array<bool, MAX_SAMPLES>;
+    var index_of: array<vec2<u32>, MAX_SAMPLES>;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
         live[s] = local < dispatch.count;
         if (local < dispatch.count) {
             let index = absolute_index(local);
+            index_of[s] = index;
             var sample: Sample;
             if (LOT == 1u) {
                 gyro[s] = lot_gyro(index.x, index.y, PLAIN);
@@ -159,7 +172,7 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
                     if (LOT == 1u) {
                         fs = lot_frequency(f, gyro[s], spec.metric);
                     }
-                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], fs, spec.metric);
+                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], fs, spec.metric, index_of[s], fi);
                     let m = metric_value(e.x, e.y, fs, spec.metric);
                     let m2 = m.y;
                     let d = m.x - f.shift;

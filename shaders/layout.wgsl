@@ -123,6 +123,7 @@ struct CalibrationParams {
     eps: vec2<f32>,       // ε(f), the cross-axis coupling
     w_loop_x: vec2<f32>,  // the nominal gyro's w_x(jν), w_y(jν) (lot samples' bases)
     w_loop_y: vec2<f32>,
+    noise: vec2<f32>,     // (σ_y, σ_x) of the outputs' noise (noise.wgsl); zero: noiseless
 }
 
 // One (spec, frequency), at freqs[spec * F + frequency]: the spec's folded basis
@@ -144,6 +145,7 @@ struct FrequencyParams {
     eps: vec2<f32>,       // ε(f), the cross-axis coupling
     w_loop_x: vec2<f32>,  // the nominal gyro's w_x(jν), w_y(jν) (lot samples' bases)
     w_loop_y: vec2<f32>,
+    noise: vec2<f32>,     // (σ_y, σ_x) of the outputs' noise (noise.wgsl); zero: noiseless
 }
 
 @group(0) @binding(0) var<uniform> dispatch: Dispatch;

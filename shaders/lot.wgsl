@@ -347,7 +347,7 @@ fn lot_frequency(f_in: FrequencyParams, g: LotGyro, metric: u32) -> FrequencyPar
 }
 
 // Plan::phi_hat on the sample's own gyro: its outputs at the calibration frequencies.
-fn phi_hat_lot(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, g: LotGyro) -> f32 {
+fn phi_hat_lot(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, g: LotGyro, index: vec2<u32>) -> f32 {
     var a = a_in;
     var y = 0.0;
     var x = 0.0;
@@ -367,6 +367,9 @@ fn phi_hat_lot(a_in: array<f32, MAX_TERMS>, kappa: f32, tau: f32, g: LotGyro) ->
             ey = with_reference(ey, kappa, tau, cal.nu, r.w_yx);
             ex = with_reference(ex, kappa, tau, cal.nu, r.w_xx);
         }
+        let n = calibration_noise(index, c);
+        y = y + n.x;
+        x = x + n.y;
         y = y + (r.w_yx.x + ey.x);
         x = x + (r.w_xx.x + ex.x);
     }

@@ -23,6 +23,6 @@ fn lot_frequency(f: FrequencyParams, g: LotGyro, metric: u32) -> FrequencyParams
     return f;
 }
 
-fn phi_hat_lot(a: array<f32, MAX_TERMS>, kappa: f32, tau: f32, g: LotGyro) -> f32 {
+fn phi_hat_lot(a: array<f32, MAX_TERMS>, kappa: f32, tau: f32, g: LotGyro, index: vec2<u32>) -> f32 {
     return 0.0;
 }

@@ -79,8 +79,10 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     // unstable one's outputs are its frequency response, and it fails jointly.
     var gyro: array<LotGyro, MAX_MATRICES>;
     var joint: array<f32, MAX_MATRICES>;
+    // Every matrix row of a base sample draws its noise at the base sample's
+    // index: the noise is common to A, B and the AB_i (docs/model.md §14).
+    let index = absolute_index(local);
     if (valid) {
-        let index = absolute_index(local);
         for (var x = 0u; x < m; x++) {
             var sample: Sample;
             if (LOT == 1u) {
@@ -118,7 +120,7 @@ fn sensitivity(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
                     if (LOT == 1u) {
                         fs = lot_frequency(f, gyro[x], spec.metric);
                     }
-                    let e = sample_error(coef[x], kappa[x], tau[x], turn[x], fs, spec.metric);
+                    let e = sample_error(coef[x], kappa[x], tau[x], turn[x], fs, spec.metric, index, fi);
                     values[x] = abs(metric_value(e.x, e.y, fs, spec.metric).x);
                     if (in_band) {
                         worst[x] = max(worst[x], values[x]);

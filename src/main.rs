@@ -312,7 +312,7 @@ fn bench_command(args: BenchArgs) -> anyhow::Result<()> {
     }
     .apply(&study)?
     .study;
-    let backend = select::backend_for(&study, command_line::backend(&args.backend)?, threads)?;
+    let backend = select::backend(command_line::backend(&args.backend)?, threads)?;
     let report = timing::time(&study, backend.as_ref(), samples, args.repeat)?;
     say!("{}", console::bench_report(&report));
     Ok(())

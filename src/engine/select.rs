@@ -9,25 +9,6 @@ use super::Backend;
 use crate::error::{Error, Result};
 use crate::study::BackendName;
 
-/// The backend for `study`: `choice`, except that a study with measurement
-/// noise runs on the CPU (auto) or is refused on the GPU, which does not draw it.
-pub fn backend_for(
-    study: &crate::study::Study,
-    choice: BackendName,
-    threads: Option<usize>,
-) -> Result<Box<dyn Backend>> {
-    if !study.measurement.is_noisy() {
-        return backend(choice, threads);
-    }
-    match choice {
-        BackendName::Gpu => Err(Error::Unsupported(super::gpu::NO_NOISE_YET.into())),
-        _ => Ok(Box::new(Chosen {
-            inner: Box::new(CpuBackend::new(threads, None)?),
-            why: "the study has measurement noise, which the CPU backend draws".into(),
-        })),
-    }
-}
-
 pub fn backend(choice: BackendName, threads: Option<usize>) -> Result<Box<dyn Backend>> {
     let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::new(threads, None)?)) };
     let (backend, why): (Box<dyn Backend>, String) = match choice {

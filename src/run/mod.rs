@@ -222,8 +222,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
         }
         StudyKind::MonteCarlo => {
             let files = with_report(&mc_output::FILES);
-            let backend = select::backend_for(
-                study,
+            let backend = select::backend(
                 options.backend.unwrap_or(study.backend),
                 options.threads,
             )?;

@@ -24,6 +24,7 @@ mod cluster;
 mod determinism;
 mod gpu_parity;
 mod lot;
+mod noise;
 mod reduction;
 mod selftest;
 mod sensitivity;
@@ -175,6 +176,7 @@ fn trials() -> Vec<Trial> {
         shards::cases(),
         selftest::cases(),
         correlation::cases(),
+        noise::cases(),
     ]
     .into_iter()
     .flatten();

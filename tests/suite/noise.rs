@@ -1,11 +1,9 @@
-//! Measurement noise and dwell (docs/model.md §14), held to closed forms: a
-//! noise-only yield is Rayleigh's at each frequency and their product over a
-//! band; φ̂'s spread is the calibration's noise over |Re W_xx|; the study's
+//! Measurement noise and dwell (docs/model.md §14), held to closed forms (the
+//! noise-only Rayleigh yields, on every backend, are in tests/backends/noise.rs):
+//! φ̂'s spread is the calibration's noise over |Re W_xx|; the study's
 //! keys refuse what a bench cannot do.
 
 use crate::common::*;
-use gyrotol::analysis::monte_carlo::{self, SamplingOverrides};
-use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::engine::plan::Plan;
 use gyrotol::study::{DesignName, Study};
 
@@ -15,50 +13,6 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 /// √G / (Ω0 √T) with √G the density in rad/s/√Hz.
 fn sigma(density_deg_s: f64, amplitude_deg_s: f64, dwell_s: f64) -> f64 {
     density_deg_s * DEG / (amplitude_deg_s * DEG * dwell_s.sqrt())
-}
-
-/// A binomial proportion's 5 standard errors about p.
-fn within_binomial(what: &str, observed: f64, p: f64, n: u64) {
-    let se = (p * (1.0 - p) / n as f64).sqrt();
-    assert!(
-        (observed - p).abs() <= 5.0 * se + 1e-12,
-        "{what}: {observed} against {p} (5 s.e. = {})",
-        5.0 * se
-    );
-}
-
-#[test]
-fn a_noise_only_yield_is_rayleigh_at_each_frequency_and_their_product_over_the_band() {
-    let n = 100_000;
-    let text = format!(
-        "[study]\nname = \"noise\"\nkind = \"monte_carlo\"\nsamples = {n}\nseed = 5\n\
-         [grid]\nhz = [2, 10, 40]\n[bench]\namplitude = \"50 deg/s\"\ndwell = \"4 s\"\n\
-         [noise]\ndensity = \"0.05 deg/s/sqrt(Hz)\"\n\
-         [spec]\nmax_error = \"0.8 %\"\nband = [\"10 Hz\", \"40 Hz\"]\nprobability = 0.5\n"
-    );
-    let study = Study::parse(&text, "noise.toml", "noise").expect("a valid study");
-    let cpu = CpuBackend::new(Some(2), None).expect("the CPU backend");
-    let r = monte_carlo::run(&study, &cpu, SamplingOverrides::default(), &|_| {}).expect("the run");
-    let s = sigma(0.05, 50.0, 4.0);
-    let eps = 0.008;
-    let mut band = 1.0;
-    for (fi, &f) in [2.0, 10.0, 40.0].iter().enumerate() {
-        // P(|n| ≤ ε|W_y0|) for n with independent N(0, σ²) parts.
-        let w = r.plan.w_y0[fi].norm();
-        let p = 1.0 - (-(eps * w).powi(2) / (2.0 * s * s)).exp();
-        let (y, _, _) = r.acc.specs[0].frequencies[fi].yield_interval();
-        within_binomial(&format!("yield at {f} Hz"), y, p, n);
-        if f >= 10.0 {
-            band *= p;
-        }
-    }
-    // Independent draws per frequency: the band-worst yield is the product.
-    let (y, _, _) = r.acc.specs[0].band_worst.yield_interval();
-    within_binomial("band-worst yield", y, band, n);
-    assert!(
-        band > 0.2 && band < 0.9,
-        "a yield that tests something: {band}"
-    );
 }
 
 #[test]
@@ -197,29 +151,8 @@ fn noise_keys_refuse_what_a_bench_cannot_do() {
         }
         assert!(!out.exists(), "case {i}: nothing written");
     }
-    // The GPU does not draw noise: an explicit --backend gpu is refused by name.
-    let path = dir.join("gpu.toml");
-    std::fs::write(
-        &path,
-        format!("{base}[bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n"),
-    )
-    .unwrap();
-    let out = dir.join("gpu-out");
-    let o = gyrotol(&[
-        "run",
-        path.to_str().unwrap(),
-        "--backend",
-        "gpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("does not draw measurement noise"),
-        "{}",
-        o.stderr
-    );
     // A kind that does not evaluate noise yet says so.
+    let path = dir.join("kind.toml");
     std::fs::write(
         &path,
         "[study]\nname = \"n\"\nkind = \"allocate\"\n[grid]\nhz = [1, 10]\n\

@@ -141,6 +141,11 @@ pub fn shared_constants() -> Vec<(&'static str, WgslValue)> {
         ("UNSTABLE_BIT", U32(UNSTABLE_BIT)),
         ("SLOT_LOT", U32(Slot::LOT)),
         ("WORKGROUP", U32(WORKGROUP)),
+        ("STREAM_NOISE", U32(crate::sampling::philox::stream::NOISE)),
+        (
+            "STREAM_CALIBRATION_NOISE",
+            U32(crate::sampling::philox::stream::CALIBRATION_NOISE),
+        ),
         ("SMALL_WORKGROUP", U32(SMALL_WORKGROUP)),
         ("SPAN", U32(crate::engine::SPAN as u32)),
         ("WINDOW", U32(WINDOW)),
@@ -417,6 +422,9 @@ pub struct CalibrationParams {
     pub eps: [f32; 2],
     pub w_loop_x: [f32; 2],
     pub w_loop_y: [f32; 2],
+    /// (σ_y, σ_x) of the outputs' noise here, with the calibration's dwell
+    /// (zero: noiseless).
+    pub noise: [f32; 2],
 }
 
 /// A spec: its metric, threshold and band (absolute frequency indices, inclusive;
@@ -459,6 +467,9 @@ pub struct FrequencyParams {
     pub eps: [f32; 2],
     pub w_loop_x: [f32; 2],
     pub w_loop_y: [f32; 2],
+    /// (σ_y, σ_x) of the outputs' noise (`FrequencyNoise`); zero where the
+    /// plan is noiseless and for a drift spec, whose drift is not measured.
+    pub noise: [f32; 2],
 }
 
 /// Size and field offsets of a shared struct, for the layout test.
@@ -592,7 +603,8 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             pad0,
             eps,
             w_loop_x,
-            w_loop_y
+            w_loop_y,
+            noise
         }),
         layout!(SpecParams {
             metric,
@@ -617,7 +629,8 @@ pub fn shared_layouts() -> Vec<StructLayout> {
             pad0,
             eps,
             w_loop_x,
-            w_loop_y
+            w_loop_y,
+            noise
         }),
     ]
 }

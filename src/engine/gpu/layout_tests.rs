@@ -79,6 +79,7 @@ fn the_shaders_parse_and_validate() {
             "common.wgsl",
             "math.wgsl",
             "philox.wgsl",
+            "noise.wgsl",
             "designs.wgsl",
             "distributions.wgsl",
             "lot.wgsl",

@@ -26,10 +26,6 @@ mod scratch_free_tests;
 mod sensitivity_pass;
 use sensitivity_pass::add_sensitivity_partials;
 
-/// Why a study with measurement noise runs on the CPU.
-pub const NO_NOISE_YET: &str = "the GPU backend does not draw measurement noise yet \
-     ([noise]): run the study with --backend cpu (backend = \"auto\" picks it)";
-
 pub use dumps::{StageCoefficients, StageDraw, StageError, StageLot};
 
 use super::plan::Plan;
@@ -245,9 +241,6 @@ impl Backend for GpuBackend {
         acc: &mut Accumulators,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<()> {
-        if plan.noise.is_some() {
-            return Err(Error::Unsupported(NO_NOISE_YET.into()));
-        }
         if !range.start.is_multiple_of(super::TILE) {
             return Err(Error::Unsupported(format!(
                 "sample ranges start on a multiple of {} (got {}); split runs at tile boundaries",

@@ -5,11 +5,12 @@ use super::layout::wgsl_prelude;
 use crate::error::{Error, Result};
 
 /// The stages, in dependency order; each is named after the CPU code it mirrors.
-pub const STAGES: [(&str, &str); 11] = [
+pub const STAGES: [(&str, &str); 12] = [
     ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
     ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("math.wgsl", include_str!("../../../shaders/math.wgsl")),
     ("philox.wgsl", include_str!("../../../shaders/philox.wgsl")),
+    ("noise.wgsl", include_str!("../../../shaders/noise.wgsl")),
     (
         "designs.wgsl",
         include_str!("../../../shaders/designs.wgsl"),

@@ -243,10 +243,15 @@ fn calibration(plan: &Plan) -> Result<(u32, [CalibrationParams; MAX_CALIBRATION]
             corr.calibration.len()
         )));
     }
-    for (slot, (&f, (y, x))) in out
+    for (ci, (slot, (&f, (y, x)))) in out
         .iter_mut()
         .zip(corr.calibration_hz.iter().zip(&corr.calibration))
+        .enumerate()
     {
+        let noise = plan
+            .noise
+            .as_ref()
+            .map_or([0.0; 2], |n| [n.calibration[ci].0 as f32, n.calibration[ci].1 as f32]);
         *slot = CalibrationParams {
             y_basis: basis_f32(&y.basis),
             x_basis: basis_f32(&x.basis),
@@ -257,6 +262,7 @@ fn calibration(plan: &Plan) -> Result<(u32, [CalibrationParams; MAX_CALIBRATION]
             eps: c32(plan.bench.cross_axis.at(f)),
             w_loop_x: c32(loop_response(&plan.gyro.loop_x, f)),
             w_loop_y: c32(loop_response(&plan.gyro.loop_y, f)),
+            noise,
         };
     }
     Ok((corr.calibration.len() as u32, out))
@@ -629,6 +635,13 @@ pub fn frequencies(plan: &Plan, pilot: Option<&Pilot>) -> Vec<FrequencyParams> {
                 eps: c32(plan.bench.cross_axis.at(plan.freqs[i])),
                 w_loop_x: c32(loop_response(&plan.gyro.loop_x, plan.freqs[i])),
                 w_loop_y: c32(loop_response(&plan.gyro.loop_y, plan.freqs[i])),
+                // A drift spec's drift is the installation's, not measured: no noise.
+                noise: match plan.frequency_noise(i) {
+                    Some(n) if plan.specs[s].metric != Metric::Drift => {
+                        [n.sigma_y as f32, n.sigma_x as f32]
+                    }
+                    _ => [0.0; 2],
+                },
             }
         })
         .collect()

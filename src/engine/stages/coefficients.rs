@@ -21,6 +21,9 @@ pub struct Sample {
     /// An unstable sample is not a measurement: it fails every spec and is
     /// counted apart (docs/model.md §10).
     pub stable: bool,
+    /// The design index whose measurement noise the sample carries (None:
+    /// noiseless, as `sample_of` builds it from values alone).
+    pub index: Option<u64>,
 }
 
 /// Per-sample quantities a backend needs: the coefficients, and κ, τ for the
@@ -98,6 +101,7 @@ impl Plan {
                 ),
                 gyro: None,
                 stable: true,
+                index,
             };
         }
         let gyro = self.gyro_of(values);
@@ -106,6 +110,7 @@ impl Plan {
             coefficients: self.coefficients_for(&factors, Some(&gyro), index),
             stable: crate::model::stability::is_stable(&gyro),
             gyro: Some(gyro),
+            index,
         }
     }
 
@@ -118,6 +123,7 @@ impl Plan {
             coefficients: self.coefficients_for(&self.factors(index), None, Some(index)),
             gyro: None,
             stable: true,
+            index: Some(index),
         }
     }
 

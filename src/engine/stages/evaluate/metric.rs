@@ -141,7 +141,7 @@ impl Plan {
         let c = &sample.coefficients;
         let e = match self.specs[s].metric {
             Metric::Drift => C64::new(0.0, 0.0),
-            _ => self.sample_error(c, &fb, freq_index),
+            _ => self.measured_error(c, &fb, freq_index, sample.index),
         };
         self.spec_value_in(e, c, &fb, s)
     }
@@ -151,7 +151,7 @@ impl Plan {
     pub fn sample_spec_values(&self, sample: &Sample, freq_index: usize, out: &mut [f64]) {
         let fb = self.basis_at(sample.gyro.as_ref(), freq_index);
         let c = &sample.coefficients;
-        let e = self.sample_error(c, &fb, freq_index);
+        let e = self.measured_error(c, &fb, freq_index, sample.index);
         for (s, v) in out.iter_mut().enumerate() {
             let e = match self.specs[s].metric {
                 Metric::Drift => C64::new(0.0, 0.0),
