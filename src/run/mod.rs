@@ -222,10 +222,8 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
         }
         StudyKind::MonteCarlo => {
             let files = with_report(&mc_output::FILES);
-            let backend = select::backend(
-                options.backend.unwrap_or(study.backend),
-                options.threads,
-            )?;
+            let backend =
+                select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             let staged = begin(&dir, &files, options)?;
             let checkpoint = checkpoint_of(study, options, &dir, backend.info())?;
             let bar = progress_bar(study, options);

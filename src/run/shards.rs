@@ -44,10 +44,7 @@ pub fn run_shard(study: &Study, options: &RunOptions, (k, n): (u64, u64)) -> Res
             reason: format!("{reason} ({})", names.out),
         });
     }
-    let backend = select::backend(
-        options.backend.unwrap_or(study.backend),
-        options.threads,
-    )?;
+    let backend = select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
     let cannot = |reason: String| crate::error::Error::OutputPath {
         path: dir.clone(),
         reason: format!("{reason} ({})", names.out),

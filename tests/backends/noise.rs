@@ -38,9 +38,7 @@ fn within_binomial(what: &str, observed: f64, p: f64, n: u64, slack: f64) {
     );
 }
 
-fn a_noise_only_yield_is_rayleigh_at_each_frequency_and_their_product_over_the_band(
-    t: &Target,
-) {
+fn a_noise_only_yield_is_rayleigh_at_each_frequency_and_their_product_over_the_band(t: &Target) {
     let n = 100_000;
     let text = format!(
         "[study]\nname = \"noise\"\nkind = \"monte_carlo\"\nsamples = {n}\nseed = 5\n\

@@ -248,10 +248,9 @@ fn calibration(plan: &Plan) -> Result<(u32, [CalibrationParams; MAX_CALIBRATION]
         .zip(corr.calibration_hz.iter().zip(&corr.calibration))
         .enumerate()
     {
-        let noise = plan
-            .noise
-            .as_ref()
-            .map_or([0.0; 2], |n| [n.calibration[ci].0 as f32, n.calibration[ci].1 as f32]);
+        let noise = plan.noise.as_ref().map_or([0.0; 2], |n| {
+            [n.calibration[ci].0 as f32, n.calibration[ci].1 as f32]
+        });
         *slot = CalibrationParams {
             y_basis: basis_f32(&y.basis),
             x_basis: basis_f32(&x.basis),

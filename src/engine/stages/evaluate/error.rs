@@ -178,15 +178,12 @@ pub(crate) fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
     if DELAY {
         reference(&mut re, &mut im, f.w);
     }
-    let noise = f.noise.map(|n| {
-        (
-            n,
-            std::array::from_fn::<_, LANES, _>(|l| n.draw(block.start + (i + l) as u64)),
-        )
-    });
+    // As FrequencyNoise::add_y and add_x, lane by lane: the same bits.
+    let noise = f.noise.map(|n| (n, n.draw_lanes(block.start + i as u64)));
     if let Some((n, z)) = &noise {
         for l in 0..LANES {
-            (re[l], im[l]) = n.add_y((re[l], im[l]), &z[l]);
+            re[l] += n.sigma_y * z[0][l];
+            im[l] += n.sigma_y * z[1][l];
         }
     }
     if CORR {
@@ -196,7 +193,8 @@ pub(crate) fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
         }
         if let Some((n, z)) = &noise {
             for l in 0..LANES {
-                (xr[l], xi[l]) = n.add_x((xr[l], xi[l]), &z[l]);
+                xr[l] += n.sigma_x * z[2][l];
+                xi[l] += n.sigma_x * z[3][l];
             }
         }
         for l in 0..LANES {

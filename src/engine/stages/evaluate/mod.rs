@@ -152,6 +152,17 @@ impl FrequencyNoise {
         crate::sampling::noise::standard_normals(self.key, index, self.slot, self.stream)
     }
 
+    /// `draw` at LANES samples from `start`, bit for bit.
+    #[inline(always)]
+    pub(crate) fn draw_lanes(&self, start: u64) -> [[f64; LANES]; 4] {
+        crate::sampling::noise::standard_normal_lanes::<LANES>(
+            self.key,
+            start,
+            self.slot,
+            self.stream,
+        )
+    }
+
     /// The y output's error with its noise.
     #[inline(always)]
     pub(crate) fn add_y(&self, (re, im): (f64, f64), z: &[f64; 4]) -> (f64, f64) {
