@@ -16,6 +16,6 @@ pub mod provenance;
 pub mod samples;
 pub mod sensitivity;
 pub mod shard;
-pub(crate) mod sweep;
+pub mod sweep;
 pub(crate) mod tolerance;
 pub mod uncertainty;

@@ -46,20 +46,31 @@ pub fn run(study: &Study) -> Vec<SweepLine> {
             // A calibration sweep reduces each line with its own frequency.
             let calibration = match case.factor {
                 Swept::Calibration => vec![v.si],
-                Swept::Factor(_) => study.reduction.calibration().to_vec(),
+                Swept::Factor(_) | Swept::Dwell => study.reduction.calibration().to_vec(),
             };
+            let mut rows = evaluate_reduced(
+                &study.gyro,
+                &study.bench,
+                &factors,
+                &study.grid,
+                &calibration,
+            );
+            // The noise's σ at each frequency over the study's dwell, or the
+            // line's own (whole periods) in a dwell sweep.
+            let m = &study.measurement;
+            for r in &mut rows {
+                let dwell = match case.factor {
+                    Swept::Dwell => crate::model::noise::whole_periods(v.si, r.freq_hz),
+                    _ => m.dwell_at(r.freq_hz),
+                };
+                r.noise_sigma = m.sigma(r.freq_hz, dwell, study.bench.amplitude, r.w_y0.norm());
+            }
             lines.push(SweepLine {
                 case: case.name.clone(),
                 factor: case.factor.key(),
                 value: v.number,
                 value_unit: v.unit.clone(),
-                rows: evaluate_reduced(
-                    &study.gyro,
-                    &study.bench,
-                    &factors,
-                    &study.grid,
-                    &calibration,
-                ),
+                rows,
             });
         }
     }

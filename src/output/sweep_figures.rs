@@ -56,6 +56,9 @@ pub fn figure(plot: &PlotSpec, lines: &[SweepLine]) -> Figure {
                 PlotQuantity::ErrAbsolute => {
                     ("|e|, fraction of the input rate", |r| r.err_absolute)
                 }
+                PlotQuantity::NoiseRelative => ("noise σ / |W_y0| (each of Re, Im)", |r| {
+                    r.noise_sigma / r.w_y0.norm()
+                }),
                 _ => ("drift amplitude |e_drift| Ω0, deg/h", |r| r.drift_deg_h),
             };
             let series = lines

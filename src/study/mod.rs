@@ -149,6 +149,7 @@ impl Study {
         let sweeps = sweep::sweeps(
             raw.sweep.as_deref().unwrap_or(&[]),
             &gyro,
+            grid.iter().fold(f64::INFINITY, |a, &b| a.min(b)),
             default_figures,
             source,
         )?;
@@ -205,6 +206,18 @@ impl Study {
                 "sweep",
                 "(none)",
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
+            ));
+        }
+        if let (false, Some(i)) = (
+            measurement.is_noisy(),
+            sweeps.iter().position(|c| c.factor == Swept::Dwell),
+        ) {
+            return Err(Error::invalid(
+                source.name(),
+                format!("sweep[{i}].factor"),
+                "\"dwell\"",
+                "a dwell sweep moves the measurement noise, and the study has none: \
+                 give a [noise] (its density, or arw)",
             ));
         }
         if measurement.is_noisy() {

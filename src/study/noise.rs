@@ -96,7 +96,10 @@ impl Measurement {
 
 /// The study's kinds that evaluate noise so far.
 fn evaluates_noise(kind: StudyKind) -> bool {
-    matches!(kind, StudyKind::Point | StudyKind::MonteCarlo)
+    matches!(
+        kind,
+        StudyKind::Point | StudyKind::Sweep | StudyKind::MonteCarlo | StudyKind::Allocate
+    )
 }
 
 /// `[noise]` and the dwell keys, checked against the grid (`grid`, ascending)
@@ -240,7 +243,7 @@ pub fn measurement(
             "(given)",
             format!(
                 "a study of kind \"{}\" does not evaluate measurement noise yet: \
-                 point and monte_carlo studies do",
+                 point, sweep, monte_carlo and allocate studies do",
                 kind.name()
             ),
         ));

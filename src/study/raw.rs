@@ -563,6 +563,9 @@ pub enum PlotQuantity {
     ErrAbsolute,
     /// |e_drift|·Ω0 in °/h (Fig. 7).
     DriftDegH,
+    /// σ/|W_y0|: the noise of Re and of Im of the measured Ŵ_y, relative.
+    #[serde(rename = "noise")]
+    NoiseRelative,
 }
 
 #[derive(Debug, Deserialize)]

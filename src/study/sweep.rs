@@ -16,12 +16,15 @@ pub struct SweepValue {
     pub unit: String,
 }
 
-/// What a sweep case varies: a factor, or the calibration frequency of the
-/// axis-corrected reduction (each value its one calibration frequency).
+/// What a sweep case varies: a factor, the calibration frequency of the
+/// axis-corrected reduction (each value its one calibration frequency), or the
+/// dwell per frequency (each value a time, rounded up to whole periods; the
+/// noise's σ is what it moves).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Swept {
     Factor(Factor),
     Calibration,
+    Dwell,
 }
 
 impl Swept {
@@ -29,6 +32,7 @@ impl Swept {
         match self {
             Swept::Factor(f) => f.key(),
             Swept::Calibration => "calibration",
+            Swept::Dwell => "dwell",
         }
     }
 
@@ -36,6 +40,7 @@ impl Swept {
         match self {
             Swept::Factor(f) => f.kind(),
             Swept::Calibration => crate::units::Kind::Frequency,
+            Swept::Dwell => crate::units::Kind::Time,
         }
     }
 }
@@ -65,6 +70,7 @@ fn obeys_factor_rules(factor: Factor, key: &str, q: &Q, si: f64, source: &Source
 pub fn sweeps(
     raw: &[RawSweep],
     gyro: &crate::model::gyro::Gyro,
+    lowest_hz: f64,
     default_figures: bool,
     source: &Source,
 ) -> Result<Vec<SweepCase>> {
@@ -73,6 +79,7 @@ pub fn sweeps(
         let key = format!("sweep[{i}]");
         let factor = match s.factor.get_ref().as_str() {
             "calibration" => Swept::Calibration,
+            "dwell" => Swept::Dwell,
             name => Swept::Factor(Factor::from_key(name).ok_or_else(|| {
                 let accepted: Vec<&str> = Factor::ALL.iter().map(|f| f.key()).collect();
                 source.invalid(
@@ -80,8 +87,9 @@ pub fn sweeps(
                     &format!("{key}.factor"),
                     format!("\"{}\"", s.factor.get_ref()),
                     format!(
-                        "unknown factor (accepted: {}, or calibration for the \
-                         axis-corrected reduction's calibration frequency)",
+                        "unknown factor (accepted: {}, calibration for the \
+                         axis-corrected reduction's calibration frequency, or dwell \
+                         for the dwell per frequency)",
                         accepted.join(", ")
                     ),
                 )
@@ -113,6 +121,21 @@ pub fn sweeps(
                         return Err(source.invalid(Some(q.span()), &at, q.get_ref(), reason));
                     }
                 }
+                // As `bench.dwell`: at least one period at the lowest frequency.
+                Swept::Dwell if !(v.si * lowest_hz >= 1.0 - 1e-9) => {
+                    return Err(source.invalid(
+                        Some(q.span()),
+                        &at,
+                        q.get_ref(),
+                        format!(
+                            "is shorter than one period at {} ({} s): the correlation \
+                             needs whole periods",
+                            crate::error::format_hz(lowest_hz),
+                            crate::units::sig(1.0 / lowest_hz, 3)
+                        ),
+                    ));
+                }
+                Swept::Dwell => {}
             }
             values.push(SweepValue {
                 si: v.si,
@@ -326,10 +349,20 @@ pub fn plots(
                 ));
                 continue;
             }
+            let (title, quantity) = match c.factor {
+                Swept::Dwell => (
+                    format!("Noise against the dwell ({})", c.name),
+                    PlotQuantity::NoiseRelative,
+                ),
+                _ => (
+                    format!("Error from {} ({})", c.factor.key(), c.name),
+                    PlotQuantity::ErrComplex,
+                ),
+            };
             out.push(PlotSpec {
                 file: format!("{}.png", c.name),
-                title: format!("Error from {} ({})", c.factor.key(), c.name),
-                quantity: PlotQuantity::ErrComplex,
+                title,
+                quantity,
                 cases: vec![c.name.clone()],
                 mark_hz: Vec::new(),
                 mark_max: true,
@@ -389,6 +422,7 @@ fn quantity_name(q: PlotQuantity) -> &'static str {
         PlotQuantity::ErrPhaseDeg => "err_phase_deg",
         PlotQuantity::ErrAbsolute => "err_absolute",
         PlotQuantity::DriftDegH => "drift_deg_h",
+        PlotQuantity::NoiseRelative => "noise (σ / |W_y0|)",
     }
 }
 
@@ -458,6 +492,7 @@ fn default_title(q: PlotQuantity) -> String {
         PlotQuantity::ErrPhaseDeg => "Phase error",
         PlotQuantity::ErrAbsolute => "Absolute error |e| per unit input rate",
         PlotQuantity::DriftDegH => "Drift amplitude |e_drift| Ω0",
+        PlotQuantity::NoiseRelative => "Measurement noise σ / |W_y0|",
     }
     .to_string()
 }

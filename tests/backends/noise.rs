@@ -9,15 +9,25 @@
 //! noisy error adds that, times σ, to the stage tolerance of its terms.
 
 use crate::gpu_parity::{check_parity_within, plan, ParityTolerance};
+use crate::sensitivity::{cpu_against_gpu, report, small_study_text};
 use crate::stages::{COUNT, ERROR_TOL};
 use crate::{backend_tests, Target};
 use gyrotol::analysis::monte_carlo::{self, SamplingOverrides};
+use gyrotol::engine::sensitivity::SensitivityPlan;
 use gyrotol::model::C64;
+use gyrotol::study::DesignName;
 use gyrotol::Study;
 
 backend_tests! {
-    each: [a_noise_only_yield_is_rayleigh_at_each_frequency_and_their_product_over_the_band],
-    gpu_only: [noisy_phi_hat_and_errors_match_the_cpu_sample_by_sample, noisy_statistics_match_the_cpu],
+    each: [
+        a_noise_only_yield_is_rayleigh_at_each_frequency_and_their_product_over_the_band,
+        noise_takes_its_share_of_the_variance_from_the_factors_indices,
+    ],
+    gpu_only: [
+        noisy_phi_hat_and_errors_match_the_cpu_sample_by_sample,
+        noisy_statistics_match_the_cpu,
+        noisy_sobol_sums_match_the_cpu,
+    ],
 }
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -154,4 +164,43 @@ fn noisy_phi_hat_and_errors_match_the_cpu_sample_by_sample(t: &Target) {
 fn noisy_statistics_match_the_cpu(t: &Target) {
     let p = plan(&noisy_study(12_007), 12_007);
     check_parity_within(t.gpu(), &p, 0..12_007, ParityTolerance::GPU);
+}
+
+/// The sensitivity tests' small allocation study with noise of `density`
+/// (deg/s/√Hz) over a 2 s dwell, under the axis-corrected reduction (noise in
+/// φ̂ and at every frequency).
+fn noisy_allocation(density: f64) -> Study {
+    let text = small_study_text().replace(
+        "[spec]",
+        &format!(
+            "[bench]\ndwell = \"2 s\"\n[noise]\ndensity = \"{density} deg/s/sqrt(Hz)\"\n\
+             [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"5 Hz\"]\n[spec]"
+        ),
+    );
+    Study::parse(&text, "noisy_s.toml", "noisy_s").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Noise is held common to the pick-and-freeze matrices (drawn at the base
+/// sample's index), so it is no factor's: the factors' total indices of the
+/// band-worst error sum to about 1 without noise and fall as noise takes the
+/// variance (by Var(Y) = Var(E[Y|X]) + E[Var(Y|X)], the factors' share is at
+/// most the first term).
+fn noise_takes_its_share_of_the_variance_from_the_factors_indices(t: &Target) {
+    let total = |density: f64| -> f64 {
+        let s = noisy_allocation(density);
+        let r =
+            gyrotol::analysis::sensitivity::run(&s, t.backend, 3).unwrap_or_else(|e| panic!("{e}"));
+        r.band_worst[0].iter().map(|e| e.st).sum()
+    };
+    let (quiet, loud) = (total(1e-6), total(0.5));
+    assert!(quiet > 0.9, "Σ ST without noise to speak of: {quiet}");
+    assert!(loud < 0.5, "Σ ST when noise dominates: {loud}");
+}
+
+fn noisy_sobol_sums_match_the_cpu(t: &Target) {
+    let s = noisy_allocation(0.05);
+    let sp = SensitivityPlan::new(&s, 2048, 3, DesignName::Sobol).unwrap();
+    let (bad, dev, _) = cpu_against_gpu(t, &sp, 2048);
+    report(&bad);
+    assert!(dev[0] < 1e-3 && dev[1] < 1e-3, "{dev:?}");
 }

@@ -155,16 +155,15 @@ fn noise_keys_refuse_what_a_bench_cannot_do() {
     let path = dir.join("kind.toml");
     std::fs::write(
         &path,
-        "[study]\nname = \"n\"\nkind = \"allocate\"\n[grid]\nhz = [1, 10]\n\
+        "[study]\nname = \"n\"\nkind = \"uncertainty\"\n[grid]\nhz = [1, 10]\n\
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
-         [bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
-         [spec]\nmax_error = \"5 %\"\nprobability = 0.9\n",
+         [bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
     )
     .unwrap();
     let o = gyrotol(&["check", path.to_str().unwrap()]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
-        o.stderr.contains("noise") && o.stderr.contains("allocate"),
+        o.stderr.contains("noise") && o.stderr.contains("\"uncertainty\""),
         "{}",
         o.stderr
     );
@@ -205,4 +204,58 @@ fn check_states_the_tests_duration() {
     let o = gyrotol(&["check", path.to_str().unwrap()]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(o.stdout.contains("the test takes 38.5 s"), "{}", o.stdout);
+}
+
+#[test]
+fn a_dwell_sweep_gives_the_noise_of_each_dwell() {
+    let text = "[study]\nname = \"dwell sweep\"\nkind = \"sweep\"\n\
+         [grid]\nhz = [2, 10, 40]\n[bench]\ndwell = \"4 s\"\n\
+         [noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
+         [[sweep]]\nname = \"dwell\"\nfactor = \"dwell\"\nvalues = [\"2 s\", \"8 s\"]\n\
+         [[sweep]]\nname = \"phi\"\nfactor = \"phi\"\nvalues = [\"10 arcmin\"]\n";
+    let study = Study::parse(text, "ds.toml", "ds").expect("a valid study");
+    let lines = gyrotol::analysis::sweep::run(&study);
+    assert_eq!(lines.len(), 3);
+    // Whole periods at every grid frequency: σ = density/(Ω0 √T) exactly.
+    for (line, dwell) in [(&lines[0], 2.0), (&lines[1], 8.0), (&lines[2], 4.0)] {
+        for r in &line.rows {
+            assert_rel(
+                &format!("{} at {} Hz", line.value_label(), r.freq_hz),
+                r.noise_sigma,
+                sigma(0.01, 50.0, dwell),
+                1e-12,
+            );
+        }
+    }
+    // And the CLI draws the dwell case's noise.
+    let dir = scratch("dwell-sweep");
+    let path = dir.join("ds.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(out.join("dwell.png").is_file() && out.join("phi.png").is_file());
+    // A dwell sweep without noise, and a dwell shorter than a period, are refused.
+    let quiet = text.replace("[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n", "");
+    std::fs::write(&path, &quiet).unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("sweep[0].factor") && o.stderr.contains("[noise]"),
+        "{}",
+        o.stderr
+    );
+    std::fs::write(&path, text.replace("[\"2 s\", \"8 s\"]", "[\"0.1 s\"]")).unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("sweep[0].values[0]") && o.stderr.contains("one period"),
+        "{}",
+        o.stderr
+    );
 }

@@ -55,13 +55,16 @@ pub fn sensitivity(sp: &SensitivityPlan, range: Range<u64>, sums: &mut SobolSums
         for (x, out) in values.iter_mut().enumerate() {
             // A lot sample's metrics come from its own gyro; an unstable one's
             // are its (unphysical) frequency response, and it fails jointly.
-            let sample = p.sample_of(&sp.values_for(j, x));
+            // The noise is common to every matrix row of base sample j (the
+            // GPU's sensitivity.wgsl draws it at j too): the factors' indices
+            // are of the installation, and noise's share is what they leave.
+            let sample = p.sample_at(&sp.values_for(j, x), Some(j));
             let c = &sample.coefficients;
             let mut worst = [0.0f64; crate::limits::MAX_SPECS];
             for k in 0..p.freqs.len() {
                 // One evaluation of e serves every spec at this frequency.
                 let fb = p.basis_at(sample.gyro.as_ref(), k);
-                let e = p.sample_error(c, &fb, k);
+                let e = p.measured_error(c, &fb, k, sample.index);
                 for (s, spec) in p.specs.iter().enumerate() {
                     let v = p.spec_value_in(e, c, &fb, s).abs();
                     if spec.in_band[k] {

@@ -148,6 +148,22 @@ pub fn allocation_report(r: &AllocationReport) -> String {
             .collect();
         out += &format!(" ({})", of.join(", "));
     }
+    if r.plan.noise.is_some() {
+        // One ST per Sobol' input (a correlated group's members repeat it).
+        let mut inputs: Vec<(&str, f64)> = Vec::new();
+        for row in &r.rows {
+            if !inputs.iter().any(|(g, _)| *g == row.sobol_input) {
+                inputs.push((&row.sobol_input, row.st));
+            }
+        }
+        let total: f64 = inputs.iter().map(|(_, st)| st).sum();
+        out += &format!(
+            "\nmeasurement noise: common to the pick-and-freeze matrices, so no factor's; \
+             the factors' ST sum to {}, and the rest of the variance is the noise's \
+             (alone or with the factors); share %: of the factors' part",
+            crate::units::sig(total, 2)
+        );
+    }
     // A spec met with a wide margin still shares out its variance: say that its
     // factors' shares are of what moves it, not of what threatens it.
     for spec in &s.specs {
