@@ -8,6 +8,7 @@ pub mod allocation;
 pub(crate) mod attribution;
 pub mod compare;
 pub mod correlation;
+pub mod dwell;
 pub(crate) mod linearized;
 pub mod monte_carlo;
 pub mod outcome;

@@ -37,4 +37,9 @@ pub enum RunReport {
         files: Vec<String>,
         result: Box<super::uncertainty::UncertaintyResult>,
     },
+    Dwell {
+        dir: PathBuf,
+        files: Vec<String>,
+        plan: Box<super::dwell::DwellPlan>,
+    },
 }

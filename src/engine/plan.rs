@@ -160,6 +160,49 @@ pub struct PlanNoise {
     pub calibration: Vec<(f64, f64)>,
 }
 
+impl PlanNoise {
+    /// σ at each frequency of `grid` (with its W_y0) for the dwell `dwell(i, f)`,
+    /// and at each calibration frequency for `calibration_dwell(f)` (seconds,
+    /// whole periods): what a plan draws, and what a dwell plan varies.
+    pub fn with_dwells(
+        m: &crate::study::noise::Measurement,
+        amplitude: f64,
+        key: [u32; 2],
+        (grid, w_y0): (&[f64], &[C64]),
+        correction: Option<&Correction>,
+        dwell: &dyn Fn(usize, f64) -> f64,
+        calibration_dwell: &dyn Fn(f64) -> f64,
+    ) -> PlanNoise {
+        let sigma = |f: f64, t: f64, w: C64| m.sigma(f, t, amplitude, w.norm());
+        PlanNoise {
+            key,
+            y: grid
+                .iter()
+                .zip(w_y0)
+                .enumerate()
+                .map(|(i, (&f, &w))| sigma(f, dwell(i, f), w))
+                .collect(),
+            x: correction.map_or_else(Vec::new, |c| {
+                grid.iter()
+                    .zip(&c.w_xx)
+                    .enumerate()
+                    .map(|(i, (&f, &w))| sigma(f, dwell(i, f), w))
+                    .collect()
+            }),
+            calibration: correction.map_or_else(Vec::new, |c| {
+                c.calibration_hz
+                    .iter()
+                    .zip(&c.calibration)
+                    .map(|(&f, (y, x))| {
+                        let t = calibration_dwell(f);
+                        (sigma(f, t, y.w), sigma(f, t, x.w))
+                    })
+                    .collect()
+            }),
+        }
+    }
+}
+
 /// What the axis-corrected reduction (docs/model.md §9) needs beyond the direct one.
 /// The x output is x̂ = W_xx + e_x with e_x = Σ a_t b^x_t, folded with the
 /// reference as e is (W_xx in place of W_y0).
@@ -319,37 +362,16 @@ impl Plan {
         });
         let groups = study.correlations.groups(&random_factors);
         let m = &study.measurement;
-        let amplitude = study.bench.amplitude;
-        let noise = m.is_noisy().then(|| PlanNoise {
-            key: crate::sampling::philox::key(seed),
-            y: freqs
-                .iter()
-                .zip(&w_y0)
-                .map(|(&f, w)| m.sigma(f, m.dwell_at(f), amplitude, w.norm()))
-                .collect(),
-            x: match &correction {
-                Some(c) => freqs
-                    .iter()
-                    .zip(&c.w_xx)
-                    .map(|(&f, w)| m.sigma(f, m.dwell_at(f), amplitude, w.norm()))
-                    .collect(),
-                None => Vec::new(),
-            },
-            calibration: match &correction {
-                Some(c) => c
-                    .calibration_hz
-                    .iter()
-                    .zip(&c.calibration)
-                    .map(|(&f, (y, x))| {
-                        let t = m.calibration_dwell_at(f);
-                        (
-                            m.sigma(f, t, amplitude, y.w.norm()),
-                            m.sigma(f, t, amplitude, x.w.norm()),
-                        )
-                    })
-                    .collect(),
-                None => Vec::new(),
-            },
+        let noise = m.is_noisy().then(|| {
+            PlanNoise::with_dwells(
+                m,
+                study.bench.amplitude,
+                crate::sampling::philox::key(seed),
+                (&freqs, &w_y0),
+                correction.as_ref(),
+                &|_, f| m.dwell_at(f),
+                &|f| m.calibration_dwell_at(f),
+            )
         });
         Ok(Plan {
             inv_w_y0_square: w_y0.iter().map(|w| 1.0 / w.norm_sqr()).collect(),

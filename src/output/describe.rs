@@ -199,6 +199,21 @@ pub fn describe(study: &Study) -> String {
                 study.plots.len()
             );
         }
+        StudyKind::Dwell => {
+            let a = &study.allocation;
+            let _ = writeln!(
+                s,
+                "plans      the shortest dwell per frequency meeting {} with probability {} \
+                 jointly with {} random factors: {} samples per yield (seed {}, common \
+                 random numbers), verified with {} new samples",
+                crate::units::count(study.specs.len(), "spec", "specs"),
+                study.probability(),
+                study.defects.random().len(),
+                a.samples,
+                study.sampling.seed,
+                a.verify_samples
+            );
+        }
         StudyKind::MonteCarlo | StudyKind::Allocate => {
             let samples = match study.sampling.samples {
                 Samples::Fixed(n) => format!("{n} samples"),

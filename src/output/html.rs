@@ -33,6 +33,9 @@ pub enum Content<'a> {
     Uncertainty {
         result: &'a crate::analysis::uncertainty::UncertaintyResult,
     },
+    Dwell {
+        plan: &'a crate::analysis::dwell::DwellPlan,
+    },
 }
 
 /// The verdict of a run: whether it passes, and the sentence that says by how much.
@@ -239,6 +242,9 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
                 &console::uncertainty_report(result),
             );
         }
+        Content::Dwell { plan } => {
+            pre(&mut h, "The dwell plan", &super::dwell::text(plan));
+        }
     }
     if !figures.is_empty() {
         let _ = writeln!(h, "<section id=\"figures\"><h2>Figures</h2>");
@@ -276,6 +282,17 @@ fn info_line(content: &Content) -> String {
             crate::units::plain(result.probability),
             result.samples,
             result.frequencies.iter().filter(|f| f.gum_valid()).count()
+        ),
+        Content::Dwell { plan } => format!(
+            "the shortest dwell per frequency that meets the specs with the noise: a \
+             test of {} s against {} s with the study's dwell, {}",
+            crate::units::sig(plan.duration_s, 4),
+            crate::units::sig(plan.study_duration_s, 4),
+            if plan.verification.verified {
+                "verified by an independent run"
+            } else {
+                "NOT verified by the independent run"
+            }
         ),
         _ => String::new(),
     }

@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod console;
 pub mod describe;
+pub mod dwell;
 pub mod files;
 pub(crate) mod html;
 pub mod interrupt;

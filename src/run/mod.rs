@@ -76,7 +76,7 @@ pub use crate::analysis::outcome::RunReport;
 pub fn preflight(study: &Study) -> Result<()> {
     let frequencies = study.grid.len() as u64;
     let (needed, what) = match study.kind {
-        StudyKind::MonteCarlo | StudyKind::Allocate => {
+        StudyKind::MonteCarlo | StudyKind::Allocate | StudyKind::Dwell => {
             let copies = match study.kind {
                 StudyKind::Allocate => memory::ALLOCATE_PEAK_COPIES,
                 _ => memory::PEAK_COPIES,
@@ -340,6 +340,36 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 dir,
                 files,
                 report: Box::new(report),
+            })
+        }
+        StudyKind::Dwell => {
+            let files = with_report(&crate::output::dwell::FILES);
+            let backend =
+                select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
+            let staged = begin(&dir, &files, options)?;
+            let say = |what: &str| {
+                if !options.quiet {
+                    eprintln!("{what}");
+                }
+            };
+            say("searching the dwell plan…");
+            let plan = crate::analysis::dwell::plan(study, backend.as_ref(), &say)?;
+            crate::output::dwell::write(staged.path(), study, &plan)?;
+            let figures: Vec<html::Embed> = crate::output::dwell::FIGURE_CAPTIONS
+                .into_iter()
+                .map(|(file, caption)| html::Embed::new(file, caption))
+                .collect();
+            html::write(
+                staged.path(),
+                study,
+                &html::Content::Dwell { plan: &plan },
+                &figures,
+            )?;
+            staged.publish()?;
+            Ok(RunReport::Dwell {
+                dir,
+                files,
+                plan: Box::new(plan),
             })
         }
     }

@@ -98,7 +98,11 @@ impl Measurement {
 fn evaluates_noise(kind: StudyKind) -> bool {
     matches!(
         kind,
-        StudyKind::Point | StudyKind::Sweep | StudyKind::MonteCarlo | StudyKind::Allocate
+        StudyKind::Point
+            | StudyKind::Sweep
+            | StudyKind::MonteCarlo
+            | StudyKind::Allocate
+            | StudyKind::Dwell
     )
 }
 
@@ -243,7 +247,7 @@ pub fn measurement(
             "(given)",
             format!(
                 "a study of kind \"{}\" does not evaluate measurement noise yet: \
-                 point, sweep, monte_carlo and allocate studies do",
+                 point, sweep, monte_carlo, allocate and dwell studies do",
                 kind.name()
             ),
         ));

@@ -185,6 +185,8 @@ pub enum StudyKind {
     Allocate,
     /// The uncertainty of the measured dynamic error (JCGM 100/101/102).
     Uncertainty,
+    /// The shortest dwell per frequency that meets the specs with the noise.
+    Dwell,
 }
 
 impl StudyKind {
@@ -195,6 +197,7 @@ impl StudyKind {
             StudyKind::MonteCarlo => "monte_carlo",
             StudyKind::Allocate => "allocate",
             StudyKind::Uncertainty => "uncertainty",
+            StudyKind::Dwell => "dwell",
         }
     }
 
@@ -202,13 +205,16 @@ impl StudyKind {
     pub fn is_sampled(self) -> bool {
         matches!(
             self,
-            StudyKind::MonteCarlo | StudyKind::Allocate | StudyKind::Uncertainty
+            StudyKind::MonteCarlo | StudyKind::Allocate | StudyKind::Uncertainty | StudyKind::Dwell
         )
     }
 
     /// A study judged against specs (yields).
     pub fn has_specs(self) -> bool {
-        matches!(self, StudyKind::MonteCarlo | StudyKind::Allocate)
+        matches!(
+            self,
+            StudyKind::MonteCarlo | StudyKind::Allocate | StudyKind::Dwell
+        )
     }
 }
 

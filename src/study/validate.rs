@@ -399,6 +399,11 @@ pub fn section_applies(section: &str, kind: StudyKind) -> Result<(), String> {
             "monte_carlo and allocate studies (an uncertainty study states the \
              uncertainty of the measured value, with no spec to meet)",
         ),
+        "study.samples" | "study.half_width" | "study.max_samples" if kind == StudyKind::Dwell => (
+            false,
+            "monte_carlo, allocate and uncertainty studies (a dwell study's yields \
+             take [allocation] samples, and its verification verify_samples)",
+        ),
         "study.half_width" => (
             kind.has_specs(),
             "monte_carlo and allocate studies (an uncertainty study with samples = \
@@ -408,7 +413,11 @@ pub fn section_applies(section: &str, kind: StudyKind) -> Result<(), String> {
             kind == StudyKind::Uncertainty,
             "uncertainty studies (a spec's probability is [spec] probability)",
         ),
-        "allocation" | "sensitivity" => (kind == StudyKind::Allocate, "allocate studies"),
+        "allocation" => (
+            matches!(kind, StudyKind::Allocate | StudyKind::Dwell),
+            "allocate and dwell studies",
+        ),
+        "sensitivity" => (kind == StudyKind::Allocate, "allocate studies"),
         "sweep" | "plot" => (kind == StudyKind::Sweep, "sweep studies"),
         "outputs.samples" => (
             kind == StudyKind::MonteCarlo,

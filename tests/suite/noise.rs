@@ -4,6 +4,7 @@
 //! keys refuse what a bench cannot do.
 
 use crate::common::*;
+use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::engine::plan::Plan;
 use gyrotol::study::{DesignName, Study};
 
@@ -258,4 +259,133 @@ fn a_dwell_sweep_gives_the_noise_of_each_dwell() {
         "{}",
         o.stderr
     );
+}
+
+/// Noise alone, direct reduction: a sample passes at f with probability
+/// 1 − exp(−a_f T), a_f = ε²|W_y0|²Ω0²/(2G) (Rayleigh), independently per
+/// frequency, so the least total dwell for a joint yield q is the Lagrange
+/// optimum T_f = ln(1 + λa_f)/a_f with Π (1 − 1/(1 + λa_f)) = q, solved here
+/// by bisection in λ, apart from the tool's search.
+#[test]
+fn a_dwell_plan_for_noise_alone_is_the_lagrange_optimum_and_verifies() {
+    let grid = [2.0, 5.0, 10.0, 20.0, 40.0];
+    let (density, amplitude, eps, p): (f64, f64, f64, f64) = (0.05, 50.0, 0.01, 0.95);
+    let text = format!(
+        "[study]\nname = \"dwell\"\nkind = \"dwell\"\nseed = 5\n[grid]\nhz = {grid:?}\n\
+         [bench]\namplitude = \"{amplitude} deg/s\"\ndwell = \"4 s\"\nsettle = \"2 s\"\n\
+         [noise]\ndensity = \"{density} deg/s/sqrt(Hz)\"\n\
+         [spec]\nmax_error = \"1 %\"\nband = [\"2 Hz\", \"40 Hz\"]\nprobability = {p}\n\
+         [allocation]\nsamples = 20000\nverify_samples = 100000\n"
+    );
+    let dir = scratch("dwell-plan");
+    let path = dir.join("d.toml");
+    std::fs::write(&path, &text).unwrap();
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("dwell_plan.json")).unwrap())
+            .unwrap();
+    let dwell: Vec<f64> = json["dwell_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let study = Study::parse(&text, "d.toml", "d").unwrap();
+    let a: Vec<f64> = grid
+        .iter()
+        .map(|&f| {
+            let w = gyrotol::model::transfer::ClosedLoop::at(&study.gyro, f)
+                .w_yx
+                .norm();
+            let s1 = sigma(density, amplitude, 1.0) / w;
+            eps * eps / (2.0 * s1 * s1)
+        })
+        .collect();
+    // Whole periods, at least one.
+    for (&f, &t) in grid.iter().zip(&dwell) {
+        assert!(
+            (f * t - (f * t).round()).abs() < 1e-6 && f * t >= 1.0,
+            "{t} s at {f} Hz"
+        );
+    }
+    // The plan's own yield, in closed form, and the independent run's.
+    let yield_of = |d: &[f64]| {
+        d.iter()
+            .zip(&a)
+            .map(|(t, a)| 1.0 - (-a * t).exp())
+            .product::<f64>()
+    };
+    let planned = yield_of(&dwell);
+    let verify = json["verification"]["yield"].as_f64().unwrap();
+    let se = (planned * (1.0 - planned) / 100_000.0).sqrt();
+    assert!(
+        (verify - planned).abs() < 5.0 * se,
+        "verified {verify}, closed form {planned}"
+    );
+    assert_eq!(json["verification"]["verified"], true);
+    // The total against the optimum: at least T*(p) less the search's
+    // sampling error (the searched yield's lower bound met p over 20000
+    // samples), at most T* at p plus 4 s.e. plus a period per frequency.
+    let optimum = |q: f64| -> f64 {
+        let yield_at = |l: f64| a.iter().map(|a| 1.0 - 1.0 / (1.0 + l * a)).product::<f64>();
+        let (mut lo, mut hi) = (1e-6f64, 1e12f64);
+        for _ in 0..200 {
+            let mid = (lo * hi).sqrt();
+            if yield_at(mid) < q {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        a.iter().map(|a| (1.0 + hi * a).ln() / a).sum()
+    };
+    let search_se = (p * (1.0 - p) / 20_000.0).sqrt();
+    let total: f64 = dwell.iter().sum();
+    let lowest = optimum(p - 4.0 * search_se);
+    let highest = optimum(p + 4.0 * search_se) + grid.iter().map(|f| 1.0 / f).sum::<f64>();
+    assert!(
+        total >= lowest && total <= highest,
+        "Σ dwell {total} s, optimum between {lowest} and {highest} s"
+    );
+    // The duration adds the settling per frequency.
+    assert_rel(
+        "duration",
+        json["duration_s"].as_f64().unwrap(),
+        total + 2.0 * grid.len() as f64,
+        1e-12,
+    );
+    assert!(out.join("dwell.png").is_file() && out.join("dwell_plan.parquet").is_file());
+}
+
+#[test]
+fn an_axis_corrected_dwell_plan_chooses_and_verifies_its_calibration_dwell() {
+    let text = "[study]\nname = \"dwell\"\nkind = \"dwell\"\nseed = 3\n[grid]\nhz = [5, 20, 40]\n\
+         [bench]\namplitude = \"50 deg/s\"\ndwell = \"4 s\"\nsettle = \"2 s\"\n\
+         [defects]\nphi = { tol = \"2 deg\", dist = \"uniform\" }\n\
+         [noise]\ndensity = \"0.05 deg/s/sqrt(Hz)\"\n\
+         [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n\
+         [spec]\nmax_error = \"2 %\"\nband = [\"5 Hz\", \"40 Hz\"]\nprobability = 0.95\n\
+         [allocation]\nsamples = 10000\nverify_samples = 50000\n";
+    let study = Study::parse(text, "c.toml", "c").unwrap();
+    let cpu = CpuBackend::new(Some(2), None).unwrap();
+    let plan = gyrotol::analysis::dwell::plan(&study, &cpu, &|_| {}).unwrap();
+    assert_eq!(plan.calibration.len(), 1);
+    let (f, t) = plan.calibration[0];
+    assert_eq!(f, 1.0);
+    // One of the ladder's whole numbers of periods, and verified apart.
+    assert!(
+        t >= 1.0 && (t.log2() - t.log2().round()).abs() < 1e-9,
+        "{t} s"
+    );
+    assert!(plan.verification.verified, "{:?}", plan.verification);
+    // The calibration is not on the grid: its dwell and settling are in the test.
+    let total: f64 = plan.dwell_s.iter().sum::<f64>() + t + 2.0 * 4.0;
+    assert_rel("duration", plan.duration_s, total, 1e-12);
 }

@@ -47,6 +47,7 @@ pub fn render(study: &Study, run: &RunReport) -> String {
             summary,
         } => (monte_carlo_report(study, result, summary), dir, files),
         RunReport::Uncertainty { dir, files, result } => (uncertainty_report(result), dir, files),
+        RunReport::Dwell { dir, files, plan } => (crate::output::dwell::text(plan), dir, files),
     };
     format!("{body}\nwrote {} in {}", files.join(", "), dir.display())
 }
