@@ -102,7 +102,11 @@ impl Search<'_> {
             .zip(&self.a)
             .map(|(&f, a)| match a {
                 None => m.dwell_at(f),
-                Some(a) => whole_periods(((lambda * a).ln_1p() / a).clamp(1.0 / f, MAX_DWELL_S), f),
+                Some(a) if a.is_finite() => {
+                    whole_periods(((lambda * a).ln_1p() / a).clamp(1.0 / f, MAX_DWELL_S), f)
+                }
+                // No noise here at all: one period measures it.
+                Some(_) => whole_periods(1.0 / f, f),
             })
             .collect()
     }

@@ -172,9 +172,10 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
         Some(v) => {
             let _ = writeln!(
                 h,
-                "<section id=\"verdict\" class=\"verdict {}\"><h2>Verdict</h2><p>{}</p></section>",
+                "<section id=\"verdict\" class=\"verdict {}\"><h2>Verdict</h2><p>{}</p>{}</section>",
                 if v.pass { "pass" } else { "fail" },
-                escape(&v.text)
+                escape(&v.text),
+                duration_line(study)
             );
         }
         None => {
@@ -263,6 +264,23 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
     inputs(&mut h, study);
     let _ = writeln!(h, "</body>\n</html>");
     h
+}
+
+/// With a dwell given, what the measurement costs: the test's duration.
+fn duration_line(study: &Study) -> String {
+    if study.measurement.dwell.is_none() {
+        return String::new();
+    }
+    let t = study
+        .measurement
+        .duration(&study.grid, study.reduction.calibration());
+    format!(
+        "<p>The test takes {} s ({} min) at the study's dwell: the dwells and {} s \
+         of settling per frequency.</p>",
+        crate::units::sig(t, 4),
+        crate::units::sig(t / 60.0, 3),
+        crate::units::sig(study.measurement.settle, 3)
+    )
 }
 
 fn info_line(content: &Content) -> String {

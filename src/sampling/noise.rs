@@ -101,6 +101,7 @@ fn pair(a: u32, b: u32) -> (f64, f64) {
 /// m in [√½, √2), f = m − 1, s = f/(2 + f), ln m = f − s(f − R(s²)) in its
 /// arrangement), within 1 ulp; branch-free, so that lanes vectorize.
 #[inline(always)]
+#[allow(clippy::excessive_precision)] // fdlibm's constants, digit for digit as published
 fn ln(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
     const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
@@ -235,8 +236,8 @@ mod tests {
             let z = standard_normal_lanes::<8>(key, start, 5, 3);
             for l in 0..8 {
                 let one = standard_normals(key, start + l as u64, 5, 3);
-                for k in 0..4 {
-                    assert_eq!(z[k][l].to_bits(), one[k].to_bits(), "{start} {l} {k}");
+                for (k, lanes) in z.iter().enumerate() {
+                    assert_eq!(lanes[l].to_bits(), one[k].to_bits(), "{start} {l} {k}");
                 }
             }
         }

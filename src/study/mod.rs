@@ -208,6 +208,15 @@ impl Study {
                 "a study of kind \"sweep\" needs at least one [[sweep]] case",
             ));
         }
+        if raw.study.kind == StudyKind::Dwell && !measurement.is_noisy() {
+            return Err(Error::invalid(
+                source.name(),
+                "noise",
+                "(missing)",
+                "a study of kind \"dwell\" plans the dwell against the measurement \
+                 noise: give a [noise] (its density, or arw) and a [bench] dwell to start from",
+            ));
+        }
         if let (false, Some(i)) = (
             measurement.is_noisy(),
             sweeps.iter().position(|c| c.factor == Swept::Dwell),

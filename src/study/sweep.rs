@@ -122,7 +122,7 @@ pub fn sweeps(
                     }
                 }
                 // As `bench.dwell`: at least one period at the lowest frequency.
-                Swept::Dwell if !(v.si * lowest_hz >= 1.0 - 1e-9) => {
+                Swept::Dwell if v.si * lowest_hz < 1.0 - 1e-9 => {
                     return Err(source.invalid(
                         Some(q.span()),
                         &at,

@@ -362,6 +362,31 @@ fn a_dwell_plan_for_noise_alone_is_the_lagrange_optimum_and_verifies() {
         1e-12,
     );
     assert!(out.join("dwell.png").is_file() && out.join("dwell_plan.parquet").is_file());
+    // A dwell study without noise, or with the Monte Carlo's sample keys, is refused by name.
+    let quiet = text.replace(
+        &format!("[noise]\ndensity = \"{density} deg/s/sqrt(Hz)\"\n"),
+        "",
+    );
+    std::fs::write(&path, quiet).unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("`noise`") && o.stderr.contains("dwell"),
+        "{}",
+        o.stderr
+    );
+    std::fs::write(
+        &path,
+        text.replace("seed = 5\n", "seed = 5\nsamples = 1000\n"),
+    )
+    .unwrap();
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("study.samples") && o.stderr.contains("[allocation]"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[test]
