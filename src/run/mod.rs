@@ -270,15 +270,11 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 crate::analysis::uncertainty::run(study, options.sampling, &|k| bar.advance(k))?;
             bar.finish();
             crate::output::uncertainty::write(staged.path(), study, &result)?;
-            let figures: Vec<html::Embed> = crate::output::uncertainty::FIGURE_CAPTIONS
-                .into_iter()
-                .map(|(file, caption)| html::Embed::new(file, caption))
-                .collect();
-            html::write(
+            write_report(
                 staged.path(),
                 study,
                 &html::Content::Uncertainty { result: &result },
-                &figures,
+                &crate::output::uncertainty::FIGURE_CAPTIONS,
             )?;
             staged.publish()?;
             Ok(RunReport::Uncertainty {
@@ -355,15 +351,11 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
             say("searching the dwell plan…");
             let plan = crate::analysis::dwell::plan(study, backend.as_ref(), &say)?;
             crate::output::dwell::write(staged.path(), study, &plan)?;
-            let figures: Vec<html::Embed> = crate::output::dwell::FIGURE_CAPTIONS
-                .into_iter()
-                .map(|(file, caption)| html::Embed::new(file, caption))
-                .collect();
-            html::write(
+            write_report(
                 staged.path(),
                 study,
                 &html::Content::Dwell { plan: &plan },
-                &figures,
+                &crate::output::dwell::FIGURE_CAPTIONS,
             )?;
             staged.publish()?;
             Ok(RunReport::Dwell {
@@ -414,6 +406,20 @@ pub fn write_point(
 }
 
 /// `files` and `report.html`.
+/// report.html with `captions`' figures, as the run just wrote them.
+fn write_report(
+    dir: &std::path::Path,
+    study: &Study,
+    content: &html::Content,
+    captions: &[(&str, &str)],
+) -> Result<()> {
+    let figures: Vec<html::Embed> = captions
+        .iter()
+        .map(|&(file, caption)| html::Embed::new(file, caption))
+        .collect();
+    html::write(dir, study, content, &figures)
+}
+
 fn with_report(files: &[&str]) -> Vec<String> {
     files
         .iter()

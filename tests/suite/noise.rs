@@ -10,6 +10,15 @@ use gyrotol::study::{DesignName, Study};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
+/// `gyrotol check` exits 2 on the study at `path`, its message naming each of `needles`.
+fn check_refuses(path: &std::path::Path, needles: &[&str]) {
+    let o = gyrotol(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    for n in needles {
+        assert!(o.stderr.contains(n), "{n:?} in {}", o.stderr);
+    }
+}
+
 /// σ of each part of the noise in units of W, from MODEL.md §11 directly:
 /// √G / (Ω0 √T) with √G the density in rad/s/√Hz.
 fn sigma(density_deg_s: f64, amplitude_deg_s: f64, dwell_s: f64) -> f64 {
@@ -161,13 +170,7 @@ fn noise_keys_refuse_what_a_bench_cannot_do() {
          [bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
     )
     .unwrap();
-    let o = gyrotol(&["check", path.to_str().unwrap()]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("noise") && o.stderr.contains("\"uncertainty\""),
-        "{}",
-        o.stderr
-    );
+    check_refuses(&path, &["noise", "\"uncertainty\""]);
 }
 
 #[test]
@@ -244,21 +247,9 @@ fn a_dwell_sweep_gives_the_noise_of_each_dwell() {
     // A dwell sweep without noise, and a dwell shorter than a period, are refused.
     let quiet = text.replace("[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n", "");
     std::fs::write(&path, &quiet).unwrap();
-    let o = gyrotol(&["check", path.to_str().unwrap()]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("sweep[0].factor") && o.stderr.contains("[noise]"),
-        "{}",
-        o.stderr
-    );
+    check_refuses(&path, &["sweep[0].factor", "[noise]"]);
     std::fs::write(&path, text.replace("[\"2 s\", \"8 s\"]", "[\"0.1 s\"]")).unwrap();
-    let o = gyrotol(&["check", path.to_str().unwrap()]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("sweep[0].values[0]") && o.stderr.contains("one period"),
-        "{}",
-        o.stderr
-    );
+    check_refuses(&path, &["sweep[0].values[0]", "one period"]);
 }
 
 /// Noise alone, direct reduction: a sample passes at f with probability
@@ -368,25 +359,13 @@ fn a_dwell_plan_for_noise_alone_is_the_lagrange_optimum_and_verifies() {
         "",
     );
     std::fs::write(&path, quiet).unwrap();
-    let o = gyrotol(&["check", path.to_str().unwrap()]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("`noise`") && o.stderr.contains("dwell"),
-        "{}",
-        o.stderr
-    );
+    check_refuses(&path, &["`noise`", "dwell"]);
     std::fs::write(
         &path,
         text.replace("seed = 5\n", "seed = 5\nsamples = 1000\n"),
     )
     .unwrap();
-    let o = gyrotol(&["check", path.to_str().unwrap()]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("study.samples") && o.stderr.contains("[allocation]"),
-        "{}",
-        o.stderr
-    );
+    check_refuses(&path, &["study.samples", "[allocation]"]);
 }
 
 #[test]
