@@ -119,13 +119,11 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
     // and flagged in its failure mask for band_worst (UNSTABLE_BIT).
     var gyro: array<LotGyro, MAX_SAMPLES>;
     var live: array<bool, MAX_SAMPLES>;
-    var index_of: array<vec2<u32>, MAX_SAMPLES>;
     for (var s = 0u; s < SAMPLES; s++) {
         let local = local_sample(tile, s, lid);
         live[s] = local < dispatch.count;
         if (local < dispatch.count) {
             let index = absolute_index(local);
-            index_of[s] = index;
             var sample: Sample;
             if (LOT == 1u) {
                 gyro[s] = lot_gyro(index.x, index.y, PLAIN);
@@ -172,7 +170,9 @@ fn evaluate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_inde
                     if (LOT == 1u) {
                         fs = lot_frequency(f, gyro[s], spec.metric);
                     }
-                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], fs, spec.metric, index_of[s], fi);
+                    // The noise's counter: recomputed, not held per sample in registers.
+                    let index = absolute_index(local_sample(tile, s, lid));
+                    let e = sample_error(coef[s], kappa[s], tau[s], turn[s], fs, spec.metric, index, fi);
                     let m = metric_value(e.x, e.y, fs, spec.metric);
                     let m2 = m.y;
                     let d = m.x - f.shift;

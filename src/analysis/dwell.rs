@@ -140,47 +140,57 @@ impl Search<'_> {
     }
 
     /// The smallest λ (bisection in log λ) whose plan meets the probability
-    /// with calibration dwell `calibration`; None when even MAX_DWELL_S fails.
-    fn smallest_lambda(&mut self, calibration: f64, samples: u64, p: f64) -> Result<Option<f64>> {
-        let passes = |s: &mut Self, lambda: f64| -> Result<bool> {
+    /// with calibration dwell `calibration`, and that plan's joint yield;
+    /// None when even MAX_DWELL_S fails.
+    fn smallest_lambda(
+        &mut self,
+        calibration: f64,
+        samples: u64,
+        p: f64,
+    ) -> Result<Option<(f64, (f64, f64, f64))>> {
+        let yield_at = |s: &mut Self, lambda: f64| -> Result<(f64, f64, f64)> {
             let d = s.dwells(lambda);
             s.set(&d, calibration);
-            Ok(s.joint_yield(samples)?.1 >= p)
+            s.joint_yield(samples)
         };
-        let a_max = self.a.iter().flatten().fold(0.0f64, |x, &y| x.max(y));
+        let finite = || self.a.iter().flatten().filter(|a| a.is_finite());
+        let a_max = finite().fold(f64::MIN_POSITIVE, |x, &y| x.max(y));
         // λ at which the longest-needed frequency reaches MAX_DWELL_S.
-        let a_min = self
-            .a
-            .iter()
-            .flatten()
-            .fold(f64::INFINITY, |x, &y| x.min(y));
+        let a_min = finite().fold(f64::INFINITY, |x, &y| x.min(y)).min(a_max);
         let lambda_cap = (MAX_DWELL_S * a_min).exp_m1().min(1e300) / a_min;
         let mut hi = 1.0 / a_max;
-        while !passes(self, hi)? {
+        let mut hi_yield = yield_at(self, hi)?;
+        while hi_yield.1 < p {
             if hi >= lambda_cap {
                 return Ok(None);
             }
             hi = (hi * 16.0).min(lambda_cap);
+            hi_yield = yield_at(self, hi)?;
         }
         let mut lo = hi / 16.0;
         // Met already with shorter dwells: shrink until it fails, or until
         // every dwell is one period.
-        while passes(self, lo)? {
-            hi = lo;
+        loop {
+            let y = yield_at(self, lo)?;
+            if y.1 < p {
+                break;
+            }
+            (hi, hi_yield) = (lo, y);
             lo /= 16.0;
             if lo < 1e-9 / a_max {
-                return Ok(Some(hi));
+                return Ok(Some((hi, hi_yield)));
             }
         }
         while hi / lo > LAMBDA_RATIO {
             let mid = (hi * lo).sqrt();
-            if passes(self, mid)? {
-                hi = mid;
+            let y = yield_at(self, mid)?;
+            if y.1 >= p {
+                (hi, hi_yield) = (mid, y);
             } else {
                 lo = mid;
             }
         }
-        Ok(Some(hi))
+        Ok(Some((hi, hi_yield)))
     }
 }
 
@@ -225,11 +235,9 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
         runs: 0,
     };
     let duration = |d: &[f64], cal: f64| {
-        let extra = calibration_hz.iter().filter(|f| !study.grid.contains(f));
-        let n = study.grid.len() + extra.clone().count();
-        d.iter().sum::<f64>()
-            + extra.map(|&f| whole_periods(cal, f)).sum::<f64>()
-            + m.settle * n as f64
+        m.duration_with(&study.grid, &|i, _| d[i], &calibration_hz, &|f| {
+            whole_periods(cal, f)
+        })
     };
     // The calibration dwell: a doubling ladder from one period of the lowest
     // calibration frequency; the direct reduction has none.
@@ -239,10 +247,11 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
             .map(|k| (1u64 << k) as f64 / lowest)
             .collect(),
     };
-    let mut best: Option<(f64, f64, f64)> = None; // (duration, λ, calibration dwell)
+    // (duration, λ, its yield, calibration dwell)
+    let mut best: Option<(f64, f64, (f64, f64, f64), f64)> = None;
     let mut worse = 0;
     for &cal in &rungs {
-        let Some(lambda) = search.smallest_lambda(cal, samples, p)? else {
+        let Some((lambda, found)) = search.smallest_lambda(cal, samples, p)? else {
             continue;
         };
         let total = duration(&search.dwells(lambda), cal);
@@ -253,8 +262,8 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
                 crate::units::sig(total, 4)
             ));
         }
-        if best.is_none_or(|(d, _, _)| total < d) {
-            best = Some((total, lambda, cal));
+        if best.is_none_or(|(d, ..)| total < d) {
+            best = Some((total, lambda, found, cal));
             worse = 0;
         } else {
             worse += 1;
@@ -263,7 +272,7 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
             }
         }
     }
-    let Some((duration_s, lambda, cal)) = best else {
+    let Some((duration_s, lambda, search_yield, cal)) = best else {
         return Err(Error::Unsupported(format!(
             "no dwell up to {MAX_DWELL_S} s per frequency meets the specs: the \
              installation's error alone fails them (run the study as a monte_carlo \
@@ -272,7 +281,6 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
     };
     let dwell_s = search.dwells(lambda);
     search.set(&dwell_s, cal);
-    let search_yield = search.joint_yield(samples)?;
     // An independent run: new seed, the verification's samples.
     let verify_seed = verification_seed(seed);
     let verify_samples = study.allocation.verify_samples;
@@ -308,7 +316,7 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
             seed: verify_seed,
             verified: lo >= p,
         },
-        runs: search.runs + 1,
+        runs: search.runs,
         dwell_s,
     })
 }

@@ -162,11 +162,17 @@ pub fn of_study(study: &crate::study::Study) -> Vec<PointRow> {
         &study.grid,
         study.reduction.calibration(),
     );
-    for r in &mut rows {
-        let dwell = m.dwell_at(r.freq_hz);
-        r.noise_sigma = m.sigma(r.freq_hz, dwell, study.bench.amplitude, r.w_y0.norm());
-    }
+    with_noise(&mut rows, study, &|f| m.dwell_at(f));
     rows
+}
+
+/// Each row's `noise_sigma`: the study's noise over the dwell `dwell(f)`.
+pub fn with_noise(rows: &mut [PointRow], study: &crate::study::Study, dwell: &dyn Fn(f64) -> f64) {
+    let m = &study.measurement;
+    for r in rows {
+        let t = dwell(r.freq_hz);
+        r.noise_sigma = m.sigma(r.freq_hz, t, study.bench.amplitude, r.w_y0.norm());
+    }
 }
 
 #[cfg(test)]

@@ -58,13 +58,10 @@ pub fn run(study: &Study) -> Vec<SweepLine> {
             // The noise's σ at each frequency over the study's dwell, or the
             // line's own (whole periods) in a dwell sweep.
             let m = &study.measurement;
-            for r in &mut rows {
-                let dwell = match case.factor {
-                    Swept::Dwell => crate::model::noise::whole_periods(v.si, r.freq_hz),
-                    _ => m.dwell_at(r.freq_hz),
-                };
-                r.noise_sigma = m.sigma(r.freq_hz, dwell, study.bench.amplitude, r.w_y0.norm());
-            }
+            super::point::with_noise(&mut rows, study, &|f| match case.factor {
+                Swept::Dwell => crate::model::noise::whole_periods(v.si, f),
+                _ => m.dwell_at(f),
+            });
             lines.push(SweepLine {
                 case: case.name.clone(),
                 factor: case.factor.key(),

@@ -84,12 +84,26 @@ impl Measurement {
     /// The test's duration over `grid` (and the calibration frequencies not
     /// on it): each frequency's dwell and a settling time per frequency.
     pub fn duration(&self, grid: &[f64], calibration: &[f64]) -> f64 {
+        self.duration_with(grid, &|_, f| self.dwell_at(f), calibration, &|f| {
+            self.calibration_dwell_at(f)
+        })
+    }
+
+    /// `duration` with the dwells `dwell(i, grid[i])` and `calibration_dwell(f)`.
+    pub fn duration_with(
+        &self,
+        grid: &[f64],
+        dwell: &dyn Fn(usize, f64) -> f64,
+        calibration: &[f64],
+        calibration_dwell: &dyn Fn(f64) -> f64,
+    ) -> f64 {
         let extra = calibration.iter().filter(|f| !grid.contains(f));
-        let dwell: f64 = grid.iter().map(|&f| self.dwell_at(f)).sum::<f64>()
-            + extra
-                .clone()
-                .map(|&f| self.calibration_dwell_at(f))
-                .sum::<f64>();
+        let dwell: f64 = grid
+            .iter()
+            .enumerate()
+            .map(|(i, &f)| dwell(i, f))
+            .sum::<f64>()
+            + extra.clone().map(|&f| calibration_dwell(f)).sum::<f64>();
         dwell + self.settle * (grid.len() + extra.count()) as f64
     }
 }

@@ -307,8 +307,10 @@ fn evaluates_to_finite_numbers(study: &Study) -> Result<(), String> {
             return Err(format!("point at {} Hz: {values:?}", r.freq_hz));
         }
     }
-    if matches!(study.kind, StudyKind::MonteCarlo | StudyKind::Allocate)
-        && !study.defects.random().is_empty()
+    if matches!(
+        study.kind,
+        StudyKind::MonteCarlo | StudyKind::Allocate | StudyKind::Dwell
+    ) && !study.defects.random().is_empty()
     {
         let plan = Plan::new(study, 1024, 7, gyrotol::study::DesignName::Mc)
             .map_err(|e| format!("plan: {e}"))?;
@@ -374,6 +376,22 @@ fn mutated_studies_are_refused_or_evaluate_to_finite_numbers() {
          quantization = \"1 arcsec\"\nreference_density = \"0.001 deg/s/sqrt(Hz)\"\n\
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
          [reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n"
+            .to_string(),
+    );
+    // A dwell study and a dwell sweep, so that mutations reach the dwell
+    // plan's keys and a sweep of the dwell.
+    seeds.push(
+        "[study]\nname = \"d\"\nkind = \"dwell\"\nseed = 5\n[grid]\nhz = [2, 10, 40]\n\
+         [bench]\ndwell = \"4 s\"\nsettle = \"2 s\"\n[noise]\ndensity = \"0.05 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmax_error = \"1 %\"\nband = [\"2 Hz\", \"40 Hz\"]\nprobability = 0.95\n\
+         [allocation]\nsamples = 2000\nverify_samples = 10000\n"
+            .to_string(),
+    );
+    seeds.push(
+        "[study]\nname = \"ds\"\nkind = \"sweep\"\n[grid]\nhz = [2, 10, 40]\n[bench]\ndwell = \"4 s\"\n\
+         [noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
+         [[sweep]]\nname = \"dwell\"\nfactor = \"dwell\"\nvalues = [\"2 s\", \"8 s\"]\n"
             .to_string(),
     );
     let mut rng = Rng(2022);

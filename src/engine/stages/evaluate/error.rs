@@ -178,12 +178,11 @@ pub(crate) fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
     if DELAY {
         reference(&mut re, &mut im, f.w);
     }
-    // As FrequencyNoise::add_y and add_x, lane by lane: the same bits.
+    // FrequencyNoise::add_y and add_x lane by lane: the scalar paths' bits.
     let noise = f.noise.map(|n| (n, n.draw_lanes(block.start + i as u64)));
     if let Some((n, z)) = &noise {
         for l in 0..LANES {
-            re[l] += n.sigma_y * z[0][l];
-            im[l] += n.sigma_y * z[1][l];
+            (re[l], im[l]) = n.add_y((re[l], im[l]), &lane(z, l));
         }
     }
     if CORR {
@@ -193,8 +192,7 @@ pub(crate) fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
         }
         if let Some((n, z)) = &noise {
             for l in 0..LANES {
-                xr[l] += n.sigma_x * z[2][l];
-                xi[l] += n.sigma_x * z[3][l];
+                (xr[l], xi[l]) = n.add_x((xr[l], xi[l]), &lane(z, l));
             }
         }
         for l in 0..LANES {
@@ -202,6 +200,12 @@ pub(crate) fn errors<const K: usize, const DELAY: bool, const CORR: bool>(
         }
     }
     (re, im)
+}
+
+/// Lane `l`'s four normals of `draw_lanes`, as `draw` gives one sample's.
+#[inline(always)]
+fn lane(z: &[[f64; LANES]; 4], l: usize) -> [f64; 4] {
+    [z[0][l], z[1][l], z[2][l], z[3][l]]
 }
 
 /// e^c from e and e_x at sample `i` of the block.
