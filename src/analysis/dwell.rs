@@ -31,6 +31,9 @@ pub const MAX_DWELL_S: f64 = 1e5;
 /// Rungs of the calibration dwell's ladder (doublings from one period).
 const CALIBRATION_RUNGS: usize = 16;
 
+/// A yield and its 95 % Wilson interval: (yield, lo, hi).
+type YieldInterval = (f64, f64, f64);
+
 /// The plan and how it was found.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct DwellPlan {
@@ -50,7 +53,7 @@ pub struct DwellPlan {
     pub study_duration_s: f64,
     /// The joint yield of the plan over the search's samples.
     #[serde(rename = "search_yield")]
-    pub search_yield: (f64, f64, f64),
+    pub search_yield: YieldInterval,
     pub samples: u64,
     pub probability: f64,
     pub verification: Verification,
@@ -130,7 +133,7 @@ impl Search<'_> {
     }
 
     /// (yield, lo, hi) of the joint pass with the plan's noise as set.
-    fn joint_yield(&mut self, samples: u64) -> Result<(f64, f64, f64)> {
+    fn joint_yield(&mut self, samples: u64) -> Result<YieldInterval> {
         self.runs += 1;
         let mut acc = Accumulators::new(self.plan.specs.len(), self.plan.freqs.len());
         self.backend
@@ -147,8 +150,8 @@ impl Search<'_> {
         calibration: f64,
         samples: u64,
         p: f64,
-    ) -> Result<Option<(f64, (f64, f64, f64))>> {
-        let yield_at = |s: &mut Self, lambda: f64| -> Result<(f64, f64, f64)> {
+    ) -> Result<Option<(f64, YieldInterval)>> {
+        let yield_at = |s: &mut Self, lambda: f64| -> Result<YieldInterval> {
             let d = s.dwells(lambda);
             s.set(&d, calibration);
             s.joint_yield(samples)
@@ -248,7 +251,7 @@ pub fn plan(study: &Study, backend: &dyn Backend, say: &dyn Fn(&str)) -> Result<
             .collect(),
     };
     // (duration, λ, its yield, calibration dwell)
-    let mut best: Option<(f64, f64, (f64, f64, f64), f64)> = None;
+    let mut best: Option<(f64, f64, YieldInterval, f64)> = None;
     let mut worse = 0;
     for &cal in &rungs {
         let Some((lambda, found)) = search.smallest_lambda(cal, samples, p)? else {
