@@ -195,7 +195,6 @@ impl Study {
         let measurement = noise::measurement(
             raw.noise.as_ref(),
             &raw_bench,
-            raw.study.kind,
             &grid,
             &calibration_hz,
             source,

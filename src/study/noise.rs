@@ -3,7 +3,6 @@
 
 use super::raw::{RawBench, RawNoise, RawQuantity, Q};
 use super::source::Source;
-use super::StudyKind;
 use crate::error::Result;
 use crate::model::noise::{density_from_arw, whole_periods, OutputNoise, Quantization};
 use crate::units::{self, Kind};
@@ -108,24 +107,11 @@ impl Measurement {
     }
 }
 
-/// The study's kinds that evaluate noise so far.
-fn evaluates_noise(kind: StudyKind) -> bool {
-    matches!(
-        kind,
-        StudyKind::Point
-            | StudyKind::Sweep
-            | StudyKind::MonteCarlo
-            | StudyKind::Allocate
-            | StudyKind::Dwell
-    )
-}
-
 /// `[noise]` and the dwell keys, checked against the grid (`grid`, ascending)
 /// and the calibration frequencies.
 pub fn measurement(
     noise: Option<&RawNoise>,
     bench: &RawBench,
-    kind: StudyKind,
     grid: &[f64],
     calibration: &[f64],
     source: &Source,
@@ -254,18 +240,6 @@ pub fn measurement(
         return Ok(m);
     };
     let header = source.header("noise");
-    if !evaluates_noise(kind) {
-        return Err(source.invalid(
-            header,
-            "noise",
-            "(given)",
-            format!(
-                "a study of kind \"{}\" does not evaluate measurement noise yet: \
-                 point, sweep, monte_carlo, allocate and dwell studies do",
-                kind.name()
-            ),
-        ));
-    }
     let non_negative = |key: &str, q: &Q, kind: Kind| -> Result<f64> {
         non_negative_value(source, q, key, source.si(key, q, kind)?)
     };

@@ -6,6 +6,7 @@
 use crate::common::*;
 use gyrotol::engine::cpu::CpuBackend;
 use gyrotol::engine::plan::Plan;
+use gyrotol::model::C64;
 use gyrotol::study::{DesignName, Study};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -161,16 +162,6 @@ fn noise_keys_refuse_what_a_bench_cannot_do() {
         }
         assert!(!out.exists(), "case {i}: nothing written");
     }
-    // A kind that does not evaluate noise yet says so.
-    let path = dir.join("kind.toml");
-    std::fs::write(
-        &path,
-        "[study]\nname = \"n\"\nkind = \"uncertainty\"\n[grid]\nhz = [1, 10]\n\
-         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
-         [bench]\ndwell = \"5 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n",
-    )
-    .unwrap();
-    check_refuses(&path, &["noise", "\"uncertainty\""]);
 }
 
 #[test]
@@ -392,4 +383,118 @@ fn an_axis_corrected_dwell_plan_chooses_and_verifies_its_calibration_dwell() {
     // The calibration is not on the grid: its dwell and settling are in the test.
     let total: f64 = plan.dwell_s.iter().sum::<f64>() + t + 2.0 * 4.0;
     assert_rel("duration", plan.duration_s, total, 1e-12);
+}
+
+/// An uncertainty study of the MG-4 at `hz` with `defects`, the noise of a
+/// 0.01 °/s/√Hz density over `dwell`, and `extra` keys.
+fn uncertainty(hz: &str, defects: &str, noise: bool, extra: &str) -> Study {
+    let noise = if noise {
+        "[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n"
+    } else {
+        ""
+    };
+    let bench = if extra.contains("axis_corrected") {
+        "calibration_dwell = \"20 s\"\n"
+    } else {
+        ""
+    };
+    let text = format!(
+        "[study]\nname = \"u\"\nkind = \"uncertainty\"\nsamples = 20000\n\
+         [grid]\nhz = [{hz}]\n[bench]\ndwell = \"5 s\"\n{bench}\
+         {noise}[defects]\n{defects}{extra}"
+    );
+    Study::parse(&text, "u.toml", "u").expect("a valid study")
+}
+
+fn run_uncertainty(study: &Study) -> gyrotol::analysis::uncertainty::UncertaintyResult {
+    gyrotol::analysis::uncertainty::run(study, Default::default(), &|_| {}).expect("a run")
+}
+
+#[test]
+fn an_uncertainty_budget_takes_the_noise_as_inputs() {
+    // Direct reduction: e = e_installation + n, n's parts independent normals
+    // of σ = √G/(Ω0√T) (MODEL.md §11), so the budget gains two lines of
+    // sensitivity 1 and u(e)² grows by 2σ² exactly (e is linear in n).
+    let defects = "alpha1 = { tol = \"20 arcmin\", dist = \"normal\" }\n";
+    let quiet = run_uncertainty(&uncertainty("2, 40", defects, false, ""));
+    let noisy = run_uncertainty(&uncertainty("2, 40", defects, true, ""));
+    let s = sigma(0.01, 50.0, 5.0);
+    for (q, n) in quiet.frequencies.iter().zip(&noisy.frequencies) {
+        let lines: Vec<_> = n.gum.lines.iter().filter(|l| l.factor.starts_with("noise_y")).collect();
+        assert_eq!(lines.len(), 2, "{:?}", n.gum.lines);
+        for (l, c) in lines.iter().zip([C64::new(1.0, 0.0), C64::new(0.0, 1.0)]) {
+            assert_rel("u of the noise", l.standard_uncertainty, s, 1e-12);
+            assert!((l.sensitivity - c).norm() < 1e-9, "{}: {}", l.factor, l.sensitivity);
+        }
+        let var = |g: &gyrotol::analysis::uncertainty::budget::Gum| g.u_re.powi(2) + g.u_im.powi(2);
+        assert_rel("u²(e) with noise", var(&n.gum), var(&q.gum) + 2.0 * s * s, 1e-9);
+        let shares: f64 = n.gum.lines.iter().map(|l| l.share).sum();
+        assert!((shares - 1.0).abs() < 1e-12, "shares sum to {shares}");
+        // The Monte Carlo pass draws the same noise: its variance within five
+        // standard errors of the GUM's (normal inputs, e linear in both).
+        let mc = n.u_re.powi(2) + n.u_im.powi(2);
+        let se = var(&n.gum) * (2.0 / noisy.samples as f64).sqrt();
+        assert!((mc - var(&n.gum)).abs() < 5.0 * se, "{mc} against {}", var(&n.gum));
+    }
+}
+
+#[test]
+fn noise_alone_is_a_normal_uncertainty_about_no_bias() {
+    // No installation factor: every sample's e is the noise, so the Monte Carlo
+    // pass's bias is 0 and u(Re e) = u(Im e) = σ within their standard errors.
+    let r = run_uncertainty(&uncertainty("3, 30", "", true, ""));
+    let s = sigma(0.01, 50.0, 5.0);
+    let n = r.samples as f64;
+    for f in &r.frequencies {
+        assert!(f.bias.norm() < 5.0 * s / n.sqrt(), "bias {}", f.bias);
+        for u in [f.u_re, f.u_im] {
+            assert!((u - s).abs() < 5.0 * s / (2.0 * n).sqrt(), "u {u}, σ {s}");
+        }
+        assert_rel("GUM u(Re e)", f.gum.u_re, s, 1e-9);
+        assert_rel("GUM u(Im e)", f.gum.u_im, s, 1e-9);
+    }
+}
+
+#[test]
+fn the_calibrations_noise_enters_every_frequencys_budget_through_phi_hat() {
+    // Axis-corrected, noise alone: φ̂ = atan2(−Y, X) with Y = Re ŷ, X = Re x̂
+    // at 1 Hz, and e^c = e cos φ̂ − 2 sin²(φ̂/2) W_y0 + x̂ sin φ̂ (MODEL.md §9),
+    // so ∂e^c/∂n_cal,y = (W_xx cos φ̂ − W_y0 sin φ̂)·(−X/(X² + Y²)) at every
+    // frequency, from the closed-loop responses alone.
+    let study = uncertainty(
+        "5, 40",
+        "",
+        true,
+        "[reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n",
+    );
+    let r = run_uncertainty(&study);
+    let at = |f: f64| gyrotol::model::transfer::ClosedLoop::at(&study.gyro, f);
+    let cal = at(1.0);
+    let (x, y) = (cal.w_xx.re, cal.w_yx.re);
+    let phi = (-y).atan2(x);
+    let d_phi = -x / (x * x + y * y);
+    for f in &r.frequencies {
+        let w = at(f.freq_hz);
+        let expected = (w.w_xx * phi.cos() - w.w_yx * phi.sin()) * d_phi;
+        let line = f
+            .gum
+            .lines
+            .iter()
+            .find(|l| l.factor == "calibration_noise_y_re (1 Hz)")
+            .expect("the calibration's line");
+        assert_rel("σ of the calibration", line.standard_uncertainty, sigma(0.01, 50.0, 20.0), 1e-12);
+        assert!(
+            (line.sensitivity - expected).norm() < 1e-6 * expected.norm(),
+            "{} Hz: {} against {expected}",
+            f.freq_hz,
+            line.sensitivity
+        );
+        // The Monte Carlo pass draws the calibration's noise into φ̂ as well.
+        let (gum, mc) = (
+            f.gum.u_re.powi(2) + f.gum.u_im.powi(2),
+            f.u_re.powi(2) + f.u_im.powi(2),
+        );
+        let se = gum * (2.0 / r.samples as f64).sqrt();
+        assert!((mc - gum).abs() < 5.0 * se + 1e-3 * gum, "{mc} against {gum}");
+    }
 }

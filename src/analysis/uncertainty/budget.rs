@@ -4,6 +4,7 @@
 //! second-order terms that say why the linear budget fails where it does.
 
 use crate::engine::plan::Plan;
+use crate::engine::stages::evaluate::OutputNoise;
 use crate::model::C64;
 
 /// The relative step of the central differences: h = STEP·u_i. e is smooth in
@@ -83,6 +84,95 @@ pub fn quantities(plan: &Plan, values: &[f64], freq_index: usize) -> Quantities 
     )
 }
 
+/// Where one input of the measurement noise enters, at one frequency.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum NoisePart {
+    YRe,
+    YIm,
+    XRe,
+    XIm,
+    /// The y or the x output's real part at calibration frequency c (only
+    /// the real parts enter φ̂).
+    CalibrationY(usize),
+    CalibrationX(usize),
+}
+
+/// One input of the measurement noise: a part of an output's noise in units
+/// of W, normal about 0 with standard uncertainty σ (docs/model.md §14).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseInput {
+    pub name: String,
+    pub sigma: f64,
+    part: NoisePart,
+}
+
+/// The noise inputs of the budget at frequency `freq_index`: the y output's
+/// real and imaginary parts; under the axis-corrected reduction also the x
+/// output's and, common to every frequency, the calibration frequencies'
+/// real parts that φ̂ reads. None without noise.
+pub fn noise_inputs(plan: &Plan, freq_index: usize) -> Vec<NoiseInput> {
+    let Some(n) = &plan.noise else {
+        return Vec::new();
+    };
+    let input = |name: String, sigma: f64, part| NoiseInput { name, sigma, part };
+    let mut inputs = vec![
+        input("noise_y_re".into(), n.y[freq_index], NoisePart::YRe),
+        input("noise_y_im".into(), n.y[freq_index], NoisePart::YIm),
+    ];
+    if let Some(corr) = &plan.correction {
+        let sigma_x = n.x[freq_index];
+        inputs.push(input("noise_x_re".into(), sigma_x, NoisePart::XRe));
+        inputs.push(input("noise_x_im".into(), sigma_x, NoisePart::XIm));
+        for (c, (&f, &(sy, sx))) in corr.calibration_hz.iter().zip(&n.calibration).enumerate() {
+            let at = crate::error::format_hz(f);
+            inputs.push(input(
+                format!("calibration_noise_y_re ({at})"),
+                sy,
+                NoisePart::CalibrationY(c),
+            ));
+            inputs.push(input(
+                format!("calibration_noise_x_re ({at})"),
+                sx,
+                NoisePart::CalibrationX(c),
+            ));
+        }
+    }
+    inputs
+}
+
+/// The quantities with the random factors at `values` and the noise inputs
+/// at `noise` (units of W, in the order of `inputs`).
+pub fn quantities_with_noise(
+    plan: &Plan,
+    values: &[f64],
+    inputs: &[NoiseInput],
+    noise: &[f64],
+    freq_index: usize,
+) -> Quantities {
+    let calibrations = plan.correction.as_ref().map_or(0, |c| c.calibration_hz.len());
+    let mut calibration = vec![(0.0, 0.0); calibrations];
+    let mut at = OutputNoise {
+        y: C64::new(0.0, 0.0),
+        x: C64::new(0.0, 0.0),
+    };
+    for (input, &v) in inputs.iter().zip(noise) {
+        match input.part {
+            NoisePart::YRe => at.y.re = v,
+            NoisePart::YIm => at.y.im = v,
+            NoisePart::XRe => at.x.re = v,
+            NoisePart::XIm => at.x.im = v,
+            NoisePart::CalibrationY(c) => calibration[c].0 = v,
+            NoisePart::CalibrationX(c) => calibration[c].1 = v,
+        }
+    }
+    let sample = plan.sample_with_calibration_noise(values, &calibration);
+    let fb = plan.basis_at(sample.gyro.as_ref(), freq_index);
+    Quantities::of(
+        plan.error_with_noise(&sample.coefficients, &fb, freq_index, Some(at)),
+        fb.w_y0,
+    )
+}
+
 /// One input's line of the budget at one frequency.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BudgetLine {
@@ -139,24 +229,35 @@ pub fn correlation_matrix(plan: &Plan) -> Vec<f64> {
 }
 
 /// The budget at frequency `freq_index`: each random factor at its mean, with
-/// its standard deviation as its standard uncertainty.
+/// its standard deviation as its standard uncertainty, then the measurement
+/// noise's parts (`noise_inputs`), each at 0 with its σ.
 pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
-    let estimates: Vec<f64> = plan.random.iter().map(|r| r.distribution.mean()).collect();
+    let factors = plan.random.len();
+    let noise = noise_inputs(plan, freq_index);
+    let mut estimates: Vec<f64> = plan.random.iter().map(|r| r.distribution.mean()).collect();
+    estimates.resize(factors + noise.len(), 0.0);
     let u: Vec<f64> = plan
         .random
         .iter()
         .map(|r| r.distribution.variance().sqrt())
+        .chain(noise.iter().map(|n| n.sigma))
         .collect();
-    let at = |values: &[f64]| quantities(plan, values, freq_index);
+    let at = |values: &[f64]| {
+        if noise.is_empty() {
+            quantities(plan, values, freq_index)
+        } else {
+            let (x, n) = values.split_at(factors);
+            quantities_with_noise(plan, x, &noise, n, freq_index)
+        }
+    };
     let centre = at(&estimates);
-    let mut lines = Vec::with_capacity(plan.random.len());
-    for (i, r) in plan.random.iter().enumerate() {
+    let mut lines = Vec::with_capacity(u.len());
+    for (i, &ui) in u.iter().enumerate() {
         let shifted = |by: f64| {
             let mut v = estimates.clone();
             v[i] += by;
             at(&v)
         };
-        let ui = u[i];
         let (c, c_m, c_p, q_m, q_p) = if ui > 0.0 {
             let h = STEP * ui;
             let (plus, minus) = (shifted(h), shifted(-h));
@@ -171,10 +272,19 @@ pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
         } else {
             (C64::new(0.0, 0.0), 0.0, 0.0, 0.0, 0.0)
         };
+        let (factor, unit, distribution) = match plan.random.get(i) {
+            Some(r) => (
+                r.factor.key().to_string(),
+                r.factor.kind().si_unit(),
+                r.distribution.name(),
+            ),
+            // The noise is in units of W, per unit input rate.
+            None => (noise[i - factors].name.clone(), "1", "normal"),
+        };
         lines.push(BudgetLine {
-            factor: r.factor.key().to_string(),
-            unit: r.factor.kind().si_unit(),
-            distribution: r.distribution.name(),
+            factor,
+            unit,
+            distribution,
             estimate: estimates[i],
             standard_uncertainty: ui,
             sensitivity: c,
@@ -187,14 +297,22 @@ pub fn budget(plan: &Plan, freq_index: usize) -> Gum {
         });
     }
     // J U Jᵀ with U_ij = r_ij u_i u_j: the inputs' correlations (the normal
-    // scores' coefficients, exact for normal inputs; docs/model.md §13).
+    // scores' coefficients, exact for normal inputs; docs/model.md §13); the
+    // noise is independent of the factors and its parts of one another.
     let n = lines.len();
     let r = correlation_matrix(plan);
+    let r_ij = |i: usize, j: usize| {
+        if i < factors && j < factors {
+            r[i * factors + j]
+        } else {
+            (i == j) as u8 as f64
+        }
+    };
     let (mut var_re, mut var_im, mut cov, mut var_m, mut var_p) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut parts = vec![0.0; n];
     for i in 0..n {
         for j in 0..n {
-            let w = r[i * n + j] * u[i] * u[j];
+            let w = r_ij(i, j) * u[i] * u[j];
             if w == 0.0 {
                 continue;
             }

@@ -43,9 +43,12 @@ pub const CLOUD: usize = 2_000;
 
 /// The samples of a block as the pass reads them: the coefficients alone
 /// where every sample has the plan's gyro (a compact stream per frequency),
-/// each sample's gyro with them in a lot.
+/// each sample's gyro with them in a lot. Each carries its index's noise.
 enum Drawn {
-    Nominal(Vec<SampleCoefficients>),
+    Nominal {
+        start: u64,
+        coefficients: Vec<SampleCoefficients>,
+    },
     Lot(Vec<Sample>),
 }
 
@@ -54,18 +57,19 @@ impl Drawn {
         if plan.per_sample_gyro {
             Drawn::Lot(range.into_par_iter().map(|i| plan.sample(i)).collect())
         } else {
-            Drawn::Nominal(
-                range
+            Drawn::Nominal {
+                start: range.start,
+                coefficients: range
                     .into_par_iter()
-                    .map(|i| plan.coefficients(&plan.factors(i)))
+                    .map(|i| plan.sample(i).coefficients)
                     .collect(),
-            )
+            }
         }
     }
 
     fn unstable(&self) -> u64 {
         match self {
-            Drawn::Nominal(_) => 0,
+            Drawn::Nominal { .. } => 0,
             Drawn::Lot(s) => s.iter().filter(|s| !s.stable).count() as u64,
         }
     }
@@ -80,17 +84,23 @@ impl Drawn {
         mut f: impl FnMut(Quantities),
     ) {
         match self {
-            Drawn::Nominal(cs) => {
+            Drawn::Nominal {
+                start,
+                coefficients,
+            } => {
                 let fb = table.expect("a plan without a lot has its bases in tables");
-                for c in cs {
-                    f(Quantities::of(plan.sample_error(c, fb, fi), fb.w_y0));
+                for (i, c) in (*start..).zip(coefficients) {
+                    f(Quantities::of(
+                        plan.measured_error(c, fb, fi, Some(i)),
+                        fb.w_y0,
+                    ));
                 }
             }
             Drawn::Lot(samples) => {
                 for s in samples.iter().filter(|s| s.stable) {
                     let fb = plan.basis_at(s.gyro.as_ref(), fi);
                     f(Quantities::of(
-                        plan.sample_error(&s.coefficients, &fb, fi),
+                        plan.measured_error(&s.coefficients, &fb, fi, s.index),
                         fb.w_y0,
                     ));
                 }
@@ -350,7 +360,7 @@ pub fn run(
         unstable += samples.unstable();
         // The plan's gyro: the block's columns once, for the lane kernel at every frequency.
         let columns = match &samples {
-            Drawn::Nominal(rows) => Some(Columns::of(&plan, done, rows)),
+            Drawn::Nominal { coefficients, .. } => Some(Columns::of(&plan, done, coefficients)),
             Drawn::Lot(_) => None,
         };
         // A whole batch of the adaptive procedure (a last, shorter block is not one).

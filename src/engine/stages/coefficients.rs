@@ -92,25 +92,44 @@ impl Plan {
 
     /// As `sample_of`, with the calibration noise of sample `index` in φ̂.
     pub fn sample_at(&self, values: &[f64], index: Option<u64>) -> Sample {
+        let noise = index.map_or(CalibrationNoise::None, CalibrationNoise::Drawn);
+        Sample {
+            index,
+            ..self.sample_with(values, noise)
+        }
+    }
+
+    /// As `sample_of`, with φ̂'s calibration noise given as values (the GUM's
+    /// budget varies them as inputs): at calibration frequency c, the y and x
+    /// outputs' real parts move by `calibration[c]`, in units of W.
+    pub fn sample_with_calibration_noise(
+        &self,
+        values: &[f64],
+        calibration: &[(f64, f64)],
+    ) -> Sample {
+        self.sample_with(values, CalibrationNoise::Given(calibration))
+    }
+
+    fn sample_with(&self, values: &[f64], noise: CalibrationNoise) -> Sample {
         if !self.per_sample_gyro {
             return Sample {
-                coefficients: self.coefficients_for(
+                coefficients: self.coefficients_with(
                     &self.factors_of(values, &self.gyro),
                     None,
-                    index,
+                    noise,
                 ),
                 gyro: None,
                 stable: true,
-                index,
+                index: None,
             };
         }
         let gyro = self.gyro_of(values);
         let factors = self.factors_of(values, &gyro);
         Sample {
-            coefficients: self.coefficients_for(&factors, Some(&gyro), index),
+            coefficients: self.coefficients_with(&factors, Some(&gyro), noise),
             stable: crate::model::stability::is_stable(&gyro),
             gyro: Some(gyro),
-            index,
+            index: None,
         }
     }
 
@@ -198,6 +217,16 @@ impl Plan {
         gyro: Option<&Gyro>,
         index: Option<u64>,
     ) -> SampleCoefficients {
+        let noise = index.map_or(CalibrationNoise::None, CalibrationNoise::Drawn);
+        self.coefficients_with(factors, gyro, noise)
+    }
+
+    fn coefficients_with(
+        &self,
+        factors: &Factors,
+        gyro: Option<&Gyro>,
+        noise: CalibrationNoise,
+    ) -> SampleCoefficients {
         let beta = error_coefficients(&self.bench, factors);
         let kappa = factors.reference_gain_error;
         let r = if self.per_sample_delay {
@@ -220,7 +249,7 @@ impl Plan {
             phi_hat: 0.0,
         };
         if let Some(corr) = &self.correction {
-            c.phi_hat = self.phi_hat(corr, &c, gyro, index);
+            c.phi_hat = self.phi_hat(corr, &c, gyro, noise);
         }
         c
     }
@@ -231,7 +260,7 @@ impl Plan {
         corr: &Correction,
         c: &SampleCoefficients,
         gyro: Option<&Gyro>,
-        index: Option<u64>,
+        noise: CalibrationNoise,
     ) -> f64 {
         let (mut y, mut x) = (0.0, 0.0);
         let k = self.terms.len();
@@ -242,16 +271,24 @@ impl Plan {
             .enumerate()
         {
             // The calibration's noise: only the real parts enter φ̂.
-            if let (Some(n), Some(i)) = (&self.noise, index) {
-                let z = crate::sampling::noise::standard_normals(
-                    n.key,
-                    i,
-                    ci as u32,
-                    crate::sampling::philox::stream::CALIBRATION_NOISE,
-                );
-                let (sy, sx) = n.calibration[ci];
-                y += sy * z[0];
-                x += sx * z[2];
+            match (&self.noise, noise) {
+                (Some(n), CalibrationNoise::Drawn(i)) => {
+                    let z = crate::sampling::noise::standard_normals(
+                        n.key,
+                        i,
+                        ci as u32,
+                        crate::sampling::philox::stream::CALIBRATION_NOISE,
+                    );
+                    let (sy, sx) = n.calibration[ci];
+                    y += sy * z[0];
+                    x += sx * z[2];
+                }
+                (_, CalibrationNoise::Given(values)) => {
+                    let (ny, nx) = values[ci];
+                    y += ny;
+                    x += nx;
+                }
+                _ => {}
             }
             match gyro {
                 None => {
@@ -267,6 +304,16 @@ impl Plan {
         }
         (-y).atan2(x)
     }
+}
+
+/// The noise of φ̂'s calibration outputs.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum CalibrationNoise<'a> {
+    None,
+    /// Sample `index`'s draws.
+    Drawn(u64),
+    /// Given offsets of (Re ŷ, Re x̂) per calibration frequency, units of W.
+    Given(&'a [(f64, f64)]),
 }
 
 /// cos φ̂, sin φ̂ and 2 sin²(φ̂/2) (WGSL `reduction_turn`): what turns a

@@ -74,21 +74,40 @@ impl Plan {
         freq_index: usize,
         index: Option<u64>,
     ) -> C64 {
+        let noise = index.and_then(|i| {
+            self.frequency_noise(freq_index).map(|n| {
+                let z = n.draw(i);
+                OutputNoise {
+                    y: C64::new(n.sigma_y * z[0], n.sigma_y * z[1]),
+                    x: C64::new(n.sigma_x * z[2], n.sigma_x * z[3]),
+                }
+            })
+        });
+        self.error_with_noise(c, fb, freq_index, noise)
+    }
+
+    /// As `sample_error`, with the outputs' noise at this frequency given (the
+    /// GUM's budget varies it as an input).
+    pub fn error_with_noise(
+        &self,
+        c: &SampleCoefficients,
+        fb: &FrequencyBasis,
+        freq_index: usize,
+        noise: Option<OutputNoise>,
+    ) -> C64 {
         let f = self.freqs[freq_index];
         let k = self.terms.len();
-        let noise = index.and_then(|i| self.frequency_noise(freq_index).map(|n| (n, n.draw(i))));
+        // e + n adds the parts as `FrequencyNoise::add_y` does (the lanes' bits).
         let mut e = self.output_error(c, &fb.y[..k], fb.w_y0, f);
-        if let Some((n, z)) = &noise {
-            let (re, im) = n.add_y((e.re, e.im), z);
-            e = C64::new(re, im);
+        if let Some(n) = &noise {
+            e = C64::new(e.re + n.y.re, e.im + n.y.im);
         }
         match &self.correction {
             None => e,
             Some(_) => {
                 let mut e_x = self.output_error(c, &fb.x[..k], fb.w_xx, f);
-                if let Some((n, z)) = &noise {
-                    let (re, im) = n.add_x((e_x.re, e_x.im), z);
-                    e_x = C64::new(re, im);
+                if let Some(n) = &noise {
+                    e_x = C64::new(e_x.re + n.x.re, e_x.im + n.x.im);
                 }
                 let t = reduction_turn(c.phi_hat);
                 let (re, im) = turn(
@@ -101,6 +120,14 @@ impl Plan {
             }
         }
     }
+}
+
+/// The noise of both outputs' complex amplitudes at one frequency, in units
+/// of W (the x output's is read by the axis-corrected reduction only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputNoise {
+    pub y: C64,
+    pub x: C64,
 }
 
 /// The bases of one frequency: the y output's, and the x output's for an

@@ -12,6 +12,7 @@ pub(crate) mod lot;
 pub(crate) mod metric;
 
 pub(crate) use lot::lot_bands;
+pub use error::OutputNoise;
 
 use super::super::cpu::SimdLevel;
 use super::super::plan::{Plan, MAX_TERMS};
