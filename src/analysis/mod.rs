@@ -11,6 +11,7 @@ pub mod correlation;
 pub mod dwell;
 pub(crate) mod linearized;
 pub mod monte_carlo;
+pub mod noise_share;
 pub mod outcome;
 pub mod point;
 pub mod provenance;

@@ -34,6 +34,9 @@ pub struct McResult {
     /// What went wrong without stopping the run (a checkpoint that could not
     /// be saved), for the console's warnings.
     pub warnings: Vec<String>,
+    /// The measurement noise's share of e's variance per frequency (None:
+    /// noiseless).
+    pub noise_share: Option<super::noise_share::NoiseShare>,
 }
 
 /// Whether an automatic run reached its target before `max_samples`.
@@ -168,6 +171,7 @@ pub fn merged(study: &Study, m: super::shard::Merged) -> Result<McResult> {
     check(&m.acc, &plan, || m.backend.kind.clone())?;
     Ok(McResult {
         backend: m.backend,
+        noise_share: super::noise_share::NoiseShare::of(&plan, h.samples),
         plan,
         acc: m.acc,
         samples: h.samples,
@@ -338,6 +342,7 @@ pub fn run_saving(
     check(&acc, &plan, || backend.info().kind)?;
     Ok(McResult {
         backend: backend.info(),
+        noise_share: super::noise_share::NoiseShare::of(&plan, done),
         plan,
         acc,
         samples: done,

@@ -4,6 +4,7 @@
 //! spec's level and its band shaded.
 
 use super::plots::{Band, Figure, Level, Panel, Series, Shade, Style};
+use crate::analysis::noise_share::NoiseShare;
 use crate::engine::plan::{Plan, PlanSpec};
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use crate::stats::histogram;
@@ -30,6 +31,64 @@ pub const FIGURE_CAPTIONS: [(&str, &str); 3] = [
          the samples: those left of the limit meet the spec.",
     ),
 ];
+
+/// The figure of the noise's share of e's variance, where a run has noise.
+pub const NOISE_SHARE: &str = "noise_share.png";
+
+const NOISE_SHARE_CAPTION: &str = "How much of the measured error's spread at each frequency is \
+     the measurement noise's rather than the installation's: the noise's share of u²(Re e) + \
+     u²(Im e), from the run's first samples (the rest is the installation's).";
+
+/// The figures' files of a run: FILES, and NOISE_SHARE where it has noise.
+pub fn files(noisy: bool) -> Vec<&'static str> {
+    captions(noisy).into_iter().map(|(f, _)| f).collect()
+}
+
+/// FIGURE_CAPTIONS, and NOISE_SHARE's where the run has noise.
+pub fn captions(noisy: bool) -> Vec<(&'static str, &'static str)> {
+    let mut c = FIGURE_CAPTIONS.to_vec();
+    if noisy {
+        c.push((NOISE_SHARE, NOISE_SHARE_CAPTION));
+    }
+    c
+}
+
+/// The noise's share of e's variance against frequency, one line.
+pub fn noise_share(plan: &Plan, share: &NoiseShare, study: &str) -> Figure {
+    let points = plan
+        .freqs
+        .iter()
+        .copied()
+        .zip(share.share.iter().copied())
+        .collect();
+    // Shares span decades where the installation dominates: a log axis then.
+    let least = share.share.iter().copied().fold(1.0, f64::min);
+    let log_y = least > 0.0 && least < 0.05;
+    Figure {
+        title: format!("The measurement noise's share of the error — {study}"),
+        panels: vec![Panel {
+            caption: "noise against installation".into(),
+            x_label: "frequency f, Hz".into(),
+            y_label: "the noise's share of u²(Re e) + u²(Im e)".into(),
+            series: vec![Series::line("measurement noise", points)],
+            levels: vec![Level {
+                label: "half".into(),
+                value: 0.5,
+                vertical: false,
+            }],
+            notes: vec![format!(
+                "from the run's first {} samples, their installation in common with and \
+                 without the noise",
+                share.samples
+            )],
+            log_y,
+            y_range: Some((if log_y { 0.5 * least } else { 0.0 }, 1.0)),
+            x_range: grid_range(plan),
+            log_x: log_grid(&plan.freqs),
+            ..Default::default()
+        }],
+    }
+}
 
 /// The three figures, in FILES' order.
 pub fn figures(plan: &Plan, acc: &Accumulators, probability: f64, study: &str) -> [Figure; 3] {

@@ -3,21 +3,25 @@
 
 use super::table::{Column, Table};
 use crate::analysis::monte_carlo::{McResult, Summary};
+use crate::analysis::noise_share::NoiseShare;
 use crate::analysis::provenance::PARQUET_KEY;
 use crate::analysis::samples::SampleBatch;
 use crate::engine::plan::Plan;
 use crate::error::Result;
+use crate::model::metrics::Metric;
 use crate::stats::accumulator::{Accumulators, MetricAccumulator};
 use std::path::Path;
 
-pub const FILES: [&str; 6] = [
-    "frequency_stats.parquet",
-    "samples.parquet",
-    "summary.json",
-    super::mc_figures::FILES[0],
-    super::mc_figures::FILES[1],
-    super::mc_figures::FILES[2],
-];
+pub const TABLES: [&str; 3] = ["frequency_stats.parquet", "samples.parquet", "summary.json"];
+
+/// The files of a Monte Carlo run: TABLES and the figures (`noisy`: with the
+/// noise's share).
+pub fn files(noisy: bool) -> Vec<&'static str> {
+    TABLES
+        .into_iter()
+        .chain(super::mc_figures::files(noisy))
+        .collect()
+}
 
 /// The quantiles every table reports.
 pub const QUANTILES: [(&str, f64); 5] = [
@@ -30,7 +34,9 @@ pub const QUANTILES: [(&str, f64); 5] = [
 
 /// One row per (spec, frequency), spec by spec in the study's order: the
 /// metric's statistics at that frequency, in the spec's unit (`metric_unit`).
-pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
+/// With noise, `noise_share`: the noise's share of e's variance at the
+/// row's frequency (null for a drift spec, which the noise does not enter).
+pub fn frequency_stats(plan: &Plan, acc: &Accumulators, noise: Option<&NoiseShare>) -> Table {
     let rows: Vec<(usize, usize, &MetricAccumulator)> = acc
         .specs
         .iter()
@@ -113,6 +119,17 @@ pub fn frequency_stats(plan: &Plan, acc: &Accumulators) -> Table {
         .push("yield", "1", per(&|a| a.yield_interval().0))
         .push("yield_lo", "1", per(&|a| a.yield_interval().1))
         .push("yield_hi", "1", per(&|a| a.yield_interval().2));
+    if let Some(n) = noise {
+        t.push(
+            "noise_share",
+            "1",
+            Column::F64Opt(
+                rows.iter()
+                    .map(|(s, k, _)| (plan.specs[*s].metric != Metric::Drift).then(|| n.share[*k]))
+                    .collect(),
+            ),
+        );
+    }
     t
 }
 
@@ -214,11 +231,11 @@ pub fn write(
     kept: impl Iterator<Item = Result<SampleBatch>>,
 ) -> Result<()> {
     let provenance = summary.provenance.for_tables();
-    frequency_stats(&r.plan, &r.acc)
+    frequency_stats(&r.plan, &r.acc, r.noise_share.as_ref())
         .with_metadata(PARQUET_KEY, provenance.clone())
-        .write_parquet(&dir.join(FILES[0]))?;
-    write_samples(&dir.join(FILES[1]), &r.plan, kept, &provenance)?;
-    write_summary(&dir.join(FILES[2]), summary)?;
+        .write_parquet(&dir.join(TABLES[0]))?;
+    write_samples(&dir.join(TABLES[1]), &r.plan, kept, &provenance)?;
+    write_summary(&dir.join(TABLES[2]), summary)?;
     write_figures(dir, r, summary.probability, &summary.study)
 }
 
@@ -227,6 +244,10 @@ pub fn write_figures(dir: &Path, r: &McResult, probability: f64, study: &str) ->
     let figures = super::mc_figures::figures(&r.plan, &r.acc, probability, study);
     for (name, figure) in super::mc_figures::FILES.iter().zip(&figures) {
         super::plots::draw(&dir.join(name), figure)?;
+    }
+    if let Some(share) = &r.noise_share {
+        let figure = super::mc_figures::noise_share(&r.plan, share, study);
+        super::plots::draw(&dir.join(super::mc_figures::NOISE_SHARE), &figure)?;
     }
     Ok(())
 }

@@ -221,7 +221,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
             Ok(RunReport::Sweep { dir, files, lines })
         }
         StudyKind::MonteCarlo => {
-            let files = with_report(&mc_output::FILES);
+            let files = with_report(&mc_output::files(study.measurement.is_noisy()));
             let backend =
                 select::backend(options.backend.unwrap_or(study.backend), options.threads)?;
             let staged = begin(&dir, &files, options)?;
@@ -284,9 +284,10 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
             })
         }
         StudyKind::Allocate => {
+            let noisy = study.measurement.is_noisy();
             let files: Vec<String> = tolerance_output::FILES
                 .iter()
-                .chain(&crate::output::mc_figures::FILES)
+                .chain(&crate::output::mc_figures::files(noisy))
                 .chain([&html::FILE])
                 .map(|s| s.to_string())
                 .collect();
@@ -322,7 +323,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
             )?;
             let figures: Vec<html::Embed> = tolerance_output::FIGURE_CAPTIONS
                 .into_iter()
-                .chain(crate::output::mc_figures::FIGURE_CAPTIONS)
+                .chain(crate::output::mc_figures::captions(noisy))
                 .map(|(file, caption)| html::Embed::new(file, caption))
                 .collect();
             html::write(
@@ -430,10 +431,11 @@ fn with_report(files: &[&str]) -> Vec<String> {
 
 /// `report.html` of a Monte Carlo run, with its figures.
 fn monte_carlo_page(dir: &Path, study: &Study, result: &McResult, summary: &Summary) -> Result<()> {
-    let figures: Vec<html::Embed> = crate::output::mc_figures::FIGURE_CAPTIONS
-        .into_iter()
-        .map(|(file, caption)| html::Embed::new(file, caption))
-        .collect();
+    let figures: Vec<html::Embed> =
+        crate::output::mc_figures::captions(result.noise_share.is_some())
+            .into_iter()
+            .map(|(file, caption)| html::Embed::new(file, caption))
+            .collect();
     let content = html::Content::MonteCarlo { result, summary };
     html::write(dir, study, &content, &figures)
 }

@@ -121,7 +121,7 @@ pub(super) fn merge_staged(
         .out_dir
         .clone()
         .unwrap_or_else(|| study.outputs.dir.clone());
-    let files = with_report(&mc_output::FILES);
+    let files = with_report(&mc_output::files(study.measurement.is_noisy()));
     let staged = begin(&dir, &files, options)?;
     let result = monte_carlo::merged(&study, merged)?;
     let failures = crate::analysis::attribution::attribute(&result.plan, &result.acc);

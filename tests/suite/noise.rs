@@ -420,21 +420,40 @@ fn an_uncertainty_budget_takes_the_noise_as_inputs() {
     let noisy = run_uncertainty(&uncertainty("2, 40", defects, true, ""));
     let s = sigma(0.01, 50.0, 5.0);
     for (q, n) in quiet.frequencies.iter().zip(&noisy.frequencies) {
-        let lines: Vec<_> = n.gum.lines.iter().filter(|l| l.factor.starts_with("noise_y")).collect();
+        let lines: Vec<_> = n
+            .gum
+            .lines
+            .iter()
+            .filter(|l| l.factor.starts_with("noise_y"))
+            .collect();
         assert_eq!(lines.len(), 2, "{:?}", n.gum.lines);
         for (l, c) in lines.iter().zip([C64::new(1.0, 0.0), C64::new(0.0, 1.0)]) {
             assert_rel("u of the noise", l.standard_uncertainty, s, 1e-12);
-            assert!((l.sensitivity - c).norm() < 1e-9, "{}: {}", l.factor, l.sensitivity);
+            assert!(
+                (l.sensitivity - c).norm() < 1e-9,
+                "{}: {}",
+                l.factor,
+                l.sensitivity
+            );
         }
         let var = |g: &gyrotol::analysis::uncertainty::budget::Gum| g.u_re.powi(2) + g.u_im.powi(2);
-        assert_rel("u²(e) with noise", var(&n.gum), var(&q.gum) + 2.0 * s * s, 1e-9);
+        assert_rel(
+            "u²(e) with noise",
+            var(&n.gum),
+            var(&q.gum) + 2.0 * s * s,
+            1e-9,
+        );
         let shares: f64 = n.gum.lines.iter().map(|l| l.share).sum();
         assert!((shares - 1.0).abs() < 1e-12, "shares sum to {shares}");
         // The Monte Carlo pass draws the same noise: its variance within five
         // standard errors of the GUM's (normal inputs, e linear in both).
         let mc = n.u_re.powi(2) + n.u_im.powi(2);
         let se = var(&n.gum) * (2.0 / noisy.samples as f64).sqrt();
-        assert!((mc - var(&n.gum)).abs() < 5.0 * se, "{mc} against {}", var(&n.gum));
+        assert!(
+            (mc - var(&n.gum)).abs() < 5.0 * se,
+            "{mc} against {}",
+            var(&n.gum)
+        );
     }
 }
 
@@ -482,7 +501,12 @@ fn the_calibrations_noise_enters_every_frequencys_budget_through_phi_hat() {
             .iter()
             .find(|l| l.factor == "calibration_noise_y_re (1 Hz)")
             .expect("the calibration's line");
-        assert_rel("σ of the calibration", line.standard_uncertainty, sigma(0.01, 50.0, 20.0), 1e-12);
+        assert_rel(
+            "σ of the calibration",
+            line.standard_uncertainty,
+            sigma(0.01, 50.0, 20.0),
+            1e-12,
+        );
         assert!(
             (line.sensitivity - expected).norm() < 1e-6 * expected.norm(),
             "{} Hz: {} against {expected}",
@@ -495,6 +519,70 @@ fn the_calibrations_noise_enters_every_frequencys_budget_through_phi_hat() {
             f.u_re.powi(2) + f.u_im.powi(2),
         );
         let se = gum * (2.0 / r.samples as f64).sqrt();
-        assert!((mc - gum).abs() < 5.0 * se + 1e-3 * gum, "{mc} against {gum}");
+        assert!(
+            (mc - gum).abs() < 5.0 * se + 1e-3 * gum,
+            "{mc} against {gum}"
+        );
     }
+}
+
+#[test]
+fn a_noisy_run_states_the_noises_share_of_the_error() {
+    // Direct reduction: e = e_inst + n with n independent of the installation,
+    // so the noise's share of u²(e) is 2σ²/(2σ² + V_inst), V_inst the
+    // installation's variance of e from the first-principles model.
+    let dir = scratch("noise_share");
+    let study = study_file(
+        &dir,
+        "s.toml",
+        "[study]\nname = \"share\"\nkind = \"monte_carlo\"\nsamples = 20000\nseed = 4\n\
+         [grid]\nhz = [3, 20, 90]\n[bench]\ndwell = \"4 s\"\n\
+         [noise]\ndensity = \"0.07 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmax_error = \"50 %\"\nprobability = 0.9\n",
+    );
+    let out = dir.join("out");
+    let o = run_on_cpu(&study, &out);
+    assert!(
+        o.stdout.contains("measurement noise: its share"),
+        "{}",
+        o.stdout
+    );
+    for file in ["noise_share.png", "frequency_stats.parquet", "report.html"] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    assert!(std::fs::read_to_string(out.join("report.html"))
+        .unwrap()
+        .contains("noise_share.png"));
+    let shares = f64_column(
+        &read_parquet(&out.join("frequency_stats.parquet")),
+        "noise_share",
+    );
+    let parsed = Study::parse(&std::fs::read_to_string(&study).unwrap(), "s.toml", "s").unwrap();
+    let n = gyrotol::analysis::noise_share::SAMPLES;
+    let plan = Plan::new(&parsed, 20_000, 4, DesignName::Mc).expect("a plan");
+    let s = sigma(0.07, 50.0, 4.0);
+    for (k, &f) in [3.0, 20.0, 90.0].iter().enumerate() {
+        let es: Vec<C64> = (0..n)
+            .map(|i| {
+                crate::independent_model::independent_error(
+                    &parsed.gyro,
+                    &parsed.bench,
+                    &plan.factors(i),
+                    f,
+                )
+            })
+            .collect();
+        let mean = es.iter().sum::<C64>() / n as f64;
+        let v_inst = es.iter().map(|e| (e - mean).norm_sqr()).sum::<f64>() / (n - 1) as f64;
+        let expected = 2.0 * s * s / (2.0 * s * s + v_inst);
+        // The sampled variances' errors, √(2/n) each, a few percent in all.
+        assert!(
+            (shares[k] - expected).abs() < 0.05 * expected.min(1.0 - expected) + 0.01,
+            "{f} Hz: share {} against {expected}",
+            shares[k]
+        );
+    }
+    // A case where neither dominates, so the check has teeth both ways.
+    assert!(shares.iter().all(|&v| v > 0.3 && v < 0.95), "{shares:?}");
 }

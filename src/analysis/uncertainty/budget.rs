@@ -149,7 +149,10 @@ pub fn quantities_with_noise(
     noise: &[f64],
     freq_index: usize,
 ) -> Quantities {
-    let calibrations = plan.correction.as_ref().map_or(0, |c| c.calibration_hz.len());
+    let calibrations = plan
+        .correction
+        .as_ref()
+        .map_or(0, |c| c.calibration_hz.len());
     let mut calibration = vec![(0.0, 0.0); calibrations];
     let mut at = OutputNoise {
         y: C64::new(0.0, 0.0),

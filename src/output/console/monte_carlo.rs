@@ -100,6 +100,9 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
             at.join(", ")
         );
     }
+    if let Some(n) = &r.noise_share {
+        out += &noise_share_line(&r.plan.freqs, n);
+    }
     let met = match s.specs.as_slice() {
         [one] => spec_text(one),
         many => format!("all {} specs met at once", many.len()),
@@ -128,6 +131,32 @@ pub fn monte_carlo_report(study: &Study, r: &McResult, s: &Summary) -> String {
         out += &worst_frequencies(r, si, take, s.probability);
     }
     out
+}
+
+/// Where the noise's share of e's variance is largest and smallest.
+pub(crate) fn noise_share_line(
+    freqs: &[f64],
+    n: &crate::analysis::noise_share::NoiseShare,
+) -> String {
+    let at = |pick: fn(f64, f64) -> bool| {
+        let mut best = 0;
+        for (i, &v) in n.share.iter().enumerate() {
+            if pick(v, n.share[best]) {
+                best = i;
+            }
+        }
+        format!(
+            "{:.1} % at {} Hz",
+            100.0 * n.share[best],
+            Compact(freqs[best])
+        )
+    };
+    format!(
+        "measurement noise: its share of e's variance is largest, {}, and smallest, {} \
+         (the rest is the installation's; noise_share.png)\n\n",
+        at(|v, b| v > b),
+        at(|v, b| v < b)
+    )
 }
 
 /// What the lot's spread did to the loops: every sample stable, or how many

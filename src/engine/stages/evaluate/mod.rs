@@ -11,8 +11,8 @@ pub(crate) mod kernel;
 pub(crate) mod lot;
 pub(crate) mod metric;
 
-pub(crate) use lot::lot_bands;
 pub use error::OutputNoise;
+pub(crate) use lot::lot_bands;
 
 use super::super::cpu::SimdLevel;
 use super::super::plan::{Plan, MAX_TERMS};
