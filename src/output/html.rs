@@ -203,6 +203,16 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
             conclusion(&mut h, report);
             let (headers, rows) = console::tolerance_cells(report);
             section_table(&mut h, "Tolerance table", &headers, &rows);
+            if let Some(t) = &report.summary.allocation.dwell_trade {
+                let (headers, rows) = console::trade_cells(report, t);
+                let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
+                section_table(
+                    &mut h,
+                    "Tolerance–dwell trade: the cost-weighted tolerances at each dwell",
+                    &headers,
+                    &rows,
+                );
+            }
             pre(
                 &mut h,
                 "The allocation in full",

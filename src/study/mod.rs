@@ -216,6 +216,35 @@ impl Study {
                  noise: give a [noise] (its density, or arw) and a [bench] dwell to start from",
             ));
         }
+        if let Some(w) = raw
+            .allocation
+            .as_ref()
+            .and_then(|a| a.bench_time_weight.as_ref())
+        {
+            let why = if raw.study.kind != StudyKind::Allocate {
+                Some(format!(
+                    "belongs to allocate studies (it trades tolerance against dwell); this \
+                     study is of kind \"{}\"",
+                    raw.study.kind.name()
+                ))
+            } else if !measurement.is_noisy() {
+                Some(
+                    "trades tolerance against dwell, and the study has no measurement noise \
+                     for the dwell to reduce: give a [noise] and a [bench] dwell, or drop it"
+                        .to_string(),
+                )
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                return Err(source.invalid(
+                    Some(w.span()),
+                    "allocation.bench_time_weight",
+                    w.get_ref(),
+                    why,
+                ));
+            }
+        }
         if let (false, Some(i)) = (
             measurement.is_noisy(),
             sweeps.iter().position(|c| c.factor == Swept::Dwell),

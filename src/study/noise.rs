@@ -56,6 +56,19 @@ impl Measurement {
         }
     }
 
+    /// The measurement with every dwell, the calibration's too, times `scale`
+    /// (a number of periods rounded up to a whole one).
+    pub fn with_dwell_scale(&self, scale: f64) -> Measurement {
+        Measurement {
+            dwell: self.dwell.map(|d| match d {
+                Dwell::Seconds(t) => Dwell::Seconds(t * scale),
+                Dwell::Cycles(n) => Dwell::Cycles((n * scale).ceil().max(1.0)),
+            }),
+            calibration_dwell: self.calibration_dwell.map(|t| t * scale),
+            ..self.clone()
+        }
+    }
+
     /// The dwell at a calibration frequency, whole periods.
     pub fn calibration_dwell_at(&self, freq_hz: f64) -> f64 {
         match self.calibration_dwell {

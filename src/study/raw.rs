@@ -612,6 +612,9 @@ pub struct RawAllocation {
     pub factors: Option<Vec<Spanned<String>>>,
     /// How far the joint and cost-weighted searches may relax a tolerance, × its study value.
     pub max_relax: Option<Spanned<f64>>,
+    /// The cost of one second of bench time, in the units of the weights: the
+    /// cost-weighted search then trades tolerance against the dwell.
+    pub bench_time_weight: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize, Default)]

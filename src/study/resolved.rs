@@ -130,6 +130,7 @@ impl Study {
                 "samples": a.samples,
                 "verify_samples": a.verify_samples,
                 "rel_tol": a.rel_tol,
+                "bench_time_weight": a.bench_time_weight,
             });
             out["sensitivity"] = json!({
                 "samples": self.sensitivity.samples,

@@ -449,6 +449,9 @@ pub struct AllocationSettings {
     pub samples: u64,
     pub verify_samples: u64,
     pub rel_tol: f64,
+    /// The cost of a second of bench time beside the weights (None: the dwell
+    /// is the study's, not traded).
+    pub bench_time_weight: Option<f64>,
 }
 
 impl AllocationSettings {
@@ -610,10 +613,24 @@ pub fn allocation(
         Some(m) => *m.get_ref(),
         None => 10.0,
     };
+    let bench_time_weight = match &raw.bench_time_weight {
+        Some(w) if !(*w.get_ref() > 0.0 && w.get_ref().is_finite()) => {
+            return Err(source.invalid(
+                Some(w.span()),
+                "allocation.bench_time_weight",
+                w.get_ref(),
+                "must be a positive number (the cost of one second of bench time, in the \
+                 units of the weights)",
+            ))
+        }
+        Some(w) => Some(*w.get_ref()),
+        None => None,
+    };
     Ok(AllocationSettings {
         weights,
         factors,
         max_relax,
+        bench_time_weight,
         samples: count("allocation.samples", &raw.samples, 20_000)?,
         verify_samples: count("allocation.verify_samples", &raw.verify_samples, 200_000)?,
         rel_tol,

@@ -586,3 +586,103 @@ fn a_noisy_run_states_the_noises_share_of_the_error() {
     // A case where neither dominates, so the check has teeth both ways.
     assert!(shares.iter().all(|&v| v > 0.3 && v < 0.95), "{shares:?}");
 }
+
+/// An allocation of α1 (which e at 20 Hz does not see) under noise whose
+/// Rayleigh yield at 20 Hz over a dwell of μ s is 1 − exp(−1.5 μ): 0.78 at
+/// μ = 1, 0.95 at 2, 0.9975 at 4 (MODEL.md §11).
+fn trade_study(extra: &str) -> (Study, f64) {
+    let w = gyrotol::model::transfer::ClosedLoop::at(&gyrotol::model::gyro::Gyro::mg4(), 20.0)
+        .w_yx
+        .norm();
+    let epsilon = 0.05;
+    // (ε|W|)²/(2σ²) = 1.5 at 1 s: σ = ε|W|/√3, density = σ Ω0 √T.
+    let sigma_1 = epsilon * w / 3f64.sqrt();
+    let density = sigma_1 * 50.0;
+    let text = format!(
+        "[study]\nname = \"trade\"\nkind = \"allocate\"\nsamples = 4096\nseed = 8\n\
+         [grid]\nhz = [20]\n[bench]\ndwell = \"1 s\"\nsettle = \"2 s\"\n\
+         [noise]\ndensity = \"{density:.15e} deg/s/sqrt(Hz)\"\n\
+         [defects]\nalpha1 = {{ tol = \"10 arcmin\", dist = \"normal\" }}\n\
+         [spec]\nmetric = \"complex\"\nmax_error = {epsilon}\nprobability = 0.99\n\
+         [allocation]\nsamples = 6000\nverify_samples = 40000\n{extra}\n"
+    );
+    (
+        Study::parse(&text, "t.toml", "t").expect("a valid study"),
+        1.5,
+    )
+}
+
+#[test]
+fn the_tolerance_dwell_trade_picks_the_shortest_dwell_the_noise_allows() {
+    // α1 is free at every dwell (the tolerance term is the same wherever the
+    // spec can be met), so the trade's best is the shortest dwell whose
+    // Rayleigh yield clears 0.99: 2^2 s on the ladder; the rungs' durations
+    // are μ·1 s + 2 s of settling.
+    let (study, a) = trade_study("bench_time_weight = 0.01");
+    let cpu = CpuBackend::new(Some(2), None).unwrap();
+    let alloc = gyrotol::analysis::allocation::allocate(&study, &cpu).expect("an allocation");
+    let t = alloc.dwell_trade.expect("a trade");
+    let chosen = &t.rungs[t.chosen];
+    assert_eq!(chosen.dwell_scale, 4.0, "{:#?}", t.rungs);
+    for r in &t.rungs {
+        assert_rel("duration", r.duration_s, r.dwell_scale + 2.0, 1e-12);
+        let closed = 1.0 - (-a * r.dwell_scale).exp();
+        assert_eq!(
+            r.tolerance_value.is_finite(),
+            closed > 0.99,
+            "{} s: {closed}",
+            r.dwell_scale
+        );
+    }
+    let v = t.verify.expect("verified");
+    let expected = 1.0 - (-4.0 * a).exp();
+    let se = (expected * (1.0 - expected) / v.samples as f64).sqrt();
+    assert!(
+        (v.yield_ - expected).abs() < 5.0 * se,
+        "{} against {expected}",
+        v.yield_
+    );
+    assert!(v.verified);
+}
+
+#[test]
+fn a_bench_time_weight_needs_noise_and_an_allocation() {
+    let dir = scratch("trade_refusals");
+    let cases = [
+        ("bench_time_weight = -1", "must be a positive number"),
+        ("bench_time_weight = 0", "must be a positive number"),
+    ];
+    for (i, (key, why)) in cases.iter().enumerate() {
+        let text = format!(
+            "[study]\nname = \"t\"\nkind = \"allocate\"\n[grid]\nhz = [20]\n\
+             [bench]\ndwell = \"1 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
+             [defects]\nphi = {{ tol = \"10 arcmin\", dist = \"normal\" }}\n\
+             [spec]\nmax_error = 0.05\nprobability = 0.9\n[allocation]\n{key}\n"
+        );
+        let path = dir.join(format!("w{i}.toml"));
+        std::fs::write(&path, text).unwrap();
+        check_refuses(&path, &["allocation.bench_time_weight", why]);
+    }
+    let quiet = dir.join("quiet.toml");
+    std::fs::write(
+        &quiet,
+        "[study]\nname = \"t\"\nkind = \"allocate\"\n[grid]\nhz = [20]\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmax_error = 0.05\nprobability = 0.9\n[allocation]\nbench_time_weight = 0.01\n",
+    )
+    .unwrap();
+    check_refuses(
+        &quiet,
+        &["allocation.bench_time_weight", "no measurement noise"],
+    );
+    let other = dir.join("other.toml");
+    std::fs::write(
+        &other,
+        "[study]\nname = \"t\"\nkind = \"dwell\"\n[grid]\nhz = [20]\n\
+         [bench]\ndwell = \"1 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmax_error = 0.05\nprobability = 0.9\n[allocation]\nbench_time_weight = 0.01\n",
+    )
+    .unwrap();
+    check_refuses(&other, &["allocation.bench_time_weight", "\"dwell\""]);
+}

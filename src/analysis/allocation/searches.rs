@@ -80,11 +80,46 @@ pub struct Allocation {
     pub refine_samples: u64,
     pub verify_joint: Option<Verification>,
     pub verify_weighted: Option<Verification>,
+    /// The cost-weighted allocation with the dwell traded against the
+    /// tolerances (`allocation.bench_time_weight`; None: not asked for).
+    pub dwell_trade: Option<DwellTrade>,
     /// Monte Carlo runs the searches used.
     pub yield_evaluations: u64,
     pub search_samples: u64,
     pub search_seed: u64,
 }
+
+/// One rung of the tolerance–dwell trade: every dwell times `dwell_scale`, and
+/// the cost-weighted tolerances that meet the spec with its noise.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TradeRung {
+    pub dwell_scale: f64,
+    /// The test's duration with these dwells, s (settling included).
+    pub duration_s: f64,
+    /// Tolerance scales, × the study's (0 everywhere: the spec cannot be met).
+    pub scales: Vec<f64>,
+    pub tolerances: Vec<f64>,
+    /// Σ w_i ln T_i (−∞ where unreachable).
+    pub tolerance_value: f64,
+    /// Σ w_i ln T_i − w_t · duration: what the trade maximizes.
+    pub objective: f64,
+}
+
+/// The tolerance–dwell trade: the rungs searched, the best, and its check by
+/// an independent run with its dwells.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DwellTrade {
+    /// w_t, the cost of a second of bench time in the weights' units.
+    pub weight_per_s: f64,
+    /// By dwell scale, ascending.
+    pub rungs: Vec<TradeRung>,
+    /// The rung of the largest objective.
+    pub chosen: usize,
+    pub verify: Option<Verification>,
+}
+
+/// The dwell scales the trade may reach: 2^k, k from −3 to 4.
+pub const TRADE_SCALES: (i32, i32) = (-3, 4);
 
 /// The headline yield of a study as a function of the tolerance scales, under
 /// common random numbers, on the band's frequencies only (the rest cannot change it).
@@ -422,7 +457,33 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
     } else {
         None
     };
+    let trade_caps: Vec<Search> = caps
+        .iter()
+        .map(|&c| Search {
+            scale: c.min(settings.max_relax),
+            bounded: false,
+            reachable: true,
+        })
+        .collect();
+    let mut trade_calls = 0;
+    let dwell_trade = match settings.bench_time_weight {
+        None => None,
+        Some(w_t) => {
+            let t = trade(
+                study,
+                backend,
+                &plan,
+                &trade_caps,
+                &weights,
+                &allocated,
+                w_t,
+            )?;
+            trade_calls = t.1;
+            Some(t.0)
+        }
+    };
     Ok(Allocation {
+        dwell_trade,
         study_tolerance,
         alone,
         joint,
@@ -435,10 +496,135 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
         alone_point,
         alone_conservatism,
         refine_samples: refine_n,
-        yield_evaluations: oracle.calls() + fine.calls(),
+        yield_evaluations: oracle.calls() + fine.calls() + trade_calls,
         search_samples: settings.samples,
         search_seed: seed,
     })
+}
+
+/// The study with every dwell times `scale`.
+fn with_dwell_scale(study: &Study, scale: f64) -> Study {
+    let mut s = study.clone();
+    s.measurement = study.measurement.with_dwell_scale(scale);
+    s
+}
+
+/// The tolerance–dwell trade (docs/allocation.md): at each dwell scale 2^k the
+/// cost-weighted tolerances under that dwell's noise, and the objective
+/// Σ w_i ln T_i − w_t·D; from 1, doubling (or else halving) while the objective
+/// grows, within TRADE_SCALES. Longer dwells buy tolerance with diminishing
+/// returns (σ ∝ 1/√T) at a linear cost, so the objective rises, then falls.
+/// With its yield calls.
+fn trade(
+    study: &Study,
+    backend: &dyn Backend,
+    plan: &Plan,
+    caps: &[Search],
+    weights: &[f64],
+    allocated: &[bool],
+    w_t: f64,
+) -> Result<(DwellTrade, u64)> {
+    let settings = &study.allocation;
+    let seed = study.sampling.seed;
+    let calibration: Vec<f64> = match &study.reduction {
+        crate::study::reduction::Reduction::Direct => Vec::new(),
+        crate::study::reduction::Reduction::AxisCorrected { calibration_hz } => {
+            calibration_hz.clone()
+        }
+    };
+    let tol: Vec<f64> = plan.random.iter().map(plan_tolerance).collect();
+    let mut calls = 0;
+    let mut rung = |k: i32| -> Result<TradeRung> {
+        let scale = 2f64.powi(k);
+        let at = with_dwell_scale(study, scale);
+        let oracle = YieldOracle::new(&at, backend, settings.samples, seed);
+        let scales = weighted(
+            &oracle,
+            plan,
+            caps,
+            weights,
+            allocated,
+            settings.max_relax,
+            settings.rel_tol,
+        )?;
+        calls += oracle.calls();
+        let duration_s = at.measurement.duration(&study.grid, &calibration);
+        let reachable = scales.iter().all(|&s| s > 0.0);
+        let tolerance_value = if reachable {
+            (0..scales.len())
+                .map(|i| weights[i] * (scales[i] * tol[i]).ln())
+                .sum()
+        } else {
+            f64::NEG_INFINITY
+        };
+        Ok(TradeRung {
+            dwell_scale: scale,
+            duration_s,
+            tolerances: scales.iter().zip(&tol).map(|(s, t)| s * t).collect(),
+            scales,
+            tolerance_value,
+            objective: tolerance_value - w_t * duration_s,
+        })
+    };
+    let mut rungs = vec![rung(0)?];
+    let mut best = 0;
+    // Up while it pays (or while no dwell meets the spec yet: a longer one
+    // only helps); else down while it pays.
+    for k in 1..=TRADE_SCALES.1 {
+        let next = rung(k)?;
+        let unmet =
+            next.objective == f64::NEG_INFINITY && rungs[best].objective == f64::NEG_INFINITY;
+        let up = next.objective > rungs[best].objective || unmet;
+        rungs.push(next);
+        if !up {
+            break;
+        }
+        best = rungs.len() - 1;
+    }
+    if best == 0 {
+        for k in (TRADE_SCALES.0..0).rev() {
+            let next = rung(k)?;
+            let down = next.objective > rungs[best].objective;
+            rungs.push(next);
+            if !down {
+                break;
+            }
+            best = rungs.len() - 1;
+        }
+    }
+    rungs.sort_by(|a, b| a.dwell_scale.total_cmp(&b.dwell_scale));
+    let chosen = (0..rungs.len())
+        .max_by(|&a, &b| rungs[a].objective.total_cmp(&rungs[b].objective))
+        .expect("the study's own rung");
+    let best = &rungs[chosen];
+    let verify = if best.tolerance_value.is_finite() {
+        let verifier = YieldOracle::new(
+            &with_dwell_scale(study, best.dwell_scale),
+            backend,
+            settings.verify_samples,
+            verification_seed(seed),
+        );
+        let (y, lo, hi) = verifier.yield_at(&best.scales)?;
+        Some(Verification {
+            yield_: y,
+            yield_lo: lo,
+            yield_hi: hi,
+            samples: verifier.samples,
+            seed: verifier.seed,
+            verified: lo >= verifier.probability,
+        })
+    } else {
+        None
+    };
+    Ok((
+        DwellTrade {
+            weight_per_s: w_t,
+            rungs,
+            chosen,
+            verify,
+        },
+        calls,
+    ))
 }
 
 /// Scales of the cost-weighted allocation (0 everywhere when the spec cannot be met).

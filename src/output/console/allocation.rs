@@ -230,6 +230,9 @@ pub fn allocation_report(r: &AllocationReport) -> String {
         weights.join(", "),
         verdict(&a.verify_weighted)
     );
+    if let Some(t) = &a.dwell_trade {
+        out += &trade_text(r, t, &verdict(&t.verify));
+    }
     if s.specs.len() > 1 {
         out += &spec_indices(r);
     }
@@ -257,6 +260,84 @@ pub fn allocation_report(r: &AllocationReport) -> String {
 }
 
 /// Each spec's total index ST of its band-worst metric, factor by factor.
+/// The tolerance–dwell trade's rungs as a table, and its choice verified.
+pub fn trade_cells(
+    r: &AllocationReport,
+    t: &crate::analysis::allocation::DwellTrade,
+) -> (Vec<String>, Vec<Vec<String>>) {
+    let allocated: Vec<usize> = (0..r.plan.random.len())
+        .filter(|&i| r.summary.allocation.allocated[i])
+        .collect();
+    let mut headers: Vec<String> = ["dwell ×", "duration", "Σ w ln T", "objective"]
+        .map(String::from)
+        .to_vec();
+    for &i in &allocated {
+        let f = r.plan.random[i].factor;
+        headers.push(format!("{} [{}]", f.key(), display_unit(f).0));
+    }
+    headers.push(String::new());
+    let rows = t
+        .rungs
+        .iter()
+        .enumerate()
+        .map(|(k, rung)| {
+            let met = rung.tolerance_value.is_finite();
+            let mut cells = vec![
+                crate::units::plain(rung.dwell_scale),
+                crate::units::duration(rung.duration_s),
+                if met {
+                    sig(rung.tolerance_value, 4)
+                } else {
+                    "unreachable".into()
+                },
+                if met {
+                    sig(rung.objective, 4)
+                } else {
+                    "-".into()
+                },
+            ];
+            for &i in &allocated {
+                let scale = display_unit(r.plan.random[i].factor).1;
+                cells.push(if met {
+                    sig(rung.tolerances[i] * scale, 3)
+                } else {
+                    "-".into()
+                });
+            }
+            cells.push(
+                match (k == t.chosen, rung.dwell_scale == 1.0) {
+                    (true, true) => "chosen (the study's dwell)",
+                    (true, false) => "chosen",
+                    (false, true) => "the study's dwell",
+                    (false, false) => "",
+                }
+                .into(),
+            );
+            cells
+        })
+        .collect();
+    (headers, rows)
+}
+
+fn trade_text(
+    r: &AllocationReport,
+    t: &crate::analysis::allocation::DwellTrade,
+    verdict: &str,
+) -> String {
+    let (headers, rows) = trade_cells(r, t);
+    let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
+    let best = &t.rungs[t.chosen];
+    format!(
+        "\ntolerance–dwell trade: the cost-weighted tolerances at every dwell × 2^k, \
+         maximizing Σ w ln T − {}·(duration in s)\n{}\nchosen: every dwell × {}, the test \
+         {}: {verdict}\n",
+        sig(t.weight_per_s, 3),
+        table(&headers, &rows),
+        crate::units::plain(best.dwell_scale),
+        crate::units::duration(best.duration_s),
+    )
+}
+
 pub(crate) fn spec_indices(r: &AllocationReport) -> String {
     let s = &r.summary;
     let mut header = vec!["factor".to_string()];

@@ -11,7 +11,7 @@ mod point;
 mod selftest;
 mod uncertainty;
 
-pub use allocation::{allocation_report, printed_index, tolerance_cells};
+pub use allocation::{allocation_report, printed_index, tolerance_cells, trade_cells};
 pub use bench::bench_report;
 pub use devices::devices_table;
 pub use monte_carlo::{auto_line, auto_warning, failures_text, monte_carlo_report, spec_cells};
