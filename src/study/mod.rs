@@ -258,6 +258,33 @@ impl Study {
             ));
         }
         if measurement.is_noisy() {
+            // A noise whose σ overflows somewhere is no bench's (quantization =
+            // "1e300 arcsec"): refused, naming the frequency.
+            let overflows = grid
+                .iter()
+                .map(|&f| (f, measurement.dwell_at(f)))
+                .chain(
+                    calibration_hz
+                        .iter()
+                        .map(|&f| (f, measurement.calibration_dwell_at(f))),
+                )
+                .find(|&(f, t)| {
+                    let w = crate::model::transfer::ClosedLoop::at(&gyro, f);
+                    let w_abs = w.w_yx.norm().max(w.w_xx.norm());
+                    !measurement.sigma(f, t, bench.amplitude, w_abs).is_finite()
+                });
+            if let Some((f, _)) = overflows {
+                return Err(Error::invalid(
+                    source.at(source.header("noise")),
+                    "noise",
+                    "(given)",
+                    format!(
+                        "is so large that its standard deviation at {} overflows: no bench's \
+                         noise is this large; check the unit of each of its keys",
+                        crate::error::format_hz(f)
+                    ),
+                ));
+            }
             let at_calibration: Vec<(f64, f64)> = calibration_hz
                 .iter()
                 .map(|&f| (f, crate::model::transfer::ClosedLoop::at(&gyro, f).w_xx.re))

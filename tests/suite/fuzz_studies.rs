@@ -357,11 +357,12 @@ fn mutated_studies_are_refused_or_evaluate_to_finite_numbers() {
          eta = \"0.168 um/N\"\n"
             .to_string(),
     );
-    // An uncertainty study with correlated factors, so that mutations reach
-    // its keys and [correlation].
+    // An uncertainty study with correlated factors and noise, so that
+    // mutations reach its keys, [correlation] and the noise in its budget.
     seeds.push(
         "[study]\nname = \"u\"\nkind = \"uncertainty\"\nsamples = \"auto\"\nmax_samples = 20000\n\
          probability = 0.95\ndigits = 2\n[grid]\nhz = [1, 10, 100]\n\
+         [bench]\ndwell = \"10 s\"\n[noise]\narw = \"0.05 deg/sqrt(h)\"\n\
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
          alpha1 = { tol = \"10 arcmin\", dist = \"uniform\" }\nalpha2 = { tol = \"10 arcmin\", dist = \"normal\" }\n\
          [correlation]\n\"alpha1, alpha2\" = 0.6\n\"phi, alpha2\" = -0.2\n"
@@ -386,6 +387,15 @@ fn mutated_studies_are_refused_or_evaluate_to_finite_numbers() {
          [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
          [spec]\nmax_error = \"1 %\"\nband = [\"2 Hz\", \"40 Hz\"]\nprobability = 0.95\n\
          [allocation]\nsamples = 2000\nverify_samples = 10000\n"
+            .to_string(),
+    );
+    // An allocation that trades tolerance against dwell.
+    seeds.push(
+        "[study]\nname = \"a\"\nkind = \"allocate\"\nsamples = 2048\n[grid]\nhz = [5, 50]\n\
+         [bench]\ndwell = \"2 s\"\nsettle = \"1 s\"\n[noise]\ndensity = \"0.05 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"10 arcmin\", dist = \"normal\" }\n\
+         [spec]\nmax_error = \"5 %\"\nprobability = 0.9\n\
+         [allocation]\nsamples = 1000\nverify_samples = 2000\nbench_time_weight = 0.01\n"
             .to_string(),
     );
     seeds.push(
