@@ -46,6 +46,7 @@ pub mod machine;
 pub mod model;
 pub mod names;
 pub mod output;
+pub mod record;
 pub mod run;
 pub mod sampling;
 pub mod selftest;

@@ -2,7 +2,9 @@
 
 use clap::Parser;
 use cli::flags::{self as command_line, PointFlags, RunFlags};
-use cli::{BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, RunArgs, SelftestArgs};
+use cli::{
+    BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, RunArgs, SelftestArgs, SimulateArgs,
+};
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
 use gyrotol::engine::{select, timing};
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         Command::Check { study } => check(&study),
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
+        Command::Simulate(args) => simulate_command(args),
         Command::Merge(args) => merge_command(args),
         Command::Compare(args) => compare_command(args),
         Command::Bench(args) => bench_command(args),
@@ -68,6 +71,39 @@ fn quiet_on_closed_pipe() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+}
+
+fn simulate_command(args: SimulateArgs) -> anyhow::Result<()> {
+    gyrotol::output::interrupt::install();
+    // Both paths are checked before anything is computed.
+    command_line::out_file(&args.out)?;
+    gyrotol::output::files::check_out_file(&args.out, args.force)?;
+    let truth = gyrotol::output::record::truth_path(&args.out);
+    if truth.exists() && !args.force {
+        return Err(Error::FileExists { path: truth }.into());
+    }
+    let study = Study::load(&args.study)?;
+    warn(&study);
+    let seed = args.seed.unwrap_or(study.sampling.seed);
+    let s = gyrotol::analysis::simulate::simulate(&study, seed, args.nominal)?;
+    gyrotol::output::record::write_simulated(&args.out, &s.record, &s.truth)?;
+    say!(
+        "{} frequencies of {} ({}, seed {seed}){}",
+        s.record.rows.len(),
+        study.name,
+        if args.nominal {
+            "factors at their nominal values"
+        } else {
+            "factors drawn once"
+        },
+        if study.measurement.is_noisy() {
+            ", with the measurement noise of each dwell"
+        } else {
+            ", noiseless"
+        }
+    );
+    say!("wrote {} and {}", args.out.display(), truth.display());
+    Ok(())
 }
 
 fn compare_command(args: CompareArgs) -> anyhow::Result<()> {

@@ -18,6 +18,7 @@ pub mod provenance;
 pub mod samples;
 pub mod sensitivity;
 pub mod shard;
+pub mod simulate;
 pub mod sweep;
 pub(crate) mod tolerance;
 pub mod uncertainty;

@@ -27,6 +27,9 @@ pub enum Command {
     Point(Box<PointArgs>),
     /// Run a study and write its files (or one shard's part file).
     Run(RunArgs),
+    /// Write what a bench would record for a study's gyro and installation
+    /// (drawn once, with its noise), and the truth beside it.
+    Simulate(SimulateArgs),
     /// Merge the part files of a sharded run into the files one run writes.
     Merge(MergeArgs),
     /// Compare two Monte Carlo runs of studies with the same grid and specs.
@@ -167,6 +170,25 @@ pub struct MergeArgs {
     /// not bit for bit).
     #[arg(long)]
     pub mixed_backends: bool,
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    pub study: PathBuf,
+    /// The record to write: RECORD.csv or RECORD.parquet (its truth goes to
+    /// RECORD.csv.truth.json beside it).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of the installation's and the noise's draws (default: the study's).
+    #[arg(long, allow_hyphen_values = true, value_parser = seed)]
+    pub seed: Option<u64>,
+    /// Every random factor at its nominal value (its distribution's centre)
+    /// instead of drawn; the noise is still drawn.
+    #[arg(long)]
+    pub nominal: bool,
+    /// Overwrite the record and its truth if they exist.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args)]

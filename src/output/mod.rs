@@ -17,6 +17,7 @@ pub(crate) mod plots;
 pub(crate) mod point;
 pub(crate) mod progress;
 pub mod publish;
+pub mod record;
 pub(crate) mod sweep;
 pub(crate) mod sweep_figures;
 pub(crate) mod table;

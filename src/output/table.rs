@@ -231,9 +231,17 @@ impl Table {
     }
 
     pub fn write_csv(&self, path: &Path) -> Result<()> {
+        self.write_csv_commented(path, &[])
+    }
+
+    /// As `write_csv`, with `# LINE` comment lines before the column names.
+    pub fn write_csv_commented(&self, path: &Path, comments: &[String]) -> Result<()> {
         self.check(path)?;
         write_atomically(path, |file| {
             let mut w = std::io::BufWriter::new(file);
+            for c in comments {
+                writeln!(w, "# {c}")?;
+            }
             let header: Vec<String> = self.columns.iter().map(|c| csv_quote(&c.0)).collect();
             writeln!(w, "{}", header.join(","))?;
             for i in 0..self.rows() {

@@ -31,7 +31,7 @@ fn independent_error_and_drift(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f6
 }
 
 /// (Ŵ_y·ρ − W_y0, the y drift part, x̂·ρ): both outputs from first principles.
-fn independent_outputs(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> (C64, C64, C64) {
+pub fn independent_outputs(gyro: &Gyro, bench: &Bench, f: &Factors, freq: f64) -> (C64, C64, C64) {
     let cl = ClosedLoop::at(gyro, freq);
     let jnu = C64::new(0.0, std::f64::consts::TAU * freq);
     let r = Rotation3::from_axis_angle(&V::z_axis(), f.spin_axis_rotation)

@@ -31,6 +31,7 @@ mod output_safety;
 mod paper_approximations;
 mod plan_consistency;
 mod provenance;
+mod record;
 mod results_dir;
 mod sampling_reference;
 mod sensitivity;

@@ -1,0 +1,228 @@
+//! Bench records and `gyrotol simulate` (docs/record.md): a noiseless record
+//! is the first-principles model's outputs, the noise is σ per part as
+//! MODEL.md §11 gives it, and a bad record is refused by file, row and column.
+
+use crate::common::*;
+use crate::independent_model::independent_outputs;
+use gyrotol::model::C64;
+use gyrotol::record::BenchRecord;
+use gyrotol::study::Study;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// A study whose installation is fixed (every factor a constant), with `rest`.
+fn fixed_study(rest: &str) -> String {
+    format!(
+        "[study]\nname = \"rec\"\nkind = \"point\"\n\
+         [grid]\nhz = [2, 7.5, 40, 90]\n\
+         [defects]\nphi = \"30 arcmin\"\nd = \"3 mm\"\npsi = \"40 deg\"\nalpha1 = \"10 arcmin\"\n\
+         alpha2 = \"-5 arcmin\"\nkappa = \"0.2 %\"\ntau = \"0.5 ms\"\ndz = \"0.3 um\"\n\
+         {rest}"
+    )
+}
+
+fn simulate(dir: &std::path::Path, study: &str, out: &str, extra: &[&str]) -> BenchRecord {
+    let path = study_file(dir, "s.toml", study);
+    let out = dir.join(out);
+    let mut args = vec!["simulate", path.as_str(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = gyrotol(&args);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    BenchRecord::read(&out).expect("the record reads back")
+}
+
+#[test]
+fn a_noiseless_record_is_the_first_principles_outputs() {
+    let dir = scratch("record_noiseless");
+    let text = fixed_study("");
+    let study = Study::parse(&text, "s.toml", "s").unwrap();
+    let factors = study.defects.nominal(&study.gyro);
+    for out in ["r.csv", "r.parquet"] {
+        let record = simulate(&dir, &text, out, &[]);
+        assert_eq!(record.frequencies(), vec![2.0, 7.5, 40.0, 90.0]);
+        for row in &record.rows {
+            let (e, _, x) = independent_outputs(&study.gyro, &study.bench, &factors, row.freq_hz);
+            let w = gyrotol::model::transfer::ClosedLoop::at(&study.gyro, row.freq_hz).w_yx;
+            let y = w + e;
+            assert!(
+                (row.y_ratio() - y).norm() < 1e-12 * y.norm(),
+                "{out} ŷ at {}",
+                row.freq_hz
+            );
+            assert!(
+                (row.x_ratio() - x).norm() < 1e-12 * x.norm(),
+                "{out} x̂ at {}",
+                row.freq_hz
+            );
+            // The reference reads Ω0 (1 + κ).
+            assert_rel("reference", row.ref_amplitude_deg_s, 50.0 * 1.002, 1e-14);
+            assert!(row.u_y_amplitude_deg_s.is_none() && row.dwell_s.is_none());
+        }
+        assert_eq!(record.header["format"], gyrotol::record::FORMAT);
+        assert_eq!(record.header["amplitude"], "50 deg/s");
+        let truth = read_json(&dir.join(format!("{out}.truth.json")));
+        let phi = truth["factors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["key"] == "phi")
+            .expect("φ in the truth");
+        assert_rel(
+            "φ",
+            phi["value"].as_f64().unwrap(),
+            30.0 / 60.0 * DEG,
+            1e-14,
+        );
+        let w0 = &truth["frequencies"][2]["w_y0"];
+        let w = gyrotol::model::transfer::ClosedLoop::at(&study.gyro, 40.0).w_yx;
+        assert_rel("W_y0 re", w0[0].as_f64().unwrap(), w.re, 1e-14);
+    }
+}
+
+#[test]
+fn a_simulated_record_carries_the_noise_of_each_dwell_and_its_draws() {
+    // Noise on, one factor drawn: the truth names the drawn value, each row
+    // states its dwell and u, and the noise (ŷ − ŷ_noiseless)/σ over 200
+    // frequencies is standard normal in each part.
+    let dir = scratch("record_noisy");
+    let text = "[study]\nname = \"rec\"\nkind = \"monte_carlo\"\nseed = 3\n\
+         [grid]\nstart = \"5 Hz\"\nstop = \"100 Hz\"\npoints = 200\n\
+         [bench]\ndwell = \"2 s\"\n[noise]\ndensity = \"0.01 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"30 arcmin\", dist = \"normal\" }\n";
+    let record = simulate(&dir, text, "r.csv", &["--seed", "11"]);
+    let truth = read_json(&dir.join("r.csv.truth.json"));
+    assert_eq!(truth["seed"], 11);
+    assert_eq!(truth["factors"][0]["drawn"], true);
+    let mut z = Vec::new();
+    for (row, t) in record
+        .rows
+        .iter()
+        .zip(truth["frequencies"].as_array().unwrap())
+    {
+        // √G/(Ω0 √T) over the dwell in whole periods (MODEL.md §11).
+        let dwell = t["dwell_s"].as_f64().unwrap();
+        assert_rel("dwell", row.dwell_s.unwrap(), dwell, 1e-15);
+        let sigma = 0.01 / (50.0 * dwell.sqrt());
+        assert_rel("σ", t["noise_sigma_y"].as_f64().unwrap(), sigma, 1e-12);
+        let y0 = C64::new(
+            t["y_noiseless"][0].as_f64().unwrap(),
+            t["y_noiseless"][1].as_f64().unwrap(),
+        );
+        let n = row.y_ratio() - y0;
+        z.push(n.re / sigma);
+        z.push(n.im / sigma);
+        assert!(row.dwell_s.unwrap() >= 2.0 && row.u_y_amplitude_deg_s.is_some());
+    }
+    let k = z.len() as f64;
+    let mean = z.iter().sum::<f64>() / k;
+    let var = z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    assert!(mean.abs() < 4.0 / k.sqrt(), "mean {mean}");
+    assert!((var - 1.0).abs() < 4.0 * (2.0 / k).sqrt(), "variance {var}");
+    // Another seed draws another installation and other noise.
+    let other = simulate(&dir, text, "o.csv", &["--seed", "12"]);
+    assert_ne!(other.rows[0].y_phase_deg, record.rows[0].y_phase_deg);
+}
+
+#[test]
+fn a_calibration_frequency_off_the_grid_is_recorded_too() {
+    let dir = scratch("record_calibration");
+    let text = fixed_study("[reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n");
+    let record = simulate(&dir, &text, "r.csv", &[]);
+    assert_eq!(record.frequencies(), vec![1.0, 2.0, 7.5, 40.0, 90.0]);
+}
+
+#[test]
+fn bad_records_are_refused_by_file_row_and_column() {
+    let dir = scratch("record_bad");
+    let header =
+        "freq_hz,ref_amplitude_deg_s,y_amplitude_deg_s,y_phase_deg,x_amplitude_deg_s,x_phase_deg";
+    let good = "10,50,1.2,-80,49.5,-3";
+    let cases: [(&str, String, &[&str]); 8] = [
+        ("dup", format!("{header}\n{good}\n20,50,1,1,49,1\n{good}\n"), &["dup.csv:4", "freq_hz", "twice", "line 2"]),
+        ("nan", format!("{header}\n10,50,NaN,1,49,1\n"), &["nan.csv:2", "y_amplitude_deg_s", "finite"]),
+        ("text", format!("{header}\n10,50,abc,1,49,1\n"), &["text.csv:2", "y_amplitude_deg_s", "abc", "number"]),
+        ("unit", format!("freq_hz,ref_amplitude_deg_s,y_amplitude_rad_s,y_phase_deg,x_amplitude_deg_s,x_phase_deg\n{good}\n"), &["y_amplitude_rad_s", "deg/s", "y_amplitude_deg_s"]),
+        ("missing", "freq_hz,ref_amplitude_deg_s,y_amplitude_deg_s,y_phase_deg\n10,50,1,1\n".into(), &["x_amplitude_deg_s", "(missing)"]),
+        ("short", format!("{header}\n10,50,1\n"), &["short.csv:2", "3 cells", "6 columns"]),
+        ("zero", format!("{header}\n0,50,1,1,49,1\n"), &["zero.csv:2", "freq_hz", "positive"]),
+        ("format", format!("# format = something else\n{header}\n{good}\n"), &["header.format", "gyrotol bench record 1"]),
+    ];
+    for (name, text, needles) in &cases {
+        let path = dir.join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let e = BenchRecord::read(&path).expect_err(name).to_string();
+        for n in *needles {
+            assert!(e.contains(n), "{name}: {n:?} in {e}");
+        }
+    }
+    // A good one reads, its header lines too.
+    let path = dir.join("good.csv");
+    std::fs::write(
+        &path,
+        format!("# sensor = MG-4 no. 17\n# axis = vertical\n{header}\n{good}\n"),
+    )
+    .unwrap();
+    let r = BenchRecord::read(&path).unwrap();
+    assert_eq!(r.header["sensor"], "MG-4 no. 17");
+    assert_rel("|ŷ|", r.rows[0].y_ratio().norm(), 1.2 / 50.0, 1e-15);
+}
+
+#[test]
+fn simulate_refuses_an_existing_record_and_keeps_it() {
+    let dir = scratch("record_exists");
+    let text = fixed_study("");
+    simulate(&dir, &text, "r.csv", &[]);
+    let before = std::fs::read(dir.join("r.csv")).unwrap();
+    let path = study_file(&dir, "s.toml", &text);
+    let out = dir.join("r.csv");
+    let o = gyrotol(&[
+        "simulate",
+        path.as_str(),
+        "--out",
+        out.to_str().unwrap(),
+        "--seed",
+        "9",
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("r.csv"), "{}", o.stderr);
+    assert_eq!(std::fs::read(dir.join("r.csv")).unwrap(), before);
+    let o = gyrotol(&[
+        "simulate",
+        path.as_str(),
+        "--out",
+        dir.join("r.txt").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains(".csv"), "{}", o.stderr);
+}
+
+#[test]
+fn the_example_record_is_what_its_study_simulates() {
+    // studies/mg4_record.csv, as its study's comment says it was made.
+    let dir = scratch("record_example");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let study = root.join("studies/mg4_record.toml");
+    let out = dir.join("r.csv");
+    let o = gyrotol(&[
+        "simulate",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--seed",
+        "17",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let fresh = BenchRecord::read(&out).unwrap();
+    let shipped = BenchRecord::read(&root.join("studies/mg4_record.csv")).unwrap();
+    assert_eq!(fresh.header, shipped.header);
+    assert_eq!(fresh.frequencies(), shipped.frequencies());
+    for (a, b) in fresh.rows.iter().zip(&shipped.rows) {
+        for (x, y) in a.values().iter().zip(b.values()) {
+            let (x, y) = (x.unwrap(), y.unwrap());
+            assert!(
+                (x - y).abs() <= 1e-12 * y.abs().max(1e-300),
+                "{x} against {y}"
+            );
+        }
+    }
+}
