@@ -82,11 +82,50 @@ fn simulate_command(args: SimulateArgs) -> anyhow::Result<()> {
     if truth.exists() && !args.force {
         return Err(Error::FileExists { path: truth }.into());
     }
+    if let Some(series) = &args.time_series {
+        command_line::out_file(series)?;
+        gyrotol::output::files::check_out_file(series, args.force)?;
+    }
     let study = Study::load(&args.study)?;
+    let sample_rate = match (&args.time_series, study.measurement.sample_rate) {
+        (Some(_), None) => {
+            return Err(Error::invalid(
+                "--time-series",
+                "bench.sample_rate",
+                "(missing)",
+                format!(
+                    "a time series is sampled at the bench's rate: give [bench] sample_rate in {}",
+                    args.study.display()
+                ),
+            )
+            .into())
+        }
+        (Some(_), Some(_)) if study.measurement.dwell.is_none() => {
+            return Err(Error::invalid(
+                "--time-series",
+                "bench.dwell",
+                "(missing)",
+                format!(
+                    "a time series lasts the dwell at each frequency: give [bench] dwell in {}",
+                    args.study.display()
+                ),
+            )
+            .into())
+        }
+        (_, rate) => rate,
+    };
     warn(&study);
     let seed = args.seed.unwrap_or(study.sampling.seed);
     let s = gyrotol::analysis::simulate::simulate(&study, seed, args.nominal)?;
     gyrotol::output::record::write_simulated(&args.out, &s.record, &s.truth)?;
+    if let (Some(series), Some(rate)) = (&args.time_series, sample_rate) {
+        gyrotol::output::record::write_series(series, &s.record, rate)?;
+        say!(
+            "wrote {}: the time series at {} Hz",
+            series.display(),
+            gyrotol::units::plain(rate)
+        );
+    }
     say!(
         "{} frequencies of {} ({}, seed {seed}){}",
         s.record.rows.len(),

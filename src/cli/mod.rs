@@ -186,6 +186,10 @@ pub struct SimulateArgs {
     /// instead of drawn; the noise is still drawn.
     #[arg(long)]
     pub nominal: bool,
+    /// Also write the time series the bench would have sampled (at the
+    /// study's [bench] sample_rate) to FILE.csv or FILE.parquet.
+    #[arg(long)]
+    pub time_series: Option<PathBuf>,
     /// Overwrite the record and its truth if they exist.
     #[arg(long)]
     pub force: bool,

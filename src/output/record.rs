@@ -60,3 +60,54 @@ pub fn write_simulated(path: &Path, record: &BenchRecord, truth: &Truth) -> Resu
     super::files::write_json(&truth_path(path), truth)?;
     write(path, record)
 }
+
+/// The time series a bench would have sampled for `record` at `sample_rate`
+/// (Hz): per row, its dwell of whole periods, the reference R cos(ντ) and
+/// each output |r| R cos(ντ + arg r) for its ratio r, τ from the segment's
+/// start and t running on from segment to segment. None where a row has no dwell.
+pub fn series_table(record: &BenchRecord, sample_rate: f64) -> Option<Table> {
+    let (mut t, mut f, mut reference, mut x, mut y) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut start = 0.0;
+    for row in &record.rows {
+        let dwell = row.dwell_s?;
+        let n = (dwell * sample_rate).round() as usize;
+        let nu = std::f64::consts::TAU * row.freq_hz;
+        let r = row.ref_amplitude_deg_s;
+        let (yr, xr) = (row.y_ratio(), row.x_ratio());
+        for k in 0..n {
+            let tau = k as f64 / sample_rate;
+            t.push(start + tau);
+            f.push(row.freq_hz);
+            reference.push(r * (nu * tau).cos());
+            x.push(xr.norm() * r * (nu * tau + xr.arg()).cos());
+            y.push(yr.norm() * r * (nu * tau + yr.arg()).cos());
+        }
+        start += n as f64 / sample_rate;
+    }
+    let mut table = Table::new();
+    table
+        .push("t_s", "s", Column::F64(t))
+        .push("freq_hz", "Hz", Column::F64(f))
+        .push("reference_deg_s", "deg/s", Column::F64(reference))
+        .push("x_deg_s", "deg/s", Column::F64(x))
+        .push("y_deg_s", "deg/s", Column::F64(y));
+    Some(table)
+}
+
+/// Write `series_table` to `path` (.csv with the record's header lines, or .parquet).
+pub fn write_series(path: &Path, record: &BenchRecord, sample_rate: f64) -> Result<()> {
+    let mut t = series_table(record, sample_rate)
+        .expect("simulate states a dwell at every frequency of a time series");
+    if path.extension().and_then(|e| e.to_str()) == Some("csv") {
+        let lines: Vec<String> = HEADER_KEYS
+            .iter()
+            .filter_map(|k| record.header.get(*k).map(|v| format!("{k} = {v}")))
+            .collect();
+        return t.write_csv_commented(path, &lines);
+    }
+    for (k, v) in &record.header {
+        t = t.with_metadata(k, v.clone());
+    }
+    t.write(path)
+}

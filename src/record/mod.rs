@@ -9,6 +9,7 @@
 //! key-value metadata under the same keys.
 
 pub mod csv;
+pub mod series;
 
 use crate::error::{Error, Result};
 use crate::model::C64;
@@ -150,7 +151,20 @@ impl BenchRecord {
     }
 
     fn of_table(t: RawTable, file: &str) -> Result<BenchRecord> {
-        for (key, value) in &t.header {
+        check_header(&t.header, file)?;
+        let rows = if t.columns.iter().any(|c| c == series::TIME) {
+            series::rows(&t, file)?
+        } else {
+            table_rows(&t, file)?
+        };
+        finish(t.header, rows, file)
+    }
+}
+
+/// The header's keys and format.
+fn check_header(header: &BTreeMap<String, String>, file: &str) -> Result<()> {
+    {
+        for (key, value) in header {
             if !HEADER_KEYS.contains(&key.as_str()) {
                 return Err(Error::invalid(
                     file,
@@ -163,7 +177,7 @@ impl BenchRecord {
                 ));
             }
         }
-        if let Some(f) = t.header.get("format").filter(|f| f.as_str() != FORMAT) {
+        if let Some(f) = header.get("format").filter(|f| f.as_str() != FORMAT) {
             return Err(Error::invalid(
                 file,
                 "header.format",
@@ -171,6 +185,13 @@ impl BenchRecord {
                 format!("this gyrotol reads \"{FORMAT}\""),
             ));
         }
+    }
+    Ok(())
+}
+
+/// Each row of a table record with its line, checked.
+fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
+    {
         let mut index = BTreeMap::new();
         for (i, name) in t.columns.iter().enumerate() {
             if !REQUIRED.contains(&name.as_str()) && !OPTIONAL.contains(&name.as_str()) {
@@ -286,6 +307,17 @@ impl BenchRecord {
             };
             rows.push((line, row));
         }
+        Ok(rows)
+    }
+}
+
+/// The record of checked rows: sorted by frequency, each frequency once.
+fn finish(
+    header: BTreeMap<String, String>,
+    mut rows: Vec<(usize, RecordRow)>,
+    file: &str,
+) -> Result<BenchRecord> {
+    {
         rows.sort_by(|a, b| a.1.freq_hz.total_cmp(&b.1.freq_hz));
         for w in rows.windows(2) {
             if w[0].1.freq_hz == w[1].1.freq_hz {
@@ -299,7 +331,7 @@ impl BenchRecord {
             }
         }
         Ok(BenchRecord {
-            header: t.header,
+            header,
             rows: rows.into_iter().map(|(_, r)| r).collect(),
         })
     }

@@ -226,3 +226,106 @@ fn the_example_record_is_what_its_study_simulates() {
         }
     }
 }
+
+#[test]
+fn a_time_series_reduces_to_the_table_of_the_same_record() {
+    // The sine correlation over whole periods of uniformly sampled sinusoids
+    // is exact (the 2ν terms sum to zero), so the series gives the table's
+    // ratios back to rounding, noise and all.
+    let dir = scratch("record_series");
+    let text = fixed_study(
+        "[bench]\ndwell = \"2 s\"\nsample_rate = \"1 kHz\"\n[noise]\ndensity = \"0.02 deg/s/sqrt(Hz)\"\n",
+    );
+    let series = dir.join("ts.csv");
+    let table = simulate(
+        &dir,
+        &text,
+        "r.csv",
+        &["--time-series", series.to_str().unwrap()],
+    );
+    let reduced = BenchRecord::read(&series).expect("the series reads");
+    assert_eq!(reduced.frequencies(), table.frequencies());
+    assert_eq!(reduced.header, table.header);
+    for (a, b) in reduced.rows.iter().zip(&table.rows) {
+        assert!(
+            (a.y_ratio() - b.y_ratio()).norm() < 1e-12 * b.y_ratio().norm(),
+            "ŷ at {}",
+            b.freq_hz
+        );
+        assert!(
+            (a.x_ratio() - b.x_ratio()).norm() < 1e-12,
+            "x̂ at {}",
+            b.freq_hz
+        );
+        assert_rel(
+            "reference",
+            a.ref_amplitude_deg_s,
+            b.ref_amplitude_deg_s,
+            1e-12,
+        );
+        assert_rel("dwell", a.dwell_s.unwrap(), b.dwell_s.unwrap(), 1e-12);
+    }
+    // The series needs the bench's sample rate.
+    let path = study_file(
+        &dir,
+        "nofs.toml",
+        &fixed_study("[bench]\ndwell = \"2 s\"\n"),
+    );
+    let o = gyrotol(&[
+        "simulate",
+        path.as_str(),
+        "--out",
+        dir.join("n.csv").to_str().unwrap(),
+        "--time-series",
+        dir.join("n-ts.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("bench.sample_rate"), "{}", o.stderr);
+    assert!(!dir.join("n.csv").exists());
+}
+
+#[test]
+fn bad_time_series_are_refused_by_line_and_column() {
+    let dir = scratch("record_series_bad");
+    let head = "t_s,freq_hz,reference_deg_s,x_deg_s,y_deg_s";
+    let samples = |fs: f64, f: f64, n: usize, skip: Option<usize>| -> String {
+        (0..n)
+            .filter(|k| Some(*k) != skip)
+            .map(|k| {
+                let t = k as f64 / fs;
+                let c = (std::f64::consts::TAU * f * t).cos();
+                format!("{t},{f},{},{},{}\n", 50.0 * c, 49.0 * c, 1.0 * c)
+            })
+            .collect()
+    };
+    let cases: [(&str, String, &[&str]); 4] = [
+        (
+            "uneven",
+            format!("{head}\n{}", samples(100.0, 5.0, 40, Some(7))),
+            &["uneven.csv:9", "t_s", "evenly spaced"],
+        ),
+        (
+            "alias",
+            format!("{head}\n{}", samples(9.0, 5.0, 40, None)),
+            &["alias.csv:2", "twice the frequency"],
+        ),
+        (
+            "short",
+            format!("{head}\n{}", samples(100.0, 5.0, 10, None)),
+            &["short.csv:2", "less than one period"],
+        ),
+        (
+            "extra",
+            format!("{head},z_deg_s\n0,5,1,1,1,1\n"),
+            &["z_deg_s", "time-series"],
+        ),
+    ];
+    for (name, text, needles) in &cases {
+        let path = dir.join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let e = BenchRecord::read(&path).expect_err(name).to_string();
+        for n in *needles {
+            assert!(e.contains(n), "{name}: {n:?} in {e}");
+        }
+    }
+}
