@@ -3,7 +3,8 @@
 use clap::Parser;
 use cli::flags::{self as command_line, PointFlags, RunFlags};
 use cli::{
-    BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, RunArgs, SelftestArgs, SimulateArgs,
+    BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, ReduceArgs, RunArgs, SelftestArgs,
+    SimulateArgs,
 };
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
@@ -46,6 +47,7 @@ fn main() -> ExitCode {
         Command::Point(args) => point_command(*args),
         Command::Run(args) => run_command(args),
         Command::Simulate(args) => simulate_command(args),
+        Command::Reduce(args) => reduce_command(args),
         Command::Merge(args) => merge_command(args),
         Command::Compare(args) => compare_command(args),
         Command::Bench(args) => bench_command(args),
@@ -142,6 +144,24 @@ fn simulate_command(args: SimulateArgs) -> anyhow::Result<()> {
         }
     );
     say!("wrote {} and {}", args.out.display(), truth.display());
+    Ok(())
+}
+
+fn reduce_command(args: ReduceArgs) -> anyhow::Result<()> {
+    gyrotol::output::interrupt::install();
+    let study = Study::load(&args.study)?;
+    let record = gyrotol::record::BenchRecord::read(&args.record)?;
+    warn(&study);
+    let reduced = gyrotol::run::reduce_record(
+        &record,
+        &args.record.display().to_string(),
+        &study,
+        &args.out,
+        args.force,
+        ("--out", &command_line::FLAGS),
+    )?;
+    say!("{}", console::reduce_report(&reduced));
+    say!("wrote the results in {}", args.out.display());
     Ok(())
 }
 

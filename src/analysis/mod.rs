@@ -15,6 +15,7 @@ pub mod noise_share;
 pub mod outcome;
 pub mod point;
 pub mod provenance;
+pub mod reduce;
 pub mod samples;
 pub mod sensitivity;
 pub mod shard;

@@ -30,6 +30,9 @@ pub enum Command {
     /// Write what a bench would record for a study's gyro and installation
     /// (drawn once, with its noise), and the truth beside it.
     Simulate(SimulateArgs),
+    /// Reduce a bench record under a study: the measured dynamic error per
+    /// frequency with its correction and uncertainty.
+    Reduce(ReduceArgs),
     /// Merge the part files of a sharded run into the files one run writes.
     Merge(MergeArgs),
     /// Compare two Monte Carlo runs of studies with the same grid and specs.
@@ -191,6 +194,22 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub time_series: Option<PathBuf>,
     /// Overwrite the record and its truth if they exist.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Args)]
+pub struct ReduceArgs {
+    /// The bench record (.csv or .parquet; a table or a time series).
+    pub record: PathBuf,
+    /// The study the test was planned with: its gyro, bench, reduction,
+    /// installation factors and noise.
+    #[arg(long)]
+    pub study: PathBuf,
+    /// The output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overwrite results already in the output directory.
     #[arg(long)]
     pub force: bool,
 }

@@ -18,6 +18,7 @@ pub(crate) mod point;
 pub(crate) mod progress;
 pub mod publish;
 pub mod record;
+pub mod reduce;
 pub(crate) mod sweep;
 pub(crate) mod sweep_figures;
 pub(crate) mod table;

@@ -382,6 +382,43 @@ fn progress_bar(study: &Study, options: &RunOptions) -> Progress {
     Progress::new(total, "monte carlo", options.quiet)
 }
 
+/// `gyrotol reduce`: `record` under `study`, its files staged into `dir`:
+/// measured.parquet, and with an uncertainty the uncertainty study's files
+/// at the record's frequencies and report.html.
+pub fn reduce_record(
+    record: &crate::record::BenchRecord,
+    record_name: &str,
+    study: &Study,
+    dir: &Path,
+    force: bool,
+    names: (&'static str, &OptionNames),
+) -> Result<crate::analysis::reduce::Reduced> {
+    let random = !study.defects.random().is_empty() || study.measurement.is_noisy();
+    let mut files = vec![crate::output::reduce::MEASURED.to_string()];
+    if random {
+        files.extend(with_report(&crate::output::uncertainty::FILES));
+    }
+    let staged = Staged::begin(dir, &files, force, names)?;
+    let reduced = crate::analysis::reduce::reduce(record, study, record_name)?;
+    let provenance = Provenance::of(study, None).for_tables();
+    crate::output::reduce::table(&reduced)
+        .with_metadata(PARQUET_KEY, provenance)
+        .write_parquet(&staged.path().join(crate::output::reduce::MEASURED))?;
+    if let Some(u) = &reduced.uncertainty {
+        let mut at_record = study.clone();
+        at_record.grid = u.plan.freqs.clone();
+        crate::output::uncertainty::write(staged.path(), &at_record, u)?;
+        write_report(
+            staged.path(),
+            &at_record,
+            &html::Content::Uncertainty { result: u },
+            &crate::output::uncertainty::FIGURE_CAPTIONS,
+        )?;
+    }
+    staged.publish()?;
+    Ok(reduced)
+}
+
 /// `point --out FILE`, after `files::check_out_file`: the rows as parquet or CSV
 /// (by the extension), with the study's provenance in the parquet metadata.
 pub fn write_point(

@@ -329,3 +329,173 @@ fn bad_time_series_are_refused_by_line_and_column() {
         }
     }
 }
+
+fn reduce_in_process(
+    record: &std::path::Path,
+    study: &Study,
+) -> gyrotol::analysis::reduce::Reduced {
+    let r = BenchRecord::read(record).unwrap();
+    gyrotol::analysis::reduce::reduce(&r, study, "r.csv").expect("a reduction")
+}
+
+#[test]
+fn a_record_without_noise_or_installation_reduces_to_w_y0() {
+    // Both reductions: the record is the gyro's own responses, and the
+    // axis-corrected reduction's residual at its calibration is corrected
+    // (docs/model.md §9), so W_y0 comes back to rounding.
+    let dir = scratch("reduce_exact");
+    for reduction in [
+        "",
+        "[reduction]\nmethod = \"axis_corrected\"\ncalibration = [\"1 Hz\"]\n",
+    ] {
+        let text = format!(
+            "[study]\nname = \"ideal\"\nkind = \"point\"\n[grid]\nhz = [2, 10, 40, 95]\n{reduction}"
+        );
+        simulate(&dir, &text, "r.csv", &["--force"]);
+        let study = Study::parse(&text, "s.toml", "s").unwrap();
+        let reduced = reduce_in_process(&dir.join("r.csv"), &study);
+        assert_eq!(
+            reduced.frequencies.len(),
+            4,
+            "the calibration-only 1 Hz is not a result"
+        );
+        for f in &reduced.frequencies {
+            let w = gyrotol::model::transfer::ClosedLoop::at(&study.gyro, f.freq_hz).w_yx;
+            assert!(
+                (f.value - w).norm() < 1e-12 * w.norm(),
+                "{reduction}: {} Hz: {} against {w}",
+                f.freq_hz,
+                f.value
+            );
+            assert_eq!(f.u_re, 0.0);
+        }
+    }
+}
+
+#[test]
+fn the_stated_region_covers_the_true_w_y0_at_its_probability() {
+    // Installation and noise drawn per seed; each reduction states W with the
+    // covariance of e and the Monte Carlo region's factor k at p = 0.95, so
+    // (W_true − W)ᵀ C⁻¹ (W_true − W) ≤ k² about 95 % of the time.
+    let dir = scratch("reduce_coverage");
+    let text = "[study]\nname = \"cov\"\nkind = \"uncertainty\"\nsamples = 20000\nseed = 1\n\
+         [grid]\nhz = [5, 40]\n[bench]\ndwell = \"2 s\"\n[noise]\ndensity = \"0.05 deg/s/sqrt(Hz)\"\n\
+         [defects]\nphi = { tol = \"20 arcmin\", dist = \"normal\" }\nalpha1 = { tol = \"1 deg\", dist = \"uniform\" }\n";
+    let study = Study::parse(text, "s.toml", "s").unwrap();
+    let path = study_file(&dir, "s.toml", text);
+    let mut covered = 0;
+    let mut total = 0;
+    let first = reduce_in_process(
+        &{
+            let out = dir.join("r0.csv");
+            let o = gyrotol(&[
+                "simulate",
+                path.as_str(),
+                "--out",
+                out.to_str().unwrap(),
+                "--seed",
+                "1000",
+            ]);
+            assert_eq!(o.code, 0, "{}", o.stderr);
+            out
+        },
+        &study,
+    );
+    for seed in 1000..1150u64 {
+        let s = gyrotol::analysis::simulate::simulate(&study, seed, false).unwrap();
+        let reduced = gyrotol::analysis::reduce::reduce(&s.record, &study, "r").unwrap();
+        for (f, t) in reduced.frequencies.iter().zip(&s.truth.frequencies) {
+            let d = C64::new(t.w_y0[0], t.w_y0[1]) - f.value;
+            let (a, b, r) = (f.u_re, f.u_im, f.r_re_im);
+            let det = a * a * b * b * (1.0 - r * r);
+            let m2 =
+                (b * b * d.re * d.re - 2.0 * r * a * b * d.re * d.im + a * a * d.im * d.im) / det;
+            covered += (m2 <= f.region_k * f.region_k) as u32;
+            total += 1;
+        }
+    }
+    assert_eq!(first.frequencies.len(), 2);
+    let rate = covered as f64 / total as f64;
+    // 300 checks, correlated in pairs: ±5 points holds the binomial's 4σ.
+    assert!((rate - 0.95).abs() < 0.05, "coverage {rate} over {total}");
+}
+
+#[test]
+fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
+    let dir = scratch("reduce_cli");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let record = root.join("studies/mg4_record.csv");
+    let study = root.join("studies/mg4_record.toml");
+    let out = dir.join("out");
+    let o = gyrotol(&[
+        "reduce",
+        record.to_str().unwrap(),
+        "--study",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("φ̂ ="), "{}", o.stdout);
+    let df = read_parquet(&out.join("measured.parquet"));
+    assert_eq!(f64_column(&df, "freq_hz").len(), 30);
+    let (w_re, lo, hi, m) = (
+        f64_column(&df, "w_re"),
+        f64_column(&df, "magnitude_lo"),
+        f64_column(&df, "magnitude_hi"),
+        f64_column(&df, "magnitude"),
+    );
+    assert!(w_re.iter().all(|v| v.is_finite()));
+    assert!(
+        (0..m.len()).all(|i| lo[i] < m[i] && m[i] < hi[i]),
+        "{lo:?} {m:?} {hi:?}"
+    );
+    for f in ["report.html", "uncertainty.parquet", "budget.parquet"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    // Another bench amplitude: the record's reference is named.
+    let other = study_file(
+        &dir,
+        "other.toml",
+        &std::fs::read_to_string(&study)
+            .unwrap()
+            .replace("amplitude = \"50 deg/s\"", "amplitude = \"30 deg/s\""),
+    );
+    let o = gyrotol(&[
+        "reduce",
+        record.to_str().unwrap(),
+        "--study",
+        other.as_str(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("ref_amplitude_deg_s") && o.stderr.contains("30 deg/s"),
+        "{}",
+        o.stderr
+    );
+    assert!(!dir.join("o").join("measured.parquet").exists());
+    // A calibration frequency the record lacks.
+    let text = std::fs::read_to_string(&record).unwrap();
+    let without: String = text
+        .lines()
+        .filter(|l| !l.starts_with("1,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("no1.csv"), without).unwrap();
+    let o = gyrotol(&[
+        "reduce",
+        dir.join("no1.csv").to_str().unwrap(),
+        "--study",
+        study.to_str().unwrap(),
+        "--out",
+        dir.join("n").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("no1.csv") && o.stderr.contains("1 Hz"),
+        "{}",
+        o.stderr
+    );
+}

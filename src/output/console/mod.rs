@@ -8,6 +8,7 @@ mod bench;
 mod devices;
 mod monte_carlo;
 mod point;
+mod reduce;
 mod selftest;
 mod uncertainty;
 
@@ -16,6 +17,7 @@ pub use bench::bench_report;
 pub use devices::devices_table;
 pub use monte_carlo::{auto_line, auto_warning, failures_text, monte_carlo_report, spec_cells};
 pub use point::{phi_hat_line, point_table, sweep_table};
+pub use reduce::reduce_report;
 pub use selftest::{selftest_legend, selftest_line, selftest_summary};
 pub use uncertainty::{budget_cells, certificate_cells, uncertainty_report, worst};
 

@@ -1,0 +1,194 @@
+//! A bench record reduced under a study (docs/record.md): the measured dynamic
+//! error per frequency by the study's reduction (docs/model.md §6, §9), its
+//! correction −E[e] and the uncertainty of the uncertainty study (§12) that
+//! the study's installation factors and noise give at the record's
+//! frequencies, and the measured value's magnitude and phase intervals.
+//!
+//! The true response is W = Ŵ − e; the uncertainty pass gives e's
+//! distribution about the nominal gyro, so the corrected value is Ŵ − E[e]
+//! with the covariance of e, and since |Ŵ| = |W|(1 + m) and arg Ŵ = arg W + p
+//! for the magnitude error m and the phase error p, W's magnitude and phase
+//! intervals are those of m and p mapped through these (both monotone).
+
+use crate::error::{Error, Result};
+use crate::model::C64;
+use crate::record::{BenchRecord, RecordRow};
+use crate::study::{Study, StudyKind};
+
+/// How far a row's reference may read from the study's bench amplitude: a
+/// reference gain error is a fraction of a percent; 5 % is another bench.
+pub const REFERENCE_TOLERANCE: f64 = 0.05;
+
+/// One frequency of the reduced record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReducedFrequency {
+    pub freq_hz: f64,
+    /// Ŵ, the study's estimate from the record.
+    pub measured: C64,
+    /// −E[e]: what the installation and the noise shift Ŵ by on average.
+    pub correction: C64,
+    /// Ŵ − E[e], the certificate's value.
+    pub value: C64,
+    pub u_re: f64,
+    pub u_im: f64,
+    pub r_re_im: f64,
+    /// |W| and its probabilistically symmetric interval.
+    pub magnitude: f64,
+    pub magnitude_interval: (f64, f64),
+    /// arg W, degrees, and its interval.
+    pub phase_deg: f64,
+    pub phase_interval_deg: (f64, f64),
+    /// The complex region's coverage factor (the Monte Carlo one).
+    pub region_k: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Reduced {
+    pub frequencies: Vec<ReducedFrequency>,
+    /// φ̂ of the axis-corrected reduction (None: direct).
+    pub phi_hat: Option<f64>,
+    pub probability: f64,
+    /// The uncertainty pass at the record's frequencies (None: nothing in the
+    /// study is random, so the uncertainty is zero).
+    pub uncertainty: Option<crate::analysis::uncertainty::UncertaintyResult>,
+}
+
+/// e of the study's estimate at `freq_hz` with every factor at its nominal
+/// value (docs/model.md §6, §9).
+fn nominal_error(study: &Study, freq_hz: f64) -> C64 {
+    let factors = study.defects.nominal(&study.gyro);
+    let calibration = study.reduction.calibration();
+    let phi_hat = (!calibration.is_empty()).then(|| {
+        crate::model::reduction::phi_hat_of(&study.gyro, &study.bench, &factors, calibration)
+    });
+    let cl = crate::model::transfer::ClosedLoop::at(&study.gyro, freq_hz);
+    crate::model::reduction::reduced_error(&study.bench, &factors, &cl, freq_hz, phi_hat).total
+}
+
+/// `record` reduced under `study`.
+pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced> {
+    let amplitude = study.bench.amplitude.to_degrees();
+    for row in &record.rows {
+        let off = (row.ref_amplitude_deg_s - amplitude).abs() / amplitude;
+        if off > REFERENCE_TOLERANCE {
+            return Err(Error::invalid(
+                file,
+                format!(
+                    "ref_amplitude_deg_s at {} Hz",
+                    crate::units::plain(row.freq_hz)
+                ),
+                crate::units::plain(row.ref_amplitude_deg_s),
+                format!(
+                    "differs from the study's bench amplitude, {} deg/s, by {:.1} %: the record \
+                     is of another bench setting than {} plans",
+                    crate::units::plain(amplitude),
+                    100.0 * off,
+                    study.source.as_str()
+                ),
+            ));
+        }
+    }
+    let calibration = study.reduction.calibration();
+    let at = |f: f64| record.rows.iter().find(|r| r.freq_hz == f);
+    let mut cal = Vec::with_capacity(calibration.len());
+    for &f in calibration {
+        cal.push(at(f).ok_or_else(|| {
+            Error::invalid(
+                file,
+                "freq_hz",
+                crate::units::plain(f),
+                format!(
+                    "the study's axis-corrected reduction calibrates at {} Hz, and the record \
+                     has no row there",
+                    crate::units::plain(f)
+                ),
+            )
+        })?);
+    }
+    let phi_hat = (!cal.is_empty()).then(|| {
+        let y: Vec<C64> = cal.iter().map(|r| r.y_ratio()).collect();
+        let x: Vec<C64> = cal.iter().map(|r| r.x_ratio()).collect();
+        crate::model::reduction::phi_hat(&y, &x)
+    });
+    // The record's frequencies but a calibration frequency the study's grid leaves out.
+    let rows: Vec<&RecordRow> = record
+        .rows
+        .iter()
+        .filter(|r| !calibration.contains(&r.freq_hz) || study.grid.contains(&r.freq_hz))
+        .collect();
+    let measured = |r: &RecordRow| match phi_hat {
+        None => r.y_ratio(),
+        // Ŵ^c = ŷ cos φ̂ + x̂ sin φ̂ (docs/model.md §9).
+        Some(phi) => r.y_ratio() * phi.cos() + r.x_ratio() * phi.sin(),
+    };
+    let mut at_record = study.clone();
+    at_record.kind = StudyKind::Uncertainty;
+    at_record.grid = rows.iter().map(|r| r.freq_hz).collect();
+    let random = !study.defects.random().is_empty() || study.measurement.is_noisy();
+    let uncertainty = if random {
+        Some(crate::analysis::uncertainty::run(
+            &at_record,
+            Default::default(),
+            &|_| {},
+        )?)
+    } else {
+        None
+    };
+    let frequencies = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let w_hat = measured(r);
+            let (mag, phase) = (w_hat.norm(), w_hat.arg().to_degrees());
+            match &uncertainty {
+                None => {
+                    // No spread, but the installation's constants and the
+                    // reduction's own residual still shift Ŵ: e at the nominal values.
+                    let value = w_hat - nominal_error(study, r.freq_hz);
+                    let (m, p) = (value.norm(), value.arg().to_degrees());
+                    ReducedFrequency {
+                        freq_hz: r.freq_hz,
+                        measured: w_hat,
+                        correction: value - w_hat,
+                        value,
+                        u_re: 0.0,
+                        u_im: 0.0,
+                        r_re_im: 0.0,
+                        magnitude: m,
+                        magnitude_interval: (m, m),
+                        phase_deg: p,
+                        phase_interval_deg: (p, p),
+                        region_k: 0.0,
+                    }
+                }
+                Some(u) => {
+                    let f = &u.frequencies[i];
+                    let value = w_hat - f.bias;
+                    // |W| = |Ŵ|/(1 + m), arg W = arg Ŵ − p: the ends swap.
+                    let (m_lo, m_hi) = f.magnitude.symmetric;
+                    let (p_lo, p_hi) = f.phase.symmetric;
+                    ReducedFrequency {
+                        freq_hz: r.freq_hz,
+                        measured: w_hat,
+                        correction: -f.bias,
+                        value,
+                        u_re: f.u_re,
+                        u_im: f.u_im,
+                        r_re_im: f.r_re_im,
+                        magnitude: value.norm(),
+                        magnitude_interval: (mag / (1.0 + m_hi), mag / (1.0 + m_lo)),
+                        phase_deg: value.arg().to_degrees(),
+                        phase_interval_deg: (phase - p_hi, phase - p_lo),
+                        region_k: f.region_k,
+                    }
+                }
+            }
+        })
+        .collect();
+    Ok(Reduced {
+        frequencies,
+        phi_hat,
+        probability: study.uncertainty.probability,
+        uncertainty,
+    })
+}

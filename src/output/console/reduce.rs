@@ -1,0 +1,73 @@
+//! The reduced record for people: φ̂ and the measured value per frequency.
+
+use super::table;
+use crate::analysis::reduce::Reduced;
+use crate::units::sig;
+
+/// At most this many frequencies in the table (measured.parquet has all).
+const SHOWN: usize = 12;
+
+pub fn reduce_report(r: &Reduced) -> String {
+    let mut out = String::new();
+    if let Some(phi) = r.phi_hat {
+        out += &format!(
+            "axis-corrected: φ̂ = {} arcmin from the record's calibration frequencies\n",
+            sig(phi.to_degrees() * 60.0, 4)
+        );
+    }
+    let p = crate::units::percentile(r.probability);
+    out += &match &r.uncertainty {
+        Some(u) => format!(
+            "the measured W_y0 corrected by −E[e], with the {p} intervals of the study's \
+             installation and noise ({} samples)\n",
+            crate::units::plain(u.samples as f64)
+        ),
+        None => "nothing in the study is random: the record's values stand, with no uncertainty\n"
+            .into(),
+    };
+    let mag = format!("|W_y0| {p} interval");
+    let ph = format!("phase {p} interval, deg");
+    let headers = [
+        "f, Hz",
+        "|W_y0|",
+        mag.as_str(),
+        "phase, deg",
+        ph.as_str(),
+        "u(Re)",
+        "u(Im)",
+    ];
+    let step = r.frequencies.len().div_ceil(SHOWN).max(1);
+    let rows: Vec<Vec<String>> = r
+        .frequencies
+        .iter()
+        .step_by(step)
+        .map(|f| {
+            vec![
+                sig(f.freq_hz, 4),
+                sig(f.magnitude, 5),
+                format!(
+                    "[{}, {}]",
+                    sig(f.magnitude_interval.0, 5),
+                    sig(f.magnitude_interval.1, 5)
+                ),
+                sig(f.phase_deg, 5),
+                format!(
+                    "[{}, {}]",
+                    sig(f.phase_interval_deg.0, 5),
+                    sig(f.phase_interval_deg.1, 5)
+                ),
+                sig(f.u_re, 2),
+                sig(f.u_im, 2),
+            ]
+        })
+        .collect();
+    out += &table(&headers, &rows);
+    if step > 1 {
+        out += &format!(
+            "\n({} of {} frequencies shown; measured.parquet has all)",
+            rows.len(),
+            r.frequencies.len()
+        );
+    }
+    out
+}

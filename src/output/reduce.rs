@@ -1,0 +1,35 @@
+//! The files of a reduced record: measured.parquet, the measured value per
+//! frequency with its uncertainty (docs/record.md).
+
+use super::table::{Column, Table};
+use crate::analysis::reduce::Reduced;
+
+pub const MEASURED: &str = "measured.parquet";
+
+/// One row per frequency: the measured estimate, the correction, the value
+/// with its covariance, and its magnitude and phase with their intervals.
+pub fn table(r: &Reduced) -> Table {
+    let f = &r.frequencies;
+    let col = |g: &dyn Fn(&crate::analysis::reduce::ReducedFrequency) -> f64| {
+        Column::F64(f.iter().map(g).collect())
+    };
+    let mut t = Table::new();
+    t.push("freq_hz", "Hz", col(&|x| x.freq_hz))
+        .push("w_re", "1", col(&|x| x.value.re))
+        .push("w_im", "1", col(&|x| x.value.im))
+        .push("u_re", "1", col(&|x| x.u_re))
+        .push("u_im", "1", col(&|x| x.u_im))
+        .push("r_re_im", "1", col(&|x| x.r_re_im))
+        .push("region_k", "1", col(&|x| x.region_k))
+        .push("magnitude", "1", col(&|x| x.magnitude))
+        .push("magnitude_lo", "1", col(&|x| x.magnitude_interval.0))
+        .push("magnitude_hi", "1", col(&|x| x.magnitude_interval.1))
+        .push("phase_deg", "deg", col(&|x| x.phase_deg))
+        .push("phase_lo_deg", "deg", col(&|x| x.phase_interval_deg.0))
+        .push("phase_hi_deg", "deg", col(&|x| x.phase_interval_deg.1))
+        .push("measured_re", "1", col(&|x| x.measured.re))
+        .push("measured_im", "1", col(&|x| x.measured.im))
+        .push("correction_re", "1", col(&|x| x.correction.re))
+        .push("correction_im", "1", col(&|x| x.correction.im));
+    t
+}
