@@ -305,6 +305,14 @@ fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
                     None => None,
                 },
             };
+            if !(row.y_ratio().norm().is_finite() && row.x_ratio().norm().is_finite()) {
+                return Err(Error::invalid(
+                    at(),
+                    "ref_amplitude_deg_s",
+                    row.ref_amplitude_deg_s.to_string(),
+                    "is too small for the outputs' amplitudes: their ratio to it overflows",
+                ));
+            }
             rows.push((line, row));
         }
         Ok(rows)

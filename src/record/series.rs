@@ -193,6 +193,14 @@ fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, Reco
         ));
     }
     let y = correlate(t, &column(4), nu) / reference;
+    if !(x.norm().is_finite() && y.norm().is_finite()) {
+        return Err(Error::invalid(
+            at(),
+            "reference_deg_s",
+            crate::units::plain(reference.norm()),
+            "is too small for the outputs' amplitudes: their ratio to it overflows",
+        ));
+    }
     let mut row = RecordRow::of_ratios(f, reference.norm(), y, x);
     row.dwell_s = Some(n as f64 * dt);
     Ok((line, row))

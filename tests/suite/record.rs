@@ -137,7 +137,7 @@ fn bad_records_are_refused_by_file_row_and_column() {
     let header =
         "freq_hz,ref_amplitude_deg_s,y_amplitude_deg_s,y_phase_deg,x_amplitude_deg_s,x_phase_deg";
     let good = "10,50,1.2,-80,49.5,-3";
-    let cases: [(&str, String, &[&str]); 8] = [
+    let cases: [(&str, String, &[&str]); 9] = [
         ("dup", format!("{header}\n{good}\n20,50,1,1,49,1\n{good}\n"), &["dup.csv:4", "freq_hz", "twice", "line 2"]),
         ("nan", format!("{header}\n10,50,NaN,1,49,1\n"), &["nan.csv:2", "y_amplitude_deg_s", "finite"]),
         ("text", format!("{header}\n10,50,abc,1,49,1\n"), &["text.csv:2", "y_amplitude_deg_s", "abc", "number"]),
@@ -146,6 +146,7 @@ fn bad_records_are_refused_by_file_row_and_column() {
         ("short", format!("{header}\n10,50,1\n"), &["short.csv:2", "3 cells", "6 columns"]),
         ("zero", format!("{header}\n0,50,1,1,49,1\n"), &["zero.csv:2", "freq_hz", "positive"]),
         ("format", format!("# format = something else\n{header}\n{good}\n"), &["header.format", "gyrotol bench record 1"]),
+        ("tiny", format!("{header}\n10,1e-320,1.2,-80,49.5,-3\n"), &["tiny.csv:2", "ref_amplitude_deg_s", "overflows"]),
     ];
     for (name, text, needles) in &cases {
         let path = dir.join(format!("{name}.csv"));
@@ -498,4 +499,84 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
         "{}",
         o.stderr
     );
+}
+
+#[test]
+fn mutated_records_are_read_or_refused_never_a_panic() {
+    // Cells, lines and headers of the example record (and of a small time
+    // series) replaced, dropped or doubled at random: each reads to finite
+    // rows or is refused with a message.
+    let dir = scratch("record_fuzz");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let table = std::fs::read_to_string(root.join("studies/mg4_record.csv")).unwrap();
+    let series: String =
+        std::iter::once("t_s,freq_hz,reference_deg_s,x_deg_s,y_deg_s\n".to_string())
+            .chain((0..60).map(|k| {
+                let t = k as f64 / 100.0;
+                let c = (std::f64::consts::TAU * 5.0 * t).cos();
+                format!("{t},5,{},{},{}\n", 50.0 * c, 49.0 * c, c)
+            }))
+            .collect();
+    let odd = [
+        "",
+        "nan",
+        "inf",
+        "-1",
+        "0",
+        "1e308",
+        "-1e308",
+        "x",
+        "\"",
+        "1,2",
+        "#",
+        "# format = 2",
+        "1e-320",
+    ];
+    let mut state = 12345u64;
+    let mut next = |n: usize| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 33) as usize) % n.max(1)
+    };
+    for case in 0..600 {
+        let base = if case % 3 == 0 { &series } else { &table };
+        let mut lines: Vec<String> = base.lines().map(String::from).collect();
+        for _ in 0..1 + next(3) {
+            let i = next(lines.len());
+            match next(4) {
+                0 => {
+                    let mut cells: Vec<String> = lines[i].split(',').map(String::from).collect();
+                    let c = next(cells.len());
+                    cells[c] = odd[next(odd.len())].to_string();
+                    lines[i] = cells.join(",");
+                }
+                1 => {
+                    lines.remove(i);
+                }
+                2 => {
+                    let l = lines[i].clone();
+                    lines.insert(i, l);
+                }
+                _ => lines[i] = odd[next(odd.len())].to_string(),
+            }
+            if lines.is_empty() {
+                break;
+            }
+        }
+        let path = dir.join(format!("case-{case}.csv"));
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        match std::panic::catch_unwind(|| BenchRecord::read(&path)) {
+            Err(_) => panic!("{}: the reader panicked", path.display()),
+            Ok(Ok(r)) => {
+                for row in &r.rows {
+                    let ok = row.values().iter().flatten().all(|v| v.is_finite())
+                        && row.y_ratio().norm().is_finite()
+                        && row.x_ratio().norm().is_finite();
+                    assert!(ok, "{}: a non-finite value read: {row:?}", path.display());
+                }
+            }
+            Ok(Err(e)) => assert!(!e.to_string().is_empty()),
+        }
+    }
 }
