@@ -85,6 +85,15 @@ fn simulate_command(args: SimulateArgs) -> anyhow::Result<()> {
         return Err(Error::FileExists { path: truth }.into());
     }
     if let Some(series) = &args.time_series {
+        if series == &args.out || series == &truth {
+            return Err(Error::invalid(
+                "command line",
+                "--time-series",
+                series.display().to_string(),
+                "is the record's own file (--out) or its truth: give the series a name of its own",
+            )
+            .into());
+        }
         command_line::out_file(series)?;
         gyrotol::output::files::check_out_file(series, args.force)?;
     }

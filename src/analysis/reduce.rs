@@ -65,8 +65,57 @@ fn nominal_error(study: &Study, freq_hz: f64) -> C64 {
     crate::model::reduction::reduced_error(&study.bench, &factors, &cl, freq_hz, phi_hat).total
 }
 
+/// The record's header against the study: the bench's axis and amplitude,
+/// where the header states them.
+fn check_header(record: &BenchRecord, study: &Study, file: &str) -> Result<()> {
+    let amplitude = study.bench.amplitude.to_degrees();
+    if let Some(text) = record.header.get("amplitude") {
+        let stated = crate::units::parse(text, crate::units::Kind::AngularRate).map_err(|e| {
+            Error::invalid(
+                file,
+                "header.amplitude",
+                text,
+                format!("is not a rate ({e})"),
+            )
+        })?;
+        let stated = stated.si.to_degrees();
+        if (stated - amplitude).abs() > 1e-6 * amplitude {
+            return Err(Error::invalid(
+                file,
+                "header.amplitude",
+                text,
+                format!(
+                    "is not the study's bench amplitude, {} deg/s ({}): the record is of \
+                     another bench setting",
+                    crate::units::plain(amplitude),
+                    study.source.as_str()
+                ),
+            ));
+        }
+    }
+    if let Some(axis) = record.header.get("axis") {
+        let planned = match study.bench.axis {
+            crate::model::bench::Axis::Vertical => "vertical",
+            crate::model::bench::Axis::Horizontal { .. } => "horizontal",
+        };
+        if axis.trim().to_ascii_lowercase() != planned {
+            return Err(Error::invalid(
+                file,
+                "header.axis",
+                axis,
+                format!(
+                    "is not the study's bench axis, {planned} ({}): the record is of another bench",
+                    study.source.as_str()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `record` reduced under `study`.
 pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced> {
+    check_header(record, study, file)?;
     let amplitude = study.bench.amplitude.to_degrees();
     for row in &record.rows {
         let off = (row.ref_amplitude_deg_s - amplitude).abs() / amplitude;
@@ -116,6 +165,14 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
         .iter()
         .filter(|r| !calibration.contains(&r.freq_hz) || study.grid.contains(&r.freq_hz))
         .collect();
+    if rows.is_empty() {
+        return Err(Error::invalid(
+            file,
+            "freq_hz",
+            "(calibration only)",
+            "has no frequency to reduce beside the calibration's",
+        ));
+    }
     let measured = |r: &RecordRow| match phi_hat {
         None => r.y_ratio(),
         // Ŵ^c = ŷ cos φ̂ + x̂ sin φ̂ (docs/model.md §9).
@@ -139,7 +196,6 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
         .enumerate()
         .map(|(i, r)| {
             let w_hat = measured(r);
-            let (mag, phase) = (w_hat.norm(), w_hat.arg().to_degrees());
             match &uncertainty {
                 None => {
                     // No spread, but the installation's constants and the
@@ -164,9 +220,17 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
                 Some(u) => {
                     let f = &u.frequencies[i];
                     let value = w_hat - f.bias;
-                    // |W| = |Ŵ|/(1 + m), arg W = arg Ŵ − p: the ends swap.
+                    // The magnitude and phase errors' intervals about their
+                    // means, moved onto the value: |W| = |Ŵ|/(1 + m) and
+                    // arg W = arg Ŵ − p, taken about the mean (first order in
+                    // how far the unit is from the nominal gyro the pass draws
+                    // e for), so the value lies inside its own intervals and a
+                    // phase near ±180° does not wrap between them.
                     let (m_lo, m_hi) = f.magnitude.symmetric;
+                    let m_mean = f.magnitude.mean;
                     let (p_lo, p_hi) = f.phase.symmetric;
+                    let p_mean = f.phase.mean;
+                    let (m, p) = (value.norm(), value.arg().to_degrees());
                     ReducedFrequency {
                         freq_hz: r.freq_hz,
                         measured: w_hat,
@@ -175,10 +239,13 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
                         u_re: f.u_re,
                         u_im: f.u_im,
                         r_re_im: f.r_re_im,
-                        magnitude: value.norm(),
-                        magnitude_interval: (mag / (1.0 + m_hi), mag / (1.0 + m_lo)),
-                        phase_deg: value.arg().to_degrees(),
-                        phase_interval_deg: (phase - p_hi, phase - p_lo),
+                        magnitude: m,
+                        magnitude_interval: (
+                            m * (1.0 + m_mean) / (1.0 + m_hi),
+                            m * (1.0 + m_mean) / (1.0 + m_lo),
+                        ),
+                        phase_deg: p,
+                        phase_interval_deg: (p + p_mean - p_hi, p + p_mean - p_lo),
                         region_k: f.region_k,
                     }
                 }

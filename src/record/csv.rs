@@ -14,6 +14,8 @@ pub(crate) fn parse(bytes: &[u8], file: &str) -> Result<RawTable> {
             format!("is not UTF-8 text (at byte {})", e.valid_up_to()),
         )
     })?;
+    // A byte-order mark (spreadsheets write one) is not part of the text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut t = RawTable::default();
     let mut names: Option<Vec<String>> = None;
     for (i, raw) in text.lines().enumerate() {
@@ -69,9 +71,7 @@ pub(crate) fn parse(bytes: &[u8], file: &str) -> Result<RawTable> {
                         ),
                     ));
                 }
-                if t.rows.is_empty() {
-                    t.first_line = line;
-                }
+                t.lines.push(line);
                 let mut row = Vec::with_capacity(cells.len());
                 for (cell, name) in cells.iter().zip(columns) {
                     row.push(if cell.is_empty() {

@@ -42,8 +42,12 @@ pub const HEADER_KEYS: [&str; 6] = ["format", "sensor", "axis", "amplitude", "la
 /// The `format` a record states (and one without it is taken to be).
 pub const FORMAT: &str = "gyrotol bench record 1";
 
-/// The largest record read: 200 frequencies take about 30 KB.
-pub const MAX_RECORD_BYTES: u64 = 64 << 20;
+/// The largest record read: 200 frequencies take about 30 KB, a time series
+/// of 200 dwells of 10 s at 1 kHz about 60 MB as parquet.
+pub const MAX_RECORD_BYTES: u64 = 256 << 20;
+
+/// The most rows read from a parquet record (its bytes are compressed).
+pub const MAX_RECORD_ROWS: usize = 10_000_000;
 
 /// One frequency of a record.
 #[derive(Debug, Clone, PartialEq)]
@@ -130,7 +134,11 @@ impl BenchRecord {
         let shown = path.display().to_string();
         let bytes = crate::study::read::regular_file(path, MAX_RECORD_BYTES)
             .map_err(|e| Error::invalid(&shown, "record", "(the file)", e.to_string()))?;
-        let table = match path.extension().and_then(|e| e.to_str()) {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let table = match extension.as_deref() {
             Some("csv") => csv::parse(&bytes, &shown)?,
             Some("parquet") => parquet_table(&bytes, &shown)?,
             _ => {
@@ -229,7 +237,7 @@ fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
         }
         let mut rows = Vec::with_capacity(t.rows.len());
         for (r, cells) in t.rows.iter().enumerate() {
-            let line = t.first_line + r;
+            let line = t.lines[r];
             let at = || format!("{file}:{line}");
             let get = |name: &str| -> Result<Option<f64>> {
                 let Some(&i) = index.get(name) else {
@@ -368,7 +376,8 @@ pub(crate) struct RawTable {
     pub(crate) header: BTreeMap<String, String>,
     pub(crate) columns: Vec<String>,
     pub(crate) rows: Vec<Vec<Option<f64>>>,
-    pub(crate) first_line: usize,
+    /// The file line of each row (a parquet row's number, from 1).
+    pub(crate) lines: Vec<usize>,
 }
 
 /// A parquet record: its float columns and its key-value metadata.
@@ -391,6 +400,15 @@ fn parquet_table(bytes: &[u8], file: &str) -> Result<RawTable> {
             header.insert(kv.key.clone(), kv.value.clone().unwrap_or_default());
         }
     }
+    // Compressed, a few bytes can hold millions of rows: count them first.
+    if metadata.num_rows > MAX_RECORD_ROWS {
+        return Err(Error::invalid(
+            file,
+            "record",
+            format!("{} rows", metadata.num_rows),
+            format!("holds more than {MAX_RECORD_ROWS} rows, more than a bench record or its time series"),
+        ));
+    }
     let frame = reader.finish().map_err(|e| not_parquet(&e))?;
     let columns: Vec<String> = frame
         .get_column_names()
@@ -410,14 +428,13 @@ fn parquet_table(bytes: &[u8], file: &str) -> Result<RawTable> {
         })?;
         cells.push(values.iter().collect());
     }
-    let rows = (0..frame.height())
+    let rows: Vec<Vec<Option<f64>>> = (0..frame.height())
         .map(|r| cells.iter().map(|c| c[r]).collect())
         .collect();
     Ok(RawTable {
         header,
         columns,
+        lines: (1..=rows.len()).collect(),
         rows,
-        // Rows of a parquet file are counted from 1.
-        first_line: 1,
     })
 }

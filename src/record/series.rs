@@ -1,13 +1,10 @@
 //! A record's raw form: the bench's time series, `t_s, freq_hz,
 //! reference_deg_s, x_deg_s, y_deg_s`, one segment of rows per frequency
-//! (its dwell), reduced to a record's rows by the sine correlation over the
-//! segment's whole periods (docs/record.md, docs/model.md §14):
-//! A = (2/n) Σ s(t_k) e^{−jν(t_k − t_0)}, the output's over the reference's.
-//!
-//! Exact for a sinusoid sampled uniformly over whole periods (n samples of
-//! m periods with n > 2m: the e^{−2jνt} terms sum to zero); a segment whose
-//! samples do not span whole periods is cut to the most whole periods it
-//! holds, within one sample.
+//! (its dwell), reduced to a record's rows by a least-squares sine fit at the
+//! segment's frequency (docs/record.md): each signal's complex amplitude A,
+//! the output's over the reference's. Over whole periods the fit is the
+//! bench's correlation A = (2/n) Σ s(t_k) e^{−jν(t_k − t_0)}; unlike it, the
+//! fit is exact for any number of samples and ignores an offset (a bias).
 
 use super::{RawTable, RecordRow};
 use crate::error::{Error, Result};
@@ -18,17 +15,6 @@ pub const TIME: &str = "t_s";
 
 /// A time series' columns, in order.
 pub const SERIES: [&str; 5] = [TIME, "freq_hz", "reference_deg_s", "x_deg_s", "y_deg_s"];
-
-/// The complex amplitude of `signal` at `nu` (rad/s) over the samples `t`.
-pub fn correlate(t: &[f64], signal: &[f64], nu: f64) -> C64 {
-    let t0 = t[0];
-    let sum: C64 = t
-        .iter()
-        .zip(signal)
-        .map(|(&tk, &s)| C64::from_polar(s, -nu * (tk - t0)))
-        .sum();
-    sum * (2.0 / t.len() as f64)
-}
 
 /// The rows of a time series, one per segment, each with the line of its first sample.
 pub(crate) fn rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
@@ -57,7 +43,7 @@ pub(crate) fn rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> 
     // Every cell a finite number, row by row.
     let mut values: Vec<[f64; 5]> = Vec::with_capacity(t.rows.len());
     for (r, cells) in t.rows.iter().enumerate() {
-        let line = t.first_line + r;
+        let line = t.lines[r];
         let mut v = [0.0; 5];
         for k in 0..5 {
             let name = SERIES[k];
@@ -99,14 +85,15 @@ pub(crate) fn rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> 
         while end < values.len() && values[end][1] == f {
             end += 1;
         }
-        out.push(segment(&values[start..end], t.first_line + start, file)?);
+        out.push(segment(&values[start..end], &t.lines[start..end], file)?);
         start = end;
     }
     Ok(out)
 }
 
-/// One frequency's samples, from line `line`, as a record's row.
-fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, RecordRow)> {
+/// One frequency's samples (their file lines `lines`) as a record's row.
+fn segment(samples: &[[f64; 5]], lines: &[usize], file: &str) -> Result<(usize, RecordRow)> {
+    let line = lines[0];
     let at = || format!("{file}:{line}");
     let f = samples[0][1];
     if f <= 0.0 {
@@ -118,30 +105,41 @@ fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, Reco
         ));
     }
     let t: Vec<f64> = samples.iter().map(|s| s[0]).collect();
-    if t.len() < 3 {
+    if t.len() < 4 {
         return Err(Error::invalid(
             at(),
-            "t_s",
-            format!("{} samples", t.len()),
-            "a frequency's segment needs at least three samples",
+            "freq_hz",
+            crate::units::plain(f),
+            format!(
+                "has {} samples in a row: a frequency's segment (consecutive rows of one \
+                 freq_hz) needs at least four",
+                t.len()
+            ),
         ));
     }
     let dt = t[1] - t[0];
-    // Uniform sampling, to a part in 10⁶ of the first step.
-    if let Some(k) = (1..t.len()).find(|&k| ((t[k] - t[k - 1]) - dt).abs() > 1e-6 * dt.abs()) {
-        return Err(Error::invalid(
-            format!("{file}:{}", line + k),
-            "t_s",
-            crate::units::plain(t[k]),
-            "the samples of a frequency must be evenly spaced and increasing",
-        ));
-    }
     if dt <= 0.0 {
         return Err(Error::invalid(
-            at(),
+            format!("{file}:{}", lines[1]),
             "t_s",
             crate::units::plain(t[1]),
-            "must increase",
+            "must increase from sample to sample",
+        ));
+    }
+    // Uniform sampling, to a part in 10⁶ of the first step (of the time
+    // from the segment's start, so that clock times far from 0 are read too).
+    if let Some(k) =
+        (1..t.len()).find(|&k| ((t[k] - t[0]) - k as f64 * dt).abs() > 1e-6 * dt * k as f64)
+    {
+        return Err(Error::invalid(
+            format!("{file}:{}", lines[k]),
+            "t_s",
+            crate::units::plain(t[k] - t[k - 1]),
+            format!(
+                "is this sample's step; the samples of a frequency must be evenly spaced, \
+                 and the first step is {}",
+                crate::units::plain(dt)
+            ),
         ));
     }
     let fs = 1.0 / dt;
@@ -151,15 +149,13 @@ fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, Reco
             "t_s",
             format!("sample rate {} Hz", crate::units::plain(fs)),
             format!(
-                "is not above twice the frequency, {} Hz: the correlation cannot tell it from its alias",
+                "is not above twice the frequency, {} Hz: the fit cannot tell it from its alias",
                 crate::units::plain(2.0 * f)
             ),
         ));
     }
-    // The most whole periods the segment spans, and the samples over them.
     let span = t.len() as f64 * dt;
-    let periods = (span * f + 1e-9).floor();
-    if periods < 1.0 {
+    if span * f < 1.0 {
         return Err(Error::invalid(
             at(),
             "t_s",
@@ -170,11 +166,10 @@ fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, Reco
             ),
         ));
     }
-    let n = ((periods / f) * fs).round().min(t.len() as f64) as usize;
     let nu = std::f64::consts::TAU * f;
-    let column = |k: usize| -> Vec<f64> { samples[..n].iter().map(|s| s[k]).collect() };
-    let t = &t[..n];
-    let reference = correlate(t, &column(2), nu);
+    let column = |k: usize| -> Vec<f64> { samples.iter().map(|s| s[k]).collect() };
+    let fit = SineFit::new(&t, nu);
+    let reference = fit.amplitude(&column(2));
     if reference.norm() == 0.0 {
         return Err(Error::invalid(
             at(),
@@ -183,7 +178,7 @@ fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, Reco
             "has no component at the segment's frequency",
         ));
     }
-    let x = correlate(t, &column(3), nu) / reference;
+    let x = fit.amplitude(&column(3)) / reference;
     if x.norm() == 0.0 {
         return Err(Error::invalid(
             at(),
@@ -192,16 +187,60 @@ fn segment(samples: &[[f64; 5]], line: usize, file: &str) -> Result<(usize, Reco
             "has no component at the segment's frequency: the x output carries the input rate",
         ));
     }
-    let y = correlate(t, &column(4), nu) / reference;
+    let y = fit.amplitude(&column(4)) / reference;
     if !(x.norm().is_finite() && y.norm().is_finite()) {
         return Err(Error::invalid(
             at(),
             "reference_deg_s",
             crate::units::plain(reference.norm()),
-            "is too small for the outputs' amplitudes: their ratio to it overflows",
+            "is too small for the outputs' amplitudes (or they are too large): their ratio overflows",
         ));
     }
     let mut row = RecordRow::of_ratios(f, reference.norm(), y, x);
-    row.dwell_s = Some(n as f64 * dt);
+    row.dwell_s = Some(span);
     Ok((line, row))
+}
+
+/// The least-squares fit of s ≈ a cos ντ + b sin ντ + c over one segment's
+/// times (IEEE Std 1057's three-parameter fit at a known frequency): exact for
+/// a sampled sinusoid with an offset whatever the samples' count, and over
+/// whole periods the correlation's own answer.
+struct SineFit {
+    t0: f64,
+    nu: f64,
+    t: Vec<f64>,
+    /// The normal equations' matrix, inverted once for every signal.
+    inverse: nalgebra::Matrix3<f64>,
+}
+
+impl SineFit {
+    fn new(t: &[f64], nu: f64) -> SineFit {
+        let t0 = t[0];
+        let mut m = nalgebra::Matrix3::zeros();
+        for &tk in t {
+            let (s, c) = (nu * (tk - t0)).sin_cos();
+            let v = nalgebra::Vector3::new(c, s, 1.0);
+            m += v * v.transpose();
+        }
+        SineFit {
+            t0,
+            nu,
+            t: t.to_vec(),
+            // Four samples or more over a period or more at fs > 2f: cos, sin
+            // and 1 are independent; a matrix rounding makes singular gives
+            // zero amplitudes, which the segment refuses.
+            inverse: m.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros),
+        }
+    }
+
+    /// The complex amplitude A of s = Re(A e^{jντ}) + c: a − j b.
+    fn amplitude(&self, signal: &[f64]) -> C64 {
+        let mut r = nalgebra::Vector3::zeros();
+        for (&tk, &v) in self.t.iter().zip(signal) {
+            let (s, c) = (self.nu * (tk - self.t0)).sin_cos();
+            r += nalgebra::Vector3::new(c, s, 1.0) * v;
+        }
+        let p = self.inverse * r;
+        C64::new(p[0], -p[1])
+    }
 }

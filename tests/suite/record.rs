@@ -137,7 +137,7 @@ fn bad_records_are_refused_by_file_row_and_column() {
     let header =
         "freq_hz,ref_amplitude_deg_s,y_amplitude_deg_s,y_phase_deg,x_amplitude_deg_s,x_phase_deg";
     let good = "10,50,1.2,-80,49.5,-3";
-    let cases: [(&str, String, &[&str]); 9] = [
+    let cases: [(&str, String, &[&str]); 10] = [
         ("dup", format!("{header}\n{good}\n20,50,1,1,49,1\n{good}\n"), &["dup.csv:4", "freq_hz", "twice", "line 2"]),
         ("nan", format!("{header}\n10,50,NaN,1,49,1\n"), &["nan.csv:2", "y_amplitude_deg_s", "finite"]),
         ("text", format!("{header}\n10,50,abc,1,49,1\n"), &["text.csv:2", "y_amplitude_deg_s", "abc", "number"]),
@@ -147,6 +147,7 @@ fn bad_records_are_refused_by_file_row_and_column() {
         ("zero", format!("{header}\n0,50,1,1,49,1\n"), &["zero.csv:2", "freq_hz", "positive"]),
         ("format", format!("# format = something else\n{header}\n{good}\n"), &["header.format", "gyrotol bench record 1"]),
         ("tiny", format!("{header}\n10,1e-320,1.2,-80,49.5,-3\n"), &["tiny.csv:2", "ref_amplitude_deg_s", "overflows"]),
+        ("gaps", format!("{header}\n{good}\n\n# a note\n20,50,x,1,49,1\n"), &["gaps.csv:5", "y_amplitude_deg_s"]),
     ];
     for (name, text, needles) in &cases {
         let path = dir.join(format!("{name}.csv"));
@@ -235,7 +236,9 @@ fn a_time_series_reduces_to_the_table_of_the_same_record() {
     // ratios back to rounding, noise and all.
     let dir = scratch("record_series");
     let text = fixed_study(
-        "[bench]\ndwell = \"2 s\"\nsample_rate = \"1 kHz\"\n[noise]\ndensity = \"0.02 deg/s/sqrt(Hz)\"\n",
+        // 2.05 s rounds up to whole periods that 1 kHz does not sample in a
+        // whole number of samples: the sine fit is exact all the same.
+        "[bench]\ndwell = \"2.05 s\"\nsample_rate = \"1 kHz\"\n[noise]\ndensity = \"0.02 deg/s/sqrt(Hz)\"\n",
     );
     let series = dir.join("ts.csv");
     let table = simulate(
@@ -264,8 +267,25 @@ fn a_time_series_reduces_to_the_table_of_the_same_record() {
             b.ref_amplitude_deg_s,
             1e-12,
         );
-        assert_rel("dwell", a.dwell_s.unwrap(), b.dwell_s.unwrap(), 1e-12);
+        // The series lasts its whole samples: within a sample of the dwell.
+        assert!(
+            (a.dwell_s.unwrap() - b.dwell_s.unwrap()).abs() <= 1e-3,
+            "dwell at {}",
+            b.freq_hz
+        );
     }
+    // The series may not take the record's own name.
+    let path = study_file(&dir, "same.toml", &text);
+    let o = gyrotol(&[
+        "simulate",
+        path.as_str(),
+        "--out",
+        dir.join("x.csv").to_str().unwrap(),
+        "--time-series",
+        dir.join("x.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("--time-series"), "{}", o.stderr);
     // The series needs the bench's sample rate.
     let path = study_file(
         &dir,
@@ -299,7 +319,7 @@ fn bad_time_series_are_refused_by_line_and_column() {
             })
             .collect()
     };
-    let cases: [(&str, String, &[&str]); 4] = [
+    let cases: [(&str, String, &[&str]); 5] = [
         (
             "uneven",
             format!("{head}\n{}", samples(100.0, 5.0, 40, Some(7))),
@@ -309,6 +329,11 @@ fn bad_time_series_are_refused_by_line_and_column() {
             "alias",
             format!("{head}\n{}", samples(9.0, 5.0, 40, None)),
             &["alias.csv:2", "twice the frequency"],
+        ),
+        (
+            "every",
+            format!("{head}\n0,5,1,1,1\n0.01,6,1,1,1\n"),
+            &["every.csv:2", "freq_hz", "at least four"],
         ),
         (
             "short",
@@ -472,11 +497,33 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
     ]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
-        o.stderr.contains("ref_amplitude_deg_s") && o.stderr.contains("30 deg/s"),
+        o.stderr.contains("header.amplitude") && o.stderr.contains("30 deg/s"),
         "{}",
         o.stderr
     );
     assert!(!dir.join("o").join("measured.parquet").exists());
+    // Without the header's amplitude, the rows' reference readings say it.
+    let text = std::fs::read_to_string(&record).unwrap();
+    let bare: String = text
+        .lines()
+        .filter(|l| !l.starts_with("# amplitude"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("bare.csv"), bare).unwrap();
+    let o = gyrotol(&[
+        "reduce",
+        dir.join("bare.csv").to_str().unwrap(),
+        "--study",
+        other.as_str(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("ref_amplitude_deg_s") && o.stderr.contains("30 deg/s"),
+        "{}",
+        o.stderr
+    );
     // A calibration frequency the record lacks.
     let text = std::fs::read_to_string(&record).unwrap();
     let without: String = text
@@ -579,4 +626,28 @@ fn mutated_records_are_read_or_refused_never_a_panic() {
             Ok(Err(e)) => assert!(!e.to_string().is_empty()),
         }
     }
+}
+
+#[test]
+fn a_record_of_the_calibration_alone_is_refused() {
+    let dir = scratch("reduce_calibration_only");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("studies/mg4_record.csv")).unwrap();
+    let only: String = text
+        .lines()
+        .filter(|l| l.starts_with('#') || l.starts_with("freq_hz") || l.starts_with("1,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("cal.csv"), only).unwrap();
+    let study = root.join("studies/mg4_record.toml");
+    let o = gyrotol(&[
+        "reduce",
+        dir.join("cal.csv").to_str().unwrap(),
+        "--study",
+        study.to_str().unwrap(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("beside the calibration"), "{}", o.stderr);
 }
