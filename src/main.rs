@@ -94,7 +94,7 @@ fn simulate_command(args: SimulateArgs) -> anyhow::Result<()> {
             )
             .into());
         }
-        command_line::out_file(series)?;
+        command_line::out_file_of("--time-series", series)?;
         gyrotol::output::files::check_out_file(series, args.force)?;
     }
     let study = Study::load(&args.study)?;

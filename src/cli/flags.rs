@@ -33,6 +33,11 @@ pub const FLAGS: gyrotol::run::OptionNames = gyrotol::run::OptionNames {
 /// `point --out FILE`: a table by its extension (a directory or a missing
 /// parent is `files::check_out_file`'s to say, first).
 pub fn out_file(path: &std::path::Path) -> Result<()> {
+    out_file_of("--out", path)
+}
+
+/// As `out_file`, for the file flag `flag`.
+pub fn out_file_of(flag: &str, path: &std::path::Path) -> Result<()> {
     let table = matches!(
         path.extension().and_then(|e| e.to_str()),
         Some("parquet" | "csv")
@@ -45,7 +50,7 @@ pub fn out_file(path: &std::path::Path) -> Result<()> {
         return Ok(());
     }
     Err(refuse(
-        "--out",
+        flag,
         &path.display().to_string(),
         "the output file must end in .parquet or .csv",
     ))

@@ -418,14 +418,22 @@ fn parquet_table(bytes: &[u8], file: &str) -> Result<RawTable> {
     let mut cells: Vec<Vec<Option<f64>>> = Vec::with_capacity(columns.len());
     for name in &columns {
         let column = frame.column(name).map_err(|e| not_parquet(&e))?;
-        let values = column.f64().map_err(|_| {
+        // Integers and f32 are numbers too; text is not.
+        let refused = || {
             Error::invalid(
                 file,
                 format!("column {name}"),
                 column.dtype().to_string(),
-                "must be a column of numbers (Float64)",
+                "must be a column of numbers",
             )
-        })?;
+        };
+        if !column.dtype().is_primitive_numeric() {
+            return Err(refused());
+        }
+        let as_f64 = column
+            .cast(&polars::prelude::DataType::Float64)
+            .map_err(|_| refused())?;
+        let values = as_f64.f64().map_err(|_| refused())?;
         cells.push(values.iter().collect());
     }
     let rows: Vec<Vec<Option<f64>>> = (0..frame.height())

@@ -651,3 +651,41 @@ fn a_record_of_the_calibration_alone_is_refused() {
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(o.stderr.contains("beside the calibration"), "{}", o.stderr);
 }
+
+#[test]
+fn a_parquet_record_of_integers_and_f32_is_read_and_text_is_refused() {
+    use polars::prelude::*;
+    let dir = scratch("record_parquet_types");
+    let write = |name: &str, mut df: DataFrame| {
+        let path = dir.join(name);
+        ParquetWriter::new(std::fs::File::create(&path).unwrap())
+            .finish(&mut df)
+            .unwrap();
+        path
+    };
+    let numbers = df!(
+        "freq_hz" => [10i64, 20],
+        "ref_amplitude_deg_s" => [50f32, 50.0],
+        "y_amplitude_deg_s" => [1.25f64, 2.5],
+        "y_phase_deg" => [-80f64, -70.0],
+        "x_amplitude_deg_s" => [49.5f64, 49.0],
+        "x_phase_deg" => [-3f64, -5.0]
+    )
+    .unwrap();
+    let r = BenchRecord::read(&write("n.parquet", numbers)).expect("numbers of any type");
+    assert_eq!(r.frequencies(), vec![10.0, 20.0]);
+    assert_rel("|ŷ|", r.rows[0].y_ratio().norm(), 1.25 / 50.0, 1e-15);
+    let text = df!(
+        "freq_hz" => ["10"],
+        "ref_amplitude_deg_s" => [50f64],
+        "y_amplitude_deg_s" => [1.0f64],
+        "y_phase_deg" => [1.0f64],
+        "x_amplitude_deg_s" => [49f64],
+        "x_phase_deg" => [1.0f64]
+    )
+    .unwrap();
+    let e = BenchRecord::read(&write("t.parquet", text))
+        .expect_err("text")
+        .to_string();
+    assert!(e.contains("freq_hz") && e.contains("numbers"), "{e}");
+}

@@ -327,10 +327,18 @@ fn trade_text(
     let (headers, rows) = trade_cells(r, t);
     let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
     let best = &t.rungs[t.chosen];
+    let k = best.dwell_scale.log2().round() as i32;
+    let edge = if k == crate::analysis::allocation::TRADE_SCALES.1 {
+        " (the ladder's longest dwell: a longer one may pay more)"
+    } else if k == crate::analysis::allocation::TRADE_SCALES.0 {
+        " (the ladder's shortest dwell: a shorter one may pay more)"
+    } else {
+        ""
+    };
     format!(
         "\ntolerance–dwell trade: the cost-weighted tolerances at every dwell × 2^k, \
-         maximizing Σ w ln T − {}·(duration in s)\n{}\nchosen: every dwell × {}, the test \
-         {}: {verdict}\n",
+         maximizing Σ w ln T − {}·(duration in s)\n{}\nchosen: every dwell × {}{edge}, the \
+         test {}: {verdict}\n",
         sig(t.weight_per_s, 3),
         table(&headers, &rows),
         crate::units::plain(best.dwell_scale),
