@@ -39,9 +39,13 @@ pub fn table(record: &BenchRecord) -> Table {
 
 /// Write `record` to `path` (.csv or .parquet).
 pub fn write(path: &Path, record: &BenchRecord) -> Result<()> {
-    let mut t = table(record);
+    write_with_header(path, table(record), record)
+}
+
+/// `t` with the record's header: `# key = value` lines before a CSV's
+/// columns (in HEADER_KEYS' order, the format first), or parquet metadata.
+fn write_with_header(path: &Path, mut t: Table, record: &BenchRecord) -> Result<()> {
     if path.extension().and_then(|e| e.to_str()) == Some("csv") {
-        // In HEADER_KEYS' order: the format first.
         let lines: Vec<String> = HEADER_KEYS
             .iter()
             .filter_map(|k| record.header.get(*k).map(|v| format!("{k} = {v}")))
@@ -97,17 +101,7 @@ pub fn series_table(record: &BenchRecord, sample_rate: f64) -> Option<Table> {
 
 /// Write `series_table` to `path` (.csv with the record's header lines, or .parquet).
 pub fn write_series(path: &Path, record: &BenchRecord, sample_rate: f64) -> Result<()> {
-    let mut t = series_table(record, sample_rate)
-        .expect("simulate states a dwell at every frequency of a time series");
-    if path.extension().and_then(|e| e.to_str()) == Some("csv") {
-        let lines: Vec<String> = HEADER_KEYS
-            .iter()
-            .filter_map(|k| record.header.get(*k).map(|v| format!("{k} = {v}")))
-            .collect();
-        return t.write_csv_commented(path, &lines);
-    }
-    for (k, v) in &record.header {
-        t = t.with_metadata(k, v.clone());
-    }
-    t.write(path)
+    let t = series_table(record, sample_rate)
+        .expect("simulate refuses a time series without a dwell before it draws");
+    write_with_header(path, t, record)
 }

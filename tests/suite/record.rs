@@ -689,3 +689,41 @@ fn a_parquet_record_of_integers_and_f32_is_read_and_text_is_refused() {
         .to_string();
     assert!(e.contains("freq_hz") && e.contains("numbers"), "{e}");
 }
+
+#[test]
+fn a_record_that_is_a_fifo_huge_or_not_text_is_refused_with_nothing_written() {
+    let dir = scratch("record_faults");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let study = root.join("studies/mg4_record.toml");
+    let fifo = dir.join("ff.csv");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    assert!(
+        made.is_ok_and(|s| s.success()),
+        "mkfifo (coreutils) makes a FIFO"
+    );
+    let huge = dir.join("huge.csv");
+    // Sparse: 300 MiB of zeros on no disk.
+    std::fs::File::create(&huge)
+        .unwrap()
+        .set_len(300 << 20)
+        .unwrap();
+    let binary = dir.join("bin.csv");
+    std::fs::write(&binary, [0xffu8, 0xfe, 0x00, 0x41]).unwrap();
+    for (path, needle) in [(&fifo, "FIFO"), (&huge, "larger"), (&binary, "UTF-8")] {
+        let out = dir.join("out");
+        let o = gyrotol_within(
+            &[
+                "reduce",
+                path.to_str().unwrap(),
+                "--study",
+                study.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            std::time::Duration::from_secs(30),
+        );
+        assert_eq!(o.code, 2, "{}: {}", path.display(), o.stderr);
+        assert!(o.stderr.contains(needle), "{needle:?} in {}", o.stderr);
+        assert!(!out.exists(), "nothing written for {}", path.display());
+    }
+}

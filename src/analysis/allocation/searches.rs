@@ -170,6 +170,20 @@ impl<'a> YieldOracle<'a> {
         Ok(acc.joint.yield_interval())
     }
 
+    /// The yield at `scales` as a verification: whether its lower bound meets
+    /// the probability.
+    pub fn verify(&self, scales: &[f64]) -> Result<Verification> {
+        let (y, lo, hi) = self.yield_at(scales)?;
+        Ok(Verification {
+            yield_: y,
+            yield_lo: lo,
+            yield_hi: hi,
+            samples: self.samples,
+            seed: self.seed,
+            verified: lo >= self.probability,
+        })
+    }
+
     pub fn passes(&self, scales: &[f64]) -> Result<bool> {
         Ok(self.yield_at(scales)?.1 >= self.probability)
     }
@@ -426,17 +440,7 @@ pub fn allocate(study: &Study, backend: &dyn Backend) -> Result<Allocation> {
         settings.verify_samples,
         verification_seed(seed),
     );
-    let verify = |scales: &[f64]| -> Result<Verification> {
-        let (y, lo, hi) = verifier.yield_at(scales)?;
-        Ok(Verification {
-            yield_: y,
-            yield_lo: lo,
-            yield_hi: hi,
-            samples: verifier.samples,
-            seed: verifier.seed,
-            verified: lo >= verifier.probability,
-        })
-    };
+    let verify = |scales: &[f64]| verifier.verify(scales);
     let mut verify_alone = Vec::with_capacity(n);
     for (i, a) in alone.iter().enumerate() {
         verify_alone.push(if a.reachable {
@@ -604,15 +608,7 @@ fn trade(
             settings.verify_samples,
             verification_seed(seed),
         );
-        let (y, lo, hi) = verifier.yield_at(&best.scales)?;
-        Some(Verification {
-            yield_: y,
-            yield_lo: lo,
-            yield_hi: hi,
-            samples: verifier.samples,
-            seed: verifier.seed,
-            verified: lo >= verifier.probability,
-        })
+        Some(verifier.verify(&best.scales)?)
     } else {
         None
     };
