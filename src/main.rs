@@ -3,7 +3,7 @@
 use clap::Parser;
 use cli::flags::{self as command_line, PointFlags, RunFlags};
 use cli::{
-    BenchArgs, Cli, Command, CompareArgs, MergeArgs, PointArgs, ReduceArgs, RunArgs, SelftestArgs,
+    BenchArgs, Cli, Command, CompareArgs, FitArgs, MergeArgs, PointArgs, ReduceArgs, RunArgs, SelftestArgs,
     SimulateArgs,
 };
 use gyrotol::analysis::point;
@@ -48,6 +48,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run_command(args),
         Command::Simulate(args) => simulate_command(args),
         Command::Reduce(args) => reduce_command(args),
+        Command::Fit(args) => fit_command(args),
         Command::Merge(args) => merge_command(args),
         Command::Compare(args) => compare_command(args),
         Command::Bench(args) => bench_command(args),
@@ -171,6 +172,39 @@ fn reduce_command(args: ReduceArgs) -> anyhow::Result<()> {
     )?;
     say!("{}", console::reduce_report(&reduced));
     say!("wrote the results in {}", args.out.display());
+    Ok(())
+}
+
+fn fit_command(args: FitArgs) -> anyhow::Result<()> {
+    use gyrotol::analysis::fit;
+    gyrotol::output::interrupt::install();
+    let record = gyrotol::record::BenchRecord::read(&args.record)?;
+    let shown = args.record.display().to_string();
+    let study = match &args.study {
+        Some(path) => Study::load(path)?,
+        None => fit::study_of_header(&record, &shown)?,
+    };
+    warn(&study);
+    let parameters = match &args.parameters {
+        Some(list) => fit::parameters::parse(list, &study)?,
+        None => fit::parameters::default_parameters(&study),
+    };
+    let fitted = gyrotol::run::fit_record(
+        &record,
+        &args.record,
+        &study,
+        &parameters,
+        args.max_iterations,
+        &args.out,
+        args.force,
+        ("--out", &command_line::FLAGS),
+    )?;
+    say!("{}", console::fit_report(&fitted));
+    say!(
+        "wrote {} in {}",
+        gyrotol::output::fit::FILES.join(", "),
+        args.out.display()
+    );
     Ok(())
 }
 

@@ -9,6 +9,7 @@ pub(crate) mod attribution;
 pub mod compare;
 pub mod correlation;
 pub mod dwell;
+pub mod fit;
 pub(crate) mod linearized;
 pub mod monte_carlo;
 pub mod noise_share;

@@ -113,8 +113,9 @@ fn check_header(record: &BenchRecord, study: &Study, file: &str) -> Result<()> {
     Ok(())
 }
 
-/// `record` reduced under `study`.
-pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced> {
+/// Whether `record` is of `study`'s bench: its header's axis and amplitude,
+/// each row's reference amplitude within `REFERENCE_TOLERANCE`.
+pub fn check_against(record: &BenchRecord, study: &Study, file: &str) -> Result<()> {
     check_header(record, study, file)?;
     let amplitude = study.bench.amplitude.to_degrees();
     for row in &record.rows {
@@ -137,6 +138,12 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
             ));
         }
     }
+    Ok(())
+}
+
+/// `record` reduced under `study`.
+pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced> {
+    check_against(record, study, file)?;
     let calibration = study.reduction.calibration();
     let at = |f: f64| record.rows.iter().find(|r| r.freq_hz == f);
     let mut cal = Vec::with_capacity(calibration.len());

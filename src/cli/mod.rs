@@ -33,6 +33,10 @@ pub enum Command {
     /// Reduce a bench record under a study: the measured dynamic error per
     /// frequency with its correction and uncertainty.
     Reduce(ReduceArgs),
+    /// Fit the installed unit to its bench record: the loop's parameters and
+    /// φ with their uncertainties and correlations, and fitted.toml, the
+    /// study on the fitted unit.
+    Fit(FitArgs),
     /// Merge the part files of a sharded run into the files one run writes.
     Merge(MergeArgs),
     /// Compare two Monte Carlo runs of studies with the same grid and specs.
@@ -215,6 +219,29 @@ pub struct ReduceArgs {
 }
 
 #[derive(Args)]
+pub struct FitArgs {
+    /// The bench record (.csv or .parquet; a table or a time series).
+    pub record: PathBuf,
+    /// The study the test was planned with (default: the MG-4 on the bench
+    /// the record's header states, vertical axis).
+    #[arg(long)]
+    pub study: Option<PathBuf>,
+    /// The output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The keys to fit, comma-separated (default: the loop's parameters as
+    /// the study writes its loop, and phi).
+    #[arg(long, allow_hyphen_values = true)]
+    pub parameters: Option<String>,
+    /// Levenberg–Marquardt iterations before the fit is said not to converge.
+    #[arg(long, default_value_t = 200, value_parser = iterations)]
+    pub max_iterations: usize,
+    /// Overwrite results already in the output directory.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Args)]
 pub struct CompareArgs {
     /// The output directory of the first run (A).
     pub run_a: PathBuf,
@@ -256,6 +283,14 @@ fn seed(text: &str) -> Result<u64, String> {
     text.trim()
         .parse::<u64>()
         .map_err(|_| "a seed is a whole number from 0 to 2^64 − 1 (18446744073709551615)".into())
+}
+
+/// `--max-iterations`: a whole number, 1 or more.
+fn iterations(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err("a count of iterations is a whole number, 1 or more".into()),
+    }
 }
 
 /// `--threads`: a whole number (its range is checked against the cores later).

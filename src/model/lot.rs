@@ -209,6 +209,19 @@ impl LotParameter {
         }
     }
 
+    /// The same parameter of another channel (the rotor's: itself).
+    pub fn with_channel(self, c: Channel) -> LotParameter {
+        match self {
+            LotParameter::Gain(_) => LotParameter::Gain(c),
+            LotParameter::Lag(_) => LotParameter::Lag(c),
+            LotParameter::Filter(_) => LotParameter::Filter(c),
+            LotParameter::FilterDamping(_) => LotParameter::FilterDamping(c),
+            LotParameter::Zero(_, i, p) => LotParameter::Zero(c, i, p),
+            LotParameter::Pole(_, i, p) => LotParameter::Pole(c, i, p),
+            rotor => rotor,
+        }
+    }
+
     pub fn channel(self) -> Option<Channel> {
         match self {
             LotParameter::Gain(c)

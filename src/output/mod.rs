@@ -8,6 +8,8 @@ pub mod console;
 pub mod describe;
 pub mod dwell;
 pub mod files;
+pub mod fit;
+pub mod fitted_study;
 pub(crate) mod html;
 pub mod interrupt;
 pub(crate) mod mc_figures;

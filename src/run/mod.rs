@@ -419,6 +419,61 @@ pub fn reduce_record(
     Ok(reduced)
 }
 
+/// `fit`: the unit fitted to `record` under `study`, its files staged in
+/// `dir` and published together (fitted.toml read back as a study first).
+pub fn fit_record(
+    record: &crate::record::BenchRecord,
+    record_path: &Path,
+    study: &Study,
+    parameters: &[crate::analysis::fit::FitParameter],
+    max_iterations: usize,
+    dir: &Path,
+    force: bool,
+    names: (&'static str, &OptionNames),
+) -> Result<crate::analysis::fit::Fit> {
+    use crate::output::{fit as fit_output, fitted_study};
+    let shown = record_path.display().to_string();
+    let files: Vec<String> = fit_output::FILES.iter().map(|s| s.to_string()).collect();
+    let staged = Staged::begin(dir, &files, force, names)?;
+    let fit = crate::analysis::fit::fit(record, study, &shown, parameters, max_iterations)?;
+    let bytes = std::fs::read(record_path).map_err(|e| crate::Error::io(record_path, e))?;
+    let record_name = record_path
+        .file_name()
+        .map_or_else(|| shown.clone(), |n| n.to_string_lossy().into_owned());
+    let results = format!("{}_fitted", study.outputs.dir.display());
+    let text = fitted_study::text(study, &fit, &record_name, &results)?;
+    let fitted_path = dir.join(fitted_study::FILE);
+    let stem = "fitted";
+    Study::parse(&text, &fitted_path.display().to_string(), stem).map_err(|e| {
+        crate::Error::invalid(
+            &shown,
+            "fit",
+            fit.parameters
+                .iter()
+                .map(|f| f.parameter.key())
+                .collect::<Vec<_>>()
+                .join(","),
+            format!("the fitted unit does not make a valid study: {e}"),
+        )
+    })?;
+    crate::output::files::write_atomically(&staged.path().join(fitted_study::FILE), |f| {
+        std::io::Write::write_all(f, text.as_bytes())
+    })?;
+    crate::output::files::write_json(
+        &staged.path().join(fit_output::JSON),
+        &fit_output::json(&fit, &shown, &crate::study::sha256_hex(&bytes), study),
+    )?;
+    fit_output::residuals(&fit)
+        .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())
+        .write_parquet(&staged.path().join(fit_output::RESIDUALS))?;
+    plots::draw(
+        &staged.path().join(fit_output::FIGURE),
+        &fit_output::figure(&fit, &study.name),
+    )?;
+    staged.publish()?;
+    Ok(fit)
+}
+
 /// `point --out FILE`, after `files::check_out_file`: the rows as parquet or CSV
 /// (by the extension), with the study's provenance in the parquet metadata.
 pub fn write_point(

@@ -18,6 +18,7 @@ mod compare;
 mod correlation;
 mod determinism;
 mod figures;
+mod fit;
 mod fuzz_studies;
 mod golden;
 mod identities;
