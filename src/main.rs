@@ -3,8 +3,8 @@
 use clap::Parser;
 use cli::flags::{self as command_line, PointFlags, RunFlags};
 use cli::{
-    BenchArgs, Cli, Command, CompareArgs, FitArgs, MergeArgs, PointArgs, ReduceArgs, RunArgs, SelftestArgs,
-    SimulateArgs,
+    BenchArgs, Cli, Command, CompareArgs, FitArgs, MergeArgs, PointArgs, ReduceArgs, RunArgs,
+    SelftestArgs, SimulateArgs,
 };
 use gyrotol::analysis::point;
 use gyrotol::engine::gpu::device;
@@ -193,8 +193,10 @@ fn fit_command(args: FitArgs) -> anyhow::Result<()> {
         &record,
         &args.record,
         &study,
-        &parameters,
-        args.max_iterations,
+        &fit::FitRequest {
+            parameters,
+            max_iterations: args.max_iterations,
+        },
         &args.out,
         args.force,
         ("--out", &command_line::FLAGS),

@@ -234,7 +234,7 @@ pub struct FitArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub parameters: Option<String>,
     /// Levenberg–Marquardt iterations before the fit is said not to converge.
-    #[arg(long, default_value_t = 200, value_parser = iterations)]
+    #[arg(long, default_value_t = gyrotol::analysis::fit::DEFAULT_MAX_ITERATIONS, value_parser = iterations)]
     pub max_iterations: usize,
     /// Overwrite results already in the output directory.
     #[arg(long)]

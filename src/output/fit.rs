@@ -64,7 +64,12 @@ const METHOD: &str = "weighted complex least squares on both outputs (Levenberg�
      residuals along and across each measured ratio; u from (JᵀJ)⁻¹ at the optimum";
 
 /// fit.json's value.
-pub fn json(fit: &Fit, record: &str, record_sha256: &str, study: &crate::study::Study) -> impl serde::Serialize {
+pub fn json(
+    fit: &Fit,
+    record: &str,
+    record_sha256: &str,
+    study: &crate::study::Study,
+) -> impl serde::Serialize {
     let p = fit.parameters.len();
     FitJson {
         record: record.into(),

@@ -114,9 +114,18 @@ fn first_mention(text: &str, key: &str) -> usize {
 
 /// The text of `fitted.toml`, checked by reading it back as a study.
 pub fn text(study: &Study, fit: &Fit, record: &str, results_dir: &str) -> Result<String> {
-    let mut doc: Table = study.text.trim_start_matches('\u{feff}').parse().map_err(|e| {
-        Error::invalid(&study.source, "(the study)", "…", format!("does not read back ({e})"))
-    })?;
+    let mut doc: Table = study
+        .text
+        .trim_start_matches('\u{feff}')
+        .parse()
+        .map_err(|e| {
+            Error::invalid(
+                &study.source,
+                "(the study)",
+                "…",
+                format!("does not read back ({e})"),
+            )
+        })?;
     let name = format!("{} (fitted to {record})", study.name);
     let header = table_at(&mut doc, &["study"]);
     header.insert("name".into(), Value::String(name));

@@ -425,8 +425,7 @@ pub fn fit_record(
     record: &crate::record::BenchRecord,
     record_path: &Path,
     study: &Study,
-    parameters: &[crate::analysis::fit::FitParameter],
-    max_iterations: usize,
+    request: &crate::analysis::fit::FitRequest,
     dir: &Path,
     force: bool,
     names: (&'static str, &OptionNames),
@@ -435,7 +434,7 @@ pub fn fit_record(
     let shown = record_path.display().to_string();
     let files: Vec<String> = fit_output::FILES.iter().map(|s| s.to_string()).collect();
     let staged = Staged::begin(dir, &files, force, names)?;
-    let fit = crate::analysis::fit::fit(record, study, &shown, parameters, max_iterations)?;
+    let fit = crate::analysis::fit::fit(record, study, &shown, request)?;
     let bytes = std::fs::read(record_path).map_err(|e| crate::Error::io(record_path, e))?;
     let record_name = record_path
         .file_name()

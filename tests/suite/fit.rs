@@ -37,12 +37,16 @@ fn simulate_then_fit_covers_the_drawn_unit_at_the_stated_rate() {
     let ps = parameters::default_parameters(&study);
     let keys: Vec<&str> = ps.iter().map(|p| p.key()).collect();
     assert_eq!(keys, ["gain", "lag", "filter", "filter_damping", "phi"]);
+    let request = fit::FitRequest {
+        parameters: ps.clone(),
+        max_iterations: fit::DEFAULT_MAX_ITERATIONS,
+    };
     const SEEDS: u64 = 200;
     let mut covered = vec![0u32; ps.len()];
     let mut worst: f64 = 0.0;
     for seed in 0..SEEDS {
         let s = gyrotol::analysis::simulate::simulate(&study, seed, false).unwrap();
-        let f = fit::fit(&s.record, &study, "sim", &ps, fit::DEFAULT_MAX_ITERATIONS)
+        let f = fit::fit(&s.record, &study, "sim", &request)
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         for (k, p) in f.parameters.iter().enumerate() {
             let z = (p.value - truth_of(&s.truth, p.parameter.key())) / p.u;
@@ -56,13 +60,19 @@ fn simulate_then_fit_covers_the_drawn_unit_at_the_stated_rate() {
     // max(1, χ²/ν) scaling may raise the rate a little, never lower it).
     let total: u32 = covered.iter().sum();
     let rate = total as f64 / (SEEDS as f64 * ps.len() as f64);
-    assert!((0.925..=0.985).contains(&rate), "coverage {rate}: {covered:?}");
+    assert!(
+        (0.925..=0.985).contains(&rate),
+        "coverage {rate}: {covered:?}"
+    );
     // Each parameter alone, 200 trials: σ = 0.015, 0.88 is 4.6σ below.
     for (k, c) in covered.iter().enumerate() {
         let r = *c as f64 / SEEDS as f64;
         assert!(r >= 0.88, "{}: coverage {r}", keys[k]);
     }
-    assert!(worst < 5.0, "a truth {worst} standard uncertainties from its fit");
+    assert!(
+        worst < 5.0,
+        "a truth {worst} standard uncertainties from its fit"
+    );
 }
 
 /// A record of the study's gyro with φ = 1.2°, from the independent model,
@@ -98,9 +108,16 @@ fn phi_and_its_uncertainty_are_the_closed_form_answers() {
     let study = Study::parse(PHI_STUDY, "phi.toml", "phi").unwrap();
     let (phi, sigma) = (1.2f64.to_radians(), 1e-5);
     let record = phi_record(&study, phi, sigma);
-    let ps = parameters::parse("phi", &study).unwrap();
-    let f = fit::fit(&record, &study, "phi", &ps, 100).unwrap();
-    assert!((f.parameters[0].value - phi).abs() < 1e-12, "{}", f.parameters[0].value);
+    let request = fit::FitRequest {
+        parameters: parameters::parse("phi", &study).unwrap(),
+        max_iterations: 100,
+    };
+    let f = fit::fit(&record, &study, "phi", &request).unwrap();
+    assert!(
+        (f.parameters[0].value - phi).abs() < 1e-12,
+        "{}",
+        f.parameters[0].value
+    );
     // A noiseless record: χ² ≈ 0, so the covariance is (JᵀJ)⁻¹ unscaled, and
     // for one parameter with circular σ that is σ²/Σ(|∂ŷ/∂φ|² + |∂x̂/∂φ|²),
     // the derivatives here from the independent model.
@@ -137,7 +154,14 @@ fn fitted_toml_is_the_fitted_unit_and_reduce_runs_on_it() {
     );
     let study_path = study_file(&dir, "unit.toml", &study_text);
     let record = dir.join("r.csv");
-    let o = gyrotol(&["simulate", &study_path, "--out", record.to_str().unwrap(), "--seed", "3"]);
+    let o = gyrotol(&[
+        "simulate",
+        &study_path,
+        "--out",
+        record.to_str().unwrap(),
+        "--seed",
+        "3",
+    ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let out = dir.join("fit");
     let o = gyrotol(&[
@@ -159,7 +183,10 @@ fn fitted_toml_is_the_fitted_unit_and_reduce_runs_on_it() {
         .map(|v| v.as_str().unwrap())
         .collect();
     assert_eq!(names, keys);
-    assert_eq!(json["parameters"]["pole2"]["study_key"], "gyro.loop.poles[1].freq");
+    assert_eq!(
+        json["parameters"]["pole2"]["study_key"],
+        "gyro.loop.poles[1].freq"
+    );
     assert_eq!(json["parameters"]["gain"]["unit"], "1/s");
     let fitted = Study::load(&out.join("fitted.toml")).unwrap();
     // Each fitted key is a normal distribution about the fit's value with its u.
@@ -171,7 +198,12 @@ fn fitted_toml_is_the_fitted_unit_and_reduce_runs_on_it() {
             .find(|d| d.factor.key() == *key)
             .unwrap_or_else(|| panic!("{key} distributed in fitted.toml"));
         let p = &json["parameters"][*key];
-        assert_rel(key, d.distribution.center(), p["value"].as_f64().unwrap(), 1e-15);
+        assert_rel(
+            key,
+            d.distribution.center(),
+            p["value"].as_f64().unwrap(),
+            1e-15,
+        );
         assert_rel(
             key,
             d.distribution.variance().sqrt(),
@@ -187,14 +219,23 @@ fn fitted_toml_is_the_fitted_unit_and_reduce_runs_on_it() {
                 .find(|(a, b, _)| a.key() == *key && b.key() == *other)
                 .map_or(0.0, |p| p.2);
             let expected = json["correlation"]["matrix"][k][m].as_f64().unwrap();
-            assert!((r - expected).abs() < 1e-15, "{key}, {other}: {r} vs {expected}");
+            assert!(
+                (r - expected).abs() < 1e-15,
+                "{key}, {other}: {r} vs {expected}"
+            );
         }
     }
     // The gyro's nominal loop is the fitted one.
     let pole2 = json["parameters"]["pole2"]["value"].as_f64().unwrap();
     let w = std::f64::consts::TAU * pole2;
     let denominator = fitted.gyro.loop_x.denominator.coefficients();
-    assert_rel("the pair's s² coefficient", denominator[3], 1.0 / (w * w) / (std::f64::consts::TAU * json["parameters"]["pole1"]["value"].as_f64().unwrap()), 1e-12);
+    assert_rel(
+        "the pair's s² coefficient",
+        denominator[3],
+        1.0 / (w * w)
+            / (std::f64::consts::TAU * json["parameters"]["pole1"]["value"].as_f64().unwrap()),
+        1e-12,
+    );
     let reduced = dir.join("reduced");
     let o = gyrotol(&[
         "reduce",
@@ -249,9 +290,18 @@ fn a_fit_the_record_cannot_support_is_refused_and_nothing_is_written() {
         assert!(!out.exists(), "{extra:?} wrote {}", out.display());
         o.stderr
     };
-    let e = run(&["--parameters", "gain,phi,alpha1"], "studies/mg4_record.csv");
-    assert!(e.contains("`--parameters`") && e.contains("alpha1 is not identified"), "{e}");
-    let e = run(&["--parameters", "gain,angular_momentum"], "studies/mg4_record.csv");
+    let e = run(
+        &["--parameters", "gain,phi,alpha1"],
+        "studies/mg4_record.csv",
+    );
+    assert!(
+        e.contains("`--parameters`") && e.contains("alpha1 is not identified"),
+        "{e}"
+    );
+    let e = run(
+        &["--parameters", "gain,angular_momentum"],
+        "studies/mg4_record.csv",
+    );
     assert!(e.contains("only as H/A"), "{e}");
     let e = run(&["--parameters", "pole1"], "studies/mg4_record.csv");
     assert!(e.contains("the study's loop has no pole1"), "{e}");
@@ -263,7 +313,10 @@ fn a_fit_the_record_cannot_support_is_refused_and_nothing_is_written() {
     let partial = dir.join("partial.csv");
     gyrotol::output::record::write(&partial, &record).unwrap();
     let e = run(&[], partial.to_str().unwrap());
-    assert!(e.contains("`u_y_phase_deg at 1") && e.contains("give every row's or none"), "{e}");
+    assert!(
+        e.contains("`u_y_phase_deg at 1") && e.contains("give every row's or none"),
+        "{e}"
+    );
     // Fewer residuals than parameters.
     record.rows.truncate(1);
     let short = dir.join("short.csv");

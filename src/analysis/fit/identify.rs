@@ -21,7 +21,7 @@ pub fn condition(
     let norms: Vec<f64> = (0..j.ncols()).map(|k| j.column(k).norm()).collect();
     let largest = norms.iter().copied().fold(0.0, f64::max);
     for (k, &c) in norms.iter().enumerate() {
-        if !(c > 1e-12 * largest) || c == 0.0 {
+        if c == 0.0 || c <= 1e-12 * largest || !c.is_finite() {
             let p = parameters[k];
             return Err(format!(
                 "{} is not identified: the record's outputs do not move with it at first \
@@ -89,7 +89,10 @@ mod tests {
     fn collinear_columns_are_named_and_independent_ones_pass() {
         let j = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 2.0, 4.0, 3.0, 6.0]);
         let e = condition(&j, &ps(), &[0.0, 1.4e-6]).unwrap_err();
-        assert!(e.contains("phi and inertia") || e.contains("inertia and phi"), "{e}");
+        assert!(
+            e.contains("phi and inertia") || e.contains("inertia and phi"),
+            "{e}"
+        );
         // Orthogonal columns of any lengths: condition 1.
         let j = DMatrix::from_row_slice(2, 2, &[5.0, 0.0, 0.0, 1e-3]);
         assert!((condition(&j, &ps(), &[0.0, 1.0]).unwrap() - 1.0).abs() < 1e-12);

@@ -208,7 +208,11 @@ mod tests {
     fn finds_the_rosenbrock_minimum_from_the_usual_start() {
         let f = |v: &[f64]| Some(vec![10.0 * (v[1] - v[0] * v[0]), 1.0 - v[0]]);
         let s = minimize(&f, &[-1.2, 1.0], &[1.0, 1.0], 200).expect("converges");
-        assert!((s.x[0] - 1.0).abs() < 1e-8 && (s.x[1] - 1.0).abs() < 1e-8, "{:?}", s.x);
+        assert!(
+            (s.x[0] - 1.0).abs() < 1e-8 && (s.x[1] - 1.0).abs() < 1e-8,
+            "{:?}",
+            s.x
+        );
         assert!(s.chi2 < 1e-16);
     }
 
@@ -225,12 +229,21 @@ mod tests {
         let sxx: f64 = t.iter().map(|t| (t - tm) * (t - tm)).sum();
         let b = sxy / sxx;
         // To the differences' rounding (about 1e-16/h = 1e-10).
-        assert!((s.x[1] - b).abs() < 1e-9 && (s.x[0] - (ym - b * tm)).abs() < 1e-9, "{:?} vs {b} {} after {}", s.x, ym - b * tm, s.iterations);
+        assert!(
+            (s.x[1] - b).abs() < 1e-9 && (s.x[0] - (ym - b * tm)).abs() < 1e-9,
+            "{:?} vs {b} {} after {}",
+            s.x,
+            ym - b * tm,
+            s.iterations
+        );
     }
 
     #[test]
     fn a_start_outside_the_domain_is_refused() {
         let f = |_: &[f64]| None;
-        assert_eq!(minimize(&f, &[1.0], &[1.0], 10).unwrap_err(), Failure::Start);
+        assert_eq!(
+            minimize(&f, &[1.0], &[1.0], 10).unwrap_err(),
+            Failure::Start
+        );
     }
 }

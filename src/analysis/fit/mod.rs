@@ -31,6 +31,14 @@ pub use parameters::FitParameter;
 /// nominal unit converges in about ten).
 pub const DEFAULT_MAX_ITERATIONS: usize = 200;
 
+/// What to fit and how long to search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitRequest {
+    pub parameters: Vec<FitParameter>,
+    /// Levenberg–Marquardt iterations before the fit is refused.
+    pub max_iterations: usize,
+}
+
 /// What weights the residuals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -297,14 +305,9 @@ fn scale_of(p: FitParameter, start: f64, study: &Study) -> f64 {
     })
 }
 
-/// Fit `parameters` of `study`'s unit to `record` (named `file` in messages).
-pub fn fit(
-    record: &BenchRecord,
-    study: &Study,
-    file: &str,
-    parameters: &[FitParameter],
-    max_iterations: usize,
-) -> Result<Fit> {
+/// Fit the requested keys of `study`'s unit to `record` (named `file` in messages).
+pub fn fit(record: &BenchRecord, study: &Study, file: &str, request: &FitRequest) -> Result<Fit> {
+    let (parameters, max_iterations) = (&request.parameters[..], request.max_iterations);
     crate::analysis::reduce::check_against(record, study, file)?;
     let names = || {
         parameters
@@ -341,16 +344,16 @@ pub fn fit(
     let f = |theta: &[f64]| model.residuals(theta);
     let refuse = |reason: String| Error::invalid(file, "fit", names(), reason);
     // Identified at the start, before the search can wander.
-    let r0 = f(&start).ok_or_else(|| {
-        refuse("the study's nominal unit is outside the model's ranges".into())
-    })?;
+    let r0 = f(&start)
+        .ok_or_else(|| refuse("the study's nominal unit is outside the model's ranges".into()))?;
     let j0 = lm::jacobian(&f, &start, &scale, &r0)
         .ok_or_else(|| refuse("the model has no neighbourhood about the study's unit".into()))?;
-    identify::condition(&j0, parameters, &start).map_err(|why| {
-        Error::invalid("command line", parameters::FLAG, names(), why)
-    })?;
+    identify::condition(&j0, parameters, &start)
+        .map_err(|why| Error::invalid("command line", parameters::FLAG, names(), why))?;
     let solution = lm::minimize(&f, &start, &scale, max_iterations).map_err(|e| match e {
-        lm::Failure::Start => refuse("the study's nominal unit is outside the model's ranges".into()),
+        lm::Failure::Start => {
+            refuse("the study's nominal unit is outside the model's ranges".into())
+        }
         lm::Failure::NotConverged {
             iterations,
             chi2,
@@ -362,9 +365,8 @@ pub fn fit(
         )),
     })?;
     let j = &solution.jacobian;
-    let condition = identify::condition(j, parameters, &solution.x).map_err(|why| {
-        refuse(format!("at the optimum, {why}"))
-    })?;
+    let condition = identify::condition(j, parameters, &solution.x)
+        .map_err(|why| refuse(format!("at the optimum, {why}")))?;
     let dof = n - p;
     let reduced = solution.chi2 / dof as f64;
     let covariance_scale = match weights {
@@ -414,7 +416,13 @@ pub fn fit(
         .random()
         .iter()
         .filter(|d| !parameters.iter().any(|q| q.0 == d.factor))
-        .map(|d| (d.factor.key(), d.distribution.center(), d.factor.kind().si_unit()))
+        .map(|d| {
+            (
+                d.factor.key(),
+                d.distribution.center(),
+                d.factor.kind().si_unit(),
+            )
+        })
         .collect();
     Ok(Fit {
         parameters: parameters
@@ -460,7 +468,11 @@ pub fn study_of_header(record: &BenchRecord, file: &str) -> Result<Study> {
         "[study]\nname = {}\nkind = \"point\"\n\n[gyro]\npreset = \"MG-4\"\n\n\
          [bench]\naxis = {}\namplitude = {}\n",
         quote(&format!("MG-4 on the bench of {file}")),
-        quote(&header("axis").unwrap_or_else(|| "vertical".into()).to_ascii_lowercase()),
+        quote(
+            &header("axis")
+                .unwrap_or_else(|| "vertical".into())
+                .to_ascii_lowercase()
+        ),
         quote(&amplitude),
     );
     if let Some(l) = header("latitude") {

@@ -154,7 +154,10 @@ pub fn parse(text: &str, study: &Study) -> Result<Vec<FitParameter>> {
                         .collect::<Vec<_>>()
                         .join(", ")
                 ),
-                _ => format!("{name} is not a parameter of this study; those that are: {}", listed()),
+                _ => format!(
+                    "{name} is not a parameter of this study; those that are: {}",
+                    listed()
+                ),
             };
             return Err(refuse(why));
         };

@@ -14,7 +14,14 @@ fn shown(unit: &str, v: f64) -> (String, &'static str) {
 }
 
 pub fn fit_report(fit: &Fit) -> String {
-    let headers = ["parameter", "value", "u", "unit", "study's nominal", "(value − nominal)/u"];
+    let headers = [
+        "parameter",
+        "value",
+        "u",
+        "unit",
+        "study's nominal",
+        "(value − nominal)/u",
+    ];
     let rows: Vec<Vec<String>> = fit
         .parameters
         .iter()
@@ -27,7 +34,12 @@ pub fn fit_report(fit: &Fit) -> String {
                 key.to_string(),
                 v,
                 u,
-                if shown_unit.is_empty() { unit } else { shown_unit }.to_string(),
+                if shown_unit.is_empty() {
+                    unit
+                } else {
+                    shown_unit
+                }
+                .to_string(),
                 start,
                 format!("{:+.1}", (f.value - f.start) / f.u),
             ]
@@ -49,13 +61,14 @@ pub fn fit_report(fit: &Fit) -> String {
         sig(fit.condition_number, 2)
     );
     let p = fit.parameters.len();
-    let strongest = (0..p)
-        .flat_map(|a| (a + 1..p).map(move |b| (a, b)))
-        .max_by(|&(a, b), &(c, d)| {
-            fit.correlation[a * p + b]
-                .abs()
-                .total_cmp(&fit.correlation[c * p + d].abs())
-        });
+    let strongest =
+        (0..p)
+            .flat_map(|a| (a + 1..p).map(move |b| (a, b)))
+            .max_by(|&(a, b), &(c, d)| {
+                fit.correlation[a * p + b]
+                    .abs()
+                    .total_cmp(&fit.correlation[c * p + d].abs())
+            });
     if let Some((a, b)) = strongest {
         out += &format!(
             "\nstrongest correlation: {} and {}, r = {}",
