@@ -42,6 +42,35 @@ pub struct ReducedFrequency {
     pub region_k: f64,
 }
 
+/// The probability that this test's error meets one of the study's specs
+/// over its band (JCGM 106 §7.3: a conformance probability, here of the
+/// measurement to its accuracy requirement), from a Monte Carlo pass of the
+/// study's installation and noise at the record's frequencies: the error e
+/// of the estimate Ŵ before the correction −E[e], as the study planned it
+/// (the corrected value's residual e − E[e] across a band needs e's
+/// covariance across frequencies, which the pass does not keep).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Conformity {
+    pub spec: String,
+    pub metric: String,
+    pub unit: String,
+    pub max_error: f64,
+    pub band_hz: [f64; 2],
+    /// The record's frequencies in the band.
+    pub frequencies: usize,
+    /// The probability the spec asks for.
+    pub required: f64,
+    /// P(the band-worst metric ≤ max_error), with its 95 % interval.
+    pub probability: f64,
+    pub probability_lo: f64,
+    pub probability_hi: f64,
+    /// The interval's lower end reaches `required` (a guarded acceptance:
+    /// the sampling's own uncertainty does not pass a marginal test).
+    pub conforms: bool,
+    /// Samples of the pass.
+    pub samples: u64,
+}
+
 #[derive(Debug, Clone)]
 pub struct Reduced {
     pub frequencies: Vec<ReducedFrequency>,
@@ -51,6 +80,58 @@ pub struct Reduced {
     /// The uncertainty pass at the record's frequencies (None: nothing in the
     /// study is random, so the uncertainty is zero).
     pub uncertainty: Option<crate::analysis::uncertainty::UncertaintyResult>,
+    /// Each of the study's specs with a record frequency in its band (none
+    /// where the study states no spec or nothing is random).
+    pub conformity: Vec<Conformity>,
+    /// The specs whose band holds no frequency of the record.
+    pub unassessed: Vec<String>,
+}
+
+/// The study's specs over the record's frequencies (`at_record`'s grid).
+fn conformity(at_record: &Study) -> Result<(Vec<Conformity>, Vec<String>)> {
+    let grid = &at_record.grid;
+    let (kept, unassessed): (Vec<_>, Vec<_>) = at_record
+        .specs
+        .iter()
+        .cloned()
+        .partition(|s| grid.iter().any(|&f| f >= s.band_hz.0 && f <= s.band_hz.1));
+    let unassessed = unassessed.into_iter().map(|s| s.name).collect();
+    if kept.is_empty() {
+        return Ok((Vec::new(), unassessed));
+    }
+    let mut mc = at_record.clone();
+    mc.kind = StudyKind::MonteCarlo;
+    mc.specs = kept;
+    let backend = crate::engine::cpu::CpuBackend::new(None, None)?;
+    let r = crate::analysis::monte_carlo::run(&mc, &backend, Default::default(), &|_| {})?;
+    let out = mc
+        .specs
+        .iter()
+        .enumerate()
+        .map(|(k, spec)| {
+            let s =
+                crate::analysis::monte_carlo::SpecSummary::of(&r.plan, &r.acc, k, spec.probability);
+            let w = &s.band_worst;
+            Conformity {
+                spec: spec.name.clone(),
+                metric: s.metric.clone(),
+                unit: s.metric_unit.clone(),
+                max_error: spec.max_error,
+                band_hz: [spec.band_hz.0, spec.band_hz.1],
+                frequencies: grid
+                    .iter()
+                    .filter(|&&f| f >= spec.band_hz.0 && f <= spec.band_hz.1)
+                    .count(),
+                required: spec.probability,
+                probability: w.yield_,
+                probability_lo: w.yield_lo,
+                probability_hi: w.yield_hi,
+                conforms: w.yield_lo >= spec.probability,
+                samples: r.samples,
+            }
+        })
+        .collect();
+    Ok((out, unassessed))
 }
 
 /// e of the study's estimate at `freq_hz` with every factor at its nominal
@@ -259,10 +340,17 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
             }
         })
         .collect();
+    let (conformity, unassessed) = if random && study.spec_given {
+        conformity(&at_record)?
+    } else {
+        (Vec::new(), Vec::new())
+    };
     Ok(Reduced {
         frequencies,
         phi_hat,
         probability: study.uncertainty.probability,
         uncertainty,
+        conformity,
+        unassessed,
     })
 }

@@ -5,6 +5,29 @@ use super::table::{Column, Table};
 use crate::analysis::reduce::Reduced;
 
 pub const MEASURED: &str = "measured.parquet";
+/// The probability that the test's error meets each spec (a study with specs).
+pub const CONFORMITY: &str = "conformity.json";
+
+#[derive(serde::Serialize)]
+struct ConformityJson<'a> {
+    /// What the probabilities are of.
+    statement: &'static str,
+    specs: &'a [crate::analysis::reduce::Conformity],
+    /// The specs whose band holds none of the record's frequencies.
+    unassessed: &'a [String],
+}
+
+/// conformity.json's value.
+pub fn conformity(r: &Reduced) -> impl serde::Serialize + '_ {
+    ConformityJson {
+        statement: "P(the band-worst metric of the error e of this test's estimate, before \
+                    the correction −E[e], meets max_error), from a Monte Carlo pass of the \
+                    study's installation factors and noise at the record's frequencies (JCGM \
+                    106 §7.3); conforms: its 95 % lower bound reaches the spec's probability",
+        specs: &r.conformity,
+        unassessed: &r.unassessed,
+    }
+}
 
 /// One row per frequency: the measured estimate, the correction, the value
 /// with its covariance, and its magnitude and phase with their intervals.

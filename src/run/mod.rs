@@ -398,8 +398,17 @@ pub fn reduce_record(
     if random {
         files.extend(with_report(&crate::output::uncertainty::FILES));
     }
+    if random && study.spec_given {
+        files.push(crate::output::reduce::CONFORMITY.to_string());
+    }
     let staged = Staged::begin(dir, &files, force, names)?;
     let reduced = crate::analysis::reduce::reduce(record, study, record_name)?;
+    if random && study.spec_given {
+        crate::output::files::write_json(
+            &staged.path().join(crate::output::reduce::CONFORMITY),
+            &crate::output::reduce::conformity(&reduced),
+        )?;
+    }
     let provenance = Provenance::of(study, None).for_tables();
     crate::output::reduce::table(&reduced)
         .with_metadata(PARQUET_KEY, provenance)

@@ -727,3 +727,49 @@ fn a_record_that_is_a_fifo_huge_or_not_text_is_refused_with_nothing_written() {
         assert!(!out.exists(), "nothing written for {}", path.display());
     }
 }
+
+/// Noise alone at one frequency, the direct reduction: e is complex normal
+/// with σ per part, so P(|e|/|W_y0| ≤ m) = 1 − exp(−(m|W_y0|)²/(2σ²)), the
+/// Rayleigh law; reduce's conformity is that probability.
+#[test]
+fn conformity_is_the_rayleigh_probability_for_noise_alone() {
+    let dir = scratch("record_conformity");
+    let f = 40.0;
+    let body = |max_error: f64| {
+        format!(
+            "[study]\nname = \"c\"\nkind = \"monte_carlo\"\nsamples = 200000\nseed = 4\n\
+             [bench]\naxis = \"vertical\"\namplitude = \"50 deg/s\"\ndwell = \"1 s\"\n\
+             [grid]\nhz = [{f}]\n[noise]\narw = \"0.05 deg/sqrt(h)\"\n\
+             [[spec]]\nmetric = \"complex\"\nmax_error = {max_error}\nband = [\"{f} Hz\", \"{f} Hz\"]\n\
+             probability = 0.5\n"
+        )
+    };
+    let probe = Study::parse(&body(0.01), "c.toml", "c").unwrap();
+    let w = gyrotol::model::transfer::ClosedLoop::at(&probe.gyro, f).w_yx;
+    let m = &probe.measurement;
+    let sigma = m.sigma(f, m.dwell_at(f), probe.bench.amplitude, w.norm());
+    // A limit that the noise meets with probability 0.6.
+    let max_error = (2.0 * sigma * sigma * -(0.4f64.ln())).sqrt() / w.norm();
+    let study = study_file(&dir, "c.toml", &body(max_error));
+    let record = simulate(&dir, &body(max_error), "r.csv", &[]);
+    assert_eq!(record.rows.len(), 1);
+    let out = dir.join("reduced");
+    let o = gyrotol(&[
+        "reduce",
+        dir.join("r.csv").to_str().unwrap(),
+        "--study",
+        &study,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("conforms"), "{}", o.stdout);
+    let c = read_json(&out.join("conformity.json"));
+    let spec = &c["specs"][0];
+    let p = spec["probability"].as_f64().unwrap();
+    // 200 000 samples: σ_p = 0.0011; 4σ.
+    assert!((p - 0.6).abs() < 0.0044, "P = {p}, expected 0.6");
+    assert_eq!(spec["frequencies"], 1);
+    // Its lower bound is above the 0.5 asked.
+    assert_eq!(spec["conforms"], true);
+}

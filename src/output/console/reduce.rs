@@ -69,5 +69,30 @@ pub fn reduce_report(r: &Reduced) -> String {
             r.frequencies.len()
         );
     }
+    for c in &r.conformity {
+        out += &format!(
+            "\nspec {} ({} ≤ {} over {}–{} Hz, {} of the record's frequencies): the estimate, \
+             before its correction, meets it with probability {} [{}, {}] against the {} it \
+             asks: {}",
+            c.spec,
+            c.metric,
+            crate::output::limit_text(c.max_error, &c.unit, None),
+            crate::units::plain(c.band_hz[0]),
+            crate::units::plain(c.band_hz[1]),
+            c.frequencies,
+            sig(c.probability, 5),
+            sig(c.probability_lo, 5),
+            sig(c.probability_hi, 5),
+            sig(c.required, 5),
+            if c.conforms {
+                "conforms"
+            } else {
+                "does not conform"
+            }
+        );
+    }
+    for name in &r.unassessed {
+        out += &format!("\nspec {name}: no frequency of the record lies in its band; not assessed");
+    }
     out
 }
