@@ -164,7 +164,7 @@ fn reduce_command(args: ReduceArgs) -> anyhow::Result<()> {
     warn(&study);
     let reduced = gyrotol::run::reduce_record(
         &record,
-        &args.record.display().to_string(),
+        &args.record,
         &study,
         &args.out,
         args.force,

@@ -36,6 +36,11 @@ pub enum Content<'a> {
     Dwell {
         plan: &'a crate::analysis::dwell::DwellPlan,
     },
+    /// A reduced record, as its certificate (src/output/certificate.rs).
+    Certificate {
+        reduced: &'a crate::analysis::reduce::Reduced,
+        item: &'a super::certificate::Item,
+    },
 }
 
 /// The verdict of a run: whether it passes, and the sentence that says by how much.
@@ -160,7 +165,13 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
         escape(&title),
         STYLE
     );
-    let _ = writeln!(h, "<header><h1>{}</h1>", escape(&study.name));
+    let heading = match content {
+        Content::Certificate { .. } => {
+            "Calibration certificate: the dynamic error W_y0 of a DTG rate sensor".to_string()
+        }
+        _ => study.name.clone(),
+    };
+    let _ = writeln!(h, "<header><h1>{}</h1>", escape(&heading));
     let _ = writeln!(
         h,
         "<p class=\"kind\">{} study · gyrotol {} · {}</p></header>",
@@ -256,6 +267,9 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
         Content::Dwell { plan } => {
             pre(&mut h, "The dwell plan", &super::dwell::text(plan));
         }
+        Content::Certificate { reduced, item } => {
+            super::certificate::sections(&mut h, study, reduced, item);
+        }
     }
     if !figures.is_empty() {
         let _ = writeln!(h, "<section id=\"figures\"><h2>Figures</h2>");
@@ -322,6 +336,7 @@ fn info_line(content: &Content) -> String {
                 "NOT verified by the independent run"
             }
         ),
+        Content::Certificate { reduced, item } => super::certificate::info_line(reduced, item),
         _ => String::new(),
     }
 }
@@ -451,6 +466,10 @@ fn correlations(h: &mut String, content: &Content) {
         Content::MonteCarlo { summary, .. } => (&summary.correlations, false),
         Content::Allocate { report } => (&report.summary.correlations, true),
         Content::Uncertainty { result } => (&result.correlations, false),
+        Content::Certificate { reduced, .. } => match &reduced.uncertainty {
+            Some(u) => (&u.correlations, false),
+            None => return,
+        },
         _ => return,
     };
     if list.is_empty() {
@@ -490,7 +509,7 @@ fn correlations(h: &mut String, content: &Content) {
     }
 }
 
-fn section_table(h: &mut String, title: &str, headers: &[&str], rows: &[Vec<String>]) {
+pub(super) fn section_table(h: &mut String, title: &str, headers: &[&str], rows: &[Vec<String>]) {
     let _ = writeln!(
         h,
         "<section class=\"table\"><h2>{}</h2><table><thead><tr>",
@@ -510,7 +529,7 @@ fn section_table(h: &mut String, title: &str, headers: &[&str], rows: &[Vec<Stri
     let _ = writeln!(h, "</tbody></table></section>");
 }
 
-fn pre(h: &mut String, title: &str, text: &str) {
+pub(super) fn pre(h: &mut String, title: &str, text: &str) {
     let _ = writeln!(
         h,
         "<section class=\"text\"><h2>{}</h2><pre>{}</pre></section>",
@@ -551,7 +570,7 @@ pub fn comparison_page(text: &str, png_base64: &str) -> String {
     )
 }
 
-fn escape(s: &str) -> String {
+pub(super) fn escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {

@@ -3,6 +3,7 @@
 //! temporary name and renamed (`files`), so an interrupted run never leaves a
 //! half-written table or a mix of two runs.
 
+pub(crate) mod certificate;
 pub mod compare;
 pub mod console;
 pub mod describe;

@@ -387,22 +387,30 @@ fn progress_bar(study: &Study, options: &RunOptions) -> Progress {
 /// at the record's frequencies and report.html.
 pub fn reduce_record(
     record: &crate::record::BenchRecord,
-    record_name: &str,
+    record_path: &Path,
     study: &Study,
     dir: &Path,
     force: bool,
     names: (&'static str, &OptionNames),
 ) -> Result<crate::analysis::reduce::Reduced> {
+    let record_name = record_path.display().to_string();
     let random = !study.defects.random().is_empty() || study.measurement.is_noisy();
-    let mut files = vec![crate::output::reduce::MEASURED.to_string()];
+    let mut files = vec![
+        crate::output::reduce::MEASURED.to_string(),
+        html::FILE.to_string(),
+    ];
     if random {
-        files.extend(with_report(&crate::output::uncertainty::FILES));
+        files.extend(
+            crate::output::uncertainty::FILES
+                .iter()
+                .map(|f| f.to_string()),
+        );
     }
     if random && study.spec_given {
         files.push(crate::output::reduce::CONFORMITY.to_string());
     }
     let staged = Staged::begin(dir, &files, force, names)?;
-    let reduced = crate::analysis::reduce::reduce(record, study, record_name)?;
+    let reduced = crate::analysis::reduce::reduce(record, study, &record_name)?;
     if random && study.spec_given {
         crate::output::files::write_json(
             &staged.path().join(crate::output::reduce::CONFORMITY),
@@ -413,17 +421,31 @@ pub fn reduce_record(
     crate::output::reduce::table(&reduced)
         .with_metadata(PARQUET_KEY, provenance)
         .write_parquet(&staged.path().join(crate::output::reduce::MEASURED))?;
-    if let Some(u) = &reduced.uncertainty {
-        let mut at_record = study.clone();
-        at_record.grid = u.plan.freqs.clone();
-        crate::output::uncertainty::write(staged.path(), &at_record, u)?;
-        write_report(
-            staged.path(),
-            &at_record,
-            &html::Content::Uncertainty { result: u },
-            &crate::output::uncertainty::FIGURE_CAPTIONS,
-        )?;
-    }
+    let mut at_record = study.clone();
+    let captions: &[(&str, &str)] = match &reduced.uncertainty {
+        Some(u) => {
+            at_record.grid = u.plan.freqs.clone();
+            crate::output::uncertainty::write(staged.path(), &at_record, u)?;
+            &crate::output::uncertainty::FIGURE_CAPTIONS
+        }
+        None => &[],
+    };
+    let bytes = std::fs::read(record_path).map_err(|e| crate::Error::io(record_path, e))?;
+    let item = crate::output::certificate::Item {
+        record: record_name,
+        record_sha256: crate::study::sha256_hex(&bytes),
+        header: record.header.clone(),
+        issued: crate::output::certificate::today(),
+    };
+    write_report(
+        staged.path(),
+        &at_record,
+        &html::Content::Certificate {
+            reduced: &reduced,
+            item: &item,
+        },
+        captions,
+    )?;
     staged.publish()?;
     Ok(reduced)
 }

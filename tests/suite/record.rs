@@ -773,3 +773,54 @@ fn conformity_is_the_rayleigh_probability_for_noise_alone() {
     // Its lower bound is above the 0.5 asked.
     assert_eq!(spec["conforms"], true);
 }
+
+/// reduce's report.html is the certificate: the item and the record by its
+/// SHA-256, the bench, today's date, the method, a results row per
+/// frequency, the uncertainty statement, the budget and the assumptions.
+#[test]
+fn reduce_s_report_reads_as_the_certificate() {
+    use sha2::Digest;
+    let dir = scratch("record_certificate");
+    let out = dir.join("reduced");
+    let o = gyrotol(&[
+        "reduce",
+        "studies/mg4_record.csv",
+        "--study",
+        "studies/mg4_record.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let bytes = std::fs::read("studies/mg4_record.csv").unwrap();
+    let sha: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let today = String::from_utf8(
+        std::process::Command::new("date")
+            .args(["-u", "+%F"])
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
+    for needle in [
+        "Calibration certificate",
+        sha.as_str(),
+        today.trim(),
+        "axis vertical, rate amplitude 50 deg/s",
+        "the axis-corrected reduction",
+        "JCGM 101",
+        "<h2>Results</h2>",
+        "<h2>Uncertainty statement</h2>",
+        "Uncertainty budget at",
+        "<h2>Assumptions</h2>",
+    ] {
+        assert!(page.contains(needle), "report.html lacks {needle:?}");
+    }
+    // One results row per reduced frequency (the grid's 30; 1 Hz calibrates).
+    let results = &page[page.find("<h2>Results</h2>").unwrap()..];
+    let results = &results[..results.find("</table>").unwrap()];
+    assert_eq!(results.matches("<tr>").count(), 1 + 30);
+}
