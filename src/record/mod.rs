@@ -46,6 +46,9 @@ pub const FORMAT: &str = "gyrotol bench record 1";
 /// of 200 dwells of 10 s at 1 kHz about 60 MB as parquet.
 pub const MAX_RECORD_BYTES: u64 = 256 << 20;
 
+/// The largest phase read, degrees (a hundred turns).
+pub const MAX_PHASE_DEG: f64 = 36_000.0;
+
 /// The most rows read from a parquet record (its bytes are compressed).
 pub const MAX_RECORD_ROWS: usize = 10_000_000;
 
@@ -284,6 +287,25 @@ fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
                     v => Ok(v),
                 }
             };
+            // A phase is of a few turns at most (unwrapped over a sweep); one of
+            // more than MAX_PHASE_DEG is a unit's or a column's mistake, and its
+            // cosine would be rounding.
+            let phase = |name: &str| -> Result<f64> {
+                let v = required(name)?;
+                if v.abs() <= MAX_PHASE_DEG {
+                    Ok(v)
+                } else {
+                    Err(Error::invalid(
+                        at(),
+                        name,
+                        v.to_string(),
+                        format!(
+                            "is not a phase in degrees (at most {} in magnitude, a hundred turns)",
+                            crate::units::plain(MAX_PHASE_DEG)
+                        ),
+                    ))
+                }
+            };
             let row = RecordRow {
                 freq_hz: positive("freq_hz", required("freq_hz")?)?,
                 ref_amplitude_deg_s: positive(
@@ -295,9 +317,9 @@ fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
                     Some(required("y_amplitude_deg_s")?),
                 )?
                 .expect("a required value"),
-                y_phase_deg: required("y_phase_deg")?,
+                y_phase_deg: phase("y_phase_deg")?,
                 x_amplitude_deg_s: positive("x_amplitude_deg_s", required("x_amplitude_deg_s")?)?,
-                x_phase_deg: required("x_phase_deg")?,
+                x_phase_deg: phase("x_phase_deg")?,
                 u_y_amplitude_deg_s: non_negative(
                     "u_y_amplitude_deg_s",
                     get("u_y_amplitude_deg_s")?,
