@@ -162,6 +162,9 @@ fn reduce_command(args: ReduceArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
     let record = gyrotol::record::BenchRecord::read(&args.record)?;
     warn(&study);
+    if let Some(w) = gyrotol::analysis::reduce::unused_uncertainties(&record, &study) {
+        say_err!("warning: {w}");
+    }
     let reduced = gyrotol::run::reduce_record(
         &record,
         &args.record,
@@ -202,6 +205,9 @@ fn fit_command(args: FitArgs) -> anyhow::Result<()> {
         ("--out", &command_line::FLAGS),
     )?;
     say!("{}", console::fit_report(&fitted));
+    for w in &fitted.warnings {
+        say_err!("warning: {w}");
+    }
     say!(
         "wrote {} in {}",
         gyrotol::output::fit::FILES.join(", "),

@@ -174,6 +174,35 @@ fn check_header(record: &BenchRecord, study: &Study, file: &str) -> Result<()> {
             ));
         }
     }
+    if let Some(text) = record.header.get("latitude") {
+        let stated = crate::units::parse(text, crate::units::Kind::Angle)
+            .ok()
+            .map(|q| q.si)
+            .filter(|l| l.abs() <= std::f64::consts::FRAC_PI_2)
+            .ok_or_else(|| {
+                Error::invalid(
+                    file,
+                    "header.latitude",
+                    text,
+                    "is not a latitude (an angle from −90 to 90 deg)",
+                )
+            })?;
+        if let Some(e) = &study.bench.earth {
+            if (stated - e.latitude).abs() > 1e-9 {
+                return Err(Error::invalid(
+                    file,
+                    "header.latitude",
+                    text,
+                    format!(
+                        "is not the study's bench latitude, {} deg ({}): the record is of \
+                         another bench",
+                        crate::units::plain(e.latitude.to_degrees()),
+                        study.source.as_str()
+                    ),
+                ));
+            }
+        }
+    }
     if let Some(axis) = record.header.get("axis") {
         let planned = match study.bench.axis {
             crate::model::bench::Axis::Vertical => "vertical",
@@ -220,6 +249,24 @@ pub fn check_against(record: &BenchRecord, study: &Study, file: &str) -> Result<
         }
     }
     Ok(())
+}
+
+/// Where the record states its outputs' uncertainties and the study models
+/// no noise, what the stated uncertainty leaves out (the reduction takes the
+/// noise from the study's model, not from the record's columns).
+pub fn unused_uncertainties(record: &BenchRecord, study: &Study) -> Option<String> {
+    let states = record
+        .rows
+        .iter()
+        .any(|r| r.u_y_amplitude_deg_s.is_some() || r.u_y_phase_deg.is_some());
+    (states && !study.measurement.is_noisy()).then(|| {
+        format!(
+            "the record states its outputs' standard uncertainties, but {} models no noise \
+             ([noise]): the reduction's uncertainty leaves the measurement noise out; give \
+             the study the sensor's noise (a fitted.toml keeps its study's [noise])",
+            study.source
+        )
+    })
 }
 
 /// `record` reduced under `study`.

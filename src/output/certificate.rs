@@ -272,6 +272,13 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
          read and checked but not used by the reduction (gyrotol fit uses them)."
             .into(),
     ];
+    if !study.measurement.is_noisy() {
+        assumptions.push(
+            "The study models no measurement noise: the uncertainty stated is the \
+             installation's alone."
+                .into(),
+        );
+    }
     if study
         .defects
         .random()

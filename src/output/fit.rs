@@ -58,6 +58,7 @@ struct FitJson {
     frequencies: usize,
     /// The study's random factors not fitted, at the values the fit held them.
     held: BTreeMap<&'static str, Held>,
+    warnings: Vec<String>,
 }
 
 const METHOD: &str = "weighted complex least squares on both outputs (Levenberg–Marquardt), \
@@ -116,6 +117,7 @@ pub fn json(
             .iter()
             .map(|&(k, value, unit)| (k, Held { value, unit }))
             .collect(),
+        warnings: fit.warnings.clone(),
     }
 }
 

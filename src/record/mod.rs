@@ -46,6 +46,30 @@ pub const FORMAT: &str = "gyrotol bench record 1";
 /// of 200 dwells of 10 s at 1 kHz about 60 MB as parquet.
 pub const MAX_RECORD_BYTES: u64 = 256 << 20;
 
+/// The largest ratio of an output to the reference read: a rate sensor's
+/// output is of the order of its input (|W| ≲ 1.5 for the MG-4); one a
+/// thousand times the reference is a column in other units or a spike.
+pub const MAX_RATIO: f64 = 1e3;
+
+/// A row's ratios against `MAX_RATIO`, naming the column (`y` or `x`).
+pub(crate) fn check_ratios(at: &str, y: C64, x: C64, y_column: &str, x_column: &str) -> Result<()> {
+    for (ratio, column) in [(y.norm(), y_column), (x.norm(), x_column)] {
+        if ratio > MAX_RATIO {
+            return Err(Error::invalid(
+                at,
+                column,
+                format!("{} times the reference", crate::units::sig(ratio, 3)),
+                format!(
+                    "is not an output of a rate sensor, whose output is of the order of its \
+                     input (at most {} times the reference read here)",
+                    crate::units::plain(MAX_RATIO)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The largest phase read, degrees (a hundred turns).
 pub const MAX_PHASE_DEG: f64 = 36_000.0;
 
@@ -341,6 +365,21 @@ fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
                     "ref_amplitude_deg_s",
                     row.ref_amplitude_deg_s.to_string(),
                     "is too small for the outputs' amplitudes: their ratio to it overflows",
+                ));
+            }
+            check_ratios(
+                &at(),
+                row.y_ratio(),
+                row.x_ratio(),
+                "y_amplitude_deg_s",
+                "x_amplitude_deg_s",
+            )?;
+            if !crate::model::validity::FREQUENCY.contains(row.freq_hz) {
+                return Err(Error::invalid(
+                    at(),
+                    "freq_hz",
+                    row.freq_hz.to_string(),
+                    crate::model::validity::FREQUENCY.refusal(),
                 ));
             }
             rows.push((line, row));

@@ -483,7 +483,10 @@ pub fn fit_record(
                 .map(|f| f.parameter.key())
                 .collect::<Vec<_>>()
                 .join(","),
-            format!("the fitted unit does not make a valid study: {e}"),
+            format!(
+                "the fitted unit does not make a valid study (the fitted.toml it would \
+                 write: {e}); the record may not be of this study's gyro"
+            ),
         )
     })?;
     crate::output::files::write_atomically(&staged.path().join(fitted_study::FILE), |f| {

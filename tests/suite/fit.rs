@@ -250,6 +250,44 @@ fn fitted_toml_is_the_fitted_unit_and_reduce_runs_on_it() {
 }
 
 #[test]
+fn a_study_that_writes_each_channel_s_loop_fits_each_channel() {
+    let text = LOT_UNIT.replace("[gyro.loop]\n", "[gyro.loop_x]\n");
+    let study = Study::parse(&text, "split.toml", "split").unwrap();
+    let keys: Vec<&str> = parameters::default_parameters(&study)
+        .iter()
+        .map(|p| p.key())
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            "gain_x",
+            "lag_x",
+            "filter_x",
+            "filter_damping_x",
+            "gain_y",
+            "lag_y",
+            "filter_y",
+            "filter_damping_y",
+            "phi"
+        ]
+    );
+    let s = gyrotol::analysis::simulate::simulate(&study, 9, false).unwrap();
+    let request = fit::FitRequest {
+        parameters: parameters::default_parameters(&study),
+        max_iterations: fit::DEFAULT_MAX_ITERATIONS,
+    };
+    let f = fit::fit(&s.record, &study, "split", &request).unwrap();
+    assert!(f.warnings.is_empty(), "{:?}", f.warnings);
+    for p in &f.parameters {
+        let t = s.truth.factors.iter().find(|t| t.key == p.parameter.key());
+        if let Some(t) = t {
+            let z = (p.value - t.value) / p.u;
+            assert!(z.abs() < 5.0, "{}: {z} u from the truth", t.key);
+        }
+    }
+}
+
+#[test]
 fn without_a_study_the_header_s_bench_and_the_mg4_are_fitted() {
     let dir = scratch("fit_header");
     let out = dir.join("fit");

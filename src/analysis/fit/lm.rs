@@ -43,6 +43,13 @@ pub enum Failure {
         chi2: f64,
         gradient: f64,
     },
+    /// No step lowers χ² though the point is no minimum: the residuals'
+    /// differences are rounding along some parameter.
+    Stuck {
+        iterations: usize,
+        chi2: f64,
+        gradient: f64,
+    },
 }
 
 /// The residuals' Jacobian at x by central differences (one-sided where a
@@ -166,10 +173,14 @@ pub fn minimize(
             // and then their cosine with the gradient says nothing).
             let newton = a.clone().cholesky().map(|c| c.solve(&(-&g)));
             let z_size = (0..p).map(|k| (x[k] / scale[k]).abs()).fold(0.0, f64::max);
-            if newton.is_some_and(|dz| dz.amax() <= 10.0 * STEP_TOLERANCE * (1.0 + z_size)) {
+            // Or the gradient is nearly orthogonal to the residuals: χ² is
+            // then within about cos² of it of the minimum.
+            if last_gradient < 1e-6
+                || newton.is_some_and(|dz| dz.amax() <= 10.0 * STEP_TOLERANCE * (1.0 + z_size))
+            {
                 return Ok(solution(x, r, j, chi2, iteration));
             }
-            return Err(Failure::NotConverged {
+            return Err(Failure::Stuck {
                 iterations: iteration,
                 chi2,
                 gradient: last_gradient,

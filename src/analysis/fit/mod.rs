@@ -107,6 +107,8 @@ pub struct Fit {
     pub held: Vec<(&'static str, f64, &'static str)>,
     /// The fitted unit.
     pub gyro: Gyro,
+    /// What to read with care: a χ²/ν the weights cannot explain.
+    pub warnings: Vec<String>,
 }
 
 impl Fit {
@@ -211,6 +213,18 @@ fn weights(record: &BenchRecord, study: &Study, file: &str) -> Result<(Vec<RowSi
             "u_x_amplitude_deg_s",
             "u_x_phase_deg",
         ];
+        for (k, name) in names.iter().enumerate() {
+            if record.rows.iter().all(|r| stated(r)[k].is_none()) {
+                return Err(Error::invalid(
+                    file,
+                    *name,
+                    "(missing)",
+                    "the record states the other uncertainties but not this one: a fit \
+                     weights both outputs' amplitude and phase by them, so give all four \
+                     columns or none",
+                ));
+            }
+        }
         let mut out = Vec::with_capacity(record.rows.len());
         for r in &record.rows {
             let u = stated(r);
@@ -309,6 +323,16 @@ fn scale_of(p: FitParameter, start: f64, study: &Study) -> f64 {
 pub fn fit(record: &BenchRecord, study: &Study, file: &str, request: &FitRequest) -> Result<Fit> {
     let (parameters, max_iterations) = (&request.parameters[..], request.max_iterations);
     crate::analysis::reduce::check_against(record, study, file)?;
+    if study.kind == crate::study::StudyKind::Sweep {
+        return Err(Error::invalid(
+            &study.source,
+            "study.kind",
+            "sweep",
+            "a sweep varies its factors one at a time and states no unit to fit: fit with \
+             the study the test was planned with (point, monte_carlo, allocate, \
+             uncertainty or dwell)",
+        ));
+    }
     let names = || {
         parameters
             .iter()
@@ -363,6 +387,17 @@ pub fn fit(record: &BenchRecord, study: &Study, file: &str, request: &FitRequest
              record may not be of this study's gyro, or allow more with --max-iterations",
             crate::units::count(iterations, "iteration", "iterations")
         )),
+        lm::Failure::Stuck {
+            iterations,
+            chi2,
+            gradient,
+        } => refuse(format!(
+            "stopped after {}: no step lowers χ² = {chi2:.6e}, though its gradient is not \
+             zero (cosine {gradient:.1e}): some parameter moves the outputs by no more than \
+             the arithmetic's rounding here, or the record is not of this study's gyro; fit \
+             fewer parameters",
+            crate::units::count(iterations, "iteration", "iterations")
+        )),
     })?;
     let j = &solution.jacobian;
     let condition = identify::condition(j, parameters, &solution.x)
@@ -381,6 +416,14 @@ pub fn fit(record: &BenchRecord, study: &Study, file: &str, request: &FitRequest
         .ok_or_else(|| refuse("JᵀJ is singular at the optimum".into()))?;
     let cov = |a: usize, b: usize| inverse[(a, b)] * scale[a] * scale[b] * covariance_scale;
     let u: Vec<f64> = (0..p).map(|k| cov(k, k).sqrt()).collect();
+    if let Some(k) = (0..p).find(|&k| !(u[k].is_finite() && u[k] > 0.0)) {
+        return Err(refuse(format!(
+            "the uncertainty of {} is {}: the record's values or uncertainties are beyond \
+             what the model can weigh (an output or a u far off its scale)",
+            parameters[k].key(),
+            u[k]
+        )));
+    }
     let mut correlation = vec![0.0; p * p];
     for a in 0..p {
         for b in 0..p {
@@ -424,7 +467,23 @@ pub fn fit(record: &BenchRecord, study: &Study, file: &str, request: &FitRequest
             )
         })
         .collect();
+    let mut warnings = Vec::new();
+    // χ²/ν of ν degrees of freedom has σ = √(2/ν): five of them above 1 is a
+    // misfit that the stated uncertainties do not explain.
+    let limit = 1.0 + 5.0 * (2.0 / dof as f64).sqrt();
+    if weights != Weights::Unit && reduced > limit {
+        warnings.push(format!(
+            "χ²/ν = {} is more than five standard deviations above 1 (above {}): the \
+             model does not explain the record within its uncertainties (another gyro or \
+             bench, or a factor held that should be fitted); the uncertainties are scaled \
+             by √(χ²/ν) = {}",
+            crate::units::sig(reduced, 4),
+            crate::units::sig(limit, 3),
+            crate::units::sig(reduced.sqrt(), 3)
+        ));
+    }
     Ok(Fit {
+        warnings,
         parameters: parameters
             .iter()
             .enumerate()

@@ -66,11 +66,26 @@ fn by_corners(study: &Study) -> bool {
     })
 }
 
+/// Whether the study writes a channel's loop apart (`[gyro.loop_x]`,
+/// `[gyro.loop_y]`): then each channel's parameters are fitted apart, as
+/// the study spreads them (`gain_x`, `lag_y`), even where their nominal
+/// values agree.
+fn by_channel(study: &Study) -> bool {
+    let Ok(t) = study.text.parse::<toml::Table>() else {
+        return false;
+    };
+    let gyro = t.get("gyro").and_then(|g| g.as_table());
+    ["loop_x", "loop_y"]
+        .iter()
+        .any(|l| gyro.is_some_and(|g| g.contains_key(*l)))
+}
+
 /// The gyro's loop parameters the study's loop has, one channel's pair as
-/// `[gyro.loop]`'s where the channels are the same.
+/// `[gyro.loop]`'s where the study writes one loop for both.
 fn loop_parameters(study: &Study) -> Vec<Factor> {
     let has = |p: LotParameter| p.value(&study.gyro).is_some();
     let corners = by_corners(study);
+    let split = by_channel(study);
     LotParameter::all()
         .iter()
         .map(|(p, _)| *p)
@@ -83,9 +98,11 @@ fn loop_parameters(study: &Study) -> Vec<Factor> {
             _ => true,
         })
         .filter(|p| match p.channel() {
-            Some(Channel::Both) | None => true,
-            // A channel's own key only where [gyro.loop]'s does not serve both.
-            Some(_) => !has(p.with_channel(Channel::Both)),
+            Some(Channel::Both) => !split,
+            // A channel's own key where the study writes the channels apart,
+            // or where [gyro.loop]'s does not serve both.
+            Some(_) => split || !has(p.with_channel(Channel::Both)),
+            None => true,
         })
         .map(Factor::Lot)
         .collect()
