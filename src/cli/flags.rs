@@ -39,7 +39,10 @@ pub fn out_file(path: &std::path::Path) -> Result<()> {
 /// As `out_file`, for the file flag `flag`.
 pub fn out_file_of(flag: &str, path: &std::path::Path) -> Result<()> {
     let table = matches!(
-        path.extension().and_then(|e| e.to_str()),
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
         Some("parquet" | "csv")
     );
     let parent_is_dir = match path.parent() {

@@ -202,7 +202,10 @@ pub fn check_out_file(path: &Path, force: bool) -> Result<()> {
         });
     }
     if !matches!(
-        path.extension().and_then(|e| e.to_str()),
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
         Some("parquet" | "csv")
     ) {
         return Err(Error::OutputPath {

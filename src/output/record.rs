@@ -45,7 +45,12 @@ pub fn write(path: &Path, record: &BenchRecord) -> Result<()> {
 /// `t` with the record's header: `# key = value` lines before a CSV's
 /// columns (in HEADER_KEYS' order, the format first), or parquet metadata.
 fn write_with_header(path: &Path, mut t: Table, record: &BenchRecord) -> Result<()> {
-    if path.extension().and_then(|e| e.to_str()) == Some("csv") {
+    // `.CSV` is `.csv`, as reading takes it.
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if extension.as_deref() == Some("csv") {
         let lines: Vec<String> = HEADER_KEYS
             .iter()
             .filter_map(|k| record.header.get(*k).map(|v| format!("{k} = {v}")))

@@ -254,7 +254,11 @@ impl Table {
 
     /// By extension: `.parquet` or `.csv`.
     pub fn write(&self, path: &Path) -> Result<()> {
-        match path.extension().and_then(|e| e.to_str()) {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match extension.as_deref() {
             Some("parquet") => self.write_parquet(path),
             Some("csv") => self.write_csv(path),
             _ => Err(Error::OutputPath {

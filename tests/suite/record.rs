@@ -827,3 +827,13 @@ fn reduce_s_report_reads_as_the_certificate() {
     let results = &results[..results.find("</table>").unwrap()];
     assert_eq!(results.matches("<tr>").count(), 1 + 30);
 }
+
+/// `.CSV` is `.csv` when writing a record too, as when reading one.
+#[test]
+fn simulate_writes_a_record_named_in_capitals() {
+    let dir = scratch("record_capitals");
+    let record = simulate(&dir, &fixed_study(""), "r.CSV", &[]);
+    assert_eq!(record.frequencies(), vec![2.0, 7.5, 40.0, 90.0]);
+    let text = std::fs::read_to_string(dir.join("r.CSV")).unwrap();
+    assert!(text.starts_with("# format = gyrotol bench record 1"), "{text}");
+}
