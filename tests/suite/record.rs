@@ -835,5 +835,8 @@ fn simulate_writes_a_record_named_in_capitals() {
     let record = simulate(&dir, &fixed_study(""), "r.CSV", &[]);
     assert_eq!(record.frequencies(), vec![2.0, 7.5, 40.0, 90.0]);
     let text = std::fs::read_to_string(dir.join("r.CSV")).unwrap();
-    assert!(text.starts_with("# format = gyrotol bench record 1"), "{text}");
+    assert!(
+        text.starts_with("# format = gyrotol bench record 1"),
+        "{text}"
+    );
 }
