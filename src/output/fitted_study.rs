@@ -46,7 +46,7 @@ fn distribution(f: &Fitted) -> Value {
 }
 
 /// Set `f`'s key in the study's document.
-fn set(doc: &mut Table, f: &Fitted) {
+fn set(doc: &mut Table, f: &Fitted) -> Result<()> {
     let key = f.parameter.study_key();
     let value = distribution(f);
     if let Factor::Lot(p) = f.parameter.0 {
@@ -59,12 +59,33 @@ fn set(doc: &mut Table, f: &Fitted) {
                 .parse()
                 .expect("a corner's key has its index");
             let part = &key[close + 2..];
+            // A channel's section that takes its corners from [gyro.loop]
+            // gets its own copy of the list, to set this channel's corner in.
+            let inherited = doc
+                .get("gyro")
+                .and_then(|g| g.get("loop"))
+                .and_then(|l| l.get(list))
+                .cloned();
             let t = table_at(doc, &path);
-            let corners = t
+            if !t.contains_key(list) {
+                if let Some(l) = inherited {
+                    t.insert(list.to_string(), l);
+                }
+            }
+            let Some(corner) = t
                 .get_mut(list)
                 .and_then(Value::as_array_mut)
-                .expect("the study writes the loop by this list, which has the corner");
-            let corner = &mut corners[index];
+                .and_then(|c| c.get_mut(index))
+            else {
+                return Err(Error::invalid(
+                    "fitted.toml",
+                    key.as_str(),
+                    "…",
+                    "the study does not write this corner in a list of zeros or poles that \
+                     fitted.toml can set it in: write the channel's zeros and poles in its \
+                     own section",
+                ));
+            };
             if !corner.is_table() {
                 let mut c = Table::new();
                 c.insert("freq".into(), corner.clone());
@@ -74,7 +95,7 @@ fn set(doc: &mut Table, f: &Fitted) {
                 .as_table_mut()
                 .expect("made a table above")
                 .insert(part.to_string(), value);
-            return;
+            return Ok(());
         }
         // [gyro.loop]'s key serves both channels; a channel's own would override it.
         if p.channel() == Some(crate::model::lot::Channel::Both) {
@@ -93,6 +114,7 @@ fn set(doc: &mut Table, f: &Fitted) {
     let mut path: Vec<&str> = key.split('.').collect();
     let name = path.pop().expect("a key has a name");
     table_at(doc, &path).insert(name.to_string(), value);
+    Ok(())
 }
 
 /// Where the study's text first opens top-level table `key` (`[key]`,
@@ -136,7 +158,7 @@ pub fn text(study: &Study, fit: &Fit, record: &str, results_dir: &str) -> Result
         header.insert("samples".into(), Value::Integer(100_000));
     }
     for f in &fit.parameters {
-        set(&mut doc, f);
+        set(&mut doc, f)?;
     }
     // The fit's correlations replace any pair of the study's that names a
     // fitted key: the fit is what is known of them now.

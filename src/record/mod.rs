@@ -51,8 +51,24 @@ pub const MAX_RECORD_BYTES: u64 = 256 << 20;
 /// thousand times the reference is a column in other units or a spike.
 pub const MAX_RATIO: f64 = 1e3;
 
-/// A row's ratios against `MAX_RATIO`, naming the column (`y` or `x`).
-pub(crate) fn check_ratios(at: &str, y: C64, x: C64, y_column: &str, x_column: &str) -> Result<()> {
+/// What every row must be, whichever form it was read from: a frequency in
+/// range, and outputs within `MAX_RATIO` of the reference (naming the
+/// columns the form calls y and x).
+pub(crate) fn check_row(
+    at: &str,
+    freq_hz: f64,
+    y: C64,
+    x: C64,
+    (y_column, x_column): (&str, &str),
+) -> Result<()> {
+    if !crate::model::validity::FREQUENCY.contains(freq_hz) {
+        return Err(Error::invalid(
+            at,
+            "freq_hz",
+            freq_hz.to_string(),
+            crate::model::validity::FREQUENCY.refusal(),
+        ));
+    }
     for (ratio, column) in [(y.norm(), y_column), (x.norm(), x_column)] {
         if ratio > MAX_RATIO {
             return Err(Error::invalid(
@@ -367,21 +383,13 @@ fn table_rows(t: &RawTable, file: &str) -> Result<Vec<(usize, RecordRow)>> {
                     "is too small for the outputs' amplitudes: their ratio to it overflows",
                 ));
             }
-            check_ratios(
+            check_row(
                 &at(),
+                row.freq_hz,
                 row.y_ratio(),
                 row.x_ratio(),
-                "y_amplitude_deg_s",
-                "x_amplitude_deg_s",
+                ("y_amplitude_deg_s", "x_amplitude_deg_s"),
             )?;
-            if !crate::model::validity::FREQUENCY.contains(row.freq_hz) {
-                return Err(Error::invalid(
-                    at(),
-                    "freq_hz",
-                    row.freq_hz.to_string(),
-                    crate::model::validity::FREQUENCY.refusal(),
-                ));
-            }
             rows.push((line, row));
         }
         Ok(rows)

@@ -196,15 +196,7 @@ fn segment(samples: &[[f64; 5]], lines: &[usize], file: &str) -> Result<(usize, 
             "is too small for the outputs' amplitudes (or they are too large): their ratio overflows",
         ));
     }
-    super::check_ratios(&at(), y, x, "y_deg_s", "x_deg_s")?;
-    if !crate::model::validity::FREQUENCY.contains(f) {
-        return Err(Error::invalid(
-            at(),
-            "freq_hz",
-            f.to_string(),
-            crate::model::validity::FREQUENCY.refusal(),
-        ));
-    }
+    super::check_row(&at(), f, y, x, ("y_deg_s", "x_deg_s"))?;
     let mut row = RecordRow::of_ratios(f, reference.norm(), y, x);
     row.dwell_s = Some(span);
     Ok((line, row))

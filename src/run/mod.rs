@@ -430,10 +430,9 @@ pub fn reduce_record(
         }
         None => &[],
     };
-    let bytes = std::fs::read(record_path).map_err(|e| crate::Error::io(record_path, e))?;
     let item = crate::output::certificate::Item {
         record: record_name,
-        record_sha256: crate::study::sha256_hex(&bytes),
+        record_sha256: record_sha256(record_path)?,
         header: record.header.clone(),
         issued: crate::output::certificate::today(),
     };
@@ -448,6 +447,12 @@ pub fn reduce_record(
     )?;
     staged.publish()?;
     Ok(reduced)
+}
+
+/// The SHA-256 of the record's file, for a result's provenance.
+fn record_sha256(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, e))?;
+    Ok(crate::study::sha256_hex(&bytes))
 }
 
 /// `fit`: the unit fitted to `record` under `study`, its files staged in
@@ -466,7 +471,6 @@ pub fn fit_record(
     let files: Vec<String> = fit_output::FILES.iter().map(|s| s.to_string()).collect();
     let staged = Staged::begin(dir, &files, force, names)?;
     let fit = crate::analysis::fit::fit(record, study, &shown, request)?;
-    let bytes = std::fs::read(record_path).map_err(|e| crate::Error::io(record_path, e))?;
     let record_name = record_path
         .file_name()
         .map_or_else(|| shown.clone(), |n| n.to_string_lossy().into_owned());
@@ -494,7 +498,7 @@ pub fn fit_record(
     })?;
     crate::output::files::write_json(
         &staged.path().join(fit_output::JSON),
-        &fit_output::json(&fit, &shown, &crate::study::sha256_hex(&bytes), study),
+        &fit_output::json(&fit, &shown, &record_sha256(record_path)?, study),
     )?;
     fit_output::residuals(&fit)
         .with_metadata(PARQUET_KEY, Provenance::of(study, None).for_tables())

@@ -362,3 +362,48 @@ fn a_fit_the_record_cannot_support_is_refused_and_nothing_is_written() {
     let e = run(&[], short.to_str().unwrap());
     assert!(e.contains("fewer than the record's 4 residuals"), "{e}");
 }
+
+/// Corners written once in [gyro.loop] and a channel written apart: each
+/// channel's corners are fitted and fitted.toml gives that channel its own list.
+#[test]
+fn a_channel_that_takes_its_corners_from_the_shared_loop_gets_its_own() {
+    let dir = scratch("fit_inherited_corners");
+    let text = LOT_UNIT.replace(
+        "[gyro.loop]\ngain = { tol = \"10 %\", dist = \"normal\" }\nlag = { tol = \"10 %\", dist = \"normal\" }\n\
+    filter = { tol = \"10 %\", dist = \"normal\" }\nfilter_damping = { tol = \"15 %\", dist = \"normal\" }\n",
+        "[gyro.loop]\ngain = \"219 1/s\"\npoles = [\"56 Hz\", { freq = \"190 Hz\", damping = 0.47 }]\n\
+         [gyro.loop_x]\ngain = { tol = \"10 %\", dist = \"normal\" }\n",
+    );
+    let study_path = study_file(&dir, "unit.toml", &text);
+    let record = dir.join("r.csv");
+    let o = gyrotol(&["simulate", &study_path, "--out", record.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let out = dir.join("fit");
+    let o = gyrotol(&[
+        "fit",
+        record.to_str().unwrap(),
+        "--study",
+        &study_path,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let json = read_json(&out.join("fit.json"));
+    let fitted = Study::load(&out.join("fitted.toml")).unwrap();
+    for (key, channel) in [
+        ("pole2_x", &fitted.gyro.loop_x),
+        ("pole2_y", &fitted.gyro.loop_y),
+    ] {
+        let (_, poles) = channel.corners.as_ref().expect("a corner-form loop");
+        let hz = match poles[1] {
+            gyrotol::model::loops::Corner::Pair { hz, .. } => hz,
+            other => panic!("{other:?}"),
+        };
+        assert_rel(
+            key,
+            hz,
+            json["parameters"][key]["value"].as_f64().unwrap(),
+            1e-15,
+        );
+    }
+}

@@ -712,11 +712,15 @@ fn a_record_that_is_a_fifo_huge_or_not_text_is_refused_with_nothing_written() {
         .unwrap();
     let binary = dir.join("bin.csv");
     std::fs::write(&binary, [0xffu8, 0xfe, 0x00, 0x41]).unwrap();
-    for (path, needle) in [(&fifo, "FIFO"), (&huge, "larger"), (&binary, "UTF-8")] {
+    let cases = [(&fifo, "FIFO"), (&huge, "larger"), (&binary, "UTF-8")];
+    for ((path, needle), command) in cases
+        .iter()
+        .flat_map(|c| ["reduce", "fit"].map(|command| (*c, command)))
+    {
         let out = dir.join("out");
         let o = gyrotol_within(
             &[
-                "reduce",
+                command,
                 path.to_str().unwrap(),
                 "--study",
                 study.to_str().unwrap(),
@@ -725,9 +729,13 @@ fn a_record_that_is_a_fifo_huge_or_not_text_is_refused_with_nothing_written() {
             ],
             std::time::Duration::from_secs(30),
         );
-        assert_eq!(o.code, 2, "{}: {}", path.display(), o.stderr);
+        assert_eq!(o.code, 2, "{command} {}: {}", path.display(), o.stderr);
         assert!(o.stderr.contains(needle), "{needle:?} in {}", o.stderr);
-        assert!(!out.exists(), "nothing written for {}", path.display());
+        assert!(
+            !out.exists(),
+            "{command}: nothing written for {}",
+            path.display()
+        );
     }
 }
 

@@ -51,41 +51,30 @@ impl FitParameter {
     }
 }
 
-/// Whether the study writes its loop by zeros and poles (then its corners
-/// are named `pole1`, `pole2_damping`, …; else the MG-4 form's `lag`,
-/// `filter`, `filter_damping` name the same corners).
-fn by_corners(study: &Study) -> bool {
+/// How the study writes its loop: by zeros and poles (then its corners are
+/// named `pole1`, `pole2_damping`, …; else the MG-4 form's `lag`, `filter`,
+/// `filter_damping` name the same corners), and each channel apart
+/// (`[gyro.loop_x]`, `[gyro.loop_y]`: then each channel's parameters are
+/// fitted apart, as the study spreads them, even where their nominal values
+/// agree).
+fn written_loops(study: &Study) -> (bool, bool) {
     let Ok(t) = study.text.parse::<toml::Table>() else {
-        return false;
+        return (false, false);
     };
     let gyro = t.get("gyro").and_then(|g| g.as_table());
-    ["loop", "loop_x", "loop_y"].iter().any(|l| {
-        gyro.and_then(|g| g.get(*l))
-            .and_then(|l| l.as_table())
-            .is_some_and(|l| l.contains_key("poles") || l.contains_key("zeros"))
-    })
-}
-
-/// Whether the study writes a channel's loop apart (`[gyro.loop_x]`,
-/// `[gyro.loop_y]`): then each channel's parameters are fitted apart, as
-/// the study spreads them (`gain_x`, `lag_y`), even where their nominal
-/// values agree.
-fn by_channel(study: &Study) -> bool {
-    let Ok(t) = study.text.parse::<toml::Table>() else {
-        return false;
-    };
-    let gyro = t.get("gyro").and_then(|g| g.as_table());
-    ["loop_x", "loop_y"]
+    let section = |l: &str| gyro.and_then(|g| g.get(l)).and_then(|l| l.as_table());
+    let corners = ["loop", "loop_x", "loop_y"]
         .iter()
-        .any(|l| gyro.is_some_and(|g| g.contains_key(*l)))
+        .any(|l| section(l).is_some_and(|l| l.contains_key("poles") || l.contains_key("zeros")));
+    let split = ["loop_x", "loop_y"].iter().any(|l| section(l).is_some());
+    (corners, split)
 }
 
 /// The gyro's loop parameters the study's loop has, one channel's pair as
 /// `[gyro.loop]`'s where the study writes one loop for both.
 fn loop_parameters(study: &Study) -> Vec<Factor> {
     let has = |p: LotParameter| p.value(&study.gyro).is_some();
-    let corners = by_corners(study);
-    let split = by_channel(study);
+    let (corners, split) = written_loops(study);
     LotParameter::all()
         .iter()
         .map(|(p, _)| *p)
