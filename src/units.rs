@@ -182,6 +182,25 @@ impl fmt::Display for Rounded {
 // 16.900000000000002), no exponent where plain digits read well (0.1, not
 // 1e-1), a chosen number of significant figures where precision would be false.
 
+/// `v [lo, hi]` to at least `digits` significant figures, and more where
+/// fewer would print two different values alike or a value short of 1 as 1
+/// (a probability of 0.999996 is not certain): `1 [0.999996, 1]`, not `1 [1, 1]`.
+pub fn interval(v: f64, lo: f64, hi: f64, digits: usize) -> String {
+    let values = [v, lo, hi];
+    let mut d = digits.clamp(1, 17);
+    let texts = loop {
+        let texts = values.map(|x| sig(x, d));
+        let alike =
+            (0..3).any(|i| (i + 1..3).any(|j| values[i] != values[j] && texts[i] == texts[j]));
+        let rounded_up = values.iter().zip(&texts).any(|(&x, t)| x < 1.0 && t == "1");
+        if d >= 17 || !(alike || rounded_up) {
+            break texts;
+        }
+        d += 1;
+    };
+    format!("{} [{}, {}]", texts[0], texts[1], texts[2])
+}
+
 /// `v` to `digits` significant figures, trailing zeros dropped: plain digits
 /// from 1e-4 to 1e6, scientific (`2.5e-7`) outside.
 pub fn sig(v: f64, digits: usize) -> String {
@@ -527,6 +546,21 @@ mod tests {
         assert_eq!(without_noise(0.0), 0.0);
         assert!(without_noise(f64::NAN).is_nan());
         assert_eq!(without_noise(f64::INFINITY), f64::INFINITY);
+    }
+
+    #[test]
+    fn an_interval_shows_the_digits_it_needs() {
+        assert_eq!(interval(1.0, 0.9999962, 1.0, 5), "1 [0.999996, 1]");
+        assert_eq!(
+            interval(0.93985, 0.93939, 0.94032, 5),
+            "0.93985 [0.93939, 0.94032]"
+        );
+        // Two figures would print 0.12 [0.12, 0.12].
+        assert_eq!(
+            interval(0.119648, 0.119018, 0.12028, 2),
+            "0.1196 [0.119, 0.1203]"
+        );
+        assert_eq!(interval(0.5, 0.5, 0.5, 3), "0.5 [0.5, 0.5]");
     }
 
     #[test]

@@ -10,7 +10,9 @@
 //! for the magnitude error m and the phase error p, W's magnitude and phase
 //! intervals are those of m and p mapped through these (both monotone).
 
+use crate::analysis::uncertainty::UncertaintyResult;
 use crate::error::{Error, Result};
+use crate::model::metrics::Metric;
 use crate::model::C64;
 use crate::record::{BenchRecord, RecordRow};
 use crate::study::{Study, StudyKind};
@@ -42,13 +44,23 @@ pub struct ReducedFrequency {
     pub region_k: f64,
 }
 
+/// What a conformance probability is of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorOf {
+    /// The certificate's value Ŵ − Ē: the residual e − Ē across the band.
+    CorrectedValue,
+    /// A drift spec: the drift the installation adds to the outputs during
+    /// the test, which no correction of the stated value undoes.
+    InstallationDrift,
+}
+
 /// The probability that this test's error meets one of the study's specs
 /// over its band (JCGM 106 §7.3: a conformance probability, here of the
-/// measurement to its accuracy requirement), from a Monte Carlo pass of the
-/// study's installation and noise at the record's frequencies: the error e
-/// of the estimate Ŵ before the correction −E[e], as the study planned it
-/// (the corrected value's residual e − E[e] across a band needs e's
-/// covariance across frequencies, which the pass does not keep).
+/// measurement to its accuracy requirement), from the study's installation
+/// and noise at the record's frequencies: for the value the certificate
+/// states, Ŵ − Ē, the residual e − Ē of each of the uncertainty pass's
+/// samples at every frequency of the band (`uncertainty::corrected`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Conformity {
     pub spec: String,
@@ -58,6 +70,7 @@ pub struct Conformity {
     pub band_hz: [f64; 2],
     /// The record's frequencies in the band.
     pub frequencies: usize,
+    pub error_of: ErrorOf,
     /// The probability the spec asks for.
     pub required: f64,
     /// P(the band-worst metric ≤ max_error), with its 95 % interval.
@@ -67,7 +80,7 @@ pub struct Conformity {
     /// The interval's lower end reaches `required` (a guarded acceptance:
     /// the sampling's own uncertainty does not pass a marginal test).
     pub conforms: bool,
-    /// Samples of the pass.
+    /// Samples (measurements: a lot's unstable units are none) of the pass.
     pub samples: u64,
 }
 
@@ -87,47 +100,89 @@ pub struct Reduced {
     pub unassessed: Vec<String>,
 }
 
-/// The study's specs over the record's frequencies (`at_record`'s grid).
-fn conformity(at_record: &Study) -> Result<(Vec<Conformity>, Vec<String>)> {
+/// The study's specs over the record's frequencies (`at_record`'s grid, the
+/// grid of the uncertainty pass `u`).
+fn conformity(at_record: &Study, u: &UncertaintyResult) -> Result<(Vec<Conformity>, Vec<String>)> {
     let grid = &at_record.grid;
-    let (kept, unassessed): (Vec<_>, Vec<_>) = at_record
+    let in_band =
+        |s: &crate::study::Spec| grid.iter().any(|&f| f >= s.band_hz.0 && f <= s.band_hz.1);
+    let unassessed = at_record
         .specs
         .iter()
-        .cloned()
-        .partition(|s| grid.iter().any(|&f| f >= s.band_hz.0 && f <= s.band_hz.1));
-    let unassessed = unassessed.into_iter().map(|s| s.name).collect();
-    if kept.is_empty() {
-        return Ok((Vec::new(), unassessed));
-    }
-    let mut mc = at_record.clone();
-    mc.kind = StudyKind::MonteCarlo;
-    mc.specs = kept;
-    let backend = crate::engine::cpu::CpuBackend::new(None, None)?;
-    let r = crate::analysis::monte_carlo::run(&mc, &backend, Default::default(), &|_| {})?;
-    let out = mc
-        .specs
+        .filter(|s| !in_band(s))
+        .map(|s| s.name.clone())
+        .collect();
+    let assessed: Vec<usize> = (0..at_record.specs.len())
+        .filter(|&k| in_band(&at_record.specs[k]))
+        .collect();
+    let (drift, corrected): (Vec<usize>, Vec<usize>) = assessed
         .iter()
-        .enumerate()
-        .map(|(k, spec)| {
-            let s =
-                crate::analysis::monte_carlo::SpecSummary::of(&r.plan, &r.acc, k, spec.probability);
-            let w = &s.band_worst;
+        .partition(|&&k| at_record.specs[k].metric == Metric::Drift);
+    let passes = crate::analysis::uncertainty::corrected::corrected_passes(u, &corrected);
+    // A drift spec as `run` evaluates it: the drift is no measured value.
+    let drifts = if drift.is_empty() {
+        None
+    } else {
+        let mut mc = at_record.clone();
+        mc.kind = StudyKind::MonteCarlo;
+        mc.specs = drift.iter().map(|&k| at_record.specs[k].clone()).collect();
+        let backend = crate::engine::cpu::CpuBackend::new(None, None)?;
+        let r = crate::analysis::monte_carlo::run(&mc, &backend, Default::default(), &|_| {})?;
+        Some(r)
+    };
+    let out = assessed
+        .iter()
+        .map(|&k| {
+            let spec = &at_record.specs[k];
+            let (probability, lo, hi, samples, error_of) = match spec.metric {
+                Metric::Drift => {
+                    let r = drifts.as_ref().expect("the drift specs were run");
+                    let j = drift.iter().position(|&d| d == k).expect("a drift spec");
+                    let s = crate::analysis::monte_carlo::SpecSummary::of(
+                        &r.plan,
+                        &r.acc,
+                        j,
+                        spec.probability,
+                    );
+                    let w = &s.band_worst;
+                    (
+                        w.yield_,
+                        w.yield_lo,
+                        w.yield_hi,
+                        r.samples,
+                        ErrorOf::InstallationDrift,
+                    )
+                }
+                _ => {
+                    let j = corrected
+                        .iter()
+                        .position(|&c| c == k)
+                        .expect("a corrected spec");
+                    let (p, lo, hi) = crate::stats::interval::wilson(
+                        passes.passed[j],
+                        passes.measured,
+                        crate::stats::interval::Z95,
+                    );
+                    (p, lo, hi, passes.measured, ErrorOf::CorrectedValue)
+                }
+            };
             Conformity {
                 spec: spec.name.clone(),
-                metric: s.metric.clone(),
-                unit: s.metric_unit.clone(),
+                metric: spec.metric.name().to_string(),
+                unit: spec.metric.unit().to_string(),
                 max_error: spec.max_error,
                 band_hz: [spec.band_hz.0, spec.band_hz.1],
                 frequencies: grid
                     .iter()
                     .filter(|&&f| f >= spec.band_hz.0 && f <= spec.band_hz.1)
                     .count(),
+                error_of,
                 required: spec.probability,
-                probability: w.yield_,
-                probability_lo: w.yield_lo,
-                probability_hi: w.yield_hi,
-                conforms: w.yield_lo >= spec.probability,
-                samples: r.samples,
+                probability,
+                probability_lo: lo,
+                probability_hi: hi,
+                conforms: lo >= spec.probability,
+                samples,
             }
         })
         .collect();
@@ -388,7 +443,10 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
         })
         .collect();
     let (conformity, unassessed) = if random && study.spec_given {
-        conformity(&at_record)?
+        let u = uncertainty
+            .as_ref()
+            .expect("a study with a random input has an uncertainty pass");
+        conformity(&at_record, u)?
     } else {
         (Vec::new(), Vec::new())
     };

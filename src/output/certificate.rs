@@ -193,6 +193,7 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
             .map(|c| {
                 vec![
                     c.spec.clone(),
+                    super::console::error_of_text(c.error_of).into(),
                     format!(
                         "{} ≤ {}",
                         c.metric,
@@ -205,12 +206,7 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
                         c.frequencies
                     ),
                     crate::units::plain(c.required),
-                    format!(
-                        "{} [{}, {}]",
-                        sig(c.probability, 5),
-                        sig(c.probability_lo, 5),
-                        sig(c.probability_hi, 5)
-                    ),
+                    crate::units::interval(c.probability, c.probability_lo, c.probability_hi, 5),
                     if c.conforms {
                         "conforms"
                     } else {
@@ -223,6 +219,7 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
                 vec![
                     n.clone(),
                     String::new(),
+                    String::new(),
                     "no record frequency in its band".into(),
                     String::new(),
                     String::new(),
@@ -233,9 +230,10 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
         section_table(
             h,
             "Conformity of the test to the study's specs (JCGM 106 §7.3: the probability \
-             that the estimate's error, before its correction, meets each)",
+             that the error left in the stated value meets each over its band)",
             &[
                 "spec",
+                "error of",
                 "limit",
                 "band",
                 "probability asked",

@@ -20,10 +20,14 @@ struct ConformityJson<'a> {
 /// conformity.json's value.
 pub fn conformity(r: &Reduced) -> impl serde::Serialize + '_ {
     ConformityJson {
-        statement: "P(the band-worst metric of the error e of this test's estimate, before \
-                    the correction −E[e], meets max_error), from a Monte Carlo pass of the \
-                    study's installation factors and noise at the record's frequencies (JCGM \
-                    106 §7.3); conforms: its 95 % lower bound reaches the spec's probability",
+        statement: "P(the band-worst metric of the error left in the stated value meets \
+                    max_error): for error_of = corrected_value, the residual e − E[e] of the \
+                    certificate's value Ŵ − E[e], over the uncertainty pass's samples of the \
+                    study's installation factors and noise at the record's frequencies; for \
+                    error_of = installation_drift (a drift spec), the drift the installation \
+                    adds during the test, which no correction undoes, from a Monte Carlo pass \
+                    as run evaluates it (JCGM 106 §7.3); conforms: its 95 % lower bound \
+                    reaches the spec's probability",
         specs: &r.conformity,
         unassessed: &r.unassessed,
     }

@@ -785,6 +785,76 @@ fn conformity_is_the_rayleigh_probability_for_noise_alone() {
     assert_eq!(spec["conforms"], true);
 }
 
+/// A constant case rotation φ = 2° and noise, the direct reduction, a band of
+/// two frequencies: e = e_φ + n at each, so the certificate's value Ŵ − Ē
+/// leaves n − n̄ ≈ n, and the probability that it meets the complex spec at
+/// both frequencies is the product of their Rayleigh probabilities (the
+/// noises of separate dwells are independent). The uncorrected estimate's
+/// error, e_φ ≈ 0.035 |W_xx| against a limit near 2σ/|W|, never would.
+#[test]
+fn conformity_is_of_the_corrected_value_across_the_band() {
+    let dir = scratch("record_conformity_corrected");
+    let body = |max_error: f64| {
+        format!(
+            "[study]\nname = \"c\"\nkind = \"monte_carlo\"\nsamples = 200000\nseed = 8\n\
+             [bench]\naxis = \"vertical\"\namplitude = \"50 deg/s\"\ndwell = \"1 s\"\n\
+             [grid]\nhz = [40, 60]\n[defects]\nphi = \"2 deg\"\n\
+             [noise]\narw = \"0.05 deg/sqrt(h)\"\n\
+             [[spec]]\nmetric = \"complex\"\nmax_error = {max_error}\nband = [\"40 Hz\", \"60 Hz\"]\n\
+             probability = 0.2\n"
+        )
+    };
+    let probe = Study::parse(&body(0.01), "c.toml", "c").unwrap();
+    let m = &probe.measurement;
+    let at = |f: f64| {
+        let cl = gyrotol::model::transfer::ClosedLoop::at(&probe.gyro, f);
+        let w = cl.w_yx.norm();
+        (w, m.sigma(f, m.dwell_at(f), probe.bench.amplitude, w))
+    };
+    let ((w40, s40), (w60, s60)) = (at(40.0), at(60.0));
+    // A limit the noise at 40 Hz meets with probability 0.6.
+    let max_error = (2.0 * s40 * s40 * -(0.4f64.ln())).sqrt() / w40;
+    let rayleigh = |w: f64, s: f64| 1.0 - (-(max_error * w).powi(2) / (2.0 * s * s)).exp();
+    let expected = rayleigh(w40, s40) * rayleigh(w60, s60);
+    assert!(
+        expected > 0.22 && expected < 0.6,
+        "a probability the test can resolve: {expected}"
+    );
+    let study = study_file(&dir, "c.toml", &body(max_error));
+    simulate(&dir, &body(max_error), "r.csv", &[]);
+    let out = dir.join("reduced");
+    let o = gyrotol(&[
+        "reduce",
+        dir.join("r.csv").to_str().unwrap(),
+        "--study",
+        &study,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stdout.contains("the corrected value meets it"),
+        "{}",
+        o.stdout
+    );
+    let c = read_json(&out.join("conformity.json"));
+    let spec = &c["specs"][0];
+    assert_eq!(spec["error_of"], "corrected_value");
+    assert_eq!(spec["frequencies"], 2);
+    let p = spec["probability"].as_f64().unwrap();
+    // 200 000 samples: σ_p ≤ 0.0012; 4σ.
+    assert!(
+        (p - expected).abs() < 0.0048,
+        "P = {p}, expected {expected}"
+    );
+    assert_eq!(spec["conforms"], true);
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        report.contains("the corrected value"),
+        "the certificate says what it is of"
+    );
+}
+
 /// reduce's report.html is the certificate: the item and the record by its
 /// SHA-256, the bench, today's date, the method, a results row per
 /// frequency, the uncertainty statement, the budget and the assumptions.

@@ -12,6 +12,7 @@
 
 pub mod accumulate;
 pub mod budget;
+pub mod corrected;
 
 use crate::analysis::monte_carlo::SamplingOverrides;
 use crate::engine::cpu::SimdLevel;

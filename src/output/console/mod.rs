@@ -19,7 +19,7 @@ pub use devices::devices_table;
 pub use fit::fit_report;
 pub use monte_carlo::{auto_line, auto_warning, failures_text, monte_carlo_report, spec_cells};
 pub use point::{phi_hat_line, point_table, sweep_table};
-pub use reduce::reduce_report;
+pub use reduce::{error_of_text, reduce_report};
 pub use selftest::{selftest_legend, selftest_line, selftest_summary};
 pub use uncertainty::{budget_cells, certificate_cells, uncertainty_report, worst};
 

@@ -71,18 +71,16 @@ pub fn reduce_report(r: &Reduced) -> String {
     }
     for c in &r.conformity {
         out += &format!(
-            "\nspec {} ({} ≤ {} over {}–{} Hz, {} of the record's frequencies): the estimate, \
-             before its correction, meets it with probability {} [{}, {}] against the {} it \
-             asks: {}",
+            "\nspec {} ({} ≤ {} over {}–{} Hz, {} of the record's frequencies): {} meets it \
+             with probability {} against the {} it asks: {}",
             c.spec,
             c.metric,
             crate::output::limit_text(c.max_error, &c.unit, None),
             crate::units::plain(c.band_hz[0]),
             crate::units::plain(c.band_hz[1]),
             c.frequencies,
-            sig(c.probability, 5),
-            sig(c.probability_lo, 5),
-            sig(c.probability_hi, 5),
+            error_of_text(c.error_of),
+            crate::units::interval(c.probability, c.probability_lo, c.probability_hi, 5),
             sig(c.required, 5),
             if c.conforms {
                 "conforms"
@@ -95,4 +93,14 @@ pub fn reduce_report(r: &Reduced) -> String {
         out += &format!("\nspec {name}: no frequency of the record lies in its band; not assessed");
     }
     out
+}
+
+/// What a conformance probability is of, in words.
+pub fn error_of_text(of: crate::analysis::reduce::ErrorOf) -> &'static str {
+    match of {
+        crate::analysis::reduce::ErrorOf::CorrectedValue => "the corrected value",
+        crate::analysis::reduce::ErrorOf::InstallationDrift => {
+            "the installation's drift during the test (no correction undoes it)"
+        }
+    }
 }
