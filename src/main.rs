@@ -283,6 +283,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<()> {
         force: args.force,
         quiet: args.quiet,
         sampling: Default::default(),
+        overridden: applied.overridden,
         threads: applied.threads,
         backend: None,
         checkpoint: command_line::checkpoint(args.checkpoint.as_deref().unwrap_or("60s"))?,

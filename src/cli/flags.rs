@@ -216,6 +216,9 @@ pub struct RunFlags<'a> {
 pub struct Applied {
     pub study: Study,
     pub threads: Option<usize>,
+    /// Each flag that changed the file's sampling, in words: "--samples 2000
+    /// (the file: 3000)"; a flag that repeats the file's value is not one.
+    pub overridden: Vec<String>,
 }
 
 impl RunFlags<'_> {
@@ -295,11 +298,31 @@ impl RunFlags<'_> {
                 ));
             }
         }
+        let overridden = overridden(&study.sampling, &out.sampling);
         Ok(Applied {
             study: out,
             threads: self.threads,
+            overridden,
         })
     }
+}
+
+/// The sampling keys `run` changed from `file`'s, as the flags that did it.
+fn overridden(file: &Sampling, run: &Sampling) -> Vec<String> {
+    let samples = |s: &Samples| match s {
+        Samples::Fixed(n) => n.to_string(),
+        Samples::Auto { .. } => "auto".to_string(),
+    };
+    let design = |d| validate::design_name(d).to_string();
+    [
+        ("--samples", samples(&run.samples), samples(&file.samples)),
+        ("--seed", run.seed.to_string(), file.seed.to_string()),
+        ("--design", design(run.design), design(file.design)),
+    ]
+    .into_iter()
+    .filter(|(_, given, in_file)| given != in_file)
+    .map(|(flag, given, in_file)| format!("{flag} {given} (the file: {in_file})"))
+    .collect()
 }
 
 /// `--freq`: START:STOP:POINTS with an optional fourth field lin or log (Hz, or

@@ -66,7 +66,15 @@ impl Embed {
 }
 
 /// Write `report.html` into `dir`, embedding `figures`.
-pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[Embed]) -> Result<()> {
+/// `overridden`: the command line's options that changed the file's
+/// sampling, in words (`SamplingOverrides::described`).
+pub fn write(
+    dir: &Path,
+    study: &Study,
+    content: &Content,
+    figures: &[Embed],
+    overridden: &[String],
+) -> Result<()> {
     let mut embedded = Vec::new();
     for f in figures {
         let path = dir.join(&f.file);
@@ -75,7 +83,7 @@ pub fn write(dir: &Path, study: &Study, content: &Content, figures: &[Embed]) ->
         let bytes = std::fs::read(&path).map_err(|e| crate::error::Error::output_io(&path, e))?;
         embedded.push((f, base64(&bytes)));
     }
-    let page = page(study, content, &embedded);
+    let page = page(study, content, &embedded, overridden);
     super::files::write_atomically(&dir.join(FILE), |f| {
         std::io::Write::write_all(f, page.as_bytes())
     })
@@ -154,7 +162,12 @@ fn fixed(p: f64) -> String {
 }
 
 /// `figures`: each with its PNG in base64.
-fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> String {
+fn page(
+    study: &Study,
+    content: &Content,
+    figures: &[(&Embed, String)],
+    overridden: &[String],
+) -> String {
     let mut h = String::new();
     let title = format!("{} — gyrotol", study.name);
     let _ = write!(
@@ -285,7 +298,7 @@ fn page(study: &Study, content: &Content, figures: &[(&Embed, String)]) -> Strin
         }
         let _ = writeln!(h, "</section>");
     }
-    inputs(&mut h, study);
+    inputs(&mut h, study, overridden);
     let _ = writeln!(h, "</body>\n</html>");
     h
 }
@@ -538,7 +551,7 @@ pub(super) fn pre(h: &mut String, title: &str, text: &str) {
     );
 }
 
-fn inputs(h: &mut String, study: &Study) {
+fn inputs(h: &mut String, study: &Study, overridden: &[String]) {
     let _ = writeln!(
         h,
         "<section id=\"inputs\"><h2>Inputs and provenance</h2>\
@@ -548,10 +561,13 @@ fn inputs(h: &mut String, study: &Study) {
         escape(&study.sha256),
         env!("CARGO_PKG_VERSION"),
         escape(&crate::analysis::provenance::command_line().0.join(" ")),
-        if study.kind.is_sampled() {
-            " (its options override the file's sampling)"
+        if overridden.is_empty() {
+            String::new()
         } else {
-            ""
+            format!(
+                " (its options override the file's sampling: {})",
+                escape(&overridden.join(", "))
+            )
         },
         escape(&study.text)
     );

@@ -36,6 +36,9 @@ pub struct RunOptions {
     /// No progress bars.
     pub quiet: bool,
     pub sampling: SamplingOverrides,
+    /// The caller's options that changed the file's sampling, in words, for
+    /// the report ("--samples 2000 (the file: 3000)"); empty: none did.
+    pub overridden: Vec<String>,
     /// CPU threads (None: all cores).
     pub threads: Option<usize>,
     /// Overrides study.backend.
@@ -58,6 +61,7 @@ impl Default for RunOptions {
             force: false,
             quiet: false,
             sampling: Default::default(),
+            overridden: Vec::new(),
             threads: None,
             backend: None,
             checkpoint: None,
@@ -169,6 +173,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 study,
                 &html::Content::Point { rows: &rows },
                 &[],
+                &[],
             )?;
             staged.publish()?;
             let phi_hat = point::phi_hat(
@@ -216,6 +221,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 study,
                 &html::Content::Sweep { lines: &lines },
                 &figures,
+                &[],
             )?;
             staged.publish()?;
             Ok(RunReport::Sweep { dir, files, lines })
@@ -239,7 +245,13 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let summary = Summary::of(study, &result, failures);
             let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
             mc_output::write(staged.path(), &result, &summary, kept)?;
-            monte_carlo_page(staged.path(), study, &result, &summary)?;
+            monte_carlo_page(
+                staged.path(),
+                study,
+                &result,
+                &summary,
+                &options.overridden,
+            )?;
             staged.publish()?;
             // The results are out: the checkpoint has served (or, with
             // --force and no interval, was discarded: it is another run's).
@@ -275,6 +287,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 study,
                 &html::Content::Uncertainty { result: &result },
                 &crate::output::uncertainty::FIGURE_CAPTIONS,
+                &options.overridden,
             )?;
             staged.publish()?;
             Ok(RunReport::Uncertainty {
@@ -331,6 +344,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 study,
                 &html::Content::Allocate { report: &report },
                 &figures,
+                &options.overridden,
             )?;
             staged.publish()?;
             Ok(RunReport::Allocate {
@@ -357,6 +371,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
                 study,
                 &html::Content::Dwell { plan: &plan },
                 &crate::output::dwell::FIGURE_CAPTIONS,
+                &[],
             )?;
             staged.publish()?;
             Ok(RunReport::Dwell {
@@ -444,6 +459,7 @@ pub fn reduce_record(
             item: &item,
         },
         captions,
+        &[],
     )?;
     staged.publish()?;
     Ok(reduced)
@@ -542,12 +558,13 @@ fn write_report(
     study: &Study,
     content: &html::Content,
     captions: &[(&str, &str)],
+    overridden: &[String],
 ) -> Result<()> {
     let figures: Vec<html::Embed> = captions
         .iter()
         .map(|&(file, caption)| html::Embed::new(file, caption))
         .collect();
-    html::write(dir, study, content, &figures)
+    html::write(dir, study, content, &figures, overridden)
 }
 
 fn with_report(files: &[&str]) -> Vec<String> {
@@ -559,12 +576,18 @@ fn with_report(files: &[&str]) -> Vec<String> {
 }
 
 /// `report.html` of a Monte Carlo run, with its figures.
-fn monte_carlo_page(dir: &Path, study: &Study, result: &McResult, summary: &Summary) -> Result<()> {
+fn monte_carlo_page(
+    dir: &Path,
+    study: &Study,
+    result: &McResult,
+    summary: &Summary,
+    overridden: &[String],
+) -> Result<()> {
     let figures: Vec<html::Embed> =
         crate::output::mc_figures::captions(result.noise_share.is_some())
             .into_iter()
             .map(|(file, caption)| html::Embed::new(file, caption))
             .collect();
     let content = html::Content::MonteCarlo { result, summary };
-    html::write(dir, study, &content, &figures)
+    html::write(dir, study, &content, &figures, overridden)
 }

@@ -128,7 +128,8 @@ pub(super) fn merge_staged(
     let summary = Summary::of(&study, &result, failures);
     let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
     mc_output::write(staged.path(), &result, &summary, kept)?;
-    monte_carlo_page(staged.path(), &study, &result, &summary)?;
+    // The shards' options were each shard run's; the merge takes none.
+    monte_carlo_page(staged.path(), &study, &result, &summary, &[])?;
     staged.publish()?;
     let report = RunReport::MonteCarlo {
         dir,

@@ -135,3 +135,39 @@ fn an_allocation_and_a_sweep_record_their_provenance_too() {
     assert_eq!(t["study"]["kind"], "sweep");
     assert!(t["study"]["sweeps"].is_array());
 }
+
+/// The report's inputs section says which options overrode which of the
+/// file's sampling keys, and nothing where none did or one repeats the file.
+#[test]
+fn the_report_names_the_options_that_overrode_the_file_s_sampling() {
+    let dir = scratch("provenance-overrides");
+    let study = study_file(
+        &dir,
+        "s.toml",
+        "[study]\nname = \"o\"\nkind = \"monte_carlo\"\nsamples = 3000\nseed = 5\n\
+         [grid]\nhz = [10, 40]\n[defects]\nphi = { tol = \"1 deg\", dist = \"normal\" }\n\
+         [[spec]]\nmetric = \"complex\"\nmax_error = 0.02\nband = [\"10 Hz\", \"40 Hz\"]\nprobability = 0.9\n",
+    );
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args = vec!["run", study.as_str(), "--quiet", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = gyrotol(&args);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        std::fs::read_to_string(out.join("report.html")).unwrap()
+    };
+    let plain = run("plain", &[]);
+    let line = "override the file's sampling";
+    assert!(!plain.contains(line), "no option, no override line");
+    let same = run("same", &["--seed", "5"]);
+    assert!(!same.contains(line), "--seed 5 repeats the file's seed");
+    let changed = run("changed", &["--samples", "2000", "--seed", "9", "--design", "mc"]);
+    assert!(
+        changed.contains(
+            "(its options override the file's sampling: --samples 2000 (the file: 3000), \
+             --seed 9 (the file: 5))"
+        ),
+        "{}",
+        &changed[changed.find("command line").unwrap()..][..400]
+    );
+}
