@@ -162,9 +162,6 @@ fn reduce_command(args: ReduceArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
     let record = gyrotol::record::BenchRecord::read(&args.record)?;
     warn(&study);
-    if let Some(w) = gyrotol::analysis::reduce::unused_uncertainties(&record, &study) {
-        say_err!("warning: {w}");
-    }
     let reduced = gyrotol::run::reduce_record(
         &record,
         &args.record,
@@ -173,6 +170,9 @@ fn reduce_command(args: ReduceArgs) -> anyhow::Result<()> {
         args.force,
         ("--out", &command_line::FLAGS),
     )?;
+    for w in &reduced.warnings {
+        say_err!("warning: {w}");
+    }
     say!("{}", console::reduce_report(&reduced));
     say!("wrote the results in {}", args.out.display());
     Ok(())

@@ -98,6 +98,8 @@ pub struct Reduced {
     pub conformity: Vec<Conformity>,
     /// The specs whose band holds no frequency of the record.
     pub unassessed: Vec<String>,
+    /// What the record says that the study's model does not (`check_measurement`).
+    pub warnings: Vec<String>,
 }
 
 /// The study's specs over the record's frequencies (`at_record`'s grid, the
@@ -306,27 +308,159 @@ pub fn check_against(record: &BenchRecord, study: &Study, file: &str) -> Result<
     Ok(())
 }
 
-/// Where the record states its outputs' uncertainties and the study models
-/// no noise, what the stated uncertainty leaves out (the reduction takes the
-/// noise from the study's model, not from the record's columns).
-pub fn unused_uncertainties(record: &BenchRecord, study: &Study) -> Option<String> {
-    let states = record
-        .rows
-        .iter()
-        .any(|r| r.u_y_amplitude_deg_s.is_some() || r.u_y_phase_deg.is_some());
-    (states && !study.measurement.is_noisy()).then(|| {
-        format!(
-            "the record states its outputs' standard uncertainties, but {} models no noise \
-             ([noise]): the reduction's uncertainty leaves the measurement noise out; give \
-             the study the sensor's noise (a fitted.toml keeps its study's [noise])",
-            study.source
-        )
-    })
+/// How far a stated u may lie from the study's noise model before reduce
+/// warns: a bench's own estimate of u from one dwell scatters by a few
+/// percent, not by half.
+pub const U_RATIO_WARN: f64 = 1.5;
+
+/// How far x̂ may lie from the study's W_xx before reduce warns that the
+/// record is not of the study's gyro (or not in its units): units of one
+/// type differ by percents and a few degrees; rad/s read as deg/s by 57×,
+/// radians read as degrees by tens of degrees.
+pub const X_RATIO_WARN: f64 = 2.0;
+pub const X_PHASE_WARN_DEG: f64 = 30.0;
+
+/// The dwell the study plans at `freq_hz`: a calibration frequency off the
+/// grid has the calibration's (as `simulate` records it).
+fn planned_dwell(study: &Study, freq_hz: f64) -> f64 {
+    let m = &study.measurement;
+    if !study.grid.contains(&freq_hz) && study.reduction.calibration().contains(&freq_hz) {
+        m.calibration_dwell_at(freq_hz)
+    } else {
+        m.dwell_at(freq_hz)
+    }
+}
+
+/// The record's measurement against the study's model of it: a dwell that is
+/// not the study's is refused (the uncertainty takes the noise over the
+/// study's dwell, so it would state another test's); a stated u far from the
+/// study's noise, and an x output far from the study's gyro, are warned of.
+pub fn check_measurement(record: &BenchRecord, study: &Study, file: &str) -> Result<Vec<String>> {
+    let mut warnings = Vec::new();
+    if !study.measurement.is_noisy() {
+        if let Some(row) = record
+            .rows
+            .iter()
+            .find(|r| r.u_y_amplitude_deg_s.is_some() || r.u_y_phase_deg.is_some())
+        {
+            return Err(Error::invalid(
+                file,
+                format!("u_y_* at {} Hz", crate::units::plain(row.freq_hz)),
+                crate::units::plain(row.u_y_amplitude_deg_s.or(row.u_y_phase_deg).unwrap_or(0.0)),
+                format!(
+                    "the record states its outputs' standard uncertainties, and {} models no \
+                     noise ([noise]): the certificate's uncertainty would leave the \
+                     measurement's out; give the study the sensor's noise ([noise] arw = … or \
+                     density = …, with [bench] dwell), or reduce under the study the record \
+                     was planned with",
+                    study.source.as_str()
+                ),
+            ));
+        }
+    }
+    for row in &record.rows {
+        let planned = planned_dwell(study, row.freq_hz);
+        if let Some(t) = row.dwell_s {
+            if planned > 0.0 && (t - planned).abs() > 1e-6 * planned {
+                return Err(Error::invalid(
+                    file,
+                    format!("dwell_s at {} Hz", crate::units::plain(row.freq_hz)),
+                    crate::units::plain(t),
+                    format!(
+                        "is not the study's dwell there, {} s ({}, whole periods): the \
+                         uncertainty takes the noise over the study's dwell, and would state \
+                         another test's; set [bench] dwell (or calibration_dwell) to the \
+                         bench's",
+                        crate::units::plain(planned),
+                        study.source.as_str()
+                    ),
+                ));
+            }
+        }
+    }
+    let m = &study.measurement;
+    // (ratio, frequency) of the stated u farthest from the model's.
+    let mut worst_u: Option<(f64, f64, f64, f64)> = None;
+    let mut far_x: Vec<(f64, f64, f64)> = Vec::new();
+    let mut far_y: Vec<(f64, f64)> = Vec::new();
+    // A quarter of the record: a unit's own spread moves a few frequencies
+    // near its resonance; a unit or a column of another kind moves most.
+    let many = |n: usize| 4 * n >= record.rows.len() && n > 0;
+    for row in &record.rows {
+        let f = row.freq_hz;
+        let cl = crate::model::transfer::ClosedLoop::at(&study.gyro, f);
+        if let Some(u) = row.u_y_amplitude_deg_s.filter(|_| m.is_noisy()) {
+            let model = m.sigma(
+                f,
+                planned_dwell(study, f),
+                study.bench.amplitude,
+                cl.dynamic_error().norm(),
+            );
+            let stated = u / row.ref_amplitude_deg_s;
+            if model > 0.0 && stated > 0.0 {
+                let ratio = stated / model;
+                let off = ratio.max(1.0 / ratio);
+                if off > U_RATIO_WARN && worst_u.is_none_or(|w| off > w.0.max(1.0 / w.0)) {
+                    worst_u = Some((ratio, f, stated, model));
+                }
+            }
+        }
+        let x = row.x_ratio();
+        let ratio = x.norm() / cl.w_xx.norm();
+        let phase = (x / cl.w_xx).arg().to_degrees().abs();
+        if !((1.0 / X_RATIO_WARN..=X_RATIO_WARN).contains(&ratio) && phase <= X_PHASE_WARN_DEG) {
+            far_x.push((f, ratio, phase));
+        }
+        // ŷ ≈ W_y0 + φ W_xx + …: a case rotation of a few degrees can make
+        // |ŷ| many |W_y0| where W_y0 is small, never a third of it.
+        let (y, w) = (row.y_ratio().norm(), cl.dynamic_error().norm());
+        if !(w / 3.0..=3.0 * w + 0.2 * cl.w_xx.norm()).contains(&y) {
+            far_y.push((f, y / w));
+        }
+    }
+    if let Some((ratio, f, stated, model)) = worst_u {
+        warnings.push(format!(
+            "{file}: the y output's stated u at {} Hz is {}× what {}'s noise gives over its \
+             dwell ({} against {} of W): the uncertainty takes the study's noise; check \
+             [noise] against the sensor's",
+            crate::units::plain(f),
+            crate::units::sig(ratio, 3),
+            study.source.as_str(),
+            crate::units::sig(stated, 3),
+            crate::units::sig(model, 3),
+        ));
+    }
+    if let Some(&(f, ratio)) = far_y.first().filter(|_| many(far_y.len())) {
+        warnings.push(format!(
+            "{file}: the y output is far from {}'s gyro at {} of the record's {} frequencies \
+             (at {} Hz: {}× its |W_y0|): a unit of another type, or amplitudes not in deg/s?",
+            study.source.as_str(),
+            far_y.len(),
+            record.rows.len(),
+            crate::units::plain(f),
+            crate::units::sig(ratio, 3),
+        ));
+    }
+    if let Some(&(f, ratio, phase)) = far_x.first().filter(|_| many(far_x.len())) {
+        warnings.push(format!(
+            "{file}: the x output is far from {}'s gyro at {} of the record's {} frequencies \
+             (at {} Hz: {}× its |W_xx| and {}° from its phase): a unit of another type, or \
+             amplitudes not in deg/s or phases not in degrees?",
+            study.source.as_str(),
+            far_x.len(),
+            record.rows.len(),
+            crate::units::plain(f),
+            crate::units::sig(ratio, 3),
+            crate::units::sig(phase, 3),
+        ));
+    }
+    Ok(warnings)
 }
 
 /// `record` reduced under `study`.
 pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced> {
     check_against(record, study, file)?;
+    let warnings = check_measurement(record, study, file)?;
     let calibration = study.reduction.calibration();
     let at = |f: f64| record.rows.iter().find(|r| r.freq_hz == f);
     let mut cal = Vec::with_capacity(calibration.len());
@@ -457,5 +591,6 @@ pub fn reduce(record: &BenchRecord, study: &Study, file: &str) -> Result<Reduced
         uncertainty,
         conformity,
         unassessed,
+        warnings,
     })
 }

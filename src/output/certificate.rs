@@ -266,10 +266,12 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
         "The magnitude and phase intervals are e's about its mean, moved onto the value: \
          first order in how far the unit is from the study's nominal gyro."
             .into(),
-        "The noise is the study's model over its dwells; the record's own u_* columns are \
-         read and checked but not used by the reduction (gyrotol fit uses them)."
+        "The noise is the study's model over its dwells; the record's own dwell_s must be \
+         the study's, and its u_* columns are checked against the model (a u more than 1.5× \
+         from it is warned of) but not used by the reduction (gyrotol fit uses them)."
             .into(),
     ];
+    assumptions.extend(r.warnings.iter().map(|w| format!("Warning: {w}")));
     if !study.measurement.is_noisy() {
         assumptions.push(
             "The study models no measurement noise: the uncertainty stated is the \

@@ -245,13 +245,7 @@ fn run_staged(study: &Study, options: &RunOptions) -> Result<RunReport> {
             let summary = Summary::of(study, &result, failures);
             let kept = samples::batches(&result.plan, study.outputs.samples.min(result.samples))?;
             mc_output::write(staged.path(), &result, &summary, kept)?;
-            monte_carlo_page(
-                staged.path(),
-                study,
-                &result,
-                &summary,
-                &options.overridden,
-            )?;
+            monte_carlo_page(staged.path(), study, &result, &summary, &options.overridden)?;
             staged.publish()?;
             // The results are out: the checkpoint has served (or, with
             // --force and no interval, was discarded: it is another run's).

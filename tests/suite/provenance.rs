@@ -150,7 +150,13 @@ fn the_report_names_the_options_that_overrode_the_file_s_sampling() {
     );
     let run = |name: &str, extra: &[&str]| {
         let out = dir.join(name);
-        let mut args = vec!["run", study.as_str(), "--quiet", "--out", out.to_str().unwrap()];
+        let mut args = vec![
+            "run",
+            study.as_str(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
         args.extend_from_slice(extra);
         let o = gyrotol(&args);
         assert_eq!(o.code, 0, "{}", o.stderr);
@@ -161,7 +167,10 @@ fn the_report_names_the_options_that_overrode_the_file_s_sampling() {
     assert!(!plain.contains(line), "no option, no override line");
     let same = run("same", &["--seed", "5"]);
     assert!(!same.contains(line), "--seed 5 repeats the file's seed");
-    let changed = run("changed", &["--samples", "2000", "--seed", "9", "--design", "mc"]);
+    let changed = run(
+        "changed",
+        &["--samples", "2000", "--seed", "9", "--design", "mc"],
+    );
     assert!(
         changed.contains(
             "(its options override the file's sampling: --samples 2000 (the file: 3000), \

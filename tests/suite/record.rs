@@ -551,6 +551,102 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
     );
 }
 
+/// The record's measurement against the study's model of it: a dwell that
+/// is not the study's, or stated u's under a study without noise, are
+/// refused (the certificate would state another test's uncertainty); a u far
+/// from the study's noise, a y amplitude in rad/s and x phases in radians are
+/// warned of, on the console and on the certificate.
+#[test]
+fn reduce_holds_the_record_s_dwell_noise_and_units_to_the_study() {
+    let dir = scratch("reduce_measurement");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let record = root.join("studies/mg4_record.csv");
+    let study_text = std::fs::read_to_string(root.join("studies/mg4_record.toml")).unwrap();
+    let reduce = |record: &str, study: &str, out: &str| {
+        gyrotol(&[
+            "reduce",
+            record,
+            "--study",
+            study,
+            "--out",
+            dir.join(out).to_str().unwrap(),
+        ])
+    };
+    let refused = |o: &Output, out: &str, words: &[&str]| {
+        assert_eq!(o.code, 2, "{}", o.stderr);
+        for w in words {
+            assert!(o.stderr.contains(w), "{w}: {}", o.stderr);
+        }
+        assert!(!dir.join(out).exists(), "nothing written");
+    };
+    // The bench dwelt 5 s where the study plans 10 s.
+    let short = study_file(
+        &dir,
+        "short.toml",
+        &study_text.replace("dwell = \"10 s\"", "dwell = \"5 s\""),
+    );
+    let o = reduce(record.to_str().unwrap(), &short, "a");
+    refused(
+        &o,
+        "a",
+        &["mg4_record.csv", "dwell_s at 10 Hz", "10", "5 s"],
+    );
+    // A study without noise, and a record that states its u's.
+    let quiet = study_file(
+        &dir,
+        "quiet.toml",
+        &study_text.replace("[noise]\narw = \"0.05 deg/sqrt(h)\"\n", ""),
+    );
+    let o = reduce(record.to_str().unwrap(), &quiet, "b");
+    refused(&o, "b", &["u_y_* at 1 Hz", "models no noise"]);
+    // The study's noise three times the sensor's: warned of, by frequency.
+    let loud = study_file(
+        &dir,
+        "loud.toml",
+        &study_text.replace("arw = \"0.05 deg/sqrt(h)\"", "arw = \"0.15 deg/sqrt(h)\""),
+    );
+    let o = reduce(record.to_str().unwrap(), &loud, "c");
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("stated u") && o.stderr.contains("0.333×"),
+        "{}",
+        o.stderr
+    );
+    let report = std::fs::read_to_string(dir.join("c").join("report.html")).unwrap();
+    assert!(
+        report.contains("Warning: "),
+        "the certificate carries the warning"
+    );
+    // The y amplitudes in rad/s, then the x phases in radians.
+    let text = std::fs::read_to_string(&record).unwrap();
+    let columns = |f: &dyn Fn(&mut Vec<String>)| -> String {
+        text.lines()
+            .map(|l| {
+                if l.starts_with('#') || l.starts_with("freq_hz") {
+                    return format!("{l}\n");
+                }
+                let mut cells: Vec<String> = l.split(',').map(String::from).collect();
+                f(&mut cells);
+                format!("{}\n", cells.join(","))
+            })
+            .collect()
+    };
+    let radians = |c: &str| (c.parse::<f64>().unwrap().to_radians()).to_string();
+    let same = study_file(&dir, "same.toml", &study_text);
+    std::fs::write(dir.join("rad_s.csv"), columns(&|c| c[2] = radians(&c[2]))).unwrap();
+    let o = reduce(dir.join("rad_s.csv").to_str().unwrap(), &same, "d");
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stderr.contains("the y output is far"), "{}", o.stderr);
+    std::fs::write(dir.join("rad.csv"), columns(&|c| c[5] = radians(&c[5]))).unwrap();
+    let o = reduce(dir.join("rad.csv").to_str().unwrap(), &same, "e");
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stderr.contains("the x output is far"), "{}", o.stderr);
+    // The record as it is: no warning.
+    let o = reduce(record.to_str().unwrap(), &same, "f");
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(!o.stderr.contains("warning"), "{}", o.stderr);
+}
+
 #[test]
 fn mutated_records_are_read_or_refused_never_a_panic() {
     // Cells, lines and headers of the example record (and of a small time
