@@ -136,7 +136,8 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
         "u(Re)".into(),
         "u(Im)".into(),
         "r(Re, Im)".into(),
-        "correction |−E[e]|".into(),
+        "k (region)".into(),
+        "correction −E[e]".into(),
     ];
     let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
     let rows: Vec<Vec<String>> = r
@@ -162,7 +163,13 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
                 sig(f.u_re, 2),
                 sig(f.u_im, 2),
                 format!("{:.2}", f.r_re_im),
-                sig(f.correction.norm(), 2),
+                sig(f.region_k, 3),
+                format!(
+                    "{} {} {}i",
+                    sig(f.correction.re, 2),
+                    if f.correction.im < 0.0 { "−" } else { "+" },
+                    sig(f.correction.im.abs(), 2)
+                ),
             ]
         })
         .collect();
@@ -173,8 +180,8 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
              value's real and imaginary parts. The intervals are probabilistically symmetric \
              coverage intervals for |W_y0| and arg W_y0 at a coverage probability of {}, from \
              the Monte Carlo method (JCGM 101 §7.7); the complex value lies in the ellipse of \
-             its covariance scaled by the coverage factor of measured.parquet's region_k \
-             (JCGM 102 §7.7) with that probability. They are valid for the unit as installed \
+             its covariance scaled by the coverage factor k of the table (the Monte Carlo \
+             samples' own, measured.parquet's region_k; JCGM 102 §7.7) with that probability. They are valid for the unit as installed \
              on this bench, for the record named above.",
             crate::units::plain(r.probability)
         ),
@@ -200,10 +207,11 @@ pub fn sections(h: &mut String, study: &Study, r: &Reduced, item: &Item) {
                         super::limit_text(c.max_error, &c.unit, None)
                     ),
                     format!(
-                        "{}–{} Hz ({} frequencies)",
+                        "{}–{} Hz ({} frequenc{})",
                         crate::units::plain(c.band_hz[0]),
                         crate::units::plain(c.band_hz[1]),
-                        c.frequencies
+                        c.frequencies,
+                        if c.frequencies == 1 { "y" } else { "ies" }
                     ),
                     crate::units::plain(c.required),
                     crate::units::interval(c.probability, c.probability_lo, c.probability_hi, 5),

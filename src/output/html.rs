@@ -523,15 +523,28 @@ fn correlations(h: &mut String, content: &Content) {
 }
 
 pub(super) fn section_table(h: &mut String, title: &str, headers: &[&str], rows: &[Vec<String>]) {
+    let labelled = headers.iter().all(|c| c.is_empty());
     let _ = writeln!(
         h,
-        "<section class=\"table\"><h2>{}</h2><table><thead><tr>",
-        escape(title)
+        "<section class=\"table\"><h2>{}</h2><table{}>",
+        escape(title),
+        if labelled {
+            " class=\"fields\""
+        } else if headers.len() > 9 {
+            " class=\"wide\""
+        } else {
+            ""
+        }
     );
-    for c in headers {
-        let _ = write!(h, "<th>{}</th>", escape(c));
+    // A table of label and value has no header row to print.
+    if !labelled {
+        let _ = write!(h, "<thead><tr>");
+        for c in headers {
+            let _ = write!(h, "<th>{}</th>", escape(c));
+        }
+        let _ = write!(h, "</tr></thead>");
     }
-    let _ = writeln!(h, "</tr></thead><tbody>");
+    let _ = writeln!(h, "<tbody>");
     for r in rows {
         let _ = write!(h, "<tr>");
         for c in r {
@@ -630,7 +643,8 @@ h1{font-size:1.7em;margin-bottom:0.1em}h2{font-size:1.2em;margin-top:1.6em;borde
 .verdict h2{border:none;margin:0.2em 0}\
 .pass{background:#e6f4ea;border-color:#009E73}.fail{background:#fdecea;border-color:#D55E00}.info{background:#eef4fb;border-color:#0072B2}\
 table{border-collapse:collapse;font-size:0.92em}th,td{border:1px solid #bbb;padding:0.25em 0.55em;text-align:right;white-space:nowrap}\
-th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}\
+th{background:#f2f2f2;white-space:normal}section.table{overflow-x:auto}\
+table.fields td{text-align:left;white-space:normal;overflow-wrap:anywhere}table.wide{font-size:0.78em}table.wide td,table.wide th{padding:0.2em 0.35em}td:first-child,th:first-child{text-align:left}\
 pre{background:#f7f7f7;padding:0.7em;overflow-x:auto;font-size:0.82em}\
 figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}figcaption{color:#555;font-size:0.9em}figcaption .file{font-family:monospace;color:#888}\
 @media print{body{margin:0;max-width:none}section,figure,table{break-inside:avoid}pre{white-space:pre-wrap}a{color:inherit}}\
