@@ -384,7 +384,7 @@ fn specs(h: &mut String, study: &Study) {
             "Specs, met jointly with probability {}",
             crate::units::plain(study.probability())
         ),
-        &["spec", "metric", "max error", "band"],
+        &["spec", "metric", "max_error", "band"],
         &rows,
     );
 }
