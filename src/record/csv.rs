@@ -26,6 +26,33 @@ pub(crate) fn parse(bytes: &[u8], file: &str) -> Result<RawTable> {
         }
         if let Some(comment) = l.strip_prefix('#') {
             // A header line before the column names; a comment after them.
+            // A header key written otherwise would be dropped unread.
+            let named = |sep: char| {
+                comment
+                    .split_once(sep)
+                    .map(|(k, _)| k.trim().to_ascii_lowercase())
+                    .filter(|k| super::HEADER_KEYS.contains(&k.as_str()))
+            };
+            if names.is_none() && !comment.contains('=') {
+                if let Some(key) = named(':') {
+                    return Err(Error::invalid(
+                        format!("{file}:{line}"),
+                        format!("header.{key}"),
+                        l,
+                        format!("is not read as written: write it `# {key} = …`"),
+                    ));
+                }
+            }
+            if names.is_some() {
+                if let Some(key) = named('=').or_else(|| named(':')) {
+                    return Err(Error::invalid(
+                        format!("{file}:{line}"),
+                        format!("header.{key}"),
+                        l,
+                        "comes after the column names, where it is not read: move it above them",
+                    ));
+                }
+            }
             if names.is_none() {
                 if let Some((key, value)) = comment.split_once('=') {
                     let key = key.trim().to_string();
