@@ -51,6 +51,11 @@ pub const MAX_RECORD_BYTES: u64 = 256 << 20;
 /// thousand times the reference is a column in other units or a spike.
 pub const MAX_RATIO: f64 = 1e3;
 
+/// The smallest output read beside zero, as a ratio to the reference: no
+/// output channel resolves 1e-12 of its input; a value that small is a
+/// typing error (and its phase's weight in a fit would overflow).
+pub const MIN_RATIO: f64 = 1e-12;
+
 /// What every row must be, whichever form it was read from: a frequency in
 /// range, and outputs within `MAX_RATIO` of the reference (naming the
 /// columns the form calls y and x).
@@ -70,6 +75,17 @@ pub(crate) fn check_row(
         ));
     }
     for (ratio, column) in [(y.norm(), y_column), (x.norm(), x_column)] {
+        if ratio > 0.0 && ratio < MIN_RATIO {
+            return Err(Error::invalid(
+                at,
+                column,
+                format!("{} times the reference", crate::units::sig(ratio, 3)),
+                format!(
+                    "is below {MIN_RATIO:e} of the reference, which no output channel \
+                     resolves: a typing error? (an output that read nothing is 0)"
+                ),
+            ));
+        }
         if ratio > MAX_RATIO {
             return Err(Error::invalid(
                 at,

@@ -355,6 +355,16 @@ fn a_fit_the_record_cannot_support_is_refused_and_nothing_is_written() {
         e.contains("`u_y_phase_deg at 1") && e.contains("give every row's or none"),
         "{e}"
     );
+    // A u no bench measures to, which would overflow the weights.
+    let mut tiny = BenchRecord::read(std::path::Path::new("studies/mg4_record.csv")).unwrap();
+    tiny.rows[4].u_y_phase_deg = Some(1e-300);
+    let path = dir.join("tiny.csv");
+    gyrotol::output::record::write(&path, &tiny).unwrap();
+    let e = run(&[], path.to_str().unwrap());
+    assert!(
+        e.contains("`u_y_phase_deg at 1") && e.contains("1e-300") && e.contains("below 1e-12"),
+        "{e}"
+    );
     // Fewer residuals than parameters.
     record.rows.truncate(1);
     let short = dir.join("short.csv");

@@ -137,7 +137,7 @@ fn bad_records_are_refused_by_file_row_and_column() {
     let header =
         "freq_hz,ref_amplitude_deg_s,y_amplitude_deg_s,y_phase_deg,x_amplitude_deg_s,x_phase_deg";
     let good = "10,50,1.2,-80,49.5,-3";
-    let cases: [(&str, String, &[&str]); 15] = [
+    let cases: [(&str, String, &[&str]); 16] = [
         ("dup", format!("{header}\n{good}\n20,50,1,1,49,1\n{good}\n"), &["dup.csv:4", "freq_hz", "twice", "line 2"]),
         ("nan", format!("{header}\n10,50,NaN,1,49,1\n"), &["nan.csv:2", "y_amplitude_deg_s", "finite"]),
         ("text", format!("{header}\n10,50,abc,1,49,1\n"), &["text.csv:2", "y_amplitude_deg_s", "abc", "number"]),
@@ -151,6 +151,7 @@ fn bad_records_are_refused_by_file_row_and_column() {
         ("turns", format!("{header}\n10,50,1.2,1e300,49.5,-3\n"), &["turns.csv:2", "y_phase_deg", "1e300", "not a phase"]),
         ("ratio", format!("{header}\n10,50,1e6,1,49,1\n"), &["ratio.csv:2", "y_amplitude_deg_s", "times the reference"]),
         ("far", format!("{header}\n1e9,50,1.2,-80,49.5,-3\n"), &["far.csv:2", "freq_hz", "Hz"]),
+        ("small", format!("{header}\n10,50,1e-300,1,49,1\n"), &["small.csv:2", "y_amplitude_deg_s", "below 1e-12"]),
         ("colon", format!("# sensor: MG-4 no. 17\n{header}\n{good}\n"), &["colon.csv:1", "header.sensor", "# sensor = …"]),
         ("after", format!("{header}\n# axis = vertical\n{good}\n"), &["after.csv:2", "header.axis", "after the column names"]),
     ];

@@ -192,6 +192,20 @@ fn along_and_across(measured: C64, model: C64) -> [f64; 2] {
     [r.re, r.im]
 }
 
+/// The smallest stated u read, relative to what it is of (an amplitude, or
+/// a turn for a phase).
+pub const MIN_RELATIVE_U: f64 = 1e-12;
+
+/// What a stated u of `k` (y amplitude, y phase, x amplitude, x phase) is
+/// relative to.
+fn scale(r: &RecordRow, k: usize) -> f64 {
+    match k {
+        0 => r.y_amplitude_deg_s,
+        2 => r.x_amplitude_deg_s,
+        _ => 360.0,
+    }
+}
+
 /// The record's weights, or the study's noise's, or none (`Weights`).
 fn weights(record: &BenchRecord, study: &Study, file: &str) -> Result<(Vec<RowSigma>, Weights)> {
     let stated = |r: &RecordRow| {
@@ -247,6 +261,25 @@ fn weights(record: &BenchRecord, study: &Study, file: &str) -> Result<(Vec<RowSi
                             crate::units::plain(*v),
                             "is zero: a fit weights each row by 1/u², so a stated \
                              uncertainty must be positive",
+                        ))
+                    }
+                    // f64 holds a residual to 1e-16 of its value: a u far below
+                    // that is no measurement's and overflows the weights.
+                    Some(v) if *v < MIN_RELATIVE_U * scale(r, k) => {
+                        return Err(Error::invalid(
+                            file,
+                            at,
+                            crate::units::plain(*v),
+                            format!(
+                                "is below {MIN_RELATIVE_U:e} of the {} it is the \
+                                 uncertainty of: no bench measures to that, and 1/u² \
+                                 overflows the fit's weights",
+                                if k % 2 == 0 {
+                                    "amplitude"
+                                } else {
+                                    "turn (360°)"
+                                }
+                            ),
                         ))
                     }
                     _ => {}
