@@ -4,7 +4,7 @@
 
 use crate::analysis::compare::Comparison;
 use crate::error::{Error, Result};
-use crate::units::{plain, sig};
+use crate::units::plain;
 use std::path::Path;
 
 /// The files a comparison writes.
@@ -23,7 +23,7 @@ impl Comparison {
         let mut out = format!(
             "A: {} ({}): joint yield {} over {} samples: {}\n\
              B: {} ({}): joint yield {} over {} samples: {}\n\
-             A − B: {} [{}, {}] (95 %, Newcombe): {}\n",
+             A − B: {} (95 %, Newcombe): {}\n",
             a.study,
             a.dir.display(),
             y(a.joint),
@@ -34,9 +34,7 @@ impl Comparison {
             y(b.joint),
             b.samples,
             verdict(b.joint, b.probability),
-            sig(d, 3),
-            sig(lo, 3),
-            sig(hi, 3),
+            crate::units::interval(d, lo, hi, 3),
             if self.significant() {
                 if d > 0.0 {
                     "A's yield is higher, beyond chance"
@@ -64,10 +62,8 @@ impl Comparison {
                 .max_by(|x, y| x.2 .0.abs().total_cmp(&y.2 .0.abs()))
             {
                 out += &format!(
-                    "  {name}: largest yield difference in its band {} [{}, {}] at {} Hz\n",
-                    sig(*d, 3),
-                    sig(*lo, 3),
-                    sig(*hi, 3),
+                    "  {name}: largest yield difference in its band {} at {} Hz\n",
+                    crate::units::interval(*d, *lo, *hi, 3),
                     plain(*f)
                 );
             }
