@@ -49,6 +49,13 @@ pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<Stri
             vec![
                 format!("{} [{unit}]", row.factor),
                 row.tolerance_kind.clone(),
+                // A half-width or 3σ is about the centre (τ uniform on 0–20 µs:
+                // 10 ± 10 µs); a distance's largest value is from zero.
+                if row.tolerance_kind == "max" {
+                    "-".into()
+                } else {
+                    show(f.distribution.center(), scale)
+                },
                 show(row.study_tolerance, scale),
                 printed_index(row.st, row.st_lo, row.st_hi, resolution),
                 if row.st >= resolution && row.st_lo > 0.0 {
@@ -69,6 +76,7 @@ pub fn tolerance_cells(r: &AllocationReport) -> (Vec<&'static str>, Vec<Vec<Stri
     let headers = vec![
         "factor",
         "kind",
+        "centre",
         "study",
         "ST [95 %]",
         "share %",
@@ -135,7 +143,8 @@ pub fn allocation_report(r: &AllocationReport) -> String {
     out += "\n";
     let (headers, rows) = tolerance_cells(r);
     out += &table(&headers, &rows);
-    out += "\nkind: what every tolerance of the row is: ± a half-width, 3σ, or the max of a distance; \
+    out += "\nkind: what every tolerance of the row is: ± a half-width or 3σ about the centre, or the \
+            max of a distance (from zero); \
             alone: each factor's largest tolerance with the others at the study's, \
             verified on new samples (its 95 % lower yield bound); \
             \"> X\": the spec sets no limit up to X, the end of the model's range of validity";
