@@ -241,6 +241,7 @@ fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> P
             hi.push((f, h));
         }
     }
+    let in_band = |f: f64| f >= spec.band_hz.0 && f <= spec.band_hz.1;
     // Down to the lowest yield in the band (outside it the spec does not
     // apply, and lower values run along the axis), never flattening the
     // region about the requirement into a line.
@@ -269,11 +270,57 @@ fn yields(plan: &Plan, spec: &PlanSpec, rows: &[MetricAccumulator], p: f64) -> P
         caption: spec.name.clone(),
         x_label: "frequency f, Hz".into(),
         y_label: format!("yield P(error ≤ {})", limit(spec)),
-        series: vec![Series::line("yield", mid)],
+        series: {
+            // Outside the band the spec does not apply: those yields in grey,
+            // each side joined to the band's edge point, so that a low yield
+            // there does not read as a failure.
+            let band: Vec<(f64, f64)> = mid.iter().copied().filter(|p| in_band(p.0)).collect();
+            let mut outside: Vec<(f64, f64)> = Vec::new();
+            let below: Vec<(f64, f64)> = mid
+                .iter()
+                .copied()
+                .filter(|p| p.0 < spec.band_hz.0)
+                .collect();
+            let above: Vec<(f64, f64)> = mid
+                .iter()
+                .copied()
+                .filter(|p| p.0 > spec.band_hz.1)
+                .collect();
+            if !below.is_empty() {
+                outside.extend(&below);
+                outside.extend(band.first());
+            }
+            if !above.is_empty() {
+                if !outside.is_empty() {
+                    // A break: no grey line across the band.
+                    let (a, b) = (band.first(), band.last());
+                    let x = match (a, b) {
+                        (Some(a), Some(b)) => 0.5 * (a.0 + b.0),
+                        _ => 0.5 * (spec.band_hz.0 + spec.band_hz.1),
+                    };
+                    outside.push((x, f64::NAN));
+                }
+                outside.extend(band.last());
+                outside.extend(&above);
+            }
+            let mut series = vec![Series::line("yield in the band", band)];
+            if !outside.is_empty() {
+                series.push(
+                    Series::line("outside the band (no spec there)", outside).styled(
+                        crate::output::plots::Style {
+                            colour: crate::output::plots::GREY,
+                            dash: crate::output::plots::Dash::Solid,
+                            width: 2,
+                        },
+                    ),
+                );
+            }
+            series
+        },
         bands: vec![Band {
             label: "95 % interval (Wilson)".into(),
-            lower: lo,
-            upper: hi,
+            lower: lo.into_iter().filter(|p| in_band(p.0)).collect(),
+            upper: hi.into_iter().filter(|p| in_band(p.0)).collect(),
             colour: 0,
         }],
         levels: vec![Level {

@@ -29,8 +29,9 @@ pub fn register_font() {
     });
 }
 
-/// Okabe & Ito's palette, yellow last (it is faint on white).
-pub const PALETTE: [RGBColor; 8] = [
+/// Okabe & Ito's palette, yellow last (it is faint on white), then the grey
+/// of what is drawn for context only (`GREY`).
+pub const PALETTE: [RGBColor; 9] = [
     RGBColor(0, 114, 178),   // blue
     RGBColor(213, 94, 0),    // vermillion
     RGBColor(0, 158, 115),   // bluish green
@@ -39,7 +40,11 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(86, 180, 233),  // sky blue
     RGBColor(0, 0, 0),       // black
     RGBColor(240, 228, 66),  // yellow
+    RGBColor(150, 150, 150), // grey
 ];
+
+/// The index of the palette's grey: values outside a spec's band.
+pub const GREY: usize = 8;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Dash {
