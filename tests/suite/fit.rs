@@ -31,6 +31,11 @@ fn truth_of(truth: &gyrotol::analysis::simulate::Truth, key: &str) -> f64 {
         .value
 }
 
+/// `gyrotol fit RECORD --study STUDY --out OUT`.
+fn fit_cli(record: &str, study: &str, out: &str) -> Output {
+    gyrotol(&["fit", record, "--study", study, "--out", out])
+}
+
 #[test]
 fn simulate_then_fit_covers_the_drawn_unit_at_the_stated_rate() {
     let study = Study::parse(LOT_UNIT, "unit.toml", "unit").unwrap();
@@ -164,14 +169,7 @@ fn fitted_toml_is_the_fitted_unit_and_reduce_runs_on_it() {
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let out = dir.join("fit");
-    let o = gyrotol(&[
-        "fit",
-        record.to_str().unwrap(),
-        "--study",
-        &study_path,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = fit_cli(record.to_str().unwrap(), &study_path, out.to_str().unwrap());
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(o.stdout.contains("pole2_damping"), "{}", o.stdout);
     let json = read_json(&out.join("fit.json"));
@@ -389,14 +387,7 @@ fn a_channel_that_takes_its_corners_from_the_shared_loop_gets_its_own() {
     let o = gyrotol(&["simulate", &study_path, "--out", record.to_str().unwrap()]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let out = dir.join("fit");
-    let o = gyrotol(&[
-        "fit",
-        record.to_str().unwrap(),
-        "--study",
-        &study_path,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = fit_cli(record.to_str().unwrap(), &study_path, out.to_str().unwrap());
     assert_eq!(o.code, 0, "{}", o.stderr);
     let json = read_json(&out.join("fit.json"));
     let fitted = Study::load(&out.join("fitted.toml")).unwrap();

@@ -21,6 +21,11 @@ fn fixed_study(rest: &str) -> String {
     )
 }
 
+/// `gyrotol reduce RECORD --study STUDY --out OUT`.
+fn reduce_cli(record: &str, study: &str, out: &str) -> Output {
+    gyrotol(&["reduce", record, "--study", study, "--out", out])
+}
+
 fn simulate(dir: &std::path::Path, study: &str, out: &str, extra: &[&str]) -> BenchRecord {
     let path = study_file(dir, "s.toml", study);
     let out = dir.join(out);
@@ -459,14 +464,11 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
     let record = root.join("studies/mg4_record.csv");
     let study = root.join("studies/mg4_record.toml");
     let out = dir.join("out");
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         record.to_str().unwrap(),
-        "--study",
         study.to_str().unwrap(),
-        "--out",
         out.to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(o.stdout.contains("φ̂ ="), "{}", o.stdout);
     let df = read_parquet(&out.join("measured.parquet"));
@@ -493,14 +495,11 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
             .unwrap()
             .replace("amplitude = \"50 deg/s\"", "amplitude = \"30 deg/s\""),
     );
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         record.to_str().unwrap(),
-        "--study",
         other.as_str(),
-        "--out",
         dir.join("o").to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
         o.stderr.contains("header.amplitude") && o.stderr.contains("30 deg/s"),
@@ -516,14 +515,11 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(dir.join("bare.csv"), bare).unwrap();
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         dir.join("bare.csv").to_str().unwrap(),
-        "--study",
         other.as_str(),
-        "--out",
         dir.join("o").to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
         o.stderr.contains("ref_amplitude_deg_s") && o.stderr.contains("30 deg/s"),
@@ -538,14 +534,11 @@ fn reduce_writes_the_measured_value_and_refuses_a_record_of_another_bench() {
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(dir.join("no1.csv"), without).unwrap();
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         dir.join("no1.csv").to_str().unwrap(),
-        "--study",
         study.to_str().unwrap(),
-        "--out",
         dir.join("n").to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
         o.stderr.contains("no1.csv") && o.stderr.contains("1 Hz"),
@@ -566,14 +559,7 @@ fn reduce_holds_the_record_s_dwell_noise_and_units_to_the_study() {
     let record = root.join("studies/mg4_record.csv");
     let study_text = std::fs::read_to_string(root.join("studies/mg4_record.toml")).unwrap();
     let reduce = |record: &str, study: &str, out: &str| {
-        gyrotol(&[
-            "reduce",
-            record,
-            "--study",
-            study,
-            "--out",
-            dir.join(out).to_str().unwrap(),
-        ])
+        reduce_cli(record, study, dir.join(out).to_str().unwrap())
     };
     let refused = |o: &Output, out: &str, words: &[&str]| {
         assert_eq!(o.code, 2, "{}", o.stderr);
@@ -742,14 +728,11 @@ fn a_record_of_the_calibration_alone_is_refused() {
         .collect();
     std::fs::write(dir.join("cal.csv"), only).unwrap();
     let study = root.join("studies/mg4_record.toml");
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         dir.join("cal.csv").to_str().unwrap(),
-        "--study",
         study.to_str().unwrap(),
-        "--out",
         dir.join("o").to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(o.stderr.contains("beside the calibration"), "{}", o.stderr);
 }
@@ -864,14 +847,11 @@ fn conformity_is_the_rayleigh_probability_for_noise_alone() {
     let record = simulate(&dir, &body(max_error), "r.csv", &[]);
     assert_eq!(record.rows.len(), 1);
     let out = dir.join("reduced");
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         dir.join("r.csv").to_str().unwrap(),
-        "--study",
         &study,
-        "--out",
         out.to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(o.stdout.contains("conforms"), "{}", o.stdout);
     let c = read_json(&out.join("conformity.json"));
@@ -922,14 +902,11 @@ fn conformity_is_of_the_corrected_value_across_the_band() {
     let study = study_file(&dir, "c.toml", &body(max_error));
     simulate(&dir, &body(max_error), "r.csv", &[]);
     let out = dir.join("reduced");
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         dir.join("r.csv").to_str().unwrap(),
-        "--study",
         &study,
-        "--out",
         out.to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(
         o.stdout.contains("the corrected value meets it"),
@@ -962,14 +939,11 @@ fn reduce_s_report_reads_as_the_certificate() {
     use sha2::Digest;
     let dir = scratch("record_certificate");
     let out = dir.join("reduced");
-    let o = gyrotol(&[
-        "reduce",
+    let o = reduce_cli(
         "studies/mg4_record.csv",
-        "--study",
         "studies/mg4_record.toml",
-        "--out",
         out.to_str().unwrap(),
-    ]);
+    );
     assert_eq!(o.code, 0, "{}", o.stderr);
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
     let bytes = std::fs::read("studies/mg4_record.csv").unwrap();
